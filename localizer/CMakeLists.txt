@@ -1,0 +1,16 @@
+# The localizer: reads a dataset's sensor/ folder only and never links the simulator.
+add_library(localizer
+  src/descriptor.cpp
+  src/scorer.cpp
+  src/alignment.cpp
+  src/particle_filter.cpp
+  src/obstacles.cpp
+  src/dataset.cpp
+  src/pipeline.cpp
+)
+target_include_directories(localizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(localizer
+  PUBLIC Eigen3::Eigen opencv_core
+  PRIVATE TBB::tbb yaml-cpp opencv_imgproc opencv_imgcodecs)
+ugvreg_set_warnings(localizer)
+ugvreg_forbid_link(localizer "sim|embree|tinyobjloader::.*|PkgConfig::OSMESA")

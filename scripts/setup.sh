@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package ugvreg needs, then configures and builds it.
+# Usage: bash scripts/setup.sh [build-dir]        (as root, or with sudo available)
+# Environment: UGVREG_BUILD_TYPE (default Release), UGVREG_CMAKE_ARGS (extra cmake flags).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build_dir=${1:-build}
+
+packages=(
+  g++ cmake ninja-build pkg-config
+  libembree-dev libeigen3-dev libopencv-dev libosmesa6-dev libtinyobjloader-dev catch2
+  libyaml-cpp-dev libcli11-dev nlohmann-json3-dev libtbb-dev libbenchmark-dev
+  libgeotiff-dev libtiff-dev
+)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  sudo=""; [ "$(id -u)" -eq 0 ] || sudo=sudo
+  echo "setup: installing ${missing[*]}"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+export MESA_SHADER_CACHE_DISABLE=true
+cmake -S . -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE="${UGVREG_BUILD_TYPE:-Release}" ${UGVREG_CMAKE_ARGS:-}
+cmake --build "$build_dir" -j"$(nproc)"

@@ -1,0 +1,17 @@
+# The simulator: scenes, the HDL-32E LiDAR, robot motion, rendering, and the dataset writer.
+add_library(sim
+  src/semantic_class.cpp
+  src/scene.cpp
+  src/scene_io.cpp
+  src/scene_generator.cpp
+  src/raycaster.cpp
+  src/hdl32e.cpp
+  src/trajectory.cpp
+  src/dataset_writer.cpp
+  src/simulate.cpp
+)
+target_include_directories(sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(sim
+  PUBLIC Eigen3::Eigen
+  PRIVATE embree tinyobjloader::tinyobjloader TBB::tbb yaml-cpp opencv_core opencv_imgproc opencv_imgcodecs)
+ugvreg_set_warnings(sim)

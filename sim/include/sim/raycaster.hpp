@@ -1,0 +1,59 @@
+#pragma once
+// Ray queries against a FlatScene, behind one small wrapper around Embree 3 (which stays
+// inside sim/src). Built once; queries on a built Raycaster are thread-safe.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <optional>
+
+#include "sim/scene.hpp"
+
+namespace sim {
+
+struct RayHit {
+  float range_m = 0.0f;            // distance along the (unit) direction
+  std::uint32_t triangle = 0;      // index into FlatScene::triangles
+  Eigen::Vector3f normal_world{0.0f, 0.0f, 1.0f};  // unit geometric normal, facing the ray origin
+};
+
+// A bundle of up to 16 rays traced together (one Embree packet).
+struct RayPacket16 {
+  static constexpr int kSize = 16;
+  alignas(64) float origin_x[kSize], origin_y[kSize], origin_z[kSize];
+  alignas(64) float dir_x[kSize], dir_y[kSize], dir_z[kSize];  // unit directions
+  alignas(64) float tmax_m[kSize];
+  alignas(64) int active[kSize];  // -1 = trace this lane, 0 = ignore it
+  // Results: range_m < 0 where nothing was hit within tmax_m.
+  alignas(64) float range_m[kSize];
+  alignas(64) std::uint32_t triangle[kSize];
+};
+
+class Raycaster {
+ public:
+  // Copies what it needs from `scene`; the FlatScene may be destroyed afterwards.
+  // The Embree ISA is pinned (AVX2 where available, else SSE4.2) so results are bit-identical
+  // across runs, thread counts and CPUs that support the pinned ISA.
+  explicit Raycaster(const FlatScene& scene);
+  ~Raycaster();
+  Raycaster(const Raycaster&) = delete;
+  Raycaster& operator=(const Raycaster&) = delete;
+
+  // The nearest hit on [tmin_m, tmax_m] along unit `direction`, or nullopt.
+  std::optional<RayHit> intersect(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction,
+                                  float tmax_m, float tmin_m = 0.0f) const;
+  // Traces the active lanes of `packet` in place.
+  void intersect(RayPacket16& packet) const;
+
+  std::size_t num_triangles() const;
+  SemanticClass triangle_class(std::uint32_t triangle) const;
+  std::uint16_t triangle_instance(std::uint32_t triangle) const;
+  const Eigen::Vector3f& triangle_albedo(std::uint32_t triangle) const;
+  Eigen::Vector3f triangle_normal(std::uint32_t triangle) const;  // unit, not oriented
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace sim
