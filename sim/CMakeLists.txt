@@ -9,9 +9,11 @@ add_library(sim
   src/trajectory.cpp
   src/dataset_writer.cpp
   src/simulate.cpp
+  src/renderer.cpp
+  src/aerial.cpp
 )
 target_include_directories(sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(sim
-  PUBLIC Eigen3::Eigen
-  PRIVATE embree tinyobjloader::tinyobjloader TBB::tbb yaml-cpp opencv_core opencv_imgproc opencv_imgcodecs)
+  PUBLIC Eigen3::Eigen opencv_core
+  PRIVATE PkgConfig::OSMESA embree tinyobjloader::tinyobjloader TBB::tbb yaml-cpp opencv_core opencv_imgproc opencv_imgcodecs)
 ugvreg_set_warnings(sim)

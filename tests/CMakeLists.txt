@@ -17,6 +17,7 @@ ugvreg_add_test(test_scene_generator sim)
 ugvreg_add_test(test_raycaster sim)
 ugvreg_add_test(test_hdl32e sim)
 ugvreg_add_test(test_trajectory sim)
+ugvreg_add_test(test_renderer sim opencv_imgproc)
 # Localizer
 ugvreg_add_test(test_descriptor localizer)
 ugvreg_add_test(test_scorer localizer)
