@@ -1,0 +1,135 @@
+#include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include "sim/trajectory.hpp"
+
+using Eigen::Vector2d;
+
+namespace {
+double wrap(double a) { return std::atan2(std::sin(a), std::cos(a)); }
+}  // namespace
+
+TEST_CASE("a straight route is driven at constant speed") {
+  const sim::Route route({{0, 0}, {10, 0}}, 2.0);
+  CHECK(route.length_m() == Approx(10.0));
+  CHECK(route.duration_s() == Approx(5.0));
+  const sim::Pose2 p = route.at_time(2.5);
+  CHECK(p.position_m.x() == Approx(5.0));
+  CHECK(p.position_m.y() == Approx(0.0).margin(1e-12));
+  CHECK(p.yaw_rad == Approx(0.0).margin(1e-12));
+  CHECK(route.at_time(100.0).position_m.x() == Approx(10.0));  // clamped at the end
+}
+
+TEST_CASE("corners are rounded by arcs of the requested radius") {
+  const double r = 3.0;
+  const sim::Route route({{0, 0}, {20, 0}, {20, 20}}, 1.0, r);
+  // Two legs of 20 m each lose r on both sides of the corner; the quarter arc adds pi r / 2.
+  CHECK(route.length_m() == Approx(40.0 - 2 * r + M_PI * r / 2));
+  // The arc's midpoint lies at distance r from the arc centre (17, 3).
+  const sim::Pose2 mid = route.at_distance(20.0 - r + M_PI * r / 4);
+  CHECK((mid.position_m - Vector2d(17, 3)).norm() == Approx(r));
+  CHECK(mid.yaw_rad == Approx(M_PI / 4));
+  const sim::Pose2 end = route.at_distance(route.length_m());
+  CHECK((end.position_m - Vector2d(20, 20)).norm() == Approx(0.0).margin(1e-9));
+  CHECK(end.yaw_rad == Approx(M_PI / 2));
+  // Heading is continuous: no jump between samples 1 cm apart.
+  double max_jump = 0.0;
+  sim::Pose2 prev = route.at_distance(0.0);
+  for (double s = 0.01; s <= route.length_m(); s += 0.01) {
+    const sim::Pose2 p = route.at_distance(s);
+    max_jump = std::max(max_jump, std::abs(wrap(p.yaw_rad - prev.yaw_rad)));
+    CHECK((p.position_m - prev.position_m).norm() <= 0.0100001);
+    prev = p;
+  }
+  CHECK(max_jump < 0.01 / r + 1e-9);
+}
+
+TEST_CASE("bad routes are rejected") {
+  CHECK_THROWS_AS(sim::Route({{0, 0}}, 1.0), std::invalid_argument);
+  CHECK_THROWS_AS(sim::Route({{0, 0}, {0, 0}}, 1.0), std::invalid_argument);
+  CHECK_THROWS_AS(sim::Route({{0, 0}, {NAN, 1}}, 1.0), std::invalid_argument);
+  CHECK_THROWS_AS(sim::Route({{0, 0}, {1, 1}}, 0.0), std::invalid_argument);
+}
+
+TEST_CASE("SLAM without drift is the true trajectory in the first pose's frame") {
+  const sim::Route route({{10, 5}, {40, 5}, {40, 30}, {0, 30}}, 1.5);
+  std::vector<double> times;
+  for (double t = 0; t < route.duration_s(); t += 1.0) times.push_back(t);
+  sim::SlamDriftConfig none;
+  none.scale_error = 0.0;
+  none.heading_walk_rad_per_sqrt_m = 0.0;
+  none.position_noise_m_per_sqrt_m = 0.0;
+  const std::vector<sim::Pose2> slam = sim::simulate_slam(route, times, none, 7);
+  REQUIRE(slam.size() == times.size());
+  const sim::Pose2 first = route.at_time(0.0);
+  const Eigen::Rotation2Dd R0(first.yaw_rad);
+  for (std::size_t k = 0; k < times.size(); ++k) {
+    const sim::Pose2 truth = route.at_time(times[k]);
+    const Vector2d expected = R0.inverse() * (truth.position_m - first.position_m);
+    CHECK((slam[k].position_m - expected).norm() < 1e-9);
+    CHECK(wrap(slam[k].yaw_rad - (truth.yaw_rad - first.yaw_rad)) == Approx(0.0).margin(1e-9));
+  }
+}
+
+TEST_CASE("SLAM scale error scales a straight drive, and drift is seeded") {
+  const sim::Route route({{0, 0}, {100, 0}}, 2.0);
+  const std::vector<double> times{0.0, 10.0, 20.0, 50.0};
+  sim::SlamDriftConfig scale_only;
+  scale_only.scale_error = 0.05;
+  scale_only.heading_walk_rad_per_sqrt_m = 0.0;
+  scale_only.position_noise_m_per_sqrt_m = 0.0;
+  const auto slam = sim::simulate_slam(route, times, scale_only, 1);
+  CHECK(slam.back().position_m.x() == Approx(105.0));
+  CHECK(slam.back().position_m.y() == Approx(0.0).margin(1e-9));
+
+  const sim::SlamDriftConfig drift;  // defaults
+  const auto a = sim::simulate_slam(route, times, drift, 3);
+  const auto b = sim::simulate_slam(route, times, drift, 3);
+  const auto c = sim::simulate_slam(route, times, drift, 4);
+  CHECK(a.back().position_m == b.back().position_m);
+  CHECK(a.back().position_m != c.back().position_m);
+}
+
+TEST_CASE("GPS error has the configured spread and is time-correlated") {
+  const sim::Route route({{0, 0}, {10000, 0}}, 1.0);
+  std::vector<double> times;
+  for (double t = 0; t < 10000; t += 1.0) times.push_back(t);
+  sim::GpsConfig cfg;
+  cfg.sigma_m = 2.0;
+  cfg.correlation_time_s = 30.0;
+  const auto fixes = sim::simulate_gps(route, times, cfg, 11);
+  double sum2 = 0.0, step2 = 0.0;
+  for (std::size_t k = 0; k < times.size(); ++k) {
+    const Vector2d e = fixes[k] - route.at_time(times[k]).position_m;
+    sum2 += e.squaredNorm() / 2.0;
+    if (k > 0) step2 += (e - (fixes[k - 1] - route.at_time(times[k - 1]).position_m)).squaredNorm() / 2.0;
+  }
+  const double sigma = std::sqrt(sum2 / static_cast<double>(times.size()));
+  CHECK(sigma == Approx(2.0).epsilon(0.15));
+  // A 1 s step of a 30 s Gauss-Markov process changes the error by sigma*sqrt(2(1-a)) ~ 0.36 m.
+  const double step = std::sqrt(step2 / static_cast<double>(times.size() - 1));
+  CHECK(step == Approx(2.0 * std::sqrt(2.0 * (1.0 - std::exp(-1.0 / 30.0)))).epsilon(0.1));
+}
+
+TEST_CASE("random street routes follow edges for the requested length") {
+  // A 3 x 3 grid of intersections 50 m apart.
+  std::vector<Eigen::Vector2f> nodes;
+  std::vector<std::pair<int, int>> edges;
+  for (int j = 0; j < 3; ++j)
+    for (int i = 0; i < 3; ++i) nodes.emplace_back(50.0f * static_cast<float>(i), 50.0f * static_cast<float>(j));
+  for (int j = 0; j < 3; ++j)
+    for (int i = 0; i < 3; ++i) {
+      if (i < 2) edges.emplace_back(j * 3 + i, j * 3 + i + 1);
+      if (j < 2) edges.emplace_back(j * 3 + i, (j + 1) * 3 + i);
+    }
+  const auto route = sim::random_street_route(nodes, edges, 275.0, 5);
+  double length = 0.0;
+  for (std::size_t k = 1; k < route.size(); ++k) {
+    const Vector2d d = route[k] - route[k - 1];
+    length += d.norm();
+    CHECK((std::abs(d.x()) < 1e-9 || std::abs(d.y()) < 1e-9));  // along a grid street
+  }
+  CHECK(length == Approx(275.0));
+  CHECK(route == sim::random_street_route(nodes, edges, 275.0, 5));
+}
