@@ -2,7 +2,7 @@
 function(ugvreg_set_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow
     -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Woverloaded-virtual
-    -Wnull-dereference -Wdouble-promotion -Wformat=2 -Wimplicit-fallthrough)
+    -Wnull-dereference -Wformat=2 -Wimplicit-fallthrough)
 endfunction()
 
 # ugvreg_forbid_link(<target> <forbidden>): fail the configure step if <target>

@@ -1,0 +1,105 @@
+#pragma once
+// Reads a dataset's sensor/ folder (docs/DATASET.md). Nothing here knows where the data came
+// from: the simulator's output and a real robot's converted logs go through the same code.
+// Every reader throws DatasetError naming the file and the problem.
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <filesystem>
+#include <opencv2/core.hpp>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace localizer {
+
+struct DatasetError : std::runtime_error {
+  DatasetError(const std::filesystem::path& file, const std::string& problem);
+};
+
+// The raster grid of the aerial map. Pixel coordinates are continuous: pixel (c, r) covers
+// [c, c+1) x [r, r+1) and its centre is (c + 0.5, r + 0.5). Row 0 is the north edge.
+struct MapGrid {
+  double resolution_m = 0.34;
+  double origin_x_m = 0.0;  // map x of the west edge
+  double origin_y_m = 0.0;  // map y of the north edge
+  int width_px = 0;
+  int height_px = 0;
+
+  Eigen::Vector2d pixel_to_map(const Eigen::Vector2d& p_px) const {
+    return {origin_x_m + p_px.x() * resolution_m, origin_y_m - p_px.y() * resolution_m};
+  }
+  Eigen::Vector2d map_to_pixel(const Eigen::Vector2d& p_map) const {
+    return {(p_map.x() - origin_x_m) / resolution_m, (origin_y_m - p_map.y()) / resolution_m};
+  }
+};
+
+struct AerialMap {
+  MapGrid grid;
+  cv::Mat orthophoto;  // CV_8UC3, BGR
+  cv::Mat dem_m;       // CV_32F, metres
+};
+
+struct PinholeIntrinsics {
+  int width_px = 0, height_px = 0;
+  double fx_px = 0, fy_px = 0, cx_px = 0, cy_px = 0;
+};
+
+struct Calibration {
+  Eigen::Isometry3d T_base_lidar = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_base_camera = Eigen::Isometry3d::Identity();
+  std::optional<PinholeIntrinsics> camera;  // absent: the robot has no camera
+};
+
+struct Frame {
+  int index = 0;
+  double t_s = 0.0;
+  std::filesystem::path scan;   // absolute
+  std::filesystem::path image;  // absolute, empty if none
+};
+
+struct StampedPose {
+  double t_s = 0.0;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+};
+
+// One LiDAR revolution: points in the LiDAR frame. `ring` and `intensity` are empty when the
+// PCD file has no such field.
+struct PointCloud {
+  std::vector<Eigen::Vector3f> points;
+  std::vector<float> intensity;
+  std::vector<std::uint16_t> ring;
+};
+
+PointCloud read_pcd(const std::filesystem::path& file);                    // ascii or binary
+std::vector<StampedPose> read_tum(const std::filesystem::path& file);
+void write_tum(const std::filesystem::path& file, const std::vector<StampedPose>& poses);
+MapGrid read_map_grid(const std::filesystem::path& map_yaml);
+Calibration read_calibration(const std::filesystem::path& calibration_yaml);
+cv::Mat read_image(const std::filesystem::path& file, int imread_flags);  // throws if unreadable
+
+// The sensor/ side of a dataset, opened and validated eagerly (sizes, counts, timestamps);
+// scans and images are loaded on demand.
+class Dataset {
+ public:
+  static Dataset open(const std::filesystem::path& dir);
+
+  const std::filesystem::path& dir() const { return dir_; }
+  const AerialMap& aerial() const { return aerial_; }
+  const Calibration& calibration() const { return calibration_; }
+  const std::vector<Frame>& frames() const { return frames_; }
+  const std::vector<StampedPose>& slam() const { return slam_; }  // one per frame, T_slam_base
+
+  PointCloud load_scan(std::size_t frame) const;
+  cv::Mat load_image(std::size_t frame) const;  // empty if the frame has none
+
+ private:
+  std::filesystem::path dir_;
+  AerialMap aerial_;
+  Calibration calibration_;
+  std::vector<Frame> frames_;
+  std::vector<StampedPose> slam_;
+};
+
+}  // namespace localizer
