@@ -1,2 +1,157 @@
+// One HDL-32E revolution (69,440 rays) on one core, packet-16 fast path vs a plain
+// rtcIntersect1 sweep, in a synthetic urban-like scene of > 200k triangles.
+// The scene is built here (ground grid, box buildings, tessellated tree canopies, box
+// vehicles) because sim::generate_scene was not implemented yet when this was written.
+// Run: build-*/bench/bench_lidar --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
+#include <tbb/global_control.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+
+#include "sim/hdl32e.hpp"
+
+namespace {
+
+using sim::FlatScene;
+using sim::SemanticClass;
+using Eigen::Vector3f;
+
+void add_triangle(FlatScene& s, int a, int b, int c, SemanticClass cls, std::uint16_t instance) {
+  s.triangles.emplace_back(a, b, c);
+  s.triangle_class.push_back(cls);
+  s.triangle_instance.push_back(instance);
+  s.triangle_albedo.emplace_back(0.5f, 0.5f, 0.5f);
+}
+
+void add_box(FlatScene& s, const Vector3f& lo, const Vector3f& hi, SemanticClass cls, std::uint16_t instance) {
+  const int base = static_cast<int>(s.vertices.size());
+  for (int i = 0; i < 8; ++i) {
+    s.vertices.emplace_back(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(), i & 4 ? hi.z() : lo.z());
+  }
+  const int faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& f : faces) {
+    add_triangle(s, base + f[0], base + f[1], base + f[2], cls, instance);
+    add_triangle(s, base + f[0], base + f[2], base + f[3], cls, instance);
+  }
+}
+
+// A UV ellipsoid of segments x rings quads (2 * segments * (rings - 1) triangles).
+void add_ellipsoid(FlatScene& s, const Vector3f& centre, const Vector3f& radii, int segments, int rings) {
+  const int base = static_cast<int>(s.vertices.size());
+  for (int r = 0; r <= rings; ++r) {
+    const float phi = 3.14159265f * static_cast<float>(r) / static_cast<float>(rings);
+    for (int k = 0; k < segments; ++k) {
+      const float theta = 6.28318531f * static_cast<float>(k) / static_cast<float>(segments);
+      s.vertices.push_back(centre + radii.cwiseProduct(Vector3f(std::sin(phi) * std::cos(theta),
+                                                                std::sin(phi) * std::sin(theta), std::cos(phi))));
+    }
+  }
+  for (int r = 0; r < rings; ++r) {
+    for (int k = 0; k < segments; ++k) {
+      const int a = base + r * segments + k, b = base + r * segments + (k + 1) % segments;
+      const int c = a + segments, d = b + segments;
+      if (r > 0) add_triangle(s, a, b, d, SemanticClass::kTreeCanopy, 0);
+      if (r < rings - 1) add_triangle(s, a, d, c, SemanticClass::kTreeCanopy, 0);
+    }
+  }
+}
+
+// 240 m x 240 m: ground tiles of 1 m, a 4 x 4 grid of blocks with buildings along 12 m wide
+// streets at x, y = 0 (mod 60), street trees every 10 m, parked vehicles.
+FlatScene urban_scene() {
+  FlatScene s;
+  const int n = 240;
+  for (int j = 0; j <= n; ++j) {
+    for (int i = 0; i <= n; ++i) s.vertices.emplace_back(static_cast<float>(i - 120), static_cast<float>(j - 120), 0.0f);
+  }
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < n; ++i) {
+      const int a = j * (n + 1) + i;
+      const bool road = (i % 60) < 12 || (j % 60) < 12;
+      const SemanticClass cls = road ? SemanticClass::kRoad : SemanticClass::kGrass;
+      add_triangle(s, a, a + 1, a + n + 2, cls, 0);
+      add_triangle(s, a, a + n + 2, a + n + 1, cls, 0);
+    }
+  }
+  std::uint16_t instance = 1;
+  for (int bx = 0; bx < 4; ++bx) {
+    for (int by = 0; by < 4; ++by) {
+      const float x0 = -120.0f + 60.0f * static_cast<float>(bx) + 14.0f, y0 = -120.0f + 60.0f * static_cast<float>(by) + 14.0f;
+      for (int k = 0; k < 4; ++k) {  // four buildings per block
+        const float dx = static_cast<float>(k % 2) * 22.0f, dy = static_cast<float>(k / 2) * 22.0f;
+        const float h = 6.0f + static_cast<float>((bx * 7 + by * 3 + k * 5) % 20);
+        add_box(s, {x0 + dx, y0 + dy, 0.0f}, {x0 + dx + 20.0f, y0 + dy + 20.0f, h}, SemanticClass::kBuilding, 0);
+      }
+      for (int t = 0; t < 5; ++t) {  // street trees along the block's south edge
+        const Vector3f base(x0 + 4.0f + 10.0f * static_cast<float>(t), y0 - 1.5f, 0.0f);
+        add_box(s, base + Vector3f(-0.15f, -0.15f, 0.0f), base + Vector3f(0.15f, 0.15f, 2.5f), SemanticClass::kTreeTrunk, 0);
+        add_ellipsoid(s, base + Vector3f(0, 0, 5.0f), {2.5f, 2.5f, 3.0f}, 48, 32);
+      }
+      for (int v = 0; v < 3; ++v) {  // parked vehicles at the road edge
+        const Vector3f lo(x0 + 5.0f + 15.0f * static_cast<float>(v), y0 - 13.0f, 0.0f);
+        add_box(s, lo, lo + Vector3f(4.5f, 1.8f, 1.5f), SemanticClass::kVehicle, instance++);
+      }
+    }
+  }
+  return s;
+}
+
+struct Fixture {
+  std::unique_ptr<sim::Raycaster> raycaster;
+  Fixture() {
+    const FlatScene scene = urban_scene();
+    raycaster = std::make_unique<sim::Raycaster>(scene);
+  }
+};
+
+const Fixture& fixture() {
+  static const Fixture f;
+  return f;
+}
+
+// The robot drives along the street y = -114 at 1.5 m/s, LiDAR at 1.8 m.
+Eigen::Isometry3f pose(double t) {
+  Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
+  T.translation() = Vector3f(-60.0f + 1.5f * static_cast<float>(t), -114.0f, 1.8f);
+  return T;
+}
+
+void run_revolution(benchmark::State& state, sim::Hdl32eTracing tracing) {
+  const Fixture& f = fixture();
+  const tbb::global_control one_core(tbb::global_control::max_allowed_parallelism, 1);
+  const sim::Hdl32eConfig config;
+  std::uint64_t revolution = 0;
+  std::size_t points = 0;
+  for (auto _ : state) {
+    const sim::LidarScan scan = sim::simulate_revolution(*f.raycaster, pose, 0.1 * static_cast<double>(revolution),
+                                                         config, 1, revolution, tracing);
+    points = scan.points.size();
+    benchmark::DoNotOptimize(scan.points.data());
+    ++revolution;
+  }
+  state.counters["triangles"] = static_cast<double>(f.raycaster->num_triangles());
+  state.counters["points"] = static_cast<double>(points);
+  state.counters["rays_per_s"] = benchmark::Counter(69440.0, benchmark::Counter::kIsIterationInvariantRate);
+}
+
+void BM_Hdl32eRevolution_Packet16(benchmark::State& state) { run_revolution(state, sim::Hdl32eTracing::kPacket16); }
+void BM_Hdl32eRevolution_SingleRay(benchmark::State& state) { run_revolution(state, sim::Hdl32eTracing::kSingleRay); }
+
+void BM_RaycasterBuild(benchmark::State& state) {
+  const FlatScene scene = urban_scene();
+  for (auto _ : state) {
+    const sim::Raycaster rc(scene);
+    benchmark::DoNotOptimize(rc.num_triangles());
+  }
+  state.counters["triangles"] = static_cast<double>(scene.triangles.size());
+}
+
+}  // namespace
+
+BENCHMARK(BM_Hdl32eRevolution_Packet16)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Hdl32eRevolution_SingleRay)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RaycasterBuild)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
 BENCHMARK_MAIN();

@@ -1,0 +1,220 @@
+#include "sim/raycaster.hpp"
+
+#include <embree3/rtcore.h>
+#include <pmmintrin.h>
+#include <xmmintrin.h>
+
+#include <Eigen/Geometry>
+#include <atomic>
+#include <cmath>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace sim {
+
+struct Raycaster::Impl {
+  RTCDevice device = nullptr;
+  RTCScene scene = nullptr;
+  const char* isa = "sse4.2";
+  std::vector<SemanticClass> triangle_class;
+  std::vector<std::uint16_t> triangle_instance;
+  std::vector<Eigen::Vector3f> triangle_albedo;
+  std::vector<Eigen::Vector3f> triangle_normal;  // unit, from the vertex winding
+
+  // Set by the device error callback (any thread); the first error wins.
+  std::atomic<int> error_code{RTC_ERROR_NONE};
+  std::mutex error_mutex;
+  std::string error_message;
+
+  ~Impl() {
+    if (scene != nullptr) rtcReleaseScene(scene);
+    if (device != nullptr) rtcReleaseDevice(device);
+  }
+
+  // Throws if Embree reported an error since construction; `call` names the failing step.
+  void check(const char* call) {
+    if (error_code.load(std::memory_order_relaxed) == RTC_ERROR_NONE) return;
+    std::lock_guard<std::mutex> lock(error_mutex);
+    throw std::runtime_error(std::string("Embree error after ") + call + ": " + error_message);
+  }
+};
+
+namespace {
+
+// Pinned so that results do not change with the CPU's widest ISA (AVX-512 vs AVX2 FMA order).
+const char* pinned_isa() { return __builtin_cpu_supports("avx2") ? "avx2" : "sse4.2"; }
+
+void validate(const FlatScene& s) {
+  const std::size_t n = s.triangles.size();
+  if (s.triangle_class.size() != n || s.triangle_albedo.size() != n || s.triangle_instance.size() != n) {
+    throw std::runtime_error("Raycaster: FlatScene per-triangle arrays differ in size from its " +
+                             std::to_string(n) + " triangles");
+  }
+  for (std::size_t v = 0; v < s.vertices.size(); ++v) {
+    if (!s.vertices[v].allFinite()) {
+      throw std::runtime_error("Raycaster: FlatScene vertex " + std::to_string(v) + " is not finite");
+    }
+  }
+  const int num_vertices = static_cast<int>(s.vertices.size());
+  for (std::size_t t = 0; t < n; ++t) {
+    const Eigen::Vector3i& tri = s.triangles[t];
+    if (tri.minCoeff() < 0 || tri.maxCoeff() >= num_vertices) {
+      throw std::runtime_error("Raycaster: FlatScene triangle " + std::to_string(t) +
+                               " references a vertex out of range");
+    }
+  }
+}
+
+Eigen::Vector3f unit_normal(const FlatScene& s, const Eigen::Vector3i& tri) {
+  const Eigen::Vector3f& a = s.vertices[tri[0]];
+  const Eigen::Vector3f n = (s.vertices[tri[1]] - a).cross(s.vertices[tri[2]] - a);
+  const float norm = n.norm();
+  return norm > 0.0f ? Eigen::Vector3f(n / norm) : Eigen::Vector3f::UnitZ();
+}
+
+// Copies the triangles into Embree-owned buffers (Embree pads them as it needs).
+void attach_triangles(RTCDevice device, RTCScene scene, const FlatScene& s) {
+  RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+  auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
+      geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), s.vertices.size()));
+  auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+      geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), s.triangles.size()));
+  if (vertices != nullptr && indices != nullptr) {
+    for (std::size_t v = 0; v < s.vertices.size(); ++v) {
+      for (int k = 0; k < 3; ++k) vertices[3 * v + k] = s.vertices[v][k];
+    }
+    for (std::size_t t = 0; t < s.triangles.size(); ++t) {
+      for (int k = 0; k < 3; ++k) indices[3 * t + k] = static_cast<unsigned>(s.triangles[t][k]);
+    }
+  }
+  rtcSetGeometryBuildQuality(geom, RTC_BUILD_QUALITY_HIGH);
+  rtcCommitGeometry(geom);
+  rtcAttachGeometry(scene, geom);  // geometry ID 0: primID is the FlatScene triangle index
+  rtcReleaseGeometry(geom);
+}
+
+}  // namespace
+
+Raycaster::Raycaster(const FlatScene& scene) : impl_(std::make_unique<Impl>()) {
+  validate(scene);
+  Impl& im = *impl_;
+  im.isa = pinned_isa();
+  im.device = rtcNewDevice((std::string("isa=") + im.isa).c_str());
+  if (im.device == nullptr) {
+    throw std::runtime_error(std::string("Embree: rtcNewDevice(isa=") + im.isa + ") failed, error " +
+                             std::to_string(static_cast<int>(rtcGetDeviceError(nullptr))));
+  }
+  // The one error callback: records the first error; check() throws it after the failing call.
+  auto on_error = [](void* user, RTCError code, const char* message) {
+    auto* impl = static_cast<Impl*>(user);
+    std::lock_guard<std::mutex> lock(impl->error_mutex);
+    if (impl->error_code.load() != RTC_ERROR_NONE) return;
+    impl->error_message = "code " + std::to_string(static_cast<int>(code)) + " (" +
+                          (message != nullptr ? message : "no message") + ")";
+    impl->error_code.store(static_cast<int>(code));
+  };
+  rtcSetDeviceErrorFunction(im.device, on_error, &im);
+  im.scene = rtcNewScene(im.device);
+  im.check("rtcNewScene");
+  rtcSetSceneFlags(im.scene, RTC_SCENE_FLAG_ROBUST);
+  rtcSetSceneBuildQuality(im.scene, RTC_BUILD_QUALITY_HIGH);
+  if (!scene.triangles.empty()) attach_triangles(im.device, im.scene, scene);
+  im.check("building the triangle geometry");
+  rtcCommitScene(im.scene);
+  im.check("rtcCommitScene");
+
+  im.triangle_class = scene.triangle_class;
+  im.triangle_instance = scene.triangle_instance;
+  im.triangle_albedo = scene.triangle_albedo;
+  im.triangle_normal.reserve(scene.triangles.size());
+  for (const Eigen::Vector3i& tri : scene.triangles) im.triangle_normal.push_back(unit_normal(scene, tri));
+}
+
+Raycaster::~Raycaster() = default;
+
+std::optional<RayHit> Raycaster::intersect(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction,
+                                           float tmax_m, float tmin_m) const {
+  if (!origin.allFinite() || !direction.allFinite() || !(tmax_m >= tmin_m) || !(tmin_m >= 0.0f)) {
+    return std::nullopt;
+  }
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRayHit rh;
+  rh.ray.org_x = origin.x();
+  rh.ray.org_y = origin.y();
+  rh.ray.org_z = origin.z();
+  rh.ray.dir_x = direction.x();
+  rh.ray.dir_y = direction.y();
+  rh.ray.dir_z = direction.z();
+  rh.ray.tnear = tmin_m;
+  rh.ray.tfar = tmax_m;
+  rh.ray.time = 0.0f;
+  rh.ray.mask = ~0u;
+  rh.ray.id = 0;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(impl_->scene, &context, &rh);
+  impl_->check("rtcIntersect1");
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
+
+  RayHit hit;
+  hit.range_m = rh.ray.tfar;
+  hit.triangle = rh.hit.primID;
+  const Eigen::Vector3f& n = impl_->triangle_normal[hit.triangle];
+  hit.normal_world = n.dot(direction) > 0.0f ? Eigen::Vector3f(-n) : n;
+  return hit;
+}
+
+void Raycaster::intersect(RayPacket16& p) const {
+  constexpr int kN = RayPacket16::kSize;
+  RTCRayHit16 rh;  // RTC_ALIGN(64) in its declaration
+  alignas(64) int valid[kN];
+  for (int i = 0; i < kN; ++i) {
+    const bool finite = std::isfinite(p.origin_x[i]) && std::isfinite(p.origin_y[i]) &&
+                        std::isfinite(p.origin_z[i]) && std::isfinite(p.dir_x[i]) &&
+                        std::isfinite(p.dir_y[i]) && std::isfinite(p.dir_z[i]) && p.tmax_m[i] >= 0.0f;
+    valid[i] = (p.active[i] != 0 && finite) ? -1 : 0;
+    rh.ray.org_x[i] = p.origin_x[i];
+    rh.ray.org_y[i] = p.origin_y[i];
+    rh.ray.org_z[i] = p.origin_z[i];
+    rh.ray.dir_x[i] = p.dir_x[i];
+    rh.ray.dir_y[i] = p.dir_y[i];
+    rh.ray.dir_z[i] = p.dir_z[i];
+    rh.ray.tnear[i] = 0.0f;
+    rh.ray.tfar[i] = p.tmax_m[i];
+    rh.ray.time[i] = 0.0f;
+    rh.ray.mask[i] = ~0u;
+    rh.ray.id[i] = static_cast<unsigned>(i);
+    rh.ray.flags[i] = 0;
+    rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+  }
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  rtcIntersect16(valid, impl_->scene, &context, &rh);
+  impl_->check("rtcIntersect16");
+  for (int i = 0; i < kN; ++i) {
+    const bool hit = valid[i] != 0 && rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
+    p.range_m[i] = hit ? rh.ray.tfar[i] : -1.0f;
+    p.triangle[i] = hit ? rh.hit.primID[i] : 0u;
+  }
+}
+
+std::size_t Raycaster::num_triangles() const { return impl_->triangle_class.size(); }
+SemanticClass Raycaster::triangle_class(std::uint32_t t) const { return impl_->triangle_class.at(t); }
+std::uint16_t Raycaster::triangle_instance(std::uint32_t t) const { return impl_->triangle_instance.at(t); }
+const Eigen::Vector3f& Raycaster::triangle_albedo(std::uint32_t t) const { return impl_->triangle_albedo.at(t); }
+Eigen::Vector3f Raycaster::triangle_normal(std::uint32_t t) const { return impl_->triangle_normal.at(t); }
+const char* Raycaster::isa() const { return impl_->isa; }
+
+ScopedFlushDenormals::ScopedFlushDenormals() : saved_mxcsr_(_mm_getcsr()) {
+  _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
+  _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
+}
+ScopedFlushDenormals::~ScopedFlushDenormals() { _mm_setcsr(saved_mxcsr_); }
+
+}  // namespace sim

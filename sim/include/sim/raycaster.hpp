@@ -33,16 +33,20 @@ class Raycaster {
  public:
   // Copies what it needs from `scene`; the FlatScene may be destroyed afterwards.
   // The Embree ISA is pinned (AVX2 where available, else SSE4.2) so results are bit-identical
-  // across runs, thread counts and CPUs that support the pinned ISA.
+  // across runs, thread counts and CPUs that support the pinned ISA. The scene is built with
+  // RTC_SCENE_FLAG_ROBUST (watertight: no ray slips through a shared edge) and high quality.
+  // Throws std::runtime_error for a malformed scene (index out of range, non-finite vertex,
+  // per-triangle arrays of the wrong size) or when Embree reports an error.
   explicit Raycaster(const FlatScene& scene);
   ~Raycaster();
   Raycaster(const Raycaster&) = delete;
   Raycaster& operator=(const Raycaster&) = delete;
 
-  // The nearest hit on [tmin_m, tmax_m] along unit `direction`, or nullopt.
+  // The nearest hit on [tmin_m, tmax_m] along unit `direction`, or nullopt (rtcIntersect1).
   std::optional<RayHit> intersect(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction,
                                   float tmax_m, float tmin_m = 0.0f) const;
-  // Traces the active lanes of `packet` in place.
+  // Traces the active lanes of `packet` in place (rtcIntersect16, coherent-ray hint); the
+  // ranges equal those of intersect() for the same rays, bit for bit (tmin_m = 0).
   void intersect(RayPacket16& packet) const;
 
   std::size_t num_triangles() const;
@@ -51,9 +55,25 @@ class Raycaster {
   const Eigen::Vector3f& triangle_albedo(std::uint32_t triangle) const;
   Eigen::Vector3f triangle_normal(std::uint32_t triangle) const;  // unit, not oriented
 
+  const char* isa() const;  // the pinned Embree ISA: "avx2" or "sse4.2"
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
+};
+
+// Sets the FTZ and DAZ bits of this thread's MXCSR for its lifetime and restores them after.
+// Embree recommends both on every tracing thread for speed; results do not depend on them
+// for scenes in metres. Cheap, but not free: scope it around a batch of rays, not one ray.
+class ScopedFlushDenormals {
+ public:
+  ScopedFlushDenormals();
+  ~ScopedFlushDenormals();
+  ScopedFlushDenormals(const ScopedFlushDenormals&) = delete;
+  ScopedFlushDenormals& operator=(const ScopedFlushDenormals&) = delete;
+
+ private:
+  unsigned int saved_mxcsr_;
 };
 
 }  // namespace sim
