@@ -1,0 +1,872 @@
+#include "sim/renderer.hpp"
+
+#define GL_GLEXT_PROTOTYPES 1
+#include <GL/osmesa.h>
+#include <GL/glext.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace sim {
+namespace {
+
+// GLSL 330 core sources of sim::Renderer (included by renderer.cpp only).
+// Pixel rows: every projection flips y so that framebuffer row r (from the bottom, which
+// glReadPixels returns first) is image row r (from the top). Triangle winding is therefore
+// mirrored; no face culling is used anywhere.
+
+// Scene geometry, shared by the surface, label and shadow programs.
+constexpr const char* kSceneVs = R"(#version 330 core
+layout(location = 0) in vec3 a_pos;
+layout(location = 1) in vec3 a_normal;
+layout(location = 2) in vec3 a_albedo;
+layout(location = 3) in uint a_class;
+uniform mat4 u_clip_from_world;
+uniform vec4 u_value_row;  // the value channel: camera z-depth or world z, affine in position
+out vec3 v_pos;
+out vec3 v_normal;
+out vec3 v_albedo;
+out float v_value;
+flat out uint v_class;
+void main() {
+  v_pos = a_pos;
+  v_normal = a_normal;
+  v_albedo = a_albedo;
+  v_class = a_class;
+  v_value = dot(u_value_row, vec4(a_pos, 1.0));
+  gl_Position = u_clip_from_world * vec4(a_pos, 1.0);
+}
+)";
+
+// Ground truth only: class id and depth/height, no shading, no discard.
+constexpr const char* kLabelFs = R"(#version 330 core
+in float v_value;
+flat in uint v_class;
+layout(location = 1) out uint o_label;
+layout(location = 2) out float o_value;
+void main() {
+  o_label = v_class;
+  o_value = v_value;
+}
+)";
+
+constexpr const char* kShadowFs = R"(#version 330 core
+void main() {}
+)";
+
+// Shaded colour with procedural per-class materials, plus label and value.
+constexpr const char* kSurfaceFs = R"(#version 330 core
+in vec3 v_pos;
+in vec3 v_normal;
+in vec3 v_albedo;
+in float v_value;
+flat in uint v_class;
+layout(location = 0) out vec4 o_colour;
+layout(location = 1) out uint o_label;
+layout(location = 2) out float o_value;
+
+uniform uint u_seed;
+uniform int u_season;          // 0 summer, 1 autumn, 2 winter
+uniform bool u_see_through;    // winter: leafless canopy, discard most of it
+uniform bool u_ortho;          // top-down view: the viewer is at +z
+uniform vec3 u_eye;            // camera centre (world), perspective views
+uniform vec3 u_sun_dir;        // unit, towards the sun
+uniform vec3 u_sun_colour;     // linear RGB, direct light
+uniform vec3 u_sky_ambient;    // linear RGB, light from above
+uniform vec3 u_ground_ambient; // linear RGB, light from below
+uniform vec3 u_gain;
+uniform float u_desaturate;
+uniform float u_shadow_strength;  // 0: no shadows (overcast)
+uniform mat4 u_light_clip;
+uniform sampler2DShadow u_shadow_map;
+uniform float u_shadow_texel;     // shadow-map texel, NDC units
+uniform float u_shadow_offset_m;  // normal offset against acne (m)
+
+uint hash_u(uint x) {
+  x ^= x >> 16; x *= 0x7feb352du; x ^= x >> 15; x *= 0x846ca68bu; x ^= x >> 16;
+  return x;
+}
+float hash3(ivec3 q) {
+  uint h = hash_u(uint(q.x) + hash_u(uint(q.y) + hash_u(uint(q.z) + u_seed)));
+  return float(h >> 8) * (1.0 / 16777216.0);
+}
+float noise2(vec2 p) {  // value noise in [0, 1)
+  vec2 i = floor(p);
+  vec2 f = p - i;
+  vec2 u = f * f * (3.0 - 2.0 * f);
+  ivec3 q = ivec3(ivec2(i), 0);
+  float a = hash3(q), b = hash3(q + ivec3(1, 0, 0));
+  float c = hash3(q + ivec3(0, 1, 0)), d = hash3(q + ivec3(1, 1, 0));
+  return mix(mix(a, b, u.x), mix(c, d, u.x), u.y);
+}
+float noise3(vec3 p) {
+  vec3 i = floor(p);
+  vec3 f = p - i;
+  vec3 u = f * f * (3.0 - 2.0 * f);
+  ivec3 q = ivec3(i);
+  float x00 = mix(hash3(q), hash3(q + ivec3(1, 0, 0)), u.x);
+  float x10 = mix(hash3(q + ivec3(0, 1, 0)), hash3(q + ivec3(1, 1, 0)), u.x);
+  float x01 = mix(hash3(q + ivec3(0, 0, 1)), hash3(q + ivec3(1, 0, 1)), u.x);
+  float x11 = mix(hash3(q + ivec3(0, 1, 1)), hash3(q + ivec3(1, 1, 1)), u.x);
+  return mix(mix(x00, x10, u.y), mix(x01, x11, u.y), u.z);
+}
+// Surface coordinates: xy on near-horizontal faces, (along-wall, z) on walls.
+vec2 surface_uv(vec3 p, vec3 n) {
+  if (abs(n.z) > 0.7) return p.xy;
+  vec2 t = normalize(vec2(-n.y, n.x) + vec2(1e-6, 0.0));
+  return vec2(dot(p.xy, t), p.z);
+}
+
+vec3 road(vec3 p) {  // asphalt: fine grain, patches of wear
+  float grain = noise2(p.xy * 9.0);
+  float patches = noise2(p.xy * 0.12 + 31.0);
+  return v_albedo * (0.8 + 0.35 * grain) * (0.8 + 0.4 * patches);
+}
+vec3 sidewalk(vec3 p, vec3 n) {  // 0.6 m paving slabs with joints
+  vec2 uv = surface_uv(p, n) / 0.6;
+  vec2 g = fract(uv);
+  float joint = min(min(g.x, 1.0 - g.x), min(g.y, 1.0 - g.y));
+  float slab = hash3(ivec3(ivec2(floor(uv)), 7));
+  vec3 c = v_albedo * (0.88 + 0.2 * slab) * (0.9 + 0.2 * noise2(p.xy * 7.0));
+  return joint < 0.04 ? c * 0.65 : c;
+}
+vec3 grass(vec3 p) {  // blades, clumps and dry patches; brown in winter
+  float blades = noise2(p.xy * 14.0);
+  float clumps = noise2(p.xy * 0.9 + 5.0);
+  float dry = smoothstep(0.55, 0.85, noise2(p.xy * 0.06 + 17.0));
+  vec3 base = v_albedo;
+  if (u_season == 1) base = mix(base, vec3(0.30, 0.28, 0.10), 0.35);
+  if (u_season == 2) base = vec3(0.26, 0.20, 0.11);
+  vec3 c = base * (0.65 + 0.55 * blades) * (0.8 + 0.4 * clumps);
+  return mix(c, c * vec3(1.35, 1.15, 0.55), 0.6 * dry);
+}
+vec3 building(vec3 p, vec3 n) {
+  float tint = 0.85 + 0.3 * noise2(p.xy * 0.04 + 3.0);
+  if (abs(n.z) > 0.7) {  // roof: sheets, stains, small dark fixtures
+    float sheets = 0.92 + 0.08 * step(0.5, fract(surface_uv(p, n).x * 1.5));
+    float stain = 0.8 + 0.35 * noise2(p.xy * 0.5);
+    float fixture = step(0.93, noise2(p.xy * 1.3 + 11.0));
+    return mix(v_albedo * tint * sheets * stain, vec3(0.05), 0.7 * fixture);
+  }
+  vec2 uv = surface_uv(p, n);  // wall: storeys of 3 m, windows every 2.5 m
+  vec2 cell = vec2(uv.x / 2.5, uv.y / 3.0);
+  vec2 f = fract(cell);
+  bool window = p.z > 1.0 && f.x > 0.2 && f.x < 0.8 && f.y > 0.3 && f.y < 0.8;
+  vec3 wall = v_albedo * tint * (0.9 + 0.2 * noise2(uv * 4.0));
+  if (!window) return wall;
+  float lit = hash3(ivec3(ivec2(floor(cell)), 3));
+  return mix(vec3(0.04, 0.05, 0.07), vec3(0.25, 0.28, 0.32), lit * lit);
+}
+vec3 foliage(vec3 p, float darkness) {  // canopy clumps; autumn orange/brown
+  float clumps = noise3(p * 1.1);
+  float leaves = noise3(p * 6.0 + 13.0);
+  vec3 base = v_albedo;
+  if (u_season == 1) {
+    float hue = noise3(p * 0.15 + 41.0);
+    base = mix(vec3(0.55, 0.20, 0.04), vec3(0.50, 0.38, 0.06), hue);
+  }
+  return base * darkness * (0.45 + 0.75 * clumps) * (0.75 + 0.5 * leaves);
+}
+vec3 bare_branches(vec3 p) {
+  return vec3(0.14, 0.11, 0.09) * (0.6 + 0.8 * noise3(p * 4.0));
+}
+bool leafless_gap(vec3 p) {  // most of a winter crown is gaps between twigs
+  return 0.6 * noise3(p * 2.5) + 0.4 * noise3(p * 9.0 + 7.0) < 0.66;
+}
+vec3 trunk(vec3 p) {
+  return v_albedo * (0.6 + 0.6 * noise3(vec3(p.x * 9.0, p.y * 9.0, p.z * 1.2)));
+}
+vec3 stripes(vec3 p, vec3 n) {  // containers and barriers: corrugation
+  return v_albedo * (0.82 + 0.18 * step(0.5, fract(surface_uv(p, n).x * 3.0)));
+}
+
+float sun_visibility(vec3 p, vec3 n) {  // shadow map with 2x2 taps of bilinear PCF
+  if (u_shadow_strength <= 0.0) return 1.0;
+  vec4 q = u_light_clip * vec4(p + n * u_shadow_offset_m, 1.0);
+  vec3 s = q.xyz * 0.5 + 0.5;
+  if (any(lessThan(s, vec3(0.0))) || any(greaterThan(s, vec3(1.0)))) return 1.0;
+  float lit = 0.0;
+  for (int i = 0; i < 4; ++i) {
+    vec2 o = (vec2(i & 1, i >> 1) - 0.5) * 1.5 * u_shadow_texel;
+    lit += texture(u_shadow_map, vec3(s.xy + o, s.z));
+  }
+  return mix(1.0, 0.25 * lit, u_shadow_strength);
+}
+
+void main() {
+  o_label = v_class;
+  o_value = v_value;
+  vec3 p = v_pos;
+  vec3 to_eye = u_ortho ? vec3(0.0, 0.0, 1.0) : normalize(u_eye - p);
+  vec3 n = normalize(v_normal);
+  if (dot(n, to_eye) < 0.0) n = -n;  // two-sided lighting
+  vec3 albedo = v_albedo;
+  float shine = 0.0;
+  float ao = 1.0;
+  if (v_class == 1u) albedo = road(p);
+  else if (v_class == 2u) albedo = sidewalk(p, n);
+  else if (v_class == 3u) albedo = grass(p);
+  else if (v_class == 4u) {
+    albedo = building(p, n);
+    if (abs(n.z) < 0.3) ao = mix(0.7, 1.0, clamp(p.z / 1.5, 0.0, 1.0));
+  } else if (v_class == 5u) {
+    if (u_see_through && leafless_gap(p)) discard;
+    albedo = u_see_through ? bare_branches(p) : foliage(p, 1.0);
+  } else if (v_class == 6u) albedo = trunk(p);
+  else if (v_class == 7u) albedo = u_season == 2 ? bare_branches(p) * 1.3 : foliage(p, 0.8);
+  else if (v_class == 8u) { albedo = v_albedo * (0.92 + 0.16 * noise2(p.xy * 3.0)); shine = 0.5; }
+  else if (v_class == 9u) albedo = stripes(p, n);
+
+  float ndl = max(dot(n, u_sun_dir), 0.0);
+  float vis = ndl > 0.0 ? sun_visibility(p, n) : 1.0;
+  vec3 ambient = mix(u_ground_ambient, u_sky_ambient, 0.5 + 0.5 * n.z);
+  vec3 c = albedo * (u_sun_colour * ndl * vis + ambient) * ao;
+  if (shine > 0.0) {
+    vec3 h = normalize(u_sun_dir + to_eye);
+    c += shine * u_sun_colour * vis * pow(max(dot(n, h), 0.0), 40.0);
+  }
+  c *= u_gain;
+  c = mix(c, vec3(dot(c, vec3(0.299, 0.587, 0.114))), u_desaturate);
+  o_colour = vec4(pow(clamp(c, 0.0, 1.0), vec3(1.0 / 2.2)), 1.0);
+}
+)";
+
+// Sky gradient behind perspective views: a full-screen triangle at the far plane.
+constexpr const char* kSkyVs = R"(#version 330 core
+void main() {
+  vec2 p = vec2((gl_VertexID << 1) & 2, gl_VertexID & 2) * 2.0 - 1.0;
+  gl_Position = vec4(p, 1.0, 1.0);
+}
+)";
+
+constexpr const char* kSkyFs = R"(#version 330 core
+uniform mat3 u_R_world_camera;
+uniform vec4 u_intrinsics;  // fx, fy, cx, cy (px)
+uniform vec3 u_zenith;      // sRGB
+uniform vec3 u_horizon;     // sRGB
+uniform vec3 u_sun_dir;
+uniform float u_sun_glow;
+layout(location = 0) out vec4 o_colour;
+layout(location = 1) out uint o_label;
+layout(location = 2) out float o_value;
+void main() {
+  vec2 uv = gl_FragCoord.xy - 0.5;  // image pixel (row flip is in the projection)
+  vec3 ray = vec3((uv.x - u_intrinsics.z) / u_intrinsics.x, (uv.y - u_intrinsics.w) / u_intrinsics.y, 1.0);
+  vec3 d = normalize(u_R_world_camera * ray);
+  float up = clamp(d.z, 0.0, 1.0);
+  vec3 c = mix(u_horizon, u_zenith, pow(up, 0.55));
+  if (d.z < 0.0) c = u_horizon * 0.8;
+  c += u_sun_glow * vec3(1.0, 0.9, 0.7) * pow(max(dot(d, u_sun_dir), 0.0), 64.0);
+  o_colour = vec4(clamp(c, 0.0, 1.0), 1.0);
+  o_label = 0u;
+  o_value = 0.0;
+}
+)";
+
+constexpr double kPi = 3.14159265358979323846;
+
+std::uint64_t splitmix64(std::uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+// One vertex per triangle corner: normal, albedo and class are per triangle (flat).
+struct Vertex {
+  float position[3];
+  float normal[3];
+  float albedo[3];
+  std::uint32_t semantic_class;
+};
+
+// Triangles are grouped by the xy cell of their centroid so views draw only cells in the frustum.
+struct Cell {
+  Eigen::AlignedBox3f box;
+  GLint first = 0;
+  GLsizei count = 0;
+};
+constexpr float kCellSize_m = 16.0f;
+
+struct Geometry {
+  std::vector<Vertex> vertices;
+  std::vector<Cell> cells;
+  Eigen::AlignedBox3f box;
+};
+
+Eigen::Vector3f triangle_normal(const Eigen::Vector3f& a, const Eigen::Vector3f& b, const Eigen::Vector3f& c) {
+  const Eigen::Vector3f n = (b - a).cross(c - a);
+  const float len = n.norm();
+  return len > 0.0f ? Eigen::Vector3f(n / len) : Eigen::Vector3f::UnitZ();
+}
+
+Geometry build_geometry(const FlatScene& scene) {
+  Geometry g;
+  for (const Eigen::Vector3f& v : scene.vertices) g.box.extend(v);
+  const std::size_t num_tris = scene.triangles.size();
+  if (num_tris == 0) return g;
+  const Eigen::Vector3f lo = g.box.min();
+  const int nx = std::max(1, static_cast<int>(std::ceil((g.box.max().x() - lo.x()) / kCellSize_m)));
+  const int ny = std::max(1, static_cast<int>(std::ceil((g.box.max().y() - lo.y()) / kCellSize_m)));
+  auto cell_of = [&](std::size_t t) {
+    const Eigen::Vector3i& tri = scene.triangles[t];
+    const Eigen::Vector3f c = (scene.vertices[tri[0]] + scene.vertices[tri[1]] + scene.vertices[tri[2]]) / 3.0f;
+    const int ix = std::clamp(static_cast<int>((c.x() - lo.x()) / kCellSize_m), 0, nx - 1);
+    const int iy = std::clamp(static_cast<int>((c.y() - lo.y()) / kCellSize_m), 0, ny - 1);
+    return iy * nx + ix;
+  };
+  std::vector<int> tri_cell(num_tris);
+  std::vector<GLint> cell_start(static_cast<std::size_t>(nx * ny) + 1, 0);
+  for (std::size_t t = 0; t < num_tris; ++t) cell_start[static_cast<std::size_t>((tri_cell[t] = cell_of(t))) + 1] += 3;
+  for (std::size_t k = 1; k < cell_start.size(); ++k) cell_start[k] += cell_start[k - 1];
+  g.cells.resize(static_cast<std::size_t>(nx * ny));
+  for (std::size_t k = 0; k < g.cells.size(); ++k) g.cells[k].first = cell_start[k];
+  g.vertices.resize(3 * num_tris);
+  for (std::size_t t = 0; t < num_tris; ++t) {
+    Cell& cell = g.cells[static_cast<std::size_t>(tri_cell[t])];
+    const Eigen::Vector3i& tri = scene.triangles[t];
+    const Eigen::Vector3f n = triangle_normal(scene.vertices[tri[0]], scene.vertices[tri[1]], scene.vertices[tri[2]]);
+    const Eigen::Vector3f& a = scene.triangle_albedo[t];
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3f& p = scene.vertices[tri[k]];
+      cell.box.extend(p);
+      g.vertices[static_cast<std::size_t>(cell.first + cell.count++)] =
+          Vertex{{p.x(), p.y(), p.z()}, {n.x(), n.y(), n.z()}, {a.x(), a.y(), a.z()},
+                 static_cast<std::uint32_t>(scene.triangle_class[t])};
+    }
+  }
+  g.cells.erase(std::remove_if(g.cells.begin(), g.cells.end(), [](const Cell& c) { return c.count == 0; }),
+                g.cells.end());
+  return g;
+}
+
+// True when the box is at least partly inside the clip volume of `clip_from_world`
+// (planes after Gribb & Hartmann).
+bool in_frustum(const Eigen::Matrix4f& clip_from_world, const Eigen::AlignedBox3f& box) {
+  for (int axis = 0; axis < 3; ++axis) {
+    for (float sign : {1.0f, -1.0f}) {
+      const Eigen::Vector4f plane = clip_from_world.row(3) + sign * clip_from_world.row(axis);
+      Eigen::Vector3f p;  // the box corner farthest along the plane normal
+      for (int i = 0; i < 3; ++i) p[i] = plane[i] >= 0.0f ? box.max()[i] : box.min()[i];
+      if (plane.head<3>().dot(p) + plane[3] < 0.0f) return false;
+    }
+  }
+  return true;
+}
+
+GLuint compile_shader(GLenum type, const char* source) {
+  const GLuint shader = glCreateShader(type);
+  glShaderSource(shader, 1, &source, nullptr);
+  glCompileShader(shader);
+  GLint ok = 0;
+  glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
+  if (!ok) {
+    std::array<char, 4096> log{};
+    glGetShaderInfoLog(shader, static_cast<GLsizei>(log.size()), nullptr, log.data());
+    glDeleteShader(shader);
+    throw std::runtime_error(std::string("Renderer: GLSL compile error: ") + log.data());
+  }
+  return shader;
+}
+
+GLuint link_program(const char* vs, const char* fs) {
+  const GLuint v = compile_shader(GL_VERTEX_SHADER, vs);
+  const GLuint f = compile_shader(GL_FRAGMENT_SHADER, fs);
+  const GLuint program = glCreateProgram();
+  glAttachShader(program, v);
+  glAttachShader(program, f);
+  glLinkProgram(program);
+  glDeleteShader(v);
+  glDeleteShader(f);
+  GLint ok = 0;
+  glGetProgramiv(program, GL_LINK_STATUS, &ok);
+  if (!ok) {
+    std::array<char, 4096> log{};
+    glGetProgramInfoLog(program, static_cast<GLsizei>(log.size()), nullptr, log.data());
+    glDeleteProgram(program);
+    throw std::runtime_error(std::string("Renderer: GLSL link error: ") + log.data());
+  }
+  return program;
+}
+
+GLint uniform(GLuint program, const char* name) { return glGetUniformLocation(program, name); }
+
+void set_vec3(GLuint program, const char* name, const Eigen::Vector3f& v) {
+  glUniform3f(uniform(program, name), v.x(), v.y(), v.z());
+}
+
+void set_mat4(GLuint program, const char* name, const Eigen::Matrix4f& m) {
+  glUniformMatrix4fv(uniform(program, name), 1, GL_FALSE, m.data());  // Eigen is column-major
+}
+
+// Lighting derived once from the Appearance (linear RGB; sky colours in sRGB).
+struct Lighting {
+  Eigen::Vector3f sun_dir_world;
+  Eigen::Vector3f sun_colour, sky_ambient, ground_ambient;
+  Eigen::Vector3f zenith_srgb, horizon_srgb;
+  float shadow_strength = 1.0f;
+  float desaturate = 0.0f;
+};
+
+Lighting make_lighting(const Appearance& a) {
+  Lighting l;
+  const double az = a.sun_azimuth_deg * kPi / 180.0;
+  const double el = a.sun_elevation_deg * kPi / 180.0;
+  l.sun_dir_world = Eigen::Vector3d(std::sin(az) * std::cos(el), std::cos(az) * std::cos(el), std::sin(el)).cast<float>();
+  const bool winter = a.season == Season::kWinter;
+  const float direct = 1.0f - a.overcast;
+  const float diffuse = 1.0f + 1.4f * a.overcast;
+  l.sun_colour = (winter ? Eigen::Vector3f(0.80f, 0.80f, 0.84f) : Eigen::Vector3f(1.05f, 0.98f, 0.88f)) * direct;
+  l.sky_ambient = (winter ? Eigen::Vector3f(0.36f, 0.37f, 0.40f) : Eigen::Vector3f(0.30f, 0.34f, 0.42f)) * diffuse;
+  l.ground_ambient = 0.45f * l.sky_ambient;
+  const Eigen::Vector3f grey(0.72f, 0.74f, 0.77f);
+  const float cloud = std::max(a.overcast, winter ? 0.5f : 0.0f);
+  l.zenith_srgb = Eigen::Vector3f(0.33f, 0.52f, 0.82f) * (1.0f - cloud) + grey * cloud;
+  l.horizon_srgb = Eigen::Vector3f(0.75f, 0.83f, 0.92f) * (1.0f - cloud) + (grey * 1.08f) * cloud;
+  l.shadow_strength = direct;
+  l.desaturate = winter ? 0.3f : 0.15f * a.overcast;
+  return l;
+}
+
+// World -> light clip space: an orthographic view along the sun direction fitted to `box`.
+Eigen::Matrix4f light_clip_from_world(const Eigen::Vector3f& sun_dir, const Eigen::AlignedBox3f& box) {
+  const Eigen::Vector3f helper = std::abs(sun_dir.z()) < 0.99f ? Eigen::Vector3f::UnitZ() : Eigen::Vector3f::UnitY();
+  const Eigen::Vector3f right = helper.cross(sun_dir).normalized();
+  const Eigen::Vector3f up = sun_dir.cross(right);
+  Eigen::Matrix3f R;
+  R.row(0) = right;
+  R.row(1) = up;
+  R.row(2) = sun_dir;
+  Eigen::AlignedBox3f light_box;
+  for (int k = 0; k < 8; ++k) light_box.extend(R * box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(k)));
+  const Eigen::Vector3f lo = light_box.min() - Eigen::Vector3f::Constant(1.0f);
+  const Eigen::Vector3f hi = light_box.max() + Eigen::Vector3f::Constant(1.0f);
+  Eigen::Matrix4f M = Eigen::Matrix4f::Identity();
+  for (int i = 0; i < 2; ++i) {
+    M.block<1, 3>(i, 0) = 2.0f / (hi[i] - lo[i]) * R.row(i);
+    M(i, 3) = -(hi[i] + lo[i]) / (hi[i] - lo[i]);
+  }
+  M.block<1, 3>(2, 0) = -2.0f / (hi[2] - lo[2]) * R.row(2);  // nearer the sun = smaller depth
+  M(2, 3) = (hi[2] + lo[2]) / (hi[2] - lo[2]);
+  return M;
+}
+
+// Camera (OpenCV) -> clip, with image row v on framebuffer row v (see the note on rows above).
+Eigen::Matrix4d camera_projection(const PinholeCamera& cam, double near_m, double far_m) {
+  Eigen::Matrix4d P = Eigen::Matrix4d::Zero();
+  P(0, 0) = 2.0 * cam.fx_px / cam.width_px;
+  P(0, 2) = 2.0 * (cam.cx_px + 0.5) / cam.width_px - 1.0;
+  P(1, 1) = 2.0 * cam.fy_px / cam.height_px;
+  P(1, 2) = 2.0 * (cam.cy_px + 0.5) / cam.height_px - 1.0;
+  P(2, 2) = (far_m + near_m) / (far_m - near_m);
+  P(2, 3) = -2.0 * far_m * near_m / (far_m - near_m);
+  P(3, 2) = 1.0;
+  return P;
+}
+
+// World -> clip for a north-up tile whose north-west corner is (west_m, north_m); higher z is nearer.
+Eigen::Matrix4f ortho_projection(double west_m, double north_m, double res_m, int w, int h, double z_lo, double z_hi) {
+  Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
+  M(0, 0) = 2.0 / (res_m * w);
+  M(0, 3) = -2.0 * west_m / (res_m * w) - 1.0;
+  M(1, 1) = -2.0 / (res_m * h);
+  M(1, 3) = 2.0 * north_m / (res_m * h) - 1.0;
+  M(2, 2) = -2.0 / (z_hi - z_lo);
+  M(2, 3) = 2.0 * z_hi / (z_hi - z_lo) - 1.0;
+  return M.cast<float>();
+}
+
+// An off-screen framebuffer: colour (RGBA8), label (R8UI), value (R32F), depth.
+struct Target {
+  GLuint fbo = 0;
+  std::array<GLuint, 4> buffers{};
+  int width = 0, height = 0;
+};
+
+Target make_target(int w, int h) {
+  Target t;
+  t.width = w;
+  t.height = h;
+  glGenFramebuffers(1, &t.fbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, t.fbo);
+  glGenRenderbuffers(4, t.buffers.data());
+  const std::array<GLenum, 4> formats{GL_RGBA8, GL_R8UI, GL_R32F, GL_DEPTH_COMPONENT32F};
+  const std::array<GLenum, 4> slots{GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2,
+                                    GL_DEPTH_ATTACHMENT};
+  for (int i = 0; i < 4; ++i) {
+    glBindRenderbuffer(GL_RENDERBUFFER, t.buffers[i]);
+    glRenderbufferStorage(GL_RENDERBUFFER, formats[i], w, h);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, slots[i], GL_RENDERBUFFER, t.buffers[i]);
+  }
+  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+    throw std::runtime_error("Renderer: incomplete framebuffer " + std::to_string(w) + "x" + std::to_string(h));
+  }
+  return t;
+}
+
+void select_outputs(bool colour, bool truth) {
+  const GLenum none = GL_NONE;
+  const std::array<GLenum, 3> bufs{colour ? GLenum{GL_COLOR_ATTACHMENT0} : none,
+                                   truth ? GLenum{GL_COLOR_ATTACHMENT1} : none, truth ? GLenum{GL_COLOR_ATTACHMENT2} : none};
+  glDrawBuffers(3, bufs.data());
+}
+
+void clear_target(const Eigen::Vector3f& background) {
+  select_outputs(true, true);
+  const std::array<GLfloat, 4> colour{background.x(), background.y(), background.z(), 1.0f};
+  const std::array<GLuint, 4> no_label{};
+  const std::array<GLfloat, 4> no_value{};
+  const GLfloat far_depth = 1.0f;
+  glClearBufferfv(GL_COLOR, 0, colour.data());
+  glClearBufferuiv(GL_COLOR, 1, no_label.data());
+  glClearBufferfv(GL_COLOR, 2, no_value.data());
+  glClearBufferfv(GL_DEPTH, 0, &far_depth);
+}
+
+}  // namespace
+
+bool Appearance::IsValid(std::string* why) const {
+  auto fail = [why](const std::string& msg) {
+    if (why) *why = msg;
+    return false;
+  };
+  if (season != Season::kSummer && season != Season::kAutumn && season != Season::kWinter) return fail("unknown season");
+  if (!std::isfinite(sun_azimuth_deg) || sun_azimuth_deg < 0.0f || sun_azimuth_deg >= 360.0f) {
+    return fail("sun_azimuth_deg must be in [0, 360)");
+  }
+  if (!std::isfinite(sun_elevation_deg) || sun_elevation_deg <= 0.0f || sun_elevation_deg > 90.0f) {
+    return fail("sun_elevation_deg must be in (0, 90]");
+  }
+  if (!std::isfinite(overcast) || overcast < 0.0f || overcast > 1.0f) return fail("overcast must be in [0, 1]");
+  for (int i = 0; i < 3; ++i) {
+    if (!std::isfinite(colour_gain[i]) || colour_gain[i] <= 0.0f || colour_gain[i] > 4.0f) {
+      return fail("colour_gain components must be in (0, 4]");
+    }
+  }
+  return true;
+}
+
+PinholeCamera PinholeCamera::from_hfov(int width_px, int height_px, double hfov_deg) {
+  PinholeCamera c;
+  c.width_px = width_px;
+  c.height_px = height_px;
+  c.fx_px = c.fy_px = 0.5 * width_px / std::tan(0.5 * hfov_deg * kPi / 180.0);
+  c.cx_px = 0.5 * width_px - 0.5;
+  c.cy_px = 0.5 * height_px - 0.5;
+  return c;
+}
+
+struct Renderer::Impl {
+  OSMesaContext context = nullptr;
+  std::array<unsigned char, 4 * 8 * 8> dummy_buffer{};  // the context's own (unused) colour buffer
+  Lighting lighting;
+  bool see_through = false;
+  std::vector<Cell> cells;
+  Eigen::AlignedBox3f box;
+  GLuint vao = 0, vbo = 0;
+  GLuint surface = 0, label = 0, shadow = 0, sky = 0;
+  GLuint shadow_fbo = 0, shadow_tex = 0;
+  GLint max_size = 0;
+  std::map<std::pair<int, int>, Target> targets;  // one framebuffer per size, reused
+  std::vector<GLint> draw_first;
+  std::vector<GLsizei> draw_count;
+
+  Impl(const FlatScene& scene, const Appearance& appearance);
+  ~Impl();
+  void make_current();
+  void upload(const Geometry& g);
+  void setup_programs(const Appearance& appearance);
+  void render_shadow_map();
+  Target& target(int w, int h);
+  void draw_scene(const Eigen::Matrix4f& clip_from_world);
+  void draw_views(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector4f& value_row, bool ortho,
+                  const Eigen::Vector3f& eye, bool with_sky);
+  void read_outputs(int w, int h, cv::Mat& rgb, cv::Mat& labels, cv::Mat& value);
+};
+
+Renderer::Impl::Impl(const FlatScene& scene, const Appearance& appearance) {
+  std::string why;
+  if (!appearance.IsValid(&why)) throw std::invalid_argument("Renderer: invalid Appearance: " + why);
+  lighting = make_lighting(appearance);
+  see_through = appearance.season == Season::kWinter;
+  const std::array<int, 15> attribs{OSMESA_FORMAT, OSMESA_RGBA, OSMESA_DEPTH_BITS, 0, OSMESA_STENCIL_BITS, 0,
+                                    OSMESA_PROFILE, OSMESA_CORE_PROFILE, OSMESA_CONTEXT_MAJOR_VERSION, 3,
+                                    OSMESA_CONTEXT_MINOR_VERSION, 3, 0, 0, 0};
+  context = OSMesaCreateContextAttribs(attribs.data(), nullptr);
+  if (!context) throw std::runtime_error("Renderer: OSMesaCreateContextAttribs failed (OpenGL 3.3 core)");
+  make_current();
+  GLint viewport_max[2] = {0, 0};
+  glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &max_size);
+  glGetIntegerv(GL_MAX_VIEWPORT_DIMS, viewport_max);
+  max_size = std::min({max_size, viewport_max[0], viewport_max[1], 4096});
+  const Geometry g = build_geometry(scene);
+  cells = g.cells;
+  box = g.box;
+  upload(g);
+  setup_programs(appearance);
+  render_shadow_map();
+}
+
+Renderer::Impl::~Impl() {
+  if (!context) return;
+  make_current();
+  for (auto& [size, t] : targets) {
+    glDeleteRenderbuffers(4, t.buffers.data());
+    glDeleteFramebuffers(1, &t.fbo);
+  }
+  glDeleteFramebuffers(1, &shadow_fbo);
+  glDeleteTextures(1, &shadow_tex);
+  for (GLuint p : {surface, label, shadow, sky}) glDeleteProgram(p);
+  glDeleteBuffers(1, &vbo);
+  glDeleteVertexArrays(1, &vao);
+  OSMesaDestroyContext(context);
+}
+
+// All rendering goes to framebuffer objects, so the context stays bound to its one 8x8 buffer
+// (Mesa 22.3 crashes when a context is re-bound to a buffer of another size).
+void Renderer::Impl::make_current() {
+  if (!OSMesaMakeCurrent(context, dummy_buffer.data(), GL_UNSIGNED_BYTE, 8, 8)) {
+    throw std::runtime_error("Renderer: OSMesaMakeCurrent failed");
+  }
+}
+
+void Renderer::Impl::upload(const Geometry& g) {
+  glGenVertexArrays(1, &vao);
+  glBindVertexArray(vao);
+  glGenBuffers(1, &vbo);
+  glBindBuffer(GL_ARRAY_BUFFER, vbo);
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(g.vertices.size() * sizeof(Vertex)), g.vertices.data(),
+               GL_STATIC_DRAW);
+  const auto stride = static_cast<GLsizei>(sizeof(Vertex));
+  glEnableVertexAttribArray(0);
+  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<const void*>(offsetof(Vertex, position)));
+  glEnableVertexAttribArray(1);
+  glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<const void*>(offsetof(Vertex, normal)));
+  glEnableVertexAttribArray(2);
+  glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<const void*>(offsetof(Vertex, albedo)));
+  glEnableVertexAttribArray(3);
+  glVertexAttribIPointer(3, 1, GL_UNSIGNED_INT, stride, reinterpret_cast<const void*>(offsetof(Vertex, semantic_class)));
+}
+
+void Renderer::Impl::setup_programs(const Appearance& appearance) {
+  surface = link_program(kSceneVs, kSurfaceFs);
+  label = link_program(kSceneVs, kLabelFs);
+  shadow = link_program(kSceneVs, kShadowFs);
+  sky = link_program(kSkyVs, kSkyFs);
+  const Lighting& l = lighting;
+  glUseProgram(surface);
+  glUniform1ui(uniform(surface, "u_seed"), static_cast<GLuint>(splitmix64(appearance.texture_seed) >> 32));
+  glUniform1i(uniform(surface, "u_season"), static_cast<GLint>(appearance.season));
+  set_vec3(surface, "u_sun_dir", l.sun_dir_world);
+  set_vec3(surface, "u_sun_colour", l.sun_colour);
+  set_vec3(surface, "u_sky_ambient", l.sky_ambient);
+  set_vec3(surface, "u_ground_ambient", l.ground_ambient);
+  set_vec3(surface, "u_gain", appearance.colour_gain);
+  glUniform1f(uniform(surface, "u_desaturate"), l.desaturate);
+  glUniform1f(uniform(surface, "u_shadow_strength"), l.shadow_strength);
+  glUniform1i(uniform(surface, "u_shadow_map"), 0);
+  glUseProgram(sky);
+  set_vec3(sky, "u_zenith", l.zenith_srgb);
+  set_vec3(sky, "u_horizon", l.horizon_srgb);
+  set_vec3(sky, "u_sun_dir", l.sun_dir_world);
+  glUniform1f(uniform(sky, "u_sun_glow"), 0.6f * l.shadow_strength);
+}
+
+// The sun's depth pass, once per Renderer (the scene and the sun do not move).
+void Renderer::Impl::render_shadow_map() {
+  const float extent = std::max(box.sizes().x(), box.sizes().y());
+  int size = 512;
+  while (size < max_size && extent / static_cast<float>(size) > 0.07f) size *= 2;
+  size = std::min(size, max_size);
+  glGenTextures(1, &shadow_tex);
+  glActiveTexture(GL_TEXTURE0);
+  glBindTexture(GL_TEXTURE_2D, shadow_tex);
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_DEPTH_COMPONENT32F, size, size, 0, GL_DEPTH_COMPONENT, GL_FLOAT, nullptr);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_COMPARE_MODE, GL_COMPARE_REF_TO_TEXTURE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_COMPARE_FUNC, GL_LEQUAL);
+  glGenFramebuffers(1, &shadow_fbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, shadow_fbo);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, shadow_tex, 0);
+  glDrawBuffer(GL_NONE);
+  glReadBuffer(GL_NONE);
+  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+    throw std::runtime_error("Renderer: incomplete shadow-map framebuffer");
+  }
+  const Eigen::Matrix4f light_clip = light_clip_from_world(lighting.sun_dir_world, box.isEmpty() ? Eigen::AlignedBox3f(Eigen::Vector3f::Zero(), Eigen::Vector3f::Ones()) : box);
+  glViewport(0, 0, size, size);
+  const GLfloat far_depth = 1.0f;
+  glClearBufferfv(GL_DEPTH, 0, &far_depth);
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LESS);
+  if (lighting.shadow_strength > 0.0f) {
+    glEnable(GL_POLYGON_OFFSET_FILL);
+    glPolygonOffset(1.5f, 2.0f);
+    glUseProgram(shadow);
+    set_mat4(shadow, "u_clip_from_world", light_clip);
+    draw_scene(light_clip);
+    glDisable(GL_POLYGON_OFFSET_FILL);
+  }
+  glUseProgram(surface);
+  set_mat4(surface, "u_light_clip", light_clip);
+  glUniform1f(uniform(surface, "u_shadow_texel"), 2.0f / static_cast<float>(size));
+  const float texel_m = (light_clip.block<1, 3>(0, 0).norm() > 0.0f) ? 2.0f / light_clip.block<1, 3>(0, 0).norm() / static_cast<float>(size) : 0.1f;
+  glUniform1f(uniform(surface, "u_shadow_offset_m"), 1.5f * texel_m);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+}
+
+Target& Renderer::Impl::target(int w, int h) {
+  auto it = targets.find({w, h});
+  if (it == targets.end()) it = targets.emplace(std::make_pair(w, h), make_target(w, h)).first;
+  return it->second;
+}
+
+// Draws the cells inside the view volume in one glMultiDrawArrays call.
+void Renderer::Impl::draw_scene(const Eigen::Matrix4f& clip_from_world) {
+  draw_first.clear();
+  draw_count.clear();
+  for (const Cell& c : cells) {
+    if (!in_frustum(clip_from_world, c.box)) continue;
+    if (!draw_first.empty() && draw_first.back() + draw_count.back() == c.first) {
+      draw_count.back() += c.count;
+    } else {
+      draw_first.push_back(c.first);
+      draw_count.push_back(c.count);
+    }
+  }
+  if (draw_first.empty()) return;
+  glBindVertexArray(vao);
+  glMultiDrawArrays(GL_TRIANGLES, draw_first.data(), draw_count.data(), static_cast<GLsizei>(draw_first.size()));
+}
+
+// Colour, labels and value into the bound target. In winter the labels/value come from a
+// separate pass without the see-through discard, so they never depend on the appearance.
+void Renderer::Impl::draw_views(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector4f& value_row, bool ortho,
+                                const Eigen::Vector3f& eye, bool with_sky) {
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LESS);
+  glDisable(GL_BLEND);
+  if (see_through) {
+    select_outputs(false, true);
+    glUseProgram(label);
+    set_mat4(label, "u_clip_from_world", clip_from_world);
+    glUniform4fv(uniform(label, "u_value_row"), 1, value_row.data());
+    draw_scene(clip_from_world);
+    const GLfloat far_depth = 1.0f;
+    glClearBufferfv(GL_DEPTH, 0, &far_depth);
+    select_outputs(true, false);
+  } else {
+    select_outputs(true, true);
+  }
+  if (with_sky) {
+    glDisable(GL_DEPTH_TEST);
+    glUseProgram(sky);
+    glBindVertexArray(vao);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+    glEnable(GL_DEPTH_TEST);
+  }
+  glUseProgram(surface);
+  set_mat4(surface, "u_clip_from_world", clip_from_world);
+  glUniform4fv(uniform(surface, "u_value_row"), 1, value_row.data());
+  glUniform1i(uniform(surface, "u_ortho"), ortho ? 1 : 0);
+  glUniform1i(uniform(surface, "u_see_through"), see_through ? 1 : 0);
+  set_vec3(surface, "u_eye", eye);
+  glActiveTexture(GL_TEXTURE0);
+  glBindTexture(GL_TEXTURE_2D, shadow_tex);
+  draw_scene(clip_from_world);
+}
+
+void Renderer::Impl::read_outputs(int w, int h, cv::Mat& rgb, cv::Mat& labels, cv::Mat& value) {
+  rgb.create(h, w, CV_8UC3);
+  labels.create(h, w, CV_8U);
+  value.create(h, w, CV_32F);
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  glReadBuffer(GL_COLOR_ATTACHMENT0);
+  glReadPixels(0, 0, w, h, GL_BGR, GL_UNSIGNED_BYTE, rgb.data);
+  glReadBuffer(GL_COLOR_ATTACHMENT1);
+  glReadPixels(0, 0, w, h, GL_RED_INTEGER, GL_UNSIGNED_BYTE, labels.data);
+  glReadBuffer(GL_COLOR_ATTACHMENT2);
+  glReadPixels(0, 0, w, h, GL_RED, GL_FLOAT, value.data);
+}
+
+Renderer::Renderer(const FlatScene& scene, const Appearance& appearance)
+    : impl_(std::make_unique<Impl>(scene, appearance)) {}
+
+Renderer::~Renderer() = default;
+
+CameraImage Renderer::render_camera(const Eigen::Isometry3d& T_world_camera, const PinholeCamera& cam) {
+  if (cam.width_px <= 0 || cam.height_px <= 0 || cam.width_px > impl_->max_size || cam.height_px > impl_->max_size ||
+      !(cam.fx_px > 0.0) || !(cam.fy_px > 0.0) || !std::isfinite(cam.cx_px) || !std::isfinite(cam.cy_px)) {
+    throw std::invalid_argument("Renderer::render_camera: invalid PinholeCamera");
+  }
+  if (!T_world_camera.matrix().allFinite()) throw std::invalid_argument("Renderer::render_camera: non-finite pose");
+  impl_->make_current();
+  const Eigen::Vector3d eye = T_world_camera.translation();
+  double far_m = 1.0;
+  for (int k = 0; k < 8; ++k) {
+    const Eigen::Vector3d corner = impl_->box.isEmpty() ? eye : impl_->box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(k)).cast<double>();
+    far_m = std::max(far_m, (corner - eye).norm() + 1.0);
+  }
+  const Eigen::Matrix4d T_camera_world = T_world_camera.inverse().matrix();
+  const Eigen::Matrix4f clip = (camera_projection(cam, 0.05, far_m) * T_camera_world).cast<float>();
+  Target& t = impl_->target(cam.width_px, cam.height_px);
+  glBindFramebuffer(GL_FRAMEBUFFER, t.fbo);
+  glViewport(0, 0, t.width, t.height);
+  clear_target(Eigen::Vector3f::Zero());
+  glUseProgram(impl_->sky);
+  const Eigen::Matrix3f R = T_world_camera.linear().cast<float>();
+  glUniformMatrix3fv(uniform(impl_->sky, "u_R_world_camera"), 1, GL_FALSE, R.data());
+  glUniform4f(uniform(impl_->sky, "u_intrinsics"), static_cast<float>(cam.fx_px), static_cast<float>(cam.fy_px),
+              static_cast<float>(cam.cx_px), static_cast<float>(cam.cy_px));
+  impl_->draw_views(clip, T_camera_world.row(2).cast<float>(), false, eye.cast<float>(), true);
+  CameraImage out;
+  impl_->read_outputs(cam.width_px, cam.height_px, out.rgb, out.labels, out.depth_m);
+  return out;
+}
+
+Renderer::Ortho Renderer::render_ortho(const AerialGrid& grid) {
+  if (grid.width_px <= 0 || grid.height_px <= 0 || !(grid.resolution_m > 0.0) || !std::isfinite(grid.origin_x_m) ||
+      !std::isfinite(grid.origin_y_m)) {
+    throw std::invalid_argument("Renderer::render_ortho: invalid AerialGrid");
+  }
+  impl_->make_current();
+  const double z_lo = impl_->box.isEmpty() ? -1.0 : impl_->box.min().z() - 1.0;
+  const double z_hi = impl_->box.isEmpty() ? 1.0 : impl_->box.max().z() + 1.0;
+  Ortho out;
+  out.rgb.create(grid.height_px, grid.width_px, CV_8UC3);
+  out.labels.create(grid.height_px, grid.width_px, CV_8U);
+  out.height_m.create(grid.height_px, grid.width_px, CV_32F);
+  const int tile = impl_->max_size;
+  for (int r0 = 0; r0 < grid.height_px; r0 += tile) {
+    for (int c0 = 0; c0 < grid.width_px; c0 += tile) {
+      const int w = std::min(tile, grid.width_px - c0);
+      const int h = std::min(tile, grid.height_px - r0);
+      const Eigen::Matrix4f clip = ortho_projection(grid.origin_x_m + c0 * grid.resolution_m,
+                                                    grid.origin_y_m - r0 * grid.resolution_m, grid.resolution_m, w, h,
+                                                    z_lo, z_hi);
+      Target& t = impl_->target(w, h);
+      glBindFramebuffer(GL_FRAMEBUFFER, t.fbo);
+      glViewport(0, 0, w, h);
+      clear_target(Eigen::Vector3f::Zero());
+      impl_->draw_views(clip, Eigen::Vector4f(0.0f, 0.0f, 1.0f, 0.0f), true, Eigen::Vector3f::Zero(), false);
+      cv::Mat rgb, labels, height;
+      impl_->read_outputs(w, h, rgb, labels, height);
+      const cv::Rect roi(c0, r0, w, h);
+      rgb.copyTo(out.rgb(roi));
+      labels.copyTo(out.labels(roi));
+      height.copyTo(out.height_m(roi));
+    }
+  }
+  return out;
+}
+
+}  // namespace sim
