@@ -1,0 +1,219 @@
+// Scoring (§III-A): the fast paths against the plain-loop oracle, bit for bit.
+#include <catch2/catch.hpp>
+
+#include <cstring>
+
+#include "localizer/rng.hpp"
+#include "localizer/scorer.hpp"
+
+using namespace localizer;
+
+namespace {
+
+// Ranges in 0..200 or invalid; labels in 0..3 or invalid; padding filled with garbage.
+std::uint8_t random_range(Rng& rng, double p_invalid) {
+  return rng.uniform() < p_invalid ? kInvalidRange : static_cast<std::uint8_t>(rng.below(201));
+}
+std::uint8_t random_label(Rng& rng, double p_invalid) {
+  return rng.uniform() < p_invalid ? kInvalidLabel : static_cast<std::uint8_t>(rng.below(4));
+}
+
+MapDescriptors random_map(std::size_t n, int lines, std::uint64_t seed) {
+  MapDescriptors m;
+  m.num_lines = lines;
+  Rng rng(seed);
+  for (std::size_t p = 0; p < n; ++p) {
+    m.pixels.emplace_back(static_cast<int>(p % 100), static_cast<int>(p / 100));
+    for (int i = 0; i < kDescriptorStride; ++i) {
+      const bool pad = i >= lines;
+      m.range.push_back(pad ? static_cast<std::uint8_t>(rng.below(256)) : random_range(rng, 0.2));
+      m.label.push_back(pad ? static_cast<std::uint8_t>(rng.below(256)) : random_label(rng, 0.3));
+    }
+  }
+  return m;
+}
+
+Descriptor random_ugv(int lines, std::uint64_t seed, double p_invalid_label) {
+  Descriptor d;
+  d.num_lines = lines;
+  Rng rng(seed);
+  for (int i = 0; i < kDescriptorStride; ++i) {
+    d.range[i] = i < lines ? random_range(rng, 0.2) : static_cast<std::uint8_t>(rng.below(256));
+    d.label[i] = i < lines ? random_label(rng, p_invalid_label) : static_cast<std::uint8_t>(rng.below(256));
+  }
+  return d;
+}
+
+// The UGV descriptor as map pixel: map line (i + k) mod N = UGV line i.
+void append_shifted(const Descriptor& ugv, int k, MapDescriptors* m) {
+  const int n = ugv.num_lines;
+  m->pixels.emplace_back(0, 0);
+  for (int j = 0; j < kDescriptorStride; ++j) {
+    const int i = ((j - k) % n + n) % n;
+    m->range.push_back(j < n ? ugv.range[i] : kInvalidRange);
+    m->label.push_back(j < n ? ugv.label[i] : kInvalidLabel);
+  }
+}
+
+bool same_bits(const std::vector<PixelScore>& a, const std::vector<PixelScore>& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (std::memcmp(&a[i].score, &b[i].score, sizeof(float)) != 0 || a[i].shift != b[i].shift) return false;
+  return true;
+}
+
+BestScore brute_force_argmax(const std::vector<PixelScore>& s) {
+  BestScore b{0, s.at(0)};
+  for (std::size_t i = 1; i < s.size(); ++i)
+    if (s[i].score > b.score.score) b = BestScore{i, s[i]};
+  return b;
+}
+
+}  // namespace
+
+TEST_CASE("a map pixel equal to the UGV descriptor shifted by k scores 2N at shift k", "[scorer]") {
+  const Descriptor ugv = random_ugv(60, 3, 0.5);
+  int v = 0;
+  for (int i = 0; i < 60; ++i) v += ugv.label[i] != kInvalidLabel ? 1 : 0;
+  REQUIRE(v > 0);
+  MapDescriptors m;
+  m.num_lines = 60;
+  for (int k : {0, 1, 17, 59}) append_shifted(ugv, k, &m);
+  ScoreConfig config;
+  const auto ref = score_reference(m, ugv, config);
+  const int ks[] = {0, 1, 17, 59};
+  for (std::size_t p = 0; p < 4; ++p) {
+    CHECK(ref[p].shift == ks[p]);
+    CHECK(ref[p].score == 120.0f);  // 60 range matches + (60 / v) * v label matches
+  }
+  config.use_semantics = false;
+  const auto range_only = score_map(m, ugv, config);
+  for (std::size_t p = 0; p < 4; ++p) CHECK(range_only[p].score == 60.0f);
+}
+
+TEST_CASE("quantised thresholds: |a - b| < round(d_th / quantum); invalid only matches invalid", "[scorer]") {
+  Descriptor ugv;
+  ugv.num_lines = 1;
+  ugv.range[0] = 100;
+  ugv.label[0] = kInvalidLabel;
+  MapDescriptors m;
+  m.num_lines = 1;
+  for (std::uint8_t r : {std::uint8_t{80}, std::uint8_t{81}, std::uint8_t{119}, std::uint8_t{120}, kInvalidRange}) {
+    m.pixels.emplace_back(0, 0);
+    for (int i = 0; i < kDescriptorStride; ++i) {
+      m.range.push_back(i == 0 ? r : kInvalidRange);
+      m.label.push_back(kInvalidLabel);
+    }
+  }
+  const ScoreConfig config;  // 4 m / 0.2 m = 20 units
+  REQUIRE(config.threshold_q() == 20);
+  const auto s = score_map(m, ugv, config);
+  CHECK(s[0].score == 0.0f);
+  CHECK(s[1].score == 1.0f);
+  CHECK(s[2].score == 1.0f);
+  CHECK(s[3].score == 0.0f);
+  CHECK(s[4].score == 0.0f);
+  ugv.range[0] = kInvalidRange;
+  const auto open = score_map(m, ugv, config);
+  CHECK(open[0].score == 0.0f);
+  CHECK(open[4].score == 1.0f);
+  m.range[0] = 240;  // valid, within 20 units of the invalid code 255: still no match
+  CHECK(score_map(m, ugv, config)[0].score == 0.0f);
+  CHECK(score_reference(m, ugv, config)[0].score == 0.0f);
+  CHECK(same_bits(open, score_reference(m, ugv, config)));
+}
+
+TEST_CASE("score_map equals score_reference bit for bit, AVX2 and portable kernels", "[scorer]") {
+  const bool avx2 = detail::avx2_available();
+  if (!avx2) WARN("no AVX2 on this CPU: only the portable kernel is checked");
+  for (int lines : {60, 64, 37, 1}) {
+    const MapDescriptors m = random_map(3000, lines, 100 + static_cast<std::uint64_t>(lines));
+    for (double p_invalid_label : {0.4, 1.0}) {  // 1.0: v = 0, gamma = 0
+      const Descriptor ugv = random_ugv(lines, 200 + static_cast<std::uint64_t>(lines), p_invalid_label);
+      for (bool sem : {true, false}) {
+        ScoreConfig config;
+        config.use_semantics = sem;
+        INFO("lines " << lines << " p_invalid_label " << p_invalid_label << " semantics " << sem);
+        const auto ref = score_reference(m, ugv, config);
+        CHECK(same_bits(ref, detail::score_map_with(m, ugv, config, detail::ScoreKernel::kPortable)));
+        if (avx2) CHECK(same_bits(ref, detail::score_map_with(m, ugv, config, detail::ScoreKernel::kAvx2)));
+        CHECK(same_bits(ref, score_map(m, ugv, config)));
+      }
+    }
+  }
+}
+
+TEST_CASE("a map of near copies: scores are mostly high, still bit-identical", "[scorer]") {
+  // Map pixels = UGV descriptor shifted, with a few lines perturbed, so many shifts tie-break.
+  const Descriptor ugv = random_ugv(60, 9, 0.3);
+  MapDescriptors m;
+  m.num_lines = 60;
+  Rng rng(5);
+  for (int p = 0; p < 2000; ++p) {
+    append_shifted(ugv, static_cast<int>(rng.below(60)), &m);
+    for (int e = 0; e < 6; ++e) {
+      const std::size_t at = static_cast<std::size_t>(p) * kDescriptorStride + rng.below(60);
+      m.range[at] = random_range(rng, 0.2);
+      m.label[at] = random_label(rng, 0.3);
+    }
+  }
+  for (bool sem : {true, false}) {
+    ScoreConfig config;
+    config.use_semantics = sem;
+    const auto ref = score_reference(m, ugv, config);
+    CHECK(same_bits(ref, detail::score_map_with(m, ugv, config, detail::ScoreKernel::kPortable)));
+    if (detail::avx2_available())
+      CHECK(same_bits(ref, detail::score_map_with(m, ugv, config, detail::ScoreKernel::kAvx2)));
+    const BestScore best = best_score(m, ugv, config);
+    const BestScore expected = brute_force_argmax(ref);
+    CHECK(best.index == expected.index);
+    CHECK(best.score.score == expected.score.score);
+    CHECK(best.score.shift == expected.score.shift);
+  }
+}
+
+TEST_CASE("best_score equals the brute-force argmax (ties: lowest index)", "[scorer]") {
+  for (std::uint64_t seed = 0; seed < 4; ++seed) {
+    MapDescriptors m = random_map(5000, 60, seed);  // two pruning chunks
+    const Descriptor ugv = random_ugv(60, 50 + seed, 0.5);
+    // Plant two exact copies late in the map: the earlier one must win the tie.
+    const std::size_t first = m.size();
+    append_shifted(ugv, static_cast<int>(seed * 7), &m);
+    append_shifted(ugv, static_cast<int>(seed * 7), &m);
+    for (bool sem : {true, false}) {
+      ScoreConfig config;
+      config.use_semantics = sem;
+      const auto ref = score_reference(m, ugv, config);
+      const BestScore expected = brute_force_argmax(ref);
+      CHECK(expected.index == first);
+      for (auto kernel : {detail::ScoreKernel::kPortable, detail::ScoreKernel::kAuto}) {
+        const BestScore best = detail::best_score_with(m, ugv, config, kernel);
+        CHECK(best.index == expected.index);
+        CHECK(best.score.score == expected.score.score);
+        CHECK(best.score.shift == expected.score.shift);
+      }
+    }
+    // Without the planted copies, the argmax of a random map.
+    m.pixels.resize(first);
+    m.range.resize(first * kDescriptorStride);
+    m.label.resize(first * kDescriptorStride);
+    const ScoreConfig config;
+    const BestScore expected = brute_force_argmax(score_reference(m, ugv, config));
+    const BestScore best = best_score(m, ugv, config);
+    CHECK(best.index == expected.index);
+    CHECK(best.score.score == expected.score.score);
+  }
+}
+
+TEST_CASE("scorer rejects inconsistent inputs", "[scorer]") {
+  MapDescriptors m = random_map(10, 60, 1);
+  const Descriptor ugv = random_ugv(59, 1, 0.5);
+  CHECK_THROWS_AS(score_map(m, ugv, ScoreConfig{}), std::runtime_error);
+  m.range.pop_back();
+  CHECK_THROWS_AS(score_reference(m, random_ugv(60, 1, 0.5), ScoreConfig{}), std::runtime_error);
+  ScoreConfig bad;
+  bad.range_threshold_m = 0.0;
+  CHECK_FALSE(bad.IsValid(nullptr));
+  CHECK_THROWS_AS(best_score(random_map(10, 60, 1), random_ugv(60, 1, 0.5), bad), std::runtime_error);
+  CHECK_THROWS_AS(best_score(random_map(0, 60, 1), random_ugv(60, 1, 0.5), ScoreConfig{}), std::runtime_error);
+}

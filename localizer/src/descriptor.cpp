@@ -1,0 +1,186 @@
+// Scan-line descriptors (paper §III-A). Each line is traced once with an exact cell traversal
+// (Amanatides & Woo) from a start position inside its cell; the resulting list of cell offsets
+// only depends on that sub-cell position and the angle, so all map pixels (described from their
+// centres) share one list per line. Marching is then a walk over precomputed offsets in a grid
+// padded with an "outside" sentinel, so the inner loop has no bounds checks.
+#include "localizer/descriptor.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "localizer/rng.hpp"
+
+namespace localizer {
+
+bool DescriptorConfig::IsValid(std::string* why) const {
+  auto fail = [why](const char* msg) {
+    if (why != nullptr) *why = msg;
+    return false;
+  };
+  if (num_lines < 1 || num_lines > kDescriptorStride) return fail("num_lines must be in 1..64");
+  if (!(max_range_m > 0.0) || !std::isfinite(max_range_m)) return fail("max_range_m must be > 0");
+  if (!(resolution_m > 0.0) || !std::isfinite(resolution_m)) return fail("resolution_m must be > 0");
+  if (!(range_quantum_m > 0.0) || !std::isfinite(range_quantum_m)) return fail("range_quantum_m must be > 0");
+  if (max_range_m / resolution_m > 1.0e4) return fail("max_range_m / resolution_m must be <= 10000 cells");
+  return true;
+}
+
+namespace {
+
+constexpr std::uint8_t kFree = 0, kObstacle = 1, kOutside = 2;
+
+// One cell visited by a line, relative to the start cell.
+struct LineStep {
+  std::ptrdiff_t offset = 0;  // dr * padded_stride + dc
+  int dc = 0, dr = 0;
+  std::uint8_t range_q = 0;   // quantised distance at which the line enters this cell
+};
+
+std::uint8_t quantise(double distance_m, double quantum_m) {
+  const double q = std::round(distance_m / quantum_m);
+  return static_cast<std::uint8_t>(std::min(q, static_cast<double>(kMaxValidRange)));
+}
+
+// Amanatides-Woo traversal from (fx, fy) in [0,1)^2 of cell (0,0) along angle `angle_rad`
+// (counter-clockwise from +x, row axis pointing south), every cell entered at t <= max_t (px).
+std::vector<LineStep> trace_line(double fx, double fy, double angle_rad, double max_t,
+                                 const DescriptorConfig& config) {
+  const double dx = std::cos(angle_rad), dy = -std::sin(angle_rad);
+  const double inf = std::numeric_limits<double>::infinity();
+  const int step_c = dx > 0.0 ? 1 : -1, step_r = dy > 0.0 ? 1 : -1;
+  const double delta_x = dx != 0.0 ? 1.0 / std::abs(dx) : inf;
+  const double delta_y = dy != 0.0 ? 1.0 / std::abs(dy) : inf;
+  double next_x = dx > 0.0 ? (1.0 - fx) / dx : (dx < 0.0 ? fx / -dx : inf);
+  double next_y = dy > 0.0 ? (1.0 - fy) / dy : (dy < 0.0 ? fy / -dy : inf);
+  std::vector<LineStep> steps{LineStep{}};
+  int c = 0, r = 0;
+  for (;;) {
+    double t = 0.0;
+    if (next_x < next_y) {
+      t = next_x;
+      c += step_c;
+      next_x += delta_x;
+    } else {
+      t = next_y;
+      r += step_r;
+      next_y += delta_y;
+    }
+    if (t > max_t) break;
+    LineStep s;
+    s.dc = c;
+    s.dr = r;
+    s.range_q = quantise(t * config.resolution_m, config.range_quantum_m);
+    steps.push_back(s);
+  }
+  return steps;
+}
+
+// The obstacle grid as kFree/kObstacle, surrounded by `border` cells of kOutside.
+cv::Mat pad_grid(const cv::Mat& obstacles, int border) {
+  cv::Mat padded(obstacles.rows + 2 * border, obstacles.cols + 2 * border, CV_8U, cv::Scalar(kOutside));
+  for (int r = 0; r < obstacles.rows; ++r) {
+    const std::uint8_t* src = obstacles.ptr<std::uint8_t>(r);
+    std::uint8_t* dst = padded.ptr<std::uint8_t>(r + border) + border;
+    for (int c = 0; c < obstacles.cols; ++c) dst[c] = src[c] != 0 ? kObstacle : kFree;
+  }
+  return padded;
+}
+
+// Everything needed to describe many positions that share the same sub-cell start.
+struct Tracer {
+  const cv::Mat& labels;
+  cv::Mat padded;
+  int border = 0;
+  std::vector<std::vector<LineStep>> lines;
+
+  Tracer(const cv::Mat& obstacles, const cv::Mat& labels_in, double fx, double fy,
+         const DescriptorConfig& config)
+      : labels(labels_in) {
+    const double max_t = config.max_range_m / config.resolution_m;
+    border = static_cast<int>(std::ceil(max_t)) + 2;
+    padded = pad_grid(obstacles, border);
+    const auto stride = static_cast<std::ptrdiff_t>(padded.step[0]);
+    for (int i = 0; i < config.num_lines; ++i) {
+      const double angle = kTwoPi * i / config.num_lines;
+      lines.push_back(trace_line(fx, fy, angle, max_t, config));
+      for (LineStep& s : lines.back()) s.offset = s.dr * stride + s.dc;
+    }
+  }
+
+  // March every line from cell (c0, r0) (inside the grid); writes num_lines entries.
+  void describe(int c0, int r0, std::uint8_t* range, std::uint8_t* label) const {
+    const std::uint8_t* base = padded.ptr<std::uint8_t>(r0 + border) + border + c0;
+    for (std::size_t i = 0; i < lines.size(); ++i) {
+      range[i] = kInvalidRange;
+      label[i] = kInvalidLabel;
+      for (const LineStep& s : lines[i]) {
+        const std::uint8_t v = base[s.offset];
+        if (v == kFree) continue;
+        if (v == kObstacle) {
+          range[i] = s.range_q;
+          if (!labels.empty()) label[i] = labels.at<std::uint8_t>(r0 + s.dr, c0 + s.dc);
+        }
+        break;  // an obstacle, or the line left the grid (it cannot come back: the grid is convex)
+      }
+    }
+  }
+};
+
+void check_inputs(const cv::Mat& obstacles, const cv::Mat& labels, const DescriptorConfig& config,
+                  const char* where) {
+  std::string why;
+  if (!config.IsValid(&why)) throw std::runtime_error(std::string(where) + ": invalid DescriptorConfig: " + why);
+  if (obstacles.empty() || obstacles.type() != CV_8UC1)
+    throw std::runtime_error(std::string(where) + ": obstacle grid must be a non-empty CV_8UC1 image");
+  if (!labels.empty() && (labels.type() != CV_8UC1 || labels.size() != obstacles.size()))
+    throw std::runtime_error(std::string(where) + ": label grid must be CV_8UC1 of the obstacle grid's size");
+}
+
+}  // namespace
+
+Descriptor compute_descriptor(const cv::Mat& obstacles, const cv::Mat& labels, cv::Point2d center_px,
+                              const DescriptorConfig& config) {
+  check_inputs(obstacles, labels, config, "compute_descriptor");
+  if (!(center_px.x >= 0.0 && center_px.x < obstacles.cols && center_px.y >= 0.0 && center_px.y < obstacles.rows))
+    throw std::runtime_error("compute_descriptor: centre lies outside the grid (or is NaN)");
+  const double c0 = std::floor(center_px.x), r0 = std::floor(center_px.y);
+  const Tracer tracer(obstacles, labels, center_px.x - c0, center_px.y - r0, config);
+  Descriptor d;
+  d.num_lines = config.num_lines;
+  d.range.fill(0);  // padding: 0 never matches a map's padding kInvalidRange
+  d.label.fill(kInvalidLabel);
+  tracer.describe(static_cast<int>(c0), static_cast<int>(r0), d.range.data(), d.label.data());
+  return d;
+}
+
+MapDescriptors compute_map_descriptors(const cv::Mat& obstacles, const cv::Mat& labels,
+                                       const cv::Mat& traversable, const DescriptorConfig& config) {
+  check_inputs(obstacles, labels, config, "compute_map_descriptors");
+  if (traversable.type() != CV_8UC1 || traversable.size() != obstacles.size())
+    throw std::runtime_error("compute_map_descriptors: traversable mask must be CV_8UC1 of the obstacle grid's size");
+  MapDescriptors out;
+  out.num_lines = config.num_lines;
+  for (int r = 0; r < traversable.rows; ++r) {
+    const std::uint8_t* row = traversable.ptr<std::uint8_t>(r);
+    for (int c = 0; c < traversable.cols; ++c)
+      if (row[c] != 0) out.pixels.emplace_back(c, r);
+  }
+  out.range.assign(out.pixels.size() * kDescriptorStride, kInvalidRange);
+  out.label.assign(out.pixels.size() * kDescriptorStride, kInvalidLabel);
+  const Tracer tracer(obstacles, labels, 0.5, 0.5, config);  // every pixel from its centre
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out.pixels.size(), 256),
+                    [&](const tbb::blocked_range<std::size_t>& block) {
+                      for (std::size_t p = block.begin(); p != block.end(); ++p) {
+                        tracer.describe(out.pixels[p].x, out.pixels[p].y, out.range.data() + p * kDescriptorStride,
+                                        out.label.data() + p * kDescriptorStride);
+                      }
+                    });
+  return out;
+}
+
+}  // namespace localizer

@@ -1,0 +1,343 @@
+// Descriptor similarity scoring (paper §III-A). The fast path turns one UGV descriptor into
+// lookup tables once per frame: for map range value a and map line j, the row
+// range_table[a][(N-1-j) + k], k = 0..63, holds delta_range for every shift k at once, so a
+// map pixel costs two 64-byte table loads + adds per line (and two more for labels). With
+// AVX2 the 64 uint8 lanes are two registers; the portable path runs the same loops in plain
+// C++ (auto-vectorised with the baseline ISA). Both are exact integer counts, so they agree
+// bit for bit with the reference.
+#include "localizer/scorer.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <memory>
+#include <stdexcept>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#define UGVREG_HAVE_X86 1
+#endif
+
+namespace localizer {
+
+bool ScoreConfig::IsValid(std::string* why) const {
+  auto fail = [why](const char* msg) {
+    if (why != nullptr) *why = msg;
+    return false;
+  };
+  if (!(range_quantum_m > 0.0) || !std::isfinite(range_quantum_m)) return fail("range_quantum_m must be > 0");
+  if (!(range_threshold_m > 0.0) || !std::isfinite(range_threshold_m)) return fail("range_threshold_m must be > 0");
+  const double q = std::round(range_threshold_m / range_quantum_m);
+  if (q < 1.0 || q > 255.0) return fail("range_threshold_m / range_quantum_m must round to 1..255");
+  return true;
+}
+
+int ScoreConfig::threshold_q() const { return static_cast<int>(std::round(range_threshold_m / range_quantum_m)); }
+
+namespace {
+
+constexpr int kRow = 128;  // table row length: shifts 0..63 from any start 0..N-1 (N <= 64)
+
+// Eq. (1), quantised: invalid vs invalid is a match ("both open"), invalid vs valid is not.
+bool range_match(std::uint8_t a, std::uint8_t b, int threshold_q) {
+  const bool invalid_a = a == kInvalidRange, invalid_b = b == kInvalidRange;
+  if (invalid_a || invalid_b) return invalid_a && invalid_b;
+  return std::abs(int{a} - int{b}) < threshold_q;
+}
+
+// Eq. (2): equal and both valid.
+bool label_match(std::uint8_t a, std::uint8_t b) { return a == b && a != kInvalidLabel; }
+
+// Eq. (3) from integer counts; the one place a score is computed.
+float make_score(int cr, int cs, double gamma) { return static_cast<float>(cr + gamma * cs); }
+
+// What every path needs to know about one UGV descriptor.
+struct Weights {
+  int n = 0;
+  int v = 0;            // valid UGV labels
+  bool sem = false;     // use_semantics && v > 0
+  double gamma = 0.0;   // N / v, or 0
+  int key(int cr, int cs) const { return sem ? v * cr + n * cs : cr; }  // v * s, exact
+};
+
+Weights make_weights(const Descriptor& ugv, const ScoreConfig& config) {
+  Weights w;
+  w.n = ugv.num_lines;
+  for (int i = 0; i < w.n; ++i) w.v += ugv.label[i] != kInvalidLabel ? 1 : 0;
+  w.sem = config.use_semantics && w.v > 0;
+  w.gamma = w.sem ? static_cast<double>(w.n) / w.v : 0.0;
+  return w;
+}
+
+void check_inputs(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config, const char* where) {
+  std::string why;
+  if (!config.IsValid(&why)) throw std::runtime_error(std::string(where) + ": invalid ScoreConfig: " + why);
+  if (ugv.num_lines < 1 || ugv.num_lines > kDescriptorStride || ugv.num_lines != map.num_lines)
+    throw std::runtime_error(std::string(where) + ": UGV and map descriptors need the same num_lines in 1..64");
+  const std::size_t bytes = map.pixels.size() * kDescriptorStride;
+  if (map.range.size() != bytes || map.label.size() != bytes)
+    throw std::runtime_error(std::string(where) + ": MapDescriptors range/label sizes do not match pixels");
+}
+
+// Per-frame tables (about 40 KB; read-only while scoring, shared by all threads).
+struct Frame {
+  Weights w;
+  std::vector<std::uint8_t> range_table;   // [256][kRow] delta_range of map value a vs window x
+  std::vector<std::uint8_t> label_table;   // [rows][kRow] delta_sem of label row r vs window x
+  std::array<std::uint8_t, 256> label_row{};  // map label -> table row (0: matches nothing)
+  std::array<std::uint8_t, 256> range_any{};  // map value matches some UGV line (upper bound)
+  std::vector<int> label_count;             // UGV lines per label row (upper bound)
+  std::array<std::int16_t, kDescriptorStride> lane_mask{};  // -1 for shifts < N
+};
+
+// Window index x of the UGV descriptor seen at map line j, shift k: x = (N-1-j) + k holds UGV
+// line (j - k) mod N, so lane k pairs UGV line i with map line (i + k) mod N.
+int window_line(int x, int n) { return (((n - 1 - x) % n) + n) % n; }
+
+std::unique_ptr<Frame> make_frame(const Descriptor& ugv, const ScoreConfig& config) {
+  auto f = std::make_unique<Frame>();
+  f->w = make_weights(ugv, config);
+  const int n = f->w.n, th = config.threshold_q();
+  f->range_table.assign(256 * kRow, 0);
+  for (int a = 0; a < 256; ++a) {
+    for (int x = 0; x < n + kDescriptorStride - 1; ++x) {
+      const auto m = range_match(static_cast<std::uint8_t>(a), ugv.range[window_line(x, n)], th);
+      f->range_table[a * kRow + x] = m ? 1 : 0;
+    }
+    for (int i = 0; i < n; ++i) f->range_any[a] |= range_match(static_cast<std::uint8_t>(a), ugv.range[i], th) ? 1 : 0;
+  }
+  std::vector<std::uint8_t> row_label{kInvalidLabel};  // row 0: nothing
+  f->label_count.assign(1, 0);
+  for (int i = 0; i < n && f->w.sem; ++i) {
+    const std::uint8_t l = ugv.label[i];
+    if (l == kInvalidLabel) continue;
+    if (f->label_row[l] == 0) {
+      f->label_row[l] = static_cast<std::uint8_t>(row_label.size());
+      row_label.push_back(l);
+      f->label_count.push_back(0);
+    }
+    ++f->label_count[f->label_row[l]];
+  }
+  f->label_table.assign(row_label.size() * kRow, 0);
+  for (std::size_t r = 1; r < row_label.size(); ++r)
+    for (int x = 0; x < n + kDescriptorStride - 1; ++x)
+      f->label_table[r * kRow + x] = label_match(row_label[r], ugv.label[window_line(x, n)]) ? 1 : 0;
+  for (int k = 0; k < kDescriptorStride; ++k) f->lane_mask[k] = k < n ? -1 : 0;
+  return f;
+}
+
+struct Eval {
+  int cr = 0, cs = 0, shift = 0, key = 0;
+};
+
+// Best shift from per-shift counts: maximal key, lowest shift on ties.
+Eval pick_best(const Weights& w, const std::uint8_t* cr, const std::uint8_t* cs) {
+  Eval best;
+  best.key = -1;
+  for (int k = 0; k < w.n; ++k) {
+    const int key = w.key(cr[k], cs[k]);
+    if (key > best.key) best = Eval{cr[k], cs[k], k, key};
+  }
+  return best;
+}
+
+// Portable kernel: 64 uint8 counters per pixel, one per shift.
+template <bool kSem>
+Eval eval_portable(const Frame& f, const std::uint8_t* range, const std::uint8_t* label) {
+  alignas(64) std::uint8_t cr[kDescriptorStride] = {};
+  alignas(64) std::uint8_t cs[kDescriptorStride] = {};
+  const int n = f.w.n;
+  for (int j = 0; j < n; ++j) {
+    const std::uint8_t* t = f.range_table.data() + range[j] * kRow + (n - 1 - j);
+    for (int k = 0; k < kDescriptorStride; ++k) cr[k] = static_cast<std::uint8_t>(cr[k] + t[k]);
+    if constexpr (kSem) {
+      const std::uint8_t* u = f.label_table.data() + f.label_row[label[j]] * kRow + (n - 1 - j);
+      for (int k = 0; k < kDescriptorStride; ++k) cs[k] = static_cast<std::uint8_t>(cs[k] + u[k]);
+    }
+  }
+  return pick_best(f.w, cr, cs);
+}
+
+#ifdef UGVREG_HAVE_X86
+__attribute__((target("avx2"))) inline __m256i load32(const std::uint8_t* p) {
+  return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+}
+
+// The same counts with two 32-lane registers, and the argmax of the keys in 16-bit lanes.
+template <bool kSem>
+__attribute__((target("avx2"))) Eval eval_avx2(const Frame& f, const std::uint8_t* range, const std::uint8_t* label) {
+  __m256i r0 = _mm256_setzero_si256(), r1 = r0, s0 = r0, s1 = r0;
+  const int n = f.w.n;
+  for (int j = 0; j < n; ++j) {
+    const std::uint8_t* t = f.range_table.data() + range[j] * kRow + (n - 1 - j);
+    r0 = _mm256_add_epi8(r0, load32(t));
+    r1 = _mm256_add_epi8(r1, load32(t + 32));
+    if constexpr (kSem) {
+      const std::uint8_t* u = f.label_table.data() + f.label_row[label[j]] * kRow + (n - 1 - j);
+      s0 = _mm256_add_epi8(s0, load32(u));
+      s1 = _mm256_add_epi8(s1, load32(u + 32));
+    }
+  }
+  alignas(32) std::uint8_t cr[kDescriptorStride], cs[kDescriptorStride];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(cr), r0);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(cr + 32), r1);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(cs), s0);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(cs + 32), s1);
+  // keys[k] = v * cr + N * cs (or cr), 16-bit, zero for shifts >= N.
+  __m256i keys[4];
+  for (int q = 0; q < 4; ++q) {
+    const __m256i c = _mm256_cvtepu8_epi16(_mm_load_si128(reinterpret_cast<const __m128i*>(cr + 16 * q)));
+    __m256i k = c;
+    if constexpr (kSem) {
+      const __m256i s = _mm256_cvtepu8_epi16(_mm_load_si128(reinterpret_cast<const __m128i*>(cs + 16 * q)));
+      k = _mm256_add_epi16(_mm256_mullo_epi16(c, _mm256_set1_epi16(static_cast<short>(f.w.v))),
+                           _mm256_mullo_epi16(s, _mm256_set1_epi16(static_cast<short>(n))));
+    }
+    const __m256i mask = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(f.lane_mask.data() + 16 * q));
+    keys[q] = _mm256_and_si256(k, mask);
+  }
+  const __m256i m = _mm256_max_epu16(_mm256_max_epu16(keys[0], keys[1]), _mm256_max_epu16(keys[2], keys[3]));
+  const __m128i m8 = _mm_max_epu16(_mm256_castsi256_si128(m), _mm256_extracti128_si256(m, 1));
+  const __m128i inv_min = _mm_minpos_epu16(_mm_xor_si128(m8, _mm_set1_epi16(-1)));  // min of ~key = max key
+  const int max_key = 0xFFFF - (_mm_cvtsi128_si32(inv_min) & 0xFFFF);
+  const __m256i bmax = _mm256_set1_epi16(static_cast<short>(max_key));
+  std::uint64_t lo = 0, hi = 0;  // 2 mask bits per 16-bit lane
+  lo |= static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi16(keys[0], bmax)));
+  lo |= std::uint64_t{static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi16(keys[1], bmax)))} << 32;
+  hi |= static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi16(keys[2], bmax)));
+  hi |= std::uint64_t{static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi16(keys[3], bmax)))} << 32;
+  const int k = lo != 0 ? __builtin_ctzll(lo) / 2 : 32 + __builtin_ctzll(hi) / 2;
+  return Eval{cr[k], kSem ? cs[k] : 0, k, max_key};
+}
+#endif
+
+using EvalFn = Eval (*)(const Frame&, const std::uint8_t*, const std::uint8_t*);
+
+EvalFn choose_kernel(const Frame& f, detail::ScoreKernel kernel) {
+  if (kernel == detail::ScoreKernel::kAuto)
+    kernel = detail::avx2_available() ? detail::ScoreKernel::kAvx2 : detail::ScoreKernel::kPortable;
+  if (kernel == detail::ScoreKernel::kAvx2) {
+#ifdef UGVREG_HAVE_X86
+    if (detail::avx2_available()) return f.w.sem ? &eval_avx2<true> : &eval_avx2<false>;
+#endif
+    throw std::runtime_error("score_map: the AVX2 kernel was requested on a CPU without AVX2");
+  }
+  return f.w.sem ? &eval_portable<true> : &eval_portable<false>;
+}
+
+// Heading-independent upper bound on the key: cr_k <= #{map lines matching some UGV line},
+// cs_k <= sum over labels of min(map count, UGV count).
+int upper_bound_key(const Frame& f, const std::uint8_t* range, const std::uint8_t* label) {
+  int ub_r = 0;
+  for (int j = 0; j < f.w.n; ++j) ub_r += f.range_any[range[j]];
+  if (!f.w.sem) return ub_r;
+  std::array<int, kDescriptorStride + 1> count{};
+  for (int j = 0; j < f.w.n; ++j) ++count[f.label_row[label[j]]];
+  int ub_s = 0;
+  for (std::size_t r = 1; r < f.label_count.size(); ++r) ub_s += std::min(count[r], f.label_count[r]);
+  return f.w.key(ub_r, ub_s);
+}
+
+}  // namespace
+
+namespace detail {
+
+bool avx2_available() {
+#ifdef UGVREG_HAVE_X86
+  static const bool available = __builtin_cpu_supports("avx2") != 0;
+  return available;
+#else
+  return false;
+#endif
+}
+
+std::vector<PixelScore> score_map_with(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
+                                       ScoreKernel kernel) {
+  check_inputs(map, ugv, config, "score_map");
+  const auto frame = make_frame(ugv, config);
+  const EvalFn eval = choose_kernel(*frame, kernel);
+  std::vector<PixelScore> out(map.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, map.size(), 2048), [&](const tbb::blocked_range<std::size_t>& b) {
+    for (std::size_t p = b.begin(); p != b.end(); ++p) {
+      const Eval e = eval(*frame, map.range_of(p), map.label_of(p));
+      out[p] = PixelScore{make_score(e.cr, e.cs, frame->w.gamma), static_cast<std::uint8_t>(e.shift)};
+    }
+  });
+  return out;
+}
+
+BestScore best_score_with(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
+                          ScoreKernel kernel) {
+  check_inputs(map, ugv, config, "best_score");
+  if (map.size() == 0) throw std::runtime_error("best_score: the map has no descriptors");
+  const auto frame = make_frame(ugv, config);
+  const EvalFn eval = choose_kernel(*frame, kernel);
+  constexpr std::size_t kChunk = 4096;
+  const std::size_t num_chunks = (map.size() + kChunk - 1) / kChunk;
+  struct ChunkBest {
+    std::size_t index = 0;
+    Eval eval{0, 0, 0, -1};
+  };
+  std::vector<ChunkBest> chunks(num_chunks);
+  std::atomic<int> global_key{-1};  // only prunes; the result never depends on its timing
+  tbb::parallel_for(std::size_t{0}, num_chunks, [&](std::size_t c) {
+    ChunkBest& best = chunks[c];
+    for (std::size_t p = c * kChunk; p < std::min(map.size(), (c + 1) * kChunk); ++p) {
+      const int ub = upper_bound_key(*frame, map.range_of(p), map.label_of(p));
+      // Exact pruning: p cannot beat a strictly better key, nor tie with a lower index.
+      if (ub <= best.eval.key || ub < global_key.load(std::memory_order_relaxed)) continue;
+      const Eval e = eval(*frame, map.range_of(p), map.label_of(p));
+      if (e.key <= best.eval.key) continue;
+      best = ChunkBest{p, e};
+      int g = global_key.load(std::memory_order_relaxed);
+      while (e.key > g && !global_key.compare_exchange_weak(g, e.key, std::memory_order_relaxed)) {
+      }
+    }
+  });
+  ChunkBest best;
+  for (const ChunkBest& c : chunks)
+    if (c.eval.key > best.eval.key) best = c;  // chunks in index order: ties keep the lowest
+  return BestScore{best.index, PixelScore{make_score(best.eval.cr, best.eval.cs, frame->w.gamma),
+                                          static_cast<std::uint8_t>(best.eval.shift)}};
+}
+
+}  // namespace detail
+
+std::vector<PixelScore> score_reference(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config) {
+  check_inputs(map, ugv, config, "score_reference");
+  const Weights w = make_weights(ugv, config);
+  const int n = w.n, th = config.threshold_q();
+  std::vector<PixelScore> out(map.size());
+  for (std::size_t p = 0; p < map.size(); ++p) {
+    const std::uint8_t* range = map.range_of(p);
+    const std::uint8_t* label = map.label_of(p);
+    int best_key = -1;
+    for (int k = 0; k < n; ++k) {  // Eq. (4): max over headings
+      int cr = 0, cs = 0;
+      for (int i = 0, j = k; i < n; ++i, j = j + 1 == n ? 0 : j + 1) {  // j = (i + k) mod N
+        cr += range_match(ugv.range[i], range[j], th) ? 1 : 0;
+        cs += w.sem && label_match(ugv.label[i], label[j]) ? 1 : 0;
+      }
+      const int key = w.key(cr, cs);
+      if (key > best_key) {
+        best_key = key;
+        out[p] = PixelScore{make_score(cr, cs, w.gamma), static_cast<std::uint8_t>(k)};
+      }
+    }
+  }
+  return out;
+}
+
+std::vector<PixelScore> score_map(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config) {
+  return detail::score_map_with(map, ugv, config, detail::ScoreKernel::kAuto);
+}
+
+BestScore best_score(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config) {
+  return detail::best_score_with(map, ugv, config, detail::ScoreKernel::kAuto);
+}
+
+}  // namespace localizer

@@ -1,0 +1,65 @@
+#pragma once
+// Range + semantic scan-line descriptors (paper §III-A): N lines at alpha = 360/N degrees,
+// each marched through a 2D obstacle grid until the first obstacle or the maximum range.
+// The same function describes aerial-map pixels and the UGV's local obstacle grid.
+//
+// Grid conventions: CV_8U, row 0 is the north edge, columns grow east. Continuous pixel
+// coordinates (x = column, y = row) have pixel centres at +0.5. Line i points at
+// i * 360/N degrees counter-clockwise from +x (east), i.e. its row coordinate decreases
+// for positive sin. Cells outside the grid are free: a line leaving the grid is invalid.
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+namespace localizer {
+
+struct DescriptorConfig {
+  int num_lines = 60;            // N, 1..kDescriptorStride
+  double max_range_m = 40.0;     // march stops here: no obstacle -> kInvalidRange
+  double resolution_m = 0.34;    // grid metres per cell
+  double range_quantum_m = 0.2;  // one uint8 range unit
+  bool IsValid(std::string* why) const;
+};
+
+inline constexpr int kDescriptorStride = 64;        // lines padded to 64 bytes
+inline constexpr std::uint8_t kInvalidRange = 255;  // no obstacle within max range
+inline constexpr std::uint8_t kInvalidLabel = 255;  // no obstacle, or no label (outside the camera view)
+inline constexpr std::uint8_t kMaxValidRange = 254; // quantised ranges are capped here
+
+// One descriptor. range[i] = round(distance_m / range_quantum_m) (capped at kMaxValidRange)
+// to the point where line i enters the first obstacle cell, or kInvalidRange; label[i] is that
+// cell's class or kInvalidLabel. Entries num_lines..63 are padding that no scorer reads;
+// compute_descriptor sets them to range 0 / kInvalidLabel (never matches a map's padding).
+struct Descriptor {
+  std::array<std::uint8_t, kDescriptorStride> range{};
+  std::array<std::uint8_t, kDescriptorStride> label{};
+  int num_lines = 0;
+};
+
+// obstacles: CV_8U, non-zero = obstacle. labels: CV_8U class per cell (kInvalidLabel where
+// unknown), same size, or empty (all labels invalid). center_px must lie inside the grid.
+// Throws std::runtime_error on an invalid config, wrong types/sizes or a bad centre.
+Descriptor compute_descriptor(const cv::Mat& obstacles, const cv::Mat& labels, cv::Point2d center_px,
+                              const DescriptorConfig& config);
+
+// Descriptors of all pixels where `traversable` is non-zero, in row-major order; each pixel is
+// described from its centre (identical to compute_descriptor at pixel + (0.5, 0.5)).
+// range/label hold pixels.size() * kDescriptorStride bytes; padding is kInvalidRange/kInvalidLabel.
+struct MapDescriptors {
+  std::vector<cv::Point> pixels;  // (x = column, y = row)
+  std::vector<std::uint8_t> range, label;
+  int num_lines = 0;
+  std::size_t size() const { return pixels.size(); }
+  const std::uint8_t* range_of(std::size_t p) const { return range.data() + p * kDescriptorStride; }
+  const std::uint8_t* label_of(std::size_t p) const { return label.data() + p * kDescriptorStride; }
+};
+
+// Parallel over pixels (TBB); the output does not depend on the thread count.
+MapDescriptors compute_map_descriptors(const cv::Mat& obstacles, const cv::Mat& labels,
+                                       const cv::Mat& traversable, const DescriptorConfig& config);
+
+}  // namespace localizer

@@ -1,0 +1,64 @@
+#pragma once
+// Descriptor similarity scoring (paper §III-A, Eqs. 1-4), exhaustive over the N headings.
+//
+//   delta_range,i = |f_i - F_{(i+k) mod N}| < d_th   (quantised: |a - b| < round(d_th / quantum)
+//                   range units; invalid vs invalid matches, invalid vs valid never does)
+//   delta_sem,i   = labels equal and both valid
+//   s_k = cr_k + gamma * cs_k,  gamma = N / v  (v = valid UGV labels; gamma = 0 if v = 0 or
+//                                               semantics are off)
+//   S(p) = max_k s_k
+// For exact reproducibility the best shift maximises the integer key v * cr + N * cs (just cr
+// when gamma = 0), lowest shift on ties, and score = float(cr + gamma * cs) computed by one
+// function in every path. A shift k means UGV line i faces map line (i + k) mod N, i.e. the
+// UGV's heading in the map is k * 360/N degrees. Only lines 0..N-1 are ever read.
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "localizer/descriptor.hpp"
+
+namespace localizer {
+
+struct ScoreConfig {
+  double range_threshold_m = 4.0;  // d_th (10 % of the 40 m max range)
+  bool use_semantics = true;       // false: RANGE variants (gamma = 0)
+  double range_quantum_m = 0.2;    // must equal DescriptorConfig::range_quantum_m
+  bool IsValid(std::string* why) const;
+  int threshold_q() const;         // round(d_th / quantum) in range units
+};
+
+struct PixelScore {
+  float score = 0.0f;
+  std::uint8_t shift = 0;  // heading of the UGV in the map = shift * 360/N degrees
+};
+
+// Plain loops, obviously correct: the oracle for the fast paths.
+std::vector<PixelScore> score_reference(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config);
+
+// Fast (table lookups + SIMD, TBB over pixels); bit-identical to score_reference.
+std::vector<PixelScore> score_map(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config);
+
+struct BestScore {
+  std::size_t index = 0;  // into map.pixels
+  PixelScore score;
+};
+
+// argmax_p S(p) (ties: lowest index), the independent prediction x^_t (Eq. 5). Skips pixels
+// whose exact heading-independent upper bound cannot beat the best found; equals the argmax
+// of score_reference. Throws std::runtime_error on an empty map.
+BestScore best_score(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config);
+
+namespace detail {
+enum class ScoreKernel { kAuto, kPortable, kAvx2 };
+bool avx2_available();
+// score_map with a chosen kernel (tests: the portable path must equal the AVX2 path).
+// kAvx2 on a CPU without AVX2 throws std::runtime_error.
+std::vector<PixelScore> score_map_with(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
+                                       ScoreKernel kernel);
+BestScore best_score_with(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
+                          ScoreKernel kernel);
+}  // namespace detail
+
+}  // namespace localizer
