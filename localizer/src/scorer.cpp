@@ -1,16 +1,18 @@
-// Descriptor similarity scoring (paper §III-A). The fast path turns one UGV descriptor into
-// lookup tables once per frame: for map range value a and map line j, the row
-// range_table[a][(N-1-j) + k], k = 0..63, holds delta_range for every shift k at once, so a
-// map pixel costs two 64-byte table loads + adds per line (and two more for labels). With
-// AVX2 the 64 uint8 lanes are two registers; the portable path runs the same loops in plain
-// C++ (auto-vectorised with the baseline ISA). Both are exact integer counts, so they agree
-// bit for bit with the reference.
+// Descriptor similarity scoring (paper §III-A). Each map pixel keeps 64 uint8 counters, one per
+// shift k. Range: one UGV descriptor becomes a lookup table once per frame; for map range value
+// a and map line j, range_table[a][(N-1-j) + k], k = 0..63, holds delta_range for every shift
+// at once, so a line costs one 64-byte table load + add. Labels: only the v UGV lines with a
+// valid label can match, so for each of them the pixel's labels, repeated ([L, L, ...]), are
+// compared at offset i, giving L[(i + k) mod N] in lane k. With AVX2 the 64 lanes are two
+// registers; the portable path does the same in plain C++ (SWAR / auto-vectorised). All paths
+// count exactly, so they agree bit for bit with the reference.
 #include "localizer/scorer.hpp"
 
 #include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <memory>
 #include <stdexcept>
 
@@ -87,10 +89,8 @@ void check_inputs(const MapDescriptors& map, const Descriptor& ugv, const ScoreC
 struct Frame {
   Weights w;
   std::vector<std::uint8_t> range_table;   // [256][kRow] delta_range of map value a vs window x
-  std::vector<std::uint8_t> label_table;   // [rows][kRow] delta_sem of label row r vs window x
-  std::array<std::uint8_t, 256> label_row{};  // map label -> table row (0: matches nothing)
+  std::vector<std::uint8_t> sem_line, sem_label;  // UGV lines with a valid label, and the label
   std::array<std::uint8_t, 256> range_any{};  // map value matches some UGV line (upper bound)
-  std::vector<int> label_count;             // UGV lines per label row (upper bound)
   std::array<std::int16_t, kDescriptorStride> lane_mask{};  // -1 for shifts < N
 };
 
@@ -110,24 +110,19 @@ std::unique_ptr<Frame> make_frame(const Descriptor& ugv, const ScoreConfig& conf
     }
     for (int i = 0; i < n; ++i) f->range_any[a] |= range_match(static_cast<std::uint8_t>(a), ugv.range[i], th) ? 1 : 0;
   }
-  std::vector<std::uint8_t> row_label{kInvalidLabel};  // row 0: nothing
-  f->label_count.assign(1, 0);
   for (int i = 0; i < n && f->w.sem; ++i) {
-    const std::uint8_t l = ugv.label[i];
-    if (l == kInvalidLabel) continue;
-    if (f->label_row[l] == 0) {
-      f->label_row[l] = static_cast<std::uint8_t>(row_label.size());
-      row_label.push_back(l);
-      f->label_count.push_back(0);
-    }
-    ++f->label_count[f->label_row[l]];
+    if (ugv.label[i] == kInvalidLabel) continue;
+    f->sem_line.push_back(static_cast<std::uint8_t>(i));
+    f->sem_label.push_back(ugv.label[i]);
   }
-  f->label_table.assign(row_label.size() * kRow, 0);
-  for (std::size_t r = 1; r < row_label.size(); ++r)
-    for (int x = 0; x < n + kDescriptorStride - 1; ++x)
-      f->label_table[r * kRow + x] = label_match(row_label[r], ugv.label[window_line(x, n)]) ? 1 : 0;
   for (int k = 0; k < kDescriptorStride; ++k) f->lane_mask[k] = k < n ? -1 : 0;
   return f;
+}
+
+// out[x] = label[x mod N] for x < N + 63 (out: kRepeated bytes), by copies of the 64-byte line.
+constexpr int kRepeated = 192;
+void repeat_labels(const std::uint8_t* label, int n, std::uint8_t* out) {
+  for (int offset = 0; offset < n + kDescriptorStride - 1; offset += n) std::memcpy(out + offset, label, kDescriptorStride);
 }
 
 struct Eval {
@@ -145,20 +140,39 @@ Eval pick_best(const Weights& w, const std::uint8_t* cr, const std::uint8_t* cs)
   return best;
 }
 
+// Kernels: `repeated` = repeat_labels of the pixel's labels (read only with semantics).
 // Portable kernel: 64 uint8 counters per pixel, one per shift.
 template <bool kSem>
-Eval eval_portable(const Frame& f, const std::uint8_t* range, const std::uint8_t* label) {
-  alignas(64) std::uint8_t cr[kDescriptorStride] = {};
-  alignas(64) std::uint8_t cs[kDescriptorStride] = {};
+Eval eval_portable(const Frame& f, const std::uint8_t* range, const std::uint8_t* repeated) {
+  constexpr int kWords = kDescriptorStride / 8;
+  std::uint64_t acc[kWords] = {};  // 8 counters per word; counts <= 64 never carry
   const int n = f.w.n;
   for (int j = 0; j < n; ++j) {
     const std::uint8_t* t = f.range_table.data() + range[j] * kRow + (n - 1 - j);
-    for (int k = 0; k < kDescriptorStride; ++k) cr[k] = static_cast<std::uint8_t>(cr[k] + t[k]);
-    if constexpr (kSem) {
-      const std::uint8_t* u = f.label_table.data() + f.label_row[label[j]] * kRow + (n - 1 - j);
-      for (int k = 0; k < kDescriptorStride; ++k) cs[k] = static_cast<std::uint8_t>(cs[k] + u[k]);
+    for (int w = 0; w < kWords; ++w) {
+      std::uint64_t word = 0;
+      std::memcpy(&word, t + 8 * w, 8);
+      acc[w] += word;
     }
   }
+  std::uint64_t acc_s[kWords] = {};
+  if constexpr (kSem) {
+    constexpr std::uint64_t kLow7 = 0x7F7F7F7F7F7F7F7Full, kOnes = 0x0101010101010101ull;
+    for (std::size_t s = 0; s < f.sem_line.size(); ++s) {
+      const std::uint8_t* window = repeated + f.sem_line[s];
+      const std::uint64_t l = kOnes * f.sem_label[s];
+      for (int w = 0; w < kWords; ++w) {
+        std::uint64_t word = 0;
+        std::memcpy(&word, window + 8 * w, 8);
+        const std::uint64_t x = word ^ l;                    // byte 0 where equal
+        const std::uint64_t nonzero = ((x & kLow7) + kLow7) | x;  // high bit set iff byte != 0 (exact)
+        acc_s[w] += (~nonzero >> 7) & kOnes;
+      }
+    }
+  }
+  alignas(64) std::uint8_t cr[kDescriptorStride], cs[kDescriptorStride];
+  std::memcpy(cr, acc, sizeof(cr));  // byte k of the words = lane k (same bytes in any byte order)
+  std::memcpy(cs, acc_s, sizeof(cs));
   return pick_best(f.w, cr, cs);
 }
 
@@ -169,17 +183,21 @@ __attribute__((target("avx2"))) inline __m256i load32(const std::uint8_t* p) {
 
 // The same counts with two 32-lane registers, and the argmax of the keys in 16-bit lanes.
 template <bool kSem>
-__attribute__((target("avx2"))) Eval eval_avx2(const Frame& f, const std::uint8_t* range, const std::uint8_t* label) {
+__attribute__((target("avx2"))) Eval eval_avx2(const Frame& f, const std::uint8_t* range,
+                                                 const std::uint8_t* repeated) {
   __m256i r0 = _mm256_setzero_si256(), r1 = r0, s0 = r0, s1 = r0;
   const int n = f.w.n;
   for (int j = 0; j < n; ++j) {
     const std::uint8_t* t = f.range_table.data() + range[j] * kRow + (n - 1 - j);
     r0 = _mm256_add_epi8(r0, load32(t));
     r1 = _mm256_add_epi8(r1, load32(t + 32));
-    if constexpr (kSem) {
-      const std::uint8_t* u = f.label_table.data() + f.label_row[label[j]] * kRow + (n - 1 - j);
-      s0 = _mm256_add_epi8(s0, load32(u));
-      s1 = _mm256_add_epi8(s1, load32(u + 32));
+  }
+  if constexpr (kSem) {
+    for (std::size_t s = 0; s < f.sem_line.size(); ++s) {  // cmpeq gives -1: subtract
+      const std::uint8_t* window = repeated + f.sem_line[s];
+      const __m256i l = _mm256_set1_epi8(static_cast<char>(f.sem_label[s]));
+      s0 = _mm256_sub_epi8(s0, _mm256_cmpeq_epi8(load32(window), l));
+      s1 = _mm256_sub_epi8(s1, _mm256_cmpeq_epi8(load32(window + 32), l));
     }
   }
   alignas(32) std::uint8_t cr[kDescriptorStride], cs[kDescriptorStride];
@@ -229,17 +247,13 @@ EvalFn choose_kernel(const Frame& f, detail::ScoreKernel kernel) {
   return f.w.sem ? &eval_portable<true> : &eval_portable<false>;
 }
 
-// Heading-independent upper bound on the key: cr_k <= #{map lines matching some UGV line},
-// cs_k <= sum over labels of min(map count, UGV count).
-int upper_bound_key(const Frame& f, const std::uint8_t* range, const std::uint8_t* label) {
+// Heading-independent upper bound on the key: cr_k <= #{map lines matching some UGV line}
+// (one lookup per line), cs_k <= v. (The tighter sum over labels of min(map count, UGV count)
+// cost more than it pruned on the benchmark map.)
+int upper_bound_key(const Frame& f, const std::uint8_t* range) {
   int ub_r = 0;
   for (int j = 0; j < f.w.n; ++j) ub_r += f.range_any[range[j]];
-  if (!f.w.sem) return ub_r;
-  std::array<int, kDescriptorStride + 1> count{};
-  for (int j = 0; j < f.w.n; ++j) ++count[f.label_row[label[j]]];
-  int ub_s = 0;
-  for (std::size_t r = 1; r < f.label_count.size(); ++r) ub_s += std::min(count[r], f.label_count[r]);
-  return f.w.key(ub_r, ub_s);
+  return f.w.key(ub_r, f.w.v);
 }
 
 }  // namespace
@@ -262,8 +276,13 @@ std::vector<PixelScore> score_map_with(const MapDescriptors& map, const Descript
   const EvalFn eval = choose_kernel(*frame, kernel);
   std::vector<PixelScore> out(map.size());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, map.size(), 2048), [&](const tbb::blocked_range<std::size_t>& b) {
+    // Labels are repeated one pixel ahead, so the loads never wait for just-written bytes.
+    alignas(64) std::uint8_t repeated[2][kRepeated];
+    if (frame->w.sem) repeat_labels(map.label_of(b.begin()), frame->w.n, repeated[0]);
     for (std::size_t p = b.begin(); p != b.end(); ++p) {
-      const Eval e = eval(*frame, map.range_of(p), map.label_of(p));
+      const std::size_t slot = (p - b.begin()) & 1;
+      if (frame->w.sem && p + 1 != b.end()) repeat_labels(map.label_of(p + 1), frame->w.n, repeated[slot ^ 1]);
+      const Eval e = eval(*frame, map.range_of(p), repeated[slot]);
       out[p] = PixelScore{make_score(e.cr, e.cs, frame->w.gamma), static_cast<std::uint8_t>(e.shift)};
     }
   });
@@ -287,10 +306,12 @@ BestScore best_score_with(const MapDescriptors& map, const Descriptor& ugv, cons
   tbb::parallel_for(std::size_t{0}, num_chunks, [&](std::size_t c) {
     ChunkBest& best = chunks[c];
     for (std::size_t p = c * kChunk; p < std::min(map.size(), (c + 1) * kChunk); ++p) {
-      const int ub = upper_bound_key(*frame, map.range_of(p), map.label_of(p));
+      const int ub = upper_bound_key(*frame, map.range_of(p));
       // Exact pruning: p cannot beat a strictly better key, nor tie with a lower index.
       if (ub <= best.eval.key || ub < global_key.load(std::memory_order_relaxed)) continue;
-      const Eval e = eval(*frame, map.range_of(p), map.label_of(p));
+      alignas(64) std::uint8_t repeated[kRepeated];
+      if (frame->w.sem) repeat_labels(map.label_of(p), frame->w.n, repeated);
+      const Eval e = eval(*frame, map.range_of(p), repeated);
       if (e.key <= best.eval.key) continue;
       best = ChunkBest{p, e};
       int g = global_key.load(std::memory_order_relaxed);
