@@ -6,6 +6,7 @@ add_library(localizer
   src/particle_filter.cpp
   src/obstacles.cpp
   src/dataset.cpp
+  src/semantics.cpp
   src/pipeline.cpp
 )
 target_include_directories(localizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -7,6 +7,7 @@ add_library(sim
   src/raycaster.cpp
   src/hdl32e.cpp
   src/trajectory.cpp
+  src/changes.cpp
   src/dataset_writer.cpp
   src/simulate.cpp
   src/renderer.cpp

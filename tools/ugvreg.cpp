@@ -1,1 +1,212 @@
-int main() { return 0; }
+// ugvreg <command>: the one command-line program. Each command parses its options, builds a
+// library config, calls the library, and turns results and errors into files and messages.
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <unistd.h>
+
+#include "evaluate.hpp"
+#include "localizer/pipeline.hpp"
+#include "pictures.hpp"
+#include "scenario_yaml.hpp"
+#include "sim/dataset_writer.hpp"
+#include "sim/scene_io.hpp"
+#include "sim/simulate.hpp"
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+namespace {
+
+// Progress on stderr: a rewritten line on a terminal, a line every 10 % otherwise.
+class Progress {
+ public:
+  void operator()(const std::string& stage, std::size_t done, std::size_t total) {
+    if (total == 0) return;
+    const int percent = static_cast<int>(100 * done / total);
+    if (tty_) {
+      std::fprintf(stderr, "\r%-8s %5zu/%zu (%3d%%)%s", stage.c_str(), done, total, percent, done == total ? "\n" : "");
+    } else if (stage != stage_ || percent >= next_ || done == total) {
+      if (stage != stage_) next_ = 0;
+      std::fprintf(stderr, "%s %zu/%zu (%d%%)\n", stage.c_str(), done, total, percent);
+      next_ = percent + 10;
+    }
+    stage_ = stage;
+  }
+
+ private:
+  bool tty_ = ::isatty(2) != 0;
+  std::string stage_;
+  int next_ = 0;
+};
+
+std::vector<localizer::StampedPose> to_localizer(const std::vector<sim::StampedPose3>& p) {
+  std::vector<localizer::StampedPose> out;
+  for (const auto& x : p) out.push_back({x.t_s, x.T});
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+int cmd_make_scene(std::uint64_t seed, float size_m, const fs::path& out) {
+  sim::SceneGeneratorConfig config;
+  config.seed = seed;
+  config.size_m = size_m;
+  const sim::GeneratedSite site = sim::generate_scene(config);
+  sim::save_scene(site.scene, &site.streets, out);
+  std::printf("scene: %s/scene.yaml (%zu static triangles, %zu objects)\n", out.c_str(),
+              site.scene.static_mesh.triangles.size(), site.scene.objects.size());
+  return 0;
+}
+
+int cmd_simulate(const fs::path& scenario_file, const fs::path& out, std::optional<std::uint64_t> seed) {
+  ugvreg::Scenario scenario = ugvreg::load_scenario(scenario_file);
+  if (seed) scenario.simulation.seed = *seed;
+  Progress progress;
+  const sim::SimulationSummary s = sim::simulate(scenario.simulation, out, [&progress](const sim::SimulationProgress& p) {
+    progress(p.stage, p.done, p.total);
+  });
+  std::printf("dataset: %s (%zu frames, %.0f m route, %zu points, %zu triangles, %zu changes, %.1f s)\n"
+              "overview: %s\n",
+              out.c_str(), s.num_frames, s.route_length_m, s.num_points, s.num_triangles, s.num_changes, s.seconds_total,
+              (out / "truth/aerial/overview.png").c_str());
+  return 0;
+}
+
+struct LocalizeArgs {
+  fs::path dataset, out, scenario;
+  std::string method = "range-semantic";
+  std::string semantics;
+  std::uint64_t seed = 1;
+  std::vector<int> heatmaps;
+};
+
+int cmd_localize(const LocalizeArgs& a) {
+  localizer::LocalizerConfig config;
+  if (!a.scenario.empty()) config = ugvreg::load_scenario(a.scenario).localizer;
+  config.method = a.method == "range" ? localizer::Method::kRange : localizer::Method::kRangeSemantic;
+  const localizer::Dataset dataset = localizer::Dataset::open(a.dataset);
+  localizer::OracleSemantics oracle;
+  const localizer::SemanticSource* semantics = nullptr;
+  if (config.method == localizer::Method::kRangeSemantic) {
+    if (a.semantics != "oracle")
+      throw std::invalid_argument(
+          "--method range-semantic needs a segmentation; this version has only the explicitly named ablation "
+          "'--semantics oracle', which reads the dataset's truth/ labels");
+    semantics = &oracle;
+  }
+  Progress progress;
+  localizer::LocalizeOptions options;
+  options.seed = a.seed;
+  options.score_map_frames = a.heatmaps;
+  options.progress = [&progress](std::size_t d, std::size_t t) { progress("frames", d, t); };
+  const localizer::LocalizationResult r = localizer::localize(dataset, config, semantics, options);
+
+  sim::DatasetWriter out(a.out);
+  localizer::write_tum(out.path("online.txt"), r.online);
+  localizer::write_tum(out.path("full.txt"), r.full.empty() ? r.online : r.full);
+  ugvreg::write_frames_csv(out.path("frames.csv"), r);
+  for (const auto& [frame, scores] : r.score_maps) {
+    char name[64];
+    std::snprintf(name, sizeof name, "heatmap_%06d.png", frame);
+    ugvreg::write_heatmap(out.path(name), dataset, scores, r, frame);
+  }
+  json summary = {{"method", localizer::method_name(config.method)},
+                  {"semantics", semantics ? a.semantics : "none"},
+                  {"seed", a.seed},
+                  {"frames", r.frames.size()},
+                  {"traversable_pixels", r.traversable_pixels},
+                  {"seconds_descriptors", r.seconds_descriptors},
+                  {"descriptors_from_cache", r.descriptors_from_cache},
+                  {"seconds_total", r.seconds_total},
+                  {"full_converged", !r.full.empty()},
+                  {"full_inliers", r.full_inliers}};
+  sim::write_text(out.path("summary.json"), summary.dump(2) + "\n");
+  out.commit();
+  std::printf("estimates: %s (online.txt, full.txt, frames.csv; %zu frames, %zu traversable px, descriptors %.2f s%s, "
+              "total %.1f s)\n",
+              a.out.c_str(), r.frames.size(), r.traversable_pixels, r.seconds_descriptors,
+              r.descriptors_from_cache ? " from cache" : "", r.seconds_total);
+  return 0;
+}
+
+json stats_json(const ugvreg::ErrorStats& s) {
+  return {{"mean_m", s.mean_m}, {"median_m", s.median_m}, {"p95_m", s.p95_m}, {"max_m", s.max_m}, {"count", s.count}};
+}
+
+int cmd_evaluate(const fs::path& dataset_dir, const fs::path& estimates) {
+  const auto truth = localizer::read_tum(dataset_dir / "truth/poses.txt");
+  const auto gps = localizer::read_tum(dataset_dir / "truth/gps.txt");
+  json report;
+  for (const char* name : {"online", "full"}) {
+    const fs::path file = estimates / (std::string(name) + ".txt");
+    const ugvreg::TrajectoryErrors e = ugvreg::evaluate_trajectory(localizer::read_tum(file), truth, gps, file);
+    report[name] = {{"vs_truth", stats_json(e.vs_truth)},
+                    {"vs_gps", stats_json(e.vs_gps)},
+                    {"mean_heading_error_deg", e.mean_heading_error_deg},
+                    {"time_to_first_fix_s", e.time_to_first_fix_s}};
+    ugvreg::write_errors_csv(estimates / (std::string("errors_") + name + ".csv"), e);
+    std::printf("%-6s vs truth: mean %.2f m, median %.2f m, p95 %.2f m, max %.2f m | vs GPS: mean %.2f m | "
+                "heading %.1f deg | first fix %.0f s\n",
+                name, e.vs_truth.mean_m, e.vs_truth.median_m, e.vs_truth.p95_m, e.vs_truth.max_m, e.vs_gps.mean_m,
+                e.mean_heading_error_deg, e.time_to_first_fix_s);
+  }
+  sim::write_text(estimates / "evaluation.json", report.dump(2) + "\n");
+  ugvreg::write_trajectory_picture(estimates / "trajectory.png", localizer::Dataset::open(dataset_dir),
+                                   localizer::read_tum(estimates / "online.txt"),
+                                   localizer::read_tum(estimates / "full.txt"), truth, gps);
+  std::printf("report: %s (evaluation.json, errors_*.csv, trajectory.png)\n", estimates.c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"ugvreg: UGV registration in UAV maps without GPS, and its simulation testbed"};
+  app.require_subcommand(1);
+
+  std::uint64_t scene_seed = 1;
+  float size_m = 200.0f;
+  fs::path scene_out;
+  auto* make_scene = app.add_subcommand("make-scene", "Generate a procedural urban site (scene.yaml + OBJ/MTL)");
+  make_scene->add_option("--seed", scene_seed, "Generator seed");
+  make_scene->add_option("--size-m", size_m, "Site size (m)");
+  make_scene->add_option("--out", scene_out, "Output folder")->required();
+
+  fs::path scenario, sim_out;
+  std::optional<std::uint64_t> sim_seed;
+  auto* simulate = app.add_subcommand("simulate", "Simulate a scenario into a dataset folder (docs/DATASET.md)");
+  simulate->add_option("--scenario", scenario, "Scenario YAML")->required()->check(CLI::ExistingFile);
+  simulate->add_option("--out", sim_out, "Dataset folder to write")->required();
+  simulate->add_option("--seed", sim_seed, "Override the scenario's seed");
+
+  LocalizeArgs la;
+  auto* localize = app.add_subcommand("localize", "Localize the UGV in the aerial map of a dataset (reads sensor/ only)");
+  localize->add_option("--dataset", la.dataset, "Dataset folder")->required()->check(CLI::ExistingDirectory);
+  localize->add_option("--method", la.method, "range | range-semantic")->check(CLI::IsMember({"range", "range-semantic"}));
+  localize->add_option("--semantics", la.semantics, "oracle: ablation reading truth/ labels")->check(CLI::IsMember({"oracle"}));
+  localize->add_option("--out", la.out, "Output folder")->required();
+  localize->add_option("--seed", la.seed, "Seed of RANSAC and the particle filter");
+  localize->add_option("--scenario", la.scenario, "Take the localizer settings from this scenario's localizer: section");
+  localize->add_option("--heatmaps", la.heatmaps, "Frames whose score heat map to draw")->delimiter(',');
+
+  fs::path eval_dataset, eval_estimates;
+  auto* evaluate = app.add_subcommand("evaluate", "Errors of estimates against the dataset's truth/ poses and GPS");
+  evaluate->add_option("--dataset", eval_dataset, "Dataset folder")->required()->check(CLI::ExistingDirectory);
+  evaluate->add_option("--estimates", eval_estimates, "Output folder of `ugvreg localize`")->required()->check(CLI::ExistingDirectory);
+
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (*make_scene) return cmd_make_scene(scene_seed, size_m, scene_out);
+    if (*simulate) return cmd_simulate(scenario, sim_out, sim_seed);
+    if (*localize) return cmd_localize(la);
+    if (*evaluate) return cmd_evaluate(eval_dataset, eval_estimates);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "ugvreg: error: %s\n", e.what());
+    return 1;
+  }
+  return 1;
+}

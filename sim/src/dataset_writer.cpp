@@ -1,0 +1,139 @@
+#include "sim/dataset_writer.hpp"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <stdexcept>
+
+namespace sim {
+namespace fs = std::filesystem;
+
+namespace {
+
+[[noreturn]] void fail(const fs::path& file, const std::string& problem) {
+  throw std::runtime_error(file.string() + ": " + problem);
+}
+
+std::ofstream open_output(const fs::path& file, std::ios::openmode mode = std::ios::out) {
+  std::ofstream out(file, mode);
+  if (!out) fail(file, "cannot be written");
+  return out;
+}
+
+void close_checked(std::ofstream& out, const fs::path& file) {
+  out.close();
+  if (!out) fail(file, "write failed (disk full?)");
+}
+
+template <typename T>
+void put(std::vector<char>& buffer, T value) {
+  const auto* bytes = reinterpret_cast<const char*>(&value);
+  buffer.insert(buffer.end(), bytes, bytes + sizeof(T));
+}
+
+}  // namespace
+
+void write_pcd(const fs::path& file, const LidarScan& scan) {
+  std::ofstream out = open_output(file, std::ios::binary);
+  const std::size_t n = scan.points.size();
+  out << "# .PCD v0.7 - ugvreg HDL-32E revolution, lidar frame at each point's firing time\n"
+      << "VERSION 0.7\nFIELDS x y z intensity ring time\nSIZE 4 4 4 4 2 4\nTYPE F F F F U F\n"
+      << "COUNT 1 1 1 1 1 1\nWIDTH " << n << "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << n
+      << "\nDATA binary\n";
+  std::vector<char> buffer;
+  buffer.reserve(n * 22);
+  for (const LidarPoint& p : scan.points) {
+    put(buffer, p.x);
+    put(buffer, p.y);
+    put(buffer, p.z);
+    put(buffer, p.intensity);
+    put(buffer, p.ring);
+    put(buffer, p.time_s);
+  }
+  out.write(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+  close_checked(out, file);
+}
+
+void write_semantickitti_labels(const fs::path& file, const LidarScan& scan) {
+  std::ofstream out = open_output(file, std::ios::binary);
+  std::vector<char> buffer;
+  buffer.reserve(scan.points.size() * 4);
+  for (const LidarPoint& p : scan.points) put(buffer, p.label);
+  out.write(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+  close_checked(out, file);
+}
+
+void write_tum(const fs::path& file, const std::vector<StampedPose3>& poses) {
+  std::ofstream out = open_output(file);
+  out << "# t x y z qx qy qz qw\n";
+  char line[256];
+  for (const StampedPose3& p : poses) {
+    const Eigen::Quaterniond q(p.T.linear());
+    const Eigen::Vector3d& t = p.T.translation();
+    std::snprintf(line, sizeof line, "%.6f %.4f %.4f %.4f %.7f %.7f %.7f %.7f\n", p.t_s, t.x(), t.y(), t.z(), q.x(),
+                  q.y(), q.z(), q.w());
+    out << line;
+  }
+  close_checked(out, file);
+}
+
+void write_map_yaml(const fs::path& file, const AerialGrid& grid) {
+  char text[512];
+  std::snprintf(text, sizeof text,
+                "format: ugvreg-map-1\nresolution_m: %.6f\norigin_x_m: %.4f\norigin_y_m: %.4f\nwidth_px: %d\n"
+                "height_px: %d\n",
+                grid.resolution_m, grid.origin_x_m, grid.origin_y_m, grid.width_px, grid.height_px);
+  write_text(file, text);
+}
+
+void write_image(const fs::path& file, const cv::Mat& image) {
+  bool ok = false;
+  try {
+    ok = cv::imwrite(file.string(), image);
+  } catch (const cv::Exception& e) {
+    fail(file, e.what());
+  }
+  if (!ok) fail(file, "image could not be encoded or written");
+}
+
+void write_text(const fs::path& file, const std::string& text) {
+  std::ofstream out = open_output(file);
+  out << text;
+  close_checked(out, file);
+}
+
+DatasetWriter::DatasetWriter(fs::path out_dir) : out_dir_(std::move(out_dir)) {
+  if (out_dir_.filename().empty()) out_dir_ = out_dir_.parent_path();
+  const fs::path parent = out_dir_.parent_path().empty() ? fs::path(".") : out_dir_.parent_path();
+  fs::create_directories(parent);
+  partial_dir_ = parent / ("." + out_dir_.filename().string() + ".partial-" + std::to_string(::getpid()));
+  fs::remove_all(partial_dir_);
+  fs::create_directories(partial_dir_);
+}
+
+DatasetWriter::~DatasetWriter() {
+  if (!committed_) {
+    std::error_code ignored;
+    fs::remove_all(partial_dir_, ignored);
+  }
+}
+
+fs::path DatasetWriter::path(const fs::path& relative) const {
+  const fs::path p = partial_dir_ / relative;
+  fs::create_directories(p.parent_path());
+  return p;
+}
+
+void DatasetWriter::commit() {
+  // Replace an existing dataset in two renames, so the destination is never half-written.
+  const fs::path old = out_dir_.parent_path() / ("." + out_dir_.filename().string() + ".old-" + std::to_string(::getpid()));
+  const bool had_old = fs::exists(out_dir_);
+  if (had_old) fs::rename(out_dir_, old);
+  fs::rename(partial_dir_, out_dir_);
+  committed_ = true;
+  if (had_old) fs::remove_all(old);
+}
+
+}  // namespace sim

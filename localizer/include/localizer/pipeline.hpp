@@ -1,0 +1,91 @@
+#pragma once
+// The whole localizer (paper §III): map descriptors once per map, then per frame the UGV
+// descriptor, the heading-searched score map S, the independent prediction x̂_t, the
+// RANSAC+Procrustes prior x̃_t and the particle filter's estimate x̄_t; at the end of the
+// mission one fit on all correspondences maps the whole SLAM trajectory ("FULL" variants).
+
+#include <Eigen/Core>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "localizer/alignment.hpp"
+#include "localizer/dataset.hpp"
+#include "localizer/descriptor.hpp"
+#include "localizer/obstacles.hpp"
+#include "localizer/particle_filter.hpp"
+#include "localizer/scorer.hpp"
+#include "localizer/semantics.hpp"
+
+namespace localizer {
+
+enum class Method { kRange, kRangeSemantic };
+
+struct LocalizerConfig {
+  Method method = Method::kRangeSemantic;
+  // Descriptors and scoring (§III-A).
+  DescriptorConfig descriptor;
+  ScoreConfig score;
+  bool surface_gating = true;   // zero S on the other surface type (road vs grass), semantic only
+  // Obstacles (§IV-B).
+  DemGroundConfig dem_ground;
+  ScanObstacleConfig scan_obstacles;
+  // Prior (§III-B) and particle filter (§III-C).
+  RansacConfig ransac;
+  int min_frames_for_prior = 6;  // RANSAC runs once this many predictions exist
+  ParticleFilterConfig particle_filter;
+  // Map descriptors are cached next to the map (sensor/aerial/.ugvreg-cache/) keyed by a hash
+  // of the inputs and parameters; false disables reading and writing the cache.
+  bool use_descriptor_cache = true;
+
+  bool IsValid(std::string* why) const;
+};
+
+// Per frame, what the method computed (frames.csv).
+struct FrameResult {
+  int index = 0;
+  double t_s = 0.0;
+  Eigen::Vector2d prediction_map{0, 0};  // x̂_t: argmax of S, map metres
+  float best_score = 0.0f;
+  double heading_rad = 0.0;              // from the best shift at x̂_t
+  bool has_prior = false;
+  Eigen::Vector2d prior_map{0, 0};       // x̃_t
+  int prior_inliers = 0;
+  Eigen::Vector2d estimate_map{0, 0};    // x̄_t (online estimate)
+  double spread_m = 0.0;                 // particle spread
+  int obstacle_points = 0;
+  int valid_labels = 0;                  // v of the UGV descriptor
+  std::optional<Surface> surface;
+  double seconds_scoring = 0.0;
+  double seconds_frame = 0.0;
+};
+
+struct LocalizationResult {
+  std::vector<FrameResult> frames;
+  std::vector<StampedPose> online;  // T_map_base, online estimates (RANGE / RANGE-SEMANTIC)
+  std::vector<StampedPose> full;    // T_map_base, whole trajectory fit (…-FULL); empty if it failed
+  int full_inliers = 0;
+  std::size_t traversable_pixels = 0;
+  double seconds_descriptors = 0.0;
+  bool descriptors_from_cache = false;
+  double seconds_total = 0.0;
+  std::map<int, cv::Mat> score_maps;  // frame -> S over the map grid (CV_32F), for requested frames
+};
+
+struct LocalizeOptions {
+  std::uint64_t seed = 1;
+  std::vector<int> score_map_frames;  // frames whose full S map to keep (heat maps)
+  std::function<void(std::size_t done, std::size_t total)> progress;
+};
+
+// `semantics` supplies labels for kRangeSemantic (ignored for kRange; required for it).
+LocalizationResult localize(const Dataset& dataset, const LocalizerConfig& config, const SemanticSource* semantics,
+                            const LocalizeOptions& options = {});
+
+const char* method_name(Method m);
+
+}  // namespace localizer

@@ -1,0 +1,52 @@
+#pragma once
+// Where the localizer's semantic labels come from. The default pipeline uses a learned
+// segmentation of the sensor data; `OracleSemantics` is an explicitly named ablation that reads
+// a dataset's truth/ labels (the simulator's ground truth) to bound what perfect labels give.
+
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <optional>
+#include <vector>
+
+#include "localizer/dataset.hpp"
+
+namespace localizer {
+
+// The classes the descriptors match on, coarser than the dataset's class table
+// (docs/DATASET.md): what a segmentation can tell apart from the air and from the ground.
+enum class MatchClass : std::uint8_t { kRoad = 1, kGround = 2, kGrass = 3, kBuilding = 4, kVegetation = 5, kObject = 6 };
+inline constexpr std::uint8_t kUnknownClass = 255;
+// Dataset class id -> MatchClass value (kUnknownClass for 0 = unlabeled and unknown ids).
+std::uint8_t match_class(std::uint8_t dataset_class);
+
+enum class Surface { kRoad, kGrass };  // what the UGV drives on (§IV-B): gates S
+
+class SemanticSource {
+ public:
+  virtual ~SemanticSource() = default;
+  // MatchClass per map pixel (CV_8U, the map grid's size).
+  virtual cv::Mat aerial_labels(const Dataset& dataset) const = 0;
+  // MatchClass per point of the frame's scan (kUnknownClass outside the camera's view).
+  virtual std::vector<std::uint8_t> point_labels(const Dataset& dataset, std::size_t frame,
+                                                 const PointCloud& cloud) const = 0;
+  // The surface under the robot, from the bottom of the camera image; nullopt if unknown.
+  virtual std::optional<Surface> surface(const Dataset& dataset, std::size_t frame) const = 0;
+};
+
+// Reads truth/aerial/labels.png, truth/labels/*.label (kept only for points that project into
+// the camera image, as a camera-based segmentation would be) and truth/images/*_label.png.
+class OracleSemantics final : public SemanticSource {
+ public:
+  cv::Mat aerial_labels(const Dataset& dataset) const override;
+  std::vector<std::uint8_t> point_labels(const Dataset& dataset, std::size_t frame, const PointCloud& cloud) const override;
+  std::optional<Surface> surface(const Dataset& dataset, std::size_t frame) const override;
+};
+
+// Which points project into the camera image (calibration), as a per-point mask.
+std::vector<bool> in_camera_view(const Calibration& calibration, const PointCloud& cloud);
+
+// Surface type from a label image (MatchClass or dataset ids mapped): mode of the bottom
+// `fraction` of the rows over road/ground vs grass pixels; nullopt when neither is present.
+std::optional<Surface> surface_from_labels(const cv::Mat& match_labels, double bottom_fraction = 0.25);
+
+}  // namespace localizer

@@ -1,0 +1,91 @@
+#include "localizer/semantics.hpp"
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+
+namespace localizer {
+namespace fs = std::filesystem;
+
+std::uint8_t match_class(std::uint8_t dataset_class) {
+  // Dataset ids (docs/DATASET.md): 1 road, 2 sidewalk, 3 grass, 4 building, 5 canopy, 6 trunk,
+  // 7 shrub, 8 vehicle, 9 obstacle.
+  static constexpr std::array<std::uint8_t, 10> kTable{kUnknownClass, 1, 2, 3, 4, 5, 5, 5, 6, 6};
+  return dataset_class < kTable.size() ? kTable[dataset_class] : kUnknownClass;
+}
+
+std::vector<bool> in_camera_view(const Calibration& calibration, const PointCloud& cloud) {
+  std::vector<bool> visible(cloud.points.size(), false);
+  if (!calibration.camera) return visible;
+  const PinholeIntrinsics& k = *calibration.camera;
+  const Eigen::Isometry3d T_camera_lidar = calibration.T_base_camera.inverse() * calibration.T_base_lidar;
+  for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+    const Eigen::Vector3d p = T_camera_lidar * cloud.points[i].cast<double>();
+    if (p.z() <= 0.1) continue;
+    const double u = k.fx_px * p.x() / p.z() + k.cx_px, v = k.fy_px * p.y() / p.z() + k.cy_px;
+    visible[i] = u >= -0.5 && v >= -0.5 && u < k.width_px - 0.5 && v < k.height_px - 0.5;
+  }
+  return visible;
+}
+
+std::optional<Surface> surface_from_labels(const cv::Mat& match_labels, double bottom_fraction) {
+  const int first_row = static_cast<int>(match_labels.rows * (1.0 - bottom_fraction));
+  long road = 0, grass = 0;
+  for (int r = first_row; r < match_labels.rows; ++r) {
+    for (int c = 0; c < match_labels.cols; ++c) {
+      const std::uint8_t l = match_labels.at<std::uint8_t>(r, c);
+      road += (l == static_cast<std::uint8_t>(MatchClass::kRoad) || l == static_cast<std::uint8_t>(MatchClass::kGround));
+      grass += l == static_cast<std::uint8_t>(MatchClass::kGrass);
+    }
+  }
+  if (road == 0 && grass == 0) return std::nullopt;
+  return road >= grass ? Surface::kRoad : Surface::kGrass;
+}
+
+namespace {
+
+cv::Mat to_match_classes(const cv::Mat& dataset_labels) {
+  cv::Mat lut(1, 256, CV_8U);
+  for (int i = 0; i < 256; ++i) lut.at<std::uint8_t>(i) = match_class(static_cast<std::uint8_t>(i));
+  cv::Mat out;
+  cv::LUT(dataset_labels, lut, out);
+  return out;
+}
+
+std::string stem_of(const fs::path& scan) { return scan.stem().string(); }
+
+}  // namespace
+
+cv::Mat OracleSemantics::aerial_labels(const Dataset& dataset) const {
+  const fs::path file = dataset.dir() / "truth" / "aerial" / "labels.png";
+  const cv::Mat labels = read_image(file, cv::IMREAD_GRAYSCALE);
+  const MapGrid& g = dataset.aerial().grid;
+  if (labels.cols != g.width_px || labels.rows != g.height_px) throw DatasetError(file, "size differs from map.yaml");
+  return to_match_classes(labels);
+}
+
+std::vector<std::uint8_t> OracleSemantics::point_labels(const Dataset& dataset, std::size_t frame,
+                                                        const PointCloud& cloud) const {
+  const fs::path file = dataset.dir() / "truth" / "labels" / (stem_of(dataset.frames().at(frame).scan) + ".label");
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw DatasetError(file, "file not found (the oracle ablation needs the simulator's truth/)");
+  std::vector<std::uint32_t> raw(cloud.points.size());
+  in.read(reinterpret_cast<char*>(raw.data()), static_cast<std::streamsize>(raw.size() * sizeof(std::uint32_t)));
+  if (static_cast<std::size_t>(in.gcount()) != raw.size() * sizeof(std::uint32_t) || in.peek() != EOF)
+    throw DatasetError(file, "label count differs from the scan's point count");
+  const std::vector<bool> visible = in_camera_view(dataset.calibration(), cloud);
+  std::vector<std::uint8_t> labels(raw.size(), kUnknownClass);
+  for (std::size_t i = 0; i < raw.size(); ++i) {
+    if (visible[i]) labels[i] = match_class(static_cast<std::uint8_t>(raw[i] & 0xFFFFu));
+  }
+  return labels;
+}
+
+std::optional<Surface> OracleSemantics::surface(const Dataset& dataset, std::size_t frame) const {
+  const fs::path file = dataset.dir() / "truth" / "images" / (stem_of(dataset.frames().at(frame).scan) + "_label.png");
+  if (!fs::exists(file)) return std::nullopt;
+  return surface_from_labels(to_match_classes(read_image(file, cv::IMREAD_GRAYSCALE)));
+}
+
+}  // namespace localizer

@@ -1,0 +1,34 @@
+#pragma once
+// Trajectory errors against the dataset's truth/ (true poses and simulated GPS): the one place
+// besides the simulator that reads truth/. The localizer never does.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "localizer/dataset.hpp"
+
+namespace ugvreg {
+
+struct ErrorStats {
+  std::size_t count = 0;
+  double mean_m = 0, median_m = 0, p95_m = 0, max_m = 0;
+};
+
+struct TrajectoryErrors {
+  std::vector<double> t_s;
+  std::vector<double> error_truth_m, error_gps_m, heading_error_deg;
+  ErrorStats vs_truth, vs_gps;
+  double mean_heading_error_deg = 0.0;
+  double time_to_first_fix_s = -1.0;  // first time after which the error stays < 5 m; -1: never
+};
+
+// Matches estimates to truth by timestamp (within 1 ms); throws if an estimate has none.
+TrajectoryErrors evaluate_trajectory(const std::vector<localizer::StampedPose>& estimate,
+                                     const std::vector<localizer::StampedPose>& truth,
+                                     const std::vector<localizer::StampedPose>& gps,
+                                     const std::filesystem::path& estimate_file);
+
+ErrorStats error_stats(std::vector<double> errors);
+
+}  // namespace ugvreg

@@ -1,0 +1,25 @@
+#pragma once
+// Scenario files (scenarios/*.yaml, documented in docs/SCENARIOS.md) -> library configs.
+// Strict: unknown keys, wrong types and out-of-range values are errors naming the file and key.
+
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+
+#include "localizer/pipeline.hpp"
+#include "sim/simulate.hpp"
+
+namespace ugvreg {
+
+struct ConfigError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct Scenario {
+  sim::SimulationConfig simulation;
+  localizer::LocalizerConfig localizer;  // the scenario's `localizer:` section over the defaults
+};
+
+Scenario load_scenario(const std::filesystem::path& file);
+
+}  // namespace ugvreg
