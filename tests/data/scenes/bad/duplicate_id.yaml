@@ -1,0 +1,8 @@
+# malformed fixture: two objects with one id
+format: ugvreg-scene-1
+bounds_m: [0, 0, 10, 10]
+static: ["../simple/simple.obj"]
+object_meshes: {wall: "../simple/simple.obj"}
+objects:
+  - {id: a, mesh: wall, position_m: [1, 2], yaw_deg: 0}
+  - {id: a, mesh: wall, position_m: [3, 4], yaw_deg: 0}
