@@ -56,11 +56,24 @@ void main() {
 }
 )";
 
+// The sun's depth pass; a leafless winter canopy lets the sun through where its colour pass does.
 constexpr const char* kShadowFs = R"(#version 330 core
-void main() {}
+in vec3 v_pos;
+flat in uint v_class;
+uniform bool u_see_through;
+uniform sampler2D u_noise;
+void main() {
+  if (u_see_through && v_class == 5u) {
+    vec4 fine = texture(u_noise, (v_pos.xy + vec2(0.57, 0.43) * v_pos.z) * 0.125);
+    if (0.6 * fine.b + 0.4 * fine.r < 0.62) discard;
+  }
+}
 )";
 
-// Shaded colour with procedural per-class materials, plus label and value.
+// Shaded colour with procedural per-class materials, plus label and value. llvmpipe runs every
+// branch of an if on 8-pixel SIMD lanes, so all classes share two lookups of one tileable noise
+// texture (R 0.125 m, G 0.5 m, B 2 m, A 0.0625 m lattices at the fine scale; ×25 at the coarse
+// scale) and differ only in cheap arithmetic.
 constexpr const char* kSurfaceFs = R"(#version 330 core
 in vec3 v_pos;
 in vec3 v_normal;
@@ -85,118 +98,19 @@ uniform float u_desaturate;
 uniform float u_shadow_strength;  // 0: no shadows (overcast)
 uniform mat4 u_light_clip;
 uniform sampler2DShadow u_shadow_map;
-uniform float u_shadow_texel;     // shadow-map texel, NDC units
+uniform sampler2D u_noise;
 uniform float u_shadow_offset_m;  // normal offset against acne (m)
 
-uint hash_u(uint x) {
-  x ^= x >> 16; x *= 0x7feb352du; x ^= x >> 15; x *= 0x846ca68bu; x ^= x >> 16;
-  return x;
-}
-float hash3(ivec3 q) {
-  uint h = hash_u(uint(q.x) + hash_u(uint(q.y) + hash_u(uint(q.z) + u_seed)));
-  return float(h >> 8) * (1.0 / 16777216.0);
-}
-float noise2(vec2 p) {  // value noise in [0, 1)
-  vec2 i = floor(p);
-  vec2 f = p - i;
-  vec2 u = f * f * (3.0 - 2.0 * f);
-  ivec3 q = ivec3(ivec2(i), 0);
-  float a = hash3(q), b = hash3(q + ivec3(1, 0, 0));
-  float c = hash3(q + ivec3(0, 1, 0)), d = hash3(q + ivec3(1, 1, 0));
-  return mix(mix(a, b, u.x), mix(c, d, u.x), u.y);
-}
-float noise3(vec3 p) {
-  vec3 i = floor(p);
-  vec3 f = p - i;
-  vec3 u = f * f * (3.0 - 2.0 * f);
-  ivec3 q = ivec3(i);
-  float x00 = mix(hash3(q), hash3(q + ivec3(1, 0, 0)), u.x);
-  float x10 = mix(hash3(q + ivec3(0, 1, 0)), hash3(q + ivec3(1, 1, 0)), u.x);
-  float x01 = mix(hash3(q + ivec3(0, 0, 1)), hash3(q + ivec3(1, 0, 1)), u.x);
-  float x11 = mix(hash3(q + ivec3(0, 1, 1)), hash3(q + ivec3(1, 1, 1)), u.x);
-  return mix(mix(x00, x10, u.y), mix(x01, x11, u.y), u.z);
-}
-// Surface coordinates: xy on near-horizontal faces, (along-wall, z) on walls.
-vec2 surface_uv(vec3 p, vec3 n) {
-  if (abs(n.z) > 0.7) return p.xy;
-  vec2 t = normalize(vec2(-n.y, n.x) + vec2(1e-6, 0.0));
-  return vec2(dot(p.xy, t), p.z);
+float hash2(vec2 cell) {  // one random value per integer cell
+  uint x = uint(int(cell.x)) * 0x9E3779B1u + uint(int(cell.y)) * 0x85EBCA77u + u_seed;
+  x ^= x >> 15; x *= 0x2C1B3C6Du; x ^= x >> 12;
+  return float(x >> 8) * (1.0 / 16777216.0);
 }
 
-vec3 road(vec3 p) {  // asphalt: fine grain, patches of wear
-  float grain = noise2(p.xy * 9.0);
-  float patches = noise2(p.xy * 0.12 + 31.0);
-  return v_albedo * (0.8 + 0.35 * grain) * (0.8 + 0.4 * patches);
-}
-vec3 sidewalk(vec3 p, vec3 n) {  // 0.6 m paving slabs with joints
-  vec2 uv = surface_uv(p, n) / 0.6;
-  vec2 g = fract(uv);
-  float joint = min(min(g.x, 1.0 - g.x), min(g.y, 1.0 - g.y));
-  float slab = hash3(ivec3(ivec2(floor(uv)), 7));
-  vec3 c = v_albedo * (0.88 + 0.2 * slab) * (0.9 + 0.2 * noise2(p.xy * 7.0));
-  return joint < 0.04 ? c * 0.65 : c;
-}
-vec3 grass(vec3 p) {  // blades, clumps and dry patches; brown in winter
-  float blades = noise2(p.xy * 14.0);
-  float clumps = noise2(p.xy * 0.9 + 5.0);
-  float dry = smoothstep(0.55, 0.85, noise2(p.xy * 0.06 + 17.0));
-  vec3 base = v_albedo;
-  if (u_season == 1) base = mix(base, vec3(0.30, 0.28, 0.10), 0.35);
-  if (u_season == 2) base = vec3(0.26, 0.20, 0.11);
-  vec3 c = base * (0.65 + 0.55 * blades) * (0.8 + 0.4 * clumps);
-  return mix(c, c * vec3(1.35, 1.15, 0.55), 0.6 * dry);
-}
-vec3 building(vec3 p, vec3 n) {
-  float tint = 0.85 + 0.3 * noise2(p.xy * 0.04 + 3.0);
-  if (abs(n.z) > 0.7) {  // roof: sheets, stains, small dark fixtures
-    float sheets = 0.92 + 0.08 * step(0.5, fract(surface_uv(p, n).x * 1.5));
-    float stain = 0.8 + 0.35 * noise2(p.xy * 0.5);
-    float fixture = step(0.93, noise2(p.xy * 1.3 + 11.0));
-    return mix(v_albedo * tint * sheets * stain, vec3(0.05), 0.7 * fixture);
-  }
-  vec2 uv = surface_uv(p, n);  // wall: storeys of 3 m, windows every 2.5 m
-  vec2 cell = vec2(uv.x / 2.5, uv.y / 3.0);
-  vec2 f = fract(cell);
-  bool window = p.z > 1.0 && f.x > 0.2 && f.x < 0.8 && f.y > 0.3 && f.y < 0.8;
-  vec3 wall = v_albedo * tint * (0.9 + 0.2 * noise2(uv * 4.0));
-  if (!window) return wall;
-  float lit = hash3(ivec3(ivec2(floor(cell)), 3));
-  return mix(vec3(0.04, 0.05, 0.07), vec3(0.25, 0.28, 0.32), lit * lit);
-}
-vec3 foliage(vec3 p, float darkness) {  // canopy clumps; autumn orange/brown
-  float clumps = noise3(p * 1.1);
-  float leaves = noise3(p * 6.0 + 13.0);
-  vec3 base = v_albedo;
-  if (u_season == 1) {
-    float hue = noise3(p * 0.15 + 41.0);
-    base = mix(vec3(0.55, 0.20, 0.04), vec3(0.50, 0.38, 0.06), hue);
-  }
-  return base * darkness * (0.45 + 0.75 * clumps) * (0.75 + 0.5 * leaves);
-}
-vec3 bare_branches(vec3 p) {
-  return vec3(0.14, 0.11, 0.09) * (0.6 + 0.8 * noise3(p * 4.0));
-}
-bool leafless_gap(vec3 p) {  // most of a winter crown is gaps between twigs
-  return 0.6 * noise3(p * 2.5) + 0.4 * noise3(p * 9.0 + 7.0) < 0.66;
-}
-vec3 trunk(vec3 p) {
-  return v_albedo * (0.6 + 0.6 * noise3(vec3(p.x * 9.0, p.y * 9.0, p.z * 1.2)));
-}
-vec3 stripes(vec3 p, vec3 n) {  // containers and barriers: corrugation
-  return v_albedo * (0.82 + 0.18 * step(0.5, fract(surface_uv(p, n).x * 3.0)));
-}
-
-float sun_visibility(vec3 p, vec3 n) {  // shadow map with 2x2 taps of bilinear PCF
-  if (u_shadow_strength <= 0.0) return 1.0;
+float sun_visibility(vec3 p, vec3 n) {  // one bilinear (2x2 PCF) shadow-map lookup
   vec4 q = u_light_clip * vec4(p + n * u_shadow_offset_m, 1.0);
-  vec3 s = q.xyz * 0.5 + 0.5;
-  if (any(lessThan(s, vec3(0.0))) || any(greaterThan(s, vec3(1.0)))) return 1.0;
-  float lit = 0.0;
-  for (int i = 0; i < 4; ++i) {
-    vec2 o = (vec2(i & 1, i >> 1) - 0.5) * 1.5 * u_shadow_texel;
-    lit += texture(u_shadow_map, vec3(s.xy + o, s.z));
-  }
-  return mix(1.0, 0.25 * lit, u_shadow_strength);
+  vec3 s = clamp(q.xyz * 0.5 + 0.5, 0.0, 1.0);
+  return mix(1.0, texture(u_shadow_map, s), u_shadow_strength);
 }
 
 void main() {
@@ -206,31 +120,61 @@ void main() {
   vec3 to_eye = u_ortho ? vec3(0.0, 0.0, 1.0) : normalize(u_eye - p);
   vec3 n = normalize(v_normal);
   if (dot(n, to_eye) < 0.0) n = -n;  // two-sided lighting
-  vec3 albedo = v_albedo;
+  bool vegetation = v_class == 5u || v_class == 7u;
+  bool horizontal = abs(n.z) > 0.7;
+  vec2 along = normalize(vec2(-n.y, n.x) + vec2(1e-6, 0.0));
+  vec2 uv = vegetation ? p.xy + vec2(0.57, 0.43) * p.z : horizontal ? p.xy : vec2(dot(p.xy, along), p.z);
+  vec4 fine = texture(u_noise, uv * 0.125);
+  vec4 coarse = texture(u_noise, uv * 0.005);
+  vec3 a = v_albedo;
+  vec3 albedo = a;
   float shine = 0.0;
   float ao = 1.0;
-  if (v_class == 1u) albedo = road(p);
-  else if (v_class == 2u) albedo = sidewalk(p, n);
-  else if (v_class == 3u) albedo = grass(p);
-  else if (v_class == 4u) {
-    albedo = building(p, n);
-    if (abs(n.z) < 0.3) ao = mix(0.7, 1.0, clamp(p.z / 1.5, 0.0, 1.0));
-  } else if (v_class == 5u) {
-    if (u_see_through && leafless_gap(p)) discard;
-    albedo = u_see_through ? bare_branches(p) : foliage(p, 1.0);
-  } else if (v_class == 6u) albedo = trunk(p);
-  else if (v_class == 7u) albedo = u_season == 2 ? bare_branches(p) * 1.3 : foliage(p, 0.8);
-  else if (v_class == 8u) { albedo = v_albedo * (0.92 + 0.16 * noise2(p.xy * 3.0)); shine = 0.5; }
-  else if (v_class == 9u) albedo = stripes(p, n);
+  if (v_class == 1u) {  // road: asphalt grain, patches of wear
+    albedo = a * (0.75 + 0.45 * fine.a) * (0.8 + 0.4 * coarse.g);
+  } else if (v_class == 2u) {  // sidewalk: 0.6 m slabs with dark joints
+    vec2 g = fract(uv / 0.6);
+    float joint = min(min(g.x, 1.0 - g.x), min(g.y, 1.0 - g.y));
+    albedo = a * (0.85 + 0.25 * hash2(floor(uv / 0.6))) * (0.9 + 0.2 * fine.r) * (joint < 0.04 ? 0.65 : 1.0);
+  } else if (v_class == 3u) {  // grass: blades, clumps, dry patches; autumn yellower, winter brown
+    vec3 base = u_season == 2 ? vec3(0.26, 0.20, 0.11) : u_season == 1 ? mix(a, vec3(0.30, 0.28, 0.10), 0.35) : a;
+    vec3 c = base * (0.6 + 0.6 * fine.a) * (0.8 + 0.4 * fine.g);
+    albedo = mix(c, c * vec3(1.35, 1.15, 0.55), 0.6 * smoothstep(0.55, 0.85, coarse.b));
+  } else if (v_class == 4u) {
+    float tint = 0.85 + 0.3 * coarse.b;
+    if (horizontal) {  // roof: sheets, stains, small dark fixtures
+      float sheets = 0.92 + 0.08 * step(0.5, fract(uv.x * 1.5));
+      albedo = mix(a * tint * sheets * (0.8 + 0.35 * fine.b), vec3(0.05), 0.7 * step(0.9, coarse.r));
+    } else {  // wall: storeys of 3 m, windows every 2.5 m
+      vec2 cell = vec2(uv.x / 2.5, uv.y / 3.0);
+      vec2 f = fract(cell);
+      bool window = p.z > 1.0 && f.x > 0.2 && f.x < 0.8 && f.y > 0.3 && f.y < 0.8;
+      float lit = hash2(floor(cell));
+      albedo = window ? mix(vec3(0.04, 0.05, 0.07), vec3(0.25, 0.28, 0.32), lit * lit)
+                      : a * tint * (0.9 + 0.2 * fine.g);
+      ao = mix(0.7, 1.0, clamp(p.z / 1.5, 0.0, 1.0));
+    }
+  } else if (vegetation) {  // canopy clumps; autumn orange/brown; winter bare
+    if (u_see_through && v_class == 5u && 0.6 * fine.b + 0.4 * fine.r < 0.62) discard;
+    vec3 base = u_season == 1 ? mix(vec3(0.55, 0.20, 0.04), vec3(0.50, 0.38, 0.06), coarse.r) : a;
+    float dark = v_class == 7u ? 0.8 : 1.0;
+    albedo = base * dark * (0.4 + 0.8 * fine.b) * (0.75 + 0.5 * fine.r);
+    if (u_season == 2) albedo = vec3(0.14, 0.11, 0.09) * (0.6 + 0.8 * fine.g) * (v_class == 7u ? 1.3 : 1.0);
+  } else if (v_class == 6u) {  // bark
+    albedo = a * (0.6 + 0.6 * fine.a);
+  } else if (v_class == 8u) {  // vehicle paint with a highlight
+    albedo = a * (0.92 + 0.16 * fine.g);
+    shine = 0.5;
+  } else if (v_class == 9u) {  // containers and barriers: corrugation
+    albedo = a * (0.82 + 0.18 * step(0.5, fract(uv.x * 3.0)));
+  }
 
   float ndl = max(dot(n, u_sun_dir), 0.0);
-  float vis = ndl > 0.0 ? sun_visibility(p, n) : 1.0;
+  float vis = u_shadow_strength > 0.0 && ndl > 0.0 ? sun_visibility(p, n) : 1.0;
   vec3 ambient = mix(u_ground_ambient, u_sky_ambient, 0.5 + 0.5 * n.z);
   vec3 c = albedo * (u_sun_colour * ndl * vis + ambient) * ao;
-  if (shine > 0.0) {
-    vec3 h = normalize(u_sun_dir + to_eye);
-    c += shine * u_sun_colour * vis * pow(max(dot(n, h), 0.0), 40.0);
-  }
+  vec3 h = normalize(u_sun_dir + to_eye);
+  c += shine * u_sun_colour * vis * pow(max(dot(n, h), 0.0), 40.0);
   c *= u_gain;
   c = mix(c, vec3(dot(c, vec3(0.299, 0.587, 0.114))), u_desaturate);
   o_colour = vec4(pow(clamp(c, 0.0, 1.0), vec3(1.0 / 2.2)), 1.0);
@@ -289,60 +233,106 @@ struct Vertex {
 // Triangles are grouped by the xy cell of their centroid so views draw only cells in the frustum.
 struct Cell {
   Eigen::AlignedBox3f box;
-  GLint first = 0;
+  std::size_t first = 0;  // into the index buffer
   GLsizei count = 0;
 };
 constexpr float kCellSize_m = 16.0f;
 
+// Indexed triangles: corners share a vertex where position, normal, class and albedo agree, so
+// llvmpipe shades each vertex once. Vegetation gets smooth (area-weighted) normals, the rest flat.
 struct Geometry {
   std::vector<Vertex> vertices;
+  std::vector<std::uint32_t> indices;
   std::vector<Cell> cells;
   Eigen::AlignedBox3f box;
 };
 
-Eigen::Vector3f triangle_normal(const Eigen::Vector3f& a, const Eigen::Vector3f& b, const Eigen::Vector3f& c) {
-  const Eigen::Vector3f n = (b - a).cross(c - a);
+bool is_vegetation(SemanticClass c) { return c == SemanticClass::kTreeCanopy || c == SemanticClass::kShrub; }
+
+Eigen::Vector3f triangle_normal(const FlatScene& s, std::size_t t, bool unit) {
+  const Eigen::Vector3i& tri = s.triangles[t];
+  const Eigen::Vector3f n = (s.vertices[tri[1]] - s.vertices[tri[0]]).cross(s.vertices[tri[2]] - s.vertices[tri[0]]);
+  if (!unit) return n;
   const float len = n.norm();
   return len > 0.0f ? Eigen::Vector3f(n / len) : Eigen::Vector3f::UnitZ();
+}
+
+// Sum of the (area-weighted) normals of the vegetation triangles at each scene vertex.
+std::vector<Eigen::Vector3f> vegetation_normals(const FlatScene& s) {
+  std::vector<Eigen::Vector3f> n(s.vertices.size(), Eigen::Vector3f::Zero());
+  for (std::size_t t = 0; t < s.triangles.size(); ++t) {
+    if (!is_vegetation(s.triangle_class[t])) continue;
+    const Eigen::Vector3f nt = triangle_normal(s, t, false);
+    for (int k = 0; k < 3; ++k) n[static_cast<std::size_t>(s.triangles[t][k])] += nt;
+  }
+  for (Eigen::Vector3f& v : n) v = v.norm() > 0.0f ? Eigen::Vector3f(v.normalized()) : Eigen::Vector3f::UnitZ();
+  return n;
+}
+
+// Triangle order: by the xy cell of the centroid (counting sort), so cells are index ranges.
+std::vector<std::uint32_t> triangles_by_cell(const FlatScene& s, const Eigen::AlignedBox3f& box,
+                                             std::vector<std::size_t>& cell_start) {
+  const Eigen::Vector3f lo = box.min();
+  const int nx = std::max(1, static_cast<int>(std::ceil((box.max().x() - lo.x()) / kCellSize_m)));
+  const int ny = std::max(1, static_cast<int>(std::ceil((box.max().y() - lo.y()) / kCellSize_m)));
+  std::vector<int> cell(s.triangles.size());
+  cell_start.assign(static_cast<std::size_t>(nx * ny) + 1, 0);
+  for (std::size_t t = 0; t < s.triangles.size(); ++t) {
+    const Eigen::Vector3i& tri = s.triangles[t];
+    const Eigen::Vector3f c = (s.vertices[tri[0]] + s.vertices[tri[1]] + s.vertices[tri[2]]) / 3.0f;
+    const int ix = std::clamp(static_cast<int>((c.x() - lo.x()) / kCellSize_m), 0, nx - 1);
+    const int iy = std::clamp(static_cast<int>((c.y() - lo.y()) / kCellSize_m), 0, ny - 1);
+    cell[t] = iy * nx + ix;
+    ++cell_start[static_cast<std::size_t>(cell[t]) + 1];
+  }
+  for (std::size_t k = 1; k < cell_start.size(); ++k) cell_start[k] += cell_start[k - 1];
+  std::vector<std::uint32_t> order(s.triangles.size());
+  std::vector<std::size_t> next(cell_start.begin(), cell_start.end() - 1);
+  for (std::size_t t = 0; t < s.triangles.size(); ++t) order[next[static_cast<std::size_t>(cell[t])]++] = static_cast<std::uint32_t>(t);
+  return order;
+}
+
+bool same_vertex(const Vertex& a, const Vertex& b) {
+  return a.semantic_class == b.semantic_class && std::equal(a.normal, a.normal + 3, b.normal) &&
+         std::equal(a.albedo, a.albedo + 3, b.albedo);
 }
 
 Geometry build_geometry(const FlatScene& scene) {
   Geometry g;
   for (const Eigen::Vector3f& v : scene.vertices) g.box.extend(v);
-  const std::size_t num_tris = scene.triangles.size();
-  if (num_tris == 0) return g;
-  const Eigen::Vector3f lo = g.box.min();
-  const int nx = std::max(1, static_cast<int>(std::ceil((g.box.max().x() - lo.x()) / kCellSize_m)));
-  const int ny = std::max(1, static_cast<int>(std::ceil((g.box.max().y() - lo.y()) / kCellSize_m)));
-  auto cell_of = [&](std::size_t t) {
-    const Eigen::Vector3i& tri = scene.triangles[t];
-    const Eigen::Vector3f c = (scene.vertices[tri[0]] + scene.vertices[tri[1]] + scene.vertices[tri[2]]) / 3.0f;
-    const int ix = std::clamp(static_cast<int>((c.x() - lo.x()) / kCellSize_m), 0, nx - 1);
-    const int iy = std::clamp(static_cast<int>((c.y() - lo.y()) / kCellSize_m), 0, ny - 1);
-    return iy * nx + ix;
-  };
-  std::vector<int> tri_cell(num_tris);
-  std::vector<GLint> cell_start(static_cast<std::size_t>(nx * ny) + 1, 0);
-  for (std::size_t t = 0; t < num_tris; ++t) cell_start[static_cast<std::size_t>((tri_cell[t] = cell_of(t))) + 1] += 3;
-  for (std::size_t k = 1; k < cell_start.size(); ++k) cell_start[k] += cell_start[k - 1];
-  g.cells.resize(static_cast<std::size_t>(nx * ny));
-  for (std::size_t k = 0; k < g.cells.size(); ++k) g.cells[k].first = cell_start[k];
-  g.vertices.resize(3 * num_tris);
-  for (std::size_t t = 0; t < num_tris; ++t) {
-    Cell& cell = g.cells[static_cast<std::size_t>(tri_cell[t])];
-    const Eigen::Vector3i& tri = scene.triangles[t];
-    const Eigen::Vector3f n = triangle_normal(scene.vertices[tri[0]], scene.vertices[tri[1]], scene.vertices[tri[2]]);
-    const Eigen::Vector3f& a = scene.triangle_albedo[t];
-    for (int k = 0; k < 3; ++k) {
-      const Eigen::Vector3f& p = scene.vertices[tri[k]];
-      cell.box.extend(p);
-      g.vertices[static_cast<std::size_t>(cell.first + cell.count++)] =
-          Vertex{{p.x(), p.y(), p.z()}, {n.x(), n.y(), n.z()}, {a.x(), a.y(), a.z()},
-                 static_cast<std::uint32_t>(scene.triangle_class[t])};
+  if (scene.triangles.empty()) return g;
+  const std::vector<Eigen::Vector3f> smooth = vegetation_normals(scene);
+  std::vector<std::size_t> cell_start;
+  const std::vector<std::uint32_t> order = triangles_by_cell(scene, g.box, cell_start);
+  std::vector<std::vector<std::uint32_t>> variants(scene.vertices.size());  // new vertices per scene vertex
+  g.indices.reserve(3 * order.size());
+  for (std::size_t k = 0; k + 1 < cell_start.size(); ++k) {
+    Cell cell;
+    cell.first = g.indices.size();
+    for (std::size_t i = cell_start[k]; i < cell_start[k + 1]; ++i) {
+      const std::size_t t = order[i];
+      const Eigen::Vector3f& a = scene.triangle_albedo[t];
+      const Eigen::Vector3f flat = triangle_normal(scene, t, true);
+      for (int c = 0; c < 3; ++c) {
+        const auto vi = static_cast<std::size_t>(scene.triangles[t][c]);
+        const Eigen::Vector3f& p = scene.vertices[vi];
+        const Eigen::Vector3f n = is_vegetation(scene.triangle_class[t]) ? smooth[vi] : flat;
+        const Vertex v{{p.x(), p.y(), p.z()}, {n.x(), n.y(), n.z()}, {a.x(), a.y(), a.z()},
+                       static_cast<std::uint32_t>(scene.triangle_class[t])};
+        cell.box.extend(p);
+        auto& vs = variants[vi];
+        auto it = std::find_if(vs.begin(), vs.end(), [&](std::uint32_t j) { return same_vertex(g.vertices[j], v); });
+        if (it == vs.end()) {
+          vs.push_back(static_cast<std::uint32_t>(g.vertices.size()));
+          g.vertices.push_back(v);
+          it = vs.end() - 1;
+        }
+        g.indices.push_back(*it);
+      }
     }
+    cell.count = static_cast<GLsizei>(g.indices.size() - cell.first);
+    if (cell.count > 0) g.cells.push_back(cell);
   }
-  g.cells.erase(std::remove_if(g.cells.begin(), g.cells.end(), [](const Cell& c) { return c.count == 0; }),
-                g.cells.end());
   return g;
 }
 
@@ -358,6 +348,37 @@ bool in_frustum(const Eigen::Matrix4f& clip_from_world, const Eigen::AlignedBox3
     }
   }
   return true;
+}
+
+// A tileable RGBA value-noise texture; channel k has kNoiseCells[k] lattice cells per side.
+constexpr int kNoiseSize = 256;
+constexpr std::array<int, 4> kNoiseCells{64, 16, 4, 128};
+
+std::vector<std::uint8_t> noise_texels(std::uint64_t seed) {
+  std::vector<std::uint8_t> texels(4 * kNoiseSize * kNoiseSize);
+  for (int k = 0; k < 4; ++k) {
+    const int cells = kNoiseCells[static_cast<std::size_t>(k)];
+    auto lattice = [&](int i, int j) {
+      const std::uint64_t key = (static_cast<std::uint64_t>(k) << 40) ^ (static_cast<std::uint64_t>((i + cells) % cells) << 20) ^
+                                static_cast<std::uint64_t>((j + cells) % cells);
+      return static_cast<float>(splitmix64(splitmix64(seed) ^ key) >> 40) * 0x1.0p-24f;
+    };
+    const float scale = static_cast<float>(cells) / kNoiseSize;
+    for (int y = 0; y < kNoiseSize; ++y) {
+      for (int x = 0; x < kNoiseSize; ++x) {
+        const float fx = (static_cast<float>(x) + 0.5f) * scale, fy = (static_cast<float>(y) + 0.5f) * scale;
+        const int i = static_cast<int>(fx), j = static_cast<int>(fy);
+        float u = fx - static_cast<float>(i), v = fy - static_cast<float>(j);
+        u = u * u * (3.0f - 2.0f * u);
+        v = v * v * (3.0f - 2.0f * v);
+        const float top = lattice(i, j) * (1.0f - u) + lattice(i + 1, j) * u;
+        const float bottom = lattice(i, j + 1) * (1.0f - u) + lattice(i + 1, j + 1) * u;
+        const float value = top * (1.0f - v) + bottom * v;
+        texels[static_cast<std::size_t>(4 * (y * kNoiseSize + x) + k)] = static_cast<std::uint8_t>(value * 255.0f + 0.5f);
+      }
+    }
+  }
+  return texels;
 }
 
 GLuint compile_shader(GLenum type, const char* source) {
@@ -569,12 +590,13 @@ struct Renderer::Impl {
   bool see_through = false;
   std::vector<Cell> cells;
   Eigen::AlignedBox3f box;
-  GLuint vao = 0, vbo = 0;
+  GLuint vao = 0, vbo = 0, ibo = 0, noise_tex = 0;
   GLuint surface = 0, label = 0, shadow = 0, sky = 0;
   GLuint shadow_fbo = 0, shadow_tex = 0;
   GLint max_size = 0;
   std::map<std::pair<int, int>, Target> targets;  // one framebuffer per size, reused
-  std::vector<GLint> draw_first;
+  std::vector<std::pair<float, std::size_t>> visible;  // (distance, cell), per frame
+  std::vector<const void*> draw_first;               // byte offsets into the index buffer
   std::vector<GLsizei> draw_count;
 
   Impl(const FlatScene& scene, const Appearance& appearance);
@@ -584,7 +606,7 @@ struct Renderer::Impl {
   void setup_programs(const Appearance& appearance);
   void render_shadow_map();
   Target& target(int w, int h);
-  void draw_scene(const Eigen::Matrix4f& clip_from_world);
+  void draw_scene(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector3f* eye = nullptr);
   void draw_views(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector4f& value_row, bool ortho,
                   const Eigen::Vector3f& eye, bool with_sky);
   void read_outputs(int w, int h, cv::Mat& rgb, cv::Mat& labels, cv::Mat& value);
@@ -624,6 +646,8 @@ Renderer::Impl::~Impl() {
   glDeleteTextures(1, &shadow_tex);
   for (GLuint p : {surface, label, shadow, sky}) glDeleteProgram(p);
   glDeleteBuffers(1, &vbo);
+  glDeleteBuffers(1, &ibo);
+  glDeleteTextures(1, &noise_tex);
   glDeleteVertexArrays(1, &vao);
   OSMesaDestroyContext(context);
 }
@@ -643,6 +667,10 @@ void Renderer::Impl::upload(const Geometry& g) {
   glBindBuffer(GL_ARRAY_BUFFER, vbo);
   glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(g.vertices.size() * sizeof(Vertex)), g.vertices.data(),
                GL_STATIC_DRAW);
+  glGenBuffers(1, &ibo);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo);  // part of the VAO's state
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(g.indices.size() * sizeof(std::uint32_t)),
+               g.indices.data(), GL_STATIC_DRAW);
   const auto stride = static_cast<GLsizei>(sizeof(Vertex));
   glEnableVertexAttribArray(0);
   glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<const void*>(offsetof(Vertex, position)));
@@ -671,6 +699,17 @@ void Renderer::Impl::setup_programs(const Appearance& appearance) {
   glUniform1f(uniform(surface, "u_desaturate"), l.desaturate);
   glUniform1f(uniform(surface, "u_shadow_strength"), l.shadow_strength);
   glUniform1i(uniform(surface, "u_shadow_map"), 0);
+  glUniform1i(uniform(surface, "u_noise"), 1);
+  const std::vector<std::uint8_t> texels = noise_texels(appearance.texture_seed);
+  glGenTextures(1, &noise_tex);
+  glActiveTexture(GL_TEXTURE1);
+  glBindTexture(GL_TEXTURE_2D, noise_tex);
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, kNoiseSize, kNoiseSize, 0, GL_RGBA, GL_UNSIGNED_BYTE, texels.data());
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);
+  glActiveTexture(GL_TEXTURE0);
   glUseProgram(sky);
   set_vec3(sky, "u_zenith", l.zenith_srgb);
   set_vec3(sky, "u_horizon", l.horizon_srgb);
@@ -713,12 +752,16 @@ void Renderer::Impl::render_shadow_map() {
     glPolygonOffset(1.5f, 2.0f);
     glUseProgram(shadow);
     set_mat4(shadow, "u_clip_from_world", light_clip);
+    glUniform1i(uniform(shadow, "u_see_through"), see_through ? 1 : 0);
+    glUniform1i(uniform(shadow, "u_noise"), 1);
+    glActiveTexture(GL_TEXTURE1);
+    glBindTexture(GL_TEXTURE_2D, noise_tex);
+    glActiveTexture(GL_TEXTURE0);
     draw_scene(light_clip);
     glDisable(GL_POLYGON_OFFSET_FILL);
   }
   glUseProgram(surface);
   set_mat4(surface, "u_light_clip", light_clip);
-  glUniform1f(uniform(surface, "u_shadow_texel"), 2.0f / static_cast<float>(size));
   const float texel_m = (light_clip.block<1, 3>(0, 0).norm() > 0.0f) ? 2.0f / light_clip.block<1, 3>(0, 0).norm() / static_cast<float>(size) : 0.1f;
   glUniform1f(uniform(surface, "u_shadow_offset_m"), 1.5f * texel_m);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
@@ -730,22 +773,32 @@ Target& Renderer::Impl::target(int w, int h) {
   return it->second;
 }
 
-// Draws the cells inside the view volume in one glMultiDrawArrays call.
-void Renderer::Impl::draw_scene(const Eigen::Matrix4f& clip_from_world) {
+// Draws the cells inside the view volume in one glMultiDrawElements call; nearest cells first
+// when `eye` is given (early depth rejection saves shading).
+void Renderer::Impl::draw_scene(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector3f* eye) {
+  visible.clear();
+  for (std::size_t k = 0; k < cells.size(); ++k) {
+    if (!in_frustum(clip_from_world, cells[k].box)) continue;
+    visible.emplace_back(eye ? cells[k].box.exteriorDistance(*eye) : 0.0f, k);
+  }
+  if (eye) std::sort(visible.begin(), visible.end());
   draw_first.clear();
   draw_count.clear();
-  for (const Cell& c : cells) {
-    if (!in_frustum(clip_from_world, c.box)) continue;
-    if (!draw_first.empty() && draw_first.back() + draw_count.back() == c.first) {
+  std::size_t end = 0;
+  for (const auto& [distance, k] : visible) {
+    const Cell& c = cells[k];
+    if (!draw_count.empty() && end == c.first) {
       draw_count.back() += c.count;
     } else {
-      draw_first.push_back(c.first);
+      draw_first.push_back(reinterpret_cast<const void*>(c.first * sizeof(std::uint32_t)));
       draw_count.push_back(c.count);
     }
+    end = c.first + static_cast<std::size_t>(c.count);
   }
   if (draw_first.empty()) return;
   glBindVertexArray(vao);
-  glMultiDrawArrays(GL_TRIANGLES, draw_first.data(), draw_count.data(), static_cast<GLsizei>(draw_first.size()));
+  glMultiDrawElements(GL_TRIANGLES, draw_count.data(), GL_UNSIGNED_INT, draw_first.data(),
+                      static_cast<GLsizei>(draw_first.size()));
 }
 
 // Colour, labels and value into the bound target. In winter the labels/value come from a
@@ -760,7 +813,7 @@ void Renderer::Impl::draw_views(const Eigen::Matrix4f& clip_from_world, const Ei
     glUseProgram(label);
     set_mat4(label, "u_clip_from_world", clip_from_world);
     glUniform4fv(uniform(label, "u_value_row"), 1, value_row.data());
-    draw_scene(clip_from_world);
+    draw_scene(clip_from_world, ortho ? nullptr : &eye);
     const GLfloat far_depth = 1.0f;
     glClearBufferfv(GL_DEPTH, 0, &far_depth);
     select_outputs(true, false);
@@ -780,9 +833,11 @@ void Renderer::Impl::draw_views(const Eigen::Matrix4f& clip_from_world, const Ei
   glUniform1i(uniform(surface, "u_ortho"), ortho ? 1 : 0);
   glUniform1i(uniform(surface, "u_see_through"), see_through ? 1 : 0);
   set_vec3(surface, "u_eye", eye);
+  glActiveTexture(GL_TEXTURE1);
+  glBindTexture(GL_TEXTURE_2D, noise_tex);
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D, shadow_tex);
-  draw_scene(clip_from_world);
+  draw_scene(clip_from_world, ortho ? nullptr : &eye);
 }
 
 void Renderer::Impl::read_outputs(int w, int h, cv::Mat& rgb, cv::Mat& labels, cv::Mat& value) {
