@@ -175,13 +175,16 @@ class Builder {
       tri_facing(m1, a + 1, b + 1, c1 - c0, m);
     }
   }
-  // An ellipsoid (UV sphere) whose vertex radii are jittered by +-jitter (relative).
-  void ellipsoid(const Vector3f& c, const Vector3f& radii, int segments, int rings, float jitter, Rng& rng,
-                 std::uint16_t m) {
+  // An ellipsoid (UV sphere) whose vertex radii are jittered by +-jitter (relative), flattened
+  // where it would reach below floor_z.
+  void ellipsoid(const Vector3f& c, const Vector3f& radii, int segments, int rings, float jitter, float floor_z,
+                 Rng& rng, std::uint16_t m) {
     auto point = [&](float polar, float azimuth) {
       const float s = 1.0f + jitter * (2.0f * rng.uniform() - 1.0f);
       const Vector3f unit(std::sin(polar) * std::cos(azimuth), std::sin(polar) * std::sin(azimuth), std::cos(polar));
-      return vertex(c + s * radii.cwiseProduct(unit));
+      Vector3f p = c + s * radii.cwiseProduct(unit);
+      p.z() = std::max(p.z(), floor_z);
+      return vertex(p);
     };
     const int top = point(0.0f, 0.0f);
     std::vector<int> ring_start;
@@ -427,12 +430,14 @@ int street_side(const Block& blk, const Box2& fp) {
 }
 
 struct Buildings {
+  float size_m = 0.0f;  // the site's
   std::vector<BuildingPlan> plans;
   std::vector<Arcade> arcades;
 };
 
 Buildings plan_buildings(const SceneGeneratorConfig& cfg, const std::vector<Block>& blocks) {
   Buildings out;
+  out.size_m = cfg.size_m;
   for (std::size_t k = 0; k < blocks.size(); ++k) {
     if (blocks[k].park) continue;
     Rng rng(cfg.seed, kBlockLayout, k);
@@ -637,8 +642,9 @@ struct Shrub {
   int kind;
 };
 
-float clearance_to_buildings(const Vector2f& p, const Buildings& bs) {
-  float d = std::numeric_limits<float>::infinity();
+// Room for a canopy at p: the distance to the nearest building and to the site's edge.
+float clearance(const Vector2f& p, const Buildings& bs) {
+  float d = std::min(bs.size_m - p.maxCoeff(), p.minCoeff());
   for (const BuildingPlan& b : bs.plans) d = std::min(d, distance_to_box(p, b.box()));
   return d;
 }
@@ -672,7 +678,7 @@ void plan_street_trees(const SceneGeneratorConfig& cfg, const Axis& along, const
         if (skip || near_crossing || t < 1.5f) continue;
         const float c = along.centres[s] + side * off;
         const Vector2f p = centres_are_x ? Vector2f(c, t) : Vector2f(t, c);
-        const float room = clearance_to_buildings(p, bs) - 0.3f;
+        const float room = clearance(p, bs) - 0.3f;
         if (room < 1.5f) continue;
         trees.push_back(make_tree(cfg, p, trees.size(), room));
       }
@@ -697,7 +703,7 @@ void plan_lawn_vegetation(const SceneGeneratorConfig& cfg, const std::vector<Blo
     for (int n = 0, tries = 0; n < num_trees && tries < 30 * num_trees; ++tries) {
       const Vector2f p(rng.uniform(area.min().x(), area.max().x()), rng.uniform(area.min().y(), area.max().y()));
       Tree t = make_tree(cfg, p, 100000 + trees.size(), 3.5f);
-      if (clearance_to_buildings(p, bs) < t.canopy_radius_m + 0.5f || !free_of_trees(p, t.canopy_radius_m, trees, 0.8f)) continue;
+      if (clearance(p, bs) < t.canopy_radius_m + 0.5f || !free_of_trees(p, t.canopy_radius_m, trees, 0.8f)) continue;
       trees.push_back(t);
       ++n;
     }
@@ -708,7 +714,7 @@ void plan_lawn_vegetation(const SceneGeneratorConfig& cfg, const std::vector<Blo
       const float r = srng.uniform(0.6f, 1.3f);
       const Shrub s{p, Vector3f(r, r * srng.uniform(0.7f, 1.3f), srng.uniform(0.5f, 1.0f)), srng.below(2)};
       const bool near_trunk = std::any_of(trees.begin(), trees.end(), [&](const Tree& t) { return (t.p - p).norm() < r + 0.6f; });
-      if (clearance_to_buildings(p, bs) < r + 0.3f || near_trunk) continue;
+      if (clearance(p, bs) < r + 0.3f || near_trunk) continue;
       shrubs.push_back(s);
       ++n;
     }
@@ -729,13 +735,13 @@ void build_vegetation(Builder& mb, const SceneGeneratorConfig& cfg, const std::v
     Rng rng(cfg.seed, kTreeShape, 1000000 + k);
     const Vector3f centre = base + Vector3f(0.0f, 0.0f, t.trunk_height_m + 0.8f * t.canopy_half_height_m);
     mb.ellipsoid(centre, Vector3f(t.canopy_radius_m, t.canopy_radius_m, t.canopy_half_height_m), cfg.canopy_segments,
-                 cfg.canopy_rings, 0.06f, rng, mb.material(kCanopies[static_cast<std::size_t>(t.kind)]));
+                 cfg.canopy_rings, 0.06f, z0, rng, mb.material(kCanopies[static_cast<std::size_t>(t.kind)]));
   }
   for (std::size_t k = 0; k < shrubs.size(); ++k) {
     const Shrub& s = shrubs[k];
     Rng rng(cfg.seed, kShrub, 1000000 + k);
     const Vector3f centre(s.p.x(), s.p.y(), z0 + 0.8f * s.radii.z());
-    mb.ellipsoid(centre, s.radii, 12, 7, 0.1f, rng, mb.material(kShrubs[static_cast<std::size_t>(s.kind)]));
+    mb.ellipsoid(centre, s.radii, 12, 7, 0.1f, z0 + 0.02f, rng, mb.material(kShrubs[static_cast<std::size_t>(s.kind)]));
   }
 }
 
@@ -771,7 +777,7 @@ Mesh vehicle_mesh(bool van, std::string_view paint) {
 Mesh container_mesh(std::string_view paint, float floor_z) {
   Mesh mesh;
   Builder mb(mesh);
-  mb.box(Vector3f(-3.03f, -1.22f, floor_z), Vector3f(3.03f, 1.22f, floor_z + 2.59f), mb.material(paint));
+  mb.box(Vector3f(-3.03f, -1.22f, floor_z), Vector3f(3.03f, 1.22f, floor_z + 2.59f), mb.material(paint), false);
   return mesh;
 }
 
@@ -849,7 +855,7 @@ void place_containers(const SceneGeneratorConfig& cfg, const std::vector<Block>&
     const Vector2f p(rng.uniform(area.min().x(), area.max().x()), rng.uniform(area.min().y(), area.max().y()));
     const float yaw = rng.chance(0.5f) ? 0.0f : 0.5f * kPi;
     const int paint = rng.below(3);
-    const bool blocked = clearance_to_buildings(p, bs) < r + 0.5f ||
+    const bool blocked = clearance(p, bs) < r + 0.5f ||
                          std::any_of(trees.begin(), trees.end(), [&](const Tree& t) { return (t.p - p).norm() < r + t.canopy_radius_m + 0.3f; }) ||
                          std::any_of(shrubs.begin(), shrubs.end(), [&](const Shrub& s) { return (s.p - p).norm() < r + s.radii.x(); }) ||
                          std::any_of(placed.begin(), placed.end(), [&](const auto& c) { return (c.first - p).norm() < 2.0f * r + 1.0f; });
