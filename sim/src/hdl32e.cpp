@@ -77,6 +77,8 @@ struct Revolution {
   const Raycaster* raycaster;
   const Hdl32eConfig* config;
   std::uint64_t stream;           // hash of (seed, revolution_index)
+  double inv_quantum;             // 1 / range_quantum_m
+  float inv_falloff;              // 1 / intensity_falloff_m
   std::array<Beam, kHdl32eNumLasers> beams;
   std::vector<Firing> firings;
 };
@@ -171,10 +173,10 @@ bool make_return(const Revolution& rev, int b, int l, float true_range_m, std::u
     return false;
   }
   const double sigma_m = static_cast<double>(c.range_noise_sigma_m);
-  const double quantum_m = static_cast<double>(c.range_quantum_m);
   const double noisy_m = static_cast<double>(true_range_m) + sigma_m * normal_quantile(uniform01(key));
   if (!(noisy_m > 0.0)) return false;
-  const float range_m = static_cast<float>(quantum_m * round_positive(noisy_m / quantum_m));
+  const float range_m = static_cast<float>(static_cast<double>(c.range_quantum_m) *
+                                           round_positive(noisy_m * rev.inv_quantum));
   if (range_m < c.min_range_m || range_m > c.max_range_m) return false;
 
   const Beam& beam = rev.beams[l];
@@ -183,7 +185,7 @@ bool make_return(const Revolution& rev, int b, int l, float true_range_m, std::u
   const float cos_incidence = std::abs(rev.raycaster->triangle_normal(triangle).dot(f.R_world_lidar * d_lidar));
   const SemanticClass cls = rev.raycaster->triangle_class(triangle);
   const float intensity = c.intensity_gain * class_info(cls).reflectance * cos_incidence /
-                          (1.0f + range_m / c.intensity_falloff_m);
+                          (1.0f + range_m * rev.inv_falloff);
   if (intensity < c.min_intensity || !(intensity > 0.0f)) return false;
 
   const Eigen::Vector3f p_lidar = range_m * d_lidar;
@@ -284,7 +286,12 @@ LidarScan simulate_revolution(const Raycaster& raycaster,
   std::string why;
   if (!config.IsValid(&why)) throw std::runtime_error("Hdl32eConfig: " + why);
   const int num_firings = hdl32e_firings_per_revolution(config.rotation_hz);
-  const Revolution rev{&raycaster, &config, splitmix64(seed ^ splitmix64(revolution_index)), make_beams(),
+  const Revolution rev{&raycaster,
+                       &config,
+                       splitmix64(seed ^ splitmix64(revolution_index)),
+                       1.0 / static_cast<double>(config.range_quantum_m),
+                       1.0f / config.intensity_falloff_m,
+                       make_beams(),
                        make_firings(T_world_lidar, t_start_s, num_firings)};
 
   const int num_chunks = (num_firings + kPacket - 1) / kPacket;
