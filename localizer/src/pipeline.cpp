@@ -105,7 +105,7 @@ MapModel build_map(const Dataset& dataset, const LocalizerConfig& config, const 
   const auto t0 = Clock::now();
   MapModel m;
   m.ground = dem_ground_region(dataset.aerial().dem_m, config.dem_ground);
-  if (config.method == Method::kRangeSemantic) m.labels = semantics->aerial_labels(dataset);
+  if (config.method == Method::kRangeSemantic) m.labels = correct_aerial_labels(semantics->aerial_labels(dataset), m.ground);
   const cv::Mat obstacles = 255 - m.ground;
 
   std::uint64_t key = 0xCBF29CE484222325ull;
@@ -160,7 +160,7 @@ UgvObservation describe_scan(const Dataset& dataset, std::size_t frame, const Lo
   if (config.method == Method::kRangeSemantic) {
     const std::vector<std::uint8_t> labels = semantics->point_labels(dataset, frame, cloud);
     obstacle_labels.reserve(obstacles.size());
-    for (int i : obstacles) obstacle_labels.push_back(labels[static_cast<std::size_t>(i)]);
+    for (int i : obstacles) obstacle_labels.push_back(correct_label(labels[static_cast<std::size_t>(i)], true));
   }
   const int half = static_cast<int>(std::ceil(dcfg.max_range_m / dcfg.resolution_m)) + 2;
   const ScanGrid grid = rasterize_scan(cloud.points, obstacles, obstacle_labels, dcfg.resolution_m, half);

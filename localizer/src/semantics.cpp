@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 namespace localizer {
 namespace fs = std::filesystem;
@@ -13,6 +14,54 @@ std::uint8_t match_class(std::uint8_t dataset_class) {
   // 7 shrub, 8 vehicle, 9 obstacle.
   static constexpr std::array<std::uint8_t, 10> kTable{kUnknownClass, 1, 2, 3, 4, 5, 5, 5, 6, 6};
   return dataset_class < kTable.size() ? kTable[dataset_class] : kUnknownClass;
+}
+
+std::uint8_t correct_label(std::uint8_t l, bool on_obstacle) {
+  const auto is = [l](MatchClass c) { return l == static_cast<std::uint8_t>(c); };
+  if (on_obstacle) {
+    if (is(MatchClass::kRoad) || is(MatchClass::kGround)) return static_cast<std::uint8_t>(MatchClass::kBuilding);
+    if (is(MatchClass::kGrass)) return static_cast<std::uint8_t>(MatchClass::kVegetation);
+  } else {
+    if (is(MatchClass::kBuilding)) return static_cast<std::uint8_t>(MatchClass::kRoad);
+    if (is(MatchClass::kVegetation)) return static_cast<std::uint8_t>(MatchClass::kGrass);
+  }
+  return l;
+}
+
+cv::Mat correct_aerial_labels(const cv::Mat& match_labels, const cv::Mat& ground, double halo_px) {
+  CV_Assert(match_labels.type() == CV_8U && ground.type() == CV_8U && match_labels.size() == ground.size());
+  auto traversable = [](std::uint8_t l) {
+    return l == static_cast<std::uint8_t>(MatchClass::kRoad) || l == static_cast<std::uint8_t>(MatchClass::kGround) ||
+           l == static_cast<std::uint8_t>(MatchClass::kGrass);
+  };
+  // Nearest obstacle-class pixel of every pixel (zero pixels of `seeds` are the obstacle classes).
+  cv::Mat seeds(match_labels.size(), CV_8U, cv::Scalar(255));
+  for (int r = 0; r < seeds.rows; ++r)
+    for (int c = 0; c < seeds.cols; ++c) {
+      const std::uint8_t l = match_labels.at<std::uint8_t>(r, c);
+      if (ground.at<std::uint8_t>(r, c) == 0 && l != kUnknownClass && !traversable(l)) seeds.at<std::uint8_t>(r, c) = 0;
+    }
+  cv::Mat distance, nearest;
+  cv::distanceTransform(seeds, distance, nearest, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
+  std::vector<std::uint8_t> class_of_seed(static_cast<std::size_t>(seeds.total()) + 1, kUnknownClass);
+  for (int r = 0; r < seeds.rows; ++r)
+    for (int c = 0; c < seeds.cols; ++c)
+      if (seeds.at<std::uint8_t>(r, c) == 0)
+        class_of_seed[static_cast<std::size_t>(nearest.at<int>(r, c))] = match_labels.at<std::uint8_t>(r, c);
+
+  cv::Mat out = match_labels.clone();
+  for (int r = 0; r < out.rows; ++r) {
+    for (int c = 0; c < out.cols; ++c) {
+      std::uint8_t& l = out.at<std::uint8_t>(r, c);
+      const bool on_obstacle = ground.at<std::uint8_t>(r, c) == 0;
+      if (on_obstacle && traversable(l) && distance.at<float>(r, c) <= halo_px) {
+        l = class_of_seed[static_cast<std::size_t>(nearest.at<int>(r, c))];
+      } else {
+        l = correct_label(l, on_obstacle);
+      }
+    }
+  }
+  return out;
 }
 
 std::vector<bool> in_camera_view(const Calibration& calibration, const PointCloud& cloud) {

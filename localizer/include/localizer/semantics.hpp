@@ -42,6 +42,18 @@ class OracleSemantics final : public SemanticSource {
   std::optional<Surface> surface(const Dataset& dataset, std::size_t frame) const override;
 };
 
+// The rule-based corrections of §IV-B, with obstacles known from height data: a traversable
+// class (road, ground, grass) on an obstacle becomes the non-traversable class it is confused
+// with (road/ground -> building, grass -> vegetation), and the reverse off obstacles
+// (building -> road, vegetation -> grass). Unknown stays unknown; objects are left alone.
+std::uint8_t correct_label(std::uint8_t match_label, bool on_obstacle);
+// The aerial version. Decision (method.md leaves it open): a DEM's smoothed height steps make
+// obstacles a pixel or two wider than their true footprint, and those halo pixels look like the
+// ground around them; a traversable label on an obstacle therefore first takes the class of
+// the nearest non-traversable-labelled pixel of that obstacle within `halo_px`, and only then
+// the fixed rule above. `ground` is CV_8U, non-zero = not an obstacle.
+cv::Mat correct_aerial_labels(const cv::Mat& match_labels, const cv::Mat& ground, double halo_px = 4.0);
+
 // Which points project into the camera image (calibration), as a per-point mask.
 std::vector<bool> in_camera_view(const Calibration& calibration, const PointCloud& cloud);
 
