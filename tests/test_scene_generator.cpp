@@ -260,6 +260,19 @@ TEST_CASE("street nodes lie on road, roads are clear, kerbs are raised") {
       CHECK(flat.triangle_class[low->second] == SemanticClass::kRoad);
       CHECK(low->first == 0.0);
     }
+    // Over the whole road surface nothing static is below 2.5 m (canopies may overhang higher).
+    const Vector2f across = Vector2f((b - a).y(), -(b - a).x()).normalized();
+    int low_static = 0;
+    for (float t = 0.0f; t <= 1.0f; t += 1.0f / 32.0f) {
+      for (const float o : {-0.45f, -0.25f, 0.25f, 0.45f}) {
+        const Vector2f p = a + t * (b - a) + o * net.road_width_m * across;
+        for (const auto& h : caster.surfaces(p.x(), p.y())) {
+          const std::uint16_t instance = flat.triangle_instance[h.second];
+          low_static += instance == 0 && h.first > 0.0 && h.first <= 2.5 ? 1 : 0;
+        }
+      }
+    }
+    CHECK(low_static == 0);
     // Beside the road, at the middle of the segment, is the sidewalk on its 0.12 m kerb.
     const Vector2f mid = 0.5f * (a + b), side = Vector2f((b - a).y(), -(b - a).x()).normalized();
     for (const float sign : {-1.0f, 1.0f}) {

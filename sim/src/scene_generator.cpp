@@ -730,10 +730,11 @@ void build_vegetation(Builder& mb, const SceneGeneratorConfig& cfg, const std::v
   for (std::size_t k = 0; k < trees.size(); ++k) {
     const Tree& t = trees[k];
     const Vector3f base(t.p.x(), t.p.y(), z0);
-    const float h = t.trunk_height_m + t.canopy_half_height_m * 0.8f;  // trunk reaches into the canopy
-    mb.cylinder(base, base + Vector3f(0.0f, 0.0f, h), t.trunk_radius_m, 8, bark, false);
+    // The canopy's centre, high enough that its (jittered) bottom is >= 2.6 m above the ground.
+    const float h = std::max(t.trunk_height_m + 0.8f * t.canopy_half_height_m, 2.6f + 1.07f * t.canopy_half_height_m);
+    mb.cylinder(base, base + Vector3f(0.0f, 0.0f, h), t.trunk_radius_m, 8, bark, false);  // up to the centre
     Rng rng(cfg.seed, kTreeShape, 1000000 + k);
-    const Vector3f centre = base + Vector3f(0.0f, 0.0f, t.trunk_height_m + 0.8f * t.canopy_half_height_m);
+    const Vector3f centre = base + Vector3f(0.0f, 0.0f, h);
     mb.ellipsoid(centre, Vector3f(t.canopy_radius_m, t.canopy_radius_m, t.canopy_half_height_m), cfg.canopy_segments,
                  cfg.canopy_rings, 0.06f, z0, rng, mb.material(kCanopies[static_cast<std::size_t>(t.kind)]));
   }
