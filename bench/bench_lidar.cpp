@@ -1,8 +1,10 @@
 // One HDL-32E revolution (69,440 rays) on one core, packet-16 fast path vs a plain
-// rtcIntersect1 sweep, in a synthetic urban-like scene of > 200k triangles.
-// The scene is built here (ground grid, box buildings, tessellated tree canopies, box
-// vehicles) because sim::generate_scene was not implemented yet when this was written.
+// rtcIntersect1 sweep, in two scenes of > 200k triangles: the procedural urban site of
+// sim::generate_scene (default config, 200 m) and a fixed synthetic one built here (ground
+// grid, box buildings, tessellated tree canopies, box vehicles) that does not change when the
+// generator does.
 // Run: build-*/bench/bench_lidar --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+// Times are CPU time of the one tracing thread (the machine is shared; wall time is noisier).
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 
@@ -12,6 +14,7 @@
 #include <memory>
 
 #include "sim/hdl32e.hpp"
+#include "sim/scene_generator.hpp"
 
 namespace {
 
@@ -101,44 +104,61 @@ FlatScene urban_scene() {
 
 struct Fixture {
   std::unique_ptr<sim::Raycaster> raycaster;
-  Fixture() {
-    const FlatScene scene = urban_scene();
-    raycaster = std::make_unique<sim::Raycaster>(scene);
-  }
+  Eigen::Vector3f start{0.0f, 0.0f, 1.8f};  // the LiDAR's position at t = 0, on a street
 };
 
-const Fixture& fixture() {
-  static const Fixture f;
+const Fixture& synthetic() {
+  static const Fixture f{std::make_unique<sim::Raycaster>(urban_scene()), {-60.0f, -114.0f, 1.8f}};
   return f;
 }
 
-// The robot drives along the street y = -114 at 1.5 m/s, LiDAR at 1.8 m.
-Eigen::Isometry3f pose(double t) {
-  Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
-  T.translation() = Vector3f(-60.0f + 1.5f * static_cast<float>(t), -114.0f, 1.8f);
-  return T;
+// The default generated site; the robot starts at the middle of its first street.
+const Fixture& generated() {
+  static const Fixture f = [] {
+    const sim::GeneratedSite site = sim::generate_scene();
+    const auto& edge = site.streets.edges.front();
+    const Eigen::Vector2f mid = 0.5f * (site.streets.nodes_m[static_cast<std::size_t>(edge.first)] +
+                                        site.streets.nodes_m[static_cast<std::size_t>(edge.second)]);
+    return Fixture{std::make_unique<sim::Raycaster>(sim::flatten(site.scene)), {mid.x(), mid.y(), 1.8f}};
+  }();
+  return f;
 }
 
-void run_revolution(benchmark::State& state, sim::Hdl32eTracing tracing) {
-  const Fixture& f = fixture();
+// The robot drives along +x at 1.5 m/s from the fixture's start.
+void run_revolution(benchmark::State& state, const Fixture& f, sim::Hdl32eTracing tracing) {
   const tbb::global_control one_core(tbb::global_control::max_allowed_parallelism, 1);
   const sim::Hdl32eConfig config;
+  const auto pose = [&f](double t) {
+    Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
+    T.translation() = f.start + Vector3f(1.5f * static_cast<float>(t), 0.0f, 0.0f);
+    return T;
+  };
   std::uint64_t revolution = 0;
   std::size_t points = 0;
   for (auto _ : state) {
-    const sim::LidarScan scan = sim::simulate_revolution(*f.raycaster, pose, 0.1 * static_cast<double>(revolution),
-                                                         config, 1, revolution, tracing);
-    points = scan.points.size();
+    const std::uint64_t k = revolution++ % 10;  // the same 10 revolutions for both tracing modes
+    const sim::LidarScan scan =
+        sim::simulate_revolution(*f.raycaster, pose, 0.1 * static_cast<double>(k), config, 1, k, tracing);
+    points += scan.points.size();
     benchmark::DoNotOptimize(scan.points.data());
-    ++revolution;
   }
   state.counters["triangles"] = static_cast<double>(f.raycaster->num_triangles());
-  state.counters["points"] = static_cast<double>(points);
+  state.counters["points"] = benchmark::Counter(static_cast<double>(points), benchmark::Counter::kAvgIterations);
   state.counters["rays_per_s"] = benchmark::Counter(69440.0, benchmark::Counter::kIsIterationInvariantRate);
 }
 
-void BM_Hdl32eRevolution_Packet16(benchmark::State& state) { run_revolution(state, sim::Hdl32eTracing::kPacket16); }
-void BM_Hdl32eRevolution_SingleRay(benchmark::State& state) { run_revolution(state, sim::Hdl32eTracing::kSingleRay); }
+void BM_Hdl32eRevolution_Packet16_Generated(benchmark::State& state) {
+  run_revolution(state, generated(), sim::Hdl32eTracing::kPacket16);
+}
+void BM_Hdl32eRevolution_SingleRay_Generated(benchmark::State& state) {
+  run_revolution(state, generated(), sim::Hdl32eTracing::kSingleRay);
+}
+void BM_Hdl32eRevolution_Packet16_Synthetic(benchmark::State& state) {
+  run_revolution(state, synthetic(), sim::Hdl32eTracing::kPacket16);
+}
+void BM_Hdl32eRevolution_SingleRay_Synthetic(benchmark::State& state) {
+  run_revolution(state, synthetic(), sim::Hdl32eTracing::kSingleRay);
+}
 
 void BM_RaycasterBuild(benchmark::State& state) {
   const FlatScene scene = urban_scene();
@@ -151,7 +171,9 @@ void BM_RaycasterBuild(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(BM_Hdl32eRevolution_Packet16)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_Hdl32eRevolution_SingleRay)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_RaycasterBuild)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
+BENCHMARK(BM_Hdl32eRevolution_Packet16_Generated)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hdl32eRevolution_SingleRay_Generated)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hdl32eRevolution_Packet16_Synthetic)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hdl32eRevolution_SingleRay_Synthetic)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RaycasterBuild)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK_MAIN();
