@@ -57,15 +57,20 @@ void add_box(sim::Mesh& m, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi,
 void add_crown(sim::Mesh& m, const Eigen::Vector3f& centre, const Eigen::Vector3f& radii, const sim::Material& mat) {
   const std::uint16_t mi = m.material_index(mat);
   constexpr int kSeg = 24, kRings = 16;
-  auto p = [&](int i, int j) {
-    const float lon = 6.2831853f * static_cast<float>(i) / kSeg, lat = 3.14159265f * static_cast<float>(j) / kRings;
-    return Eigen::Vector3f(centre + radii.cwiseProduct(Eigen::Vector3f(std::sin(lat) * std::cos(lon),
+  const int base = static_cast<int>(m.vertices.size());
+  for (int j = 0; j <= kRings; ++j) {  // shared vertices, seam duplicated
+    for (int i = 0; i <= kSeg; ++i) {
+      const float lon = 6.2831853f * static_cast<float>(i) / kSeg, lat = 3.14159265f * static_cast<float>(j) / kRings;
+      m.vertices.push_back(centre + radii.cwiseProduct(Eigen::Vector3f(std::sin(lat) * std::cos(lon),
                                                                       std::sin(lat) * std::sin(lon), std::cos(lat))));
-  };
+    }
+  }
+  auto v = [&](int i, int j) { return base + j * (kSeg + 1) + i; };
   for (int j = 0; j < kRings; ++j) {
     for (int i = 0; i < kSeg; ++i) {
-      add_tri(m, p(i, j), p(i, j + 1), p(i + 1, j + 1), mi);
-      add_tri(m, p(i, j), p(i + 1, j + 1), p(i + 1, j), mi);
+      m.triangles.emplace_back(v(i, j), v(i, j + 1), v(i + 1, j + 1));
+      m.triangles.emplace_back(v(i, j), v(i + 1, j + 1), v(i + 1, j));
+      m.triangle_material.insert(m.triangle_material.end(), 2, mi);
     }
   }
 }
@@ -84,14 +89,19 @@ void add_ground(sim::Mesh& m) {
   const sim::Material road = material(SemanticClass::kRoad, "", {0.09f, 0.09f, 0.095f});
   const sim::Material walk = material(SemanticClass::kSidewalk, "", {0.30f, 0.29f, 0.27f});
   const sim::Material lawn = material(SemanticClass::kGrass, "", {0.09f, 0.22f, 0.05f});
+  const int base = static_cast<int>(m.vertices.size());  // a 1 m grid of shared vertices
+  for (int iy = 0; iy <= 200; ++iy) {
+    for (int ix = 0; ix <= 200; ++ix) m.vertices.emplace_back(static_cast<float>(ix), static_cast<float>(iy), 0.0f);
+  }
   for (int iy = 0; iy < 200; ++iy) {
     for (int ix = 0; ix < 200; ++ix) {
-      const float x = static_cast<float>(ix), y = static_cast<float>(iy);
-      const float d = street_distance(x + 0.5f, y + 0.5f);
+      const float d = street_distance(static_cast<float>(ix) + 0.5f, static_cast<float>(iy) + 0.5f);
       const sim::Material& mat = d < kHalfRoad_m ? road : d < kHalfRoad_m + kSidewalk_m ? walk : lawn;
       const std::uint16_t mi = m.material_index(mat);
-      add_tri(m, {x, y, 0}, {x + 1, y, 0}, {x + 1, y + 1, 0}, mi);
-      add_tri(m, {x, y, 0}, {x + 1, y + 1, 0}, {x, y + 1, 0}, mi);
+      const int v = base + iy * 201 + ix;
+      m.triangles.emplace_back(v, v + 1, v + 202);
+      m.triangles.emplace_back(v, v + 202, v + 201);
+      m.triangle_material.insert(m.triangle_material.end(), 2, mi);
     }
   }
 }

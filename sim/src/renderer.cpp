@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <map>
 #include <stdexcept>
 #include <string>
@@ -60,13 +61,14 @@ void main() {
 constexpr const char* kShadowFs = R"(#version 330 core
 in vec3 v_pos;
 flat in uint v_class;
-uniform bool u_see_through;
 uniform sampler2D u_noise;
 void main() {
-  if (u_see_through && v_class == 5u) {
+#ifdef SEE_THROUGH
+  if (v_class == 5u) {
     vec4 fine = texture(u_noise, (v_pos.xy + vec2(0.57, 0.43) * v_pos.z) * 0.125);
     if (0.6 * fine.b + 0.4 * fine.r < 0.62) discard;
   }
+#endif
 }
 )";
 
@@ -86,7 +88,8 @@ layout(location = 2) out float o_value;
 
 uniform uint u_seed;
 uniform int u_season;          // 0 summer, 1 autumn, 2 winter
-uniform bool u_see_through;    // winter: leafless canopy, discard most of it
+// SEE_THROUGH (winter: leafless canopy, most of it discarded) is a compile-time variant: a
+// shader that may discard loses llvmpipe's early depth test.
 uniform bool u_ortho;          // top-down view: the viewer is at +z
 uniform vec3 u_eye;            // camera centre (world), perspective views
 uniform vec3 u_sun_dir;        // unit, towards the sun
@@ -155,7 +158,9 @@ void main() {
       ao = mix(0.7, 1.0, clamp(p.z / 1.5, 0.0, 1.0));
     }
   } else if (vegetation) {  // canopy clumps; autumn orange/brown; winter bare
-    if (u_see_through && v_class == 5u && 0.6 * fine.b + 0.4 * fine.r < 0.62) discard;
+#ifdef SEE_THROUGH
+    if (v_class == 5u && 0.6 * fine.b + 0.4 * fine.r < 0.62) discard;
+#endif
     vec3 base = u_season == 1 ? mix(vec3(0.55, 0.20, 0.04), vec3(0.50, 0.38, 0.06), coarse.r) : a;
     float dark = v_class == 7u ? 0.8 : 1.0;
     albedo = base * dark * (0.4 + 0.8 * fine.b) * (0.75 + 0.5 * fine.r);
@@ -173,11 +178,13 @@ void main() {
   float vis = u_shadow_strength > 0.0 && ndl > 0.0 ? sun_visibility(p, n) : 1.0;
   vec3 ambient = mix(u_ground_ambient, u_sky_ambient, 0.5 + 0.5 * n.z);
   vec3 c = albedo * (u_sun_colour * ndl * vis + ambient) * ao;
-  vec3 h = normalize(u_sun_dir + to_eye);
-  c += shine * u_sun_colour * vis * pow(max(dot(n, h), 0.0), 40.0);
+  if (shine > 0.0) {
+    vec3 h = normalize(u_sun_dir + to_eye);
+    c += shine * u_sun_colour * vis * pow(max(dot(n, h), 0.0), 40.0);
+  }
   c *= u_gain;
   c = mix(c, vec3(dot(c, vec3(0.299, 0.587, 0.114))), u_desaturate);
-  o_colour = vec4(pow(clamp(c, 0.0, 1.0), vec3(1.0 / 2.2)), 1.0);
+  o_colour = vec4(sqrt(clamp(c, 0.0, 1.0)), 1.0);  // gamma 2
 }
 )";
 
@@ -292,10 +299,8 @@ std::vector<std::uint32_t> triangles_by_cell(const FlatScene& s, const Eigen::Al
   return order;
 }
 
-bool same_vertex(const Vertex& a, const Vertex& b) {
-  return a.semantic_class == b.semantic_class && std::equal(a.normal, a.normal + 3, b.normal) &&
-         std::equal(a.albedo, a.albedo + 3, b.albedo);
-}
+bool same_vertex(const Vertex& a, const Vertex& b) { return std::memcmp(&a, &b, sizeof(Vertex)) == 0; }
+static_assert(sizeof(Vertex) == 40, "Vertex must be tightly packed for same_vertex");
 
 Geometry build_geometry(const FlatScene& scene) {
   Geometry g;
@@ -304,7 +309,9 @@ Geometry build_geometry(const FlatScene& scene) {
   const std::vector<Eigen::Vector3f> smooth = vegetation_normals(scene);
   std::vector<std::size_t> cell_start;
   const std::vector<std::uint32_t> order = triangles_by_cell(scene, g.box, cell_start);
-  std::vector<std::vector<std::uint32_t>> variants(scene.vertices.size());  // new vertices per scene vertex
+  // The variants of scene vertex vi (different normal, class or albedo) form a linked list.
+  constexpr std::uint32_t kNone = 0xFFFFFFFFu;
+  std::vector<std::uint32_t> first_variant(scene.vertices.size(), kNone), next_variant;
   g.indices.reserve(3 * order.size());
   for (std::size_t k = 0; k + 1 < cell_start.size(); ++k) {
     Cell cell;
@@ -320,14 +327,15 @@ Geometry build_geometry(const FlatScene& scene) {
         const Vertex v{{p.x(), p.y(), p.z()}, {n.x(), n.y(), n.z()}, {a.x(), a.y(), a.z()},
                        static_cast<std::uint32_t>(scene.triangle_class[t])};
         cell.box.extend(p);
-        auto& vs = variants[vi];
-        auto it = std::find_if(vs.begin(), vs.end(), [&](std::uint32_t j) { return same_vertex(g.vertices[j], v); });
-        if (it == vs.end()) {
-          vs.push_back(static_cast<std::uint32_t>(g.vertices.size()));
+        std::uint32_t j = first_variant[vi];
+        while (j != kNone && !same_vertex(g.vertices[j], v)) j = next_variant[j];
+        if (j == kNone) {
+          j = static_cast<std::uint32_t>(g.vertices.size());
           g.vertices.push_back(v);
-          it = vs.end() - 1;
+          next_variant.push_back(first_variant[vi]);
+          first_variant[vi] = j;
         }
-        g.indices.push_back(*it);
+        g.indices.push_back(j);
       }
     }
     cell.count = static_cast<GLsizei>(g.indices.size() - cell.first);
@@ -683,9 +691,13 @@ void Renderer::Impl::upload(const Geometry& g) {
 }
 
 void Renderer::Impl::setup_programs(const Appearance& appearance) {
-  surface = link_program(kSceneVs, kSurfaceFs);
+  auto variant = [this](std::string source) {
+    if (see_through) source.insert(source.find('\n') + 1, "#define SEE_THROUGH 1\n");
+    return source;
+  };
+  surface = link_program(kSceneVs, variant(kSurfaceFs).c_str());
   label = link_program(kSceneVs, kLabelFs);
-  shadow = link_program(kSceneVs, kShadowFs);
+  shadow = link_program(kSceneVs, variant(kShadowFs).c_str());
   sky = link_program(kSkyVs, kSkyFs);
   const Lighting& l = lighting;
   glUseProgram(surface);
@@ -721,7 +733,7 @@ void Renderer::Impl::setup_programs(const Appearance& appearance) {
 void Renderer::Impl::render_shadow_map() {
   const float extent = std::max(box.sizes().x(), box.sizes().y());
   int size = 512;
-  while (size < max_size && extent / static_cast<float>(size) > 0.07f) size *= 2;
+  while (size < max_size && extent / static_cast<float>(size) > 0.1f) size *= 2;  // texel <= 0.1 m
   size = std::min(size, max_size);
   glGenTextures(1, &shadow_tex);
   glActiveTexture(GL_TEXTURE0);
@@ -752,7 +764,6 @@ void Renderer::Impl::render_shadow_map() {
     glPolygonOffset(1.5f, 2.0f);
     glUseProgram(shadow);
     set_mat4(shadow, "u_clip_from_world", light_clip);
-    glUniform1i(uniform(shadow, "u_see_through"), see_through ? 1 : 0);
     glUniform1i(uniform(shadow, "u_noise"), 1);
     glActiveTexture(GL_TEXTURE1);
     glBindTexture(GL_TEXTURE_2D, noise_tex);
@@ -820,24 +831,25 @@ void Renderer::Impl::draw_views(const Eigen::Matrix4f& clip_from_world, const Ei
   } else {
     select_outputs(true, true);
   }
-  if (with_sky) {
-    glDisable(GL_DEPTH_TEST);
-    glUseProgram(sky);
-    glBindVertexArray(vao);
-    glDrawArrays(GL_TRIANGLES, 0, 3);
-    glEnable(GL_DEPTH_TEST);
-  }
   glUseProgram(surface);
   set_mat4(surface, "u_clip_from_world", clip_from_world);
   glUniform4fv(uniform(surface, "u_value_row"), 1, value_row.data());
   glUniform1i(uniform(surface, "u_ortho"), ortho ? 1 : 0);
-  glUniform1i(uniform(surface, "u_see_through"), see_through ? 1 : 0);
   set_vec3(surface, "u_eye", eye);
   glActiveTexture(GL_TEXTURE1);
   glBindTexture(GL_TEXTURE_2D, noise_tex);
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D, shadow_tex);
   draw_scene(clip_from_world, ortho ? nullptr : &eye);
+  if (with_sky) {  // after the scene, only where nothing was drawn (depth still 1)
+    glDepthFunc(GL_LEQUAL);
+    glDepthMask(GL_FALSE);
+    glUseProgram(sky);
+    glBindVertexArray(vao);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+    glDepthMask(GL_TRUE);
+    glDepthFunc(GL_LESS);
+  }
 }
 
 void Renderer::Impl::read_outputs(int w, int h, cv::Mat& rgb, cv::Mat& labels, cv::Mat& value) {
