@@ -26,6 +26,6 @@ ugvreg_add_test(test_particle_filter localizer)
 ugvreg_add_test(test_obstacles localizer)
 # Both, through a dataset on disk
 ugvreg_add_test(test_dataset sim localizer)
-ugvreg_add_test(test_cli sim localizer)
+ugvreg_add_test(test_cli sim localizer opencv_imgcodecs)
 target_compile_definitions(test_cli PRIVATE UGVREG_EXE="$<TARGET_FILE:ugvreg>")
 add_dependencies(test_cli ugvreg)

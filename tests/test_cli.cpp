@@ -1,0 +1,110 @@
+// The command-line program turns bad input into a clear message and a non-zero exit, and
+// writes nothing when it fails.
+#include <catch2/catch.hpp>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <string>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int exit_code;
+  std::string output;
+};
+
+Result run(const std::string& args) {
+  const std::string command = std::string(UGVREG_EXE) + " " + args + " 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  REQUIRE(pipe != nullptr);
+  std::string output;
+  char buffer[4096];
+  while (std::fgets(buffer, sizeof buffer, pipe)) output += buffer;
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+}
+
+fs::path scratch(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("ugvreg_test_cli_" + name);
+  fs::remove_all(p);
+  return p;
+}
+
+fs::path write(const fs::path& file, const std::string& text) {
+  fs::create_directories(file.parent_path());
+  std::ofstream(file) << text;
+  return file;
+}
+
+}  // namespace
+
+TEST_CASE("malformed scenario YAML: the file and the problem are named, nothing is written") {
+  const fs::path dir = scratch("yaml");
+  const fs::path out = dir / "out";
+  struct Case {
+    const char* text;
+    const char* expected;
+  };
+  const Case cases[] = {
+      {"format: ugvreg-scenario-1\nscene: {generate: {seed: [1\n", "malformed YAML"},
+      {"format: ugvreg-scenario-1\nscnee: {}\n", "'scnee' is not a known key"},
+      {"format: ugvreg-scenario-1\nroute: {speed_mps: fast}\n", "'route.speed_mps' has the wrong type"},
+      {"format: ugvreg-scenario-1\nroute: {speed_mps: -1}\n", "speed_mps"},
+      {"format: ugvreg-scenario-1\nlidar: {rotation_hz: 50}\n", "lidar"},
+      {"format: ugvreg-scenario-1\nmission: {season: monsoon}\n", "'mission.season' must be summer, autumn or winter"},
+      {"format: something-else\n", "'format' must be"},
+      {"format: ugvreg-scenario-1\nscene: {file: nowhere/scene.yaml}\n", "nowhere/scene.yaml"},
+  };
+  int k = 0;
+  for (const Case& c : cases) {
+    const fs::path file = write(dir / ("s" + std::to_string(k++) + ".yaml"), c.text);
+    const Result r = run("simulate --scenario " + file.string() + " --out " + out.string());
+    INFO(c.text << "\n->\n" << r.output);
+    CHECK(r.exit_code != 0);
+    CHECK(r.output.find(file.filename().string()) != std::string::npos);
+    CHECK(r.output.find(c.expected) != std::string::npos);
+    CHECK_FALSE(fs::exists(out));
+  }
+}
+
+TEST_CASE("missing inputs and bad options are rejected") {
+  const fs::path out = scratch("missing") / "out";
+  Result r = run("simulate --scenario /nonexistent/scenario.yaml --out " + out.string());
+  CHECK(r.exit_code != 0);
+  CHECK(r.output.find("/nonexistent/scenario.yaml") != std::string::npos);
+  r = run("localize --dataset /nonexistent/dataset --out " + out.string());
+  CHECK(r.exit_code != 0);
+  r = run("frobnicate");
+  CHECK(r.exit_code != 0);
+  CHECK_FALSE(fs::exists(out));
+}
+
+TEST_CASE("a dataset with a corrupt scan: localize names the scan and writes no estimates") {
+  // A hand-made minimal dataset: flat DEM, one frame whose PCD is broken.
+  const fs::path d = scratch("corrupt");
+  write(d / "sensor/aerial/map.yaml",
+        "format: ugvreg-map-1\nresolution_m: 0.5\norigin_x_m: 0\norigin_y_m: 20\nwidth_px: 40\nheight_px: 40\n");
+  write(d / "sensor/calibration.yaml",
+        "format: ugvreg-calibration-1\nT_base_lidar: {translation_m: [0, 0, 0.8], rotation_xyzw: [0, 0, 0, 1]}\n");
+  write(d / "sensor/frames.csv", "index,t_s,scan,image\n0,0.0,scans/000000.pcd,\n");
+  write(d / "sensor/slam.txt", "0 0 0 0 0 0 0 1\n");
+  write(d / "sensor/scans/000000.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 5\nHEIGHT 1\nDATA ascii\n1 2 3\n");
+  cv::imwrite((d / "sensor/aerial/orthophoto.png").string(), cv::Mat(40, 40, CV_8UC3, cv::Scalar(90, 90, 90)));
+  cv::imwrite((d / "sensor/aerial/dem.tiff").string(), cv::Mat(40, 40, CV_32F, cv::Scalar(0.0f)));
+  const fs::path out = scratch("corrupt_out");
+  const Result r = run("localize --dataset " + d.string() + " --method range --out " + out.string());
+  INFO(r.output);
+  CHECK(r.exit_code != 0);
+  CHECK(r.output.find("000000.pcd") != std::string::npos);
+  CHECK(r.output.find("truncated") != std::string::npos);
+  CHECK_FALSE(fs::exists(out));
+  // Range-semantic without a segmentation source is refused up front, before any work.
+  const Result s = run("localize --dataset " + d.string() + " --method range-semantic --out " + out.string());
+  CHECK(s.exit_code != 0);
+  CHECK_FALSE(fs::exists(out));
+}

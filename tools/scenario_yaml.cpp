@@ -14,7 +14,8 @@ namespace {
 class Section {
  public:
   Section(YAML::Node node, std::string path, const fs::path& file) : node_(std::move(node)), path_(std::move(path)), file_(file) {
-    if (node_ && !node_.IsMap()) fail(path_, "must be a mapping");
+    if (node_ && node_.IsNull()) node_ = YAML::Node(YAML::NodeType::Undefined);
+    if (node_.IsDefined() && !node_.IsMap()) fail(path_, "must be a mapping");
   }
   ~Section() noexcept(false) {
     if (std::uncaught_exceptions() == 0) finish();
@@ -23,9 +24,10 @@ class Section {
   template <typename T>
   void get(const std::string& key, T& value) {
     used_.insert(key);
-    if (!node_ || !node_[key]) return;
+    const YAML::Node c = child(key);
+    if (!c) return;
     try {
-      value = node_[key].as<T>();
+      value = c.as<T>();
     } catch (const YAML::Exception&) {
       fail(key, "has the wrong type");
     }
@@ -44,21 +46,21 @@ class Section {
     get(key, v);
     value = static_cast<float>(v);
   }
-  bool has(const std::string& key) const { return node_ && node_[key]; }
+  bool has(const std::string& key) const { return static_cast<bool>(child(key)); }
   Section sub(const std::string& key) {
     used_.insert(key);
-    return Section(node_ ? node_[key] : YAML::Node(), path_.empty() ? key : path_ + "." + key, file_);
+    return Section(child(key), path_.empty() ? key : path_ + "." + key, file_);
   }
   YAML::Node raw(const std::string& key) {
     used_.insert(key);
-    return node_ ? node_[key] : YAML::Node();
+    return child(key);
   }
   [[noreturn]] void fail(const std::string& key, const std::string& problem) const {
     const std::string where = path_.empty() ? key : (key == path_ ? key : path_ + "." + key);
     throw ConfigError(file_.string() + ": '" + where + "' " + problem);
   }
   void finish() const {
-    if (!node_) return;
+    if (!node_.IsDefined()) return;
     for (const auto& kv : node_) {
       const std::string key = kv.first.as<std::string>();
       if (!used_.count(key)) fail(key, "is not a known key");
@@ -66,6 +68,14 @@ class Section {
   }
 
  private:
+  // Const access: yaml-cpp's non-const operator[] would insert the key.
+  YAML::Node child(const std::string& key) const {
+    if (!node_.IsDefined()) return YAML::Node(YAML::NodeType::Undefined);
+    const YAML::Node& n = node_;
+    const YAML::Node c = n[key];
+    return c && !c.IsNull() ? c : YAML::Node(YAML::NodeType::Undefined);
+  }
+
   YAML::Node node_;
   std::string path_;
   const fs::path& file_;
@@ -105,6 +115,7 @@ void parse_scene(Section s, const fs::path& file, sim::SimulationConfig& c) {
   s.get("file", scene_file);
   if (!scene_file.empty()) {
     c.scene_file = file.parent_path() / scene_file;
+    if (!fs::exists(c.scene_file)) s.fail("file", "names a missing file: " + c.scene_file.string());
     if (s.has("generate")) s.fail("generate", "cannot be combined with 'file'");
     return;
   }
