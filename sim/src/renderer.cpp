@@ -60,12 +60,15 @@ void main() {
 // The sun's depth pass; a leafless winter canopy lets the sun through where its colour pass does.
 constexpr const char* kShadowFs = R"(#version 330 core
 in vec3 v_pos;
+in vec3 v_normal;
 flat in uint v_class;
 uniform sampler2D u_noise;
 void main() {
 #ifdef SEE_THROUGH
   if (v_class == 5u) {
-    vec4 fine = texture(u_noise, (v_pos.xy + vec2(0.57, 0.43) * v_pos.z) * 0.125);
+    vec3 a = abs(v_normal);  // the same planar projection as the colour pass
+    vec2 uv = a.z > 0.6 ? v_pos.xy : a.x > a.y ? v_pos.yz : v_pos.xz;
+    vec4 fine = texture(u_noise, uv * 0.125);
     if (0.6 * fine.b + 0.4 * fine.r < 0.62) discard;
   }
 #endif
@@ -126,7 +129,9 @@ void main() {
   bool vegetation = v_class == 5u || v_class == 7u;
   bool horizontal = abs(n.z) > 0.7;
   vec2 along = normalize(vec2(-n.y, n.x) + vec2(1e-6, 0.0));
-  vec2 uv = vegetation ? p.xy + vec2(0.57, 0.43) * p.z : horizontal ? p.xy : vec2(dot(p.xy, along), p.z);
+  vec3 an = abs(n);  // vegetation: projection on the plane most facing the normal
+  vec2 uv = vegetation ? (an.z > 0.6 ? p.xy : an.x > an.y ? p.yz : p.xz)
+                       : horizontal ? p.xy : vec2(dot(p.xy, along), p.z);
   vec4 fine = texture(u_noise, uv * 0.125);
   vec4 coarse = texture(u_noise, uv * 0.005);
   vec3 a = v_albedo;
