@@ -10,18 +10,20 @@
 namespace ugvreg {
 namespace fs = std::filesystem;
 
-void write_frames_csv(const fs::path& file, const localizer::LocalizationResult& r) {
+void write_frames_csv(const fs::path& file, const localizer::Observations& obs, const localizer::LocalizationResult& r) {
   std::string text =
       "index,t_s,prediction_x_m,prediction_y_m,best_score,heading_deg,has_prior,prior_x_m,prior_y_m,prior_inliers,"
       "estimate_x_m,estimate_y_m,spread_m,obstacle_points,valid_labels,surface,ms_scoring,ms_frame\n";
   char row[512];
-  for (const localizer::FrameResult& f : r.frames) {
-    const char* surface = !f.surface ? "" : *f.surface == localizer::Surface::kRoad ? "road" : "grass";
+  for (std::size_t k = 0; k < obs.frames.size(); ++k) {
+    const localizer::FrameObservation& o = obs.frames[k];
+    const localizer::FrameResult& f = r.frames[k];
+    const char* surface = !o.surface ? "" : *o.surface == localizer::Surface::kRoad ? "road" : "grass";
     std::snprintf(row, sizeof row, "%d,%.3f,%.3f,%.3f,%.3f,%.1f,%d,%.3f,%.3f,%d,%.3f,%.3f,%.3f,%d,%d,%s,%.2f,%.2f\n",
-                  f.index, f.t_s, f.prediction_map.x(), f.prediction_map.y(), f.best_score, f.heading_rad * 180.0 / M_PI,
+                  o.index, o.t_s, o.prediction_map.x(), o.prediction_map.y(), o.best_score, o.heading_rad * 180.0 / M_PI,
                   f.has_prior ? 1 : 0, f.prior_map.x(), f.prior_map.y(), f.prior_inliers, f.estimate_map.x(),
-                  f.estimate_map.y(), f.spread_m, f.obstacle_points, f.valid_labels, surface, f.seconds_scoring * 1e3,
-                  f.seconds_frame * 1e3);
+                  f.estimate_map.y(), f.spread_m, o.obstacle_points, o.valid_labels, surface, o.seconds_scoring * 1e3,
+                  o.seconds_frame * 1e3);
     text += row;
   }
   sim::write_text(file, text);
@@ -57,8 +59,11 @@ cv::Point to_pixel(const localizer::MapGrid& grid, const Eigen::Vector2d& p_map,
 
 }  // namespace
 
-void write_heatmap(const fs::path& file, const localizer::Dataset& dataset, const cv::Mat& scores,
-                   const localizer::LocalizationResult& result, int frame) {
+void write_heatmap(const fs::path& file, const localizer::Dataset& dataset, const localizer::Observations& obs,
+                   const localizer::LocalizationResult& result, std::size_t frame, const Eigen::Vector2d* truth_map) {
+  const localizer::FrameObservation& f = obs.frames.at(frame);
+  cv::Mat scores(obs.map.ground.size(), CV_32F, cv::Scalar(0));
+  for (std::size_t i = 0; i < f.scores.size(); ++i) scores.at<float>(obs.map.descriptors.pixels[i]) = f.scores[i];
   double lo = 0.0, hi = 0.0;
   const cv::Mat mask = scores > 0;
   cv::minMaxLoc(scores, &lo, &hi, nullptr, nullptr, mask);
@@ -71,12 +76,10 @@ void write_heatmap(const fs::path& file, const localizer::Dataset& dataset, cons
   colour.copyTo(picture, mask);
   const int s = scale_for(picture);
   cv::resize(picture, picture, {}, s, s, cv::INTER_NEAREST);
-  for (const localizer::FrameResult& f : result.frames) {
-    if (f.index != frame) continue;
-    const localizer::MapGrid& g = dataset.aerial().grid;
-    cv::drawMarker(picture, to_pixel(g, f.prediction_map, s), {255, 255, 255}, cv::MARKER_CROSS, 8 * s, std::max(1, s));
-    cv::circle(picture, to_pixel(g, f.estimate_map, s), 6 * s, {255, 0, 255}, std::max(1, s));
-  }
+  const localizer::MapGrid& g = dataset.aerial().grid;
+  if (truth_map) cv::circle(picture, to_pixel(g, *truth_map, s), 9 * s, {0, 255, 0}, 2 * std::max(1, s));
+  cv::drawMarker(picture, to_pixel(g, f.prediction_map, s), {255, 255, 255}, cv::MARKER_CROSS, 8 * s, std::max(1, s));
+  cv::circle(picture, to_pixel(g, result.frames.at(frame).estimate_map, s), 6 * s, {255, 0, 255}, std::max(1, s));
   sim::write_image(file, picture);
 }
 

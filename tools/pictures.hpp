@@ -10,13 +10,16 @@
 
 namespace ugvreg {
 
-void write_frames_csv(const std::filesystem::path& file, const localizer::LocalizationResult& result);
+void write_frames_csv(const std::filesystem::path& file, const localizer::Observations& observations,
+                      const localizer::LocalizationResult& result);
 void write_errors_csv(const std::filesystem::path& file, const TrajectoryErrors& errors);
 
 // S over the orthophoto (jet colour map on the traversable pixels), x̂ as a white cross and
 // the online estimate as a magenta circle.
-void write_heatmap(const std::filesystem::path& file, const localizer::Dataset& dataset, const cv::Mat& scores,
-                   const localizer::LocalizationResult& result, int frame);
+// `frame` indexes observations.frames; `truth_map` (optional) is drawn as a green circle.
+void write_heatmap(const std::filesystem::path& file, const localizer::Dataset& dataset,
+                   const localizer::Observations& observations, const localizer::LocalizationResult& result,
+                   std::size_t frame, const Eigen::Vector2d* truth_map = nullptr);
 
 // Truth (green), GPS (blue), online (red) and full (yellow) trajectories over the orthophoto.
 void write_trajectory_picture(const std::filesystem::path& file, const localizer::Dataset& dataset,

@@ -99,37 +99,41 @@ int cmd_localize(const LocalizeArgs& a) {
     semantics = &oracle;
   }
   Progress progress;
-  localizer::LocalizeOptions options;
-  options.seed = a.seed;
-  options.score_map_frames = a.heatmaps;
-  options.progress = [&progress](std::size_t d, std::size_t t) { progress("frames", d, t); };
-  const localizer::LocalizationResult r = localizer::localize(dataset, config, semantics, options);
+  const localizer::Observations obs = localizer::observe(dataset, config, semantics, [&progress](std::size_t d, std::size_t t) {
+    progress("frames", d, t);
+  });
+  const localizer::LocalizationResult r = localizer::track(obs, dataset.slam(), config, a.seed);
 
   sim::DatasetWriter out(a.out);
   localizer::write_tum(out.path("online.txt"), r.online);
   localizer::write_tum(out.path("full.txt"), r.full.empty() ? r.online : r.full);
-  ugvreg::write_frames_csv(out.path("frames.csv"), r);
-  for (const auto& [frame, scores] : r.score_maps) {
+  ugvreg::write_frames_csv(out.path("frames.csv"), obs, r);
+  for (int frame : a.heatmaps) {
+    if (frame < 0 || static_cast<std::size_t>(frame) >= obs.frames.size())
+      throw std::invalid_argument("--heatmaps: frame " + std::to_string(frame) + " is not in the dataset");
     char name[64];
     std::snprintf(name, sizeof name, "heatmap_%06d.png", frame);
-    ugvreg::write_heatmap(out.path(name), dataset, scores, r, frame);
+    ugvreg::write_heatmap(out.path(name), dataset, obs, r, static_cast<std::size_t>(frame));
   }
+  double seconds_scoring = 0.0;
+  for (const auto& f : obs.frames) seconds_scoring += f.seconds_scoring;
   json summary = {{"method", localizer::method_name(config.method)},
                   {"semantics", semantics ? a.semantics : "none"},
                   {"seed", a.seed},
-                  {"frames", r.frames.size()},
-                  {"traversable_pixels", r.traversable_pixels},
-                  {"seconds_descriptors", r.seconds_descriptors},
-                  {"descriptors_from_cache", r.descriptors_from_cache},
-                  {"seconds_total", r.seconds_total},
+                  {"frames", obs.frames.size()},
+                  {"traversable_pixels", obs.map.descriptors.size()},
+                  {"seconds_descriptors", obs.seconds_descriptors},
+                  {"descriptors_from_cache", obs.descriptors_from_cache},
+                  {"seconds_scoring_per_frame", seconds_scoring / static_cast<double>(obs.frames.size())},
+                  {"seconds_tracking", r.seconds},
                   {"full_converged", !r.full.empty()},
                   {"full_inliers", r.full_inliers}};
   sim::write_text(out.path("summary.json"), summary.dump(2) + "\n");
   out.commit();
   std::printf("estimates: %s (online.txt, full.txt, frames.csv; %zu frames, %zu traversable px, descriptors %.2f s%s, "
-              "total %.1f s)\n",
-              a.out.c_str(), r.frames.size(), r.traversable_pixels, r.seconds_descriptors,
-              r.descriptors_from_cache ? " from cache" : "", r.seconds_total);
+              "scoring %.1f ms/frame)\n",
+              a.out.c_str(), obs.frames.size(), obs.map.descriptors.size(), obs.seconds_descriptors,
+              obs.descriptors_from_cache ? " from cache" : "", 1e3 * seconds_scoring / static_cast<double>(obs.frames.size()));
   return 0;
 }
 

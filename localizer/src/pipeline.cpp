@@ -92,16 +92,8 @@ void write_cache(const fs::path& file, const MapDescriptors& d) {
   if (ec) fs::remove(tmp, ec);
 }
 
-struct MapModel {
-  cv::Mat ground;   // CV_8U, 255 = traversable (DEM ground region)
-  cv::Mat labels;   // CV_8U MatchClass per pixel, empty for RANGE
-  MapDescriptors descriptors;
-  cv::Mat index_of_pixel;  // CV_32S, index into descriptors or -1
-  std::vector<char> gated_out_on_road, gated_out_on_grass;  // per descriptor index
-};
-
 MapModel build_map(const Dataset& dataset, const LocalizerConfig& config, const DescriptorConfig& dcfg,
-                   const SemanticSource* semantics, LocalizationResult& result) {
+                   const SemanticSource* semantics, Observations& result) {
   const auto t0 = Clock::now();
   MapModel m;
   m.ground = dem_ground_region(dataset.aerial().dem_m, config.dem_ground);
@@ -129,20 +121,19 @@ MapModel build_map(const Dataset& dataset, const LocalizerConfig& config, const 
   if (m.descriptors.pixels.empty()) throw DatasetError(dataset.dir() / "sensor/aerial/dem.tiff", "the DEM has no traversable ground");
 
   m.index_of_pixel = cv::Mat(m.ground.size(), CV_32S, cv::Scalar(-1));
-  m.gated_out_on_road.assign(m.descriptors.size(), 0);
-  m.gated_out_on_grass.assign(m.descriptors.size(), 0);
-  for (std::size_t i = 0; i < m.descriptors.size(); ++i) {
-    const cv::Point p = m.descriptors.pixels[i];
-    m.index_of_pixel.at<int>(p) = static_cast<int>(i);
-    if (!m.labels.empty()) {
-      const std::uint8_t l = m.labels.at<std::uint8_t>(p);
-      m.gated_out_on_road[i] = l == static_cast<std::uint8_t>(MatchClass::kGrass);
-      m.gated_out_on_grass[i] = l == static_cast<std::uint8_t>(MatchClass::kRoad) || l == static_cast<std::uint8_t>(MatchClass::kGround);
-    }
-  }
-  result.traversable_pixels = m.descriptors.size();
+  for (std::size_t i = 0; i < m.descriptors.size(); ++i) m.index_of_pixel.at<int>(m.descriptors.pixels[i]) = static_cast<int>(i);
   result.seconds_descriptors = seconds_since(t0);
   return m;
+}
+
+// §IV-B: on road, the scores of grass pixels are set to 0; on grass, those of road pixels.
+void gate_by_surface(const MapModel& map, Surface surface, std::vector<float>& scores) {
+  for (std::size_t i = 0; i < scores.size(); ++i) {
+    const std::uint8_t l = map.labels.at<std::uint8_t>(map.descriptors.pixels[i]);
+    const bool grass = l == static_cast<std::uint8_t>(MatchClass::kGrass);
+    const bool paved = l == static_cast<std::uint8_t>(MatchClass::kRoad) || l == static_cast<std::uint8_t>(MatchClass::kGround);
+    if ((surface == Surface::kRoad && grass) || (surface == Surface::kGrass && paved)) scores[i] = 0.0f;
+  }
 }
 
 // --- One frame's UGV descriptor -----------------------------------------------------------
@@ -191,111 +182,112 @@ Eigen::Isometry3d pose_at(const Eigen::Vector2d& p_map, double yaw_rad) {
 
 }  // namespace
 
-LocalizationResult localize(const Dataset& dataset, const LocalizerConfig& config, const SemanticSource* semantics,
-                            const LocalizeOptions& options) {
-  const auto t_start = Clock::now();
+Observations observe(const Dataset& dataset, const LocalizerConfig& config, const SemanticSource* semantics,
+                     const std::function<void(std::size_t, std::size_t)>& progress) {
   std::string why;
   if (!config.IsValid(&why)) throw std::invalid_argument("localizer config: " + why);
   if (config.method == Method::kRangeSemantic && semantics == nullptr)
     throw std::invalid_argument("the range-semantic method needs a semantic source");
-  const MapGrid& grid = dataset.aerial().grid;
+  Observations obs;
+  obs.method = config.method;
+  obs.grid = dataset.aerial().grid;
   DescriptorConfig dcfg = config.descriptor;
-  dcfg.resolution_m = grid.resolution_m;
+  dcfg.resolution_m = obs.grid.resolution_m;
   ScoreConfig scfg = config.score;
   scfg.use_semantics = config.method == Method::kRangeSemantic;
+  obs.map = build_map(dataset, config, dcfg, semantics, obs);
 
-  LocalizationResult result;
-  const MapModel map = build_map(dataset, config, dcfg, semantics, result);
-  const double res = grid.resolution_m;
-  auto to_px = [&grid](const Eigen::Vector2d& p_map) { return grid.map_to_pixel(p_map); };
-  auto pixel_centre_map = [&grid](const cv::Point& p) { return grid.pixel_to_map({p.x + 0.5, p.y + 0.5}); };
-
-  ParticleFilter filter(config.particle_filter, options.seed);
-  filter.init_uniform(map.descriptors.pixels);
-  std::vector<Eigen::Vector2d> slam_xy, predictions;
   const std::size_t n = dataset.frames().size();
   for (std::size_t k = 0; k < n; ++k) {
     const auto t_frame = Clock::now();
-    FrameResult fr;
-    fr.index = dataset.frames()[k].index;
-    fr.t_s = dataset.frames()[k].t_s;
-
-    // §III-A: the UGV descriptor and S(p) for every traversable pixel, maximised over heading.
-    const UgvObservation obs = describe_scan(dataset, k, config, dcfg, semantics);
-    fr.obstacle_points = obs.obstacle_points;
-    fr.valid_labels = obs.valid_labels;
+    FrameObservation f;
+    f.index = dataset.frames()[k].index;
+    f.t_s = dataset.frames()[k].t_s;
+    const UgvObservation ugv = describe_scan(dataset, k, config, dcfg, semantics);
+    f.obstacle_points = ugv.obstacle_points;
+    f.valid_labels = ugv.valid_labels;
     const auto t_score = Clock::now();
-    std::vector<PixelScore> scores = score_map(map.descriptors, obs.descriptor, scfg);
-    if (scfg.use_semantics && config.surface_gating) {  // §IV-B surface type
-      fr.surface = semantics->surface(dataset, k);
-      if (fr.surface) {
-        const std::vector<char>& gated = *fr.surface == Surface::kRoad ? map.gated_out_on_road : map.gated_out_on_grass;
-        for (std::size_t i = 0; i < scores.size(); ++i) {
-          if (gated[i]) scores[i].score = 0.0f;
-        }
-      }
+    const std::vector<PixelScore> scores = score_map(obs.map.descriptors, ugv.descriptor, scfg);
+    f.scores.resize(scores.size());
+    for (std::size_t i = 0; i < scores.size(); ++i) f.scores[i] = scores[i].score;
+    if (scfg.use_semantics && config.surface_gating) {
+      f.surface = semantics->surface(dataset, k);
+      if (f.surface) gate_by_surface(obs.map, *f.surface, f.scores);
     }
-    fr.seconds_scoring = seconds_since(t_score);
-    std::size_t best = 0;
-    for (std::size_t i = 1; i < scores.size(); ++i) {
-      if (scores[i].score > scores[best].score) best = i;
-    }
-    fr.prediction_map = pixel_centre_map(map.descriptors.pixels[best]);
-    fr.best_score = scores[best].score;
-    fr.heading_rad = scores[best].shift * 2.0 * M_PI / dcfg.num_lines;
-    if (std::find(options.score_map_frames.begin(), options.score_map_frames.end(), fr.index) != options.score_map_frames.end()) {
-      cv::Mat s(map.ground.size(), CV_32F, cv::Scalar(0));
-      for (std::size_t i = 0; i < scores.size(); ++i) s.at<float>(map.descriptors.pixels[i]) = scores[i].score;
-      result.score_maps[fr.index] = s;
-    }
+    f.seconds_scoring = seconds_since(t_score);
+    f.best = static_cast<std::size_t>(std::max_element(f.scores.begin(), f.scores.end()) - f.scores.begin());
+    const cv::Point best_px = obs.map.descriptors.pixels[f.best];
+    f.prediction_map = obs.grid.pixel_to_map({best_px.x + 0.5, best_px.y + 0.5});
+    f.best_score = f.scores[f.best];
+    f.heading_rad = scores[f.best].shift * 2.0 * M_PI / dcfg.num_lines;
+    f.seconds_frame = seconds_since(t_frame);
+    obs.frames.push_back(std::move(f));
+    if (progress) progress(k + 1, n);
+  }
+  return obs;
+}
 
-    // §III-B: the prior from RANSAC + Procrustes over the previous predictions.
+LocalizationResult track(const Observations& obs, const std::vector<StampedPose>& slam, const LocalizerConfig& config,
+                         std::uint64_t seed) {
+  const auto t_start = Clock::now();
+  if (slam.size() != obs.frames.size()) throw std::invalid_argument("track: one SLAM pose per frame");
+  const MapGrid& grid = obs.grid;
+  const double res = grid.resolution_m;
+  const Eigen::Matrix2d J = Eigen::Vector2d(1.0 / res, -1.0 / res).asDiagonal();  // map -> pixel axes
+  auto to_px = [&grid](const Eigen::Vector2d& p_map) { return grid.map_to_pixel(p_map); };
+
+  LocalizationResult result;
+  ParticleFilter filter(config.particle_filter, seed);
+  filter.init_uniform(obs.map.descriptors.pixels);
+  std::vector<Eigen::Vector2d> slam_xy, predictions;
+  for (std::size_t k = 0; k < obs.frames.size(); ++k) {
+    const FrameObservation& f = obs.frames[k];
+    FrameResult fr;
+    // §III-B: the prior from RANSAC + Procrustes over the previous predictions x̂_0..x̂_{t-1}.
     std::optional<Gaussian2> prior;
-    double yaw = fr.heading_rad;  // before a prior: the best shift's heading
+    double yaw = f.heading_rad;  // before a prior: the best shift's heading
     Eigen::Vector2d displacement_px = Eigen::Vector2d::Zero();
-    const Eigen::Vector2d slam_now = xy(dataset.slam()[k]);
+    const Eigen::Vector2d slam_now = xy(slam[k]);
     if (static_cast<int>(predictions.size()) >= config.min_frames_for_prior) {
-      const RansacResult fit = ransac_align(slam_xy, predictions, config.ransac, options.seed ^ (0x9E37ull * (k + 1)));
+      const RansacResult fit = ransac_align(slam_xy, predictions, config.ransac, seed ^ (0x9E37ull * (k + 1)));
       if (fit.converged) {
         fr.has_prior = true;
         fr.prior_inliers = static_cast<int>(fit.inliers.size());
         fr.prior_map = fit.T_dst_src(slam_now);
-        const Eigen::Matrix2d J = Eigen::Vector2d(1.0 / res, -1.0 / res).asDiagonal();  // map -> pixel axes
         prior = Gaussian2{to_px(fr.prior_map), J * fit.residual_covariance * J.transpose()};
-        yaw = fit.T_dst_src.yaw_rad() + yaw_of(dataset.slam()[k].T);
-        // The robot's displacement since the last frame under the current fit.
+        yaw = fit.T_dst_src.yaw_rad() + yaw_of(slam[k].T);
+        // Decision: the displacement x̃_t − x̃_{t−1} is taken under the current fit, so a refit
+        // between frames does not jump the particles.
         displacement_px = to_px(fr.prior_map) - to_px(fit.T_dst_src(slam_xy.back()));
       }
     }
     slam_xy.push_back(slam_now);
-    predictions.push_back(fr.prediction_map);
+    predictions.push_back(f.prediction_map);
 
-    // §III-C: particle filter.
+    // §III-C: motion, weights ∝ S(y)·N(y; x̃, σ²Σ), resampling, weighted mean.
     filter.predict(displacement_px);
-    const cv::Mat& index = map.index_of_pixel;
+    const cv::Mat& index = obs.map.index_of_pixel;
     filter.update(
         [&](const Eigen::Vector2d& y) {
           const int c = static_cast<int>(std::floor(y.x())), r = static_cast<int>(std::floor(y.y()));
           if (c < 0 || r < 0 || c >= index.cols || r >= index.rows) return 0.0;
           const int i = index.at<int>(r, c);
-          return i < 0 ? 0.0 : static_cast<double>(scores[static_cast<std::size_t>(i)].score);
+          return i < 0 ? 0.0 : static_cast<double>(f.scores[static_cast<std::size_t>(i)]);
         },
         prior);
-    const Eigen::Vector2d est_px = filter.estimate();
-    fr.estimate_map = grid.pixel_to_map(est_px);
+    fr.estimate_map = grid.pixel_to_map(filter.estimate());
     fr.spread_m = filter.spread_px() * res;
-    result.online.push_back({fr.t_s, pose_at(fr.estimate_map, yaw)});
-    fr.seconds_frame = seconds_since(t_frame);
+    result.online.push_back({f.t_s, pose_at(fr.estimate_map, yaw)});
     result.frames.push_back(fr);
-    if (options.progress) options.progress(k + 1, n);
   }
+
   // FULL: one fit on all correspondences of the finished mission, applied to the whole SLAM trajectory.
-  const RansacResult full = ransac_align(slam_xy, predictions, config.ransac, options.seed ^ 0xF0110ull);
+  const RansacResult full = ransac_align(slam_xy, predictions, config.ransac, seed ^ 0xF0110ull);
   result.full_inliers = full.converged ? static_cast<int>(full.inliers.size()) : 0;
   if (full.converged) {
-    for (std::size_t k = 0; k < n; ++k) result.full.push_back({dataset.slam()[k].t_s, map_pose(full.T_dst_src, dataset.slam()[k])});
+    for (std::size_t k = 0; k < slam.size(); ++k) result.full.push_back({slam[k].t_s, map_pose(full.T_dst_src, slam[k])});
   }
-  result.seconds_total = seconds_since(t_start);
+  result.seconds = seconds_since(t_start);
   return result;
 }
 

@@ -45,18 +45,16 @@ struct LocalizerConfig {
   bool IsValid(std::string* why) const;
 };
 
-// Per frame, what the method computed (frames.csv).
-struct FrameResult {
+// What one frame's observation gives, independent of the random seed (§III-A): the UGV
+// descriptor's score S(p) over every traversable pixel and the independent prediction x̂_t.
+struct FrameObservation {
   int index = 0;
   double t_s = 0.0;
-  Eigen::Vector2d prediction_map{0, 0};  // x̂_t: argmax of S, map metres
+  std::vector<float> scores;             // S per MapModel::descriptors pixel, after surface gating
+  std::size_t best = 0;                  // argmax of scores (ties: lowest index)
+  Eigen::Vector2d prediction_map{0, 0};  // x̂_t: centre of the best pixel, map metres
   float best_score = 0.0f;
   double heading_rad = 0.0;              // from the best shift at x̂_t
-  bool has_prior = false;
-  Eigen::Vector2d prior_map{0, 0};       // x̃_t
-  int prior_inliers = 0;
-  Eigen::Vector2d estimate_map{0, 0};    // x̄_t (online estimate)
-  double spread_m = 0.0;                 // particle spread
   int obstacle_points = 0;
   int valid_labels = 0;                  // v of the UGV descriptor
   std::optional<Surface> surface;
@@ -64,27 +62,50 @@ struct FrameResult {
   double seconds_frame = 0.0;
 };
 
+// The aerial side, computed once per map (and cached on disk).
+struct MapModel {
+  cv::Mat ground;          // CV_8U, 255 = traversable (DEM ground region)
+  cv::Mat labels;          // CV_8U MatchClass per pixel after the corrections; empty for RANGE
+  MapDescriptors descriptors;
+  cv::Mat index_of_pixel;  // CV_32S, index into descriptors or -1
+};
+
+struct Observations {
+  Method method = Method::kRange;
+  MapGrid grid;
+  MapModel map;
+  std::vector<FrameObservation> frames;
+  double seconds_descriptors = 0.0;
+  bool descriptors_from_cache = false;
+};
+
+// Per frame, what the seeded part of the method did (frames.csv).
+struct FrameResult {
+  bool has_prior = false;
+  Eigen::Vector2d prior_map{0, 0};       // x̃_t
+  int prior_inliers = 0;
+  Eigen::Vector2d estimate_map{0, 0};    // x̄_t (online estimate)
+  double spread_m = 0.0;                 // particle spread
+};
+
 struct LocalizationResult {
-  std::vector<FrameResult> frames;
+  std::vector<FrameResult> frames;  // one per Observations::frames entry
   std::vector<StampedPose> online;  // T_map_base, online estimates (RANGE / RANGE-SEMANTIC)
   std::vector<StampedPose> full;    // T_map_base, whole trajectory fit (…-FULL); empty if it failed
   int full_inliers = 0;
-  std::size_t traversable_pixels = 0;
-  double seconds_descriptors = 0.0;
-  bool descriptors_from_cache = false;
-  double seconds_total = 0.0;
-  std::map<int, cv::Mat> score_maps;  // frame -> S over the map grid (CV_32F), for requested frames
+  double seconds = 0.0;
 };
 
-struct LocalizeOptions {
-  std::uint64_t seed = 1;
-  std::vector<int> score_map_frames;  // frames whose full S map to keep (heat maps)
-  std::function<void(std::size_t done, std::size_t total)> progress;
-};
+// The seed-independent part: map descriptors (cached next to the map, see LocalizerConfig),
+// then per frame the UGV descriptor and S. `semantics` supplies labels for kRangeSemantic
+// (ignored for kRange, required for it). progress(done, total) is called after each frame.
+Observations observe(const Dataset& dataset, const LocalizerConfig& config, const SemanticSource* semantics,
+                     const std::function<void(std::size_t, std::size_t)>& progress = {});
 
-// `semantics` supplies labels for kRangeSemantic (ignored for kRange; required for it).
-LocalizationResult localize(const Dataset& dataset, const LocalizerConfig& config, const SemanticSource* semantics,
-                            const LocalizeOptions& options = {});
+// The seeded part: RANSAC + Procrustes prior (§III-B), particle filter (§III-C), and the
+// FULL fit. Same observations + seed -> the same result.
+LocalizationResult track(const Observations& observations, const std::vector<StampedPose>& slam,
+                         const LocalizerConfig& config, std::uint64_t seed);
 
 const char* method_name(Method m);
 
