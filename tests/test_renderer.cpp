@@ -8,6 +8,7 @@
 #include "sim/aerial.hpp"
 #include "sim/raycaster.hpp"
 #include "sim/renderer.hpp"
+#include "sim/scene_generator.hpp"
 
 namespace {
 
@@ -164,11 +165,8 @@ TEST_CASE("Photogrammetric DEM keeps the roof and the ground, with noise and fil
   CHECK(cv::norm(a.dem_m, other.dem_m, cv::NORM_INF) > 0.01);
 }
 
-TEST_CASE("Aerial labels agree with an Embree top-down raycast", "[renderer]") {
-  const sim::FlatScene scene = small_town_scene();
-  sim::DemConfig exact;
-  exact.photogrammetric = false;
-  const sim::AerialProducts a = sim::render_aerial(scene, {}, 0.34, exact, 1);
+// Fraction of pixels whose label and height agree with a vertical Embree ray at the pixel centre.
+static std::pair<double, double> raycast_agreement(const sim::FlatScene& scene, const sim::AerialProducts& a) {
   const sim::Raycaster raycaster(scene);
   int agree = 0, height_agree = 0;
   for (int r = 0; r < a.grid.height_px; ++r) {
@@ -182,10 +180,35 @@ TEST_CASE("Aerial labels agree with an Embree top-down raycast", "[renderer]") {
     }
   }
   const double n = double(a.grid.width_px) * a.grid.height_px;
-  CHECK(agree / n >= 0.99);
-  CHECK(height_agree / n >= 0.99);
+  return {agree / n, height_agree / n};
+}
+
+TEST_CASE("Aerial labels agree with an Embree top-down raycast (analytic town)", "[renderer]") {
+  const sim::FlatScene scene = small_town_scene();
+  sim::DemConfig exact;
+  exact.photogrammetric = false;
+  const sim::AerialProducts a = sim::render_aerial(scene, {}, 0.34, exact, 1);
+  const auto [labels, heights] = raycast_agreement(scene, a);
+  CHECK(labels >= 0.99);
+  CHECK(heights >= 0.99);
   CHECK(cv::countNonZero(a.labels == static_cast<int>(SemanticClass::kTreeCanopy)) > 200);
   CHECK(cv::countNonZero(a.labels == static_cast<int>(SemanticClass::kVehicle)) > 50);
+}
+
+TEST_CASE("Aerial labels agree with an Embree top-down raycast (generated site)", "[renderer]") {
+  sim::SceneGeneratorConfig config;
+  config.size_m = 100.0f;
+  config.seed = 3;
+  const sim::FlatScene scene = sim::flatten(sim::generate_scene(config).scene);
+  sim::DemConfig exact;
+  exact.photogrammetric = false;
+  const sim::AerialProducts a = sim::render_aerial(scene, {}, 0.34, exact, 1);
+  const auto [labels, heights] = raycast_agreement(scene, a);
+  CHECK(labels >= 0.99);
+  CHECK(heights >= 0.99);
+  for (const SemanticClass c : {SemanticClass::kRoad, SemanticClass::kBuilding, SemanticClass::kTreeCanopy}) {
+    CHECK(cv::countNonZero(a.labels == static_cast<int>(c)) > 500);
+  }
 }
 
 TEST_CASE("Ortho of a sub-grid equals the crop of the full grid", "[renderer]") {
