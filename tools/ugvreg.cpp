@@ -12,6 +12,7 @@
 #include "evaluate.hpp"
 #include "localizer/pipeline.hpp"
 #include "pictures.hpp"
+#include "run_command.hpp"
 #include "scenario_yaml.hpp"
 #include "sim/dataset_writer.hpp"
 #include "sim/scene_io.hpp"
@@ -202,12 +203,21 @@ int main(int argc, char** argv) {
   evaluate->add_option("--dataset", eval_dataset, "Dataset folder")->required()->check(CLI::ExistingDirectory);
   evaluate->add_option("--estimates", eval_estimates, "Output folder of `ugvreg localize`")->required()->check(CLI::ExistingDirectory);
 
+  ugvreg::RunOptions ro;
+  auto* run = app.add_subcommand("run", "Simulate a scenario once, run the four variants K times, write metrics and a report");
+  run->add_option("--scenario", ro.scenario, "Scenario YAML")->required()->check(CLI::ExistingFile);
+  run->add_option("--out", ro.out, "Output folder (dataset/ and results/)")->required();
+  run->add_option("--runs", ro.runs, "Seeds per variant (the paper: 20)");
+  run->add_option("--semantics", ro.semantics, "Label source of the semantic variants")->check(CLI::IsMember({"oracle"}));
+  run->add_flag("--reuse-dataset", ro.reuse_dataset, "Keep OUT/dataset if it was simulated before");
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (*make_scene) return cmd_make_scene(scene_seed, size_m, scene_out);
     if (*simulate) return cmd_simulate(scenario, sim_out, sim_seed);
     if (*localize) return cmd_localize(la);
     if (*evaluate) return cmd_evaluate(eval_dataset, eval_estimates);
+    if (*run) return ugvreg::run_scenario(ro);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "ugvreg: error: %s\n", e.what());
     return 1;

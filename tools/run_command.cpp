@@ -1,0 +1,249 @@
+#include "run_command.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <numeric>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <unistd.h>
+
+#include "evaluate.hpp"
+#include "localizer/pipeline.hpp"
+#include "pictures.hpp"
+#include "scenario_yaml.hpp"
+#include "sim/dataset_writer.hpp"
+#include "sim/simulate.hpp"
+
+namespace ugvreg {
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+void progress_line(const char* stage, std::size_t done, std::size_t total) {
+  static const bool tty = ::isatty(2) != 0;
+  if (tty) {
+    std::fprintf(stderr, "\r%-26s %4zu/%zu%s", stage, done, total, done == total ? "\n" : "");
+  } else if (done == total || done % std::max<std::size_t>(1, total / 5) == 0) {
+    std::fprintf(stderr, "%s %zu/%zu\n", stage, done, total);
+  }
+}
+
+struct Variant {
+  std::string name;
+  std::vector<double> mean_truth_m, mean_gps_m;  // one per run: the run's mean over all frames
+  std::vector<double> errors_seed1_m;            // per frame, first run (error over time)
+};
+
+double mean(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size()); }
+double standard_error(const std::vector<double>& v) {
+  if (v.size() < 2) return 0.0;
+  const double m = mean(v);
+  double s = 0.0;
+  for (double x : v) s += (x - m) * (x - m);
+  return std::sqrt(s / static_cast<double>(v.size() - 1)) / std::sqrt(static_cast<double>(v.size()));
+}
+
+std::string base64_png(const cv::Mat& image) {
+  std::vector<unsigned char> png;
+  cv::imencode(".png", image, png);
+  static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  for (std::size_t i = 0; i < png.size(); i += 3) {
+    const std::uint32_t n = (std::uint32_t(png[i]) << 16) | (i + 1 < png.size() ? std::uint32_t(png[i + 1]) << 8 : 0) |
+                            (i + 2 < png.size() ? std::uint32_t(png[i + 2]) : 0);
+    out += k[(n >> 18) & 63];
+    out += k[(n >> 12) & 63];
+    out += i + 1 < png.size() ? k[(n >> 6) & 63] : '=';
+    out += i + 2 < png.size() ? k[n & 63] : '=';
+  }
+  return "data:image/png;base64," + out;
+}
+
+// Error over time for the four variants (first run), as a line plot.
+cv::Mat error_plot(const std::vector<Variant>& variants, const std::vector<double>& t_s) {
+  const int w = 960, h = 360, left = 60, right = 20, top = 20, bottom = 40;
+  cv::Mat plot(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
+  double ymax = 5.0;
+  for (const Variant& v : variants)
+    for (double e : v.errors_seed1_m) ymax = std::max(ymax, std::min(e, 40.0));
+  ymax = std::ceil(ymax / 5.0) * 5.0;
+  const double tmax = t_s.empty() ? 1.0 : std::max(1.0, t_s.back());
+  auto px = [&](double t, double e) {
+    return cv::Point(left + static_cast<int>((w - left - right) * t / tmax),
+                     h - bottom - static_cast<int>((h - top - bottom) * std::min(e, ymax) / ymax));
+  };
+  for (double y = 0; y <= ymax + 1e-9; y += 5.0) {
+    cv::line(plot, px(0, y), px(tmax, y), {225, 225, 225});
+    cv::putText(plot, std::to_string(static_cast<int>(y)) + " m", {5, px(0, y).y + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0});
+  }
+  cv::putText(plot, "time (s), 0 .. " + std::to_string(static_cast<int>(tmax)), {w / 2 - 60, h - 10}, cv::FONT_HERSHEY_SIMPLEX,
+              0.45, {0, 0, 0});
+  const cv::Scalar colours[] = {{40, 40, 220}, {40, 160, 240}, {200, 80, 30}, {30, 160, 30}};
+  for (std::size_t k = 0; k < variants.size(); ++k) {
+    std::vector<cv::Point> line;
+    for (std::size_t i = 0; i < variants[k].errors_seed1_m.size(); ++i) line.push_back(px(t_s[i], variants[k].errors_seed1_m[i]));
+    cv::polylines(plot, line, false, colours[k % 4], 2, cv::LINE_AA);
+    cv::putText(plot, variants[k].name, {w - 230, top + 18 * static_cast<int>(k + 1)}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
+                colours[k % 4], 1);
+  }
+  return plot;
+}
+
+cv::Mat read_picture(const fs::path& file) { return cv::imread(file.string(), cv::IMREAD_COLOR); }
+
+std::string html_report(const json& metrics, const std::vector<std::pair<std::string, cv::Mat>>& figures) {
+  std::string h =
+      "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>ugvreg report</title><style>"
+      "body{font-family:sans-serif;max-width:1300px;margin:auto;padding:1em}table{border-collapse:collapse}"
+      "td,th{border:1px solid #aaa;padding:4px 10px;text-align:center}img{max-width:100%;border:1px solid #ccc}"
+      "figure{margin:1em 0}</style></head><body>";
+  h += "<h1>ugvreg: " + metrics["scenario"].get<std::string>() + "</h1>";
+  h += "<p>" + std::to_string(metrics["runs"].get<int>()) + " runs (seeds 1.." + std::to_string(metrics["runs"].get<int>()) +
+       "), " + std::to_string(metrics["frames"].get<int>()) + " frames, semantics: " + metrics["semantics"].get<std::string>() +
+       ". Mean error over all positions of a run, mean &plusmn; standard error over runs (the paper's Table I).</p>";
+  h += "<table><tr><th></th>";
+  for (const char* v : {"RANGE", "RANGE-FULL", "RANGE-SEMANTIC", "RANGE-SEMANTIC-FULL"}) h += std::string("<th>") + v + "</th>";
+  h += "</tr>";
+  for (const auto& [key, label] : std::vector<std::pair<std::string, std::string>>{{"gps", "difference to GPS (m)"}, {"truth", "error vs truth (m)"}}) {
+    h += "<tr><th>" + label + "</th>";
+    for (const char* v : {"RANGE", "RANGE-FULL", "RANGE-SEMANTIC", "RANGE-SEMANTIC-FULL"}) {
+      char cell[64];
+      const json& m = metrics["variants"][v];
+      std::snprintf(cell, sizeof cell, "%.3f &plusmn; %.3f", m["mean_" + key + "_m"].get<double>(),
+                    m["stderr_" + key + "_m"].get<double>());
+      h += std::string("<td>") + cell + "</td>";
+    }
+    h += "</tr>";
+  }
+  h += "</table>";
+  for (const auto& [caption, image] : figures) {
+    if (image.empty()) continue;
+    h += "<figure><img src=\"" + base64_png(image) + "\"><figcaption>" + caption + "</figcaption></figure>";
+  }
+  h += "<h2>metrics.json</h2><pre>" + metrics.dump(2) + "</pre></body></html>\n";
+  return h;
+}
+
+}  // namespace
+
+int run_scenario(const RunOptions& o) {
+  const auto t0 = Clock::now();
+  if (o.runs < 1 || o.runs > 1000) throw std::invalid_argument("--runs must be in [1, 1000]");
+  if (o.semantics != "oracle") throw std::invalid_argument("--semantics must be 'oracle' in this version");
+  const Scenario scenario = load_scenario(o.scenario);
+  const fs::path dataset_dir = o.out / "dataset";
+  if (!(o.reuse_dataset && fs::exists(dataset_dir / "dataset.yaml"))) {
+    sim::simulate(scenario.simulation, dataset_dir,
+                  [](const sim::SimulationProgress& p) { progress_line(("simulate: " + p.stage).c_str(), p.done, p.total); });
+  }
+  const localizer::Dataset dataset = localizer::Dataset::open(dataset_dir);
+  const auto truth = localizer::read_tum(dataset_dir / "truth/poses.txt");
+  const auto gps = localizer::read_tum(dataset_dir / "truth/gps.txt");
+  const localizer::OracleSemantics oracle;
+
+  sim::DatasetWriter out(o.out / "results");
+  std::vector<Variant> variants;
+  json timing;
+  std::vector<double> t_s;
+  std::vector<std::pair<std::string, cv::Mat>> figures{
+      {"Orthophoto, DEM and true labels of the UAV flight (the paper's Fig. 4)", read_picture(dataset_dir / "truth/aerial/overview.png")}};
+  for (const localizer::Method method : {localizer::Method::kRange, localizer::Method::kRangeSemantic}) {
+    localizer::LocalizerConfig config = scenario.localizer;
+    config.method = method;
+    const std::string name = method == localizer::Method::kRange ? "RANGE" : "RANGE-SEMANTIC";
+    const localizer::Observations obs = localizer::observe(
+        dataset, config, method == localizer::Method::kRange ? nullptr : &oracle,
+        [&name](std::size_t d, std::size_t t) { progress_line(("observe " + name).c_str(), d, t); });
+    Variant online{name, {}, {}, {}}, full{name + "-FULL", {}, {}, {}};
+    double seconds_tracking = 0.0;
+    localizer::LocalizationResult first;
+    for (int run = 1; run <= o.runs; ++run) {
+      const localizer::LocalizationResult r = localizer::track(obs, dataset.slam(), config, static_cast<std::uint64_t>(run));
+      seconds_tracking += r.seconds;
+      const fs::path label = o.out / (name + " run " + std::to_string(run));
+      const TrajectoryErrors e_online = evaluate_trajectory(r.online, truth, gps, label);
+      const TrajectoryErrors e_full = evaluate_trajectory(r.full.empty() ? r.online : r.full, truth, gps, label);
+      online.mean_truth_m.push_back(e_online.vs_truth.mean_m);
+      online.mean_gps_m.push_back(e_online.vs_gps.mean_m);
+      full.mean_truth_m.push_back(e_full.vs_truth.mean_m);
+      full.mean_gps_m.push_back(e_full.vs_gps.mean_m);
+      if (run == 1) {
+        online.errors_seed1_m = e_online.error_truth_m;
+        full.errors_seed1_m = e_full.error_truth_m;
+        t_s = e_online.t_s;
+        first = r;
+      }
+      progress_line(("track " + name).c_str(), static_cast<std::size_t>(run), static_cast<std::size_t>(o.runs));
+    }
+    double scoring = 0.0;
+    for (const auto& f : obs.frames) scoring += f.seconds_scoring;
+    timing[name] = {{"descriptors_s", obs.seconds_descriptors},
+                    {"descriptors_from_cache", obs.descriptors_from_cache},
+                    {"scoring_ms_per_frame", 1e3 * scoring / static_cast<double>(obs.frames.size())},
+                    {"tracking_s_per_run", seconds_tracking / o.runs},
+                    {"traversable_pixels", obs.map.descriptors.size()}};
+    // Pictures of the first run: trajectories, and heat maps at the most ambiguous frame (the
+    // independent prediction farthest from the truth) and the most distinctive one (nearest).
+    write_trajectory_picture(out.path(name + "_trajectory.png"), dataset, first.online,
+                             first.full.empty() ? first.online : first.full, truth, gps);
+    figures.emplace_back(name + " and " + name + "-FULL (first run) over the orthophoto: truth green, GPS blue, online red, full yellow (Fig. 5)",
+                         read_picture(out.path(name + "_trajectory.png")));
+    std::size_t worst = 0, best = 0;
+    std::vector<double> prediction_error;
+    for (std::size_t k = 0; k < obs.frames.size(); ++k)
+      prediction_error.push_back((obs.frames[k].prediction_map - truth[k].T.translation().head<2>()).norm());
+    for (std::size_t k = 0; k < obs.frames.size(); ++k) {
+      if (prediction_error[k] > prediction_error[worst]) worst = k;
+      if (prediction_error[k] < prediction_error[best] ||
+          (prediction_error[k] == prediction_error[best] && obs.frames[k].best_score > obs.frames[best].best_score))
+        best = k;
+    }
+    for (const auto& [k, what] : std::vector<std::pair<std::size_t, std::string>>{{worst, "ambiguous"}, {best, "distinctive"}}) {
+      const Eigen::Vector2d truth_xy = truth[k].T.translation().head<2>();
+      const std::string file = name + "_heatmap_" + what + ".png";
+      write_heatmap(out.path(file), dataset, obs, first, k, &truth_xy);
+      char caption[256];
+      std::snprintf(caption, sizeof caption,
+                    "%s score heat map S at frame %zu, the %s frame (prediction error %.1f m): truth green circle, "
+                    "argmax white cross, particle estimate magenta (Fig. 2)",
+                    name.c_str(), k, what.c_str(), prediction_error[k]);
+      figures.emplace_back(caption, read_picture(out.path(file)));
+    }
+    variants.push_back(std::move(online));
+    variants.push_back(std::move(full));
+  }
+  figures.emplace_back("Error vs truth over time, first run", error_plot(variants, t_s));
+
+  json metrics;
+  metrics["scenario"] = scenario.simulation.name;
+  metrics["runs"] = o.runs;
+  metrics["frames"] = static_cast<int>(t_s.size());
+  metrics["semantics"] = o.semantics;
+  for (const Variant& v : variants) {
+    metrics["variants"][v.name] = {{"mean_truth_m", mean(v.mean_truth_m)}, {"stderr_truth_m", standard_error(v.mean_truth_m)},
+                                   {"mean_gps_m", mean(v.mean_gps_m)},     {"stderr_gps_m", standard_error(v.mean_gps_m)},
+                                   {"runs_truth_m", v.mean_truth_m},       {"runs_gps_m", v.mean_gps_m}};
+  }
+  timing["total_s"] = seconds_since(t0);
+  metrics["timing"] = timing;
+  sim::write_text(out.path("metrics.json"), metrics.dump(2) + "\n");
+  sim::write_text(out.path("report/index.html"), html_report(metrics, figures));
+  out.commit();
+
+  std::printf("%-22s %18s %18s\n", "variant", "vs truth (m)", "vs GPS (m)");
+  for (const Variant& v : variants)
+    std::printf("%-22s %9.3f ± %-6.3f %9.3f ± %-6.3f\n", v.name.c_str(), mean(v.mean_truth_m), standard_error(v.mean_truth_m),
+                mean(v.mean_gps_m), standard_error(v.mean_gps_m));
+  std::printf("metrics: %s\nreport:  %s\n", (o.out / "results/metrics.json").c_str(), (o.out / "results/report/index.html").c_str());
+  return 0;
+}
+
+}  // namespace ugvreg

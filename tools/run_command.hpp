@@ -1,0 +1,21 @@
+#pragma once
+// `ugvreg run`: simulate a scenario once, run the four variants of Table I over K seeds,
+// write metrics.json and a self-contained HTML report.
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+namespace ugvreg {
+
+struct RunOptions {
+  std::filesystem::path scenario;
+  std::filesystem::path out;
+  int runs = 20;                    // seeds 1..runs (the paper: 20)
+  std::string semantics = "oracle";  // the label source of the RANGE-SEMANTIC variants
+  bool reuse_dataset = false;        // keep out/dataset if it exists
+};
+
+int run_scenario(const RunOptions& options);
+
+}  // namespace ugvreg
