@@ -227,6 +227,30 @@ TEST_CASE("Ortho of a sub-grid equals the crop of the full grid", "[renderer]") 
   CHECK(cv::norm(a.height_m(roi), b.height_m, cv::NORM_L1) / roi.area() < 0.05);
 }
 
+TEST_CASE("Ortho wider than one tile is rendered in tiles without seams", "[renderer]") {
+  sim::Renderer renderer(box_building_scene(), {});
+  sim::AerialGrid strip;  // 4800 px across 60 m (tiles are at most 4096 px), 2 rows through the roof
+  strip.resolution_m = 0.0125;
+  strip.origin_x_m = -30.0;
+  strip.origin_y_m = 0.0125;
+  strip.width_px = 4800;
+  strip.height_px = 2;
+  const sim::Renderer::Ortho o = renderer.render_ortho(strip);
+  int wrong = 0;
+  for (int r = 0; r < 2; ++r) {
+    for (int c = 0; c < strip.width_px; ++c) {
+      const double x = strip.pixel_centre(c, r).x();
+      const bool roof = x > -10.0 && x < 10.0;
+      const int expected = static_cast<int>(roof ? SemanticClass::kBuilding : SemanticClass::kGrass);
+      wrong += o.labels.at<std::uint8_t>(r, c) != expected;
+      wrong += std::abs(o.height_m.at<float>(r, c) - (roof ? 8.0f : 0.0f)) > 1e-3f;
+    }
+  }
+  CHECK(wrong == 0);
+  const cv::Scalar left = cv::mean(o.rgb(cv::Rect(3800, 0, 296, 2))), right = cv::mean(o.rgb(cv::Rect(4096, 0, 296, 2)));
+  CHECK(std::abs(left[1] - right[1]) < 25.0);  // grass on both sides of the tile seam
+}
+
 TEST_CASE("Camera depth and label of a wall at a known distance", "[renderer]") {
   sim::Scene s;
   add_ground(s.static_mesh, -40, -40, 40, 40, kGrass);
