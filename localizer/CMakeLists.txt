@@ -8,6 +8,7 @@ add_library(localizer
   src/dataset.cpp
   src/semantics.cpp
   src/pipeline.cpp
+  src/velodyne_pcap.cpp
 )
 target_include_directories(localizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(localizer

@@ -12,6 +12,8 @@ add_library(sim
   src/simulate.cpp
   src/renderer.cpp
   src/aerial.cpp
+  src/velodyne_pcap.cpp
+  src/georeference.cpp
 )
 target_include_directories(sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(sim

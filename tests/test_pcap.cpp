@@ -1,0 +1,353 @@
+// HDL-32E packets: the simulator's pcap writer against the localizer's reader, an independent
+// byte-level parse of the capture, a hand decode following the ROS driver's rawdata.cc, tcpdump's
+// dissection, and malformed captures.
+#include <catch2/catch.hpp>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "localizer/velodyne_pcap.hpp"
+#include "sim/hdl32e.hpp"
+#include "sim/velodyne_pcap.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Removes a test's temporary folder when the program exits.
+struct RemoveAtExit {
+  fs::path dir;
+  ~RemoveAtExit() {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+};
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr std::size_t kGlobalHeader = 24, kRecordHeader = 16, kFrame = 1248, kPayloadAt = 42;
+
+void add_quad(sim::FlatScene& s, const Eigen::Vector3f& a, const Eigen::Vector3f& b, const Eigen::Vector3f& c,
+              const Eigen::Vector3f& d) {
+  const int base = static_cast<int>(s.vertices.size());
+  s.vertices.insert(s.vertices.end(), {a, b, c, d});
+  s.triangles.emplace_back(base, base + 1, base + 2);
+  s.triangles.emplace_back(base, base + 2, base + 3);
+  for (int k = 0; k < 2; ++k) {
+    s.triangle_class.push_back(sim::SemanticClass::kBuilding);
+    s.triangle_instance.push_back(0);
+    s.triangle_albedo.emplace_back(0.5f, 0.5f, 0.5f);
+  }
+}
+
+// A closed box room [lo, hi]: every ray returns, except those the drop-out model removes.
+sim::FlatScene box_room(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
+  sim::FlatScene s;
+  auto c = [&](int i) {
+    return Eigen::Vector3f(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(), i & 4 ? hi.z() : lo.z());
+  };
+  add_quad(s, c(0), c(2), c(6), c(4));
+  add_quad(s, c(1), c(3), c(7), c(5));
+  add_quad(s, c(0), c(1), c(5), c(4));
+  add_quad(s, c(2), c(3), c(7), c(6));
+  add_quad(s, c(0), c(1), c(3), c(2));
+  add_quad(s, c(4), c(5), c(7), c(6));
+  return s;
+}
+
+// Two consecutive revolutions at 10 Hz in an off-centre room, 20 % drop-outs so that the
+// writer must rebuild the firing grid around missing rays.
+std::vector<sim::LidarScan> simulate_two_revolutions() {
+  const sim::Raycaster rc(box_room({-7, -4, -1.5f}, {12, 9, 3.5f}));
+  sim::Hdl32eConfig config;
+  config.dropout_probability = 0.2f;
+  config.min_intensity = 0.0f;
+  const auto pose = [](double) { return Eigen::Isometry3f::Identity(); };
+  std::vector<sim::LidarScan> scans;
+  for (int k = 0; k < 2; ++k) {
+    const double t0 = 3.25 + k * sim::hdl32e_revolution_duration_s(config.rotation_hz);
+    scans.push_back(sim::simulate_revolution(rc, pose, t0, config, 7, static_cast<std::uint64_t>(k)));
+  }
+  return scans;
+}
+
+fs::path temp_dir() {
+  const fs::path d = fs::temp_directory_path() / ("ugvreg_test_pcap_" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d;
+}
+
+std::vector<unsigned char> read_bytes(const fs::path& f) {
+  std::ifstream in(f, std::ios::binary);
+  return std::vector<unsigned char>(std::istreambuf_iterator<char>(in), {});
+}
+void write_bytes(const fs::path& f, const std::vector<unsigned char>& b) {
+  std::ofstream out(f, std::ios::binary | std::ios::trunc);
+  out.write(reinterpret_cast<const char*>(b.data()), static_cast<std::streamsize>(b.size()));
+}
+std::uint32_t le32(const unsigned char* p) {
+  return static_cast<std::uint32_t>(p[0] | p[1] << 8 | p[2] << 16) | static_cast<std::uint32_t>(p[3]) << 24;
+}
+std::uint16_t le16(const unsigned char* p) { return static_cast<std::uint16_t>(p[0] | p[1] << 8); }
+std::uint16_t be16(const unsigned char* p) { return static_cast<std::uint16_t>(p[0] << 8 | p[1]); }
+
+struct Capture {
+  fs::path dir, pcap;
+  std::vector<sim::LidarScan> scans;
+};
+
+const Capture& capture() {
+  static const Capture shared = [] {
+    Capture c;
+    c.dir = temp_dir();
+    c.pcap = c.dir / "hdl32e.pcap";
+    c.scans = simulate_two_revolutions();
+    sim::VelodynePcapWriter writer(c.pcap);
+    for (const sim::LidarScan& s : c.scans) writer.write(s, 10.0);
+    writer.close();
+    return c;
+  }();
+  static const RemoveAtExit cleanup{shared.dir};
+  return shared;
+}
+
+std::string run(const std::string& command) {
+  std::string out;
+  if (FILE* p = ::popen(command.c_str(), "r")) {
+    char buf[512];
+    while (std::fgets(buf, sizeof buf, p) != nullptr) out += buf;
+    ::pclose(p);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("pcap round trip: every point's ring, azimuth, range, intensity and time survive") {
+  const Capture& c = capture();
+  const auto revs = localizer::read_velodyne_pcap(c.pcap);
+  // The padding of the last packet wraps into a third revolution without returns: dropped.
+  REQUIRE(revs.size() == 2);
+  for (std::size_t k = 0; k < 2; ++k) {
+    const sim::LidarScan& s = c.scans[k];
+    const localizer::VelodyneRevolution& r = revs[k];
+    CHECK(r.num_firings == 2170);
+    CHECK(r.t_start_s == Approx(sim::kVelodynePcapEpochUnix_s + s.t_start_s).margin(1e-6));
+    REQUIRE(r.cloud.points.size() == s.points.size());
+    REQUIRE(s.points.size() < 69440 * 9 / 10);  // drop-outs really removed rays
+    std::size_t bad = 0;
+    for (std::size_t i = 0; i < s.points.size(); ++i) {
+      const sim::LidarPoint& p = s.points[i];
+      // Times carry the capture's 1 us record resolution (two roundings: this packet and the first).
+      const bool ok = r.cloud.ring[i] == p.ring && r.azimuth_centideg[i] == p.azimuth_centideg &&
+                      std::abs(r.range_m[i] - p.range_m) <= 0.002f && r.cloud.intensity[i] == p.intensity &&
+                      std::abs(r.time_s[i] - p.time_s) <= 1.5e-6f &&
+                      (r.cloud.points[i] - Eigen::Vector3f(p.x, p.y, p.z)).norm() < 0.002f;
+      if (!ok && bad < 3) {
+        UNSCOPED_INFO("point " << i << ": ring " << r.cloud.ring[i] << "/" << p.ring << " az " << r.azimuth_centideg[i] << "/"
+                               << p.azimuth_centideg << " range " << r.range_m[i] << "/" << p.range_m << " I "
+                               << r.cloud.intensity[i] << "/" << p.intensity << " dt " << (r.time_s[i] - p.time_s)
+                               << " dxyz " << (r.cloud.points[i] - Eigen::Vector3f(p.x, p.y, p.z)).norm());
+      }
+      bad += ok ? 0 : 1;
+    }
+    CHECK(bad == 0);
+  }
+}
+
+TEST_CASE("pcap layout: 1248-byte Ethernet/IPv4/UDP frames of 1206-byte payloads at 1808 packets/s") {
+  const std::vector<unsigned char> b = read_bytes(capture().pcap);
+  REQUIRE(b.size() > kGlobalHeader);
+  CHECK(le32(&b[0]) == 0xA1B2C3D4u);
+  CHECK(le16(&b[4]) == 2);
+  CHECK(le16(&b[6]) == 4);
+  CHECK(le32(&b[16]) == 65535);
+  CHECK(le32(&b[20]) == 1);
+  const std::size_t packets = (b.size() - kGlobalHeader) / (kRecordHeader + kFrame);
+  REQUIRE(b.size() == kGlobalHeader + packets * (kRecordHeader + kFrame));
+  CHECK(packets == (2 * 2170 + 11) / 12);  // 362: firings 12 per packet across the revolution boundary
+
+  double t_first = 0.0, t_last = 0.0;
+  for (std::size_t k = 0; k < packets; ++k) {
+    const unsigned char* rec = &b[kGlobalHeader + k * (kRecordHeader + kFrame)];
+    const unsigned char* f = rec + kRecordHeader;
+    REQUIRE(le32(rec + 8) == kFrame);
+    REQUIRE(le32(rec + 12) == kFrame);
+    const double t = le32(rec) + le32(rec + 4) * 1e-6;
+    (k == 0 ? t_first : t_last) = t;
+    CHECK(be16(f + 12) == 0x0800);
+    const unsigned char* ip = f + 14;
+    CHECK(ip[9] == 17);
+    CHECK(std::memcmp(ip + 12, "\xC0\xA8\x01\xC9", 4) == 0);  // 192.168.1.201
+    CHECK(std::memcmp(ip + 16, "\xFF\xFF\xFF\xFF", 4) == 0);
+    std::uint32_t sum = 0;  // a correct IPv4 header sums to 0xFFFF
+    for (int i = 0; i < 20; i += 2) sum += be16(ip + i);
+    while (sum >> 16) sum = (sum & 0xFFFF) + (sum >> 16);
+    CHECK(sum == 0xFFFF);
+    CHECK(be16(ip + 20) == 2368);
+    CHECK(be16(ip + 22) == 2368);
+    CHECK(be16(ip + 24) == 8 + 1206);
+    const unsigned char* payload = f + kPayloadAt;
+    for (int blk = 0; blk < 12; ++blk) CHECK(be16(payload + 100 * blk) == 0xFFEE);
+    CHECK(payload[1204] == 0x37);
+    CHECK(payload[1205] == 0x21);
+    // Payload time = the first firing, us past the hour; the record time = the last firing.
+    const double first_firing_s = t - 11 * 46.08e-6;
+    const double past_hour_us = std::fmod(first_firing_s - sim::kVelodynePcapEpochUnix_s, 3600.0) * 1e6;
+    CHECK(std::abs(static_cast<double>(le32(payload + 1200)) - past_hour_us) <= 1.5);
+  }
+  const double rate = static_cast<double>(packets - 1) / (t_last - t_first);
+  CHECK(rate == Approx(1.0 / 552.96e-6).margin(0.5));  // 1808.45 packets/s
+  CHECK(t_first == Approx(sim::kVelodynePcapEpochUnix_s + 3.25 + 11 * 46.08e-6).margin(1e-6));
+}
+
+TEST_CASE("a hand decode following rawdata.cc reproduces the simulator's points") {
+  // velodyne_pointcloud rawdata.cc (HDL-32E, all corrections 0): xy = d cos(vert);
+  // x = xy sin(rot), y = xy cos(rot), z = d sin(vert); then x_ros = y, y_ros = -x.
+  const Capture& c = capture();
+  const std::vector<unsigned char> b = read_bytes(c.pcap);
+  const unsigned char* payload = &b[kGlobalHeader + kRecordHeader + kPayloadAt];
+  std::size_t next = 0, compared = 0;
+  const auto& points = c.scans[0].points;
+  for (int blk = 0; blk < 12; ++blk) {
+    const double rot = le16(payload + 100 * blk + 2) / 100.0 * kPi / 180.0;
+    for (int l = 0; l < 32; ++l) {
+      const unsigned char* m = payload + 100 * blk + 4 + 3 * l;
+      const double d = le16(m) * 0.002;
+      if (d == 0.0) continue;
+      const double vert = sim::hdl32e_elevations_deg()[static_cast<std::size_t>(l)] * kPi / 180.0;
+      const double xy = d * std::cos(vert);
+      const double x = xy * std::sin(rot), y = xy * std::cos(rot), z = d * std::sin(vert);
+      REQUIRE(next < points.size());
+      const sim::LidarPoint& p = points[next++];
+      CHECK(sim::hdl32e_laser(p.ring) == l);
+      CHECK(std::abs(y - p.x) < 0.002);
+      CHECK(std::abs(-x - p.y) < 0.002);
+      CHECK(std::abs(z - p.z) < 0.002);
+      CHECK(m[2] == p.intensity);
+      ++compared;
+    }
+  }
+  CHECK(compared > 200);
+}
+
+TEST_CASE("tcpdump dissects the capture as UDP from 192.168.1.201:2368 to port 2368") {
+  if (run("command -v tcpdump").empty()) {
+    WARN("tcpdump not installed: skipped (Debian package tcpdump)");
+    return;
+  }
+  const std::string out = run("tcpdump -nn -vv -r '" + capture().pcap.string() + "' -c 3 2>&1");
+  INFO(out);
+  CHECK(out.find("192.168.1.201.2368 > 255.255.255.255.2368: [udp sum ok] UDP, length 1206") != std::string::npos);
+  CHECK(out.find("bad") == std::string::npos);
+  const std::string count = run("tcpdump -nn -r '" + capture().pcap.string() + "' 'udp dst port 2368' 2>/dev/null | wc -l");
+  CHECK(std::stoi(count) == 362);
+}
+
+TEST_CASE("packets to other ports are skipped") {
+  const Capture& c = capture();
+  std::vector<unsigned char> b = read_bytes(c.pcap);
+  // Insert a copy of packet 0 re-addressed to the position port 8308 with a 512-byte payload.
+  std::vector<unsigned char> rec(b.begin() + kGlobalHeader, b.begin() + kGlobalHeader + kRecordHeader + 42 + 512);
+  rec[8] = rec[12] = static_cast<unsigned char>((42 + 512) & 0xFF);
+  rec[9] = rec[13] = static_cast<unsigned char>((42 + 512) >> 8);
+  unsigned char* udp = &rec[kRecordHeader + 34];
+  udp[2] = 8308 >> 8;
+  udp[3] = 8308 & 0xFF;
+  udp[4] = (8 + 512) >> 8;
+  udp[5] = (8 + 512) & 0xFF;
+  b.insert(b.begin() + kGlobalHeader, rec.begin(), rec.end());
+  const fs::path f = c.dir / "with_position_packet.pcap";
+  write_bytes(f, b);
+  const auto revs = localizer::read_velodyne_pcap(f);
+  REQUIRE(revs.size() == 2);
+  CHECK(revs[0].cloud.points.size() == c.scans[0].points.size());
+}
+
+TEST_CASE("malformed captures are rejected with the file, the place and the problem") {
+  const Capture& c = capture();
+  const std::vector<unsigned char> good = read_bytes(c.pcap);
+  auto expect_error = [&](std::vector<unsigned char> bytes, const std::string& name, const std::string& what) {
+    const fs::path f = c.dir / name;
+    write_bytes(f, bytes);
+    try {
+      (void)localizer::read_velodyne_pcap(f);
+      FAIL("no error for " << name);
+    } catch (const localizer::DatasetError& e) {
+      const std::string m = e.what();
+      INFO(m);
+      CHECK(m.find(f.string()) != std::string::npos);
+      CHECK(m.find(what) != std::string::npos);
+    }
+  };
+  {
+    auto b = good;
+    b[0] = 0x00;
+    expect_error(b, "bad_magic.pcap", "byte offset 0: bad pcap magic");
+  }
+  expect_error({good.begin(), good.begin() + 10}, "short_header.pcap", "truncated pcap global header");
+  {
+    const std::size_t packet5 = kGlobalHeader + 5 * (kRecordHeader + kFrame);
+    expect_error({good.begin(), good.begin() + static_cast<long>(packet5 + kRecordHeader + 700)}, "truncated.pcap",
+                 "packet 5 (byte offset " + std::to_string(packet5) + "): truncated packet (700 of 1248 bytes)");
+    expect_error({good.begin(), good.begin() + static_cast<long>(packet5 + 9)}, "truncated_record.pcap",
+                 "packet 5 (byte offset " + std::to_string(packet5) + "): truncated record header");
+  }
+  {
+    // Packet 0 shortened to a 1200-byte payload (lengths consistent, so only the size is wrong).
+    auto b = good;
+    const std::size_t rec = kGlobalHeader;
+    b.erase(b.begin() + static_cast<long>(rec + kRecordHeader + 1242), b.begin() + static_cast<long>(rec + kRecordHeader + kFrame));
+    b[rec + 8] = b[rec + 12] = 1242 & 0xFF;
+    b[rec + 9] = b[rec + 13] = 1242 >> 8;
+    b[rec + kRecordHeader + 38] = (8 + 1200) >> 8;
+    b[rec + kRecordHeader + 39] = (8 + 1200) & 0xFF;
+    expect_error(b, "short_payload.pcap", "packet 0 (byte offset 24): data payload is 1200 bytes, not 1206");
+  }
+  {
+    auto b = good;
+    b[kGlobalHeader + 2 * (kRecordHeader + kFrame) + kRecordHeader + kPayloadAt + 100 * 3 + 1] = 0xDD;
+    expect_error(b, "bad_flag.pcap", "packet 2 (byte offset 2552), block 3: bad block flag FF DD");
+  }
+  {
+    auto b = good;
+    b[20] = 113;  // Linux cooked capture
+    expect_error(b, "linktype.pcap", "link type 113 is not Ethernet");
+  }
+  CHECK_THROWS_AS(localizer::read_velodyne_pcap(c.dir / "missing.pcap"), localizer::DatasetError);
+}
+
+TEST_CASE("the writer rejects scans that are not on the firing grid") {
+  const Capture& c = capture();
+  sim::VelodynePcapWriter writer(c.dir / "rejected.pcap");
+  CHECK_THROWS_AS(writer.write(c.scans[0], 5.0), std::invalid_argument);  // simulated at 10 Hz
+  sim::LidarScan duplicate;
+  duplicate.points = {c.scans[0].points[0], c.scans[0].points[0]};
+  CHECK_THROWS_AS(writer.write(duplicate, 10.0), std::invalid_argument);
+  sim::LidarScan far;
+  far.points = {c.scans[0].points[0]};
+  far.points[0].range_m = 140.0f;
+  CHECK_THROWS_AS(writer.write(far, 10.0), std::invalid_argument);
+  writer.close();
+  CHECK_THROWS_AS(writer.write(c.scans[0], 10.0), std::invalid_argument);
+  CHECK_THROWS_AS(sim::VelodynePcapWriter(c.dir / "no_such_dir" / "x.pcap"), std::runtime_error);
+}
+
+TEST_CASE("a revolution written as PCD reads back with the dataset reader") {
+  const Capture& c = capture();
+  const auto revs = localizer::read_velodyne_pcap(c.pcap);
+  REQUIRE(!revs.empty());
+  const fs::path pcd = c.dir / "000000.pcd";
+  localizer::write_revolution_pcd(pcd, revs[0]);
+  const localizer::PointCloud back = localizer::read_pcd(pcd);
+  REQUIRE(back.points.size() == revs[0].cloud.points.size());
+  CHECK(back.points == revs[0].cloud.points);
+  CHECK(back.ring == revs[0].cloud.ring);
+  CHECK(back.intensity == revs[0].cloud.intensity);
+}
