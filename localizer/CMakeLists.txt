@@ -7,12 +7,14 @@ add_library(localizer
   src/obstacles.cpp
   src/dataset.cpp
   src/semantics.cpp
+  src/segmentation.cpp
+  src/learned_semantics.cpp
   src/pipeline.cpp
   src/velodyne_pcap.cpp
 )
 target_include_directories(localizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(localizer
   PUBLIC Eigen3::Eigen opencv_core
-  PRIVATE TBB::tbb yaml-cpp opencv_imgproc opencv_imgcodecs)
+  PRIVATE TBB::tbb yaml-cpp opencv_imgproc opencv_imgcodecs opencv_ml)
 ugvreg_set_warnings(localizer)
 ugvreg_forbid_link(localizer "sim|embree|tinyobjloader::.*|PkgConfig::OSMESA")

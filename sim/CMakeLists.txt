@@ -14,6 +14,7 @@ add_library(sim
   src/aerial.cpp
   src/velodyne_pcap.cpp
   src/georeference.cpp
+  src/training_export.cpp
 )
 target_include_directories(sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(sim

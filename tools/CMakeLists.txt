@@ -7,6 +7,7 @@ add_executable(ugvreg
   evaluate.cpp
   pictures.cpp
   run_command.cpp
+  cmd_segment.cpp
 )
 target_link_libraries(ugvreg PRIVATE sim localizer yaml-cpp CLI11::CLI11 nlohmann_json::nlohmann_json
   opencv_core opencv_imgcodecs opencv_imgproc)

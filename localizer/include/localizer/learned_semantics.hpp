@@ -1,0 +1,63 @@
+#pragma once
+// The learned SemanticSource (paper §IV-B): the aerial model segments the orthophoto + DEM and
+// the labels are refined with the DEM's ground region; the ground model segments each frame's
+// camera image and LiDAR points take the class of the pixel they project to. Reads sensor/ only.
+
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <opencv2/core.hpp>
+#include <optional>
+#include <vector>
+
+#include "localizer/obstacles.hpp"
+#include "localizer/segmentation.hpp"
+#include "localizer/semantics.hpp"
+
+namespace localizer {
+
+// Segmenter output (training_label() space) -> MatchClass without height data: sky -> unknown,
+// shadow -> ground (the "before DEM refinement" labels).
+cv::Mat segmenter_to_match(const cv::Mat& segmented);
+
+// §IV-B with the DEM: shadow becomes building on obstacles and, inside the ground region, the
+// ground class (road, ground or grass) of the nearest unshadowed ground-region pixel (kGround if
+// there is none); then the traversable/non-traversable corrections of correct_aerial_labels().
+// `ground` CV_8U, non-zero = ground region (dem_ground_region()).
+cv::Mat refine_aerial_labels(const cv::Mat& segmented, const cv::Mat& ground, double halo_px = 4.0);
+
+// The class of each point's pixel in `match_labels` (the camera image's size): nearest pixel of
+// the pinhole projection with the calibration; kUnknownClass behind or outside the image.
+std::vector<std::uint8_t> project_labels(const Calibration& calibration, const PointCloud& cloud, const cv::Mat& match_labels);
+
+struct LearnedSemanticsConfig {
+  DemGroundConfig dem_ground;  // the ground region used for the refinement
+  double halo_px = 4.0;        // correct_aerial_labels()
+};
+
+// Thread safety: the calls are const; the per-frame cache of the segmented image is guarded
+// by a mutex, so concurrent calls are safe (the pipeline calls them sequentially).
+class LearnedSemantics final : public SemanticSource {
+ public:
+  LearnedSemantics(SegmenterModel aerial, SegmenterModel ground, LearnedSemanticsConfig config = {});
+  // MODEL_DIR/aerial.yml and MODEL_DIR/ground.yml (`ugvreg train-segmenter`); throws
+  // std::runtime_error naming the file. (A pointer: the object holds a mutex and cannot move.)
+  static std::unique_ptr<LearnedSemantics> load(const std::filesystem::path& model_dir, LearnedSemanticsConfig config = {});
+
+  cv::Mat aerial_labels(const Dataset& dataset) const override;
+  std::vector<std::uint8_t> point_labels(const Dataset& dataset, std::size_t frame, const PointCloud& cloud) const override;
+  std::optional<Surface> surface(const Dataset& dataset, std::size_t frame) const override;
+
+  // MatchClass per pixel of the frame's camera image (kUnknownClass for sky); empty without an image.
+  cv::Mat image_labels(const Dataset& dataset, std::size_t frame) const;
+
+ private:
+  SegmenterModel aerial_, ground_;
+  LearnedSemanticsConfig config_;
+  mutable std::mutex mutex_;
+  mutable std::filesystem::path cached_dataset_;  // dir of the cached frame's dataset
+  mutable std::size_t cached_frame_ = 0;
+  mutable cv::Mat cached_labels_;
+};
+
+}  // namespace localizer

@@ -1,0 +1,310 @@
+// The learned segmentation (§IV-B): features, a forest on synthetic two-class images, determinism,
+// the model file, DEM refinement with shadows, surface type, and LiDAR point labels through a
+// crafted dataset on disk.
+
+#include <algorithm>
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+#include <unistd.h>
+
+#include "localizer/learned_semantics.hpp"
+#include "localizer/pipeline.hpp"
+#include "localizer/segmentation.hpp"
+#include "localizer/semantics.hpp"
+
+namespace fs = std::filesystem;
+using namespace localizer;
+
+namespace {
+
+constexpr std::uint8_t kRoad = static_cast<std::uint8_t>(MatchClass::kRoad);
+constexpr std::uint8_t kGroundC = static_cast<std::uint8_t>(MatchClass::kGround);
+constexpr std::uint8_t kGrass = static_cast<std::uint8_t>(MatchClass::kGrass);
+constexpr std::uint8_t kBuilding = static_cast<std::uint8_t>(MatchClass::kBuilding);
+constexpr std::uint8_t kVegetation = static_cast<std::uint8_t>(MatchClass::kVegetation);
+
+struct TempDir {
+  fs::path path;
+  explicit TempDir(const std::string& name)
+      : path(fs::temp_directory_path() / ("ugvreg_test_seg_" + name + "_" + std::to_string(::getpid()))) {
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~TempDir() { fs::remove_all(path); }
+};
+
+// Green noisy texture (grass) where `mask` is set, smooth grey (road) elsewhere.
+LabelledImage two_class_image(const cv::Mat& mask, std::uint64_t seed) {
+  cv::Mat noise(mask.size(), CV_8UC3);
+  cv::RNG rng(seed);
+  rng.fill(noise, cv::RNG::UNIFORM, cv::Scalar(0, 0, 0), cv::Scalar(70, 70, 70));
+  LabelledImage im;
+  im.bgr = cv::Mat(mask.size(), CV_8UC3, cv::Scalar(125, 128, 130));
+  cv::Mat green = cv::Mat(mask.size(), CV_8UC3, cv::Scalar(20, 90, 30)) + noise;
+  green.copyTo(im.bgr, mask);
+  im.labels = cv::Mat(mask.size(), CV_8U, cv::Scalar(kRoad));
+  im.labels.setTo(kGrass, mask);
+  return im;
+}
+
+// Random discs of grass on road.
+cv::Mat disc_mask(cv::Size size, std::uint64_t seed) {
+  cv::Mat mask(size, CV_8U, cv::Scalar(0));
+  cv::RNG rng(seed);
+  for (int i = 0; i < 5; ++i)
+    cv::circle(mask, {rng.uniform(0, size.width), rng.uniform(0, size.height)}, rng.uniform(8, 20), cv::Scalar(255), -1);
+  return mask;
+}
+
+SegmenterConfig small_config() {
+  SegmenterConfig c;
+  c.samples = 3000;
+  c.num_trees = 10;
+  c.max_depth = 8;
+  c.ground_scale = 1.0;
+  c.mode_window_px = 3;
+  return c;
+}
+
+std::vector<LabelledImage> two_class_training_set() {
+  return {two_class_image(disc_mask({96, 96}, 1), 11), two_class_image(disc_mask({96, 96}, 2), 12)};
+}
+
+std::string file_text(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+double agreement(const cv::Mat& a, const cv::Mat& b) {
+  return static_cast<double>(cv::countNonZero(a == b)) / static_cast<double>(a.total());
+}
+
+}  // namespace
+
+TEST_CASE("training labels map dataset ids to the segmenter's classes") {
+  CHECK(training_label(0, SegmentationDomain::kGround) == kSkyLabel);
+  CHECK(training_label(0, SegmentationDomain::kAerial) == kIgnoreLabel);
+  CHECK(training_label(1, SegmentationDomain::kAerial) == kRoad);
+  CHECK(training_label(2, SegmentationDomain::kGround) == kGroundC);
+  CHECK(training_label(6, SegmentationDomain::kGround) == kVegetation);
+  CHECK(training_label(9, SegmentationDomain::kAerial) == static_cast<std::uint8_t>(MatchClass::kObject));
+  CHECK(training_label(10, SegmentationDomain::kAerial) == kShadowLabel);
+  CHECK(training_label(10, SegmentationDomain::kGround) == kIgnoreLabel);
+  CHECK(training_label(42, SegmentationDomain::kAerial) == kIgnoreLabel);
+}
+
+TEST_CASE("features have the documented count and stay finite") {
+  cv::Mat bgr(20, 30, CV_8UC3, cv::Scalar(10, 200, 30));
+  cv::Mat dem(20, 30, CV_32F, cv::Scalar(0.0f));
+  dem(cv::Rect(10, 5, 8, 8)).setTo(6.0f);
+  dem.at<float>(0, 0) = std::nanf("");
+  const cv::Mat fa = pixel_features(bgr, dem, SegmentationDomain::kAerial);
+  const cv::Mat fg = pixel_features(bgr, {}, SegmentationDomain::kGround);
+  CHECK(fa.rows == 600);
+  CHECK(fa.cols == num_features(SegmentationDomain::kAerial));
+  CHECK(fg.cols == num_features(SegmentationDomain::kGround));
+  CHECK(cv::checkRange(fa));
+  // Height above the local ground: the box's centre stands 6 m above, the open ground 0 m.
+  CHECK(fa.at<float>(9 * 30 + 14, 10) == Approx(6.0f));
+  CHECK(fa.at<float>(18 * 30 + 2, 10) == Approx(0.0f));
+  // Row position of the ground features.
+  CHECK(fg.at<float>(0, 10) == Approx(0.5 / 20));
+  CHECK(fg.at<float>(19 * 30, 10) == Approx(19.5 / 20));
+}
+
+TEST_CASE("the mode filter removes isolated pixels and keeps regions") {
+  cv::Mat labels(9, 9, CV_8U, cv::Scalar(kRoad));
+  labels(cv::Rect(0, 0, 9, 4)).setTo(kGrass);
+  labels.at<std::uint8_t>(7, 7) = kBuilding;
+  const cv::Mat out = mode_filter(labels, 3);
+  CHECK(out.at<std::uint8_t>(7, 7) == kRoad);
+  CHECK(out.at<std::uint8_t>(1, 4) == kGrass);
+  CHECK(out.at<std::uint8_t>(6, 4) == kRoad);
+  CHECK(cv::countNonZero(mode_filter(labels, 1) != labels) == 0);
+}
+
+TEST_CASE("a forest trained on green texture vs smooth grey classifies a held-out image") {
+  const SegmenterModel model = SegmenterModel::train(two_class_training_set(), SegmentationDomain::kGround, small_config());
+  const LabelledImage held_out = two_class_image(disc_mask({96, 96}, 99), 77);
+  const cv::Mat predicted = model.segment(held_out.bgr);
+  REQUIRE(predicted.size() == held_out.bgr.size());
+  CHECK(agreement(predicted, held_out.labels) >= 0.95);
+}
+
+TEST_CASE("training twice with the same seed gives identical model files and predictions") {
+  TempDir dir("determinism");
+  const std::vector<LabelledImage> data = two_class_training_set();
+  const SegmenterModel a = SegmenterModel::train(data, SegmentationDomain::kGround, small_config());
+  const SegmenterModel b = SegmenterModel::train(data, SegmentationDomain::kGround, small_config());
+  a.save(dir.path / "a.yml");
+  b.save(dir.path / "b.yml");
+  CHECK(file_text(dir.path / "a.yml") == file_text(dir.path / "b.yml"));
+  const LabelledImage test = two_class_image(disc_mask({96, 96}, 5), 6);
+  CHECK(cv::countNonZero(a.segment(test.bgr) != b.segment(test.bgr)) == 0);
+
+  SECTION("and the model file loads back to the same predictions") {
+    const SegmenterModel loaded = SegmenterModel::load(dir.path / "a.yml");
+    CHECK(loaded.domain() == SegmentationDomain::kGround);
+    CHECK(cv::countNonZero(loaded.segment(test.bgr) != a.segment(test.bgr)) == 0);
+  }
+}
+
+TEST_CASE("malformed or missing model files give errors naming the file") {
+  TempDir dir("malformed");
+  CHECK_THROWS_WITH(SegmenterModel::load(dir.path / "none.yml"), Catch::Contains("none.yml"));
+  std::ofstream(dir.path / "bad.yml") << "%YAML:1.0\n---\nformat: something-else\n";
+  CHECK_THROWS_WITH(SegmenterModel::load(dir.path / "bad.yml"), Catch::Contains("bad.yml"));
+  std::ofstream(dir.path / "garbage.yml") << "\x01\x02 not yaml: [";
+  CHECK_THROWS_AS(SegmenterModel::load(dir.path / "garbage.yml"), std::runtime_error);
+  CHECK_THROWS_AS(SegmenterModel::train({}, SegmentationDomain::kGround), std::invalid_argument);
+}
+
+TEST_CASE("DEM refinement: shadow and traversable classes follow the ground region") {
+  // Left half ground region, right half an obstacle (a roof).
+  cv::Mat ground(20, 40, CV_8U, cv::Scalar(255));
+  ground(cv::Rect(20, 0, 20, 20)).setTo(0);
+  cv::Mat seg(20, 40, CV_8U, cv::Scalar(kRoad));
+  seg(cv::Rect(20, 0, 20, 20)).setTo(kRoad);       // a grey roof mistaken for road
+  seg(cv::Rect(2, 2, 4, 4)).setTo(kShadowLabel);   // shadow on the road
+  seg(cv::Rect(10, 0, 8, 8)).setTo(kGrass);        // a lawn, partly in shadow
+  seg(cv::Rect(12, 1, 3, 3)).setTo(kShadowLabel);
+  seg(cv::Rect(30, 10, 4, 4)).setTo(kShadowLabel); // shadow on the roof
+  seg(cv::Rect(8, 12, 3, 3)).setTo(kBuilding);     // a building label on flat ground
+  seg(cv::Rect(12, 12, 3, 3)).setTo(kVegetation);  // vegetation on flat ground
+  const cv::Mat out = refine_aerial_labels(seg, ground, 0.0);
+  CHECK(out.at<std::uint8_t>(3, 3) == kRoad);   // the class of the surface the shadow falls on
+  CHECK(out.at<std::uint8_t>(2, 13) == kGrass);
+  CHECK(out.at<std::uint8_t>(11, 31) == kBuilding);
+  CHECK(out.at<std::uint8_t>(5, 35) == kBuilding);
+  CHECK(out.at<std::uint8_t>(13, 9) == kRoad);
+  CHECK(out.at<std::uint8_t>(13, 13) == kGrass);
+  CHECK(out.at<std::uint8_t>(18, 1) == kRoad);
+  // Without the DEM: shadow reads as ground; with no unshadowed ground to take a class from, too.
+  CHECK(segmenter_to_match(seg).at<std::uint8_t>(11, 31) == kGroundC);
+  const cv::Mat all_shadow = refine_aerial_labels(cv::Mat(20, 40, CV_8U, cv::Scalar(kShadowLabel)), ground, 0.0);
+  CHECK(all_shadow.at<std::uint8_t>(5, 5) == kGroundC);
+  CHECK(all_shadow.at<std::uint8_t>(5, 35) == kBuilding);
+}
+
+TEST_CASE("surface type from segmented label images") {
+  cv::Mat seg(40, 30, CV_8U, cv::Scalar(kSkyLabel));
+  seg(cv::Rect(0, 30, 30, 10)).setTo(kGrass);
+  CHECK(surface_from_labels(segmenter_to_match(seg)) == Surface::kGrass);
+  seg(cv::Rect(0, 30, 30, 10)).setTo(kRoad);
+  seg(cv::Rect(0, 30, 10, 10)).setTo(kGrass);
+  CHECK(surface_from_labels(segmenter_to_match(seg)) == Surface::kRoad);
+  CHECK_FALSE(surface_from_labels(segmenter_to_match(cv::Mat(40, 30, CV_8U, cv::Scalar(kSkyLabel)))).has_value());
+}
+
+TEST_CASE("projected points take the class of their pixel") {
+  Calibration calib;  // camera looking along lidar +x, at the lidar's origin
+  calib.T_base_camera.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  calib.camera = PinholeIntrinsics{40, 30, 20.0, 20.0, 19.5, 14.5};
+  cv::Mat labels(30, 40, CV_8U, cv::Scalar(kRoad));
+  labels.at<std::uint8_t>(4, 31) = kBuilding;
+  PointCloud cloud;
+  // Pixel (u 31, v 4): x_cam = (31 - 19.5)/20 · z, y_cam = (4 - 14.5)/20 · z at z = 10 m.
+  const double z = 10.0, xc = (31 - 19.5) / 20.0 * z, yc = (4 - 14.5) / 20.0 * z;
+  cloud.points = {Eigen::Vector3f(float(z), float(-xc), float(-yc)),  // lidar = (z, -x_cam, -y_cam)
+                  Eigen::Vector3f(10.0f, 0.0f, 0.0f), Eigen::Vector3f(-5.0f, 0.0f, 0.0f), Eigen::Vector3f(1.0f, 50.0f, 0.0f)};
+  const std::vector<std::uint8_t> out = project_labels(calib, cloud, labels);
+  CHECK(out == std::vector<std::uint8_t>{kBuilding, kRoad, kUnknownClass, kUnknownClass});
+  CHECK(project_labels(Calibration{}, cloud, labels) == std::vector<std::uint8_t>(4, kUnknownClass));
+}
+
+TEST_CASE("LearnedSemantics labels a crafted dataset's map, points and surface") {
+  TempDir dir("dataset");
+  const fs::path s = dir.path / "sensor";
+  fs::create_directories(s / "aerial");
+  fs::create_directories(s / "images");
+  // Aerial: grass discs on road, one tall box (a roof, grey) in the middle.
+  LabelledImage aerial = two_class_image(disc_mask({96, 96}, 3), 4);
+  aerial.dem_m = cv::Mat(96, 96, CV_32F, cv::Scalar(0.0f));
+  cv::rectangle(aerial.bgr, cv::Rect(40, 40, 16, 16), cv::Scalar(125, 128, 130), -1);
+  aerial.dem_m(cv::Rect(40, 40, 16, 16)).setTo(8.0f);
+  cv::imwrite((s / "aerial/orthophoto.png").string(), aerial.bgr);
+  cv::imwrite((s / "aerial/dem.tiff").string(), aerial.dem_m);
+  std::ofstream(s / "aerial/map.yaml") << "format: ugvreg-map-1\nresolution_m: 0.34\norigin_x_m: 0\norigin_y_m: 32.64\n"
+                                          "width_px: 96\nheight_px: 96\n";
+  std::ofstream(s / "calibration.yaml")
+      << "format: ugvreg-calibration-1\nT_base_lidar: {translation_m: [0, 0, 0], rotation_xyzw: [0, 0, 0, 1]}\n"
+         "T_base_camera: {translation_m: [0, 0, 0], rotation_xyzw: [0.5, -0.5, 0.5, -0.5]}\n"
+         "camera: {model: pinhole, width_px: 96, height_px: 96, fx_px: 48, fy_px: 48, cx_px: 47.5, cy_px: 47.5}\n";
+  // Camera image: grass on the left 40 columns, road on the rest.
+  cv::Mat left(96, 96, CV_8U, cv::Scalar(0));
+  left(cv::Rect(0, 0, 40, 96)).setTo(255);
+  cv::imwrite((s / "images/000000.png").string(), two_class_image(left, 8).bgr);
+  std::ofstream(s / "frames.csv") << "index,t_s,scan,image\n0,0.0,scans/000000.pcd,images/000000.png\n";
+  std::ofstream(s / "slam.txt") << "0.0 0 0 0 0 0 0 1\n";
+  const Dataset dataset = Dataset::open(dir.path);
+  REQUIRE(dataset.calibration().T_base_camera.linear().col(2).isApprox(Eigen::Vector3d::UnitX()));  // optical axis = +x
+
+  // Aerial model: road/grass/building with height; ground model: road/grass.
+  LabelledImage aerial_train = two_class_image(disc_mask({96, 96}, 21), 22);
+  aerial_train.dem_m = cv::Mat(96, 96, CV_32F, cv::Scalar(0.0f));
+  cv::rectangle(aerial_train.bgr, cv::Rect(10, 50, 20, 20), cv::Scalar(125, 128, 130), -1);
+  aerial_train.dem_m(cv::Rect(10, 50, 20, 20)).setTo(7.0f);
+  aerial_train.labels(cv::Rect(10, 50, 20, 20)).setTo(kBuilding);
+  SegmenterConfig cfg = small_config();
+  LearnedSemantics semantics(SegmenterModel::train({aerial_train}, SegmentationDomain::kAerial, cfg),
+                             SegmenterModel::train(two_class_training_set(), SegmentationDomain::kGround, cfg));
+
+  const cv::Mat map_labels = semantics.aerial_labels(dataset);
+  REQUIRE(map_labels.size() == cv::Size(96, 96));
+  CHECK(map_labels.at<std::uint8_t>(48, 48) == kBuilding);
+  CHECK(agreement(map_labels(cv::Rect(0, 0, 30, 30)), aerial.labels(cv::Rect(0, 0, 30, 30))) > 0.9);
+
+  PointCloud cloud;  // ahead-left (grass half of the image), ahead-right (road), behind
+  cloud.points = {Eigen::Vector3f(10.0f, 5.0f, -1.0f), Eigen::Vector3f(10.0f, -5.0f, -1.0f), Eigen::Vector3f(-10.0f, 0.0f, 0.0f)};
+  const std::vector<std::uint8_t> labels = semantics.point_labels(dataset, 0, cloud);
+  CHECK(labels == std::vector<std::uint8_t>{kGrass, kRoad, kUnknownClass});
+  // Bottom quarter: 40 grass columns, 56 road columns.
+  CHECK(semantics.surface(dataset, 0) == Surface::kRoad);
+}
+
+// Measurement, not a check (docs/SEGMENTATION.md): run with
+//   UGVREG_SEG_DATASET=DIR UGVREG_SEG_MODELS=DIR build/tests/test_segmentation "[measure]"
+// RANGE vs RANGE-SEMANTIC with the learned source (and the oracle ablation) on a simulated
+// dataset; prints mean/median position errors of the online and FULL estimates vs truth/poses.txt.
+TEST_CASE("measure: localization with learned semantics", "[.][measure]") {
+  const char* dataset_dir = std::getenv("UGVREG_SEG_DATASET");
+  const char* models_dir = std::getenv("UGVREG_SEG_MODELS");
+  if (dataset_dir == nullptr || models_dir == nullptr) FAIL("set UGVREG_SEG_DATASET and UGVREG_SEG_MODELS");
+  const Dataset dataset = Dataset::open(dataset_dir);
+  const std::vector<StampedPose> truth = read_tum(fs::path(dataset_dir) / "truth/poses.txt");
+  const std::unique_ptr<LearnedSemantics> learned = LearnedSemantics::load(models_dir);
+  const OracleSemantics oracle;
+  auto errors = [&truth](const std::vector<StampedPose>& est) {
+    std::vector<double> e;
+    for (const StampedPose& p : est)
+      for (const StampedPose& t : truth)
+        if (std::abs(t.t_s - p.t_s) < 1e-3) e.push_back((t.T.translation() - p.T.translation()).head<2>().norm());
+    std::sort(e.begin(), e.end());
+    double mean = 0;
+    for (double x : e) mean += x / static_cast<double>(e.size());
+    return std::make_pair(mean, e.empty() ? 0.0 : e[e.size() / 2]);
+  };
+  struct Variant { const char* name; Method method; const SemanticSource* source; };
+  for (const Variant& v : {Variant{"range", Method::kRange, nullptr}, Variant{"range-semantic learned", Method::kRangeSemantic, learned.get()},
+                           Variant{"range-semantic oracle", Method::kRangeSemantic, &oracle}}) {
+    LocalizerConfig config;
+    config.method = v.method;
+    const auto t0 = std::chrono::steady_clock::now();
+    const Observations obs = observe(dataset, config, v.source);
+    const LocalizationResult r = track(obs, dataset.slam(), config, 1);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const auto online = errors(r.online), full = errors(r.full);
+    std::printf("%-24s online mean %6.2f m median %6.2f m | full mean %6.2f m median %6.2f m%s | %.1f s\n", v.name,
+                online.first, online.second, full.first, full.second, r.full.empty() ? " (no fit)" : "", seconds);
+  }
+}
