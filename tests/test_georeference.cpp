@@ -4,6 +4,8 @@
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -210,4 +212,20 @@ TEST_CASE("write_georeference names a missing raster or a wrong DEM") {
   cv::imwrite((dir / "truth/aerial/labels.png").string(), cv::Mat(8, 8, CV_8U, cv::Scalar(0)));
   CHECK_THROWS_WITH(sim::write_georeference(dir, grid, {}), Catch::Contains("not a CV_32F raster"));
   fs::remove_all(dir);
+}
+
+TEST_CASE("the .prj WKT is GDAL's own for the EPSG code") {
+  if (run("command -v gdalsrsinfo").empty()) {
+    WARN("gdalsrsinfo not installed: skipped (Debian package gdal-bin)");
+    return;
+  }
+  auto strip = [](std::string s) {
+    s.erase(std::remove_if(s.begin(), s.end(), [](char c) { return std::isspace(static_cast<unsigned char>(c)); }), s.end());
+    return s;
+  };
+  for (int epsg : {32617, 32733}) {
+    sim::GeoReference geo;
+    geo.epsg = epsg;
+    CHECK(strip(sim::crs_wkt(geo)) == strip(run("gdalsrsinfo -o wkt1 EPSG:" + std::to_string(epsg))));
+  }
 }

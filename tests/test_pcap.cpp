@@ -250,6 +250,25 @@ TEST_CASE("tcpdump dissects the capture as UDP from 192.168.1.201:2368 to port 2
   CHECK(std::stoi(count) == 362);
 }
 
+TEST_CASE("revolutions with a time gap between them start a new packet") {
+  const Capture& c = capture();
+  sim::LidarScan later = c.scans[1];
+  later.t_start_s = c.scans[0].t_start_s + 1.0;  // one revolution per 1 s frame, as a dataset samples them
+  const fs::path f = c.dir / "gapped.pcap";
+  {
+    sim::VelodynePcapWriter writer(f);
+    writer.write(c.scans[0], 10.0);
+    writer.write(later, 10.0);
+    writer.close();
+    CHECK(writer.packets_written() == 2 * 181);  // ceil(2170 / 12) each
+  }
+  const auto revs = localizer::read_velodyne_pcap(f);
+  REQUIRE(revs.size() == 2);
+  CHECK(revs[1].t_start_s == Approx(sim::kVelodynePcapEpochUnix_s + later.t_start_s).margin(1e-6));
+  REQUIRE(revs[1].time_s.size() == later.points.size());
+  for (std::size_t i = 0; i < later.points.size(); i += 97) CHECK(std::abs(revs[1].time_s[i] - later.points[i].time_s) <= 1.5e-6f);
+}
+
 TEST_CASE("packets to other ports are skipped") {
   const Capture& c = capture();
   std::vector<unsigned char> b = read_bytes(c.pcap);

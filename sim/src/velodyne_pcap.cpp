@@ -144,6 +144,11 @@ void VelodynePcapWriter::write(const LidarScan& scan, double rotation_hz) {
     f.distance[static_cast<std::size_t>(laser)] = static_cast<std::uint16_t>(std::lround(units));
     f.intensity[static_cast<std::size_t>(laser)] = encode_intensity(p.intensity);
   }
+  // A revolution that does not follow the last one in time (frames sampled from a longer run)
+  // starts a new packet, so that every packet's firings are consecutive.
+  if (!pending_.empty() && std::abs(grid[0].t_s - (pending_.back().t_s + kHdl32eFiringCycle_s)) > 0.5e-6) {
+    pad_and_emit();
+  }
   if (num_firings > 1) {
     last_azimuth_step_ = (grid[1].azimuth_centideg - grid[0].azimuth_centideg + 36000) % 36000;
   }
@@ -188,19 +193,21 @@ void VelodynePcapWriter::emit_packet() {
   ++packets_;
 }
 
+void VelodynePcapWriter::pad_and_emit() {
+  // Empty firings continuing the spin, as if the sensor had kept turning.
+  while (static_cast<int>(pending_.size()) < kVelodyneBlocksPerPacket) {
+    Firing pad;
+    pad.t_s = pending_.back().t_s + kHdl32eFiringCycle_s;
+    pad.azimuth_centideg = static_cast<std::uint16_t>((pending_.back().azimuth_centideg + last_azimuth_step_) % 36000);
+    pending_.push_back(pad);
+  }
+  emit_packet();
+}
+
 void VelodynePcapWriter::close() {
   if (closed_) return;
   closed_ = true;
-  if (!pending_.empty()) {
-    // Pad with empty firings continuing the spin, as if the sensor had kept turning.
-    while (static_cast<int>(pending_.size()) < kVelodyneBlocksPerPacket) {
-      Firing pad;
-      pad.t_s = pending_.back().t_s + kHdl32eFiringCycle_s;
-      pad.azimuth_centideg = static_cast<std::uint16_t>((pending_.back().azimuth_centideg + last_azimuth_step_) % 36000);
-      pending_.push_back(pad);
-    }
-    emit_packet();
-  }
+  if (!pending_.empty()) pad_and_emit();
   out_.close();
   if (!out_) throw std::runtime_error(path_.string() + ": close failed");
 }

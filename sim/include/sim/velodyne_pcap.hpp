@@ -31,7 +31,10 @@ inline constexpr std::int64_t kVelodynePcapEpochUnix_s = 1767225600;  // 2026-01
 
 // Writes revolutions as a continuous packet stream: firings are grouped 12 per packet across
 // revolution boundaries (2170 firings at 10 Hz is not a multiple of 12), so the capture has
-// 1808.45 packets/s at any rotation rate (552.96 us per packet). Not thread-safe.
+// 1808.45 packets/s at any rotation rate (552.96 us per packet). A revolution that does not
+// start one firing after the previous one (e.g. one revolution per localisation frame) closes
+// the pending packet first (padded with empty firings), so every packet holds 12 consecutive
+// firings. Not thread-safe.
 class VelodynePcapWriter {
  public:
   // Creates (truncates) the file and writes the pcap global header (magic 0xa1b2c3d4, v2.4,
@@ -63,6 +66,7 @@ class VelodynePcapWriter {
   };
   void push(const Firing& firing);
   void emit_packet();
+  void pad_and_emit();  // completes the pending packet with empty firings
 
   std::filesystem::path path_;
   std::ofstream out_;
