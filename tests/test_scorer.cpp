@@ -131,16 +131,39 @@ TEST_CASE("score_map equals score_reference bit for bit, AVX2 and portable kerne
     for (double p_invalid_label : {0.4, 1.0}) {  // 1.0: v = 0, gamma = 0
       const Descriptor ugv = random_ugv(lines, 200 + static_cast<std::uint64_t>(lines), p_invalid_label);
       for (bool sem : {true, false}) {
-        ScoreConfig config;
-        config.use_semantics = sem;
-        INFO("lines " << lines << " p_invalid_label " << p_invalid_label << " semantics " << sem);
-        const auto ref = score_reference(m, ugv, config);
-        CHECK(same_bits(ref, detail::score_map_with(m, ugv, config, detail::ScoreKernel::kPortable)));
-        if (avx2) CHECK(same_bits(ref, detail::score_map_with(m, ugv, config, detail::ScoreKernel::kAvx2)));
-        CHECK(same_bits(ref, score_map(m, ugv, config)));
+        for (double weight : {0.0, 1.0, 2.5}) {  // 0: the paper's N / v
+          ScoreConfig config;
+          config.use_semantics = sem;
+          config.semantic_weight = weight;
+          INFO("lines " << lines << " p_invalid_label " << p_invalid_label << " semantics " << sem << " weight " << weight);
+          const auto ref = score_reference(m, ugv, config);
+          CHECK(same_bits(ref, detail::score_map_with(m, ugv, config, detail::ScoreKernel::kPortable)));
+          if (avx2) CHECK(same_bits(ref, detail::score_map_with(m, ugv, config, detail::ScoreKernel::kAvx2)));
+          CHECK(same_bits(ref, score_map(m, ugv, config)));
+          const BestScore best = best_score(m, ugv, config);
+          CHECK(best.index == brute_force_argmax(ref).index);
+        }
       }
     }
   }
+}
+
+TEST_CASE("a fixed semantic weight gamma scores s = cr + gamma cs", "[scorer]") {
+  const Descriptor ugv = random_ugv(60, 9, 0.5);
+  MapDescriptors m;
+  m.num_lines = 60;
+  append_shifted(ugv, 7, &m);  // every range and every valid label matches at shift 7
+  int v = 0;
+  for (int i = 0; i < 60; ++i) v += ugv.label[static_cast<std::size_t>(i)] != kInvalidLabel;
+  ScoreConfig config;
+  config.semantic_weight = 1.5;
+  const auto s = score_reference(m, ugv, config);
+  CHECK(s[0].shift == 7);
+  CHECK(s[0].score == Approx(60.0 + 1.5 * v));
+  config.semantic_weight = 0.0;
+  CHECK(score_reference(m, ugv, config)[0].score == Approx(120.0));
+  config.semantic_weight = -1.0;
+  CHECK_FALSE(config.IsValid(nullptr));
 }
 
 TEST_CASE("a map of near copies: scores are mostly high, still bit-identical", "[scorer]") {

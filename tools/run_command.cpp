@@ -11,7 +11,9 @@
 #include <opencv2/imgproc.hpp>
 #include <unistd.h>
 
+#include "cmd_segment.hpp"
 #include "evaluate.hpp"
+#include "localizer/learned_semantics.hpp"
 #include "localizer/pipeline.hpp"
 #include "pictures.hpp"
 #include "scenario_yaml.hpp"
@@ -137,7 +139,7 @@ std::string html_report(const json& metrics, const std::vector<std::pair<std::st
 int run_scenario(const RunOptions& o) {
   const auto t0 = Clock::now();
   if (o.runs < 1 || o.runs > 1000) throw std::invalid_argument("--runs must be in [1, 1000]");
-  if (o.semantics != "oracle") throw std::invalid_argument("--semantics must be 'oracle' in this version");
+  if (o.semantics != "oracle" && o.semantics != "learned") throw std::invalid_argument("--semantics must be learned or oracle");
   const Scenario scenario = load_scenario(o.scenario);
   const fs::path dataset_dir = o.out / "dataset";
   if (!(o.reuse_dataset && fs::exists(dataset_dir / "dataset.yaml"))) {
@@ -148,6 +150,25 @@ int run_scenario(const RunOptions& o) {
   const auto truth = localizer::read_tum(dataset_dir / "truth/poses.txt");
   const auto gps = localizer::read_tum(dataset_dir / "truth/gps.txt");
   const localizer::OracleSemantics oracle;
+  std::unique_ptr<localizer::LearnedSemantics> learned;
+  fs::path models = o.models;
+  if (o.semantics == "learned") {
+    if (models.empty()) {
+      models = o.out / "models";
+      if (!fs::exists(models / "aerial.yml") || !fs::exists(models / "ground.yml")) {
+        ExportTrainingArgs ex;  // sites other than the scenario's: the generator's default seeds
+        ex.out = o.out / "training";
+        cmd_export_training(ex);
+        TrainSegmenterArgs tr;
+        tr.data = ex.out;
+        tr.out = models;
+        cmd_train_segmenter(tr);
+      }
+    }
+    learned = localizer::LearnedSemantics::load(models);
+  }
+  const localizer::SemanticSource* semantics =
+      o.semantics == "learned" ? static_cast<const localizer::SemanticSource*>(learned.get()) : &oracle;
 
   sim::DatasetWriter out(o.out / "results");
   std::vector<Variant> variants;
@@ -160,7 +181,7 @@ int run_scenario(const RunOptions& o) {
     config.method = method;
     const std::string name = method == localizer::Method::kRange ? "RANGE" : "RANGE-SEMANTIC";
     const localizer::Observations obs = localizer::observe(
-        dataset, config, method == localizer::Method::kRange ? nullptr : &oracle,
+        dataset, config, method == localizer::Method::kRange ? nullptr : semantics,
         [&name](std::size_t d, std::size_t t) { progress_line(("observe " + name).c_str(), d, t); });
     Variant online{name, {}, {}, {}}, full{name + "-FULL", {}, {}, {}};
     double seconds_tracking = 0.0;
@@ -231,6 +252,16 @@ int run_scenario(const RunOptions& o) {
     metrics["variants"][v.name] = {{"mean_truth_m", mean(v.mean_truth_m)}, {"stderr_truth_m", standard_error(v.mean_truth_m)},
                                    {"mean_gps_m", mean(v.mean_gps_m)},     {"stderr_gps_m", standard_error(v.mean_gps_m)},
                                    {"runs_truth_m", v.mean_truth_m},       {"runs_gps_m", v.mean_gps_m}};
+  }
+  if (learned) {
+    SegmentEvalArgs ev;
+    ev.dataset = dataset_dir;
+    ev.models = models;
+    ev.every = 4;
+    ev.out_json = out.path("segmentation.json");
+    cmd_segment_eval(ev);
+    std::ifstream in(ev.out_json);
+    metrics["segmentation"] = json::parse(in);
   }
   timing["total_s"] = seconds_since(t0);
   metrics["timing"] = timing;

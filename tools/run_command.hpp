@@ -12,8 +12,10 @@ struct RunOptions {
   std::filesystem::path scenario;
   std::filesystem::path out;
   int runs = 20;                    // seeds 1..runs (the paper: 20)
-  std::string semantics = "oracle";  // the label source of the RANGE-SEMANTIC variants
-  bool reuse_dataset = false;        // keep out/dataset if it exists
+  std::string semantics = "learned";  // the label source of the RANGE-SEMANTIC variants: learned | oracle
+  std::filesystem::path models;       // segmenter models; empty: export training data of other
+                                      // sites and train them into out/models (kept for reuse)
+  bool reuse_dataset = false;         // keep out/dataset if it exists
 };
 
 int run_scenario(const RunOptions& options);

@@ -179,6 +179,7 @@ void parse_localizer(Section s, localizer::LocalizerConfig& l) {
   s.get("num_lines", l.descriptor.num_lines);
   s.get("max_range_m", l.descriptor.max_range_m);
   s.get("range_threshold_m", l.score.range_threshold_m);
+  s.get("semantic_weight", l.score.semantic_weight);
   s.get("surface_gating", l.surface_gating);
   s.get("num_particles", l.particle_filter.num_particles);
   s.get("lambda_px", l.particle_filter.lambda_px);
@@ -186,6 +187,7 @@ void parse_localizer(Section s, localizer::LocalizerConfig& l) {
   s.get("ransac_iterations", l.ransac.iterations);
   s.get("ransac_inlier_threshold_m", l.ransac.inlier_threshold_m);
   s.get("ransac_with_scale", l.ransac.with_scale);
+  s.get("ransac_min_inliers", l.ransac.min_inliers);
   s.get("min_frames_for_prior", l.min_frames_for_prior);
 }
 

@@ -9,7 +9,9 @@
 #include <opencv2/imgproc.hpp>
 #include <unistd.h>
 
+#include "cmd_segment.hpp"
 #include "evaluate.hpp"
+#include "localizer/learned_semantics.hpp"
 #include "localizer/pipeline.hpp"
 #include "pictures.hpp"
 #include "run_command.hpp"
@@ -45,12 +47,6 @@ class Progress {
   int next_ = 0;
 };
 
-std::vector<localizer::StampedPose> to_localizer(const std::vector<sim::StampedPose3>& p) {
-  std::vector<localizer::StampedPose> out;
-  for (const auto& x : p) out.push_back({x.t_s, x.T});
-  return out;
-}
-
 // ---------------------------------------------------------------------------------------------
 int cmd_make_scene(std::uint64_t seed, float size_m, const fs::path& out) {
   sim::SceneGeneratorConfig config;
@@ -80,7 +76,8 @@ int cmd_simulate(const fs::path& scenario_file, const fs::path& out, std::option
 struct LocalizeArgs {
   fs::path dataset, out, scenario;
   std::string method = "range-semantic";
-  std::string semantics;
+  std::string semantics = "learned";
+  fs::path models;
   std::uint64_t seed = 1;
   std::vector<int> heatmaps;
 };
@@ -91,13 +88,18 @@ int cmd_localize(const LocalizeArgs& a) {
   config.method = a.method == "range" ? localizer::Method::kRange : localizer::Method::kRangeSemantic;
   const localizer::Dataset dataset = localizer::Dataset::open(a.dataset);
   localizer::OracleSemantics oracle;
+  std::unique_ptr<localizer::LearnedSemantics> learned;
   const localizer::SemanticSource* semantics = nullptr;
   if (config.method == localizer::Method::kRangeSemantic) {
-    if (a.semantics != "oracle")
-      throw std::invalid_argument(
-          "--method range-semantic needs a segmentation; this version has only the explicitly named ablation "
-          "'--semantics oracle', which reads the dataset's truth/ labels");
-    semantics = &oracle;
+    if (a.semantics == "oracle") {
+      semantics = &oracle;
+    } else {
+      if (a.models.empty())
+        throw std::invalid_argument("--method range-semantic needs --models DIR (from `ugvreg train-segmenter`), "
+                                    "or the ablation --semantics oracle");
+      learned = localizer::LearnedSemantics::load(a.models);
+      semantics = learned.get();
+    }
   }
   Progress progress;
   const localizer::Observations obs = localizer::observe(dataset, config, semantics, [&progress](std::size_t d, std::size_t t) {
@@ -192,7 +194,9 @@ int main(int argc, char** argv) {
   auto* localize = app.add_subcommand("localize", "Localize the UGV in the aerial map of a dataset (reads sensor/ only)");
   localize->add_option("--dataset", la.dataset, "Dataset folder")->required()->check(CLI::ExistingDirectory);
   localize->add_option("--method", la.method, "range | range-semantic")->check(CLI::IsMember({"range", "range-semantic"}));
-  localize->add_option("--semantics", la.semantics, "oracle: ablation reading truth/ labels")->check(CLI::IsMember({"oracle"}));
+  localize->add_option("--semantics", la.semantics, "learned (default, needs --models) | oracle (ablation reading truth/ labels)")
+      ->check(CLI::IsMember({"learned", "oracle"}));
+  localize->add_option("--models", la.models, "Folder of `ugvreg train-segmenter`")->check(CLI::ExistingDirectory);
   localize->add_option("--out", la.out, "Output folder")->required();
   localize->add_option("--seed", la.seed, "Seed of RANSAC and the particle filter");
   localize->add_option("--scenario", la.scenario, "Take the localizer settings from this scenario's localizer: section");
@@ -203,12 +207,16 @@ int main(int argc, char** argv) {
   evaluate->add_option("--dataset", eval_dataset, "Dataset folder")->required()->check(CLI::ExistingDirectory);
   evaluate->add_option("--estimates", eval_estimates, "Output folder of `ugvreg localize`")->required()->check(CLI::ExistingDirectory);
 
+  ugvreg::add_segment_commands(app);
+
   ugvreg::RunOptions ro;
   auto* run = app.add_subcommand("run", "Simulate a scenario once, run the four variants K times, write metrics and a report");
   run->add_option("--scenario", ro.scenario, "Scenario YAML")->required()->check(CLI::ExistingFile);
   run->add_option("--out", ro.out, "Output folder (dataset/ and results/)")->required();
   run->add_option("--runs", ro.runs, "Seeds per variant (the paper: 20)");
-  run->add_option("--semantics", ro.semantics, "Label source of the semantic variants")->check(CLI::IsMember({"oracle"}));
+  run->add_option("--semantics", ro.semantics, "Label source of the semantic variants: learned (default) | oracle")
+      ->check(CLI::IsMember({"learned", "oracle"}));
+  run->add_option("--models", ro.models, "Segmenter models (default: train them into OUT/models)")->check(CLI::ExistingDirectory);
   run->add_flag("--reuse-dataset", ro.reuse_dataset, "Keep OUT/dataset if it was simulated before");
 
   CLI11_PARSE(app, argc, argv);

@@ -84,7 +84,7 @@ std::vector<int> scan_obstacles(const std::vector<Eigen::Vector3f>& points_lidar
     if (!p.allFinite() || r2 > r2_max || r2 < r2_min) continue;
     const auto ix = static_cast<std::int64_t>(std::lround(p.x() / config.cell_m));
     const auto iy = static_cast<std::int64_t>(std::lround(p.y() / config.cell_m));
-    const std::int64_t key = (ix << 32) ^ (iy & 0xffffffff);
+    const std::int64_t key = static_cast<std::int64_t>((static_cast<std::uint64_t>(ix) << 32) ^ (static_cast<std::uint64_t>(iy) & 0xffffffffu));
     auto [it, inserted] = cell_of_key.emplace(key, static_cast<int>(cells.size()));
     if (inserted) {
       cells.push_back({p.z(), {}});

@@ -35,6 +35,7 @@ bool ScoreConfig::IsValid(std::string* why) const {
   if (!(range_threshold_m > 0.0) || !std::isfinite(range_threshold_m)) return fail("range_threshold_m must be > 0");
   const double q = std::round(range_threshold_m / range_quantum_m);
   if (q < 1.0 || q > 255.0) return fail("range_threshold_m / range_quantum_m must round to 1..255");
+  if (!(semantic_weight >= 0.0 && semantic_weight <= 60.0)) return fail("semantic_weight must be in [0, 60]");
   return true;
 }
 
@@ -62,8 +63,9 @@ struct Weights {
   int n = 0;
   int v = 0;            // valid UGV labels
   bool sem = false;     // use_semantics && v > 0
-  double gamma = 0.0;   // N / v, or 0
-  int key(int cr, int cs) const { return sem ? v * cr + n * cs : cr; }  // v * s, exact
+  int a = 1, b = 0;     // s = cr + (b / a) cs: the paper's a = v, b = N; a fixed gamma: a = 16
+  double gamma = 0.0;   // b / a, or 0
+  int key(int cr, int cs) const { return sem ? a * cr + b * cs : cr; }  // a * s, exact (< 2^16)
 };
 
 Weights make_weights(const Descriptor& ugv, const ScoreConfig& config) {
@@ -71,7 +73,11 @@ Weights make_weights(const Descriptor& ugv, const ScoreConfig& config) {
   w.n = ugv.num_lines;
   for (int i = 0; i < w.n; ++i) w.v += ugv.label[i] != kInvalidLabel ? 1 : 0;
   w.sem = config.use_semantics && w.v > 0;
-  w.gamma = w.sem ? static_cast<double>(w.n) / w.v : 0.0;
+  if (w.sem) {
+    w.a = config.semantic_weight > 0.0 ? 16 : w.v;
+    w.b = config.semantic_weight > 0.0 ? static_cast<int>(std::lround(16.0 * config.semantic_weight)) : w.n;
+    w.gamma = static_cast<double>(w.b) / w.a;
+  }
   return w;
 }
 
@@ -205,15 +211,15 @@ __attribute__((target("avx2"))) Eval eval_avx2(const Frame& f, const std::uint8_
   _mm256_store_si256(reinterpret_cast<__m256i*>(cr + 32), r1);
   _mm256_store_si256(reinterpret_cast<__m256i*>(cs), s0);
   _mm256_store_si256(reinterpret_cast<__m256i*>(cs + 32), s1);
-  // keys[k] = v * cr + N * cs (or cr), 16-bit, zero for shifts >= N.
+  // keys[k] = a * cr + b * cs (or cr), 16-bit, zero for shifts >= N.
   __m256i keys[4];
   for (int q = 0; q < 4; ++q) {
     const __m256i c = _mm256_cvtepu8_epi16(_mm_load_si128(reinterpret_cast<const __m128i*>(cr + 16 * q)));
     __m256i k = c;
     if constexpr (kSem) {
       const __m256i s = _mm256_cvtepu8_epi16(_mm_load_si128(reinterpret_cast<const __m128i*>(cs + 16 * q)));
-      k = _mm256_add_epi16(_mm256_mullo_epi16(c, _mm256_set1_epi16(static_cast<short>(f.w.v))),
-                           _mm256_mullo_epi16(s, _mm256_set1_epi16(static_cast<short>(n))));
+      k = _mm256_add_epi16(_mm256_mullo_epi16(c, _mm256_set1_epi16(static_cast<short>(f.w.a))),
+                           _mm256_mullo_epi16(s, _mm256_set1_epi16(static_cast<short>(f.w.b))));
     }
     const __m256i mask = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(f.lane_mask.data() + 16 * q));
     keys[q] = _mm256_and_si256(k, mask);

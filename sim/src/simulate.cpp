@@ -10,6 +10,7 @@
 #include "sim/raycaster.hpp"
 #include "sim/rng.hpp"
 #include "sim/scene_io.hpp"
+#include "sim/velodyne_pcap.hpp"
 
 namespace sim {
 namespace fs = std::filesystem;
@@ -45,6 +46,7 @@ bool SimulationConfig::IsValid(std::string* why) const {
   if (!flight_appearance.IsValid(&sub)) return fail("flight: " + sub);
   if (!mission_appearance.IsValid(&sub)) return fail("mission: " + sub);
   if (!changes.IsValid(&sub)) return fail("changes: " + sub);
+  if (!georeference.IsValid(&sub)) return fail("georeference: " + sub);
   const PinholeCamera& k = robot.camera;
   if (k.width_px < 16 || k.height_px < 16 || k.width_px > 8192 || k.height_px > 8192 || !(k.fx_px > 0) || !(k.fy_px > 0))
     return fail("camera intrinsics out of range");
@@ -119,7 +121,7 @@ std::string appearance_yaml(const char* key, const Appearance& a) {
 }
 
 std::string frame_name(std::size_t k) {
-  char text[16];
+  char text[32];
   std::snprintf(text, sizeof text, "%06zu", k);
   return text;
 }
@@ -157,6 +159,7 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   write_map_yaml(out.path("sensor/aerial/map.yaml"), aerial.grid);
   write_image(out.path("truth/aerial/labels.png"), aerial.labels);
   write_image(out.path("truth/aerial/overview.png"), aerial_overview(aerial));
+  write_georeference(out.path("sensor").parent_path(), aerial.grid, config.georeference);
   report("aerial", 1, 1);
 
   // The mission (T1).
@@ -171,6 +174,8 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   std::optional<Renderer> camera;
   if (config.robot.render_camera) camera.emplace(mission_flat, config.mission_appearance);
 
+  std::optional<VelodynePcapWriter> pcap;
+  if (config.write_pcap) pcap.emplace(out.path("sensor/lidar.pcap"));
   std::ostringstream frames_csv;
   frames_csv << "index,t_s,scan,image\n";
   std::vector<StampedPose3> truth_poses;
@@ -182,6 +187,7 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
         times[k], config.lidar, config.seed, k);
     write_pcd(out.path("sensor/scans/" + name + ".pcd"), scan);
     write_semantickitti_labels(out.path("truth/labels/" + name + ".label"), scan);
+    if (pcap) pcap->write(scan, config.lidar.rotation_hz);
     summary.num_points += scan.points.size();
     const Eigen::Isometry3d T_wb = T_world_base(times[k]);
     truth_poses.push_back({times[k], T_wb});
@@ -193,10 +199,11 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
       write_image(out.path("truth/images/" + name + "_label.png"), image.labels);
       write_image(out.path("truth/images/" + name + "_depth.tiff"), image.depth_m);
     }
-    char row[128];
+    char row[160];
     std::snprintf(row, sizeof row, "%zu,%.6f,scans/%s.pcd,%s\n", k, times[k], name.c_str(), image_name.c_str());
     frames_csv << row;
   }
+  if (pcap) pcap->close();
   summary.num_frames = times.size();
   report("frames", times.size(), times.size());
 
@@ -214,6 +221,7 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   write_tum(out.path("sensor/slam.txt"), slam_poses);
   write_tum(out.path("truth/poses.txt"), truth_poses);
   write_tum(out.path("truth/gps.txt"), gps_fixes);
+  write_gps_wgs84(out.path("truth/gps_wgs84.csv"), times, gps, config.georeference);
   write_text(out.path("sensor/frames.csv"), frames_csv.str());
   write_text(out.path("sensor/calibration.yaml"), calibration_yaml(config));
   write_text(out.path("truth/changes.yaml"),

@@ -30,7 +30,7 @@ std::optional<Similarity2> umeyama_2d(const std::vector<Eigen::Vector2d>& src, c
 struct RansacConfig {
   int iterations = 400;                   // minimal samples drawn
   double inlier_threshold_m = 6.0;        // |T(src) - dst| below this is an inlier (dst units)
-  int min_inliers = 5;                    // fewer -> converged = false
+  int min_inliers = 3;                    // fewer -> converged = false
   bool with_scale = false;                // similarity for monocular SLAM (method.md decision: rigid)
   double min_sample_separation_m = 5.0;   // both points of a sample at least this far apart (src units)
   double residual_floor_m = 1.0;          // added as variance to the residual covariance (dst units)

@@ -36,7 +36,7 @@ struct LocalizerConfig {
   ScanObstacleConfig scan_obstacles;
   // Prior (§III-B) and particle filter (§III-C).
   RansacConfig ransac;
-  int min_frames_for_prior = 6;  // RANSAC runs once this many predictions exist
+  int min_frames_for_prior = 3;  // RANSAC runs once this many predictions exist
   ParticleFilterConfig particle_filter;
   // Map descriptors are cached next to the map (sensor/aerial/.ugvreg-cache/) keyed by a hash
   // of the inputs and parameters; false disables reading and writing the cache.

@@ -25,6 +25,10 @@ struct ScoreConfig {
   double range_threshold_m = 4.0;  // d_th (10 % of the 40 m max range)
   bool use_semantics = true;       // false: RANGE variants (gamma = 0)
   double range_quantum_m = 0.2;    // must equal DescriptorConfig::range_quantum_m
+  // gamma of Eq. (3). 0: the paper's gamma = N / v. > 0: this fixed weight (in steps of 1/16),
+  // the alternative measured in docs/RESULTS.md: with a camera that sees a quarter of the lines,
+  // N / v weighs each label match like four to six range matches.
+  double semantic_weight = 0.0;
   bool IsValid(std::string* why) const;
   int threshold_q() const;         // round(d_th / quantum) in range units
 };

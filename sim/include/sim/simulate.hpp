@@ -13,6 +13,7 @@
 #include "sim/aerial.hpp"
 #include "sim/appearance.hpp"
 #include "sim/changes.hpp"
+#include "sim/georeference.hpp"
 #include "sim/hdl32e.hpp"
 #include "sim/renderer.hpp"
 #include "sim/scene_generator.hpp"
@@ -54,6 +55,9 @@ struct SimulationConfig {
   Appearance flight_appearance;
   Appearance mission_appearance;
   StructuralChangeConfig changes;
+  // Interoperability (docs/INTEROP.md): the map's place in a projected CRS, raw packets.
+  GeoReference georeference;
+  bool write_pcap = true;  // sensor/lidar.pcap: the scans as the HDL-32E's UDP stream
   std::uint64_t seed = 1;
 
   bool IsValid(std::string* why) const;
