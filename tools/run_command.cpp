@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <unistd.h>
+#include <yaml-cpp/yaml.h>
 
 #include "cmd_segment.hpp"
 #include "evaluate.hpp"
@@ -132,6 +133,38 @@ std::string html_report(const json& metrics, const std::vector<std::pair<std::st
   }
   h += "<h2>metrics.json</h2><pre>" + metrics.dump(2) + "</pre></body></html>\n";
   return h;
+}
+
+// Compares the metrics with the bounds of a check file; prints every comparison.
+bool passes_check(const json& metrics, const fs::path& check_file) {
+  YAML::Node bounds;
+  try {
+    bounds = YAML::LoadFile(check_file.string());
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(check_file.string() + ": malformed YAML: " + e.what());
+  }
+  bool ok = true;
+  for (const auto& variant : bounds) {
+    const std::string name = variant.first.as<std::string>();
+    if (!metrics["variants"].contains(name)) throw ConfigError(check_file.string() + ": unknown variant '" + name + "'");
+    for (const auto& bound : variant.second) {
+      const std::string key = bound.first.as<std::string>();
+      if (key != "mean_truth_m" && key != "mean_gps_m")
+        throw ConfigError(check_file.string() + ": '" + name + "." + key + "' is not mean_truth_m or mean_gps_m");
+      const double limit = bound.second.as<double>(), value = metrics["variants"][name][key].get<double>();
+      std::printf("check %-20s %-13s %7.3f <= %7.3f  %s\n", name.c_str(), key.c_str(), value, limit,
+                  value <= limit ? "ok" : "FAILED");
+      ok = ok && value <= limit;
+    }
+  }
+  // The paper's finding that holds on every scenario: the FULL fit is no worse than online.
+  for (const char* v : {"RANGE", "RANGE-SEMANTIC"}) {
+    const double online = metrics["variants"][v]["mean_truth_m"].get<double>();
+    const double full = metrics["variants"][std::string(v) + "-FULL"]["mean_truth_m"].get<double>();
+    std::printf("check %-20s FULL <= online  %7.3f <= %7.3f  %s\n", v, full, online, full <= online ? "ok" : "FAILED");
+    ok = ok && full <= online;
+  }
+  return ok;
 }
 
 }  // namespace
@@ -274,6 +307,10 @@ int run_scenario(const RunOptions& o) {
     std::printf("%-22s %9.3f ± %-6.3f %9.3f ± %-6.3f\n", v.name.c_str(), mean(v.mean_truth_m), standard_error(v.mean_truth_m),
                 mean(v.mean_gps_m), standard_error(v.mean_gps_m));
   std::printf("metrics: %s\nreport:  %s\n", (o.out / "results/metrics.json").c_str(), (o.out / "results/report/index.html").c_str());
+  if (!o.check.empty() && !passes_check(metrics, o.check)) {
+    std::fprintf(stderr, "ugvreg: regression check %s failed\n", o.check.c_str());
+    return 3;
+  }
   return 0;
 }
 

@@ -16,6 +16,9 @@ struct RunOptions {
   std::filesystem::path models;       // segmenter models; empty: export training data of other
                                       // sites and train them into out/models (kept for reuse)
   bool reuse_dataset = false;         // keep out/dataset if it exists
+  // Regression check (docs/SCENARIOS.md): a YAML file of upper bounds on the mean errors, e.g.
+  // `RANGE: {mean_truth_m: 6.0}`; run_scenario returns 3 if any bound is exceeded.
+  std::filesystem::path check;
 };
 
 int run_scenario(const RunOptions& options);
