@@ -18,6 +18,7 @@ ugvreg_add_test(test_raycaster sim)
 ugvreg_add_test(test_hdl32e sim)
 ugvreg_add_test(test_trajectory sim)
 ugvreg_add_test(test_renderer sim opencv_imgproc)
+ugvreg_add_test(test_changes sim)
 ugvreg_add_test(test_training_export sim opencv_imgcodecs)
 # Localizer
 ugvreg_add_test(test_descriptor localizer)
