@@ -64,6 +64,7 @@ double round_positive(double x) { return static_cast<double>(static_cast<std::in
 struct Beam {
   float cos_el, sin_el;
   std::uint16_t ring;
+  double slot_s;                  // kHdl32eLaserSlot_s * (laser / 2), as hdl32e_laser_time_s
 };
 
 struct Firing {
@@ -71,6 +72,7 @@ struct Firing {
   Eigen::Vector3f origin_world;
   float cos_az, sin_az;           // of the quantised packet azimuth
   std::uint16_t azimuth_centideg;
+  double t_s;                     // kHdl32eFiringCycle_s * firing, as hdl32e_laser_time_s
 };
 
 struct Revolution {
@@ -79,6 +81,8 @@ struct Revolution {
   std::uint64_t stream;           // hash of (seed, revolution_index)
   double inv_quantum;             // 1 / range_quantum_m
   float inv_falloff;              // 1 / intensity_falloff_m
+  const TriangleSurface* surfaces;  // raycaster->triangle_surfaces()
+  std::array<float, kNumSemanticClasses> gain_reflectance;  // intensity_gain * reflectance
   std::array<Beam, kHdl32eNumLasers> beams;
   std::vector<Firing> firings;
 };
@@ -96,7 +100,8 @@ std::array<Beam, kHdl32eNumLasers> make_beams() {
   std::array<Beam, kHdl32eNumLasers> beams{};
   for (int l = 0; l < kHdl32eNumLasers; ++l) {
     const double el = static_cast<double>(kElevationsDeg[l]) * kPi / 180.0;
-    beams[l] = {static_cast<float>(std::cos(el)), static_cast<float>(std::sin(el)), hdl32e_ring(l)};
+    beams[l] = {static_cast<float>(std::cos(el)), static_cast<float>(std::sin(el)), hdl32e_ring(l),
+                kHdl32eLaserSlot_s * (l / 2)};
   }
   return beams;
 }
@@ -114,17 +119,34 @@ std::vector<Firing> make_firings(const std::function<Eigen::Isometry3f(double)>&
     const double az = f.azimuth_centideg * (kPi / 18000.0);
     f.cos_az = static_cast<float>(std::cos(az));
     f.sin_az = static_cast<float>(std::sin(az));
+    f.t_s = kHdl32eFiringCycle_s * b;
   }
   return firings;
 }
 
+std::array<float, kNumSemanticClasses> make_gain_reflectance(float intensity_gain) {
+  std::array<float, kNumSemanticClasses> table{};
+  for (int k = 0; k < kNumSemanticClasses; ++k) {
+    table[static_cast<std::size_t>(k)] = intensity_gain * class_info(static_cast<SemanticClass>(k)).reflectance;
+  }
+  return table;
+}
+
 // ---- Tracing one chunk of up to 16 firings -------------------------------------------------
 
-// range[l][i] (< 0: no hit) and triangle[l][i] for laser l, firing b0 + i.
+// range[l][i] (< 0: no hit), triangle[l][i] and the traced unit direction (world frame) for
+// laser l, firing b0 + i.
 struct ChunkHits {
   float range_m[kHdl32eNumLasers][kPacket];
   std::uint32_t triangle[kHdl32eNumLasers][kPacket];
+  float dir_x[kHdl32eNumLasers][kPacket], dir_y[kHdl32eNumLasers][kPacket], dir_z[kHdl32eNumLasers][kPacket];
 };
+
+void store_direction(ChunkHits& hits, int l, int i, const Eigen::Vector3f& d) {
+  hits.dir_x[l][i] = d.x();
+  hits.dir_y[l][i] = d.y();
+  hits.dir_z[l][i] = d.z();
+}
 
 void trace_packets(const Revolution& rev, int b0, int count, ChunkHits& hits) {
   RayPacket16 p;
@@ -145,6 +167,9 @@ void trace_packets(const Revolution& rev, int b0, int count, ChunkHits& hits) {
     rev.raycaster->intersect(p);
     std::copy(p.range_m, p.range_m + kPacket, hits.range_m[l]);
     std::copy(p.triangle, p.triangle + kPacket, hits.triangle[l]);
+    std::copy(p.dir_x, p.dir_x + kPacket, hits.dir_x[l]);
+    std::copy(p.dir_y, p.dir_y + kPacket, hits.dir_y[l]);
+    std::copy(p.dir_z, p.dir_z + kPacket, hits.dir_z[l]);
   }
 }
 
@@ -152,8 +177,9 @@ void trace_single_rays(const Revolution& rev, int b0, int count, ChunkHits& hits
   for (int i = 0; i < count; ++i) {
     const Firing& f = rev.firings[static_cast<std::size_t>(b0 + i)];
     for (int l = 0; l < kHdl32eNumLasers; ++l) {
-      const auto hit = rev.raycaster->intersect(f.origin_world, direction_world(rev.beams[l], f),
-                                                rev.config->max_range_m);
+      const Eigen::Vector3f d = direction_world(rev.beams[l], f);
+      const auto hit = rev.raycaster->intersect(f.origin_world, d, rev.config->max_range_m);
+      store_direction(hits, l, i, d);
       hits.range_m[l][i] = hit ? hit->range_m : -1.0f;
       hits.triangle[l][i] = hit ? hit->triangle : 0u;
     }
@@ -162,10 +188,9 @@ void trace_single_rays(const Revolution& rev, int b0, int count, ChunkHits& hits
 
 // ---- The sensor model of one return --------------------------------------------------------
 
-// The measured point of ray (b, l) with true range `range_m` on `triangle`, or false for no
-// return: drop-out, range out of [min, max] after noise and quantisation, too dark.
-bool make_return(const Revolution& rev, int b, int l, float true_range_m, std::uint32_t triangle,
-                 LidarPoint& out) {
+// The measured range of ray (b, l) with true range `true_range_m`: Gaussian noise, then
+// quantisation; false for no return (drop-out, or out of [min, max] after both).
+bool measure_range(const Revolution& rev, int b, int l, float true_range_m, float& range_m) {
   const Hdl32eConfig& c = *rev.config;
   const std::uint64_t key = splitmix64(rev.stream ^ static_cast<std::uint64_t>(kHdl32eNumLasers * b + l));
   if (c.dropout_probability > 0.0f &&
@@ -175,34 +200,42 @@ bool make_return(const Revolution& rev, int b, int l, float true_range_m, std::u
   const double sigma_m = static_cast<double>(c.range_noise_sigma_m);
   const double noisy_m = static_cast<double>(true_range_m) + sigma_m * normal_quantile(uniform01(key));
   if (!(noisy_m > 0.0)) return false;
-  const float range_m = static_cast<float>(static_cast<double>(c.range_quantum_m) *
-                                           round_positive(noisy_m * rev.inv_quantum));
-  if (range_m < c.min_range_m || range_m > c.max_range_m) return false;
+  range_m = static_cast<float>(static_cast<double>(c.range_quantum_m) * round_positive(noisy_m * rev.inv_quantum));
+  return range_m >= c.min_range_m && range_m <= c.max_range_m;
+}
+
+// The measured point of ray (l, i) of the chunk at firing b = b0 + i, written to `out`, or
+// false for no return: drop-out, range out of [min, max] after noise and quantisation, too dark.
+bool make_return(const Revolution& rev, const ChunkHits& hits, int b0, int i, int l, LidarPoint& out) {
+  const int b = b0 + i;
+  float range_m = 0.0f;
+  if (!measure_range(rev, b, l, hits.range_m[l][i], range_m)) return false;
+
+  // Lambertian intensity: the traced world direction is R_world_lidar * direction_lidar.
+  const TriangleSurface& s = rev.surfaces[hits.triangle[l][i]];
+  const Eigen::Vector3f n(s.normal_x, s.normal_y, s.normal_z);
+  const Eigen::Vector3f d_world(hits.dir_x[l][i], hits.dir_y[l][i], hits.dir_z[l][i]);
+  const float cos_incidence = std::abs(n.dot(d_world));
+  const float intensity = rev.gain_reflectance[s.semantic_class] * cos_incidence / (1.0f + range_m * rev.inv_falloff);
+  if (intensity < rev.config->min_intensity || !(intensity > 0.0f)) return false;
 
   const Beam& beam = rev.beams[l];
   const Firing& f = rev.firings[static_cast<std::size_t>(b)];
-  const Eigen::Vector3f d_lidar = direction_lidar(beam, f);
-  const float cos_incidence = std::abs(rev.raycaster->triangle_normal(triangle).dot(f.R_world_lidar * d_lidar));
-  const SemanticClass cls = rev.raycaster->triangle_class(triangle);
-  const float intensity = c.intensity_gain * class_info(cls).reflectance * cos_incidence /
-                          (1.0f + range_m * rev.inv_falloff);
-  if (intensity < c.min_intensity || !(intensity > 0.0f)) return false;
-
-  const Eigen::Vector3f p_lidar = range_m * d_lidar;
+  const Eigen::Vector3f p_lidar = range_m * direction_lidar(beam, f);
   out.x = p_lidar.x();
   out.y = p_lidar.y();
   out.z = p_lidar.z();
   out.intensity = static_cast<float>(std::min(255.0, round_positive(static_cast<double>(intensity))));
   out.ring = beam.ring;
-  out.time_s = static_cast<float>(hdl32e_laser_time_s(b, l));
+  out.time_s = static_cast<float>(f.t_s + beam.slot_s);
   out.azimuth_centideg = f.azimuth_centideg;
   out.range_m = range_m;
-  out.label = static_cast<std::uint32_t>(cls) |
-              (static_cast<std::uint32_t>(rev.raycaster->triangle_instance(triangle)) << 16);
+  out.label = static_cast<std::uint32_t>(s.semantic_class) | (static_cast<std::uint32_t>(s.instance) << 16);
   return true;
 }
 
-// Firings b0 .. b0 + count - 1, firing-major, lasers in firing order.
+// Firings b0 .. b0 + count - 1, firing-major, lasers in firing order, written straight into
+// `out` (sized for every ray, then cut to the returns).
 void simulate_chunk(const Revolution& rev, int b0, int count, Hdl32eTracing tracing,
                     std::vector<LidarPoint>& out) {
   ChunkHits hits;
@@ -211,14 +244,15 @@ void simulate_chunk(const Revolution& rev, int b0, int count, Hdl32eTracing trac
   } else {
     trace_single_rays(rev, b0, count, hits);
   }
-  out.reserve(static_cast<std::size_t>(count * kHdl32eNumLasers));
-  LidarPoint point{};
+  out.resize(static_cast<std::size_t>(count * kHdl32eNumLasers));
+  LidarPoint* next = out.data();
   for (int i = 0; i < count; ++i) {
     for (int l = 0; l < kHdl32eNumLasers; ++l) {
       if (hits.range_m[l][i] < 0.0f) continue;  // sky or beyond max_range_m
-      if (make_return(rev, b0 + i, l, hits.range_m[l][i], hits.triangle[l][i], point)) out.push_back(point);
+      if (make_return(rev, hits, b0, i, l, *next)) ++next;
     }
   }
+  out.resize(static_cast<std::size_t>(next - out.data()));
 }
 
 }  // namespace
@@ -291,6 +325,8 @@ LidarScan simulate_revolution(const Raycaster& raycaster,
                        splitmix64(seed ^ splitmix64(revolution_index)),
                        1.0 / static_cast<double>(config.range_quantum_m),
                        1.0f / config.intensity_falloff_m,
+                       raycaster.triangle_surfaces(),
+                       make_gain_reflectance(config.intensity_gain),
                        make_beams(),
                        make_firings(T_world_lidar, t_start_s, num_firings)};
 

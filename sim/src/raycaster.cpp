@@ -22,6 +22,7 @@ struct Raycaster::Impl {
   std::vector<std::uint16_t> triangle_instance;
   std::vector<Eigen::Vector3f> triangle_albedo;
   std::vector<Eigen::Vector3f> triangle_normal;  // unit, from the vertex winding
+  std::vector<TriangleSurface> triangle_surface;  // normal, class and instance, packed
 
   // Set by the device error callback (any thread); the first error wins.
   std::atomic<int> error_code{RTC_ERROR_NONE};
@@ -130,6 +131,12 @@ Raycaster::Raycaster(const FlatScene& scene) : impl_(std::make_unique<Impl>()) {
   im.triangle_albedo = scene.triangle_albedo;
   im.triangle_normal.reserve(scene.triangles.size());
   for (const Eigen::Vector3i& tri : scene.triangles) im.triangle_normal.push_back(unit_normal(scene, tri));
+  im.triangle_surface.resize(scene.triangles.size());
+  for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
+    const Eigen::Vector3f& n = im.triangle_normal[t];
+    im.triangle_surface[t] = {n.x(), n.y(), n.z(), static_cast<std::uint16_t>(scene.triangle_class[t]),
+                              scene.triangle_instance[t]};
+  }
 }
 
 Raycaster::~Raycaster() = default;
@@ -168,39 +175,58 @@ std::optional<RayHit> Raycaster::intersect(const Eigen::Vector3f& origin, const 
   return hit;
 }
 
-void Raycaster::intersect(RayPacket16& p) const {
-  constexpr int kN = RayPacket16::kSize;
-  RTCRayHit16 rh;  // RTC_ALIGN(64) in its declaration
-  alignas(64) int valid[kN];
-  for (int i = 0; i < kN; ++i) {
+namespace {
+
+constexpr int kHalf = RayPacket16::kSize / 2;
+
+// Lanes h*8 .. h*8+7 of `p` into an Embree 8-ray packet; returns whether any lane is active.
+bool fill_half(const RayPacket16& p, int h, RTCRayHit8& rh, int* valid) {
+  bool any = false;
+  for (int j = 0; j < kHalf; ++j) {
+    const int i = h * kHalf + j;
     const bool finite = std::isfinite(p.origin_x[i]) && std::isfinite(p.origin_y[i]) &&
                         std::isfinite(p.origin_z[i]) && std::isfinite(p.dir_x[i]) &&
                         std::isfinite(p.dir_y[i]) && std::isfinite(p.dir_z[i]) && p.tmax_m[i] >= 0.0f;
-    valid[i] = (p.active[i] != 0 && finite) ? -1 : 0;
-    rh.ray.org_x[i] = p.origin_x[i];
-    rh.ray.org_y[i] = p.origin_y[i];
-    rh.ray.org_z[i] = p.origin_z[i];
-    rh.ray.dir_x[i] = p.dir_x[i];
-    rh.ray.dir_y[i] = p.dir_y[i];
-    rh.ray.dir_z[i] = p.dir_z[i];
-    rh.ray.tnear[i] = 0.0f;
-    rh.ray.tfar[i] = p.tmax_m[i];
-    rh.ray.time[i] = 0.0f;
-    rh.ray.mask[i] = ~0u;
-    rh.ray.id[i] = static_cast<unsigned>(i);
-    rh.ray.flags[i] = 0;
-    rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+    valid[j] = (p.active[i] != 0 && finite) ? -1 : 0;
+    any = any || valid[j] != 0;
+    rh.ray.org_x[j] = p.origin_x[i];
+    rh.ray.org_y[j] = p.origin_y[i];
+    rh.ray.org_z[j] = p.origin_z[i];
+    rh.ray.dir_x[j] = p.dir_x[i];
+    rh.ray.dir_y[j] = p.dir_y[i];
+    rh.ray.dir_z[j] = p.dir_z[i];
+    rh.ray.tnear[j] = 0.0f;
+    rh.ray.tfar[j] = p.tmax_m[i];
+    rh.ray.time[j] = 0.0f;
+    rh.ray.mask[j] = ~0u;
+    rh.ray.id[j] = static_cast<unsigned>(i);
+    rh.ray.flags[j] = 0;
+    rh.hit.geomID[j] = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0][j] = RTC_INVALID_GEOMETRY_ID;
   }
+  return any;
+}
+
+}  // namespace
+
+void Raycaster::intersect(RayPacket16& p) const {
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  rtcIntersect16(valid, impl_->scene, &context, &rh);
-  impl_->check("rtcIntersect16");
-  for (int i = 0; i < kN; ++i) {
-    const bool hit = valid[i] != 0 && rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
-    p.range_m[i] = hit ? rh.ray.tfar[i] : -1.0f;
-    p.triangle[i] = hit ? rh.hit.primID[i] : 0u;
+  for (int h = 0; h < 2; ++h) {
+    RTCRayHit8 rh;  // RTC_ALIGN(32) in its declaration
+    alignas(32) int valid[kHalf];
+    const bool any = fill_half(p, h, rh, valid);
+    if (any) {
+      rtcIntersect8(valid, impl_->scene, &context, &rh);
+      impl_->check("rtcIntersect8");
+    }
+    for (int j = 0; j < kHalf; ++j) {
+      const int i = h * kHalf + j;
+      const bool hit = any && valid[j] != 0 && rh.hit.geomID[j] != RTC_INVALID_GEOMETRY_ID;
+      p.range_m[i] = hit ? rh.ray.tfar[j] : -1.0f;
+      p.triangle[i] = hit ? rh.hit.primID[j] : 0u;
+    }
   }
 }
 
@@ -209,6 +235,7 @@ SemanticClass Raycaster::triangle_class(std::uint32_t t) const { return impl_->t
 std::uint16_t Raycaster::triangle_instance(std::uint32_t t) const { return impl_->triangle_instance.at(t); }
 const Eigen::Vector3f& Raycaster::triangle_albedo(std::uint32_t t) const { return impl_->triangle_albedo.at(t); }
 Eigen::Vector3f Raycaster::triangle_normal(std::uint32_t t) const { return impl_->triangle_normal.at(t); }
+const TriangleSurface* Raycaster::triangle_surfaces() const { return impl_->triangle_surface.data(); }
 const char* Raycaster::isa() const { return impl_->isa; }
 
 ScopedFlushDenormals::ScopedFlushDenormals() : saved_mxcsr_(_mm_getcsr()) {

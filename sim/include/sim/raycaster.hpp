@@ -29,6 +29,14 @@ struct RayPacket16 {
   alignas(64) std::uint32_t triangle[kSize];
 };
 
+// What a LiDAR return needs from the triangle it hit, in one 16-byte record, so that the
+// per-return model does one load instead of three accessor calls.
+struct TriangleSurface {
+  float normal_x, normal_y, normal_z;  // unit, not oriented (= Raycaster::triangle_normal)
+  std::uint16_t semantic_class;        // static_cast<std::uint16_t>(SemanticClass)
+  std::uint16_t instance;              // FlatScene::triangle_instance
+};
+
 class Raycaster {
  public:
   // Copies what it needs from `scene`; the FlatScene may be destroyed afterwards.
@@ -45,8 +53,9 @@ class Raycaster {
   // The nearest hit on [tmin_m, tmax_m] along unit `direction`, or nullopt (rtcIntersect1).
   std::optional<RayHit> intersect(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction,
                                   float tmax_m, float tmin_m = 0.0f) const;
-  // Traces the active lanes of `packet` in place (rtcIntersect16, coherent-ray hint); the
-  // ranges equal those of intersect() for the same rays, bit for bit (tmin_m = 0).
+  // Traces the active lanes of `packet` in place (two rtcIntersect8 of 8 lanes each, coherent-ray
+  // hint; a half with no active lane is skipped); the ranges equal those of intersect() for the
+  // same rays, bit for bit (tmin_m = 0).
   void intersect(RayPacket16& packet) const;
 
   std::size_t num_triangles() const;
@@ -54,6 +63,9 @@ class Raycaster {
   std::uint16_t triangle_instance(std::uint32_t triangle) const;
   const Eigen::Vector3f& triangle_albedo(std::uint32_t triangle) const;
   Eigen::Vector3f triangle_normal(std::uint32_t triangle) const;  // unit, not oriented
+  // num_triangles() records indexed like FlatScene::triangles, alive as long as the Raycaster;
+  // unchecked, for hot loops over hit triangles (the accessors above check the index).
+  const TriangleSurface* triangle_surfaces() const;
 
   const char* isa() const;  // the pinned Embree ISA: "avx2" or "sse4.2"
 
