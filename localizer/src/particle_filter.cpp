@@ -45,6 +45,23 @@ void ParticleFilter::init_uniform(const std::vector<cv::Point>& traversable_pixe
   resample_pending_ = false;
 }
 
+void ParticleFilter::init_gaussian(const Gaussian2& prior) {
+  const Eigen::Matrix2d cov = config_.prior_sigma_scale * config_.prior_sigma_scale * prior.covariance;
+  const Eigen::LLT<Eigen::Matrix2d> llt(cov);
+  if (!prior.mean.allFinite() || llt.info() != Eigen::Success)
+    throw std::runtime_error("ParticleFilter::init_gaussian: covariance is not positive definite");
+  const Eigen::Matrix2d L = llt.matrixL();
+  const std::uint64_t step = step_++;
+  particles_.resize(static_cast<std::size_t>(config_.num_particles));
+  for (std::size_t i = 0; i < particles_.size(); ++i) {
+    Rng rng(hash_key(seed_, step, i));
+    const Eigen::Vector2d z(rng.normal(), rng.normal());
+    particles_[i] = prior.mean + L * z;
+  }
+  set_uniform_weights();
+  resample_pending_ = false;
+}
+
 void ParticleFilter::predict(const Eigen::Vector2d& prior_displacement_px) {
   if (!prior_displacement_px.allFinite()) throw std::runtime_error("ParticleFilter::predict: non-finite displacement");
   resample_if_pending();

@@ -20,6 +20,7 @@ bool LocalizerConfig::IsValid(std::string* why) const {
   if (!particle_filter.IsValid(&sub)) return fail("particle_filter: " + sub);
   if (score.range_quantum_m != descriptor.range_quantum_m) return fail("score and descriptor range quanta differ");
   if (min_frames_for_prior < 2) return fail("min_frames_for_prior must be >= 2");
+  if (!(relocalize_sigmas > 0.0)) return fail("relocalize_sigmas must be > 0");
   if (!(ransac.iterations > 0 && ransac.inlier_threshold_m > 0.0 && ransac.min_inliers >= 2))
     return fail("ransac: iterations > 0, inlier_threshold_m > 0, min_inliers >= 2");
   return true;
@@ -266,6 +267,16 @@ LocalizationResult track(const Observations& obs, const std::vector<StampedPose>
 
     // §III-C: motion, weights ∝ S(y)·N(y; x̃, σ²Σ), resampling, weighted mean.
     filter.predict(displacement_px);
+    if (prior) {
+      const Eigen::Matrix2d cov = config.particle_filter.prior_sigma_scale * config.particle_filter.prior_sigma_scale *
+                                      prior->covariance +
+                                  Eigen::Matrix2d::Identity() * config.particle_filter.lambda_px * config.particle_filter.lambda_px;
+      const Eigen::Vector2d d = filter.estimate() - prior->mean;
+      if (d.dot(cov.inverse() * d) > config.relocalize_sigmas * config.relocalize_sigmas) {
+        filter.init_gaussian(*prior);
+        fr.relocalized = true;
+      }
+    }
     const cv::Mat& index = obs.map.index_of_pixel;
     filter.update(
         [&](const Eigen::Vector2d& y) {

@@ -42,6 +42,10 @@ class ParticleFilter {
   // equal weights. The pixels are kept to reinitialise (see update). Throws if empty.
   void init_uniform(const std::vector<cv::Point>& traversable_pixels);
 
+  // Re-localisation: particles drawn from `prior` (its covariance scaled by sigma^2, as in
+  // update), equal weights. Used when the prior and the particles disagree (pipeline.cpp).
+  void init_gaussian(const Gaussian2& prior);
+
   // y += prior_displacement_px + u, u uniform in the disc of radius lambda_px.
   void predict(const Eigen::Vector2d& prior_displacement_px);
 

@@ -38,6 +38,10 @@ struct LocalizerConfig {
   RansacConfig ransac;
   int min_frames_for_prior = 3;  // RANSAC runs once this many predictions exist
   ParticleFilterConfig particle_filter;
+  // Decision (the paper is silent): when the particles' estimate lies farther than this many
+  // standard deviations of σ²Σ (plus λ) from the prior x̃_t — a wrong early fit that later
+  // predictions have overruled — the particles are redrawn from the prior.
+  double relocalize_sigmas = 4.0;
   // Map descriptors are cached next to the map (sensor/aerial/.ugvreg-cache/) keyed by a hash
   // of the inputs and parameters; false disables reading and writing the cache.
   bool use_descriptor_cache = true;
@@ -86,6 +90,7 @@ struct FrameResult {
   int prior_inliers = 0;
   Eigen::Vector2d estimate_map{0, 0};    // x̄_t (online estimate)
   double spread_m = 0.0;                 // particle spread
+  bool relocalized = false;              // particles redrawn from the prior (relocalize_sigmas)
 };
 
 struct LocalizationResult {
