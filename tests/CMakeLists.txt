@@ -28,10 +28,27 @@ ugvreg_add_test(test_particle_filter localizer)
 ugvreg_add_test(test_obstacles localizer)
 ugvreg_add_test(test_segmentation localizer opencv_imgcodecs opencv_imgproc)
 # Both, through a dataset on disk
-ugvreg_add_test(test_dataset sim localizer)
+ugvreg_add_test(test_dataset sim localizer opencv_imgcodecs)
 ugvreg_add_test(test_pcap sim localizer)
 ugvreg_add_test(test_georeference sim opencv_imgcodecs)
 ugvreg_add_test(test_real_log localizer opencv_imgcodecs)
 ugvreg_add_test(test_cli sim localizer opencv_imgcodecs)
 target_compile_definitions(test_cli PRIVATE UGVREG_EXE="$<TARGET_FILE:ugvreg>")
 add_dependencies(test_cli ugvreg)
+
+# Scenario regression suite (ctest -L scenario): short runs of the bundled scenarios, checked
+# against the bounds in scenarios/checks/ (docs/SCENARIOS.md). The segmenters are trained once,
+# on other generated sites, by a fixture.
+set(UGVREG_SCENARIO_DIR ${CMAKE_BINARY_DIR}/scenario)
+add_test(NAME scenario:train-segmenters
+  COMMAND sh -c "rm -rf '${UGVREG_SCENARIO_DIR}/models' && '$<TARGET_FILE:ugvreg>' export-training --out '${UGVREG_SCENARIO_DIR}/training' && '$<TARGET_FILE:ugvreg>' train-segmenter --data '${UGVREG_SCENARIO_DIR}/training' --out '${UGVREG_SCENARIO_DIR}/models'")
+set_tests_properties(scenario:train-segmenters PROPERTIES FIXTURES_SETUP segmenters LABELS scenario
+  ENVIRONMENT "MESA_SHADER_CACHE_DISABLE=true" TIMEOUT 900)
+foreach(name default winter moved-vehicles new-obstacles heavy-drift dropout second-site)
+  add_test(NAME scenario:${name}
+    COMMAND ugvreg run --scenario ${PROJECT_SOURCE_DIR}/scenarios/${name}.yaml --runs 3
+            --models ${UGVREG_SCENARIO_DIR}/models --out ${UGVREG_SCENARIO_DIR}/${name}
+            --check ${PROJECT_SOURCE_DIR}/scenarios/checks/${name}.yaml)
+  set_tests_properties(scenario:${name} PROPERTIES FIXTURES_REQUIRED segmenters LABELS scenario
+    ENVIRONMENT "MESA_SHADER_CACHE_DISABLE=true;LP_NUM_THREADS=1" TIMEOUT 900)
+endforeach()

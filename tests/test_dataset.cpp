@@ -5,6 +5,7 @@
 
 #include <fstream>
 #include <iterator>
+#include <opencv2/imgcodecs.hpp>
 #include <tbb/global_control.h>
 
 #include "localizer/dataset.hpp"
@@ -78,6 +79,40 @@ TEST_CASE("a simulated dataset reads back through the localizer's reader") {
   // No partial folders are left beside the dataset.
   for (const auto& e : fs::directory_iterator(dir.parent_path()))
     CHECK(e.path().filename().string().find(".ugvreg_test_dataset_roundtrip.partial") == std::string::npos);
+}
+
+TEST_CASE("LiDAR points projected with the calibration see the class of their own true label") {
+  const fs::path dir = temp_dir("projection");
+  sim::SimulationConfig c = tiny_config();
+  c.robot.camera = sim::PinholeCamera::from_hfov(344, 275, 90.0);
+  c.lidar.range_noise_sigma_m = 0.0f;
+  sim::simulate(c, dir);
+  const localizer::Dataset d = localizer::Dataset::open(dir);
+  const localizer::PinholeIntrinsics& k = *d.calibration().camera;
+  const Eigen::Isometry3d T_camera_lidar = d.calibration().T_base_camera.inverse() * d.calibration().T_base_lidar;
+  std::size_t projected = 0, agree = 0;
+  for (std::size_t f = 0; f < d.frames().size(); ++f) {
+    const localizer::PointCloud cloud = d.load_scan(f);
+    const std::string stem = d.frames()[f].scan.stem().string();
+    const cv::Mat truth = cv::imread((dir / "truth/images" / (stem + "_label.png")).string(), cv::IMREAD_GRAYSCALE);
+    std::ifstream in(dir / "truth/labels" / (stem + ".label"), std::ios::binary);
+    std::vector<std::uint32_t> labels(cloud.points.size());
+    in.read(reinterpret_cast<char*>(labels.data()), static_cast<std::streamsize>(labels.size() * 4));
+    for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+      const Eigen::Vector3d p = T_camera_lidar * cloud.points[i].cast<double>();
+      if (p.z() < 0.5) continue;
+      const int u = static_cast<int>(std::lround(k.fx_px * p.x() / p.z() + k.cx_px));
+      const int v = static_cast<int>(std::lround(k.fy_px * p.y() / p.z() + k.cy_px));
+      if (u < 0 || v < 0 || u >= truth.cols || v >= truth.rows) continue;
+      ++projected;
+      agree += truth.at<std::uint8_t>(v, u) == (labels[i] & 0xFFFFu);
+    }
+  }
+  REQUIRE(projected > 1000);
+  INFO(agree << " of " << projected << " projected points agree");
+  // Disagreements are only at class boundaries (a ray grazing an edge, the 1.2 px of pixel
+  // rounding) and where the camera and the LiDAR, 15 cm apart, see past different edges.
+  CHECK(static_cast<double>(agree) / static_cast<double>(projected) >= 0.95);
 }
 
 TEST_CASE("same scenario and seed give a byte-identical dataset for 1 and 2 threads") {
