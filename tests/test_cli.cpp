@@ -9,6 +9,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <string>
 
+#include "localizer/dataset.hpp"
+#include "sim/simulate.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -107,4 +110,41 @@ TEST_CASE("a dataset with a corrupt scan: localize names the scan and writes no 
   const Result s = run("localize --dataset " + d.string() + " --method range-semantic --out " + out.string());
   CHECK(s.exit_code != 0);
   CHECK_FALSE(fs::exists(out));
+}
+
+TEST_CASE("a Velodyne capture becomes the dataset's scans: pcap-to-scans, then localize as before") {
+  // Simulate a small dataset (with its lidar.pcap), rebuild sensor/scans from the pcap alone,
+  // and localize on both: the same points give the same trajectory.
+  const fs::path d = scratch("pcap_dataset");
+  sim::SimulationConfig c;
+  c.generator.seed = 5;
+  c.generator.size_m = 90.0f;
+  c.street_route_length_m = 40.0;
+  c.frame_period_s = 2.0;
+  c.aerial_resolution_m = 0.5;
+  c.robot.render_camera = false;
+  sim::simulate(c, d);
+  const fs::path scans = scratch("pcap_scans");
+  Result r = run("pcap-to-scans --pcap " + (d / "sensor/lidar.pcap").string() + " --out " + scans.string());
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+  const fs::path e = scratch("pcap_dataset_from_pcap");
+  fs::copy(d, e, fs::copy_options::recursive);
+  fs::remove_all(e / "sensor/scans");
+  fs::copy(scans / "scans", e / "sensor/scans", fs::copy_options::recursive);
+  const localizer::Dataset a = localizer::Dataset::open(d), b = localizer::Dataset::open(e);
+  REQUIRE(a.frames().size() == b.frames().size());
+  for (std::size_t k = 0; k < a.frames().size(); ++k) CHECK(a.load_scan(k).points.size() == b.load_scan(k).points.size());
+  for (const fs::path& ds : {d, e}) {
+    r = run("localize --dataset " + ds.string() + " --method range --out " + (ds / "est").string());
+    INFO(r.output);
+    REQUIRE(r.exit_code == 0);
+  }
+  const auto full_a = localizer::read_tum(d / "est/full.txt"), full_b = localizer::read_tum(e / "est/full.txt");
+  REQUIRE(full_a.size() == full_b.size());
+  for (std::size_t k = 0; k < full_a.size(); ++k)
+    CHECK((full_a[k].T.translation() - full_b[k].T.translation()).norm() < 0.35);  // within a map pixel
+  r = run("pcap-to-scans --pcap " + (d / "sensor/calibration.yaml").string() + " --out " + scratch("bad").string());
+  CHECK(r.exit_code != 0);
+  CHECK(r.output.find("calibration.yaml") != std::string::npos);
 }

@@ -12,6 +12,7 @@
 #include "cmd_segment.hpp"
 #include "evaluate.hpp"
 #include "localizer/learned_semantics.hpp"
+#include "localizer/velodyne_pcap.hpp"
 #include "localizer/pipeline.hpp"
 #include "pictures.hpp"
 #include "run_command.hpp"
@@ -169,6 +170,29 @@ int cmd_evaluate(const fs::path& dataset_dir, const fs::path& estimates) {
   return 0;
 }
 
+// A real robot's Velodyne capture -> the dataset's scans/ and frames.csv (docs/INTEROP.md).
+int cmd_pcap_to_scans(const fs::path& pcap, const fs::path& out_dir, int every) {
+  if (every < 1) throw std::invalid_argument("--every must be >= 1");
+  const std::vector<localizer::VelodyneRevolution> revolutions = localizer::read_velodyne_pcap(pcap);
+  if (revolutions.empty()) throw localizer::DatasetError(pcap, "no complete revolution");
+  sim::DatasetWriter out(out_dir);
+  std::string frames = "index,t_s,scan,image\n";
+  int index = 0;
+  for (std::size_t k = 0; k < revolutions.size(); k += static_cast<std::size_t>(every), ++index) {
+    char name[64], row[128];
+    std::snprintf(name, sizeof name, "scans/%06d.pcd", index);
+    localizer::write_revolution_pcd(out.path(name), revolutions[k]);
+    std::snprintf(row, sizeof row, "%d,%.6f,%s,\n", index, revolutions[k].t_start_s - revolutions.front().t_start_s, name);
+    frames += row;
+  }
+  sim::write_text(out.path("frames.csv"), frames);
+  out.commit();
+  std::printf("scans: %s (%d of %zu revolutions; t_s counts from the first revolution, at capture time %.6f s "
+              "since the Unix epoch)\n",
+              out_dir.c_str(), index, revolutions.size(), revolutions.front().t_start_s);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -207,6 +231,13 @@ int main(int argc, char** argv) {
   evaluate->add_option("--dataset", eval_dataset, "Dataset folder")->required()->check(CLI::ExistingDirectory);
   evaluate->add_option("--estimates", eval_estimates, "Output folder of `ugvreg localize`")->required()->check(CLI::ExistingDirectory);
 
+  fs::path pcap_file, pcap_out;
+  int pcap_every = 1;
+  auto* pcap = app.add_subcommand("pcap-to-scans", "Split an HDL-32E capture into revolutions: scans/*.pcd + frames.csv");
+  pcap->add_option("--pcap", pcap_file, "Capture (classic pcap, UDP port 2368)")->required()->check(CLI::ExistingFile);
+  pcap->add_option("--out", pcap_out, "Output folder (merge into a dataset's sensor/)")->required();
+  pcap->add_option("--every", pcap_every, "Keep every n-th revolution (10 Hz -> 1 Hz: 10)");
+
   ugvreg::add_segment_commands(app);
 
   ugvreg::RunOptions ro;
@@ -227,6 +258,7 @@ int main(int argc, char** argv) {
     if (*localize) return cmd_localize(la);
     if (*evaluate) return cmd_evaluate(eval_dataset, eval_estimates);
     if (*run) return ugvreg::run_scenario(ro);
+    if (*pcap) return cmd_pcap_to_scans(pcap_file, pcap_out, pcap_every);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "ugvreg: error: %s\n", e.what());
     return 1;
