@@ -1,5 +1,7 @@
 #include "localizer/segmentation.hpp"
 
+#include "localizer/rng.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -22,12 +24,6 @@ namespace {
 constexpr const char* kFormat = "ugvreg-segmenter-1";
 constexpr int kGroundWindowPx = 121;  // opening window of the height-above-ground feature (~41 m at 0.34 m/px)
 
-std::uint64_t splitmix64(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
 double unit_hash(std::uint64_t seed, std::uint64_t a, std::uint64_t b) {
   return static_cast<double>(splitmix64(splitmix64(seed ^ splitmix64(a)) + b) >> 11) * 0x1.0p-53;
 }

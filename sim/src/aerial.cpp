@@ -1,5 +1,7 @@
 #include "sim/aerial.hpp"
 
+#include "sim/rng.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
@@ -10,13 +12,6 @@
 
 namespace sim {
 namespace {
-
-std::uint64_t splitmix64(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
 
 // Uniform in (0, 1), a pure function of (seed, stream, index): independent of evaluation order.
 double unit(std::uint64_t seed, std::uint64_t stream, std::uint64_t index) {

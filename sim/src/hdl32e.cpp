@@ -1,5 +1,7 @@
 #include "sim/hdl32e.hpp"
 
+#include "sim/rng.hpp"
+
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -22,13 +24,6 @@ constexpr int kPacket = RayPacket16::kSize;
 constexpr int kChunkRays = kPacket * kHdl32eNumLasers;
 
 // ---- Counter-based random numbers ----------------------------------------------------------
-
-std::uint64_t splitmix64(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
 
 // Uniform in the open interval (0, 1) from the top 53 bits.
 double uniform01(std::uint64_t h) { return (static_cast<double>(h >> 11) + 0.5) * 0x1.0p-53; }
