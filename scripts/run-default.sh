@@ -7,4 +7,3 @@ cd "$(dirname "$0")/.."
 out=${1:-out/default}
 export MESA_SHADER_CACHE_DISABLE=true
 build/tools/ugvreg run --scenario scenarios/default.yaml --runs 5 --out "$out"
-echo "report: $out/results/report/index.html"
