@@ -1,10 +1,14 @@
 // Rendering speed: a 688×550 camera frame and the orthophoto + DEM of a 200 m site at 0.34 m/px.
 // Scene: the generated default site (sim::generate_scene({}), 200 m × 200 m).
 // Run with LP_NUM_THREADS=1 and =2 (llvmpipe reads it once per process).
-// Also writes /tmp/aerial_overview.png, /tmp/camera.png and /tmp/camera_winter.png to look at.
+// Also writes /tmp/aerial_overview.png, /tmp/camera.png and /tmp/camera_winter.png to look at, and
+// the camera labels (/tmp/camera*_labels.png) and depth (/tmp/camera*_depth.f32, raw float rows) to
+// compare exactly between two builds.
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
+#include <fstream>
+#include <string>
 #include <opencv2/imgcodecs.hpp>
 
 #include "sim/aerial.hpp"
@@ -77,16 +81,23 @@ void BM_OrthoOnly(benchmark::State& state) {  // render_ortho on an existing Ren
 }
 BENCHMARK(BM_OrthoOnly)->Unit(benchmark::kMillisecond);
 
+void write_camera(const std::string& stem, const sim::CameraImage& img) {
+  cv::imwrite(stem + ".png", img.rgb);
+  cv::imwrite(stem + "_labels.png", img.labels);
+  std::ofstream depth(stem + "_depth.f32", std::ios::binary);
+  depth.write(reinterpret_cast<const char*>(img.depth_m.data), static_cast<std::streamsize>(img.depth_m.total() * sizeof(float)));
+}
+
 void write_images() {
   cv::imwrite("/tmp/aerial_overview.png", sim::aerial_overview(sim::render_aerial(town(), {}, 0.34, {}, 1)));
   const sim::PinholeCamera cam = sim::PinholeCamera::from_hfov(688, 550, 90.0);
   sim::Renderer summer(town(), {});
-  cv::imwrite("/tmp/camera.png", summer.render_camera(street_camera(), cam).rgb);
+  write_camera("/tmp/camera", summer.render_camera(street_camera(), cam));
   sim::Appearance winter;
   winter.season = sim::Season::kWinter;
   winter.overcast = 0.5f;
   sim::Renderer cold(town(), winter);
-  cv::imwrite("/tmp/camera_winter.png", cold.render_camera(street_camera(), cam).rgb);
+  write_camera("/tmp/camera_winter", cold.render_camera(street_camera(), cam));
 }
 
 }  // namespace

@@ -20,7 +20,7 @@ namespace {
 // GLSL 330 core sources of sim::Renderer (included by renderer.cpp only).
 // Pixel rows: every projection flips y so that framebuffer row r (from the bottom, which
 // glReadPixels returns first) is image row r (from the top). Triangle winding is therefore
-// mirrored; no face culling is used anywhere.
+// mirrored: camera and ortho views cull back faces with glFrontFace(GL_CW) (see draw_views).
 
 // Scene geometry, shared by the surface, label and shadow programs.
 constexpr const char* kSceneVs = R"(#version 330 core
@@ -824,6 +824,12 @@ void Renderer::Impl::draw_views(const Eigen::Matrix4f& clip_from_world, const Ei
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_LESS);
   glDisable(GL_BLEND);
+  // Closed meshes are counter-clockwise seen from outside and the ground is seen from above, so
+  // back faces are hidden: culling them saves their rasterization. The y flip of every view
+  // projection mirrors the winding (clockwise on screen).
+  glFrontFace(GL_CW);
+  glCullFace(GL_BACK);
+  glEnable(GL_CULL_FACE);
   if (see_through) {
     select_outputs(false, true);
     glUseProgram(label);
@@ -833,6 +839,7 @@ void Renderer::Impl::draw_views(const Eigen::Matrix4f& clip_from_world, const Ei
     const GLfloat far_depth = 1.0f;
     glClearBufferfv(GL_DEPTH, 0, &far_depth);
     select_outputs(true, false);
+    glDisable(GL_CULL_FACE);  // the inside of a see-through canopy shows through its holes
   } else {
     select_outputs(true, true);
   }
@@ -846,6 +853,7 @@ void Renderer::Impl::draw_views(const Eigen::Matrix4f& clip_from_world, const Ei
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D, shadow_tex);
   draw_scene(clip_from_world, ortho ? nullptr : &eye);
+  glDisable(GL_CULL_FACE);
   if (with_sky) {  // after the scene, only where nothing was drawn (depth still 1)
     glDepthFunc(GL_LEQUAL);
     glDepthMask(GL_FALSE);
