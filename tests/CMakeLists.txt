@@ -1,6 +1,9 @@
 find_package(Catch2 2 REQUIRED)
 include(Catch)
 
+# Every test: no Mesa shader cache on disk; Mesa's own leaks suppressed in the sanitizer build.
+set(UGVREG_TEST_ENVIRONMENT "MESA_SHADER_CACHE_DISABLE=true;LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp")
+
 # ugvreg_add_test(<name> <libraries...>): one test program per module (tests/<name>.cpp).
 function(ugvreg_add_test name)
   add_executable(${name} ${name}.cpp)
@@ -8,7 +11,7 @@ function(ugvreg_add_test name)
   target_compile_definitions(${name} PRIVATE UGVREG_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
                                              UGVREG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   ugvreg_set_warnings(${name})
-  catch_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES ENVIRONMENT "MESA_SHADER_CACHE_DISABLE=true")
+  catch_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES ENVIRONMENT "${UGVREG_TEST_ENVIRONMENT}")
 endfunction()
 
 # Simulator
@@ -43,12 +46,12 @@ set(UGVREG_SCENARIO_DIR ${CMAKE_BINARY_DIR}/scenario)
 add_test(NAME scenario:train-segmenters
   COMMAND sh -c "rm -rf '${UGVREG_SCENARIO_DIR}/models' && '$<TARGET_FILE:ugvreg>' export-training --out '${UGVREG_SCENARIO_DIR}/training' && '$<TARGET_FILE:ugvreg>' train-segmenter --data '${UGVREG_SCENARIO_DIR}/training' --out '${UGVREG_SCENARIO_DIR}/models'")
 set_tests_properties(scenario:train-segmenters PROPERTIES FIXTURES_SETUP segmenters LABELS scenario
-  ENVIRONMENT "MESA_SHADER_CACHE_DISABLE=true" TIMEOUT 900)
+  ENVIRONMENT "${UGVREG_TEST_ENVIRONMENT}" TIMEOUT 900)
 foreach(name default winter moved-vehicles new-obstacles heavy-drift dropout second-site)
   add_test(NAME scenario:${name}
     COMMAND ugvreg run --scenario ${PROJECT_SOURCE_DIR}/scenarios/${name}.yaml --runs 3
             --models ${UGVREG_SCENARIO_DIR}/models --out ${UGVREG_SCENARIO_DIR}/${name}
             --check ${PROJECT_SOURCE_DIR}/scenarios/checks/${name}.yaml)
   set_tests_properties(scenario:${name} PROPERTIES FIXTURES_REQUIRED segmenters LABELS scenario
-    ENVIRONMENT "MESA_SHADER_CACHE_DISABLE=true;LP_NUM_THREADS=1" TIMEOUT 900)
+    ENVIRONMENT "${UGVREG_TEST_ENVIRONMENT};LP_NUM_THREADS=1" TIMEOUT 900)
 endforeach()

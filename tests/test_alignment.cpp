@@ -128,8 +128,12 @@ TEST_CASE("ransac_align: degenerate inputs do not converge", "[alignment]") {
   // All sources within the minimum sample separation.
   const std::vector<Eigen::Vector2d> clustered{{0, 0}, {1, 0}, {0, 1}, {1, 1}, {0.5, 0.5}, {0.2, 0.7}};
   CHECK_FALSE(ransac_align(clustered, clustered, config, 1).converged);
-  // Too few inliers: 4 points (min_inliers = 5).
+  // Too few inliers: 4 points, 5 required.
+  RansacConfig five = config;
+  five.min_inliers = 5;
   const std::vector<Eigen::Vector2d> four{{0, 0}, {10, 0}, {0, 10}, {10, 10}};
-  CHECK_FALSE(ransac_align(four, four, config, 1).converged);
+  CHECK_FALSE(ransac_align(four, four, five, 1).converged);
+  five.min_inliers = 4;
+  CHECK(ransac_align(four, four, five, 1).converged);
   CHECK_THROWS_AS(ransac_align(four, one, config, 1), std::runtime_error);
 }

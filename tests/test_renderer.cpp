@@ -12,7 +12,6 @@
 
 // Mesa 22.3 never frees the per-buffer objects OSMesaMakeCurrent allocates (~200 B per context);
 // keep LeakSanitizer to our own allocations in -DUGVREG_SANITIZE=ON builds.
-extern "C" const char* __lsan_default_suppressions() { return "leak:libOSMesa.so\n"; }
 
 namespace {
 
