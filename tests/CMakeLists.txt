@@ -1,8 +1,10 @@
 find_package(Catch2 2 REQUIRED)
 include(Catch)
 
-# Every test: no Mesa shader cache on disk; Mesa's own leaks suppressed in the sanitizer build.
-set(UGVREG_TEST_ENVIRONMENT "MESA_SHADER_CACHE_DISABLE=true;LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp")
+# Every test: Mesa's own leaks suppressed in the sanitizer build. (catch_discover_tests passes a
+# property value with a ';' as two values, so the unit tests get this one variable only.)
+set(UGVREG_LSAN_ENVIRONMENT "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp")
+set(UGVREG_TEST_ENVIRONMENT "MESA_SHADER_CACHE_DISABLE=true;${UGVREG_LSAN_ENVIRONMENT}")
 
 # ugvreg_add_test(<name> <libraries...>): one test program per module (tests/<name>.cpp).
 function(ugvreg_add_test name)
@@ -11,7 +13,7 @@ function(ugvreg_add_test name)
   target_compile_definitions(${name} PRIVATE UGVREG_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
                                              UGVREG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   ugvreg_set_warnings(${name})
-  catch_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES ENVIRONMENT "${UGVREG_TEST_ENVIRONMENT}")
+  catch_discover_tests(${name} TEST_PREFIX "${name}:" PROPERTIES ENVIRONMENT "${UGVREG_LSAN_ENVIRONMENT}")
 endfunction()
 
 # Simulator
