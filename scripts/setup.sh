@@ -10,7 +10,7 @@ packages=(
   g++ cmake ninja-build pkg-config
   libembree-dev libeigen3-dev libopencv-dev libosmesa6-dev libtinyobjloader-dev catch2
   libyaml-cpp-dev libcli11-dev nlohmann-json3-dev libtbb-dev libbenchmark-dev
-  libgeotiff-dev libtiff-dev
+  tcpdump gdal-bin  # used by the interop tests to check our pcap and GeoTIFF output
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -175,21 +175,28 @@ int cmd_pcap_to_scans(const fs::path& pcap, const fs::path& out_dir, int every) 
   if (every < 1) throw std::invalid_argument("--every must be >= 1");
   const std::vector<localizer::VelodyneRevolution> revolutions = localizer::read_velodyne_pcap(pcap);
   if (revolutions.empty()) throw localizer::DatasetError(pcap, "no complete revolution");
+  // A capture starts and ends mid-revolution: partial revolutions (fewer firings than 95 % of
+  // the fullest one) are not scans.
+  int full_firings = 0;
+  for (const auto& r : revolutions) full_firings = std::max(full_firings, r.num_firings);
+  std::vector<const localizer::VelodyneRevolution*> complete;
+  for (const auto& r : revolutions)
+    if (r.num_firings >= 0.95 * full_firings) complete.push_back(&r);
   sim::DatasetWriter out(out_dir);
   std::string frames = "index,t_s,scan,image\n";
   int index = 0;
-  for (std::size_t k = 0; k < revolutions.size(); k += static_cast<std::size_t>(every), ++index) {
+  for (std::size_t k = 0; k < complete.size(); k += static_cast<std::size_t>(every), ++index) {
     char name[64], row[128];
     std::snprintf(name, sizeof name, "scans/%06d.pcd", index);
-    localizer::write_revolution_pcd(out.path(name), revolutions[k]);
-    std::snprintf(row, sizeof row, "%d,%.6f,%s,\n", index, revolutions[k].t_start_s - revolutions.front().t_start_s, name);
+    localizer::write_revolution_pcd(out.path(name), *complete[k]);
+    std::snprintf(row, sizeof row, "%d,%.6f,%s,\n", index, complete[k]->t_start_s - complete.front()->t_start_s, name);
     frames += row;
   }
   sim::write_text(out.path("frames.csv"), frames);
   out.commit();
-  std::printf("scans: %s (%d of %zu revolutions; t_s counts from the first revolution, at capture time %.6f s "
-              "since the Unix epoch)\n",
-              out_dir.c_str(), index, revolutions.size(), revolutions.front().t_start_s);
+  std::printf("scans: %s (%d of %zu complete revolutions, %zu partial ones skipped; t_s counts from the first, at "
+              "capture time %.6f s since the Unix epoch)\n",
+              out_dir.c_str(), index, complete.size(), revolutions.size() - complete.size(), complete.front()->t_start_s);
   return 0;
 }
 
