@@ -598,7 +598,7 @@ PinholeCamera PinholeCamera::from_hfov(int width_px, int height_px, double hfov_
 
 struct Renderer::Impl {
   OSMesaContext context = nullptr;
-  std::array<unsigned char, 4 * 8 * 8> dummy_buffer{};  // the context's own (unused) colour buffer
+  std::array<unsigned char, 4 * 8 * 8> context_buffer{};  // the context's own (unused) colour buffer
   Lighting lighting;
   bool see_through = false;
   std::vector<Cell> cells;
@@ -668,7 +668,7 @@ Renderer::Impl::~Impl() {
 // All rendering goes to framebuffer objects, so the context stays bound to its one 8x8 buffer
 // (Mesa 22.3 crashes when a context is re-bound to a buffer of another size).
 void Renderer::Impl::make_current() {
-  if (!OSMesaMakeCurrent(context, dummy_buffer.data(), GL_UNSIGNED_BYTE, 8, 8)) {
+  if (!OSMesaMakeCurrent(context, context_buffer.data(), GL_UNSIGNED_BYTE, 8, 8)) {
     throw std::runtime_error("Renderer: OSMesaMakeCurrent failed");
   }
 }
