@@ -16,18 +16,12 @@
 
 #include "sim/georeference.hpp"
 
+#include "temp_dir.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-// Removes a test's temporary folder when the program exits.
-struct RemoveAtExit {
-  fs::path dir;
-  ~RemoveAtExit() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-};
 
 std::string run(const std::string& command) {
   std::string out;

@@ -17,18 +17,12 @@
 #include "sim/hdl32e.hpp"
 #include "sim/velodyne_pcap.hpp"
 
+#include "temp_dir.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-// Removes a test's temporary folder when the program exits.
-struct RemoveAtExit {
-  fs::path dir;
-  ~RemoveAtExit() {
-    std::error_code ec;
-    fs::remove_all(dir, ec);
-  }
-};
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr std::size_t kGlobalHeader = 24, kRecordHeader = 16, kFrame = 1248, kPayloadAt = 42;

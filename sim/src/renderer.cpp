@@ -1,5 +1,7 @@
 #include "sim/renderer.hpp"
 
+#include "sim/rng.hpp"
+
 #define GL_GLEXT_PROTOTYPES 1
 #include <GL/osmesa.h>
 #include <GL/glext.h>
@@ -226,13 +228,6 @@ void main() {
 )";
 
 constexpr double kPi = 3.14159265358979323846;
-
-std::uint64_t splitmix64(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
 
 // One vertex per triangle corner: normal, albedo and class are per triangle (flat).
 struct Vertex {
