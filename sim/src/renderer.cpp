@@ -34,7 +34,7 @@ uniform mat4 u_clip_from_world;
 uniform vec4 u_value_row;  // the value channel: camera z-depth or world z, affine in position
 out vec3 v_pos;
 out vec3 v_normal;
-out vec3 v_albedo;
+flat out vec3 v_albedo;  // per triangle
 out float v_value;
 flat out uint v_class;
 void main() {
@@ -77,14 +77,18 @@ void main() {
 }
 )";
 
-// Shaded colour with procedural per-class materials, plus label and value. llvmpipe runs every
-// branch of an if on 8-pixel SIMD lanes, so all classes share two lookups of one tileable noise
-// texture (R 0.125 m, G 0.5 m, B 2 m, A 0.0625 m lattices at the fine scale; ×25 at the coarse
-// scale) and differ only in cheap arithmetic.
-constexpr const char* kSurfaceFs = R"(#version 330 core
+// Shaded colour with one procedural material, plus label and value. One program per material:
+// MATERIAL (a class id, or kRoofMaterial for building triangles that face up), SEASON (0 summer,
+// 1 autumn, 2 winter), SHADOWS and SEE_THROUGH are compile-time constants (see surface_source),
+// because llvmpipe runs every branch of an if for every 8-pixel SIMD block: per-class branches
+// made each pixel pay for all materials, and a shader that may discard loses the early depth test
+// (only the winter canopy discards). All materials share one tileable noise texture (R 0.125 m,
+// G 0.5 m, B 2 m, A 0.0625 m lattices at the fine scale; ×25 at the coarse scale); a material that
+// does not read the coarse scale gets no second lookup (dead code).
+constexpr const char* kSurfaceFs = R"(
 in vec3 v_pos;
 in vec3 v_normal;
-in vec3 v_albedo;
+flat in vec3 v_albedo;
 in float v_value;
 flat in uint v_class;
 layout(location = 0) out vec4 o_colour;
@@ -92,9 +96,6 @@ layout(location = 1) out uint o_label;
 layout(location = 2) out float o_value;
 
 uniform uint u_seed;
-uniform int u_season;          // 0 summer, 1 autumn, 2 winter
-// SEE_THROUGH (winter: leafless canopy, most of it discarded) is a compile-time variant: a
-// shader that may discard loses llvmpipe's early depth test.
 uniform bool u_ortho;          // top-down view: the viewer is at +z
 uniform vec3 u_eye;            // camera centre (world), perspective views
 uniform vec3 u_sun_dir;        // unit, towards the sun
@@ -103,11 +104,13 @@ uniform vec3 u_sky_ambient;    // linear RGB, light from above
 uniform vec3 u_ground_ambient; // linear RGB, light from below
 uniform vec3 u_gain;
 uniform float u_desaturate;
-uniform float u_shadow_strength;  // 0: no shadows (overcast)
+uniform float u_shadow_strength;
 uniform mat4 u_light_clip;
 uniform sampler2DShadow u_shadow_map;
 uniform sampler2D u_noise;
 uniform float u_shadow_offset_m;  // normal offset against acne (m)
+
+#define VEGETATION (MATERIAL == 5 || MATERIAL == 7)
 
 float hash2(vec2 cell) {  // one random value per integer cell
   uint x = uint(int(cell.x)) * 0x9E3779B1u + uint(int(cell.y)) * 0x85EBCA77u + u_seed;
@@ -121,6 +124,63 @@ float sun_visibility(vec3 p, vec3 n) {  // one bilinear (2x2 PCF) shadow-map loo
   return mix(1.0, texture(u_shadow_map, s), u_shadow_strength);
 }
 
+// Texture coordinates (m): vegetation is projected on the plane most facing the normal, flat
+// surfaces on xy, walls on (along the wall, z).
+vec2 surface_uv(vec3 p, vec3 n) {
+#if VEGETATION
+  vec3 an = abs(n);
+  return an.z > 0.6 ? p.xy : an.x > an.y ? p.yz : p.xz;
+#else
+  vec2 along = normalize(vec2(-n.y, n.x) + vec2(1e-6, 0.0));
+  return abs(n.z) > 0.7 ? p.xy : vec2(dot(p.xy, along), p.z);
+#endif
+}
+
+// The material's albedo (linear RGB) at p; `ao` darkens wall feet.
+vec3 material_albedo(vec3 a, vec3 p, vec2 uv, out float ao) {
+  vec4 fine = texture(u_noise, uv * 0.125);
+  vec4 coarse = texture(u_noise, uv * 0.005);
+  ao = 1.0;
+#if MATERIAL == 1  // road: asphalt grain, patches of wear
+  return a * (0.75 + 0.45 * fine.a) * (0.8 + 0.4 * coarse.g);
+#elif MATERIAL == 2  // sidewalk: 0.6 m slabs with dark joints
+  vec2 g = fract(uv / 0.6);
+  float joint = min(min(g.x, 1.0 - g.x), min(g.y, 1.0 - g.y));
+  return a * (0.85 + 0.25 * hash2(floor(uv / 0.6))) * (0.9 + 0.2 * fine.r) * (joint < 0.04 ? 0.65 : 1.0);
+#elif MATERIAL == 3  // grass: blades, clumps, dry patches; autumn yellower, winter brown
+  vec3 base = SEASON == 2 ? vec3(0.26, 0.20, 0.11) : SEASON == 1 ? mix(a, vec3(0.30, 0.28, 0.10), 0.35) : a;
+  vec3 c = base * (0.6 + 0.6 * fine.a) * (0.8 + 0.4 * fine.g);
+  return mix(c, c * vec3(1.35, 1.15, 0.55), 0.6 * smoothstep(0.55, 0.85, coarse.b));
+#elif MATERIAL == 4  // wall: storeys of 3 m, windows every 2.5 m
+  vec2 cell = vec2(uv.x / 2.5, uv.y / 3.0);
+  vec2 f = fract(cell);
+  bool window = p.z > 1.0 && f.x > 0.2 && f.x < 0.8 && f.y > 0.3 && f.y < 0.8;
+  float lit = hash2(floor(cell));
+  ao = mix(0.7, 1.0, clamp(p.z / 1.5, 0.0, 1.0));
+  return window ? mix(vec3(0.04, 0.05, 0.07), vec3(0.25, 0.28, 0.32), lit * lit)
+                : a * (0.85 + 0.3 * coarse.b) * (0.9 + 0.2 * fine.g);
+#elif VEGETATION && SEASON == 2  // bare winter canopy and shrubs
+#if SEE_THROUGH && MATERIAL == 5
+  if (0.6 * fine.b + 0.4 * fine.r < 0.62) discard;
+#endif
+  return vec3(0.14, 0.11, 0.09) * (0.6 + 0.8 * fine.g) * (MATERIAL == 7 ? 1.3 : 1.0);
+#elif VEGETATION  // canopy clumps; autumn orange/brown
+  vec3 base = SEASON == 1 ? mix(vec3(0.55, 0.20, 0.04), vec3(0.50, 0.38, 0.06), coarse.r) : a;
+  return base * (MATERIAL == 7 ? 0.8 : 1.0) * (0.4 + 0.8 * fine.b) * (0.75 + 0.5 * fine.r);
+#elif MATERIAL == 6  // bark
+  return a * (0.6 + 0.6 * fine.a);
+#elif MATERIAL == 8  // vehicle paint (with a highlight, see main)
+  return a * (0.92 + 0.16 * fine.g);
+#elif MATERIAL == 9  // containers and barriers: corrugation
+  return a * (0.82 + 0.18 * step(0.5, fract(uv.x * 3.0)));
+#elif MATERIAL == 10  // roof: sheets, stains, small dark fixtures
+  float sheets = 0.92 + 0.08 * step(0.5, fract(uv.x * 1.5));
+  return mix(a * (0.85 + 0.3 * coarse.b) * sheets * (0.8 + 0.35 * fine.b), vec3(0.05), 0.7 * step(0.9, coarse.r));
+#else
+  return a;
+#endif
+}
+
 void main() {
   o_label = v_class;
   o_value = v_value;
@@ -128,67 +188,20 @@ void main() {
   vec3 to_eye = u_ortho ? vec3(0.0, 0.0, 1.0) : normalize(u_eye - p);
   vec3 n = normalize(v_normal);
   if (dot(n, to_eye) < 0.0) n = -n;  // two-sided lighting
-  bool vegetation = v_class == 5u || v_class == 7u;
-  bool horizontal = abs(n.z) > 0.7;
-  vec2 along = normalize(vec2(-n.y, n.x) + vec2(1e-6, 0.0));
-  vec3 an = abs(n);  // vegetation: projection on the plane most facing the normal
-  vec2 uv = vegetation ? (an.z > 0.6 ? p.xy : an.x > an.y ? p.yz : p.xz)
-                       : horizontal ? p.xy : vec2(dot(p.xy, along), p.z);
-  vec4 fine = texture(u_noise, uv * 0.125);
-  vec4 coarse = texture(u_noise, uv * 0.005);
-  vec3 a = v_albedo;
-  vec3 albedo = a;
-  float shine = 0.0;
-  float ao = 1.0;
-  if (v_class == 1u) {  // road: asphalt grain, patches of wear
-    albedo = a * (0.75 + 0.45 * fine.a) * (0.8 + 0.4 * coarse.g);
-  } else if (v_class == 2u) {  // sidewalk: 0.6 m slabs with dark joints
-    vec2 g = fract(uv / 0.6);
-    float joint = min(min(g.x, 1.0 - g.x), min(g.y, 1.0 - g.y));
-    albedo = a * (0.85 + 0.25 * hash2(floor(uv / 0.6))) * (0.9 + 0.2 * fine.r) * (joint < 0.04 ? 0.65 : 1.0);
-  } else if (v_class == 3u) {  // grass: blades, clumps, dry patches; autumn yellower, winter brown
-    vec3 base = u_season == 2 ? vec3(0.26, 0.20, 0.11) : u_season == 1 ? mix(a, vec3(0.30, 0.28, 0.10), 0.35) : a;
-    vec3 c = base * (0.6 + 0.6 * fine.a) * (0.8 + 0.4 * fine.g);
-    albedo = mix(c, c * vec3(1.35, 1.15, 0.55), 0.6 * smoothstep(0.55, 0.85, coarse.b));
-  } else if (v_class == 4u) {
-    float tint = 0.85 + 0.3 * coarse.b;
-    if (horizontal) {  // roof: sheets, stains, small dark fixtures
-      float sheets = 0.92 + 0.08 * step(0.5, fract(uv.x * 1.5));
-      albedo = mix(a * tint * sheets * (0.8 + 0.35 * fine.b), vec3(0.05), 0.7 * step(0.9, coarse.r));
-    } else {  // wall: storeys of 3 m, windows every 2.5 m
-      vec2 cell = vec2(uv.x / 2.5, uv.y / 3.0);
-      vec2 f = fract(cell);
-      bool window = p.z > 1.0 && f.x > 0.2 && f.x < 0.8 && f.y > 0.3 && f.y < 0.8;
-      float lit = hash2(floor(cell));
-      albedo = window ? mix(vec3(0.04, 0.05, 0.07), vec3(0.25, 0.28, 0.32), lit * lit)
-                      : a * tint * (0.9 + 0.2 * fine.g);
-      ao = mix(0.7, 1.0, clamp(p.z / 1.5, 0.0, 1.0));
-    }
-  } else if (vegetation) {  // canopy clumps; autumn orange/brown; winter bare
-#ifdef SEE_THROUGH
-    if (v_class == 5u && 0.6 * fine.b + 0.4 * fine.r < 0.62) discard;
-#endif
-    vec3 base = u_season == 1 ? mix(vec3(0.55, 0.20, 0.04), vec3(0.50, 0.38, 0.06), coarse.r) : a;
-    float dark = v_class == 7u ? 0.8 : 1.0;
-    albedo = base * dark * (0.4 + 0.8 * fine.b) * (0.75 + 0.5 * fine.r);
-    if (u_season == 2) albedo = vec3(0.14, 0.11, 0.09) * (0.6 + 0.8 * fine.g) * (v_class == 7u ? 1.3 : 1.0);
-  } else if (v_class == 6u) {  // bark
-    albedo = a * (0.6 + 0.6 * fine.a);
-  } else if (v_class == 8u) {  // vehicle paint with a highlight
-    albedo = a * (0.92 + 0.16 * fine.g);
-    shine = 0.5;
-  } else if (v_class == 9u) {  // containers and barriers: corrugation
-    albedo = a * (0.82 + 0.18 * step(0.5, fract(uv.x * 3.0)));
-  }
-
+  float ao;
+  vec3 albedo = material_albedo(v_albedo, p, surface_uv(p, n), ao);
   float ndl = max(dot(n, u_sun_dir), 0.0);
-  float vis = u_shadow_strength > 0.0 && ndl > 0.0 ? sun_visibility(p, n) : 1.0;
+#if SHADOWS
+  float vis = sun_visibility(p, n);  // unconditional: a branch would not save the lookup
+#else
+  float vis = 1.0;
+#endif
   vec3 ambient = mix(u_ground_ambient, u_sky_ambient, 0.5 + 0.5 * n.z);
   vec3 c = albedo * (u_sun_colour * ndl * vis + ambient) * ao;
-  if (shine > 0.0) {
-    vec3 h = normalize(u_sun_dir + to_eye);
-    c += shine * u_sun_colour * vis * pow(max(dot(n, h), 0.0), 40.0);
-  }
+#if MATERIAL == 8
+  vec3 h = normalize(u_sun_dir + to_eye);
+  c += 0.5 * u_sun_colour * vis * pow(max(dot(n, h), 0.0), 40.0);
+#endif
   c *= u_gain;
   c = mix(c, vec3(dot(c, vec3(0.299, 0.587, 0.114))), u_desaturate);
   o_colour = vec4(sqrt(clamp(c, 0.0, 1.0)), 1.0);  // gamma 2
@@ -237,11 +250,20 @@ struct Vertex {
   std::uint32_t semantic_class;
 };
 
-// Triangles are grouped by the xy cell of their centroid so views draw only cells in the frustum.
+// Surface materials: the SemanticClass ids, plus building triangles that face up (roofs).
+constexpr int kRoofMaterial = kNumSemanticClasses;
+constexpr int kNumMaterials = kNumSemanticClasses + 1;
+// Colour-pass order: what stands on the ground first (it hides the ground far more often than the
+// ground hides it), so the early depth test skips most shading of hidden surfaces.
+constexpr std::array<int, kNumMaterials> kDrawOrder{8, 9, 6, 7, 5, 4, kRoofMaterial, 2, 1, 3, 0};
+
+// Triangles are grouped by material and by the xy cell of their centroid so views draw only
+// cells in the frustum, one program per material.
 struct Cell {
   Eigen::AlignedBox3f box;
   std::size_t first = 0;  // into the index buffer
   GLsizei count = 0;
+  int material = 0;
 };
 constexpr float kCellSize_m = 16.0f;
 
@@ -255,6 +277,12 @@ struct Geometry {
 };
 
 bool is_vegetation(SemanticClass c) { return c == SemanticClass::kTreeCanopy || c == SemanticClass::kShrub; }
+
+int material_of(SemanticClass c, const Eigen::Vector3f& flat_normal) {
+  if (c == SemanticClass::kBuilding && std::abs(flat_normal.z()) > 0.7f) return kRoofMaterial;
+  const int id = static_cast<int>(c);
+  return id < kNumSemanticClasses ? id : 0;
+}
 
 Eigen::Vector3f triangle_normal(const FlatScene& s, std::size_t t, bool unit) {
   const Eigen::Vector3i& tri = s.triangles[t];
@@ -276,20 +304,22 @@ std::vector<Eigen::Vector3f> vegetation_normals(const FlatScene& s) {
   return n;
 }
 
-// Triangle order: by the xy cell of the centroid (counting sort), so cells are index ranges.
+// Triangle order: by material, then by the xy cell of the centroid (counting sort), so each
+// (material, cell) is an index range; cell_start has kNumMaterials·nx·ny + 1 entries.
 std::vector<std::uint32_t> triangles_by_cell(const FlatScene& s, const Eigen::AlignedBox3f& box,
                                              std::vector<std::size_t>& cell_start) {
   const Eigen::Vector3f lo = box.min();
   const int nx = std::max(1, static_cast<int>(std::ceil((box.max().x() - lo.x()) / kCellSize_m)));
   const int ny = std::max(1, static_cast<int>(std::ceil((box.max().y() - lo.y()) / kCellSize_m)));
   std::vector<int> cell(s.triangles.size());
-  cell_start.assign(static_cast<std::size_t>(nx * ny) + 1, 0);
+  cell_start.assign(static_cast<std::size_t>(kNumMaterials * nx * ny) + 1, 0);
   for (std::size_t t = 0; t < s.triangles.size(); ++t) {
     const Eigen::Vector3i& tri = s.triangles[t];
     const Eigen::Vector3f c = (s.vertices[tri[0]] + s.vertices[tri[1]] + s.vertices[tri[2]]) / 3.0f;
     const int ix = std::clamp(static_cast<int>((c.x() - lo.x()) / kCellSize_m), 0, nx - 1);
     const int iy = std::clamp(static_cast<int>((c.y() - lo.y()) / kCellSize_m), 0, ny - 1);
-    cell[t] = iy * nx + ix;
+    const int material = material_of(s.triangle_class[t], triangle_normal(s, t, true));
+    cell[t] = (material * ny + iy) * nx + ix;
     ++cell_start[static_cast<std::size_t>(cell[t]) + 1];
   }
   for (std::size_t k = 1; k < cell_start.size(); ++k) cell_start[k] += cell_start[k - 1];
@@ -313,9 +343,11 @@ Geometry build_geometry(const FlatScene& scene) {
   constexpr std::uint32_t kNone = 0xFFFFFFFFu;
   std::vector<std::uint32_t> first_variant(scene.vertices.size(), kNone), next_variant;
   g.indices.reserve(3 * order.size());
+  const std::size_t cells_per_material = (cell_start.size() - 1) / kNumMaterials;
   for (std::size_t k = 0; k + 1 < cell_start.size(); ++k) {
     Cell cell;
     cell.first = g.indices.size();
+    cell.material = static_cast<int>(k / cells_per_material);
     for (std::size_t i = cell_start[k]; i < cell_start[k + 1]; ++i) {
       const std::size_t t = order[i];
       const Eigen::Vector3f& a = scene.triangle_albedo[t];
@@ -599,7 +631,8 @@ struct Renderer::Impl {
   std::vector<Cell> cells;
   Eigen::AlignedBox3f box;
   GLuint vao = 0, vbo = 0, ibo = 0, noise_tex = 0;
-  GLuint surface = 0, label = 0, shadow = 0, sky = 0;
+  std::array<GLuint, kNumMaterials> surface{};  // per material; 0 where the scene has none
+  GLuint label = 0, shadow = 0, sky = 0;
   GLuint shadow_fbo = 0, shadow_tex = 0;
   GLint max_size = 0;
   std::map<std::pair<int, int>, Target> targets;  // one framebuffer per size, reused
@@ -612,9 +645,11 @@ struct Renderer::Impl {
   void make_current();
   void upload(const Geometry& g);
   void setup_programs(const Appearance& appearance);
+  void set_surface_constants(GLuint program, const Appearance& appearance);
+  void setup_noise(std::uint64_t texture_seed);
   void render_shadow_map();
   Target& target(int w, int h);
-  void draw_scene(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector3f* eye = nullptr);
+  void draw_scene(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector3f* eye = nullptr, int material = -1);
   void draw_views(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector4f& value_row, bool ortho,
                   const Eigen::Vector3f& eye, bool with_sky);
   void read_outputs(int w, int h, cv::Mat& rgb, cv::Mat& labels, cv::Mat& value);
@@ -652,7 +687,8 @@ Renderer::Impl::~Impl() {
   }
   glDeleteFramebuffers(1, &shadow_fbo);
   glDeleteTextures(1, &shadow_tex);
-  for (GLuint p : {surface, label, shadow, sky}) glDeleteProgram(p);
+  for (GLuint p : surface) glDeleteProgram(p);
+  for (GLuint p : {label, shadow, sky}) glDeleteProgram(p);
   glDeleteBuffers(1, &vbo);
   glDeleteBuffers(1, &ibo);
   glDeleteTextures(1, &noise_tex);
@@ -690,29 +726,55 @@ void Renderer::Impl::upload(const Geometry& g) {
   glVertexAttribIPointer(3, 1, GL_UNSIGNED_INT, stride, reinterpret_cast<const void*>(offsetof(Vertex, semantic_class)));
 }
 
+// The surface program of one material: kSurfaceFs with its compile-time constants.
+std::string surface_source(int material, const Appearance& appearance, bool shadows) {
+  return "#version 330 core\n#define MATERIAL " + std::to_string(material) + "\n#define SEASON " +
+         std::to_string(static_cast<int>(appearance.season)) + "\n#define SHADOWS " + (shadows ? "1" : "0") +
+         "\n#define SEE_THROUGH " + (appearance.season == Season::kWinter ? "1" : "0") + "\n" + kSurfaceFs;
+}
+
 void Renderer::Impl::setup_programs(const Appearance& appearance) {
   auto variant = [this](std::string source) {
     if (see_through) source.insert(source.find('\n') + 1, "#define SEE_THROUGH 1\n");
     return source;
   };
-  surface = link_program(kSceneVs, variant(kSurfaceFs).c_str());
+  std::array<bool, kNumMaterials> present{};
+  for (const Cell& c : cells) present[static_cast<std::size_t>(c.material)] = true;
+  for (int m = 0; m < kNumMaterials; ++m) {
+    if (!present[static_cast<std::size_t>(m)]) continue;
+    GLuint& program = surface[static_cast<std::size_t>(m)];
+    program = link_program(kSceneVs, surface_source(m, appearance, lighting.shadow_strength > 0.0f).c_str());
+    set_surface_constants(program, appearance);
+  }
   label = link_program(kSceneVs, kLabelFs);
   shadow = link_program(kSceneVs, variant(kShadowFs).c_str());
   sky = link_program(kSkyVs, kSkyFs);
+  setup_noise(appearance.texture_seed);
   const Lighting& l = lighting;
-  glUseProgram(surface);
-  glUniform1ui(uniform(surface, "u_seed"), static_cast<GLuint>(splitmix64(appearance.texture_seed) >> 32));
-  glUniform1i(uniform(surface, "u_season"), static_cast<GLint>(appearance.season));
-  set_vec3(surface, "u_sun_dir", l.sun_dir_world);
-  set_vec3(surface, "u_sun_colour", l.sun_colour);
-  set_vec3(surface, "u_sky_ambient", l.sky_ambient);
-  set_vec3(surface, "u_ground_ambient", l.ground_ambient);
-  set_vec3(surface, "u_gain", appearance.colour_gain);
-  glUniform1f(uniform(surface, "u_desaturate"), l.desaturate);
-  glUniform1f(uniform(surface, "u_shadow_strength"), l.shadow_strength);
-  glUniform1i(uniform(surface, "u_shadow_map"), 0);
-  glUniform1i(uniform(surface, "u_noise"), 1);
-  const std::vector<std::uint8_t> texels = noise_texels(appearance.texture_seed);
+  glUseProgram(sky);
+  set_vec3(sky, "u_zenith", l.zenith_srgb);
+  set_vec3(sky, "u_horizon", l.horizon_srgb);
+  set_vec3(sky, "u_sun_dir", l.sun_dir_world);
+  glUniform1f(uniform(sky, "u_sun_glow"), 0.6f * l.shadow_strength);
+}
+
+void Renderer::Impl::set_surface_constants(GLuint program, const Appearance& appearance) {
+  const Lighting& l = lighting;
+  glUseProgram(program);
+  glUniform1ui(uniform(program, "u_seed"), static_cast<GLuint>(splitmix64(appearance.texture_seed) >> 32));
+  set_vec3(program, "u_sun_dir", l.sun_dir_world);
+  set_vec3(program, "u_sun_colour", l.sun_colour);
+  set_vec3(program, "u_sky_ambient", l.sky_ambient);
+  set_vec3(program, "u_ground_ambient", l.ground_ambient);
+  set_vec3(program, "u_gain", appearance.colour_gain);
+  glUniform1f(uniform(program, "u_desaturate"), l.desaturate);
+  glUniform1f(uniform(program, "u_shadow_strength"), l.shadow_strength);
+  glUniform1i(uniform(program, "u_shadow_map"), 0);
+  glUniform1i(uniform(program, "u_noise"), 1);
+}
+
+void Renderer::Impl::setup_noise(std::uint64_t texture_seed) {
+  const std::vector<std::uint8_t> texels = noise_texels(texture_seed);
   glGenTextures(1, &noise_tex);
   glActiveTexture(GL_TEXTURE1);
   glBindTexture(GL_TEXTURE_2D, noise_tex);
@@ -722,11 +784,6 @@ void Renderer::Impl::setup_programs(const Appearance& appearance) {
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);
   glActiveTexture(GL_TEXTURE0);
-  glUseProgram(sky);
-  set_vec3(sky, "u_zenith", l.zenith_srgb);
-  set_vec3(sky, "u_horizon", l.horizon_srgb);
-  set_vec3(sky, "u_sun_dir", l.sun_dir_world);
-  glUniform1f(uniform(sky, "u_sun_glow"), 0.6f * l.shadow_strength);
 }
 
 // The sun's depth pass, once per Renderer (the scene and the sun do not move).
@@ -771,10 +828,13 @@ void Renderer::Impl::render_shadow_map() {
     draw_scene(light_clip);
     glDisable(GL_POLYGON_OFFSET_FILL);
   }
-  glUseProgram(surface);
-  set_mat4(surface, "u_light_clip", light_clip);
   const float texel_m = (light_clip.block<1, 3>(0, 0).norm() > 0.0f) ? 2.0f / light_clip.block<1, 3>(0, 0).norm() / static_cast<float>(size) : 0.1f;
-  glUniform1f(uniform(surface, "u_shadow_offset_m"), 1.5f * texel_m);
+  for (GLuint program : surface) {
+    if (program == 0) continue;
+    glUseProgram(program);
+    set_mat4(program, "u_light_clip", light_clip);
+    glUniform1f(uniform(program, "u_shadow_offset_m"), 1.5f * texel_m);
+  }
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
 }
 
@@ -784,11 +844,12 @@ Target& Renderer::Impl::target(int w, int h) {
   return it->second;
 }
 
-// Draws the cells inside the view volume in one glMultiDrawElements call; nearest cells first
-// when `eye` is given (early depth rejection saves shading).
-void Renderer::Impl::draw_scene(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector3f* eye) {
+// Draws the cells of `material` (all when -1) inside the view volume in one glMultiDrawElements
+// call; nearest cells first when `eye` is given (early depth rejection saves shading).
+void Renderer::Impl::draw_scene(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector3f* eye, int material) {
   visible.clear();
   for (std::size_t k = 0; k < cells.size(); ++k) {
+    if (material >= 0 && cells[k].material != material) continue;
     if (!in_frustum(clip_from_world, cells[k].box)) continue;
     visible.emplace_back(eye ? cells[k].box.exteriorDistance(*eye) : 0.0f, k);
   }
@@ -834,20 +895,27 @@ void Renderer::Impl::draw_views(const Eigen::Matrix4f& clip_from_world, const Ei
     const GLfloat far_depth = 1.0f;
     glClearBufferfv(GL_DEPTH, 0, &far_depth);
     select_outputs(true, false);
-    glDisable(GL_CULL_FACE);  // the inside of a see-through canopy shows through its holes
   } else {
     select_outputs(true, true);
   }
-  glUseProgram(surface);
-  set_mat4(surface, "u_clip_from_world", clip_from_world);
-  glUniform4fv(uniform(surface, "u_value_row"), 1, value_row.data());
-  glUniform1i(uniform(surface, "u_ortho"), ortho ? 1 : 0);
-  set_vec3(surface, "u_eye", eye);
   glActiveTexture(GL_TEXTURE1);
   glBindTexture(GL_TEXTURE_2D, noise_tex);
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D, shadow_tex);
-  draw_scene(clip_from_world, ortho ? nullptr : &eye);
+  for (int m : kDrawOrder) {
+    const GLuint program = surface[static_cast<std::size_t>(m)];
+    if (program == 0) continue;
+    glUseProgram(program);
+    set_mat4(program, "u_clip_from_world", clip_from_world);
+    glUniform4fv(uniform(program, "u_value_row"), 1, value_row.data());
+    glUniform1i(uniform(program, "u_ortho"), ortho ? 1 : 0);
+    set_vec3(program, "u_eye", eye);
+    // The inside of a see-through canopy shows through its holes.
+    const bool holes = see_through && m == static_cast<int>(SemanticClass::kTreeCanopy);
+    if (holes) glDisable(GL_CULL_FACE);
+    draw_scene(clip_from_world, ortho ? nullptr : &eye, m);
+    if (holes) glEnable(GL_CULL_FACE);
+  }
   glDisable(GL_CULL_FACE);
   if (with_sky) {  // after the scene, only where nothing was drawn (depth still 1)
     glDepthFunc(GL_LEQUAL);
