@@ -10,6 +10,7 @@
 #include <cstring>
 #include <limits>
 #include <set>
+#include <vector>
 
 #include "sim/hdl32e.hpp"
 
@@ -205,6 +206,49 @@ TEST_CASE("closed box room: every range is the analytic distance, labels name th
   const double sd = std::sqrt(residual_sq / n - mean * mean);
   CHECK(std::abs(mean) < 2e-4);  // Gaussian noise is unbiased ...
   CHECK(sd == Approx(0.01).epsilon(0.03));  // ... with sigma 1 cm (plus 2 mm quantisation)
+}
+
+TEST_CASE("range noise is Gaussian with the configured sigma: mean, spread, quantiles and tails") {
+  // sigma = 5 cm, so the 2 mm quantisation adds only 0.01 % to the variance. Three revolutions
+  // in the box room give n = 208,320 standardised residuals z = (range - analytic) / sigma.
+  const Vector3f lo(-6, -5, -2.0f), hi(6, 5, 3.0f);
+  const sim::Raycaster rc(box_room(lo, hi));
+  Hdl32eConfig config = all_returns_config();
+  config.range_noise_sigma_m = 0.05f;
+  std::vector<double> z;
+  for (std::uint64_t rev = 0; rev < 3; ++rev) {
+    const LidarScan scan = sim::simulate_revolution(rc, static_pose(), 0.0, config, 99, rev);
+    REQUIRE(scan.points.size() == 69440u);
+    for (const LidarPoint& p : scan.points) {
+      const Vector3f d = beam_direction(p);
+      float expected = std::numeric_limits<float>::infinity();
+      for (int k = 0; k < 3; ++k) {
+        if (d[k] != 0.0f) expected = std::min(expected, (d[k] > 0 ? hi[k] : lo[k]) / d[k]);
+      }
+      z.push_back(static_cast<double>(p.range_m - expected) / 0.05);
+    }
+  }
+  const double n = static_cast<double>(z.size());
+  double sum = 0.0, sq = 0.0, worst = 0.0;
+  for (double v : z) {
+    sum += v;
+    sq += v * v;
+    worst = std::max(worst, std::abs(v));
+  }
+  const double mean = sum / n;
+  CHECK(std::abs(mean) < 5.0 / std::sqrt(n));                  // 5 standard errors: 0.011
+  CHECK(std::sqrt(sq / n - mean * mean) == Approx(1.0).epsilon(0.01));  // 6 standard errors
+  CHECK(worst < 6.5);  // P(|z| > 6.5) = 8e-11 per draw
+  // Two-sided fractions against the normal distribution, each within 5 binomial standard errors;
+  // |z| > 2 and beyond come from the tail branch of the quantile function (|u - 0.5| > 0.47575).
+  auto fraction = [&z](auto pred) { return static_cast<double>(std::count_if(z.begin(), z.end(), pred)) / static_cast<double>(z.size()); };
+  auto near = [n](double measured, double p) { return std::abs(measured - p) <= 5.0 * std::sqrt(p * (1.0 - p) / n); };
+  CHECK(near(fraction([](double v) { return std::abs(v) < 0.5; }), 0.382925));
+  CHECK(near(fraction([](double v) { return std::abs(v) > 1.0; }), 0.317311));
+  CHECK(near(fraction([](double v) { return v > 2.0; }), 0.022750));
+  CHECK(near(fraction([](double v) { return v < -2.0; }), 0.022750));
+  CHECK(near(fraction([](double v) { return std::abs(v) > 3.0; }), 0.0026998));
+  CHECK(near(fraction([](double v) { return std::abs(v) > 4.0; }), 6.334e-5));
 }
 
 TEST_CASE("a single wall: exact ranges, points only within the wall's azimuth span, sky elsewhere") {

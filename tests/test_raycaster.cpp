@@ -122,10 +122,12 @@ TEST_CASE("the nearest of several surfaces is returned") {
   CHECK(rc.triangle_instance(from_middle->triangle) == 2);
 }
 
-TEST_CASE("watertight: rays through the shared diagonal and vertices of a quad all hit") {
+TEST_CASE("rays through the shared diagonal of a quad all hit, watertight (ROBUST) or not") {
   FlatScene s;
   add_quad(s, {-1, -1, 0}, {1, -1, 0}, {1, 1, 0}, {-1, 1, 0});
-  const sim::Raycaster rc(s);
+  sim::RaycasterOptions options;
+  options.watertight = GENERATE(false, true);
+  const sim::Raycaster rc(s, options);
   int hits = 0;
   for (int i = 0; i <= 100; ++i) {
     const float u = -0.99f + 1.98f * static_cast<float>(i) / 100.0f;  // along the diagonal y = x
@@ -139,7 +141,9 @@ TEST_CASE("watertight: rays through the shared diagonal and vertices of a quad a
 
 TEST_CASE("every ray from inside a closed box hits it at the analytic range") {
   const Vector3f lo(-3, -2, -1), hi(4, 5, 2.5f);
-  const sim::Raycaster rc(box_scene(lo, hi));
+  sim::RaycasterOptions options;
+  options.watertight = GENERATE(false, true);
+  const sim::Raycaster rc(box_scene(lo, hi), options);
   const Vector3f origin(0.25f, 0.5f, 0.125f);
   for (std::uint64_t i = 0; i < 2000; ++i) {
     const Vector3f d = unit_vector(i);

@@ -4,9 +4,12 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <emmintrin.h>
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
+#include <optional>
 #include <stdexcept>
 
 namespace sim {
@@ -21,38 +24,61 @@ constexpr std::array<float, kHdl32eNumLasers> kElevationsDeg{
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kPacket = RayPacket16::kSize;
-constexpr int kChunkRays = kPacket * kHdl32eNumLasers;
 
 // ---- Counter-based random numbers ----------------------------------------------------------
 
 // Uniform in the open interval (0, 1) from the top 53 bits.
 double uniform01(std::uint64_t h) { return (static_cast<double>(h >> 11) + 0.5) * 0x1.0p-53; }
 
-// Standard normal quantile, Acklam's rational approximation (relative error < 1.2e-9).
-double normal_quantile(double p) {
-  static constexpr double a[] = {-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02,
-                                 1.383577518672690e+02,  -3.066479806614716e+01, 2.506628277459239e+00};
-  static constexpr double b[] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
-                                 6.680131188771972e+01,  -1.328068155288572e+01};
-  static constexpr double c[] = {-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00,
-                                 -2.549732539343734e+00, 4.374664141464968e+00,  2.938163982698783e+00};
-  static constexpr double d[] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00,
-                                 3.754408661907416e+00};
-  constexpr double kLow = 0.02425;
-  if (p < kLow || p > 1.0 - kLow) {
-    const double q = std::sqrt(-2.0 * std::log(p < kLow ? p : 1.0 - p));
-    const double x = (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) /
-                     ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1.0);
-    return p < kLow ? x : -x;
-  }
-  const double q = p - 0.5;
-  const double r = q * q;
-  return (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q /
-         (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1.0);
+// The standard normal quantile of u = (h + 0.5) 2^-64 for 64 random bits h, by Acklam's rational
+// approximation (relative error < 1.2e-9), split so that the common case vectorises:
+// the central region |u - 0.5| <= 0.47575 (95 % of draws) in float from the top 32 bits,
+// the two tails from 53 bits (|z| up to 8.2).
+constexpr std::int32_t kCentralBound = 2043337228;  // floor(0.47575 * 2^32)
+
+// The top 32 bits of h as a signed offset from the median: u - 0.5 ~ (s + 0.5) 2^-32.
+std::int32_t centred_bits(std::uint64_t h) {
+  return static_cast<std::int32_t>(static_cast<std::uint32_t>(h >> 32) ^ 0x80000000u);
+}
+bool in_central_region(std::int32_t s) { return s >= -kCentralBound && s < kCentralBound; }
+
+float normal_quantile_central(std::int32_t s) {
+  const float q = (static_cast<float>(s) + 0.5f) * 0x1.0p-32f;
+  const float r = q * q;
+  return (((((-3.969683028665376e+01f * r + 2.209460984245205e+02f) * r - 2.759285104469687e+02f) * r +
+            1.383577518672690e+02f) * r - 3.066479806614716e+01f) * r + 2.506628277459239e+00f) * q /
+         (((((-5.447609879822406e+01f * r + 1.615858368580409e+02f) * r - 1.556989798598866e+02f) * r +
+            6.680131188771972e+01f) * r - 1.328068155288572e+01f) * r + 1.0f);
 }
 
-// Round half up for x >= 0, without a libm call (std::round is not inlined before SSE4.1).
-double round_positive(double x) { return static_cast<double>(static_cast<std::int64_t>(x + 0.5)); }
+float normal_quantile_tail(std::uint64_t h) {
+  const bool upper = (h >> 63) != 0;
+  const float p = static_cast<float>(uniform01(upper ? ~h : h));  // min(u, 1 - u), >= 2^-54
+  const float q = std::sqrt(-2.0f * std::log(p));
+  const float x = (((((-7.784894002430293e-03f * q - 3.223964580411365e-01f) * q - 2.400758277161838e+00f) * q -
+                     2.549732539343734e+00f) * q + 4.374664141464968e+00f) * q + 2.938163982698783e+00f) /
+                  ((((7.784695709041462e-03f * q + 3.224671290700398e-01f) * q + 2.445134137142996e+00f) * q +
+                    3.754408661907416e+00f) * q + 1.0f);
+  return upper ? -x : x;
+}
+
+// ---- Four lanes at a time (SSE2, the x86-64 baseline) ---------------------------------------
+// The model's selects are written with SSE2 intrinsics because GCC does not if-convert float
+// selects under its default -ftrapping-math, so the plain loops would stay scalar and branchy.
+
+// floor(x) lane-wise for x >= 0, exact: floats >= 2^23 are integers already.
+inline __m128 floor_nonnegative(__m128 x) {
+  const __m128 big = _mm_set1_ps(0x1.0p23f);
+  const __m128 small = _mm_cmplt_ps(x, big);
+  const __m128 floored = _mm_cvtepi32_ps(_mm_cvttps_epi32(_mm_min_ps(x, big)));
+  return _mm_or_ps(_mm_and_ps(small, floored), _mm_andnot_ps(small, x));
+}
+
+// keep[r..r+3] &= mask (keep lanes are 0 or 1, mask lanes all ones or zero).
+inline void and_keep(std::int32_t* keep, __m128 mask) {
+  auto* k = reinterpret_cast<__m128i*>(keep);
+  _mm_store_si128(k, _mm_and_si128(_mm_load_si128(k), _mm_castps_si128(mask)));
+}
 
 // ---- Geometry of one revolution ------------------------------------------------------------
 
@@ -74,22 +100,14 @@ struct Revolution {
   const Raycaster* raycaster;
   const Hdl32eConfig* config;
   std::uint64_t stream;           // hash of (seed, revolution_index)
-  double inv_quantum;             // 1 / range_quantum_m
+  float inv_quantum;              // 1 / range_quantum_m
   float inv_falloff;              // 1 / intensity_falloff_m
   const TriangleSurface* surfaces;  // raycaster->triangle_surfaces()
   std::array<float, kNumSemanticClasses> gain_reflectance;  // intensity_gain * reflectance
   std::array<Beam, kHdl32eNumLasers> beams;
+  std::array<int, kHdl32eNumLasers> laser_of_ring;  // hdl32e_laser(ring)
   std::vector<Firing> firings;
 };
-
-// The beam direction in the LiDAR frame (see hdl32e.hpp for the convention).
-Eigen::Vector3f direction_lidar(const Beam& beam, const Firing& f) {
-  return {beam.cos_el * f.cos_az, -beam.cos_el * f.sin_az, beam.sin_el};
-}
-
-Eigen::Vector3f direction_world(const Beam& beam, const Firing& f) {
-  return f.R_world_lidar * direction_lidar(beam, f);
-}
 
 std::array<Beam, kHdl32eNumLasers> make_beams() {
   std::array<Beam, kHdl32eNumLasers> beams{};
@@ -99,6 +117,12 @@ std::array<Beam, kHdl32eNumLasers> make_beams() {
                 kHdl32eLaserSlot_s * (l / 2)};
   }
   return beams;
+}
+
+std::array<int, kHdl32eNumLasers> make_laser_of_ring() {
+  std::array<int, kHdl32eNumLasers> laser{};
+  for (int l = 0; l < kHdl32eNumLasers; ++l) laser[hdl32e_ring(l)] = l;
+  return laser;
 }
 
 // Evaluates the pose once per firing, sequentially (the callback need not be thread-safe).
@@ -127,127 +151,245 @@ std::array<float, kNumSemanticClasses> make_gain_reflectance(float intensity_gai
   return table;
 }
 
-// ---- Tracing one chunk of up to 16 firings -------------------------------------------------
+// ---- One chunk of up to 16 firings, structure of arrays --------------------------------------
+// Every per-ray array is laser-major, [laser][firing - b0], so that the loops over the 16
+// firings of one laser vectorise; lanes past the chunk's count carry no hit.
 
-// range[l][i] (< 0: no hit), triangle[l][i] and the traced unit direction (world frame) for
-// laser l, firing b0 + i.
-struct ChunkHits {
-  float range_m[kHdl32eNumLasers][kPacket];
-  std::uint32_t triangle[kHdl32eNumLasers][kPacket];
-  float dir_x[kHdl32eNumLasers][kPacket], dir_y[kHdl32eNumLasers][kPacket], dir_z[kHdl32eNumLasers][kPacket];
+// The chunk's poses and azimuths; lanes past `count` repeat firing b0.
+struct ChunkFirings {
+  alignas(64) float R[9][kPacket];  // R_world_lidar(row, col) at R[3 * row + col]
+  alignas(64) float origin[3][kPacket];
+  alignas(64) float cos_az[kPacket], sin_az[kPacket];
 };
 
-void store_direction(ChunkHits& hits, int l, int i, const Eigen::Vector3f& d) {
-  hits.dir_x[l][i] = d.x();
-  hits.dir_y[l][i] = d.y();
-  hits.dir_z[l][i] = d.z();
+ChunkFirings gather_firings(const Revolution& rev, int b0, int count) {
+  ChunkFirings cf;
+  for (int i = 0; i < kPacket; ++i) {
+    const Firing& f = rev.firings[static_cast<std::size_t>(b0 + (i < count ? i : 0))];
+    for (int k = 0; k < 9; ++k) cf.R[k][i] = f.R_world_lidar(k / 3, k % 3);
+    for (int k = 0; k < 3; ++k) cf.origin[k][i] = f.origin_world[k];
+    cf.cos_az[i] = f.cos_az;
+    cf.sin_az[i] = f.sin_az;
+  }
+  return cf;
 }
 
-void trace_packets(const Revolution& rev, int b0, int count, ChunkHits& hits) {
+// The beam direction of laser `beam` in firing lane i (see hdl32e.hpp for the convention):
+// d_lidar = (cos el cos a, -cos el sin a, sin el), d_world = R_world_lidar d_lidar.
+struct Direction {
+  float x, y, z;
+};
+inline Direction direction_lidar(const Beam& beam, float cos_az, float sin_az) {
+  return {beam.cos_el * cos_az, -beam.cos_el * sin_az, beam.sin_el};
+}
+inline Direction direction_world(const ChunkFirings& cf, const Beam& beam, int i) {
+  const Direction d = direction_lidar(beam, cf.cos_az[i], cf.sin_az[i]);
+  return {cf.R[0][i] * d.x + cf.R[1][i] * d.y + cf.R[2][i] * d.z,
+          cf.R[3][i] * d.x + cf.R[4][i] * d.y + cf.R[5][i] * d.z,
+          cf.R[6][i] * d.x + cf.R[7][i] * d.y + cf.R[8][i] * d.z};
+}
+
+// The traced rays: range_m < 0 for no hit (sky, beyond max_range_m, or a lane past the chunk).
+struct ChunkHits {
+  alignas(64) float range_m[kHdl32eNumLasers][kPacket];
+  alignas(64) std::uint32_t triangle[kHdl32eNumLasers][kPacket];
+  alignas(64) float dir_x[kHdl32eNumLasers][kPacket];  // unit, world frame
+  alignas(64) float dir_y[kHdl32eNumLasers][kPacket];
+  alignas(64) float dir_z[kHdl32eNumLasers][kPacket];
+};
+
+void trace_packets(const Revolution& rev, const ChunkFirings& cf, int count, ChunkHits& hits) {
   RayPacket16 p;
-  for (int l = 0; l < kHdl32eNumLasers; ++l) {
+  for (int i = 0; i < kPacket; ++i) {
+    p.tmax_m[i] = rev.config->max_range_m;
+    p.active[i] = i < count ? -1 : 0;
+  }
+  std::copy(cf.origin[0], cf.origin[0] + kPacket, p.origin_x);
+  std::copy(cf.origin[1], cf.origin[1] + kPacket, p.origin_y);
+  std::copy(cf.origin[2], cf.origin[2] + kPacket, p.origin_z);
+  for (int ring = 0; ring < kHdl32eNumLasers; ++ring) {
+    const int l = rev.laser_of_ring[ring];
     for (int i = 0; i < kPacket; ++i) {
-      const bool on = i < count;
-      const Firing& f = rev.firings[static_cast<std::size_t>(b0 + (on ? i : 0))];
-      const Eigen::Vector3f d = direction_world(rev.beams[l], f);
-      p.origin_x[i] = f.origin_world.x();
-      p.origin_y[i] = f.origin_world.y();
-      p.origin_z[i] = f.origin_world.z();
-      p.dir_x[i] = d.x();
-      p.dir_y[i] = d.y();
-      p.dir_z[i] = d.z();
-      p.tmax_m[i] = rev.config->max_range_m;
-      p.active[i] = on ? -1 : 0;
+      const Direction d = direction_world(cf, rev.beams[l], i);
+      p.dir_x[i] = hits.dir_x[l][i] = d.x;
+      p.dir_y[i] = hits.dir_y[l][i] = d.y;
+      p.dir_z[i] = hits.dir_z[l][i] = d.z;
     }
     rev.raycaster->intersect(p);
     std::copy(p.range_m, p.range_m + kPacket, hits.range_m[l]);
     std::copy(p.triangle, p.triangle + kPacket, hits.triangle[l]);
-    std::copy(p.dir_x, p.dir_x + kPacket, hits.dir_x[l]);
-    std::copy(p.dir_y, p.dir_y + kPacket, hits.dir_y[l]);
-    std::copy(p.dir_z, p.dir_z + kPacket, hits.dir_z[l]);
   }
 }
 
-void trace_single_rays(const Revolution& rev, int b0, int count, ChunkHits& hits) {
-  for (int i = 0; i < count; ++i) {
-    const Firing& f = rev.firings[static_cast<std::size_t>(b0 + i)];
-    for (int l = 0; l < kHdl32eNumLasers; ++l) {
-      const Eigen::Vector3f d = direction_world(rev.beams[l], f);
-      const auto hit = rev.raycaster->intersect(f.origin_world, d, rev.config->max_range_m);
-      store_direction(hits, l, i, d);
+void trace_single_rays(const Revolution& rev, const ChunkFirings& cf, int count, ChunkHits& hits) {
+  for (int l = 0; l < kHdl32eNumLasers; ++l) {
+    for (int i = 0; i < kPacket; ++i) {
+      const Direction d = direction_world(cf, rev.beams[l], i);
+      hits.dir_x[l][i] = d.x;
+      hits.dir_y[l][i] = d.y;
+      hits.dir_z[l][i] = d.z;
+      const auto hit = i < count ? rev.raycaster->intersect(Eigen::Vector3f(cf.origin[0][i], cf.origin[1][i],
+                                                                            cf.origin[2][i]),
+                                                            Eigen::Vector3f(d.x, d.y, d.z), rev.config->max_range_m)
+                                 : std::nullopt;
       hits.range_m[l][i] = hit ? hit->range_m : -1.0f;
       hits.triangle[l][i] = hit ? hit->triangle : 0u;
     }
   }
 }
 
-// ---- The sensor model of one return --------------------------------------------------------
+// ---- The sensor model, one chunk at a time ---------------------------------------------------
 
-// The measured range of ray (b, l) with true range `true_range_m`: Gaussian noise, then
-// quantisation; false for no return (drop-out, or out of [min, max] after both).
-bool measure_range(const Revolution& rev, int b, int l, float true_range_m, float& range_m) {
-  const Hdl32eConfig& c = *rev.config;
-  const std::uint64_t key = splitmix64(rev.stream ^ static_cast<std::uint64_t>(kHdl32eNumLasers * b + l));
-  if (c.dropout_probability > 0.0f &&
-      uniform01(splitmix64(key ^ 0xD50Bull)) < static_cast<double>(c.dropout_probability)) {
-    return false;
-  }
-  const double sigma_m = static_cast<double>(c.range_noise_sigma_m);
-  const double noisy_m = static_cast<double>(true_range_m) + sigma_m * normal_quantile(uniform01(key));
-  if (!(noisy_m > 0.0)) return false;
-  range_m = static_cast<float>(static_cast<double>(c.range_quantum_m) * round_positive(noisy_m * rev.inv_quantum));
-  return range_m >= c.min_range_m && range_m <= c.max_range_m;
-}
+// The per-ray results of the model; keep = 1 for a return.
+struct ChunkReturns {
+  alignas(64) float range_m[kHdl32eNumLasers][kPacket];  // measured: noisy, quantised
+  alignas(64) float intensity[kHdl32eNumLasers][kPacket];
+  alignas(64) std::uint32_t label[kHdl32eNumLasers][kPacket];
+  alignas(64) std::int32_t keep[kHdl32eNumLasers][kPacket];
+};
 
-// The measured point of ray (l, i) of the chunk at firing b = b0 + i, written to `out`, or
-// false for no return: drop-out, range out of [min, max] after noise and quantisation, too dark.
-bool make_return(const Revolution& rev, const ChunkHits& hits, int b0, int i, int l, LidarPoint& out) {
-  const int b = b0 + i;
-  float range_m = 0.0f;
-  if (!measure_range(rev, b, l, hits.range_m[l][i], range_m)) return false;
+constexpr int kChunkLanes = kHdl32eNumLasers * kPacket;
 
-  // Lambertian intensity: the traced world direction is R_world_lidar * direction_lidar.
-  const TriangleSurface& s = rev.surfaces[hits.triangle[l][i]];
-  const Eigen::Vector3f n(s.normal_x, s.normal_y, s.normal_z);
-  const Eigen::Vector3f d_world(hits.dir_x[l][i], hits.dir_y[l][i], hits.dir_z[l][i]);
-  const float cos_incidence = std::abs(n.dot(d_world));
-  const float intensity = rev.gain_reflectance[s.semantic_class] * cos_incidence / (1.0f + range_m * rev.inv_falloff);
-  if (intensity < rev.config->min_intensity || !(intensity > 0.0f)) return false;
-
-  const Beam& beam = rev.beams[l];
-  const Firing& f = rev.firings[static_cast<std::size_t>(b)];
-  const Eigen::Vector3f p_lidar = range_m * direction_lidar(beam, f);
-  out.x = p_lidar.x();
-  out.y = p_lidar.y();
-  out.z = p_lidar.z();
-  out.intensity = static_cast<float>(std::min(255.0, round_positive(static_cast<double>(intensity))));
-  out.ring = beam.ring;
-  out.time_s = static_cast<float>(f.t_s + beam.slot_s);
-  out.azimuth_centideg = f.azimuth_centideg;
-  out.range_m = range_m;
-  out.label = static_cast<std::uint32_t>(s.semantic_class) | (static_cast<std::uint32_t>(s.instance) << 16);
-  return true;
-}
-
-// Firings b0 .. b0 + count - 1, firing-major, lasers in firing order, written straight into
-// `out` (sized for every ray, then cut to the returns).
-void simulate_chunk(const Revolution& rev, int b0, int count, Hdl32eTracing tracing,
-                    std::vector<LidarPoint>& out) {
-  ChunkHits hits;
-  if (tracing == Hdl32eTracing::kPacket16) {
-    trace_packets(rev, b0, count, hits);
-  } else {
-    trace_single_rays(rev, b0, count, hits);
-  }
-  out.resize(static_cast<std::size_t>(count * kHdl32eNumLasers));
-  LidarPoint* next = out.data();
-  for (int i = 0; i < count; ++i) {
-    for (int l = 0; l < kHdl32eNumLasers; ++l) {
-      if (hits.range_m[l][i] < 0.0f) continue;  // sky or beyond max_range_m
-      if (make_return(rev, hits, b0, i, l, *next)) ++next;
+// Standard normal draws z and drop-out decisions (keep = 0) of every ray of the chunk, from the
+// hash key of ray index 32 b + l.
+void draw_noise(const Revolution& rev, int b0, float (&z)[kHdl32eNumLasers][kPacket], ChunkReturns& out) {
+  alignas(64) std::uint64_t key[kHdl32eNumLasers][kPacket];
+  alignas(64) std::int32_t bits[kHdl32eNumLasers][kPacket];
+  for (int l = 0; l < kHdl32eNumLasers; ++l) {
+    for (int i = 0; i < kPacket; ++i) {
+      key[l][i] = splitmix64(rev.stream ^ static_cast<std::uint64_t>(kHdl32eNumLasers * (b0 + i) + l));
+      bits[l][i] = centred_bits(key[l][i]);
     }
   }
-  out.resize(static_cast<std::size_t>(next - out.data()));
+  const std::int32_t* s = &bits[0][0];
+  float* zf = &z[0][0];
+  for (int r = 0; r < kChunkLanes; ++r) zf[r] = normal_quantile_central(s[r]);
+  // The tails (5 % of draws) from a compacted list of lanes: no unpredictable branch.
+  const std::uint64_t* k = &key[0][0];
+  std::int16_t tail[kChunkLanes];
+  int num_tail = 0;
+  for (int r = 0; r < kChunkLanes; ++r) {
+    tail[num_tail] = static_cast<std::int16_t>(r);
+    num_tail += static_cast<int>(!in_central_region(s[r]));
+  }
+  for (int t = 0; t < num_tail; ++t) zf[tail[t]] = normal_quantile_tail(k[tail[t]]);
+  std::int32_t* keep = &out.keep[0][0];
+  const double dropout = static_cast<double>(rev.config->dropout_probability);
+  for (int r = 0; r < kChunkLanes; ++r) {
+    keep[r] = dropout > 0.0 ? uniform01(splitmix64(k[r] ^ 0xD50Bull)) >= dropout : 1;
+  }
+}
+
+// The measured range: Gaussian noise along the beam, then quantisation (round half up); no
+// return when nothing was hit or the result is out of [min_range_m, max_range_m].
+void measure_ranges(const Revolution& rev, const ChunkHits& hits, const float (&z)[kHdl32eNumLasers][kPacket],
+                    ChunkReturns& out) {
+  const float sigma_m = rev.config->range_noise_sigma_m, quantum_m = rev.config->range_quantum_m;
+  const float min_m = rev.config->min_range_m, max_m = rev.config->max_range_m, inv_quantum = rev.inv_quantum;
+  const float* truth = &hits.range_m[0][0];
+  const float* zf = &z[0][0];
+  float* range = &out.range_m[0][0];
+  std::int32_t* keep = &out.keep[0][0];
+  const __m128 sigma = _mm_set1_ps(sigma_m), quantum = _mm_set1_ps(quantum_m), inv_q = _mm_set1_ps(inv_quantum);
+  const __m128 zero = _mm_setzero_ps(), half = _mm_set1_ps(0.5f), lo = _mm_set1_ps(min_m), hi = _mm_set1_ps(max_m);
+  for (int r = 0; r < kChunkLanes; r += 4) {
+    const __m128 true_m = _mm_load_ps(truth + r);
+    const __m128 noisy_m = _mm_add_ps(true_m, _mm_mul_ps(sigma, _mm_load_ps(zf + r)));
+    const __m128 quantised_m = _mm_mul_ps(quantum, floor_nonnegative(_mm_add_ps(_mm_mul_ps(noisy_m, inv_q), half)));
+    _mm_store_ps(range + r, quantised_m);
+    and_keep(keep + r, _mm_and_ps(_mm_and_ps(_mm_cmpge_ps(true_m, zero), _mm_cmpgt_ps(noisy_m, zero)),
+                                  _mm_and_ps(_mm_cmpge_ps(quantised_m, lo), _mm_cmple_ps(quantised_m, hi))));
+  }
+}
+
+// Lambertian intensity I = gain * reflectance * |cos incidence| / (1 + range / falloff), rounded
+// and clamped to 255; no return below min_intensity. Also the truth label of each return.
+void model_intensity(const Revolution& rev, const ChunkHits& hits, ChunkReturns& out) {
+  // Gather what each kept ray's triangle contributes (scattered loads, overlapped), ...
+  static constexpr TriangleSurface kNoSurface{0.0f, 0.0f, 1.0f, 0, 0};
+  alignas(64) float nx[kChunkLanes], ny[kChunkLanes], nz[kChunkLanes], gain[kChunkLanes];
+  const std::uint32_t* triangle = &hits.triangle[0][0];
+  std::int32_t* keep = &out.keep[0][0];
+  std::uint32_t* label = &out.label[0][0];
+  for (int r = 0; r < kChunkLanes; ++r) {
+    const TriangleSurface* s = keep[r] != 0 ? rev.surfaces + triangle[r] : &kNoSurface;
+    nx[r] = s->normal_x;
+    ny[r] = s->normal_y;
+    nz[r] = s->normal_z;
+    gain[r] = rev.gain_reflectance[s->semantic_class];
+    label[r] = static_cast<std::uint32_t>(s->semantic_class) | (static_cast<std::uint32_t>(s->instance) << 16);
+  }
+  // ... then the model itself, vectorised.
+  const float inv_falloff = rev.inv_falloff, min_intensity = rev.config->min_intensity;
+  const float* dx = &hits.dir_x[0][0];
+  const float* dy = &hits.dir_y[0][0];
+  const float* dz = &hits.dir_z[0][0];
+  const float* range = &out.range_m[0][0];
+  float* intensity = &out.intensity[0][0];
+  const __m128 one = _mm_set1_ps(1.0f), inv_f = _mm_set1_ps(inv_falloff), min_i = _mm_set1_ps(min_intensity);
+  const __m128 zero = _mm_setzero_ps(), half = _mm_set1_ps(0.5f), max_i = _mm_set1_ps(255.0f);
+  const __m128 sign = _mm_set1_ps(-0.0f);
+  for (int r = 0; r < kChunkLanes; r += 4) {
+    const __m128 dot = _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_load_ps(nx + r), _mm_load_ps(dx + r)),
+                                             _mm_mul_ps(_mm_load_ps(ny + r), _mm_load_ps(dy + r))),
+                                  _mm_mul_ps(_mm_load_ps(nz + r), _mm_load_ps(dz + r)));
+    const __m128 cos_incidence = _mm_andnot_ps(sign, dot);  // |n . d|
+    const __m128 value = _mm_div_ps(_mm_mul_ps(_mm_load_ps(gain + r), cos_incidence),
+                                    _mm_add_ps(one, _mm_mul_ps(_mm_load_ps(range + r), inv_f)));
+    and_keep(keep + r, _mm_and_ps(_mm_cmpge_ps(value, min_i), _mm_cmpgt_ps(value, zero)));
+    _mm_store_ps(intensity + r, _mm_min_ps(floor_nonnegative(_mm_add_ps(value, half)), max_i));
+  }
+}
+
+// The returns of firings b0 .. b0 + count - 1 into out[0 .. size), size = their number:
+// firing-major, lasers in firing order. Every ray is written and kept by advancing `next`
+// (no unpredictable branch); once `size` points are written the rest go to a scratch point,
+// so nothing is written outside out[0 .. size).
+void write_points(const Revolution& rev, int b0, int count, const ChunkReturns& ret, LidarPoint* out,
+                  std::size_t size) {
+  LidarPoint scratch;
+  LidarPoint* next = out;
+  LidarPoint* const end = out + size;
+  for (int i = 0; i < count; ++i) {
+    const Firing& f = rev.firings[static_cast<std::size_t>(b0 + i)];
+    for (int l = 0; l < kHdl32eNumLasers; ++l) {
+      const Beam& beam = rev.beams[l];
+      const Direction d = direction_lidar(beam, f.cos_az, f.sin_az);
+      const float range_m = ret.range_m[l][i];
+      LidarPoint& p = next != end ? *next : scratch;
+      p.x = range_m * d.x;
+      p.y = range_m * d.y;
+      p.z = range_m * d.z;
+      p.intensity = ret.intensity[l][i];
+      p.ring = beam.ring;
+      p.time_s = static_cast<float>(f.t_s + beam.slot_s);
+      p.azimuth_centideg = f.azimuth_centideg;
+      p.range_m = range_m;
+      p.label = ret.label[l][i];
+      next += ret.keep[l][i];
+    }
+  }
+}
+
+// Traces firings b0 .. b0 + count - 1 and runs the sensor model on every ray; returns the
+// number of returns (the keep flags set).
+std::size_t simulate_chunk(const Revolution& rev, int b0, int count, Hdl32eTracing tracing, ChunkReturns& ret) {
+  const ChunkFirings cf = gather_firings(rev, b0, count);
+  ChunkHits hits;
+  if (tracing == Hdl32eTracing::kPacket16) {
+    trace_packets(rev, cf, count, hits);
+  } else {
+    trace_single_rays(rev, cf, count, hits);
+  }
+  alignas(64) float z[kHdl32eNumLasers][kPacket];
+  draw_noise(rev, b0, z, ret);
+  measure_ranges(rev, hits, z, ret);
+  model_intensity(rev, hits, ret);
+  std::size_t kept = 0;
+  for (int l = 0; l < kHdl32eNumLasers; ++l) {
+    for (int i = 0; i < count; ++i) kept += static_cast<std::size_t>(ret.keep[l][i]);
+  }
+  return kept;
 }
 
 }  // namespace
@@ -318,29 +460,36 @@ LidarScan simulate_revolution(const Raycaster& raycaster,
   const Revolution rev{&raycaster,
                        &config,
                        splitmix64(seed ^ splitmix64(revolution_index)),
-                       1.0 / static_cast<double>(config.range_quantum_m),
+                       1.0f / config.range_quantum_m,
                        1.0f / config.intensity_falloff_m,
                        raycaster.triangle_surfaces(),
                        make_gain_reflectance(config.intensity_gain),
                        make_beams(),
+                       make_laser_of_ring(),
                        make_firings(T_world_lidar, t_start_s, num_firings)};
 
+  // Pass 1: trace and model every chunk; pass 2: write each chunk's returns at its offset.
   const int num_chunks = (num_firings + kPacket - 1) / kPacket;
-  std::vector<std::vector<LidarPoint>> chunks(static_cast<std::size_t>(num_chunks));
+  auto chunk_count = [num_firings](int k) { return std::min(kPacket, num_firings - k * kPacket); };
+  const std::unique_ptr<ChunkReturns[]> returns(new ChunkReturns[static_cast<std::size_t>(num_chunks)]);
+  std::vector<std::size_t> offset(static_cast<std::size_t>(num_chunks) + 1, 0);
   tbb::parallel_for(tbb::blocked_range<int>(0, num_chunks), [&](const tbb::blocked_range<int>& r) {
     const ScopedFlushDenormals ftz_daz;
     for (int k = r.begin(); k < r.end(); ++k) {
-      const int b0 = k * kPacket;
-      simulate_chunk(rev, b0, std::min(kPacket, num_firings - b0), tracing, chunks[static_cast<std::size_t>(k)]);
+      offset[static_cast<std::size_t>(k) + 1] = simulate_chunk(rev, k * kPacket, chunk_count(k), tracing, returns[k]);
     }
   });
+  for (std::size_t k = 1; k < offset.size(); ++k) offset[k] += offset[k - 1];
 
   LidarScan scan;
   scan.t_start_s = t_start_s;
-  std::size_t total = 0;
-  for (const auto& c : chunks) total += c.size();
-  scan.points.reserve(total);
-  for (const auto& c : chunks) scan.points.insert(scan.points.end(), c.begin(), c.end());
+  scan.points.resize(offset.back());
+  tbb::parallel_for(tbb::blocked_range<int>(0, num_chunks), [&](const tbb::blocked_range<int>& r) {
+    for (int k = r.begin(); k < r.end(); ++k) {
+      const std::size_t begin = offset[static_cast<std::size_t>(k)], end = offset[static_cast<std::size_t>(k) + 1];
+      write_points(rev, k * kPacket, chunk_count(k), returns[k], scan.points.data() + begin, end - begin);
+    }
+  });
   return scan;
 }
 

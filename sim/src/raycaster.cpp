@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <mutex>
 #include <stdexcept>
 #include <string>
@@ -98,7 +99,7 @@ void attach_triangles(RTCDevice device, RTCScene scene, const FlatScene& s) {
 
 }  // namespace
 
-Raycaster::Raycaster(const FlatScene& scene) : impl_(std::make_unique<Impl>()) {
+Raycaster::Raycaster(const FlatScene& scene, const RaycasterOptions& options) : impl_(std::make_unique<Impl>()) {
   validate(scene);
   Impl& im = *impl_;
   im.isa = pinned_isa();
@@ -119,7 +120,7 @@ Raycaster::Raycaster(const FlatScene& scene) : impl_(std::make_unique<Impl>()) {
   rtcSetDeviceErrorFunction(im.device, on_error, &im);
   im.scene = rtcNewScene(im.device);
   im.check("rtcNewScene");
-  rtcSetSceneFlags(im.scene, RTC_SCENE_FLAG_ROBUST);
+  if (options.watertight) rtcSetSceneFlags(im.scene, RTC_SCENE_FLAG_ROBUST);
   rtcSetSceneBuildQuality(im.scene, RTC_BUILD_QUALITY_HIGH);
   if (!scene.triangles.empty()) attach_triangles(im.device, im.scene, scene);
   im.check("building the triangle geometry");
@@ -179,32 +180,39 @@ namespace {
 
 constexpr int kHalf = RayPacket16::kSize / 2;
 
+bool finite(float x) { return std::abs(x) <= std::numeric_limits<float>::max(); }
+
 // Lanes h*8 .. h*8+7 of `p` into an Embree 8-ray packet; returns whether any lane is active.
+// Field by field, with bitwise & instead of &&, so that every loop vectorises.
 bool fill_half(const RayPacket16& p, int h, RTCRayHit8& rh, int* valid) {
-  bool any = false;
+  const int i0 = h * kHalf;
   for (int j = 0; j < kHalf; ++j) {
-    const int i = h * kHalf + j;
-    const bool finite = std::isfinite(p.origin_x[i]) && std::isfinite(p.origin_y[i]) &&
-                        std::isfinite(p.origin_z[i]) && std::isfinite(p.dir_x[i]) &&
-                        std::isfinite(p.dir_y[i]) && std::isfinite(p.dir_z[i]) && p.tmax_m[i] >= 0.0f;
-    valid[j] = (p.active[i] != 0 && finite) ? -1 : 0;
-    any = any || valid[j] != 0;
-    rh.ray.org_x[j] = p.origin_x[i];
-    rh.ray.org_y[j] = p.origin_y[i];
-    rh.ray.org_z[j] = p.origin_z[i];
-    rh.ray.dir_x[j] = p.dir_x[i];
-    rh.ray.dir_y[j] = p.dir_y[i];
-    rh.ray.dir_z[j] = p.dir_z[i];
+    rh.ray.org_x[j] = p.origin_x[i0 + j];
+    rh.ray.org_y[j] = p.origin_y[i0 + j];
+    rh.ray.org_z[j] = p.origin_z[i0 + j];
+    rh.ray.dir_x[j] = p.dir_x[i0 + j];
+    rh.ray.dir_y[j] = p.dir_y[i0 + j];
+    rh.ray.dir_z[j] = p.dir_z[i0 + j];
+    rh.ray.tfar[j] = p.tmax_m[i0 + j];
+  }
+  for (int j = 0; j < kHalf; ++j) {
     rh.ray.tnear[j] = 0.0f;
-    rh.ray.tfar[j] = p.tmax_m[i];
     rh.ray.time[j] = 0.0f;
     rh.ray.mask[j] = ~0u;
-    rh.ray.id[j] = static_cast<unsigned>(i);
+    rh.ray.id[j] = static_cast<unsigned>(i0 + j);
     rh.ray.flags[j] = 0;
     rh.hit.geomID[j] = RTC_INVALID_GEOMETRY_ID;
     rh.hit.instID[0][j] = RTC_INVALID_GEOMETRY_ID;
   }
-  return any;
+  int any = 0;
+  for (int j = 0; j < kHalf; ++j) {
+    const int i = i0 + j;
+    const bool ok = (p.active[i] != 0) & finite(p.origin_x[i]) & finite(p.origin_y[i]) & finite(p.origin_z[i]) &
+                    finite(p.dir_x[i]) & finite(p.dir_y[i]) & finite(p.dir_z[i]) & (p.tmax_m[i] >= 0.0f);
+    valid[j] = -static_cast<int>(ok);
+    any |= valid[j];
+  }
+  return any != 0;
 }
 
 }  // namespace
@@ -221,9 +229,10 @@ void Raycaster::intersect(RayPacket16& p) const {
       rtcIntersect8(valid, impl_->scene, &context, &rh);
       impl_->check("rtcIntersect8");
     }
+    // A skipped half still has geomID = RTC_INVALID_GEOMETRY_ID from fill_half: no hit.
     for (int j = 0; j < kHalf; ++j) {
       const int i = h * kHalf + j;
-      const bool hit = any && valid[j] != 0 && rh.hit.geomID[j] != RTC_INVALID_GEOMETRY_ID;
+      const bool hit = (valid[j] != 0) & (rh.hit.geomID[j] != RTC_INVALID_GEOMETRY_ID);
       p.range_m[i] = hit ? rh.ray.tfar[j] : -1.0f;
       p.triangle[i] = hit ? rh.hit.primID[j] : 0u;
     }

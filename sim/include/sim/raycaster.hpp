@@ -37,15 +37,23 @@ struct TriangleSurface {
   std::uint16_t instance;              // FlatScene::triangle_instance
 };
 
+struct RaycasterOptions {
+  // RTC_SCENE_FLAG_ROBUST: watertight traversal and triangle test, guaranteed never to let a
+  // ray slip through an edge shared by two triangles. Off by default: it makes an HDL-32E
+  // revolution ~8 % slower, and on the generated site it changed no return in 30 revolutions
+  // (1.86 M points, docs/BENCHMARKS.md). Rays through a shared diagonal hit in both modes
+  // (test_raycaster); the guarantee is what the flag adds.
+  bool watertight = false;
+};
+
 class Raycaster {
  public:
   // Copies what it needs from `scene`; the FlatScene may be destroyed afterwards.
   // The Embree ISA is pinned (AVX2 where available, else SSE4.2) so results are bit-identical
-  // across runs, thread counts and CPUs that support the pinned ISA. The scene is built with
-  // RTC_SCENE_FLAG_ROBUST (watertight: no ray slips through a shared edge) and high quality.
-  // Throws std::runtime_error for a malformed scene (index out of range, non-finite vertex,
-  // per-triangle arrays of the wrong size) or when Embree reports an error.
-  explicit Raycaster(const FlatScene& scene);
+  // across runs, thread counts and CPUs that support the pinned ISA. The BVH is built with
+  // high quality. Throws std::runtime_error for a malformed scene (index out of range,
+  // non-finite vertex, per-triangle arrays of the wrong size) or when Embree reports an error.
+  explicit Raycaster(const FlatScene& scene, const RaycasterOptions& options = {});
   ~Raycaster();
   Raycaster(const Raycaster&) = delete;
   Raycaster& operator=(const Raycaster&) = delete;
