@@ -77,12 +77,13 @@ void main() {
 }
 )";
 
-// Shaded colour with one procedural material, plus label and value. One program per material:
-// MATERIAL (a class id, or kRoofMaterial for building triangles that face up), SEASON (0 summer,
-// 1 autumn, 2 winter), SHADOWS and SEE_THROUGH are compile-time constants (see surface_source),
-// because llvmpipe runs every branch of an if for every 8-pixel SIMD block: per-class branches
-// made each pixel pay for all materials, and a shader that may discard loses the early depth test
-// (only the winter canopy discards). All materials share one tileable noise texture (R 0.125 m,
+// Shaded colour with one procedural material, plus label and value. One program per material
+// (see Material): MATERIAL, SEASON (0 summer, 1 autumn, 2 winter), SHADOWS and SEE_THROUGH are
+// compile-time constants (see surface_source), because llvmpipe runs every branch of an if for
+// every 8-pixel SIMD block: per-class branches made each pixel pay for all materials, and a shader
+// that may discard loses the early depth test (only the winter vegetation may discard). Classes
+// that cover few pixels share the M_MISC program and its branches (each program costs ~50 ms of
+// LLVM compilation per Renderer when the Mesa shader cache is cold). All materials share one tileable noise texture (R 0.125 m,
 // G 0.5 m, B 2 m, A 0.0625 m lattices at the fine scale; ×25 at the coarse scale); a material that
 // does not read the coarse scale gets no second lookup (dead code).
 constexpr const char* kSurfaceFs = R"(
@@ -110,7 +111,7 @@ uniform sampler2DShadow u_shadow_map;
 uniform sampler2D u_noise;
 uniform float u_shadow_offset_m;  // normal offset against acne (m)
 
-#define VEGETATION (MATERIAL == 5 || MATERIAL == 7)
+#define VEGETATION (MATERIAL == M_VEGETATION)
 
 float hash2(vec2 cell) {  // one random value per integer cell
   uint x = uint(int(cell.x)) * 0x9E3779B1u + uint(int(cell.y)) * 0x85EBCA77u + u_seed;
@@ -141,17 +142,17 @@ vec3 material_albedo(vec3 a, vec3 p, vec2 uv, out float ao) {
   vec4 fine = texture(u_noise, uv * 0.125);
   vec4 coarse = texture(u_noise, uv * 0.005);
   ao = 1.0;
-#if MATERIAL == 1  // road: asphalt grain, patches of wear
+#if MATERIAL == M_ROAD  // asphalt grain, patches of wear
   return a * (0.75 + 0.45 * fine.a) * (0.8 + 0.4 * coarse.g);
-#elif MATERIAL == 2  // sidewalk: 0.6 m slabs with dark joints
+#elif MATERIAL == M_SIDEWALK  // 0.6 m slabs with dark joints
   vec2 g = fract(uv / 0.6);
   float joint = min(min(g.x, 1.0 - g.x), min(g.y, 1.0 - g.y));
   return a * (0.85 + 0.25 * hash2(floor(uv / 0.6))) * (0.9 + 0.2 * fine.r) * (joint < 0.04 ? 0.65 : 1.0);
-#elif MATERIAL == 3  // grass: blades, clumps, dry patches; autumn yellower, winter brown
+#elif MATERIAL == M_GRASS  // blades, clumps, dry patches; autumn yellower, winter brown
   vec3 base = SEASON == 2 ? vec3(0.26, 0.20, 0.11) : SEASON == 1 ? mix(a, vec3(0.30, 0.28, 0.10), 0.35) : a;
   vec3 c = base * (0.6 + 0.6 * fine.a) * (0.8 + 0.4 * fine.g);
   return mix(c, c * vec3(1.35, 1.15, 0.55), 0.6 * smoothstep(0.55, 0.85, coarse.b));
-#elif MATERIAL == 4  // wall: storeys of 3 m, windows every 2.5 m
+#elif MATERIAL == M_WALL  // storeys of 3 m, windows every 2.5 m
   vec2 cell = vec2(uv.x / 2.5, uv.y / 3.0);
   vec2 f = fract(cell);
   bool window = p.z > 1.0 && f.x > 0.2 && f.x < 0.8 && f.y > 0.3 && f.y < 0.8;
@@ -159,24 +160,22 @@ vec3 material_albedo(vec3 a, vec3 p, vec2 uv, out float ao) {
   ao = mix(0.7, 1.0, clamp(p.z / 1.5, 0.0, 1.0));
   return window ? mix(vec3(0.04, 0.05, 0.07), vec3(0.25, 0.28, 0.32), lit * lit)
                 : a * (0.85 + 0.3 * coarse.b) * (0.9 + 0.2 * fine.g);
-#elif VEGETATION && SEASON == 2  // bare winter canopy and shrubs
-#if SEE_THROUGH && MATERIAL == 5
-  if (0.6 * fine.b + 0.4 * fine.r < 0.62) discard;
-#endif
-  return vec3(0.14, 0.11, 0.09) * (0.6 + 0.8 * fine.g) * (MATERIAL == 7 ? 1.3 : 1.0);
-#elif VEGETATION  // canopy clumps; autumn orange/brown
-  vec3 base = SEASON == 1 ? mix(vec3(0.55, 0.20, 0.04), vec3(0.50, 0.38, 0.06), coarse.r) : a;
-  return base * (MATERIAL == 7 ? 0.8 : 1.0) * (0.4 + 0.8 * fine.b) * (0.75 + 0.5 * fine.r);
-#elif MATERIAL == 6  // bark
-  return a * (0.6 + 0.6 * fine.a);
-#elif MATERIAL == 8  // vehicle paint (with a highlight, see main)
-  return a * (0.92 + 0.16 * fine.g);
-#elif MATERIAL == 9  // containers and barriers: corrugation
-  return a * (0.82 + 0.18 * step(0.5, fract(uv.x * 3.0)));
-#elif MATERIAL == 10  // roof: sheets, stains, small dark fixtures
+#elif MATERIAL == M_ROOF  // sheets, stains, small dark fixtures
   float sheets = 0.92 + 0.08 * step(0.5, fract(uv.x * 1.5));
   return mix(a * (0.85 + 0.3 * coarse.b) * sheets * (0.8 + 0.35 * fine.b), vec3(0.05), 0.7 * step(0.9, coarse.r));
-#else
+#elif MATERIAL == M_VEGETATION && SEASON == 2  // bare winter canopy (see-through) and shrubs
+  bool shrub = v_class == 7u;
+#if SEE_THROUGH
+  if (!shrub && 0.6 * fine.b + 0.4 * fine.r < 0.62) discard;
+#endif
+  return vec3(0.14, 0.11, 0.09) * (0.6 + 0.8 * fine.g) * (shrub ? 1.3 : 1.0);
+#elif MATERIAL == M_VEGETATION  // canopy and shrub clumps; autumn orange/brown
+  vec3 base = SEASON == 1 ? mix(vec3(0.55, 0.20, 0.04), vec3(0.50, 0.38, 0.06), coarse.r) : a;
+  return base * (v_class == 7u ? 0.8 : 1.0) * (0.4 + 0.8 * fine.b) * (0.75 + 0.5 * fine.r);
+#else  // M_MISC
+  if (v_class == 6u) return a * (0.6 + 0.6 * fine.a);  // bark
+  if (v_class == 8u) return a * (0.92 + 0.16 * fine.g);  // vehicle paint (highlight in main)
+  if (v_class == 9u) return a * (0.82 + 0.18 * step(0.5, fract(uv.x * 3.0)));  // corrugation
   return a;
 #endif
 }
@@ -198,9 +197,9 @@ void main() {
 #endif
   vec3 ambient = mix(u_ground_ambient, u_sky_ambient, 0.5 + 0.5 * n.z);
   vec3 c = albedo * (u_sun_colour * ndl * vis + ambient) * ao;
-#if MATERIAL == 8
+#if MATERIAL == M_MISC  // vehicles: a highlight
   vec3 h = normalize(u_sun_dir + to_eye);
-  c += 0.5 * u_sun_colour * vis * pow(max(dot(n, h), 0.0), 40.0);
+  c += (v_class == 8u ? 0.5 : 0.0) * u_sun_colour * vis * pow(max(dot(n, h), 0.0), 40.0);
 #endif
   c *= u_gain;
   c = mix(c, vec3(dot(c, vec3(0.299, 0.587, 0.114))), u_desaturate);
@@ -250,12 +249,14 @@ struct Vertex {
   std::uint32_t semantic_class;
 };
 
-// Surface materials: the SemanticClass ids, plus building triangles that face up (roofs).
-constexpr int kRoofMaterial = kNumSemanticClasses;
-constexpr int kNumMaterials = kNumSemanticClasses + 1;
+// Surface materials, one shader program each (kSurfaceFs). Buildings are split into walls and
+// roofs (triangles facing up); classes that cover few pixels share kMisc.
+enum Material : int { kMisc, kRoad, kSidewalk, kGrass, kWall, kRoof, kVegetation, kNumMaterials };
+constexpr std::array<const char*, kNumMaterials> kMaterialMacros{"M_MISC", "M_ROAD", "M_SIDEWALK", "M_GRASS",
+                                                                  "M_WALL", "M_ROOF", "M_VEGETATION"};
 // Colour-pass order: what stands on the ground first (it hides the ground far more often than the
 // ground hides it), so the early depth test skips most shading of hidden surfaces.
-constexpr std::array<int, kNumMaterials> kDrawOrder{8, 9, 6, 7, 5, 4, kRoofMaterial, 2, 1, 3, 0};
+constexpr std::array<int, kNumMaterials> kDrawOrder{kMisc, kVegetation, kWall, kRoof, kSidewalk, kRoad, kGrass};
 
 // Triangles are grouped by material and by the xy cell of their centroid so views draw only
 // cells in the frustum, one program per material.
@@ -279,9 +280,15 @@ struct Geometry {
 bool is_vegetation(SemanticClass c) { return c == SemanticClass::kTreeCanopy || c == SemanticClass::kShrub; }
 
 int material_of(SemanticClass c, const Eigen::Vector3f& flat_normal) {
-  if (c == SemanticClass::kBuilding && std::abs(flat_normal.z()) > 0.7f) return kRoofMaterial;
-  const int id = static_cast<int>(c);
-  return id < kNumSemanticClasses ? id : 0;
+  switch (c) {
+    case SemanticClass::kRoad: return kRoad;
+    case SemanticClass::kSidewalk: return kSidewalk;
+    case SemanticClass::kGrass: return kGrass;
+    case SemanticClass::kBuilding: return std::abs(flat_normal.z()) > 0.7f ? kRoof : kWall;
+    case SemanticClass::kTreeCanopy:
+    case SemanticClass::kShrub: return kVegetation;
+    default: return kMisc;
+  }
 }
 
 Eigen::Vector3f triangle_normal(const FlatScene& s, std::size_t t, bool unit) {
@@ -728,7 +735,9 @@ void Renderer::Impl::upload(const Geometry& g) {
 
 // The surface program of one material: kSurfaceFs with its compile-time constants.
 std::string surface_source(int material, const Appearance& appearance, bool shadows) {
-  return "#version 330 core\n#define MATERIAL " + std::to_string(material) + "\n#define SEASON " +
+  std::string names;
+  for (int m = 0; m < kNumMaterials; ++m) names += "#define " + std::string(kMaterialMacros[static_cast<std::size_t>(m)]) + " " + std::to_string(m) + "\n";
+  return "#version 330 core\n" + names + "#define MATERIAL " + std::to_string(material) + "\n#define SEASON " +
          std::to_string(static_cast<int>(appearance.season)) + "\n#define SHADOWS " + (shadows ? "1" : "0") +
          "\n#define SEE_THROUGH " + (appearance.season == Season::kWinter ? "1" : "0") + "\n" + kSurfaceFs;
 }
@@ -911,7 +920,7 @@ void Renderer::Impl::draw_views(const Eigen::Matrix4f& clip_from_world, const Ei
     glUniform1i(uniform(program, "u_ortho"), ortho ? 1 : 0);
     set_vec3(program, "u_eye", eye);
     // The inside of a see-through canopy shows through its holes.
-    const bool holes = see_through && m == static_cast<int>(SemanticClass::kTreeCanopy);
+    const bool holes = see_through && m == kVegetation;
     if (holes) glDisable(GL_CULL_FACE);
     draw_scene(clip_from_world, ortho ? nullptr : &eye, m);
     if (holes) glEnable(GL_CULL_FACE);
