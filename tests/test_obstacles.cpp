@@ -1,7 +1,10 @@
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <array>
+#include <cstdlib>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "localizer/obstacles.hpp"
 
@@ -18,6 +21,39 @@ TEST_CASE("DEM region growing finds exactly a box building as obstacle") {
       INFO("pixel " << c << "," << r);
       REQUIRE((ground.at<std::uint8_t>(r, c) == 0) == box.contains({c, r}));
     }
+}
+
+TEST_CASE("DEM region growing puts the wall of a blurred building at its true footprint") {
+  // A photogrammetric DEM smooths height steps (sigma 1.5 px): growing over < 0.25 m steps alone
+  // stops a few pixels short of the wall; the zero crossing of the Laplacian puts it back.
+  for (const float height : {10.0f, 2.6f}) {  // a building, a container
+    cv::Mat dem(100, 120, CV_32F, cv::Scalar(0.0));
+    const cv::Rect box = height > 5.0f ? cv::Rect(40, 30, 30, 25) : cv::Rect(50, 40, 18, 7);
+    dem(box).setTo(height);
+    cv::GaussianBlur(dem, dem, cv::Size(0, 0), 1.5, 1.5, cv::BORDER_REPLICATE);
+    localizer::DemGroundConfig no_band;
+    no_band.edge_band_px = 0.0;
+    const cv::Mat grown = localizer::dem_ground_region(dem, no_band);
+    cv::Mat rim = grown == 0;
+    rim(box).setTo(0);
+    INFO("height " << height);
+    REQUIRE(cv::countNonZero(rim) > 0);  // what the band must return to the ground
+    const cv::Mat ground = localizer::dem_ground_region(dem);
+    // Exact but next to the four corners, which the blur rounds off.
+    const std::array<cv::Point, 4> corners{{box.tl(), {box.x + box.width - 1, box.y}, {box.x, box.y + box.height - 1},
+                                            box.br() - cv::Point(1, 1)}};
+    const auto near_corner = [&corners](int c, int r) {
+      return std::any_of(corners.begin(), corners.end(), [&](const cv::Point& k) { return std::abs(k.x - c) <= 1 && std::abs(k.y - r) <= 1; });
+    };
+    for (int r = 0; r < dem.rows; ++r)
+      for (int c = 0; c < dem.cols; ++c) {
+        if (near_corner(c, r)) continue;
+        // A ridge narrower than the blur is concave across: its outline comes out a pixel wider.
+        if (height < 5.0f && !box.contains({c, r}) && (box + cv::Size(2, 2) - cv::Point(1, 1)).contains({c, r})) continue;
+        INFO("pixel " << c << "," << r);
+        REQUIRE((ground.at<std::uint8_t>(r, c) == 0) == box.contains({c, r}));
+      }
+  }
 }
 
 TEST_CASE("DEM region growing: a low kerb is ground, a wall ring encloses an obstacle courtyard") {

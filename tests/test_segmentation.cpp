@@ -105,18 +105,17 @@ TEST_CASE("training labels map dataset ids to the segmenter's classes") {
 
 TEST_CASE("features have the documented count and stay finite") {
   cv::Mat bgr(20, 30, CV_8UC3, cv::Scalar(10, 200, 30));
-  cv::Mat dem(20, 30, CV_32F, cv::Scalar(0.0f));
-  dem(cv::Rect(10, 5, 8, 8)).setTo(6.0f);
-  dem.at<float>(0, 0) = std::nanf("");
-  const cv::Mat fa = pixel_features(bgr, dem, SegmentationDomain::kAerial);
-  const cv::Mat fg = pixel_features(bgr, {}, SegmentationDomain::kGround);
+  bgr(cv::Rect(10, 5, 8, 8)).setTo(cv::Scalar(200, 200, 200));
+  const cv::Mat fa = pixel_features(bgr, SegmentationDomain::kAerial);
+  const cv::Mat fg = pixel_features(bgr, SegmentationDomain::kGround);
   CHECK(fa.rows == 600);
   CHECK(fa.cols == num_features(SegmentationDomain::kAerial));
   CHECK(fg.cols == num_features(SegmentationDomain::kGround));
   CHECK(cv::checkRange(fa));
-  // Height above the local ground: the box's centre stands 6 m above, the open ground 0 m.
-  CHECK(fa.at<float>(9 * 30 + 14, 10) == Approx(6.0f));
-  CHECK(fa.at<float>(18 * 30 + 2, 10) == Approx(0.0f));
+  CHECK(cv::checkRange(fg));
+  // The shared colour features agree; a uniform patch has no texture.
+  CHECK(cv::countNonZero(fa != fg.colRange(0, fa.cols)) == 0);
+  CHECK(fa.at<float>(18 * 30 + 25, 6) == Approx(0.0f).margin(1e-3));
   // Row position of the ground features.
   CHECK(fg.at<float>(0, 10) == Approx(0.5 / 20));
   CHECK(fg.at<float>(19 * 30, 10) == Approx(19.5 / 20));
@@ -229,11 +228,11 @@ TEST_CASE("LearnedSemantics labels a crafted dataset's map, points and surface")
   fs::create_directories(s / "images");
   // Aerial: grass discs on road, one tall box (a roof, grey) in the middle.
   LabelledImage aerial = two_class_image(disc_mask({96, 96}, 3), 4);
-  aerial.dem_m = cv::Mat(96, 96, CV_32F, cv::Scalar(0.0f));
+  cv::Mat dem(96, 96, CV_32F, cv::Scalar(0.0f));
   cv::rectangle(aerial.bgr, cv::Rect(40, 40, 16, 16), cv::Scalar(125, 128, 130), -1);
-  aerial.dem_m(cv::Rect(40, 40, 16, 16)).setTo(8.0f);
+  dem(cv::Rect(40, 40, 16, 16)).setTo(8.0f);
   cv::imwrite((s / "aerial/orthophoto.png").string(), aerial.bgr);
-  cv::imwrite((s / "aerial/dem.tiff").string(), aerial.dem_m);
+  cv::imwrite((s / "aerial/dem.tiff").string(), dem);
   std::ofstream(s / "aerial/map.yaml") << "format: ugvreg-map-1\nresolution_m: 0.34\norigin_x_m: 0\norigin_y_m: 32.64\n"
                                           "width_px: 96\nheight_px: 96\n";
   std::ofstream(s / "calibration.yaml")
@@ -249,11 +248,9 @@ TEST_CASE("LearnedSemantics labels a crafted dataset's map, points and surface")
   const Dataset dataset = Dataset::open(dir.path);
   REQUIRE(dataset.calibration().T_base_camera.linear().col(2).isApprox(Eigen::Vector3d::UnitX()));  // optical axis = +x
 
-  // Aerial model: road/grass/building with height; ground model: road/grass.
+  // Aerial model: road/grass/building (a grey roof); ground model: road/grass.
   LabelledImage aerial_train = two_class_image(disc_mask({96, 96}, 21), 22);
-  aerial_train.dem_m = cv::Mat(96, 96, CV_32F, cv::Scalar(0.0f));
   cv::rectangle(aerial_train.bgr, cv::Rect(10, 50, 20, 20), cv::Scalar(125, 128, 130), -1);
-  aerial_train.dem_m(cv::Rect(10, 50, 20, 20)).setTo(7.0f);
   aerial_train.labels(cv::Rect(10, 50, 20, 20)).setTo(kBuilding);
   SegmenterConfig cfg = small_config();
   LearnedSemantics semantics(SegmenterModel::train({aerial_train}, SegmentationDomain::kAerial, cfg),

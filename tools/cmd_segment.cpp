@@ -144,7 +144,7 @@ int cmd_segment_eval(const SegmentEvalArgs& a) {
   const cv::Mat truth_aerial =
       dataset_to_match(localizer::read_image(a.dataset / "truth/aerial/labels.png", cv::IMREAD_GRAYSCALE));
   const localizer::AerialMap& map = dataset.aerial();
-  const cv::Mat segmented = aerial_model.segment(map.orthophoto, map.dem_m);
+  const cv::Mat segmented = aerial_model.segment(map.orthophoto);
   const double t_aerial = seconds_since(t0);
   const cv::Mat ground = localizer::dem_ground_region(map.dem_m);
   // The pipeline passes every source's map labels through correct_aerial_labels(), the oracle's

@@ -19,6 +19,7 @@
 #include "pictures.hpp"
 #include "scenario_yaml.hpp"
 #include "sim/dataset_writer.hpp"
+#include "sim/semantic_class.hpp"
 #include "sim/simulate.hpp"
 
 namespace ugvreg {
@@ -101,6 +102,34 @@ cv::Mat error_plot(const std::vector<Variant>& variants, const std::vector<doubl
 }
 
 cv::Mat read_picture(const fs::path& file) { return cv::imread(file.string(), cv::IMREAD_COLOR); }
+
+// Dataset class ids (CV_8U) in the class table's colours (BGR); black where unlabelled.
+cv::Mat colour_classes(const cv::Mat& ids) {
+  cv::Mat out(ids.size(), CV_8UC3, cv::Scalar(0, 0, 0));
+  for (int r = 0; r < ids.rows; ++r)
+    for (int c = 0; c < ids.cols; ++c) {
+      const int id = ids.at<std::uint8_t>(r, c);
+      if (id == 0 || id >= sim::kNumSemanticClasses) continue;
+      const sim::ClassInfo& k = sim::class_info(static_cast<sim::SemanticClass>(id));
+      out.at<cv::Vec3b>(r, c) = cv::Vec3b(k.b, k.g, k.r);
+    }
+  return out;
+}
+
+// The map labels RANGE-SEMANTIC matches against (MatchClass) beside the true labels, both in the
+// colours of their dataset classes (object as vehicle, ground as sidewalk).
+cv::Mat map_labels_picture(const cv::Mat& match_labels, const fs::path& truth_labels_png) {
+  cv::Mat lut(1, 256, CV_8U, cv::Scalar(0));
+  const std::uint8_t dataset_id[7] = {0, 1, 2, 3, 4, 5, 8};
+  for (int m = 1; m <= 6; ++m) lut.at<std::uint8_t>(m) = dataset_id[m];
+  cv::Mat ids, both;
+  cv::LUT(match_labels, lut, ids);
+  const cv::Mat truth = cv::imread(truth_labels_png.string(), cv::IMREAD_GRAYSCALE);
+  if (truth.size() != ids.size()) return colour_classes(ids);
+  cv::Mat gap(ids.rows, 8, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::hconcat(std::vector<cv::Mat>{colour_classes(ids), gap, colour_classes(truth)}, both);
+  return both;
+}
 
 std::string html_report(const json& metrics, const std::vector<std::pair<std::string, cv::Mat>>& figures) {
   std::string h =
@@ -216,6 +245,11 @@ int run_scenario(const RunOptions& o) {
     const localizer::Observations obs = localizer::observe(
         dataset, config, method == localizer::Method::kRange ? nullptr : semantics,
         [&name](std::size_t d, std::size_t t) { progress_line(("observe " + name).c_str(), d, t); });
+    if (method == localizer::Method::kRangeSemantic)
+      figures.emplace_back(std::string("Aerial labels RANGE-SEMANTIC matches against: the ") +
+                               (o.semantics == "learned" ? "learned segmentation" : "true labels (oracle)") +
+                               " after the DEM refinement (left) beside the true labels (right)",
+                           map_labels_picture(obs.map.labels, dataset_dir / "truth/aerial/labels.png"));
     Variant online{name, {}, {}, {}}, full{name + "-FULL", {}, {}, {}};
     double seconds_tracking = 0.0;
     localizer::LocalizationResult first;

@@ -95,7 +95,7 @@ std::unique_ptr<LearnedSemantics> LearnedSemantics::load(const fs::path& model_d
 
 cv::Mat LearnedSemantics::aerial_labels(const Dataset& dataset) const {
   const AerialMap& map = dataset.aerial();
-  const cv::Mat segmented = aerial_.segment(map.orthophoto, map.dem_m);
+  const cv::Mat segmented = aerial_.segment(map.orthophoto);
   return refine_aerial_labels(segmented, dem_ground_region(map.dem_m, config_.dem_ground), config_.halo_px);
 }
 

@@ -31,6 +31,33 @@ cv::Mat edge_map(const cv::Mat& dem, double step) {
   return edges;
 }
 
+// The foot-of-the-step rule of dem_ground_region(), on the grown region `ground` (CV_8U, 255 =
+// ground): a blurred step is convex (positive Laplacian) below its true edge and concave above
+// it, so the region grows on, within band_px of where it stopped, over convex pixels.
+void extend_to_step_foot(const cv::Mat& dem, double band_px, cv::Mat& ground) {
+  cv::Mat smooth, curvature, distance;
+  cv::GaussianBlur(dem, smooth, cv::Size(0, 0), 1.0, 1.0, cv::BORDER_REPLICATE);
+  cv::Laplacian(smooth, curvature, CV_32F, 1, 1.0, 0.0, cv::BORDER_REPLICATE);
+  cv::distanceTransform(ground == 0, distance, cv::DIST_L2, cv::DIST_MASK_5);
+  std::deque<cv::Point> queue;
+  for (int r = 0; r < ground.rows; ++r)
+    for (int c = 0; c < ground.cols; ++c)
+      if (ground.at<std::uint8_t>(r, c) != 0) queue.emplace_back(c, r);
+  while (!queue.empty()) {
+    const cv::Point p = queue.front();
+    queue.pop_front();
+    for (const cv::Point& d : kNeighbours4) {
+      const cv::Point q = p + d;
+      if (q.x < 0 || q.y < 0 || q.x >= dem.cols || q.y >= dem.rows) continue;
+      std::uint8_t& g = ground.at<std::uint8_t>(q);
+      if (g == 0 && distance.at<float>(q) <= band_px && curvature.at<float>(q) > 0.0f) {
+        g = 255;
+        queue.push_back(q);
+      }
+    }
+  }
+}
+
 }  // namespace
 
 cv::Mat dem_ground_region(const cv::Mat& dem_m, const DemGroundConfig& config) {
@@ -59,6 +86,7 @@ cv::Mat dem_ground_region(const cv::Mat& dem_m, const DemGroundConfig& config) {
       }
     }
   }
+  if (config.edge_band_px > 0.0) extend_to_step_foot(dem_m, config.edge_band_px, ground);
   // Small ground islands enclosed by obstacles (roof terraces reached over a smooth ramp,
   // noise) are not traversable from the seed anyway; the region is one component by
   // construction, so only holes need care: obstacle specks smaller than min_region_px that lie

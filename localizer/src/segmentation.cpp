@@ -21,8 +21,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr const char* kFormat = "ugvreg-segmenter-1";
-constexpr int kGroundWindowPx = 121;  // opening window of the height-above-ground feature (~41 m at 0.34 m/px)
+constexpr const char* kFormat = "ugvreg-segmenter-2";
 
 double unit_hash(std::uint64_t seed, std::uint64_t a, std::uint64_t b) {
   return static_cast<double>(splitmix64(splitmix64(seed ^ splitmix64(a)) + b) >> 11) * 0x1.0p-53;
@@ -65,19 +64,6 @@ void colour_texture_features(const cv::Mat& bgr, std::vector<cv::Mat>& out) {
   for (int k : {5, 15}) out.push_back(box(grad, k));
 }
 
-// Height above the local ground, slope and roughness from the DEM (§IV-B uses height as the cue
-// that tells roofs from roads).
-void dem_features(const cv::Mat& dem_m, std::vector<cv::Mat>& out) {
-  cv::Mat dem = dem_m.clone();
-  cv::patchNaNs(dem, 0.0);
-  cv::Mat opened;
-  cv::morphologyEx(dem, opened, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_RECT, {kGroundWindowPx, kGroundWindowPx}));
-  cv::Mat above = cv::min(cv::max(dem - opened, 0.0), 40.0);
-  out.push_back(above);
-  out.push_back(cv::min(box(gradient_magnitude(dem), 3), 10.0));  // m per pixel
-  out.push_back(cv::min(local_std(dem, 5), 10.0));
-}
-
 cv::Mat to_training_labels(const cv::Mat& dataset_labels, SegmentationDomain domain) {
   cv::Mat lut(1, 256, CV_8U);
   for (int i = 0; i < 256; ++i) lut.at<std::uint8_t>(i) = training_label(static_cast<std::uint8_t>(i), domain);
@@ -117,8 +103,6 @@ void check_image(const LabelledImage& im, SegmentationDomain domain, bool need_l
   if (im.bgr.empty() || im.bgr.type() != CV_8UC3) throw std::invalid_argument("segmenter: images must be CV_8UC3");
   if (need_labels && (im.labels.type() != CV_8U || im.labels.size() != im.bgr.size()))
     throw std::invalid_argument("segmenter: labels must be CV_8U of the image's size");
-  if (domain == SegmentationDomain::kAerial && (im.dem_m.type() != CV_32F || im.dem_m.size() != im.bgr.size()))
-    throw std::invalid_argument("segmenter: aerial images need a CV_32F DEM of the image's size");
 }
 
 const char* domain_name(SegmentationDomain d) { return d == SegmentationDomain::kAerial ? "aerial" : "ground"; }
@@ -153,16 +137,13 @@ bool SegmenterConfig::IsValid(std::string* why) const {
   return true;
 }
 
-int num_features(SegmentationDomain domain) { return domain == SegmentationDomain::kAerial ? 13 : 11; }
+int num_features(SegmentationDomain domain) { return domain == SegmentationDomain::kAerial ? 10 : 11; }
 
-cv::Mat pixel_features(const cv::Mat& bgr, const cv::Mat& dem_m, SegmentationDomain domain) {
+cv::Mat pixel_features(const cv::Mat& bgr, SegmentationDomain domain) {
   CV_Assert(bgr.type() == CV_8UC3);
   std::vector<cv::Mat> planes;
   colour_texture_features(bgr, planes);
-  if (domain == SegmentationDomain::kAerial) {
-    CV_Assert(dem_m.type() == CV_32F && dem_m.size() == bgr.size());
-    dem_features(dem_m, planes);
-  } else {
+  if (domain == SegmentationDomain::kGround) {
     cv::Mat row(bgr.size(), CV_32F);
     for (int r = 0; r < row.rows; ++r) row.row(r).setTo(static_cast<float>((r + 0.5) / row.rows));
     planes.push_back(row);
@@ -217,7 +198,7 @@ SegmenterModel SegmenterModel::train(const std::vector<LabelledImage>& images_in
   const int nf = num_features(domain);
   cv::Mat samples(0, nf, CV_32F), responses(0, 1, CV_32S);
   for (std::size_t i = 0; i < images.size(); ++i) {
-    const cv::Mat features = pixel_features(images[i].bgr, images[i].dem_m, domain);
+    const cv::Mat features = pixel_features(images[i].bgr, domain);
     const cv::Mat labels = images[i].labels.reshape(1, static_cast<int>(images[i].labels.total()));
     for (int p = 0; p < features.rows; ++p) {
       const int l = labels.at<std::uint8_t>(p);
@@ -257,11 +238,11 @@ cv::Mat SegmenterModel::predict_features(const cv::Mat& features, cv::Size size)
   return mode_filter(labels.reshape(1, size.height), mode_window_px_);
 }
 
-cv::Mat SegmenterModel::segment(const cv::Mat& bgr, const cv::Mat& dem_m) const {
-  check_image({bgr, dem_m, {}}, domain_, false);
-  if (domain_ == SegmentationDomain::kAerial) return predict_features(pixel_features(bgr, dem_m, domain_), bgr.size());
-  const LabelledImage small = scaled({bgr, {}, {}}, domain_, ground_scale_);
-  const cv::Mat labels = predict_features(pixel_features(small.bgr, {}, domain_), small.bgr.size());
+cv::Mat SegmenterModel::segment(const cv::Mat& bgr) const {
+  check_image({bgr, {}}, domain_, false);
+  if (domain_ == SegmentationDomain::kAerial) return predict_features(pixel_features(bgr, domain_), bgr.size());
+  const LabelledImage small = scaled({bgr, {}}, domain_, ground_scale_);
+  const cv::Mat labels = predict_features(pixel_features(small.bgr, domain_), small.bgr.size());
   if (labels.size() == bgr.size()) return labels;
   cv::Mat out;
   cv::resize(labels, out, bgr.size(), 0, 0, cv::INTER_NEAREST);
@@ -326,7 +307,7 @@ std::vector<LabelledImage> read_training_set(const fs::path& dir, SegmentationDo
     if (it == header.end()) throw DatasetError(manifest, "no '" + name + "' column");
     return static_cast<std::size_t>(it - header.begin());
   };
-  const std::size_t c_domain = column("domain"), c_rgb = column("rgb"), c_dem = column("dem"), c_label = column("label");
+  const std::size_t c_domain = column("domain"), c_rgb = column("rgb"), c_label = column("label");
   std::vector<LabelledImage> images;
   for (int row = 2; std::getline(in, line); ++row) {
     if (line.empty()) continue;
@@ -338,11 +319,6 @@ std::vector<LabelledImage> read_training_set(const fs::path& dir, SegmentationDo
     const cv::Mat labels = read_image(dir / cells[c_label], cv::IMREAD_GRAYSCALE);
     if (labels.size() != im.bgr.size()) throw DatasetError(dir / cells[c_label], "size differs from its image");
     im.labels = to_training_labels(labels, domain);
-    if (domain == SegmentationDomain::kAerial) {
-      im.dem_m = read_image(dir / cells[c_dem], cv::IMREAD_UNCHANGED);
-      if (im.dem_m.type() != CV_32F || im.dem_m.size() != im.bgr.size())
-        throw DatasetError(dir / cells[c_dem], "expected a float32 DEM of its image's size");
-    }
     images.push_back(std::move(im));
   }
   if (images.empty()) throw DatasetError(manifest, std::string("no ") + domain_name(domain) + " images");

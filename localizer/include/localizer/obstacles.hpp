@@ -12,12 +12,19 @@ namespace localizer {
 struct DemGroundConfig {
   double edge_step_m = 0.5;       // a pixel is an edge if its height differs this much from a 4-neighbour
   double grow_step_m = 0.25;      // region growing joins 4-neighbours closer than this in height
-  int min_region_px = 50;         // ground components smaller than this become obstacles
+  int min_region_px = 12;         // obstacle specks smaller than this inside the ground become ground
+  double edge_band_px = 4.0;      // foot-of-the-step search beyond the grown region; 0 = off
 };
 
 // The ground region of a DEM (CV_32F, metres): seeded at the pixel farthest from any edge and
-// grown over 4-neighbours whose height differs by less than grow_step_m. Returns CV_8U,
+// grown over 4-neighbours whose height differs by less than grow_step_m (§IV-B). Returns CV_8U,
 // 255 = ground (traversable), 0 = obstacle.
+// Decision (method.md leaves the DEM's blur open): photogrammetry smooths every height step over
+// a few pixels, so growing over small steps stops about a metre short of each wall and canopy
+// edge. A step blurred by a symmetric kernel is convex below its true edge and concave above,
+// so within edge_band_px of where it stopped the region grows on over pixels of positive
+// Laplacian (of the DEM smoothed with sigma = 1 px): its zero crossing is the edge, as in the
+// Marr-Hildreth detector. (Narrow ridges, concave across, come out a pixel wider.)
 cv::Mat dem_ground_region(const cv::Mat& dem_m, const DemGroundConfig& config = {});
 
 struct ScanObstacleConfig {

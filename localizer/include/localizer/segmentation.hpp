@@ -1,7 +1,8 @@
 #pragma once
 // Learned per-pixel semantic segmentation (paper §IV-B): a random forest (OpenCV RTrees) on
-// colour (CIELab), texture and, for aerial images, DEM features, trained on annotated images of
-// other places. One model per domain: aerial (orthophoto + DEM) and ground (UGV camera).
+// colour (CIELab) and texture features, trained on annotated images of other places. One model
+// per domain: aerial (orthophoto) and ground (UGV camera). As in the paper, whose ALE models saw
+// images only, the aerial DEM enters afterwards, in the refinement (refine_aerial_labels()).
 // Features, training and file format: docs/SEGMENTATION.md.
 
 #include <cstdint>
@@ -45,19 +46,16 @@ struct SegmenterConfig {
   bool IsValid(std::string* why = nullptr) const;
 };
 
-// An annotated image. `dem_m` (CV_32F, metres, same size) only for aerial images; `labels`
-// CV_8U in training_label() space (kIgnoreLabel pixels are not used).
+// An annotated image: `labels` CV_8U in training_label() space (kIgnoreLabel pixels are not used).
 struct LabelledImage {
   cv::Mat bgr;
-  cv::Mat dem_m;
   cv::Mat labels;
 };
 
 // Per-pixel features, one CV_32F row per pixel (row-major order), columns:
 // Lab mean over 5x5 and 15x15 (6), std of L over 5x5 and 15x15 (2), mean gradient magnitude of L
-// over 5x5 and 15x15 (2); aerial: height above the local ground (DEM minus its opening over
-// ~40 m), DEM slope, DEM roughness (std over 5x5) (3); ground: row position v / height (1).
-cv::Mat pixel_features(const cv::Mat& bgr, const cv::Mat& dem_m, SegmentationDomain domain);
+// over 5x5 and 15x15 (2); ground images also: row position v / height (1).
+cv::Mat pixel_features(const cv::Mat& bgr, SegmentationDomain domain);
 int num_features(SegmentationDomain domain);
 
 // A trained forest for one domain. predict()/segment() are const and may be called from
@@ -69,10 +67,10 @@ class SegmenterModel {
   static SegmenterModel train(const std::vector<LabelledImage>& images, SegmentationDomain domain,
                               const SegmenterConfig& config = {});
 
-  // Class per pixel (CV_8U, the image's size, training_label() space). `dem_m` for aerial only.
-  cv::Mat segment(const cv::Mat& bgr, const cv::Mat& dem_m = {}) const;
+  // Class per pixel (CV_8U, the image's size, training_label() space).
+  cv::Mat segment(const cv::Mat& bgr) const;
 
-  // Versioned file (YAML via cv::FileStorage, header `format: ugvreg-segmenter-1`).
+  // Versioned file (YAML via cv::FileStorage, header `format: ugvreg-segmenter-2`).
   // Both throw std::runtime_error naming the file.
   void save(const std::filesystem::path& file) const;
   static SegmenterModel load(const std::filesystem::path& file);
