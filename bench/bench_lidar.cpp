@@ -1,8 +1,8 @@
 // One HDL-32E revolution (69,440 rays) on one core, packet-16 fast path vs a plain
-// rtcIntersect1 sweep, in two scenes of > 200k triangles: the procedural urban site of
-// sim::generate_scene (default config, 200 m) and a fixed synthetic one built here (ground
-// grid, box buildings, tessellated tree canopies, box vehicles) that does not change when the
-// generator does.
+// rtcIntersect1 sweep (one ray at a time, same per-return model), in two scenes of > 200k
+// triangles: the procedural urban site of sim::generate_scene (default config, 200 m; also
+// with watertight traversal) and a fixed synthetic one built here (ground grid, box
+// buildings, tessellated tree canopies, box vehicles) that does not change when the generator does.
 // Run: build-*/bench/bench_lidar --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 // Times are CPU time of the one tracing thread (the machine is shared; wall time is noisier).
 #include <benchmark/benchmark.h>
@@ -113,14 +113,22 @@ const Fixture& synthetic() {
 }
 
 // The default generated site; the robot starts at the middle of its first street.
+Fixture make_generated(bool watertight) {
+  const sim::GeneratedSite site = sim::generate_scene();
+  const auto& edge = site.streets.edges.front();
+  const Eigen::Vector2f mid = 0.5f * (site.streets.nodes_m[static_cast<std::size_t>(edge.first)] +
+                                      site.streets.nodes_m[static_cast<std::size_t>(edge.second)]);
+  sim::RaycasterOptions options;
+  options.watertight = watertight;
+  return Fixture{std::make_unique<sim::Raycaster>(sim::flatten(site.scene), options), {mid.x(), mid.y(), 1.8f}};
+}
 const Fixture& generated() {
-  static const Fixture f = [] {
-    const sim::GeneratedSite site = sim::generate_scene();
-    const auto& edge = site.streets.edges.front();
-    const Eigen::Vector2f mid = 0.5f * (site.streets.nodes_m[static_cast<std::size_t>(edge.first)] +
-                                        site.streets.nodes_m[static_cast<std::size_t>(edge.second)]);
-    return Fixture{std::make_unique<sim::Raycaster>(sim::flatten(site.scene)), {mid.x(), mid.y(), 1.8f}};
-  }();
+  static const Fixture f = make_generated(false);
+  return f;
+}
+// The same with RTC_SCENE_FLAG_ROBUST, to show what watertight traversal costs.
+const Fixture& generated_watertight() {
+  static const Fixture f = make_generated(true);
   return f;
 }
 
@@ -150,6 +158,9 @@ void run_revolution(benchmark::State& state, const Fixture& f, sim::Hdl32eTracin
 void BM_Hdl32eRevolution_Packet16_Generated(benchmark::State& state) {
   run_revolution(state, generated(), sim::Hdl32eTracing::kPacket16);
 }
+void BM_Hdl32eRevolution_Packet16Watertight_Generated(benchmark::State& state) {
+  run_revolution(state, generated_watertight(), sim::Hdl32eTracing::kPacket16);
+}
 void BM_Hdl32eRevolution_SingleRay_Generated(benchmark::State& state) {
   run_revolution(state, generated(), sim::Hdl32eTracing::kSingleRay);
 }
@@ -172,6 +183,7 @@ void BM_RaycasterBuild(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_Hdl32eRevolution_Packet16_Generated)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hdl32eRevolution_Packet16Watertight_Generated)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hdl32eRevolution_SingleRay_Generated)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hdl32eRevolution_Packet16_Synthetic)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hdl32eRevolution_SingleRay_Synthetic)->Unit(benchmark::kMillisecond);

@@ -31,9 +31,9 @@ constexpr int kPacket = RayPacket16::kSize;
 double uniform01(std::uint64_t h) { return (static_cast<double>(h >> 11) + 0.5) * 0x1.0p-53; }
 
 // The standard normal quantile of u = (h + 0.5) 2^-64 for 64 random bits h, by Acklam's rational
-// approximation (relative error < 1.2e-9), split so that the common case vectorises:
-// the central region |u - 0.5| <= 0.47575 (95 % of draws) in float from the top 32 bits,
-// the two tails from 53 bits (|z| up to 8.2).
+// approximation (relative error < 1.2e-9; evaluated in float, ~1e-7), split so that the common
+// case vectorises: the central region |u - 0.5| <= 0.47575 (95 % of draws) from the top 32
+// bits, the two tails from 53 bits (|z| up to 8.3). Tested for mean, sigma and tail masses.
 constexpr std::int32_t kCentralBound = 2043337228;  // floor(0.47575 * 2^32)
 
 // The top 32 bits of h as a signed offset from the median: u - 0.5 ~ (s + 0.5) 2^-32.

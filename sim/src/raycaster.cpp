@@ -1,6 +1,7 @@
 #include "sim/raycaster.hpp"
 
 #include <embree3/rtcore.h>
+#include <emmintrin.h>
 #include <pmmintrin.h>
 #include <xmmintrin.h>
 
@@ -180,39 +181,59 @@ namespace {
 
 constexpr int kHalf = RayPacket16::kSize / 2;
 
-bool finite(float x) { return std::abs(x) <= std::numeric_limits<float>::max(); }
-
-// Lanes h*8 .. h*8+7 of `p` into an Embree 8-ray packet; returns whether any lane is active.
-// Field by field, with bitwise & instead of &&, so that every loop vectorises.
+// Lanes h*8 .. h*8+7 of `p` into an Embree 8-ray packet, four lanes at a time (SSE2); a lane is
+// valid when active, with finite origin and direction and tmax_m >= 0. Returns whether any is.
 bool fill_half(const RayPacket16& p, int h, RTCRayHit8& rh, int* valid) {
-  const int i0 = h * kHalf;
-  for (int j = 0; j < kHalf; ++j) {
-    rh.ray.org_x[j] = p.origin_x[i0 + j];
-    rh.ray.org_y[j] = p.origin_y[i0 + j];
-    rh.ray.org_z[j] = p.origin_z[i0 + j];
-    rh.ray.dir_x[j] = p.dir_x[i0 + j];
-    rh.ray.dir_y[j] = p.dir_y[i0 + j];
-    rh.ray.dir_z[j] = p.dir_z[i0 + j];
-    rh.ray.tfar[j] = p.tmax_m[i0 + j];
+  const __m128 abs_mask = _mm_castsi128_ps(_mm_set1_epi32(0x7FFFFFFF));
+  const __m128 max_finite = _mm_set1_ps(std::numeric_limits<float>::max());
+  int any = 0;
+  for (int q = 0; q < kHalf; q += 4) {
+    const int i = h * kHalf + q;
+    // Copies four lanes of one field; true lanes where the value is finite.
+    auto copy = [&](const float* from, float* to) {
+      const __m128 v = _mm_load_ps(from + i);
+      _mm_store_ps(to + q, v);
+      return _mm_cmple_ps(_mm_and_ps(v, abs_mask), max_finite);
+    };
+    __m128 ok = _mm_and_ps(copy(p.origin_x, rh.ray.org_x), copy(p.origin_y, rh.ray.org_y));
+    ok = _mm_and_ps(ok, _mm_and_ps(copy(p.origin_z, rh.ray.org_z), copy(p.dir_x, rh.ray.dir_x)));
+    ok = _mm_and_ps(ok, _mm_and_ps(copy(p.dir_y, rh.ray.dir_y), copy(p.dir_z, rh.ray.dir_z)));
+    const __m128 tfar = _mm_load_ps(p.tmax_m + i);
+    _mm_store_ps(rh.ray.tfar + q, tfar);
+    ok = _mm_and_ps(ok, _mm_cmpge_ps(tfar, _mm_setzero_ps()));
+    const __m128i inactive = _mm_cmpeq_epi32(_mm_load_si128(reinterpret_cast<const __m128i*>(p.active + i)),
+                                             _mm_setzero_si128());
+    const __m128i lane_valid = _mm_andnot_si128(inactive, _mm_castps_si128(ok));
+    _mm_store_si128(reinterpret_cast<__m128i*>(valid + q), lane_valid);
+    any |= _mm_movemask_epi8(lane_valid);
   }
   for (int j = 0; j < kHalf; ++j) {
     rh.ray.tnear[j] = 0.0f;
     rh.ray.time[j] = 0.0f;
     rh.ray.mask[j] = ~0u;
-    rh.ray.id[j] = static_cast<unsigned>(i0 + j);
+    rh.ray.id[j] = static_cast<unsigned>(h * kHalf + j);
     rh.ray.flags[j] = 0;
     rh.hit.geomID[j] = RTC_INVALID_GEOMETRY_ID;
     rh.hit.instID[0][j] = RTC_INVALID_GEOMETRY_ID;
   }
-  int any = 0;
-  for (int j = 0; j < kHalf; ++j) {
-    const int i = i0 + j;
-    const bool ok = (p.active[i] != 0) & finite(p.origin_x[i]) & finite(p.origin_y[i]) & finite(p.origin_z[i]) &
-                    finite(p.dir_x[i]) & finite(p.dir_y[i]) & finite(p.dir_z[i]) & (p.tmax_m[i] >= 0.0f);
-    valid[j] = -static_cast<int>(ok);
-    any |= valid[j];
-  }
   return any != 0;
+}
+
+// The results of lanes h*8 .. h*8+7 back into `p`: range_m = -1 and triangle = 0 where a lane
+// was not valid or hit nothing (a skipped half still has geomID = RTC_INVALID_GEOMETRY_ID).
+void read_half(const RTCRayHit8& rh, const int* valid, int h, RayPacket16& p) {
+  const __m128i invalid_id = _mm_set1_epi32(static_cast<int>(RTC_INVALID_GEOMETRY_ID));
+  for (int q = 0; q < kHalf; q += 4) {
+    const int i = h * kHalf + q;
+    const __m128i geom = _mm_load_si128(reinterpret_cast<const __m128i*>(rh.hit.geomID + q));
+    const __m128i hit = _mm_andnot_si128(_mm_cmpeq_epi32(geom, invalid_id),
+                                         _mm_load_si128(reinterpret_cast<const __m128i*>(valid + q)));
+    const __m128 hit_ps = _mm_castsi128_ps(hit);
+    _mm_store_ps(p.range_m + i, _mm_or_ps(_mm_and_ps(hit_ps, _mm_load_ps(rh.ray.tfar + q)),
+                                          _mm_andnot_ps(hit_ps, _mm_set1_ps(-1.0f))));
+    const __m128i prim = _mm_load_si128(reinterpret_cast<const __m128i*>(rh.hit.primID + q));
+    _mm_store_si128(reinterpret_cast<__m128i*>(p.triangle + i), _mm_and_si128(hit, prim));
+  }
 }
 
 }  // namespace
@@ -229,13 +250,7 @@ void Raycaster::intersect(RayPacket16& p) const {
       rtcIntersect8(valid, impl_->scene, &context, &rh);
       impl_->check("rtcIntersect8");
     }
-    // A skipped half still has geomID = RTC_INVALID_GEOMETRY_ID from fill_half: no hit.
-    for (int j = 0; j < kHalf; ++j) {
-      const int i = h * kHalf + j;
-      const bool hit = (valid[j] != 0) & (rh.hit.geomID[j] != RTC_INVALID_GEOMETRY_ID);
-      p.range_m[i] = hit ? rh.ray.tfar[j] : -1.0f;
-      p.triangle[i] = hit ? rh.hit.primID[j] : 0u;
-    }
+    read_half(rh, valid, h, p);
   }
 }
 
