@@ -85,7 +85,7 @@ double hdl32e_laser_time_s(int firing, int laser);
 std::uint16_t hdl32e_azimuth_centideg(int firing, int firings_per_revolution);
 
 enum class Hdl32eTracing {
-  kPacket16,   // rtcIntersect16 over 16 consecutive firings of one laser (fast)
+  kPacket16,   // packets of 16 consecutive firings of one laser, two rtcIntersect8 each (fast)
   kSingleRay,  // rtcIntersect1, one ray at a time (reference; same scan bit for bit)
 };
 
