@@ -1,5 +1,5 @@
 #pragma once
-// The learned SemanticSource (paper §IV-B): the aerial model segments the orthophoto + DEM and
+// The learned SemanticSource (paper §IV-B): the aerial model segments the orthophoto and
 // the labels are refined with the DEM's ground region; the ground model segments each frame's
 // camera image and LiDAR points take the class of the pixel they project to. Reads sensor/ only.
 
