@@ -1,6 +1,7 @@
 // Rendering speed: a 688×550 camera frame and the orthophoto + DEM of a 200 m site at 0.34 m/px.
 // Scene: the generated default site (sim::generate_scene({}), 200 m × 200 m).
-// Run with LP_NUM_THREADS=1 and =2 (llvmpipe reads it once per process).
+// Run with LP_NUM_THREADS=1 and =2 (llvmpipe reads it once per process); LP_NUM_THREADS=0 runs
+// all llvmpipe work on the calling thread, so the CPU column is then the whole cost of a frame.
 // Also writes /tmp/aerial_overview.png, /tmp/camera.png and /tmp/camera_winter.png to look at, and
 // the camera labels (/tmp/camera*_labels.png) and depth (/tmp/camera*_depth.f32, raw float rows) to
 // compare exactly between two builds.

@@ -141,6 +141,34 @@ TEST_CASE("Orthophoto footprint and exact DEM of a box building", "[renderer]") 
   CHECK(roof_bgr[2] > grass_bgr[2] + 20);  // red-brown roof vs green grass
 }
 
+TEST_CASE("Every class is drawn with its material program, in every season", "[renderer]") {
+  // Nine 4 m ground strips, classes 1..9 west to east; the renderer draws each material group
+  // with its own program, so a class left out of the grouping would stay black or unlabelled.
+  sim::Scene s;
+  for (int k = 1; k <= 9; ++k) {
+    const float x0 = -18.0f + 4.0f * static_cast<float>(k - 1);
+    add_ground(s.static_mesh, x0, -2, x0 + 4, 2, material(static_cast<SemanticClass>(k), {0.4f, 0.4f, 0.4f}));
+  }
+  const sim::FlatScene scene = finish(s, 20);
+  const sim::AerialGrid grid = sim::AerialGrid::covering(scene.bounds_m, 0.5);
+  for (sim::Season season : {sim::Season::kSummer, sim::Season::kAutumn, sim::Season::kWinter}) {
+    sim::Appearance appearance;
+    appearance.season = season;
+    sim::Renderer r(scene, appearance);
+    const sim::Renderer::Ortho o = r.render_ortho(grid);
+    for (int k = 1; k <= 9; ++k) {
+      const cv::Rect inner(4 + 8 * (k - 1) + 2, 37, 4, 6);  // strip k: columns 4+8(k-1) .. +8, rows 36..43
+      const cv::Mat labels = o.labels(inner), rgb = o.rgb(inner);
+      CAPTURE(k, static_cast<int>(season));
+      CHECK(cv::countNonZero(labels != k) == 0);
+      cv::Mat grey;
+      cv::cvtColor(rgb, grey, cv::COLOR_BGR2GRAY);
+      const bool see_through = season == sim::Season::kWinter && k == static_cast<int>(SemanticClass::kTreeCanopy);
+      CHECK(cv::countNonZero(grey > 10) >= (see_through ? 1 : static_cast<int>(inner.area())));
+    }
+  }
+}
+
 TEST_CASE("Photogrammetric DEM keeps the roof and the ground, with noise and filled holes", "[renderer]") {
   sim::DemConfig photo;
   photo.hole_fraction = 0.01f;
