@@ -99,7 +99,7 @@ std::map<int, double> keep_probabilities(const std::map<int, std::size_t>& count
   return p;
 }
 
-void check_image(const LabelledImage& im, SegmentationDomain domain, bool need_labels) {
+void check_image(const LabelledImage& im, bool need_labels) {
   if (im.bgr.empty() || im.bgr.type() != CV_8UC3) throw std::invalid_argument("segmenter: images must be CV_8UC3");
   if (need_labels && (im.labels.type() != CV_8U || im.labels.size() != im.bgr.size()))
     throw std::invalid_argument("segmenter: labels must be CV_8U of the image's size");
@@ -183,7 +183,7 @@ SegmenterModel SegmenterModel::train(const std::vector<LabelledImage>& images_in
   if (images_in.empty()) throw std::invalid_argument("segmenter: no training images");
   std::vector<LabelledImage> images;
   for (const LabelledImage& im : images_in) {
-    check_image(im, domain, true);
+    check_image(im, true);
     images.push_back(scaled(im, domain, config.ground_scale));
   }
   // Class counts, then a keep probability per class (stratified sampling).
@@ -239,7 +239,7 @@ cv::Mat SegmenterModel::predict_features(const cv::Mat& features, cv::Size size)
 }
 
 cv::Mat SegmenterModel::segment(const cv::Mat& bgr) const {
-  check_image({bgr, {}}, domain_, false);
+  check_image({bgr, {}}, false);
   if (domain_ == SegmentationDomain::kAerial) return predict_features(pixel_features(bgr, domain_), bgr.size());
   const LabelledImage small = scaled({bgr, {}}, domain_, ground_scale_);
   const cv::Mat labels = predict_features(pixel_features(small.bgr, domain_), small.bgr.size());
