@@ -19,7 +19,7 @@
 #include "pictures.hpp"
 #include "scenario_yaml.hpp"
 #include "sim/dataset_writer.hpp"
-#include "sim/semantic_class.hpp"
+#include "sim/aerial.hpp"
 #include "sim/simulate.hpp"
 
 namespace ugvreg {
@@ -103,19 +103,6 @@ cv::Mat error_plot(const std::vector<Variant>& variants, const std::vector<doubl
 
 cv::Mat read_picture(const fs::path& file) { return cv::imread(file.string(), cv::IMREAD_COLOR); }
 
-// Dataset class ids (CV_8U) in the class table's colours (BGR); black where unlabelled.
-cv::Mat colour_classes(const cv::Mat& ids) {
-  cv::Mat out(ids.size(), CV_8UC3, cv::Scalar(0, 0, 0));
-  for (int r = 0; r < ids.rows; ++r)
-    for (int c = 0; c < ids.cols; ++c) {
-      const int id = ids.at<std::uint8_t>(r, c);
-      if (id == 0 || id >= sim::kNumSemanticClasses) continue;
-      const sim::ClassInfo& k = sim::class_info(static_cast<sim::SemanticClass>(id));
-      out.at<cv::Vec3b>(r, c) = cv::Vec3b(k.b, k.g, k.r);
-    }
-  return out;
-}
-
 // The map labels RANGE-SEMANTIC matches against (MatchClass) beside the true labels, both in the
 // colours of their dataset classes (object as vehicle, ground as sidewalk).
 cv::Mat map_labels_picture(const cv::Mat& match_labels, const fs::path& truth_labels_png) {
@@ -125,9 +112,9 @@ cv::Mat map_labels_picture(const cv::Mat& match_labels, const fs::path& truth_la
   cv::Mat ids, both;
   cv::LUT(match_labels, lut, ids);
   const cv::Mat truth = cv::imread(truth_labels_png.string(), cv::IMREAD_GRAYSCALE);
-  if (truth.size() != ids.size()) return colour_classes(ids);
+  if (truth.size() != ids.size()) return sim::label_colours(ids);
   cv::Mat gap(ids.rows, 8, CV_8UC3, cv::Scalar(255, 255, 255));
-  cv::hconcat(std::vector<cv::Mat>{colour_classes(ids), gap, colour_classes(truth)}, both);
+  cv::hconcat(std::vector<cv::Mat>{sim::label_colours(ids), gap, sim::label_colours(truth)}, both);
   return both;
 }
 

@@ -80,6 +80,8 @@ void fill_holes(cv::Mat& dem, cv::Mat& mask) {
   }
 }
 
+}  // namespace
+
 cv::Mat label_colours(const cv::Mat& labels) {
   cv::Mat lut(1, 256, CV_8UC3, cv::Scalar(255, 255, 255));
   for (int k = 0; k < kNumSemanticClasses; ++k) {
@@ -91,8 +93,6 @@ cv::Mat label_colours(const cv::Mat& labels) {
   cv::LUT(labels3, lut, out);
   return out;
 }
-
-}  // namespace
 
 AerialGrid AerialGrid::covering(const Eigen::AlignedBox2f& bounds, double resolution_m) {
   if (!(resolution_m > 0.0) || !std::isfinite(resolution_m) || bounds.isEmpty()) {

@@ -53,6 +53,9 @@ AerialProducts render_aerial(const FlatScene& scene, const Appearance& appearanc
 // Applies the photogrammetric DEM model to an exact height map (deterministic from the seed).
 cv::Mat photogrammetric_dem(const cv::Mat& height_m, const DemConfig& dem, std::uint64_t seed);
 
+// Class ids (CV_8U) in the class table's colours (CV_8UC3, BGR); white for unknown ids.
+cv::Mat label_colours(const cv::Mat& labels);
+
 // Orthophoto | DEM (colour-mapped) | label map side by side (CV_8UC3, BGR), for a person to look at.
 cv::Mat aerial_overview(const AerialProducts& products);
 
