@@ -31,31 +31,38 @@ cv::Mat edge_map(const cv::Mat& dem, double step) {
   return edges;
 }
 
-// The foot-of-the-step rule of dem_ground_region(), on the grown region `ground` (CV_8U, 255 =
-// ground): a blurred step is convex (positive Laplacian) below its true edge and concave above
-// it, so the region grows on, within band_px of where it stopped, over convex pixels.
-void extend_to_step_foot(const cv::Mat& dem, double band_px, cv::Mat& ground) {
-  cv::Mat smooth, curvature, distance;
-  cv::GaussianBlur(dem, smooth, cv::Size(0, 0), 1.0, 1.0, cv::BORDER_REPLICATE);
-  cv::Laplacian(smooth, curvature, CV_32F, 1, 1.0, 0.0, cv::BORDER_REPLICATE);
-  cv::distanceTransform(ground == 0, distance, cv::DIST_L2, cv::DIST_MASK_5);
-  std::deque<cv::Point> queue;
-  for (int r = 0; r < ground.rows; ++r)
-    for (int c = 0; c < ground.cols; ++c)
-      if (ground.at<std::uint8_t>(r, c) != 0) queue.emplace_back(c, r);
+// Breadth-first growth of `ground` (CV_8U, 255 = ground) from the pixels in `queue` over
+// 4-neighbours q of p with joins(p, q).
+template <typename Joins>
+void grow_region(std::deque<cv::Point> queue, cv::Mat& ground, Joins joins) {
   while (!queue.empty()) {
     const cv::Point p = queue.front();
     queue.pop_front();
     for (const cv::Point& d : kNeighbours4) {
       const cv::Point q = p + d;
-      if (q.x < 0 || q.y < 0 || q.x >= dem.cols || q.y >= dem.rows) continue;
+      if (q.x < 0 || q.y < 0 || q.x >= ground.cols || q.y >= ground.rows) continue;
       std::uint8_t& g = ground.at<std::uint8_t>(q);
-      if (g == 0 && distance.at<float>(q) <= band_px && curvature.at<float>(q) > 0.0f) {
+      if (g == 0 && joins(p, q)) {
         g = 255;
         queue.push_back(q);
       }
     }
   }
+}
+
+// The foot-of-the-step rule of dem_ground_region(), on the grown region `ground`: a blurred step
+// is convex (positive Laplacian) below its true edge and concave above it, so the region grows
+// on, within band_px of where it stopped, over convex pixels.
+void extend_to_step_foot(const cv::Mat& dem, double band_px, cv::Mat& ground) {
+  cv::Mat smooth, curvature, distance;
+  cv::GaussianBlur(dem, smooth, cv::Size(0, 0), 1.0, 1.0, cv::BORDER_REPLICATE);
+  cv::Laplacian(smooth, curvature, CV_32F, 1, 1.0, 0.0, cv::BORDER_REPLICATE);
+  cv::distanceTransform(ground == 0, distance, cv::DIST_L2, cv::DIST_MASK_5);
+  std::vector<cv::Point> region;
+  cv::findNonZero(ground, region);
+  grow_region({region.begin(), region.end()}, ground, [&](const cv::Point&, const cv::Point& q) {
+    return distance.at<float>(q) <= band_px && curvature.at<float>(q) > 0.0f;
+  });
 }
 
 }  // namespace
@@ -70,22 +77,10 @@ cv::Mat dem_ground_region(const cv::Mat& dem_m, const DemGroundConfig& config) {
   cv::minMaxLoc(distance, nullptr, nullptr, nullptr, &seed);
 
   cv::Mat ground(dem_m.size(), CV_8U, cv::Scalar(0));
-  std::deque<cv::Point> queue{seed};
   ground.at<std::uint8_t>(seed) = 255;
-  while (!queue.empty()) {
-    const cv::Point p = queue.front();
-    queue.pop_front();
-    const float h = dem_m.at<float>(p);
-    for (const cv::Point& d : kNeighbours4) {
-      const cv::Point q = p + d;
-      if (q.x < 0 || q.y < 0 || q.x >= dem_m.cols || q.y >= dem_m.rows) continue;
-      std::uint8_t& g = ground.at<std::uint8_t>(q);
-      if (g == 0 && std::abs(dem_m.at<float>(q) - h) < config.grow_step_m) {
-        g = 255;
-        queue.push_back(q);
-      }
-    }
-  }
+  grow_region({seed}, ground, [&](const cv::Point& p, const cv::Point& q) {
+    return std::abs(dem_m.at<float>(q) - dem_m.at<float>(p)) < config.grow_step_m;
+  });
   if (config.edge_band_px > 0.0) extend_to_step_foot(dem_m, config.edge_band_px, ground);
   // Small ground islands enclosed by obstacles (roof terraces reached over a smooth ramp,
   // noise) are not traversable from the seed anyway; the region is one component by
