@@ -13,6 +13,9 @@
 #include <vector>
 
 #include "sim/hdl32e.hpp"
+#include "sim/raycaster.hpp"
+#include "sim/scene.hpp"
+#include "sim/scene_generator.hpp"
 
 namespace {
 
@@ -464,4 +467,45 @@ TEST_CASE("invalid configurations are rejected with a reason") {
   c.rotation_hz = 25.0;
   const sim::Raycaster rc(FlatScene{});
   CHECK_THROWS_WITH(sim::simulate_revolution(rc, static_pose(), 0.0, c, 1, 0), Catch::Contains("rotation_hz"));
+}
+
+TEST_CASE("on a generated site, non-watertight tracing (the default) returns what watertight tracing does") {
+  // The ROBUST flag guards against rays slipping through shared edges; docs/BENCHMARKS.md turns it
+  // off for speed. The evidence that on generated scenes no ray slips through: the same returns
+  // with the same labels, ranges equal but for the odd one a 2 mm quantum away (the two triangle
+  // tests round differently).
+  sim::SceneGeneratorConfig site;
+  site.size_m = 100.0f;
+  site.seed = 3;
+  const sim::GeneratedSite g = sim::generate_scene(site);
+  REQUIRE_FALSE(g.streets.edges.empty());
+  const sim::FlatScene scene = sim::flatten(g.scene);
+  const sim::Raycaster fast(scene), watertight(scene, sim::RaycasterOptions{true});
+  Hdl32eConfig config;
+  config.range_noise_sigma_m = 0.0f;
+  const Eigen::Vector2f a = g.streets.nodes_m[static_cast<std::size_t>(g.streets.edges.front().first)];
+  const Eigen::Vector2f b = g.streets.nodes_m[static_cast<std::size_t>(g.streets.edges.front().second)];
+  std::size_t points = 0, ranges_differ = 0;
+  for (int k = 0; k < 4; ++k) {  // four places along the first street, 0.8 m above the road
+    const Eigen::Vector2f p = a + (b - a) * (0.2f * static_cast<float>(k + 1));
+    const auto pose = [&p](double) {
+      Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
+      T.translation() = Vector3f(p.x(), p.y(), 0.8f);
+      return T;
+    };
+    const auto revolution = static_cast<std::uint64_t>(k);
+    const LidarScan s = sim::simulate_revolution(fast, pose, 0.0, config, 5, revolution);
+    const LidarScan w = sim::simulate_revolution(watertight, pose, 0.0, config, 5, revolution);
+    INFO("place " << k);
+    REQUIRE(s.points.size() == w.points.size());
+    for (std::size_t i = 0; i < s.points.size(); ++i) {
+      const LidarPoint &x = s.points[i], &y = w.points[i];
+      REQUIRE((x.ring == y.ring && x.azimuth_centideg == y.azimuth_centideg && x.label == y.label));
+      REQUIRE(std::abs(x.range_m - y.range_m) <= config.range_quantum_m * 1.01f);
+      ranges_differ += x.range_m != y.range_m;
+    }
+    points += s.points.size();
+  }
+  CHECK(points > 200000u);
+  CHECK(ranges_differ * 1000 < points);
 }

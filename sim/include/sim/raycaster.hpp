@@ -40,9 +40,9 @@ struct TriangleSurface {
 struct RaycasterOptions {
   // RTC_SCENE_FLAG_ROBUST: watertight traversal and triangle test, guaranteed never to let a
   // ray slip through an edge shared by two triangles. Off by default: it makes an HDL-32E
-  // revolution ~8 % slower, and on the generated site it changed no return in 30 revolutions
-  // (1.86 M points, docs/BENCHMARKS.md). Rays through a shared diagonal hit in both modes
-  // (test_raycaster); the guarantee is what the flag adds.
+  // revolution ~8 % slower, and on a generated site it loses no return: the same points and labels,
+  // ranges equal but for about 1 in 20,000 one 2 mm quantum away (test_hdl32e). Rays through a
+  // shared diagonal hit in both modes (test_raycaster); the guarantee is what the flag adds.
   bool watertight = false;
 };
 
