@@ -269,39 +269,68 @@ TEST_CASE("LearnedSemantics labels a crafted dataset's map, points and surface")
   CHECK(semantics.surface(dataset, 0) == Surface::kRoad);
 }
 
-// Measurement, not a check (docs/SEGMENTATION.md): run with
-//   UGVREG_SEG_DATASET=DIR UGVREG_SEG_MODELS=DIR build/tests/test_segmentation "[measure]"
-// RANGE vs RANGE-SEMANTIC with the learned source (and the oracle ablation) on a simulated
-// dataset; prints mean/median position errors of the online and FULL estimates vs truth/poses.txt.
-TEST_CASE("measure: localization with learned semantics", "[.][measure]") {
+// Measurement, not a check (docs/RESULTS.md, "What the numbers say"): run with
+//   UGVREG_SEG_DATASET=DIR [UGVREG_SEG_MODELS=DIR] build/tests/test_segmentation "[measure]"
+// At the true pose of every third frame, how well the UGV descriptor matches the map's: range
+// matches at the best heading, and at that heading the agreement of the valid semantic
+// elements, with the confusion of UGV label (rows) vs map label (columns). Oracle labels
+// without UGVREG_SEG_MODELS, the learned ones with it.
+TEST_CASE("measure: descriptor agreement at the true pose", "[.][measure]") {
   const char* dataset_dir = std::getenv("UGVREG_SEG_DATASET");
   const char* models_dir = std::getenv("UGVREG_SEG_MODELS");
-  if (dataset_dir == nullptr || models_dir == nullptr) FAIL("set UGVREG_SEG_DATASET and UGVREG_SEG_MODELS");
+  if (dataset_dir == nullptr) FAIL("set UGVREG_SEG_DATASET (and UGVREG_SEG_MODELS for the learned labels)");
   const Dataset dataset = Dataset::open(dataset_dir);
   const std::vector<StampedPose> truth = read_tum(fs::path(dataset_dir) / "truth/poses.txt");
-  const std::unique_ptr<LearnedSemantics> learned = LearnedSemantics::load(models_dir);
-  const OracleSemantics oracle;
-  auto errors = [&truth](const std::vector<StampedPose>& est) {
-    std::vector<double> e;
-    for (const StampedPose& p : est)
-      for (const StampedPose& t : truth)
-        if (std::abs(t.t_s - p.t_s) < 1e-3) e.push_back((t.T.translation() - p.T.translation()).head<2>().norm());
-    std::sort(e.begin(), e.end());
-    double mean = 0;
-    for (double x : e) mean += x / static_cast<double>(e.size());
-    return std::make_pair(mean, e.empty() ? 0.0 : e[e.size() / 2]);
-  };
-  struct Variant { const char* name; Method method; const SemanticSource* source; };
-  for (const Variant& v : {Variant{"range", Method::kRange, nullptr}, Variant{"range-semantic learned", Method::kRangeSemantic, learned.get()},
-                           Variant{"range-semantic oracle", Method::kRangeSemantic, &oracle}}) {
-    LocalizerConfig config;
-    config.method = v.method;
-    const auto t0 = std::chrono::steady_clock::now();
-    const Observations obs = observe(dataset, config, v.source);
-    const LocalizationResult r = track(obs, dataset.slam(), config, 1);
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const auto online = errors(r.online), full = errors(r.full);
-    std::printf("%-24s online mean %6.2f m median %6.2f m | full mean %6.2f m median %6.2f m%s | %.1f s\n", v.name,
-                online.first, online.second, full.first, full.second, r.full.empty() ? " (no fit)" : "", seconds);
+  std::unique_ptr<SemanticSource> source;
+  if (models_dir != nullptr) source = LearnedSemantics::load(models_dir);
+  else source = std::make_unique<OracleSemantics>();
+  const AerialMap& map = dataset.aerial();
+  const cv::Mat ground = dem_ground_region(map.dem_m);
+  const cv::Mat map_labels = correct_aerial_labels(source->aerial_labels(dataset), ground);
+  DescriptorConfig dcfg;
+  dcfg.resolution_m = map.grid.resolution_m;
+  const int threshold_q = static_cast<int>(std::lround(ScoreConfig{}.range_threshold_m / dcfg.range_quantum_m));
+  const int n = dcfg.num_lines;
+  long range_matches = 0, label_matches = 0, valid = 0, frames = 0;
+  long confusion[7][8] = {};  // UGV MatchClass 1..6 x map MatchClass 1..6, 7 = invalid
+  for (std::size_t k = 0; k < dataset.frames().size(); k += 3) {
+    const auto t = std::find_if(truth.begin(), truth.end(), [&](const StampedPose& p) { return std::abs(p.t_s - dataset.frames()[k].t_s) < 1e-3; });
+    REQUIRE(t != truth.end());
+    const Eigen::Vector2d px = map.grid.map_to_pixel(t->T.translation().head<2>());
+    const Descriptor at_truth = compute_descriptor(255 - ground, map_labels, {px.x(), px.y()}, dcfg);
+    const PointCloud cloud = dataset.load_scan(k);
+    const std::vector<int> obstacles = scan_obstacles(cloud.points);
+    const std::vector<std::uint8_t> labels = source->point_labels(dataset, k, cloud);
+    std::vector<std::uint8_t> obstacle_labels;
+    for (int i : obstacles) obstacle_labels.push_back(correct_label(labels[static_cast<std::size_t>(i)], true));
+    const ScanGrid grid = rasterize_scan(cloud.points, obstacles, obstacle_labels, dcfg.resolution_m,
+                                         static_cast<int>(std::ceil(dcfg.max_range_m / dcfg.resolution_m)) + 2);
+    const Descriptor ugv = compute_descriptor(grid.obstacles, grid.labels, grid.center_px, dcfg);
+    int best_shift = 0, best = -1;
+    for (int shift = 0; shift < n; ++shift) {  // the scorer's convention: UGV line i vs map line i + shift
+      int matches = 0;
+      for (int i = 0; i < n; ++i) {
+        const int a = ugv.range[static_cast<std::size_t>(i)], b = at_truth.range[static_cast<std::size_t>((i + shift) % n)];
+        matches += (a == kInvalidRange) == (b == kInvalidRange) && (a == kInvalidRange || std::abs(a - b) < threshold_q);
+      }
+      if (matches > best) best = matches, best_shift = shift;
+    }
+    range_matches += best;
+    for (int i = 0; i < n; ++i) {
+      const int a = ugv.label[static_cast<std::size_t>(i)], b = at_truth.label[static_cast<std::size_t>((i + best_shift) % n)];
+      if (a == kInvalidLabel || a < 1 || a > 6) continue;
+      ++valid;
+      label_matches += a == b;
+      ++confusion[a][b >= 1 && b <= 6 ? b : 7];
+    }
+    ++frames;
+  }
+  std::printf("%ld frames (%s labels): range matches at the best heading %.1f of %d; valid semantic elements %.1f, "
+              "agreeing %.0f %%\n", frames, models_dir ? "learned" : "oracle", static_cast<double>(range_matches) / frames, n,
+              static_cast<double>(valid) / frames, 100.0 * static_cast<double>(label_matches) / static_cast<double>(valid));
+  std::printf("UGV label (rows) vs map label (road ground grass building vegetation object invalid):\n");
+  for (int a = 1; a <= 6; ++a) {
+    for (int b = 1; b <= 7; ++b) std::printf(" %6ld", confusion[a][b]);
+    std::printf("\n");
   }
 }

@@ -1,5 +1,6 @@
 #include "run_command.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -221,7 +222,7 @@ int run_scenario(const RunOptions& o) {
 
   sim::DatasetWriter out(o.out / "results");
   std::vector<Variant> variants;
-  json timing;
+  json timing, predictions;
   std::vector<double> t_s;
   std::vector<std::pair<std::string, cv::Mat>> figures{
       {"Orthophoto, DEM and true labels of the UAV flight (the paper's Fig. 4)", read_picture(dataset_dir / "truth/aerial/overview.png")}};
@@ -275,6 +276,15 @@ int run_scenario(const RunOptions& o) {
     std::vector<double> prediction_error;
     for (std::size_t k = 0; k < obs.frames.size(); ++k)
       prediction_error.push_back((obs.frames[k].prediction_map - truth[k].T.translation().head<2>()).norm());
+    // The independent predictions x̂_t themselves (seed-independent): how often argmax S lands
+    // near the truth says how informative a descriptor is, before RANSAC and the filter.
+    const auto within = [&prediction_error](double m) {
+      return static_cast<double>(std::count_if(prediction_error.begin(), prediction_error.end(),
+                                               [m](double e) { return e < m; })) /
+             static_cast<double>(prediction_error.size());
+    };
+    predictions[name] = {{"share_within_2m", within(2.0)}, {"share_within_5m", within(5.0)},
+                         {"median_m", error_stats(prediction_error).median_m}};
     for (std::size_t k = 0; k < obs.frames.size(); ++k) {
       if (prediction_error[k] > prediction_error[worst]) worst = k;
       if (prediction_error[k] < prediction_error[best] ||
@@ -317,6 +327,7 @@ int run_scenario(const RunOptions& o) {
     std::ifstream in(ev.out_json);
     metrics["segmentation"] = json::parse(in);
   }
+  metrics["independent_predictions"] = predictions;
   timing["total_s"] = seconds_since(t0);
   metrics["timing"] = timing;
   sim::write_text(out.path("metrics.json"), metrics.dump(2) + "\n");
