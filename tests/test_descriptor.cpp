@@ -92,6 +92,49 @@ TEST_CASE("descriptor facing a single wall", "[descriptor]") {
   for (int i = 0; i < 60; ++i) CHECK(unlabeled.label[i] == kInvalidLabel);
 }
 
+TEST_CASE("an obstacle not visible from near lets lines pass until they are far enough", "[descriptor]") {
+  // East of the centre (50.5, 50.5): a 'crown' at columns 60-61, visible from 3 m on, and a wall
+  // at columns 80-81. At 0.2 m/px the crown is entered at 9.5 px = 1.9 m, the wall at 5.9 m.
+  cv::Mat obstacles(101, 101, CV_8U, cv::Scalar(0)), labels(101, 101, CV_8U, cv::Scalar(kInvalidLabel));
+  cv::Mat visible_from(101, 101, CV_32F, cv::Scalar(0.0f));
+  obstacles.colRange(60, 62).setTo(1);
+  labels.colRange(60, 62).setTo(5);
+  visible_from.colRange(60, 62).setTo(3.0f);
+  obstacles.colRange(80, 82).setTo(1);
+  labels.colRange(80, 82).setTo(4);
+  DescriptorConfig config = room_config();
+  config.range_quantum_m = 0.1;
+  const Descriptor through = compute_descriptor(obstacles, labels, {50.5, 50.5}, config, visible_from);
+  CHECK(through.range[0] == 59);  // passed under the crown, stopped at the wall
+  CHECK(through.label[0] == 4);
+  // Without the visibility grid the crown stops the line.
+  const Descriptor plain = compute_descriptor(obstacles, labels, {50.5, 50.5}, config);
+  CHECK(plain.range[0] == 19);
+  CHECK(plain.label[0] == 5);
+  // From 3.9 m west of the crown it is far enough to be seen.
+  const Descriptor far = compute_descriptor(obstacles, labels, {40.5, 50.5}, config, visible_from);
+  CHECK(far.range[0] == 39);
+  CHECK(far.label[0] == 5);
+  // The map path agrees with compute_descriptor at every pixel centre.
+  const MapDescriptors map = compute_map_descriptors(obstacles, labels, obstacles == 0, config, visible_from);
+  for (std::size_t p = 0; p < map.size(); p += 13) {
+    const cv::Point px = map.pixels[p];
+    const Descriptor d = compute_descriptor(obstacles, labels, {px.x + 0.5, px.y + 0.5}, config, visible_from);
+    for (int i = 0; i < config.num_lines; ++i) {
+      REQUIRE(d.range[i] == map.range_of(p)[i]);
+      REQUIRE(d.label[i] == map.label_of(p)[i]);
+    }
+  }
+  // Bad visibility grids are rejected.
+  cv::Mat bad = visible_from.clone();
+  bad.at<float>(3, 3) = std::nanf("");
+  CHECK_THROWS_AS(compute_descriptor(obstacles, labels, {50.5, 50.5}, config, bad), std::runtime_error);
+  bad.at<float>(3, 3) = -1.0f;
+  CHECK_THROWS_AS(compute_descriptor(obstacles, labels, {50.5, 50.5}, config, bad), std::runtime_error);
+  CHECK_THROWS_AS(compute_descriptor(obstacles, labels, {50.5, 50.5}, config, cv::Mat(10, 10, CV_32F, 0.0f)),
+                  std::runtime_error);
+}
+
 TEST_CASE("line 15 points north (row decreases), line 0 east", "[descriptor]") {
   cv::Mat obstacles(101, 101, CV_8U, cv::Scalar(0));
   obstacles.at<std::uint8_t>(20, 50) = 1;  // north of the centre cell (50, 50): entered at y = 21

@@ -71,7 +71,7 @@ BestScore brute_force_argmax(const std::vector<PixelScore>& s) {
 
 }  // namespace
 
-TEST_CASE("a map pixel equal to the UGV descriptor shifted by k scores 2N at shift k", "[scorer]") {
+TEST_CASE("a map pixel equal to the UGV descriptor shifted by k scores N + gamma v at shift k", "[scorer]") {
   const Descriptor ugv = random_ugv(60, 3, 0.5);
   int v = 0;
   for (int i = 0; i < 60; ++i) v += ugv.label[i] != kInvalidLabel ? 1 : 0;
@@ -80,11 +80,18 @@ TEST_CASE("a map pixel equal to the UGV descriptor shifted by k scores 2N at shi
   m.num_lines = 60;
   for (int k : {0, 1, 17, 59}) append_shifted(ugv, k, &m);
   ScoreConfig config;
+  config.semantic_weight = 0.0;  // the paper's gamma = N / v
   const auto ref = score_reference(m, ugv, config);
   const int ks[] = {0, 1, 17, 59};
   for (std::size_t p = 0; p < 4; ++p) {
     CHECK(ref[p].shift == ks[p]);
     CHECK(ref[p].score == 120.0f);  // 60 range matches + (60 / v) * v label matches
+  }
+  config.semantic_weight = 1.0;  // the default: each label match counts one
+  const auto unit = score_map(m, ugv, config);
+  for (std::size_t p = 0; p < 4; ++p) {
+    CHECK(unit[p].shift == ks[p]);
+    CHECK(unit[p].score == static_cast<float>(60 + v));
   }
   config.use_semantics = false;
   const auto range_only = score_map(m, ugv, config);

@@ -195,6 +195,38 @@ TEST_CASE("DEM refinement: shadow and traversable classes follow the ground regi
   CHECK(all_shadow.at<std::uint8_t>(5, 35) == kBuilding);
 }
 
+TEST_CASE("canopy visibility: tall vegetation is seen from the LiDAR's reach on, shrubs and buildings always") {
+  // Flat ground at 12 m; a tree crown (9 m above ground) with a 1 m rim ramp, a 1 m shrub and a
+  // 10 m building, all labelled as the segmentation would.
+  cv::Mat dem(80, 120, CV_32F, cv::Scalar(12.0f)), ground(80, 120, CV_8U, cv::Scalar(255));
+  cv::Mat labels(80, 120, CV_8U, cv::Scalar(static_cast<int>(MatchClass::kRoad)));
+  const auto veg = static_cast<int>(MatchClass::kVegetation), building = static_cast<int>(MatchClass::kBuilding);
+  dem(cv::Rect(10, 10, 20, 20)).setTo(21.0f);
+  dem(cv::Rect(10, 10, 20, 1)).setTo(13.0f);  // the crown's low rim (north edge)
+  dem(cv::Rect(50, 10, 10, 10)).setTo(13.0f);
+  dem(cv::Rect(80, 10, 20, 20)).setTo(22.0f);
+  for (const cv::Rect& r : {cv::Rect(10, 10, 20, 20), cv::Rect(50, 10, 10, 10), cv::Rect(80, 10, 20, 20)}) ground(r).setTo(0);
+  labels(cv::Rect(10, 10, 20, 20)).setTo(veg);
+  labels(cv::Rect(50, 10, 10, 10)).setTo(veg);
+  labels(cv::Rect(80, 10, 20, 20)).setTo(building);
+  CanopyConfig config;  // crown base 4 m, highest beam +10.67 deg
+  const double lidar_height_m = 0.85;
+  const float reach = static_cast<float>((4.0 - 0.85) / std::tan(10.67 * M_PI / 180.0));
+  const cv::Mat from = canopy_visible_from_m(dem, ground, labels, lidar_height_m, config);
+  REQUIRE(from.type() == CV_32F);
+  for (int r = 0; r < from.rows; ++r)
+    for (int c = 0; c < from.cols; ++c) {
+      const bool crown = c >= 10 && c < 30 && r >= 10 && r < 30;  // rim included: it stands next to the crown
+      INFO("pixel " << c << ", " << r);
+      REQUIRE(from.at<float>(r, c) == Approx(crown ? reach : 0.0f));
+    }
+  // A crown base at or below the LiDAR turns the model off.
+  config.crown_base_m = 0.5;
+  CHECK(cv::countNonZero(canopy_visible_from_m(dem, ground, labels, lidar_height_m, config)) == 0);
+  config.crown_base_m = -1.0;
+  CHECK_THROWS_AS(canopy_visible_from_m(dem, ground, labels, lidar_height_m, config), std::invalid_argument);
+}
+
 TEST_CASE("surface type from segmented label images") {
   cv::Mat seg(40, 30, CV_8U, cv::Scalar(kSkyLabel));
   seg(cv::Rect(0, 30, 30, 10)).setTo(kGrass);
@@ -287,6 +319,10 @@ TEST_CASE("measure: descriptor agreement at the true pose", "[.][measure]") {
   const AerialMap& map = dataset.aerial();
   const cv::Mat ground = dem_ground_region(map.dem_m);
   const cv::Mat map_labels = correct_aerial_labels(source->aerial_labels(dataset), ground);
+  CanopyConfig canopy;  // UGVREG_CROWN_BASE=0 measures without the canopy model
+  if (const char* base = std::getenv("UGVREG_CROWN_BASE")) canopy.crown_base_m = std::atof(base);
+  const cv::Mat visible_from = canopy_visible_from_m(map.dem_m, ground, map_labels,
+                                                     dataset.calibration().T_base_lidar.translation().z(), canopy);
   DescriptorConfig dcfg;
   dcfg.resolution_m = map.grid.resolution_m;
   const int threshold_q = static_cast<int>(std::lround(ScoreConfig{}.range_threshold_m / dcfg.range_quantum_m));
@@ -297,7 +333,7 @@ TEST_CASE("measure: descriptor agreement at the true pose", "[.][measure]") {
     const auto t = std::find_if(truth.begin(), truth.end(), [&](const StampedPose& p) { return std::abs(p.t_s - dataset.frames()[k].t_s) < 1e-3; });
     REQUIRE(t != truth.end());
     const Eigen::Vector2d px = map.grid.map_to_pixel(t->T.translation().head<2>());
-    const Descriptor at_truth = compute_descriptor(255 - ground, map_labels, {px.x(), px.y()}, dcfg);
+    const Descriptor at_truth = compute_descriptor(255 - ground, map_labels, {px.x(), px.y()}, dcfg, visible_from);
     const PointCloud cloud = dataset.load_scan(k);
     const std::vector<int> obstacles = scan_obstacles(cloud.points);
     const std::vector<std::uint8_t> labels = source->point_labels(dataset, k, cloud);

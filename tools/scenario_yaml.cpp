@@ -181,6 +181,7 @@ void parse_localizer(Section s, localizer::LocalizerConfig& l) {
   s.get("range_threshold_m", l.score.range_threshold_m);
   s.get("semantic_weight", l.score.semantic_weight);
   s.get("surface_gating", l.surface_gating);
+  s.get("crown_base_m", l.canopy.crown_base_m);
   s.get("num_particles", l.particle_filter.num_particles);
   s.get("lambda_px", l.particle_filter.lambda_px);
   s.get("prior_sigma_scale", l.particle_filter.prior_sigma_scale);

@@ -32,7 +32,10 @@ bool DescriptorConfig::IsValid(std::string* why) const {
 
 namespace {
 
-constexpr std::uint8_t kFree = 0, kObstacle = 1, kOutside = 2;
+// Padded grid cells: kFree, kOutside, or 1 + the quantised range from which the obstacle
+// blocks a line (1 = from anywhere).
+constexpr std::uint8_t kFree = 0, kOutside = 255;
+constexpr int kMaxVisibleFromQ = 253;
 
 // One cell visited by a line, relative to the start cell.
 struct LineStep {
@@ -80,13 +83,17 @@ std::vector<LineStep> trace_line(double fx, double fy, double angle_rad, double 
   return steps;
 }
 
-// The obstacle grid as kFree/kObstacle, surrounded by `border` cells of kOutside.
-cv::Mat pad_grid(const cv::Mat& obstacles, int border) {
+// The obstacle grid in the padded encoding above, surrounded by `border` cells of kOutside.
+cv::Mat pad_grid(const cv::Mat& obstacles, const cv::Mat& visible_from_m, int border, double quantum_m) {
   cv::Mat padded(obstacles.rows + 2 * border, obstacles.cols + 2 * border, CV_8U, cv::Scalar(kOutside));
   for (int r = 0; r < obstacles.rows; ++r) {
     const std::uint8_t* src = obstacles.ptr<std::uint8_t>(r);
+    const float* from = visible_from_m.empty() ? nullptr : visible_from_m.ptr<float>(r);
     std::uint8_t* dst = padded.ptr<std::uint8_t>(r + border) + border;
-    for (int c = 0; c < obstacles.cols; ++c) dst[c] = src[c] != 0 ? kObstacle : kFree;
+    for (int c = 0; c < obstacles.cols; ++c) {
+      const double q = from == nullptr ? 0.0 : std::ceil(from[c] / quantum_m);
+      dst[c] = src[c] == 0 ? kFree : static_cast<std::uint8_t>(1 + std::min<double>(q, kMaxVisibleFromQ));
+    }
   }
   return padded;
 }
@@ -98,12 +105,12 @@ struct Tracer {
   int border = 0;
   std::vector<std::vector<LineStep>> lines;
 
-  Tracer(const cv::Mat& obstacles, const cv::Mat& labels_in, double fx, double fy,
+  Tracer(const cv::Mat& obstacles, const cv::Mat& labels_in, const cv::Mat& visible_from_m, double fx, double fy,
          const DescriptorConfig& config)
       : labels(labels_in) {
     const double max_t = config.max_range_m / config.resolution_m;
     border = static_cast<int>(std::ceil(max_t)) + 2;
-    padded = pad_grid(obstacles, border);
+    padded = pad_grid(obstacles, visible_from_m, border, config.range_quantum_m);
     const auto stride = static_cast<std::ptrdiff_t>(padded.step[0]);
     for (int i = 0; i < config.num_lines; ++i) {
       const double angle = kTwoPi * i / config.num_lines;
@@ -121,35 +128,40 @@ struct Tracer {
       for (const LineStep& s : lines[i]) {
         const std::uint8_t v = base[s.offset];
         if (v == kFree) continue;
-        if (v == kObstacle) {
-          range[i] = s.range_q;
-          if (!labels.empty()) label[i] = labels.at<std::uint8_t>(r0 + s.dr, c0 + s.dc);
-        }
-        break;  // an obstacle, or the line left the grid (it cannot come back: the grid is convex)
+        if (v == kOutside) break;  // the line left the grid (it cannot come back: the grid is convex)
+        if (s.range_q + 1 < v) continue;  // an obstacle not seen from this close
+        range[i] = s.range_q;
+        if (!labels.empty()) label[i] = labels.at<std::uint8_t>(r0 + s.dr, c0 + s.dc);
+        break;
       }
     }
   }
 };
 
-void check_inputs(const cv::Mat& obstacles, const cv::Mat& labels, const DescriptorConfig& config,
-                  const char* where) {
+void check_inputs(const cv::Mat& obstacles, const cv::Mat& labels, const cv::Mat& visible_from_m,
+                  const DescriptorConfig& config, const char* where) {
   std::string why;
   if (!config.IsValid(&why)) throw std::runtime_error(std::string(where) + ": invalid DescriptorConfig: " + why);
   if (obstacles.empty() || obstacles.type() != CV_8UC1)
     throw std::runtime_error(std::string(where) + ": obstacle grid must be a non-empty CV_8UC1 image");
   if (!labels.empty() && (labels.type() != CV_8UC1 || labels.size() != obstacles.size()))
     throw std::runtime_error(std::string(where) + ": label grid must be CV_8UC1 of the obstacle grid's size");
+  if (visible_from_m.empty()) return;
+  if (visible_from_m.type() != CV_32FC1 || visible_from_m.size() != obstacles.size())
+    throw std::runtime_error(std::string(where) + ": visibility grid must be CV_32FC1 of the obstacle grid's size");
+  if (cv::checkRange(visible_from_m, true, nullptr, 0.0, std::numeric_limits<double>::max()) == false)
+    throw std::runtime_error(std::string(where) + ": visibility grid holds a negative, infinite or NaN distance");
 }
 
 }  // namespace
 
 Descriptor compute_descriptor(const cv::Mat& obstacles, const cv::Mat& labels, cv::Point2d center_px,
-                              const DescriptorConfig& config) {
-  check_inputs(obstacles, labels, config, "compute_descriptor");
+                              const DescriptorConfig& config, const cv::Mat& visible_from_m) {
+  check_inputs(obstacles, labels, visible_from_m, config, "compute_descriptor");
   if (!(center_px.x >= 0.0 && center_px.x < obstacles.cols && center_px.y >= 0.0 && center_px.y < obstacles.rows))
     throw std::runtime_error("compute_descriptor: centre lies outside the grid (or is NaN)");
   const double c0 = std::floor(center_px.x), r0 = std::floor(center_px.y);
-  const Tracer tracer(obstacles, labels, center_px.x - c0, center_px.y - r0, config);
+  const Tracer tracer(obstacles, labels, visible_from_m, center_px.x - c0, center_px.y - r0, config);
   Descriptor d;
   d.num_lines = config.num_lines;
   d.range.fill(0);  // padding: 0 never matches a map's padding kInvalidRange
@@ -159,8 +171,9 @@ Descriptor compute_descriptor(const cv::Mat& obstacles, const cv::Mat& labels, c
 }
 
 MapDescriptors compute_map_descriptors(const cv::Mat& obstacles, const cv::Mat& labels,
-                                       const cv::Mat& traversable, const DescriptorConfig& config) {
-  check_inputs(obstacles, labels, config, "compute_map_descriptors");
+                                       const cv::Mat& traversable, const DescriptorConfig& config,
+                                       const cv::Mat& visible_from_m) {
+  check_inputs(obstacles, labels, visible_from_m, config, "compute_map_descriptors");
   if (traversable.type() != CV_8UC1 || traversable.size() != obstacles.size())
     throw std::runtime_error("compute_map_descriptors: traversable mask must be CV_8UC1 of the obstacle grid's size");
   MapDescriptors out;
@@ -172,7 +185,7 @@ MapDescriptors compute_map_descriptors(const cv::Mat& obstacles, const cv::Mat& 
   }
   out.range.assign(out.pixels.size() * kDescriptorStride, kInvalidRange);
   out.label.assign(out.pixels.size() * kDescriptorStride, kInvalidLabel);
-  const Tracer tracer(obstacles, labels, 0.5, 0.5, config);  // every pixel from its centre
+  const Tracer tracer(obstacles, labels, visible_from_m, 0.5, 0.5, config);  // every pixel from its centre
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out.pixels.size(), 256),
                     [&](const tbb::blocked_range<std::size_t>& block) {
                       for (std::size_t p = block.begin(); p != block.end(); ++p) {

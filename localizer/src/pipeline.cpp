@@ -18,6 +18,7 @@ bool LocalizerConfig::IsValid(std::string* why) const {
   if (!descriptor.IsValid(&sub)) return fail("descriptor: " + sub);
   if (!score.IsValid(&sub)) return fail("score: " + sub);
   if (!particle_filter.IsValid(&sub)) return fail("particle_filter: " + sub);
+  if (!canopy.IsValid(&sub)) return fail("canopy: " + sub);
   if (score.range_quantum_m != descriptor.range_quantum_m) return fail("score and descriptor range quanta differ");
   if (min_frames_for_prior < 2) return fail("min_frames_for_prior must be >= 2");
   if (!(relocalize_sigmas > 0.0)) return fail("relocalize_sigmas must be > 0");
@@ -98,12 +99,18 @@ MapModel build_map(const Dataset& dataset, const LocalizerConfig& config, const 
   const auto t0 = Clock::now();
   MapModel m;
   m.ground = dem_ground_region(dataset.aerial().dem_m, config.dem_ground);
-  if (config.method == Method::kRangeSemantic) m.labels = correct_aerial_labels(semantics->aerial_labels(dataset), m.ground);
+  cv::Mat visible_from;
+  if (config.method == Method::kRangeSemantic) {
+    m.labels = correct_aerial_labels(semantics->aerial_labels(dataset), m.ground);
+    visible_from = canopy_visible_from_m(dataset.aerial().dem_m, m.ground, m.labels,
+                                         dataset.calibration().T_base_lidar.translation().z(), config.canopy);
+  }
   const cv::Mat obstacles = 255 - m.ground;
 
   std::uint64_t key = 0xCBF29CE484222325ull;
   key = hash_mat(key, dataset.aerial().dem_m);
   key = hash_mat(key, m.labels);
+  key = hash_mat(key, visible_from);
   key = hash_value(key, dcfg.num_lines);
   key = hash_value(key, dcfg.max_range_m);
   key = hash_value(key, dcfg.resolution_m);
@@ -117,7 +124,7 @@ MapModel build_map(const Dataset& dataset, const LocalizerConfig& config, const 
 
   std::optional<MapDescriptors> cached = config.use_descriptor_cache ? read_cache(cache) : std::nullopt;
   result.descriptors_from_cache = cached.has_value();
-  m.descriptors = cached ? std::move(*cached) : compute_map_descriptors(obstacles, m.labels, m.ground, dcfg);
+  m.descriptors = cached ? std::move(*cached) : compute_map_descriptors(obstacles, m.labels, m.ground, dcfg, visible_from);
   if (!cached && config.use_descriptor_cache) write_cache(cache, m.descriptors);
   if (m.descriptors.pixels.empty()) throw DatasetError(dataset.dir() / "sensor/aerial/dem.tiff", "the DEM has no traversable ground");
 

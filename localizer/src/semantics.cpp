@@ -1,8 +1,11 @@
 #include "localizer/semantics.hpp"
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <stdexcept>
+#include <string>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -62,6 +65,48 @@ cv::Mat correct_aerial_labels(const cv::Mat& match_labels, const cv::Mat& ground
     }
   }
   return out;
+}
+
+bool CanopyConfig::IsValid(std::string* why) const {
+  auto fail = [why](const char* msg) {
+    if (why != nullptr) *why = msg;
+    return false;
+  };
+  if (!(crown_base_m >= 0.0 && crown_base_m < 100.0)) return fail("crown_base_m must be in [0, 100)");
+  if (!(lidar_max_elevation_deg > 0.0 && lidar_max_elevation_deg < 90.0)) return fail("lidar_max_elevation_deg must be in (0, 90)");
+  return true;
+}
+
+cv::Mat canopy_visible_from_m(const cv::Mat& dem_m, const cv::Mat& ground, const cv::Mat& match_labels,
+                              double lidar_height_m, const CanopyConfig& config) {
+  CV_Assert(dem_m.type() == CV_32F && ground.type() == CV_8U && match_labels.type() == CV_8U &&
+            dem_m.size() == ground.size() && dem_m.size() == match_labels.size());
+  std::string why;
+  if (!config.IsValid(&why)) throw std::invalid_argument("CanopyConfig: " + why);
+  cv::Mat visible_from(dem_m.size(), CV_32F, cv::Scalar(0.0f));
+  const double reach_m = (config.crown_base_m - lidar_height_m) / std::tan(config.lidar_max_elevation_deg * M_PI / 180.0);
+  if (!(reach_m > 0.0) || cv::countNonZero(ground) == 0) return visible_from;
+  // The nearest ground pixel of every pixel: the zero pixels of `not_ground`.
+  const cv::Mat not_ground = ground == 0;
+  cv::Mat distance, nearest;
+  cv::distanceTransform(not_ground, distance, nearest, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
+  std::vector<float> ground_height(static_cast<std::size_t>(dem_m.total()) + 1, 0.0f);
+  for (int r = 0; r < dem_m.rows; ++r)
+    for (int c = 0; c < dem_m.cols; ++c)
+      if (ground.at<std::uint8_t>(r, c) != 0) ground_height[static_cast<std::size_t>(nearest.at<int>(r, c))] = dem_m.at<float>(r, c);
+  // A crown's rim reads low in a smoothed DEM: judge each pixel by the highest point within
+  // kRimPx (the DEM ground region's edge band).
+  constexpr int kRimPx = 4;
+  cv::Mat top;
+  cv::dilate(dem_m, top, cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * kRimPx + 1, 2 * kRimPx + 1}));
+  const auto vegetation = static_cast<std::uint8_t>(MatchClass::kVegetation);
+  for (int r = 0; r < dem_m.rows; ++r)
+    for (int c = 0; c < dem_m.cols; ++c) {
+      if (ground.at<std::uint8_t>(r, c) != 0 || match_labels.at<std::uint8_t>(r, c) != vegetation) continue;
+      const double above = top.at<float>(r, c) - ground_height[static_cast<std::size_t>(nearest.at<int>(r, c))];
+      if (above > config.crown_base_m) visible_from.at<float>(r, c) = static_cast<float>(reach_m);
+    }
+  return visible_from;
 }
 
 std::vector<bool> in_camera_view(const Calibration& calibration, const PointCloud& cloud) {

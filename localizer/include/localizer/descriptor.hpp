@@ -42,9 +42,14 @@ struct Descriptor {
 
 // obstacles: CV_8U, non-zero = obstacle. labels: CV_8U class per cell (kInvalidLabel where
 // unknown), same size, or empty (all labels invalid). center_px must lie inside the grid.
-// Throws std::runtime_error on an invalid config, wrong types/sizes or a bad centre.
+// visible_from_m: CV_32F, same size, or empty (every obstacle blocks from any distance): an
+// obstacle cell only stops a line that enters it at least this far (metres, rounded up to the
+// range quantum) from the centre; closer, the line passes through it. It models what a sensor
+// cannot see from near, such as a tree crown above a LiDAR's field of view.
+// Throws std::runtime_error on an invalid config, wrong types/sizes, a negative or non-finite
+// visibility distance, or a bad centre.
 Descriptor compute_descriptor(const cv::Mat& obstacles, const cv::Mat& labels, cv::Point2d center_px,
-                              const DescriptorConfig& config);
+                              const DescriptorConfig& config, const cv::Mat& visible_from_m = cv::Mat());
 
 // Descriptors of all pixels where `traversable` is non-zero, in row-major order; each pixel is
 // described from its centre (identical to compute_descriptor at pixel + (0.5, 0.5)).
@@ -60,6 +65,7 @@ struct MapDescriptors {
 
 // Parallel over pixels (TBB); the output does not depend on the thread count.
 MapDescriptors compute_map_descriptors(const cv::Mat& obstacles, const cv::Mat& labels,
-                                       const cv::Mat& traversable, const DescriptorConfig& config);
+                                       const cv::Mat& traversable, const DescriptorConfig& config,
+                                       const cv::Mat& visible_from_m = cv::Mat());
 
 }  // namespace localizer

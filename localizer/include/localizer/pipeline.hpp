@@ -31,6 +31,10 @@ struct LocalizerConfig {
   DescriptorConfig descriptor;
   ScoreConfig score;
   bool surface_gating = true;   // zero S on the other surface type (road vs grass), semantic only
+  // Semantic only: map tree crowns the LiDAR passes under (semantics.hpp); crown_base_m below
+  // the LiDAR's height (e.g. 0) turns it off. The LiDAR's height comes from the calibration's
+  // T_base_lidar, the base frame's origin being on the ground.
+  CanopyConfig canopy;
   // Obstacles (§IV-B).
   DemGroundConfig dem_ground;
   ScanObstacleConfig scan_obstacles;

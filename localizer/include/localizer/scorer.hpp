@@ -25,10 +25,11 @@ struct ScoreConfig {
   double range_threshold_m = 4.0;  // d_th (10 % of the 40 m max range)
   bool use_semantics = true;       // false: RANGE variants (gamma = 0)
   double range_quantum_m = 0.2;    // must equal DescriptorConfig::range_quantum_m
-  // gamma of Eq. (3). 0: the paper's gamma = N / v. > 0: this fixed weight (in steps of 1/16),
-  // the alternative measured in docs/RESULTS.md: with a camera that sees a quarter of the lines,
-  // N / v weighs each label match like four to six range matches.
-  double semantic_weight = 0.0;
+  // gamma of Eq. (3): > 0 is a fixed weight (in steps of 1/16); 0 is the paper's gamma = N / v.
+  // Decision (measured in docs/RESULTS.md): 1, a label match counts like a range match. With a
+  // camera that sees a quarter of the lines, N / v weighs each label match like four to six
+  // range matches, and labels are the noisier cue.
+  double semantic_weight = 1.0;
   bool IsValid(std::string* why) const;
   int threshold_q() const;         // round(d_th / quantum) in range units
 };

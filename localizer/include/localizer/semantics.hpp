@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <opencv2/core.hpp>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "localizer/dataset.hpp"
@@ -53,6 +54,24 @@ std::uint8_t correct_label(std::uint8_t match_label, bool on_obstacle);
 // the nearest non-traversable-labelled pixel of that obstacle within `halo_px`, and only then
 // the fixed rule above. `ground` is CV_8U, non-zero = not an obstacle.
 cv::Mat correct_aerial_labels(const cv::Mat& match_labels, const cv::Mat& ground, double halo_px = 4.0);
+
+// What a LiDAR on the robot sees of the map's obstacles. Decision (the paper is silent; measured
+// in docs/RESULTS.md): from the air a tree is its crown, but a LiDAR `lidar_height_m` above the
+// ground whose highest beam rises at `lidar_max_elevation_deg` only reaches a crown whose lowest
+// leaves hang `crown_base_m` above the ground from d >= (crown_base_m - lidar_height_m) / tan(elev)
+// away; nearer, it looks under the crown at the trunk and at whatever stands behind. Vegetation
+// pixels standing higher than crown_base_m above the surrounding ground therefore get that
+// distance; lower vegetation (shrubs, hedges) and every other obstacle block from anywhere.
+struct CanopyConfig {
+  double crown_base_m = 4.0;               // lowest leaves; street trees are pruned to 2.5-4.5 m
+  double lidar_max_elevation_deg = 10.67;  // HDL-32E: +10.67 deg (docs/DATASET.md)
+  bool IsValid(std::string* why) const;
+};
+// CV_32F distances for descriptor.hpp's visible_from_m. dem_m: CV_32F metres; ground: CV_8U,
+// non-zero = traversable (the DEM ground region); match_labels: CV_8U MatchClass per pixel.
+// The height above ground is the DEM minus the height of the nearest ground pixel.
+cv::Mat canopy_visible_from_m(const cv::Mat& dem_m, const cv::Mat& ground, const cv::Mat& match_labels,
+                              double lidar_height_m, const CanopyConfig& config = {});
 
 // Which points project into the camera image (calibration), as a per-point mask.
 std::vector<bool> in_camera_view(const Calibration& calibration, const PointCloud& cloud);
