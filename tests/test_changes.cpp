@@ -2,6 +2,7 @@
 // appears in the mission's LiDAR and not in the flight's DEM.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 
 #include "sim/aerial.hpp"
@@ -69,6 +70,16 @@ TEST_CASE("random moves, removals and additions are recorded and seeded") {
   CHECK(moved == 3);
   CHECK(removed == 2);
   CHECK(added == 4);
+  // Every change concerns a different object, even when many moves are asked of few objects.
+  c.move_count = static_cast<int>(site.scene.objects.size()) - c.remove_count;
+  const sim::ChangedScene many = sim::apply_structural_changes(site.scene, c, &site.streets);
+  std::vector<std::string> ids;
+  for (const sim::SceneChange& ch : many.changes) ids.push_back(ch.id);
+  std::sort(ids.begin(), ids.end());
+  CHECK(std::adjacent_find(ids.begin(), ids.end()) == ids.end());
+  c.move_count += 1;
+  CHECK_THROWS_AS(sim::apply_structural_changes(site.scene, c, &site.streets), std::invalid_argument);
+  c.move_count = 3;
   c.seed = 10;
   CHECK(sim::apply_structural_changes(site.scene, c, &site.streets).changes[0].id != a.changes[0].id);
   const std::string yaml = sim::changes_to_yaml(a.changes, "");

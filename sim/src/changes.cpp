@@ -76,11 +76,14 @@ ChangedScene apply_structural_changes(const Scene& before, const StructuralChang
     scene.objects.push_back(o);
     out.changes.push_back({SceneChange::Kind::kAdded, o.id, o.mesh, o.position_m, o.position_m, o.yaw_rad});
   }
-  // Random changes pick among objects inside the region, in a seeded order.
+  // Random changes pick among objects inside the region, in a seeded order; an object moves at
+  // most once (a second move could bring it back).
+  std::vector<std::string> moved;
   auto candidates = [&]() {
     std::vector<std::size_t> c;
     for (std::size_t i = 0; i < scene.objects.size(); ++i) {
-      if (inside(config.region_m, scene.objects[i].position_m)) c.push_back(i);
+      const SceneObject& o = scene.objects[i];
+      if (inside(config.region_m, o.position_m) && std::find(moved.begin(), moved.end(), o.id) == moved.end()) c.push_back(i);
     }
     return c;
   };
@@ -99,6 +102,7 @@ ChangedScene apply_structural_changes(const Scene& before, const StructuralChang
     const Eigen::Vector2f to = o.position_m + sign * config.move_distance_m * dir;
     out.changes.push_back({SceneChange::Kind::kMoved, o.id, o.mesh, o.position_m, to, o.yaw_rad});
     o.position_m = to;
+    moved.push_back(o.id);
   }
   const Eigen::AlignedBox2f area = config.region_m.value_or(scene.bounds_m);
   const std::string mesh = config.add_count > 0 ? obstacle_mesh(scene) : std::string();
