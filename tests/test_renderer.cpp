@@ -349,6 +349,129 @@ TEST_CASE("A projected 3D point lands on the pixel that sees it", "[renderer]") 
   CHECK(label_at({-3.0, 8.0, 3.2}) == SemanticClass::kBuilding);  // above the box
 }
 
+// A crown like the scene generator's: a UV ellipsoid of `segments` × `rings`, counter-clockwise
+// seen from outside.
+static void add_crown(sim::Mesh& mesh, const Eigen::Vector3f& centre, const Eigen::Vector3f& radii, int segments, int rings,
+               const sim::Material& m) {
+  const int base = static_cast<int>(mesh.vertices.size());
+  const float pi = 3.14159265f;
+  mesh.vertices.push_back(centre + Eigen::Vector3f(0, 0, radii.z()));
+  for (int r = 1; r < rings; ++r) {
+    for (int k = 0; k < segments; ++k) {
+      const float polar = pi * float(r) / float(rings), azimuth = 2.0f * pi * float(k) / float(segments);
+      const Eigen::Vector3f unit(std::sin(polar) * std::cos(azimuth), std::sin(polar) * std::sin(azimuth), std::cos(polar));
+      mesh.vertices.push_back(centre + radii.cwiseProduct(unit));
+    }
+  }
+  const int bottom = static_cast<int>(mesh.vertices.size());
+  mesh.vertices.push_back(centre - Eigen::Vector3f(0, 0, radii.z()));
+  auto at = [&](int r, int k) { return base + 1 + r * segments + k % segments; };
+  const std::uint16_t mi = mesh.material_index(m);
+  for (int k = 0; k < segments; ++k) {
+    mesh.triangles.emplace_back(base, at(0, k), at(0, k + 1));
+    mesh.triangles.emplace_back(bottom, at(rings - 2, k + 1), at(rings - 2, k));
+    for (int r = 0; r + 2 < rings; ++r) {
+      mesh.triangles.emplace_back(at(r, k), at(r + 1, k), at(r + 1, k + 1));
+      mesh.triangles.emplace_back(at(r, k), at(r + 1, k + 1), at(r, k + 1));
+    }
+  }
+  mesh.triangle_material.resize(mesh.triangles.size(), mi);
+}
+
+// A horizontal camera at `eye` looking towards `target` (x_cam right, y_cam down).
+static Eigen::Isometry3d camera_towards(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
+  const Eigen::Vector3d forward = Eigen::Vector3d(target.x() - eye.x(), target.y() - eye.y(), 0.0).normalized();
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear().col(0) << forward.y(), -forward.x(), 0.0;
+  T.linear().col(1) << 0.0, 0.0, -1.0;
+  T.linear().col(2) = forward;
+  T.translation() = eye;
+  return T;
+}
+
+// The class an Embree ray through each pixel centre hits (0 = nothing): the full geometry.
+static cv::Mat raycast_labels(const sim::FlatScene& scene, const Eigen::Isometry3d& T_world_camera, const sim::PinholeCamera& cam) {
+  const sim::Raycaster raycaster(scene);
+  cv::Mat labels(cam.height_px, cam.width_px, CV_8U);
+  for (int v = 0; v < cam.height_px; ++v) {
+    for (int u = 0; u < cam.width_px; ++u) {
+      const Eigen::Vector3d ray_cam((u - cam.cx_px) / cam.fx_px, (v - cam.cy_px) / cam.fy_px, 1.0);
+      const Eigen::Vector3f dir = (T_world_camera.linear() * ray_cam.normalized()).cast<float>();
+      const auto hit = raycaster.intersect(T_world_camera.translation().cast<float>(), dir, 1000.0f);
+      labels.at<std::uint8_t>(v, u) = hit ? static_cast<std::uint8_t>(raycaster.triangle_class(hit->triangle)) : 0;
+    }
+  }
+  return labels;
+}
+
+TEST_CASE("Far crowns keep the full mesh's footprint; near crowns are drawn exactly", "[renderer]") {
+  // A generator-sized crown (24 × 16 UV ellipsoid, 3 m × 3 m × 2.4 m): beyond 35 m the camera draws
+  // it vertex-clustered, so its label footprint is compared with Embree rays through the full mesh.
+  sim::Scene s;
+  add_ground(s.static_mesh, -100, -100, 100, 100, kGrass);
+  add_crown(s.static_mesh, {0, 0, 5}, {3, 3, 2.4f}, 24, 16, kCanopy);
+  add_box(s.static_mesh, {-0.2f, -0.2f, 0}, {0.2f, 0.2f, 2.8f}, kTrunk);
+  const sim::FlatScene scene = finish(s, 100);
+  sim::Renderer renderer(scene, {});
+  const auto canopy = [](const cv::Mat& labels) { return labels == static_cast<int>(SemanticClass::kTreeCanopy); };
+  struct View {
+    double distance_m, hfov_deg, min_iou;
+  };
+  for (const View view : {View{10.0, 90.0, 0.99}, View{60.0, 20.0, 0.95}}) {
+    const sim::PinholeCamera cam = sim::PinholeCamera::from_hfov(160, 120, view.hfov_deg);
+    const Eigen::Isometry3d T = camera_towards({view.distance_m * 0.6, -view.distance_m * 0.8, 5.0}, {0, 0, 5});
+    const cv::Mat rendered = canopy(renderer.render_camera(T, cam).labels), traced = canopy(raycast_labels(scene, T, cam));
+    CAPTURE(view.distance_m);
+    REQUIRE(cv::countNonZero(traced) > 1000);  // ~45 px across
+    const double iou = double(cv::countNonZero(rendered & traced)) / double(cv::countNonZero(rendered | traced));
+    CHECK(iou >= view.min_iou);
+    const cv::Rect a = cv::boundingRect(rendered), b = cv::boundingRect(traced);
+    CHECK(std::abs(a.x - b.x) <= 1);
+    CHECK(std::abs(a.y - b.y) <= 1);
+    CHECK(std::abs(a.br().x - b.br().x) <= 1);
+    CHECK(std::abs(a.br().y - b.br().y) <= 1);
+    CHECK(std::abs(cv::countNonZero(rendered) - cv::countNonZero(traced)) <= 0.02 * cv::countNonZero(traced));
+  }
+}
+
+TEST_CASE("Camera view: a building's shadow on the ground and on a sunlit wall", "[renderer]") {
+  // Sun due south at 45°: box A (x in [-6, -3], y in [0, 2], 6 m) shades the ground north of it and
+  // the south wall of B (y = 6) below z = 6 - (6 - 2) = 2 m. The ground's shadow comes from its
+  // baked visibility, the sunlit wall's from the shadow map.
+  sim::Scene s;
+  add_ground(s.static_mesh, -30, -30, 30, 30, kGrass);
+  add_box(s.static_mesh, {-6, 0, 0}, {-3, 2, 6}, kRoof);
+  add_box(s.static_mesh, {-15, 6, 0}, {15, 10, 10}, kRoof);
+  const sim::FlatScene scene = finish(s, 30);
+  sim::Appearance sun_south;
+  sun_south.sun_azimuth_deg = 180.0f;
+  sun_south.sun_elevation_deg = 45.0f;
+  sim::Renderer renderer(scene, sun_south);
+  const sim::PinholeCamera cam = sim::PinholeCamera::from_hfov(320, 240, 90.0);
+  const Eigen::Isometry3d T = camera_towards({6, -4, 1.5}, {-1, 6, 1.5});
+  const sim::CameraImage img = renderer.render_camera(T, cam);
+  // Mean green over a 3 × 3 patch around the pixel that sees p_world, which must carry `expected`.
+  auto green_at = [&](const Eigen::Vector3d& p_world, SemanticClass expected) {
+    const Eigen::Vector3d p = T.inverse() * p_world;
+    const int u = static_cast<int>(std::lround(cam.fx_px * p.x() / p.z() + cam.cx_px));
+    const int v = static_cast<int>(std::lround(cam.fy_px * p.y() / p.z() + cam.cy_px));
+    REQUIRE(u >= 1);
+    REQUIRE(v >= 1);
+    REQUIRE(u + 1 < cam.width_px);
+    REQUIRE(v + 1 < cam.height_px);
+    CHECK(static_cast<SemanticClass>(img.labels.at<std::uint8_t>(v, u)) == expected);
+    return cv::mean(img.rgb(cv::Rect(u - 1, v - 1, 3, 3)))[1];
+  };
+  const double ground_shadow = green_at({-4.5, 4.0, 0.0}, SemanticClass::kGrass);
+  const double ground_lit = green_at({3.0, 4.0, 0.0}, SemanticClass::kGrass);
+  const double wall_shadow = green_at({-4.5, 6.0, 0.6}, SemanticClass::kBuilding);
+  const double wall_lit_beside = green_at({1.0, 6.0, 0.6}, SemanticClass::kBuilding);
+  const double wall_lit_above = green_at({-4.5, 6.0, 3.0}, SemanticClass::kBuilding);
+  CHECK(ground_shadow < 0.7 * ground_lit);
+  CHECK(wall_shadow < 0.7 * wall_lit_beside);
+  CHECK(wall_shadow < 0.7 * wall_lit_above);
+}
+
 TEST_CASE("Winter changes colours, never labels or depth", "[renderer]") {
   const sim::FlatScene scene = small_town_scene();
   sim::Appearance winter;

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <set>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -24,8 +25,9 @@ namespace {
 // glReadPixels returns first) is image row r (from the top). Triangle winding is therefore
 // mirrored: camera and ortho views cull back faces with glFrontFace(GL_CW) (see draw_views).
 
-// Scene geometry, shared by the surface, label and shadow programs.
-constexpr const char* kSceneVs = R"(#version 330 core
+// Scene geometry, shared by the surface, label and shadow programs (see scene_vs). VERTEX_SUN:
+// the sun's visibility per vertex (the vegetation program, SHADOWS == 3).
+constexpr const char* kSceneVs = R"(
 layout(location = 0) in vec3 a_pos;
 layout(location = 1) in vec3 a_normal;
 layout(location = 2) in vec3 a_albedo;
@@ -37,7 +39,13 @@ out vec3 v_normal;
 flat out vec3 v_albedo;  // per triangle
 out float v_value;
 flat out uint v_class;
+#if VERTEX_SUN
+out float v_sun;
+#endif
 void main() {
+#if VERTEX_SUN
+  v_sun = sun_visibility(a_pos, a_normal);
+#endif
   v_pos = a_pos;
   v_normal = a_normal;
   v_albedo = a_albedo;
@@ -105,11 +113,12 @@ uniform vec3 u_sky_ambient;    // linear RGB, light from above
 uniform vec3 u_ground_ambient; // linear RGB, light from below
 uniform vec3 u_gain;
 uniform float u_desaturate;
-uniform float u_shadow_strength;
-uniform mat4 u_light_clip;
-uniform sampler2DShadow u_shadow_map;
+#if SHADOWS == 3
+in float v_sun;
+#endif
 uniform sampler2D u_noise;
-uniform float u_shadow_offset_m;  // normal offset against acne (m)
+uniform sampler2D u_ground_sun;  // SHADOWS == 2: the ground's baked sun visibility (bake_ground_sun)
+uniform vec4 u_ground_sun_map;   // world xy -> its texture coordinates: xy * map.xy + map.zw
 
 #define VEGETATION (MATERIAL == M_VEGETATION)
 
@@ -117,12 +126,6 @@ float hash2(vec2 cell) {  // one random value per integer cell
   uint x = uint(int(cell.x)) * 0x9E3779B1u + uint(int(cell.y)) * 0x85EBCA77u + u_seed;
   x ^= x >> 15; x *= 0x2C1B3C6Du; x ^= x >> 12;
   return float(x >> 8) * (1.0 / 16777216.0);
-}
-
-float sun_visibility(vec3 p, vec3 n) {  // one bilinear (2x2 PCF) shadow-map lookup
-  vec4 q = u_light_clip * vec4(p + n * u_shadow_offset_m, 1.0);
-  vec3 s = clamp(q.xyz * 0.5 + 0.5, 0.0, 1.0);
-  return mix(1.0, texture(u_shadow_map, s), u_shadow_strength);
 }
 
 // Texture coordinates (m): vegetation is projected on the plane most facing the normal, flat
@@ -190,7 +193,11 @@ void main() {
   float ao;
   vec3 albedo = material_albedo(v_albedo, p, surface_uv(p, n), ao);
   float ndl = max(dot(n, u_sun_dir), 0.0);
-#if SHADOWS
+#if SHADOWS == 2  // ground: one 8-bit lookup instead of the depth-compare lookup
+  float vis = texture(u_ground_sun, p.xy * u_ground_sun_map.xy + u_ground_sun_map.zw).r;
+#elif SHADOWS == 3  // vegetation: interpolated from its vertices (crowns are finely tessellated)
+  float vis = v_sun;
+#elif SHADOWS
   float vis = sun_visibility(p, n);  // unconditional: a branch would not save the lookup
 #else
   float vis = 1.0;
@@ -204,6 +211,30 @@ void main() {
   c *= u_gain;
   c = mix(c, vec3(dot(c, vec3(0.299, 0.587, 0.114))), u_desaturate);
   o_colour = vec4(sqrt(clamp(c, 0.0, 1.0)), 1.0);  // gamma 2
+}
+)";
+
+// The sun's visibility at p with normal n, shared by the surface and the ground-bake programs.
+constexpr const char* kSunFs = R"(
+uniform float u_shadow_strength;
+uniform mat4 u_light_clip;
+uniform sampler2DShadow u_shadow_map;
+uniform float u_shadow_offset_m;  // normal offset against acne (m)
+float sun_visibility(vec3 p, vec3 n) {  // one bilinear (2x2 PCF) shadow-map lookup
+  vec4 q = u_light_clip * vec4(p + n * u_shadow_offset_m, 1.0);
+  vec3 s = clamp(q.xyz * 0.5 + 0.5, 0.0, 1.0);
+  return mix(1.0, texture(u_shadow_map, s), u_shadow_strength);
+}
+)";
+
+// The ground seen from above: its sun visibility, baked once into a world-xy texture.
+constexpr const char* kGroundSunFs = R"(
+in vec3 v_pos;
+in vec3 v_normal;
+layout(location = 0) out vec4 o_visibility;
+void main() {
+  vec3 n = normalize(v_normal);
+  o_visibility = vec4(sun_visibility(v_pos, n.z < 0.0 ? -n : n));
 }
 )";
 
@@ -250,13 +281,15 @@ struct Vertex {
 };
 
 // Surface materials, one shader program each (kSurfaceFs). Buildings are split into walls and
-// roofs (triangles facing up); classes that cover few pixels share kMisc.
-enum Material : int { kMisc, kRoad, kSidewalk, kGrass, kWall, kRoof, kVegetation, kNumMaterials };
+// roofs (triangles facing up), walls into those lit by the sun and those turned away from it
+// (the same shader as kWall without the shadow lookup: their sun term is 0 anyway); classes that
+// cover few pixels share kMisc.
+enum Material : int { kMisc, kRoad, kSidewalk, kGrass, kWall, kWallAway, kRoof, kVegetation, kNumMaterials };
 constexpr std::array<const char*, kNumMaterials> kMaterialMacros{"M_MISC", "M_ROAD", "M_SIDEWALK", "M_GRASS",
-                                                                  "M_WALL", "M_ROOF", "M_VEGETATION"};
+                                                                  "M_WALL", "M_WALL_AWAY", "M_ROOF", "M_VEGETATION"};
 // Colour-pass order: what stands on the ground first (it hides the ground far more often than the
 // ground hides it), so the early depth test skips most shading of hidden surfaces.
-constexpr std::array<int, kNumMaterials> kDrawOrder{kMisc, kVegetation, kWall, kRoof, kSidewalk, kRoad, kGrass};
+constexpr std::array<int, kNumMaterials> kDrawOrder{kMisc, kVegetation, kWall, kWallAway, kRoof, kSidewalk, kRoad, kGrass};
 
 // Triangles are grouped by material and by the xy cell of their centroid so views draw only
 // cells in the frustum, one program per material.
@@ -264,9 +297,21 @@ struct Cell {
   Eigen::AlignedBox3f box;
   std::size_t first = 0;  // into the index buffer
   GLsizei count = 0;
+  std::size_t far_first = 0;  // the far level of detail (vegetation; the same range otherwise)
+  GLsizei far_count = 0;
   int material = 0;
 };
 constexpr float kCellSize_m = 16.0f;
+
+// Level of detail, camera views only (the shadow map, the ortho views and the LiDAR keep the full
+// geometry): a vegetation cell whose box is farther than kLodDistance_m from the eye draws each
+// crown vertex-clustered on a kLodLattice³ lattice over the crown's box (720 -> ~100 triangles
+// for a generated canopy). At 35 m a lattice step of a 3 m crown is ~1.5 m (~15 px), its outline
+// stays within a pixel of the full mesh's (test_renderer). Crowns of fewer than
+// kLodMinTriangles are drawn as they are.
+constexpr float kLodDistance_m = 35.0f;
+constexpr int kLodLattice = 4;
+constexpr int kLodMinTriangles = 64;
 
 // Indexed triangles: corners share a vertex where position, normal, class and albedo agree, so
 // llvmpipe shades each vertex once. Vegetation gets smooth (area-weighted) normals, the rest flat.
@@ -278,13 +323,51 @@ struct Geometry {
 };
 
 bool is_vegetation(SemanticClass c) { return c == SemanticClass::kTreeCanopy || c == SemanticClass::kShrub; }
+bool is_ground(int material) { return material == kRoad || material == kSidewalk || material == kGrass; }
 
-int material_of(SemanticClass c, const Eigen::Vector3f& flat_normal) {
+// Vegetation crowns: the connected components (through shared vertices) of the vegetation triangles.
+struct Crowns {
+  std::vector<int> of_triangle;  // crown id, -1 for other classes
+  std::vector<Eigen::AlignedBox3f> box;
+  std::vector<int> num_triangles;
+};
+
+Crowns vegetation_crowns(const FlatScene& s) {
+  std::vector<int> parent(s.vertices.size());
+  for (std::size_t v = 0; v < parent.size(); ++v) parent[v] = static_cast<int>(v);
+  auto root = [&parent](int v) {
+    while (parent[static_cast<std::size_t>(v)] != v) v = parent[static_cast<std::size_t>(v)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(v)])];
+    return v;
+  };
+  for (std::size_t t = 0; t < s.triangles.size(); ++t) {
+    if (!is_vegetation(s.triangle_class[t])) continue;
+    for (int k = 1; k < 3; ++k) parent[static_cast<std::size_t>(root(s.triangles[t][k]))] = root(s.triangles[t][0]);
+  }
+  Crowns c;
+  c.of_triangle.assign(s.triangles.size(), -1);
+  std::vector<int> crown_of_root(s.vertices.size(), -1);
+  for (std::size_t t = 0; t < s.triangles.size(); ++t) {
+    if (!is_vegetation(s.triangle_class[t])) continue;
+    int& id = crown_of_root[static_cast<std::size_t>(root(s.triangles[t][0]))];
+    if (id < 0) {
+      id = static_cast<int>(c.box.size());
+      c.box.emplace_back();
+      c.num_triangles.push_back(0);
+    }
+    c.of_triangle[t] = id;
+    ++c.num_triangles[static_cast<std::size_t>(id)];
+    for (int k = 0; k < 3; ++k) c.box[static_cast<std::size_t>(id)].extend(s.vertices[static_cast<std::size_t>(s.triangles[t][k])]);
+  }
+  return c;
+}
+
+int material_of(SemanticClass c, const Eigen::Vector3f& flat_normal, const Eigen::Vector3f& sun_dir) {
   switch (c) {
     case SemanticClass::kRoad: return kRoad;
     case SemanticClass::kSidewalk: return kSidewalk;
     case SemanticClass::kGrass: return kGrass;
-    case SemanticClass::kBuilding: return std::abs(flat_normal.z()) > 0.7f ? kRoof : kWall;
+    case SemanticClass::kBuilding:
+      return std::abs(flat_normal.z()) > 0.7f ? kRoof : flat_normal.dot(sun_dir) > 0.0f ? kWall : kWallAway;
     case SemanticClass::kTreeCanopy:
     case SemanticClass::kShrub: return kVegetation;
     default: return kMisc;
@@ -311,9 +394,11 @@ std::vector<Eigen::Vector3f> vegetation_normals(const FlatScene& s) {
   return n;
 }
 
-// Triangle order: by material, then by the xy cell of the centroid (counting sort), so each
+// Triangle order: by material, then by the xy cell of the centroid (of the crown's box for
+// vegetation, so a crown lies in one cell and has one level of detail) (counting sort), so each
 // (material, cell) is an index range; cell_start has kNumMaterials·nx·ny + 1 entries.
-std::vector<std::uint32_t> triangles_by_cell(const FlatScene& s, const Eigen::AlignedBox3f& box,
+std::vector<std::uint32_t> triangles_by_cell(const FlatScene& s, const Crowns& crowns, const Eigen::AlignedBox3f& box,
+                                             const Eigen::Vector3f& sun_dir,
                                              std::vector<std::size_t>& cell_start) {
   const Eigen::Vector3f lo = box.min();
   const int nx = std::max(1, static_cast<int>(std::ceil((box.max().x() - lo.x()) / kCellSize_m)));
@@ -322,10 +407,12 @@ std::vector<std::uint32_t> triangles_by_cell(const FlatScene& s, const Eigen::Al
   cell_start.assign(static_cast<std::size_t>(kNumMaterials * nx * ny) + 1, 0);
   for (std::size_t t = 0; t < s.triangles.size(); ++t) {
     const Eigen::Vector3i& tri = s.triangles[t];
-    const Eigen::Vector3f c = (s.vertices[tri[0]] + s.vertices[tri[1]] + s.vertices[tri[2]]) / 3.0f;
+    const int crown = crowns.of_triangle[t];
+    const Eigen::Vector3f c = crown >= 0 ? crowns.box[static_cast<std::size_t>(crown)].center()
+                                         : Eigen::Vector3f((s.vertices[tri[0]] + s.vertices[tri[1]] + s.vertices[tri[2]]) / 3.0f);
     const int ix = std::clamp(static_cast<int>((c.x() - lo.x()) / kCellSize_m), 0, nx - 1);
     const int iy = std::clamp(static_cast<int>((c.y() - lo.y()) / kCellSize_m), 0, ny - 1);
-    const int material = material_of(s.triangle_class[t], triangle_normal(s, t, true));
+    const int material = material_of(s.triangle_class[t], triangle_normal(s, t, true), sun_dir);
     cell[t] = (material * ny + iy) * nx + ix;
     ++cell_start[static_cast<std::size_t>(cell[t]) + 1];
   }
@@ -339,17 +426,134 @@ std::vector<std::uint32_t> triangles_by_cell(const FlatScene& s, const Eigen::Al
 bool same_vertex(const Vertex& a, const Vertex& b) { return std::memcmp(&a, &b, sizeof(Vertex)) == 0; }
 static_assert(sizeof(Vertex) == 40, "Vertex must be tightly packed for same_vertex");
 
-Geometry build_geometry(const FlatScene& scene) {
+// Appends vertices so that corners agreeing in position, normal, albedo and class share one; the
+// variants of one key (a scene vertex, or a cluster) form a linked list.
+class VertexPool {
+ public:
+  VertexPool(std::vector<Vertex>& vertices, std::size_t num_keys)
+      : vertices_(vertices), base_(vertices.size()), first_(num_keys, kNone) {}
+  std::uint32_t add(std::size_t key, const Vertex& v) {
+    std::uint32_t j = first_[key];
+    while (j != kNone && !same_vertex(vertices_[j], v)) j = next_[j - base_];
+    if (j != kNone) return j;
+    j = static_cast<std::uint32_t>(vertices_.size());
+    vertices_.push_back(v);
+    next_.push_back(first_[key]);
+    first_[key] = j;
+    return j;
+  }
+
+ private:
+  static constexpr std::uint32_t kNone = 0xFFFFFFFFu;
+  std::vector<Vertex>& vertices_;
+  std::size_t base_;
+  std::vector<std::uint32_t> first_, next_;
+};
+
+Vertex make_vertex(const Eigen::Vector3f& p, const Eigen::Vector3f& n, const Eigen::Vector3f& a, SemanticClass c) {
+  return {{p.x(), p.y(), p.z()}, {n.x(), n.y(), n.z()}, {a.x(), a.y(), a.z()}, static_cast<std::uint32_t>(c)};
+}
+
+// Vertex clustering (Rossignac & Borrel 1993) of the vegetation triangles `tris` of one cell.
+struct Clusters {
+  std::vector<std::uint32_t> of_vertex;  // per scene vertex, kUnset where not in `tris`
+  std::vector<Eigen::Vector3f> position, normal;
+  static constexpr std::uint32_t kUnset = 0xFFFFFFFFu;
+};
+
+// Lattice cell of p in the crown's box, or -1 - vertex where the crown is kept as it is.
+std::int64_t cluster_key(const Crowns& crowns, int crown, const Eigen::Vector3f& p, std::size_t vertex) {
+  if (crowns.num_triangles[static_cast<std::size_t>(crown)] < kLodMinTriangles) return -1 - static_cast<std::int64_t>(vertex);
+  const Eigen::AlignedBox3f& box = crowns.box[static_cast<std::size_t>(crown)];
+  std::int64_t key = crown;
+  for (int i = 0; i < 3; ++i) {
+    const float f = (p[i] - box.min()[i]) / std::max(box.sizes()[i], 1e-6f);
+    key = key * kLodLattice + std::clamp(static_cast<int>(f * kLodLattice), 0, kLodLattice - 1);
+  }
+  return key;
+}
+
+// A cluster's vertex lies along its members' mean direction from the crown's centre at their mean
+// distance (both in box-normalised coordinates), so the coarse crown keeps the outline of the
+// full one instead of shrinking to the members' centroid; its normal is their mean smooth normal.
+// Edges between cluster vertices ~θ = 2/kLodLattice rad apart on the unit sphere run on average
+// θ²/12 inside it: the vertices are lifted by that, so the silhouette keeps its area.
+constexpr float kChordLift = 1.0f / (1.0f - 1.0f / (3.0f * kLodLattice * kLodLattice));
+Clusters cluster_crowns(const FlatScene& s, const Crowns& crowns, const std::vector<Eigen::Vector3f>& smooth,
+                        const std::uint32_t* tris, std::size_t n) {
+  Clusters c;
+  c.of_vertex.assign(s.vertices.size(), Clusters::kUnset);
+  std::map<std::int64_t, std::uint32_t> of_key;
+  std::vector<Eigen::Vector3f> sum_q;
+  std::vector<float> sum_r;
+  std::vector<int> count, crown_of;
+  for (std::size_t i = 0; i < n; ++i) {
+    const int crown = crowns.of_triangle[tris[i]];
+    const Eigen::AlignedBox3f& box = crowns.box[static_cast<std::size_t>(crown)];
+    const Eigen::Vector3f half = (0.5f * box.sizes()).cwiseMax(1e-6f);
+    for (int k = 0; k < 3; ++k) {
+      const auto vi = static_cast<std::size_t>(s.triangles[tris[i]][k]);
+      if (c.of_vertex[vi] != Clusters::kUnset) continue;
+      const Eigen::Vector3f& p = s.vertices[vi];
+      const auto [it, added] = of_key.emplace(cluster_key(crowns, crown, p, vi), static_cast<std::uint32_t>(count.size()));
+      if (added) {
+        sum_q.emplace_back(Eigen::Vector3f::Zero());
+        sum_r.push_back(0.0f);
+        count.push_back(0);
+        crown_of.push_back(crown);
+        c.position.push_back(p);  // kept for a cluster of one vertex
+        c.normal.emplace_back(Eigen::Vector3f::Zero());
+      }
+      const std::uint32_t j = c.of_vertex[vi] = it->second;
+      const Eigen::Vector3f q = (p - box.center()).cwiseQuotient(half);
+      sum_q[j] += q;
+      sum_r[j] += q.norm();
+      ++count[j];
+      c.normal[j] += smooth[vi];
+    }
+  }
+  for (std::size_t j = 0; j < count.size(); ++j) {
+    c.normal[j] = c.normal[j].norm() > 0.0f ? Eigen::Vector3f(c.normal[j].normalized()) : Eigen::Vector3f::UnitZ();
+    if (count[j] == 1 || sum_q[j].norm() == 0.0f) continue;
+    const Eigen::AlignedBox3f& box = crowns.box[static_cast<std::size_t>(crown_of[j])];
+    const Eigen::Vector3f q = sum_q[j].normalized() * (kChordLift * sum_r[j] / static_cast<float>(count[j]));
+    c.position[j] = box.center() + q.cwiseProduct(0.5f * box.sizes());
+  }
+  return c;
+}
+
+// Appends the far level of detail of one cell's vegetation triangles: clustered corners;
+// triangles whose corners share a cluster, and repeats, vanish.
+void append_far_vegetation(const FlatScene& s, const Crowns& crowns, const std::vector<Eigen::Vector3f>& smooth,
+                           const std::uint32_t* tris, std::size_t n, Geometry& g, Eigen::AlignedBox3f& cell_box) {
+  const Clusters c = cluster_crowns(s, crowns, smooth, tris, n);
+  VertexPool pool(g.vertices, c.position.size());
+  std::set<std::array<std::uint32_t, 3>> emitted;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t t = tris[i];
+    std::array<std::uint32_t, 3> q{};
+    for (int k = 0; k < 3; ++k) q[static_cast<std::size_t>(k)] = c.of_vertex[static_cast<std::size_t>(s.triangles[t][k])];
+    if (q[0] == q[1] || q[1] == q[2] || q[0] == q[2]) continue;
+    std::rotate(q.begin(), std::min_element(q.begin(), q.end()), q.end());  // same winding, canonical start
+    if (!emitted.insert(q).second) continue;
+    for (const std::uint32_t j : q) {
+      g.indices.push_back(pool.add(j, make_vertex(c.position[j], c.normal[j], s.triangle_albedo[t], s.triangle_class[t])));
+      cell_box.extend(c.position[j]);
+    }
+  }
+}
+
+Geometry build_geometry(const FlatScene& scene, const Eigen::Vector3f& sun_dir) {
   Geometry g;
   for (const Eigen::Vector3f& v : scene.vertices) g.box.extend(v);
   if (scene.triangles.empty()) return g;
   const std::vector<Eigen::Vector3f> smooth = vegetation_normals(scene);
+  const Crowns crowns = vegetation_crowns(scene);
   std::vector<std::size_t> cell_start;
-  const std::vector<std::uint32_t> order = triangles_by_cell(scene, g.box, cell_start);
-  // The variants of scene vertex vi (different normal, class or albedo) form a linked list.
-  constexpr std::uint32_t kNone = 0xFFFFFFFFu;
-  std::vector<std::uint32_t> first_variant(scene.vertices.size(), kNone), next_variant;
+  const std::vector<std::uint32_t> order = triangles_by_cell(scene, crowns, g.box, sun_dir, cell_start);
+  VertexPool pool(g.vertices, scene.vertices.size());
   g.indices.reserve(3 * order.size());
+  std::vector<std::size_t> order_first;  // per cell, into `order`
   const std::size_t cells_per_material = (cell_start.size() - 1) / kNumMaterials;
   for (std::size_t k = 0; k + 1 < cell_start.size(); ++k) {
     Cell cell;
@@ -357,28 +561,27 @@ Geometry build_geometry(const FlatScene& scene) {
     cell.material = static_cast<int>(k / cells_per_material);
     for (std::size_t i = cell_start[k]; i < cell_start[k + 1]; ++i) {
       const std::size_t t = order[i];
-      const Eigen::Vector3f& a = scene.triangle_albedo[t];
       const Eigen::Vector3f flat = triangle_normal(scene, t, true);
       for (int c = 0; c < 3; ++c) {
         const auto vi = static_cast<std::size_t>(scene.triangles[t][c]);
-        const Eigen::Vector3f& p = scene.vertices[vi];
-        const Eigen::Vector3f n = is_vegetation(scene.triangle_class[t]) ? smooth[vi] : flat;
-        const Vertex v{{p.x(), p.y(), p.z()}, {n.x(), n.y(), n.z()}, {a.x(), a.y(), a.z()},
-                       static_cast<std::uint32_t>(scene.triangle_class[t])};
-        cell.box.extend(p);
-        std::uint32_t j = first_variant[vi];
-        while (j != kNone && !same_vertex(g.vertices[j], v)) j = next_variant[j];
-        if (j == kNone) {
-          j = static_cast<std::uint32_t>(g.vertices.size());
-          g.vertices.push_back(v);
-          next_variant.push_back(first_variant[vi]);
-          first_variant[vi] = j;
-        }
-        g.indices.push_back(j);
+        const Eigen::Vector3f& n = is_vegetation(scene.triangle_class[t]) ? smooth[vi] : flat;
+        g.indices.push_back(pool.add(vi, make_vertex(scene.vertices[vi], n, scene.triangle_albedo[t], scene.triangle_class[t])));
+        cell.box.extend(scene.vertices[vi]);
       }
     }
     cell.count = static_cast<GLsizei>(g.indices.size() - cell.first);
-    if (cell.count > 0) g.cells.push_back(cell);
+    cell.far_first = cell.first;
+    cell.far_count = cell.count;
+    if (cell.count == 0) continue;
+    g.cells.push_back(cell);
+    order_first.push_back(cell_start[k]);
+  }
+  for (std::size_t k = 0; k < g.cells.size(); ++k) {  // far ranges after all full ones, so those stay contiguous
+    Cell& cell = g.cells[k];
+    if (cell.material != kVegetation) continue;
+    cell.far_first = g.indices.size();
+    append_far_vegetation(scene, crowns, smooth, &order[order_first[k]], static_cast<std::size_t>(cell.count / 3), g, cell.box);
+    cell.far_count = static_cast<GLsizei>(g.indices.size() - cell.far_first);
   }
   return g;
 }
@@ -639,8 +842,8 @@ struct Renderer::Impl {
   Eigen::AlignedBox3f box;
   GLuint vao = 0, vbo = 0, ibo = 0, noise_tex = 0;
   std::array<GLuint, kNumMaterials> surface{};  // per material; 0 where the scene has none
-  GLuint label = 0, shadow = 0, sky = 0;
-  GLuint shadow_fbo = 0, shadow_tex = 0;
+  GLuint label = 0, shadow = 0, sky = 0, ground_sun = 0;
+  GLuint shadow_fbo = 0, shadow_tex = 0, ground_sun_tex = 0;
   GLint max_size = 0;
   std::map<std::pair<int, int>, Target> targets;  // one framebuffer per size, reused
   std::vector<std::pair<float, std::size_t>> visible;  // (distance, cell), per frame
@@ -655,6 +858,7 @@ struct Renderer::Impl {
   void set_surface_constants(GLuint program, const Appearance& appearance);
   void setup_noise(std::uint64_t texture_seed);
   void render_shadow_map();
+  void bake_ground_sun(const Eigen::Matrix4f& light_clip, float offset_m);
   Target& target(int w, int h);
   void draw_scene(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector3f* eye = nullptr, int material = -1);
   void draw_views(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector4f& value_row, bool ortho,
@@ -677,7 +881,7 @@ Renderer::Impl::Impl(const FlatScene& scene, const Appearance& appearance) {
   glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &max_size);
   glGetIntegerv(GL_MAX_VIEWPORT_DIMS, viewport_max);
   max_size = std::min({max_size, viewport_max[0], viewport_max[1], 4096});
-  const Geometry g = build_geometry(scene);
+  const Geometry g = build_geometry(scene, lighting.sun_dir_world);
   cells = g.cells;
   box = g.box;
   upload(g);
@@ -694,8 +898,9 @@ Renderer::Impl::~Impl() {
   }
   glDeleteFramebuffers(1, &shadow_fbo);
   glDeleteTextures(1, &shadow_tex);
+  glDeleteTextures(1, &ground_sun_tex);
   for (GLuint p : surface) glDeleteProgram(p);
-  for (GLuint p : {label, shadow, sky}) glDeleteProgram(p);
+  for (GLuint p : {label, shadow, sky, ground_sun}) glDeleteProgram(p);
   glDeleteBuffers(1, &vbo);
   glDeleteBuffers(1, &ibo);
   glDeleteTextures(1, &noise_tex);
@@ -734,12 +939,18 @@ void Renderer::Impl::upload(const Geometry& g) {
 }
 
 // The surface program of one material: kSurfaceFs with its compile-time constants.
-std::string surface_source(int material, const Appearance& appearance, bool shadows) {
+// The scene vertex shader; with the sun's visibility per vertex for SHADOWS == 3.
+std::string scene_vs(bool vertex_sun) {
+  return std::string("#version 330 core\n#define VERTEX_SUN ") + (vertex_sun ? "1\n" : "0\n") + (vertex_sun ? kSunFs : "") + kSceneVs;
+}
+
+// shadows: 0 none, 1 the shadow map per pixel, 2 the baked ground visibility, 3 per vertex.
+std::string surface_source(int material, const Appearance& appearance, int shadows) {
   std::string names;
   for (int m = 0; m < kNumMaterials; ++m) names += "#define " + std::string(kMaterialMacros[static_cast<std::size_t>(m)]) + " " + std::to_string(m) + "\n";
-  return "#version 330 core\n" + names + "#define MATERIAL " + std::to_string(material) + "\n#define SEASON " +
-         std::to_string(static_cast<int>(appearance.season)) + "\n#define SHADOWS " + (shadows ? "1" : "0") +
-         "\n#define SEE_THROUGH " + (appearance.season == Season::kWinter ? "1" : "0") + "\n" + kSurfaceFs;
+  return "#version 330 core\n" + names + "#define MATERIAL " + std::to_string(material == kWallAway ? kWall : material) + "\n#define SEASON " +
+         std::to_string(static_cast<int>(appearance.season)) + "\n#define SHADOWS " + std::to_string(shadows) +
+         "\n#define SEE_THROUGH " + (appearance.season == Season::kWinter ? "1" : "0") + "\n" + kSunFs + kSurfaceFs;
 }
 
 void Renderer::Impl::setup_programs(const Appearance& appearance) {
@@ -752,11 +963,14 @@ void Renderer::Impl::setup_programs(const Appearance& appearance) {
   for (int m = 0; m < kNumMaterials; ++m) {
     if (!present[static_cast<std::size_t>(m)]) continue;
     GLuint& program = surface[static_cast<std::size_t>(m)];
-    program = link_program(kSceneVs, surface_source(m, appearance, lighting.shadow_strength > 0.0f).c_str());
+    const int shadows = lighting.shadow_strength <= 0.0f || m == kWallAway ? 0 : is_ground(m) ? 2 : m == kVegetation ? 3 : 1;
+    program = link_program(scene_vs(shadows == 3).c_str(), surface_source(m, appearance, shadows).c_str());
     set_surface_constants(program, appearance);
   }
-  label = link_program(kSceneVs, kLabelFs);
-  shadow = link_program(kSceneVs, variant(kShadowFs).c_str());
+  const std::string vs = scene_vs(false);
+  label = link_program(vs.c_str(), kLabelFs);
+  ground_sun = link_program(vs.c_str(), (std::string("#version 330 core\n") + kSunFs + kGroundSunFs).c_str());
+  shadow = link_program(vs.c_str(), variant(kShadowFs).c_str());
   sky = link_program(kSkyVs, kSkyFs);
   setup_noise(appearance.texture_seed);
   const Lighting& l = lighting;
@@ -780,6 +994,7 @@ void Renderer::Impl::set_surface_constants(GLuint program, const Appearance& app
   glUniform1f(uniform(program, "u_shadow_strength"), l.shadow_strength);
   glUniform1i(uniform(program, "u_shadow_map"), 0);
   glUniform1i(uniform(program, "u_noise"), 1);
+  glUniform1i(uniform(program, "u_ground_sun"), 2);
 }
 
 void Renderer::Impl::setup_noise(std::uint64_t texture_seed) {
@@ -844,7 +1059,98 @@ void Renderer::Impl::render_shadow_map() {
     set_mat4(program, "u_light_clip", light_clip);
     glUniform1f(uniform(program, "u_shadow_offset_m"), 1.5f * texel_m);
   }
+  if (lighting.shadow_strength > 0.0f) bake_ground_sun(light_clip, 1.5f * texel_m);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
+}
+
+// Texels that no ground covers (depth 1) take a covered neighbour's value, so that a bilinear
+// lookup beside a wall's foot does not mix in the cleared value under the building.
+void extend_into_uncovered(std::vector<std::uint8_t>& value, const std::vector<float>& depth, int w, int h) {
+  const std::vector<std::uint8_t> src = value;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      if (depth[static_cast<std::size_t>(y * w + x)] < 1.0f) continue;
+      for (const auto& [dx, dy] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {-1, -1}, {1, -1}, {-1, 1}}) {
+        const int nx = x + dx, ny = y + dy;
+        if (nx < 0 || ny < 0 || nx >= w || ny >= h || depth[static_cast<std::size_t>(ny * w + nx)] >= 1.0f) continue;
+        value[static_cast<std::size_t>(y * w + x)] = src[static_cast<std::size_t>(ny * w + nx)];
+        break;
+      }
+    }
+  }
+}
+
+// The ground's sun visibility seen from above, once per Renderer, into a north-up world-xy
+// texture of >= 0.1 m texels (like the shadow map's): the ground programs (most of a street
+// frame's pixels) read it with one 8-bit lookup instead of the depth-compare lookup, which costs
+// llvmpipe ~4x more. The ground is a height field, so one value per xy is exact at texel scale.
+void Renderer::Impl::bake_ground_sun(const Eigen::Matrix4f& light_clip, float offset_m) {
+  const Eigen::AlignedBox3f b = box.isEmpty() ? Eigen::AlignedBox3f(Eigen::Vector3f::Zero(), Eigen::Vector3f::Ones()) : box;
+  const float texel_m = std::max(0.1f, std::max(b.sizes().x(), b.sizes().y()) / static_cast<float>(max_size));
+  const int w = std::clamp(static_cast<int>(std::ceil(b.sizes().x() / texel_m)), 1, max_size);
+  const int h = std::clamp(static_cast<int>(std::ceil(b.sizes().y() / texel_m)), 1, max_size);
+  glGenTextures(1, &ground_sun_tex);
+  glActiveTexture(GL_TEXTURE2);
+  glBindTexture(GL_TEXTURE_2D, ground_sun_tex);
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+  for (const GLenum filter : {GL_TEXTURE_MIN_FILTER, GL_TEXTURE_MAG_FILTER}) glTexParameteri(GL_TEXTURE_2D, filter, GL_LINEAR);
+  for (const GLenum wrap : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T}) glTexParameteri(GL_TEXTURE_2D, wrap, GL_CLAMP_TO_EDGE);
+  GLuint fbo = 0, depth_rb = 0;
+  glGenFramebuffers(1, &fbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, ground_sun_tex, 0);
+  glGenRenderbuffers(1, &depth_rb);
+  glBindRenderbuffer(GL_RENDERBUFFER, depth_rb);
+  glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, w, h);
+  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth_rb);
+  const GLenum colour = GL_COLOR_ATTACHMENT0;
+  glDrawBuffers(1, &colour);
+  // World -> clip: x, y onto the texture (row 0 = south), higher z nearer.
+  const float sx = 1.0f / (texel_m * static_cast<float>(w)), sy = 1.0f / (texel_m * static_cast<float>(h));
+  Eigen::Matrix4f clip = Eigen::Matrix4f::Identity();
+  clip(0, 0) = 2.0f * sx;
+  clip(0, 3) = -2.0f * sx * b.min().x() - 1.0f;
+  clip(1, 1) = 2.0f * sy;
+  clip(1, 3) = -2.0f * sy * b.min().y() - 1.0f;
+  const float z_lo = b.min().z() - 1.0f, z_hi = b.max().z() + 1.0f;
+  clip(2, 2) = -2.0f / (z_hi - z_lo);
+  clip(2, 3) = (z_hi + z_lo) / (z_hi - z_lo);
+  glViewport(0, 0, w, h);
+  const std::array<GLfloat, 4> lit{1.0f, 1.0f, 1.0f, 1.0f};
+  const GLfloat far_depth = 1.0f;
+  glClearBufferfv(GL_COLOR, 0, lit.data());
+  glClearBufferfv(GL_DEPTH, 0, &far_depth);
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LESS);
+  glUseProgram(ground_sun);
+  set_mat4(ground_sun, "u_clip_from_world", clip);
+  set_mat4(ground_sun, "u_light_clip", light_clip);
+  glUniform1f(uniform(ground_sun, "u_shadow_offset_m"), offset_m);
+  glUniform1f(uniform(ground_sun, "u_shadow_strength"), lighting.shadow_strength);
+  glUniform1i(uniform(ground_sun, "u_shadow_map"), 0);
+  glActiveTexture(GL_TEXTURE0);
+  glBindTexture(GL_TEXTURE_2D, shadow_tex);
+  for (const int m : {kRoad, kSidewalk, kGrass}) draw_scene(clip, nullptr, m);
+  std::vector<std::uint8_t> value(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
+  std::vector<float> depth(value.size());
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  glReadBuffer(GL_COLOR_ATTACHMENT0);
+  glReadPixels(0, 0, w, h, GL_RED, GL_UNSIGNED_BYTE, value.data());
+  glReadPixels(0, 0, w, h, GL_DEPTH_COMPONENT, GL_FLOAT, depth.data());
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  glDeleteFramebuffers(1, &fbo);
+  glDeleteRenderbuffers(1, &depth_rb);
+  extend_into_uncovered(value, depth, w, h);
+  glActiveTexture(GL_TEXTURE2);
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, w, h, GL_RED, GL_UNSIGNED_BYTE, value.data());
+  glActiveTexture(GL_TEXTURE0);
+  for (const int m : {kRoad, kSidewalk, kGrass}) {
+    const GLuint program = surface[static_cast<std::size_t>(m)];
+    if (program == 0) continue;
+    glUseProgram(program);
+    glUniform4f(uniform(program, "u_ground_sun_map"), sx, sy, -sx * b.min().x(), -sy * b.min().y());
+  }
 }
 
 Target& Renderer::Impl::target(int w, int h) {
@@ -854,7 +1160,8 @@ Target& Renderer::Impl::target(int w, int h) {
 }
 
 // Draws the cells of `material` (all when -1) inside the view volume in one glMultiDrawElements
-// call; nearest cells first when `eye` is given (early depth rejection saves shading).
+// call. A perspective view gives its `eye`: nearest cells first (early depth rejection saves
+// shading), vegetation beyond kLodDistance_m at the far level of detail.
 void Renderer::Impl::draw_scene(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector3f* eye, int material) {
   visible.clear();
   for (std::size_t k = 0; k < cells.size(); ++k) {
@@ -868,13 +1175,16 @@ void Renderer::Impl::draw_scene(const Eigen::Matrix4f& clip_from_world, const Ei
   std::size_t end = 0;
   for (const auto& [distance, k] : visible) {
     const Cell& c = cells[k];
-    if (!draw_count.empty() && end == c.first) {
-      draw_count.back() += c.count;
+    const bool far = eye && distance > kLodDistance_m;
+    const std::size_t first = far ? c.far_first : c.first;
+    const GLsizei count = far ? c.far_count : c.count;
+    if (!draw_count.empty() && end == first) {
+      draw_count.back() += count;
     } else {
-      draw_first.push_back(reinterpret_cast<const void*>(c.first * sizeof(std::uint32_t)));
-      draw_count.push_back(c.count);
+      draw_first.push_back(reinterpret_cast<const void*>(first * sizeof(std::uint32_t)));
+      draw_count.push_back(count);
     }
-    end = c.first + static_cast<std::size_t>(c.count);
+    end = first + static_cast<std::size_t>(count);
   }
   if (draw_first.empty()) return;
   glBindVertexArray(vao);
@@ -909,6 +1219,8 @@ void Renderer::Impl::draw_views(const Eigen::Matrix4f& clip_from_world, const Ei
   }
   glActiveTexture(GL_TEXTURE1);
   glBindTexture(GL_TEXTURE_2D, noise_tex);
+  glActiveTexture(GL_TEXTURE2);
+  glBindTexture(GL_TEXTURE_2D, ground_sun_tex);
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D, shadow_tex);
   for (int m : kDrawOrder) {
