@@ -137,4 +137,8 @@ TEST_CASE("scan rasterisation puts points in north-up cells with majority labels
   CHECK(g.obstacles.at<std::uint8_t>(14, 10) == 255);
   CHECK(g.labels.at<std::uint8_t>(14, 10) == 255);
   CHECK(cv::countNonZero(g.obstacles) == 2);
+  // The lowest point per cell; +inf where there is none.
+  CHECK(g.lowest_z_m.at<float>(10, 12) == 0.0f);
+  CHECK(g.lowest_z_m.at<float>(14, 10) == 0.0f);
+  CHECK(std::isinf(g.lowest_z_m.at<float>(0, 0)));
 }

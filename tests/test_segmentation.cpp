@@ -227,6 +227,31 @@ TEST_CASE("canopy visibility: tall vegetation is seen from the LiDAR's reach on,
   CHECK_THROWS_AS(canopy_visible_from_m(dem, ground, labels, lidar_height_m, config), std::invalid_argument);
 }
 
+TEST_CASE("scan cells with nothing under them but air are labelled vegetation, if the camera saw them") {
+  // LiDAR 0.85 m above the ground: a façade cell from the ground up, a crown cell 4.5-6 m up that
+  // the camera took for building, the same crown outside the camera's view, and a car roof.
+  const auto building = static_cast<std::uint8_t>(MatchClass::kBuilding), object = static_cast<std::uint8_t>(MatchClass::kObject);
+  const std::vector<Eigen::Vector3f> pts{{5.0f, 0.0f, -0.8f}, {5.0f, 0.0f, 3.0f},   // façade
+                                         {0.0f, 5.0f, 3.7f},  {0.0f, 5.0f, 5.1f},   // crown, seen
+                                         {-5.0f, 0.0f, 3.7f},                        // crown, unseen
+                                         {0.0f, -5.0f, 0.6f}};                       // car roof
+  const std::vector<int> idx{0, 1, 2, 3, 4, 5};
+  const std::vector<std::uint8_t> labels{building, building, building, building, kUnknownClass, object};
+  localizer::ScanGrid g = localizer::rasterize_scan(pts, idx, labels, 0.5, 20);
+  const auto at = [&](float x, float y) { return g.labels.at<std::uint8_t>(static_cast<int>(20.5f - y / 0.5f), static_cast<int>(20.5f + x / 0.5f)); };
+  label_crowns(g, 0.85);
+  CHECK(at(5.0f, 0.0f) == building);
+  CHECK(at(0.0f, 5.0f) == static_cast<std::uint8_t>(MatchClass::kVegetation));
+  CHECK(at(-5.0f, 0.0f) == kUnknownClass);
+  CHECK(at(0.0f, -5.0f) == object);
+  // A crown base at the LiDAR's height turns the rule off.
+  localizer::ScanGrid off = localizer::rasterize_scan(pts, idx, labels, 0.5, 20);
+  CanopyConfig config;
+  config.crown_base_m = 0.85;
+  label_crowns(off, 0.85, config);
+  CHECK(cv::countNonZero(off.labels != g.labels) == 1);
+}
+
 TEST_CASE("surface type from segmented label images") {
   cv::Mat seg(40, 30, CV_8U, cv::Scalar(kSkyLabel));
   seg(cv::Rect(0, 30, 30, 10)).setTo(kGrass);
@@ -339,8 +364,9 @@ TEST_CASE("measure: descriptor agreement at the true pose", "[.][measure]") {
     const std::vector<std::uint8_t> labels = source->point_labels(dataset, k, cloud);
     std::vector<std::uint8_t> obstacle_labels;
     for (int i : obstacles) obstacle_labels.push_back(correct_label(labels[static_cast<std::size_t>(i)], true));
-    const ScanGrid grid = rasterize_scan(cloud.points, obstacles, obstacle_labels, dcfg.resolution_m,
-                                         static_cast<int>(std::ceil(dcfg.max_range_m / dcfg.resolution_m)) + 2);
+    ScanGrid grid = rasterize_scan(cloud.points, obstacles, obstacle_labels, dcfg.resolution_m,
+                                   static_cast<int>(std::ceil(dcfg.max_range_m / dcfg.resolution_m)) + 2);
+    label_crowns(grid, dataset.calibration().T_base_lidar.translation().z(), canopy);
     const Descriptor ugv = compute_descriptor(grid.obstacles, grid.labels, grid.center_px, dcfg);
     int best_shift = 0, best = -1;
     for (int shift = 0; shift < n; ++shift) {  // the scorer's convention: UGV line i vs map line i + shift

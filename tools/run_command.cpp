@@ -166,8 +166,19 @@ bool passes_check(const json& metrics, const fs::path& check_file) {
     if (!metrics["variants"].contains(name)) throw ConfigError(check_file.string() + ": unknown variant '" + name + "'");
     for (const auto& bound : variant.second) {
       const std::string key = bound.first.as<std::string>();
+      if (key == "below") {  // this variant's error vs truth is smaller than another's
+        const std::string other = bound.second.as<std::string>();
+        if (!metrics["variants"].contains(other))
+          throw ConfigError(check_file.string() + ": '" + name + ".below' names unknown variant '" + other + "'");
+        const double value = metrics["variants"][name]["mean_truth_m"].get<double>();
+        const double limit = metrics["variants"][other]["mean_truth_m"].get<double>();
+        std::printf("check %-20s below %-13s %7.3f <  %7.3f  %s\n", name.c_str(), other.c_str(), value, limit,
+                    value < limit ? "ok" : "FAILED");
+        ok = ok && value < limit;
+        continue;
+      }
       if (key != "mean_truth_m" && key != "mean_gps_m")
-        throw ConfigError(check_file.string() + ": '" + name + "." + key + "' is not mean_truth_m or mean_gps_m");
+        throw ConfigError(check_file.string() + ": '" + name + "." + key + "' is not mean_truth_m, mean_gps_m or below");
       const double limit = bound.second.as<double>(), value = metrics["variants"][name][key].get<double>();
       std::printf("check %-20s %-13s %7.3f <= %7.3f  %s\n", name.c_str(), key.c_str(), value, limit,
                   value <= limit ? "ok" : "FAILED");

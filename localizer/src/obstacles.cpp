@@ -1,6 +1,7 @@
 #include "localizer/obstacles.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <array>
 #include <cmath>
 #include <deque>
@@ -158,6 +159,7 @@ ScanGrid rasterize_scan(const std::vector<Eigen::Vector3f>& points_lidar, const 
   const int size = 2 * half_size_px + 1;
   ScanGrid grid;
   grid.obstacles = cv::Mat(size, size, CV_8U, cv::Scalar(0));
+  grid.lowest_z_m = cv::Mat(size, size, CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
   grid.center_px = cv::Point2d(half_size_px + 0.5, half_size_px + 0.5);
   const bool with_labels = !point_labels.empty();
   if (with_labels && point_labels.size() != obstacle_indices.size())
@@ -169,6 +171,8 @@ ScanGrid rasterize_scan(const std::vector<Eigen::Vector3f>& points_lidar, const 
     const int r = static_cast<int>(std::floor(grid.center_px.y - p.y() / resolution_m));
     if (c < 0 || r < 0 || c >= size || r >= size) continue;
     grid.obstacles.at<std::uint8_t>(r, c) = 255;
+    float& lowest = grid.lowest_z_m.at<float>(r, c);
+    lowest = std::min(lowest, p.z());
     if (with_labels && point_labels[k] < 16) votes[r * size + c][point_labels[k]] += 1;
   }
   if (with_labels) {

@@ -162,7 +162,9 @@ UgvObservation describe_scan(const Dataset& dataset, std::size_t frame, const Lo
     for (int i : obstacles) obstacle_labels.push_back(correct_label(labels[static_cast<std::size_t>(i)], true));
   }
   const int half = static_cast<int>(std::ceil(dcfg.max_range_m / dcfg.resolution_m)) + 2;
-  const ScanGrid grid = rasterize_scan(cloud.points, obstacles, obstacle_labels, dcfg.resolution_m, half);
+  ScanGrid grid = rasterize_scan(cloud.points, obstacles, obstacle_labels, dcfg.resolution_m, half);
+  if (config.method == Method::kRangeSemantic)
+    label_crowns(grid, dataset.calibration().T_base_lidar.translation().z(), config.canopy);
   UgvObservation obs;
   obs.descriptor = compute_descriptor(grid.obstacles, grid.labels, grid.center_px, dcfg);
   obs.obstacle_points = static_cast<int>(obstacles.size());

@@ -109,6 +109,16 @@ cv::Mat canopy_visible_from_m(const cv::Mat& dem_m, const cv::Mat& ground, const
   return visible_from;
 }
 
+void label_crowns(ScanGrid& grid, double lidar_height_m, const CanopyConfig& config) {
+  std::string why;
+  if (!config.IsValid(&why)) throw std::invalid_argument("CanopyConfig: " + why);
+  if (grid.labels.empty() || config.crown_base_m <= lidar_height_m) return;
+  CV_Assert(grid.lowest_z_m.type() == CV_32F && grid.lowest_z_m.size() == grid.labels.size());
+  const auto above = static_cast<float>(config.crown_base_m - lidar_height_m);
+  grid.labels.setTo(static_cast<int>(MatchClass::kVegetation),
+                    (grid.lowest_z_m > above) & (grid.obstacles != 0) & (grid.labels != kUnknownClass));
+}
+
 std::vector<bool> in_camera_view(const Calibration& calibration, const PointCloud& cloud) {
   std::vector<bool> visible(cloud.points.size(), false);
   if (!calibration.camera) return visible;

@@ -48,6 +48,7 @@ std::vector<int> scan_obstacles(const std::vector<Eigen::Vector3f>& points_lidar
 struct ScanGrid {
   cv::Mat obstacles;
   cv::Mat labels;
+  cv::Mat lowest_z_m;     // CV_32F, per cell the lowest obstacle point's z (LiDAR frame); +inf where none
   cv::Point2d center_px;  // continuous pixel coordinates of the LiDAR origin
 };
 ScanGrid rasterize_scan(const std::vector<Eigen::Vector3f>& points_lidar, const std::vector<int>& obstacle_indices,

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "localizer/dataset.hpp"
+#include "localizer/obstacles.hpp"
 
 namespace localizer {
 
@@ -72,6 +73,14 @@ struct CanopyConfig {
 // The height above ground is the DEM minus the height of the nearest ground pixel.
 cv::Mat canopy_visible_from_m(const cv::Mat& dem_m, const cv::Mat& ground, const cv::Mat& match_labels,
                               double lidar_height_m, const CanopyConfig& config = {});
+
+// The UGV side of the same model: an obstacle cell of a scan grid whose lowest point stands
+// higher than crown_base_m above the ground (lidar_height_m below the LiDAR) has nothing under it
+// but air: a crown seen from below or afar. If the camera labelled it, the label becomes
+// vegetation whatever the camera said (through bare winter branches it sees the sky or the
+// façade behind); cells outside the camera's view keep no label. `grid` comes from
+// rasterize_scan with labels.
+void label_crowns(ScanGrid& grid, double lidar_height_m, const CanopyConfig& config = {});
 
 // Which points project into the camera image (calibration), as a per-point mask.
 std::vector<bool> in_camera_view(const Calibration& calibration, const PointCloud& cloud);
