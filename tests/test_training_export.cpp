@@ -41,15 +41,16 @@ TEST_CASE("a tiny export writes the documented files with consistent sizes and l
   config.aerial_tiles_per_scene = 2;
   config.tile_px = 64;
   config.ground_images_per_scene = 2;
+  config.lawn_images_per_scene = 1;
   config.camera = sim::PinholeCamera::from_hfov(96, 72, 90.0);
   config.appearances.resize(2);  // two clear-sky appearances
   config.shadow_class = true;
   const sim::TrainingExportSummary summary = sim::export_training(config, out);
   CHECK(summary.aerial_tiles == 2);
-  CHECK(summary.ground_images == 2);
+  CHECK(summary.ground_images == 3);
 
   const std::vector<std::string> manifest = lines_of(out / "manifest.csv");
-  REQUIRE(manifest.size() == 5);
+  REQUIRE(manifest.size() == 6);
   CHECK(manifest[0] == "domain,index,scene_seed,appearance,season,rgb,dem,label");
   CHECK(manifest[1].rfind("aerial,0,101,", 0) == 0);
   CHECK(manifest[3].rfind("ground,0,101,", 0) == 0);
@@ -79,6 +80,11 @@ TEST_CASE("a tiny export writes the documented files with consistent sizes and l
     CHECK(max_value(glabel) < sim::kNumSemanticClasses);
     CHECK(cv::countNonZero(glabel == static_cast<int>(sim::SemanticClass::kRoad)) > 0);  // the robot is on a street
   }
+  // The lawn image stands on grass: it fills most of the bottom quarter, where street views see road.
+  const cv::Mat lawn = cv::imread(out.string() + "/ground/000002_label.png", cv::IMREAD_UNCHANGED);
+  REQUIRE(lawn.type() == CV_8U);
+  const cv::Mat bottom = lawn.rowRange(lawn.rows * 3 / 4, lawn.rows);
+  CHECK(cv::countNonZero(bottom == static_cast<int>(sim::SemanticClass::kGrass)) > bottom.total() * 3 / 4);
   // Sunlit buildings and trees cast shadows somewhere in the site, but shadows are not everything.
   CHECK(summary.shadow_pixels > 0);
   CHECK(summary.shadow_pixels < 2 * 64 * 64 / 2);

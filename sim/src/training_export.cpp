@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "sim/dataset_writer.hpp"
+#include "sim/raycaster.hpp"
 #include "sim/rng.hpp"
 #include "sim/semantic_class.hpp"
 #include "sim/simulate.hpp"
@@ -53,7 +54,8 @@ bool TrainingExportConfig::IsValid(std::string* why) const {
   g.size_m = size_m;
   if (!g.IsValid(&sub)) return fail("generator: " + sub);
   if (!(resolution_m >= 0.05 && resolution_m <= 5.0)) return fail("resolution_m must be in [0.05, 5]");
-  if (aerial_tiles_per_scene < 0 || ground_images_per_scene < 0) return fail("tile and image counts must be >= 0");
+  if (aerial_tiles_per_scene < 0 || ground_images_per_scene < 0 || lawn_images_per_scene < 0)
+    return fail("tile and image counts must be >= 0");
   if (tile_px < 16 || tile_px > 4096) return fail("tile_px must be in [16, 4096]");
   if (!dem.IsValid(&sub)) return fail("dem: " + sub);
   if (!(shadow_ratio > 0.0 && shadow_ratio < 1.0)) return fail("shadow_ratio must be in (0, 1)");
@@ -183,22 +185,57 @@ Eigen::Isometry3d street_camera_pose(const TrainingExportConfig& config, const S
   return T_world_base * T_base_camera;
 }
 
+// A camera pose standing on lawn: a random point whose ground is grass at z ~ 0 with nothing
+// within 2 m around (rays at 0.5 m height), heading at random; nullopt if 400 draws find none.
+std::optional<Eigen::Isometry3d> lawn_camera_pose(const TrainingExportConfig& config, const Raycaster& raycaster,
+                                                  std::uint64_t key) {
+  Rng rng(key);
+  for (int attempt = 0; attempt < 400; ++attempt) {
+    const Eigen::Vector3f p(static_cast<float>(rng.uniform(2.0, config.size_m - 2.0)),
+                            static_cast<float>(rng.uniform(2.0, config.size_m - 2.0)), 0.0f);
+    const double yaw = rng.uniform(0.0, 2.0 * M_PI);
+    const auto down = raycaster.intersect(p + Eigen::Vector3f(0.0f, 0.0f, 60.0f), Eigen::Vector3f(0.0f, 0.0f, -1.0f), 70.0f);
+    if (!down || std::abs(60.0f - down->range_m) > 0.2f || raycaster.triangle_class(down->triangle) != SemanticClass::kGrass)
+      continue;
+    bool clear = true;
+    for (int k = 0; k < 16 && clear; ++k) {
+      const float a = static_cast<float>(k * M_PI / 8.0);
+      clear = !raycaster.intersect(p + Eigen::Vector3f(0.0f, 0.0f, 0.5f), Eigen::Vector3f(std::cos(a), std::sin(a), 0.0f), 2.0f);
+    }
+    if (!clear) continue;
+    Eigen::Isometry3d T_world_base = Eigen::Isometry3d::Identity();
+    T_world_base.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    T_world_base.translation() << p.x(), p.y(), 0.0;
+    Eigen::Isometry3d T_base_camera = RobotConfig::default_T_base_camera();
+    T_base_camera.translation().z() = config.camera_height_m;
+    return T_world_base * T_base_camera;
+  }
+  return std::nullopt;
+}
+
 void export_ground(const TrainingExportConfig& config, const GeneratedSite& site, const FlatScene& flat, std::size_t s,
                    DatasetWriter& out, Manifest& manifest, TrainingExportSummary& summary) {
-  if (site.streets.edges.empty() || config.ground_images_per_scene == 0) return;
+  const int total = config.ground_images_per_scene + config.lawn_images_per_scene;
+  if (site.streets.edges.empty() || total == 0) return;
   const std::uint64_t scene_seed = config.scene_seeds[s];
+  std::optional<Raycaster> raycaster;
+  if (config.lawn_images_per_scene > 0) raycaster.emplace(flat);
+  // Poses first (images k >= ground_images_per_scene stand on lawn), then one Renderer per appearance.
+  std::vector<Eigen::Isometry3d> poses;
+  for (int k = 0; k < total; ++k) {
+    const std::uint64_t key = hash_combine(hash_combine(config.seed, scene_seed), 0x6700ull + static_cast<std::uint64_t>(k));
+    std::optional<Eigen::Isometry3d> lawn;
+    if (k >= config.ground_images_per_scene) lawn = lawn_camera_pose(config, *raycaster, key);
+    poses.push_back(lawn ? *lawn : street_camera_pose(config, site.streets, key));
+  }
   std::map<std::size_t, std::vector<int>> images_of_appearance;
-  for (int k = 0; k < config.ground_images_per_scene; ++k)
-    images_of_appearance[appearance_of(config, s, static_cast<std::size_t>(k) + 3)].push_back(k);
-  std::vector<std::optional<CameraImage>> images(static_cast<std::size_t>(config.ground_images_per_scene));
+  for (int k = 0; k < total; ++k) images_of_appearance[appearance_of(config, s, static_cast<std::size_t>(k) + 3)].push_back(k);
+  std::vector<std::optional<CameraImage>> images(static_cast<std::size_t>(total));
   for (const auto& [app, ks] : images_of_appearance) {
     Renderer renderer(flat, config.appearances[app]);
-    for (int k : ks) {
-      const std::uint64_t key = hash_combine(hash_combine(config.seed, scene_seed), 0x6700ull + static_cast<std::uint64_t>(k));
-      images[static_cast<std::size_t>(k)] = renderer.render_camera(street_camera_pose(config, site.streets, key), config.camera);
-    }
+    for (int k : ks) images[static_cast<std::size_t>(k)] = renderer.render_camera(poses[static_cast<std::size_t>(k)], config.camera);
   }
-  for (int k = 0; k < config.ground_images_per_scene; ++k) {
+  for (int k = 0; k < total; ++k) {
     const std::size_t app = appearance_of(config, s, static_cast<std::size_t>(k) + 3);
     const std::size_t index = summary.ground_images++;
     const std::string rgb = numbered(index, "rgb.png"), label = numbered(index, "label.png");

@@ -39,8 +39,11 @@ struct TrainingExportConfig {
   // default: measured, it lowers the learned aerial mIoU (docs/SEGMENTATION.md).
   bool shadow_class = false;
   double shadow_ratio = 0.8;          // sunlit ≈ 1.1-1.3, shadowed ≈ 0.65 (renderer's lighting)
-  // Ground images, at poses along the streets (robot on the road, heading along it).
+  // Ground images, at poses along the streets (robot on the road, heading along it), and
+  // further ones standing on open lawn (heading drawn at random), where close-up grass looks
+  // unlike the distant lawns of street views; a site without free lawn gives street views.
   int ground_images_per_scene = 12;
+  int lawn_images_per_scene = 4;
   PinholeCamera camera;
   double camera_height_m = 0.70;      // as RobotConfig::default_T_base_camera()
   std::vector<Appearance> appearances = default_training_appearances();  // cycled over tiles/images
