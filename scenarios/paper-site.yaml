@@ -1,14 +1,17 @@
 # Modelled on the paper's test site (§IV-A): buildings, vegetation, grass and roads on a
-# 200 m x 200 m site, a ~400 m street route at walking pace through streets between buildings
-# and intersections, an autumn mission with another sun after a summer flight, and a few
-# structural changes (vehicles moved and removed, new obstacles). docs/SCENARIOS.md.
+# 200 m x 200 m site; a 400 m route at walking pace through tree-lined streets between buildings
+# and across five intersections, ending with 30 m over the lawn of the park in the east; an
+# autumn mission with another sun after a summer flight, and a few structural changes
+# (vehicles moved and removed, new obstacles). docs/SCENARIOS.md.
 format: ugvreg-scenario-1
 name: paper-site
 seed: 1
 scene:
   generate: {seed: 11, size_m: 200, num_vehicles: 40, num_containers: 4}
 route:
-  streets: {length_m: 400, seed: 2}
+  # Road centres of site seed 11: x = 27, 88.5, 159.1 and y = 79, 178.5; the last leg leaves the
+  # road at x = 163 and crosses the sidewalk onto the lawn.
+  waypoints_m: [[27, 60], [27, 178.5], [88.5, 178.5], [88.5, 79], [159.1, 79], [159.1, 104], [188, 104]]
   speed_mps: 1.5
 frames: {period_s: 1.0}
 lidar: {rotation_hz: 10, range_noise_sigma_m: 0.01, dropout_probability: 0.0}
