@@ -117,8 +117,8 @@ uniform float u_desaturate;
 in float v_sun;
 #endif
 uniform sampler2D u_noise;
-uniform sampler2D u_ground_sun;  // SHADOWS == 2: the ground's baked sun visibility (bake_ground_sun)
-uniform vec4 u_ground_sun_map;   // world xy -> its texture coordinates: xy * map.xy + map.zw
+uniform sampler2D u_ground;  // SHADOWS == 2: the ground's sun visibility and coarse noise (bake_ground)
+uniform vec4 u_ground_map;   // world xy -> its texture coordinates: xy * map.xy + map.zw
 
 #define VEGETATION (MATERIAL == M_VEGETATION)
 
@@ -141,9 +141,8 @@ vec2 surface_uv(vec3 p, vec3 n) {
 }
 
 // The material's albedo (linear RGB) at p; `ao` darkens wall feet.
-vec3 material_albedo(vec3 a, vec3 p, vec2 uv, out float ao) {
+vec3 material_albedo(vec3 a, vec3 p, vec2 uv, vec4 coarse, out float ao) {
   vec4 fine = texture(u_noise, uv * 0.125);
-  vec4 coarse = texture(u_noise, uv * 0.005);
   ao = 1.0;
 #if MATERIAL == M_ROAD  // asphalt grain, patches of wear
   return a * (0.75 + 0.45 * fine.a) * (0.8 + 0.4 * coarse.g);
@@ -191,10 +190,17 @@ void main() {
   vec3 n = normalize(v_normal);
   if (dot(n, to_eye) < 0.0) n = -n;  // two-sided lighting
   float ao;
-  vec3 albedo = material_albedo(v_albedo, p, surface_uv(p, n), ao);
+  vec2 uv = surface_uv(p, n);
+#if SHADOWS == 2  // ground: one lookup instead of the depth-compare and the coarse-noise lookups
+  vec4 ground = texture(u_ground, p.xy * u_ground_map.xy + u_ground_map.zw);
+  vec4 coarse = vec4(0.0, ground.g, ground.b, 0.0);  // the ground programs read only these two
+#else
+  vec4 coarse = texture(u_noise, uv * 0.005);  // dead code where a material does not read it
+#endif
+  vec3 albedo = material_albedo(v_albedo, p, uv, coarse, ao);
   float ndl = max(dot(n, u_sun_dir), 0.0);
-#if SHADOWS == 2  // ground: one 8-bit lookup instead of the depth-compare lookup
-  float vis = texture(u_ground_sun, p.xy * u_ground_sun_map.xy + u_ground_sun_map.zw).r;
+#if SHADOWS == 2
+  float vis = ground.r;
 #elif SHADOWS == 3  // vegetation: interpolated from its vertices (crowns are finely tessellated)
   float vis = v_sun;
 #elif SHADOWS
@@ -227,46 +233,48 @@ float sun_visibility(vec3 p, vec3 n) {  // one bilinear (2x2 PCF) shadow-map loo
 }
 )";
 
-// The ground seen from above: its sun visibility, baked once into a world-xy texture.
-constexpr const char* kGroundSunFs = R"(
+// The ground seen from above, baked once into a world-xy texture: sun visibility (r) and the
+// coarse noise the ground materials read (g, b: kSurfaceFs's coarse.g and coarse.b at uv = xy).
+constexpr const char* kGroundFs = R"(
 in vec3 v_pos;
 in vec3 v_normal;
-layout(location = 0) out vec4 o_visibility;
+uniform sampler2D u_noise;
+layout(location = 0) out vec4 o_ground;
 void main() {
   vec3 n = normalize(v_normal);
-  o_visibility = vec4(sun_visibility(v_pos, n.z < 0.0 ? -n : n));
+  vec4 coarse = texture(u_noise, v_pos.xy * 0.005);
+  o_ground = vec4(sun_visibility(v_pos, n.z < 0.0 ? -n : n), coarse.g, coarse.b, 1.0);
 }
 )";
 
 // Sky gradient behind perspective views: a full-screen triangle at the far plane.
 constexpr const char* kSkyVs = R"(#version 330 core
+uniform mat3 u_world_from_pixel;  // R_world_camera · K⁻¹ (image pixel -> unnormalised ray)
+uniform vec2 u_viewport_px;
+out vec3 v_ray;                   // affine in the pixel, so interpolating it is exact
 void main() {
   vec2 p = vec2((gl_VertexID << 1) & 2, gl_VertexID & 2) * 2.0 - 1.0;
   gl_Position = vec4(p, 1.0, 1.0);
+  v_ray = u_world_from_pixel * vec3(0.5 * (p + 1.0) * vec2(u_viewport_px) - 0.5, 1.0);
 }
 )";
 
 constexpr const char* kSkyFs = R"(#version 330 core
-uniform mat3 u_R_world_camera;
-uniform vec4 u_intrinsics;  // fx, fy, cx, cy (px)
+in vec3 v_ray;
 uniform vec3 u_zenith;      // sRGB
 uniform vec3 u_horizon;     // sRGB
 uniform vec3 u_sun_dir;
 uniform float u_sun_glow;
 layout(location = 0) out vec4 o_colour;
-layout(location = 1) out uint o_label;
-layout(location = 2) out float o_value;
-void main() {
-  vec2 uv = gl_FragCoord.xy - 0.5;  // image pixel (row flip is in the projection)
-  vec3 ray = vec3((uv.x - u_intrinsics.z) / u_intrinsics.x, (uv.y - u_intrinsics.w) / u_intrinsics.y, 1.0);
-  vec3 d = normalize(u_R_world_camera * ray);
+void main() {  // labels and values keep their cleared 0 (sky)
+  vec3 d = normalize(v_ray);
   float up = clamp(d.z, 0.0, 1.0);
   vec3 c = mix(u_horizon, u_zenith, pow(up, 0.55));
   if (d.z < 0.0) c = u_horizon * 0.8;
-  c += u_sun_glow * vec3(1.0, 0.9, 0.7) * pow(max(dot(d, u_sun_dir), 0.0), 64.0);
+  float glow = max(dot(d, u_sun_dir), 0.0);
+  for (int k = 0; k < 6; ++k) glow *= glow;  // ^64
+  c += u_sun_glow * vec3(1.0, 0.9, 0.7) * glow;
   o_colour = vec4(clamp(c, 0.0, 1.0), 1.0);
-  o_label = 0u;
-  o_value = 0.0;
 }
 )";
 
@@ -842,8 +850,8 @@ struct Renderer::Impl {
   Eigen::AlignedBox3f box;
   GLuint vao = 0, vbo = 0, ibo = 0, noise_tex = 0;
   std::array<GLuint, kNumMaterials> surface{};  // per material; 0 where the scene has none
-  GLuint label = 0, shadow = 0, sky = 0, ground_sun = 0;
-  GLuint shadow_fbo = 0, shadow_tex = 0, ground_sun_tex = 0;
+  GLuint label = 0, shadow = 0, sky = 0, ground = 0;
+  GLuint shadow_fbo = 0, shadow_tex = 0, ground_tex = 0;
   GLint max_size = 0;
   std::map<std::pair<int, int>, Target> targets;  // one framebuffer per size, reused
   std::vector<std::pair<float, std::size_t>> visible;  // (distance, cell), per frame
@@ -858,7 +866,7 @@ struct Renderer::Impl {
   void set_surface_constants(GLuint program, const Appearance& appearance);
   void setup_noise(std::uint64_t texture_seed);
   void render_shadow_map();
-  void bake_ground_sun(const Eigen::Matrix4f& light_clip, float offset_m);
+  void bake_ground(const Eigen::Matrix4f& light_clip, float offset_m);
   Target& target(int w, int h);
   void draw_scene(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector3f* eye = nullptr, int material = -1);
   void draw_views(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector4f& value_row, bool ortho,
@@ -898,9 +906,9 @@ Renderer::Impl::~Impl() {
   }
   glDeleteFramebuffers(1, &shadow_fbo);
   glDeleteTextures(1, &shadow_tex);
-  glDeleteTextures(1, &ground_sun_tex);
+  glDeleteTextures(1, &ground_tex);
   for (GLuint p : surface) glDeleteProgram(p);
-  for (GLuint p : {label, shadow, sky, ground_sun}) glDeleteProgram(p);
+  for (GLuint p : {label, shadow, sky, ground}) glDeleteProgram(p);
   glDeleteBuffers(1, &vbo);
   glDeleteBuffers(1, &ibo);
   glDeleteTextures(1, &noise_tex);
@@ -963,13 +971,13 @@ void Renderer::Impl::setup_programs(const Appearance& appearance) {
   for (int m = 0; m < kNumMaterials; ++m) {
     if (!present[static_cast<std::size_t>(m)]) continue;
     GLuint& program = surface[static_cast<std::size_t>(m)];
-    const int shadows = lighting.shadow_strength <= 0.0f || m == kWallAway ? 0 : is_ground(m) ? 2 : m == kVegetation ? 3 : 1;
+    const int shadows = is_ground(m) ? 2 : lighting.shadow_strength <= 0.0f || m == kWallAway ? 0 : m == kVegetation ? 3 : 1;
     program = link_program(scene_vs(shadows == 3).c_str(), surface_source(m, appearance, shadows).c_str());
     set_surface_constants(program, appearance);
   }
   const std::string vs = scene_vs(false);
   label = link_program(vs.c_str(), kLabelFs);
-  ground_sun = link_program(vs.c_str(), (std::string("#version 330 core\n") + kSunFs + kGroundSunFs).c_str());
+  ground = link_program(vs.c_str(), (std::string("#version 330 core\n") + kSunFs + kGroundFs).c_str());
   shadow = link_program(vs.c_str(), variant(kShadowFs).c_str());
   sky = link_program(kSkyVs, kSkyFs);
   setup_noise(appearance.texture_seed);
@@ -994,7 +1002,7 @@ void Renderer::Impl::set_surface_constants(GLuint program, const Appearance& app
   glUniform1f(uniform(program, "u_shadow_strength"), l.shadow_strength);
   glUniform1i(uniform(program, "u_shadow_map"), 0);
   glUniform1i(uniform(program, "u_noise"), 1);
-  glUniform1i(uniform(program, "u_ground_sun"), 2);
+  glUniform1i(uniform(program, "u_ground"), 2);
 }
 
 void Renderer::Impl::setup_noise(std::uint64_t texture_seed) {
@@ -1059,14 +1067,14 @@ void Renderer::Impl::render_shadow_map() {
     set_mat4(program, "u_light_clip", light_clip);
     glUniform1f(uniform(program, "u_shadow_offset_m"), 1.5f * texel_m);
   }
-  if (lighting.shadow_strength > 0.0f) bake_ground_sun(light_clip, 1.5f * texel_m);
+  bake_ground(light_clip, 1.5f * texel_m);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
 }
 
 // Texels that no ground covers (depth 1) take a covered neighbour's value, so that a bilinear
 // lookup beside a wall's foot does not mix in the cleared value under the building.
-void extend_into_uncovered(std::vector<std::uint8_t>& value, const std::vector<float>& depth, int w, int h) {
-  const std::vector<std::uint8_t> src = value;
+void extend_into_uncovered(std::vector<std::uint32_t>& value, const std::vector<float>& depth, int w, int h) {
+  const std::vector<std::uint32_t> src = value;
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
       if (depth[static_cast<std::size_t>(y * w + x)] < 1.0f) continue;
@@ -1080,25 +1088,27 @@ void extend_into_uncovered(std::vector<std::uint8_t>& value, const std::vector<f
   }
 }
 
-// The ground's sun visibility seen from above, once per Renderer, into a north-up world-xy
-// texture of >= 0.1 m texels (like the shadow map's): the ground programs (most of a street
-// frame's pixels) read it with one 8-bit lookup instead of the depth-compare lookup, which costs
-// llvmpipe ~4x more. The ground is a height field, so one value per xy is exact at texel scale.
-void Renderer::Impl::bake_ground_sun(const Eigen::Matrix4f& light_clip, float offset_m) {
+// The ground's sun visibility and coarse noise seen from above (kGroundFs), once per Renderer,
+// into a world-xy RGBA8 texture of >= 0.2 m texels (at 0.1 m, like the shadow map's, the bake
+// took 250 ms per Renderer and the frame was slower from cache misses): the ground programs
+// (most of a street frame's pixels) read it with one lookup instead of a depth-compare lookup
+// (which costs llvmpipe several times more) and a noise lookup. The ground is a height field, so
+// one value per xy is exact at texel scale (curb faces take the value beside them).
+void Renderer::Impl::bake_ground(const Eigen::Matrix4f& light_clip, float offset_m) {
   const Eigen::AlignedBox3f b = box.isEmpty() ? Eigen::AlignedBox3f(Eigen::Vector3f::Zero(), Eigen::Vector3f::Ones()) : box;
-  const float texel_m = std::max(0.1f, std::max(b.sizes().x(), b.sizes().y()) / static_cast<float>(max_size));
+  const float texel_m = std::max(0.2f, std::max(b.sizes().x(), b.sizes().y()) / static_cast<float>(max_size));
   const int w = std::clamp(static_cast<int>(std::ceil(b.sizes().x() / texel_m)), 1, max_size);
   const int h = std::clamp(static_cast<int>(std::ceil(b.sizes().y() / texel_m)), 1, max_size);
-  glGenTextures(1, &ground_sun_tex);
+  glGenTextures(1, &ground_tex);
   glActiveTexture(GL_TEXTURE2);
-  glBindTexture(GL_TEXTURE_2D, ground_sun_tex);
+  glBindTexture(GL_TEXTURE_2D, ground_tex);
   glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
   for (const GLenum filter : {GL_TEXTURE_MIN_FILTER, GL_TEXTURE_MAG_FILTER}) glTexParameteri(GL_TEXTURE_2D, filter, GL_LINEAR);
   for (const GLenum wrap : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T}) glTexParameteri(GL_TEXTURE_2D, wrap, GL_CLAMP_TO_EDGE);
   GLuint fbo = 0, depth_rb = 0;
   glGenFramebuffers(1, &fbo);
   glBindFramebuffer(GL_FRAMEBUFFER, fbo);
-  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, ground_sun_tex, 0);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, ground_tex, 0);
   glGenRenderbuffers(1, &depth_rb);
   glBindRenderbuffer(GL_RENDERBUFFER, depth_rb);
   glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, w, h);
@@ -1122,34 +1132,36 @@ void Renderer::Impl::bake_ground_sun(const Eigen::Matrix4f& light_clip, float of
   glClearBufferfv(GL_DEPTH, 0, &far_depth);
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_LESS);
-  glUseProgram(ground_sun);
-  set_mat4(ground_sun, "u_clip_from_world", clip);
-  set_mat4(ground_sun, "u_light_clip", light_clip);
-  glUniform1f(uniform(ground_sun, "u_shadow_offset_m"), offset_m);
-  glUniform1f(uniform(ground_sun, "u_shadow_strength"), lighting.shadow_strength);
-  glUniform1i(uniform(ground_sun, "u_shadow_map"), 0);
+  glUseProgram(ground);
+  set_mat4(ground, "u_clip_from_world", clip);
+  set_mat4(ground, "u_light_clip", light_clip);
+  glUniform1f(uniform(ground, "u_shadow_offset_m"), offset_m);
+  glUniform1f(uniform(ground, "u_shadow_strength"), lighting.shadow_strength);
+  glUniform1i(uniform(ground, "u_shadow_map"), 0);
+  glUniform1i(uniform(ground, "u_noise"), 1);
+  glActiveTexture(GL_TEXTURE1);
+  glBindTexture(GL_TEXTURE_2D, noise_tex);
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D, shadow_tex);
   for (const int m : {kRoad, kSidewalk, kGrass}) draw_scene(clip, nullptr, m);
-  std::vector<std::uint8_t> value(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
+  std::vector<std::uint32_t> value(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));  // RGBA8 texels
   std::vector<float> depth(value.size());
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
   glReadBuffer(GL_COLOR_ATTACHMENT0);
-  glReadPixels(0, 0, w, h, GL_RED, GL_UNSIGNED_BYTE, value.data());
+  glReadPixels(0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, value.data());
   glReadPixels(0, 0, w, h, GL_DEPTH_COMPONENT, GL_FLOAT, depth.data());
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   glDeleteFramebuffers(1, &fbo);
   glDeleteRenderbuffers(1, &depth_rb);
   extend_into_uncovered(value, depth, w, h);
   glActiveTexture(GL_TEXTURE2);
-  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-  glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, w, h, GL_RED, GL_UNSIGNED_BYTE, value.data());
+  glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, value.data());
   glActiveTexture(GL_TEXTURE0);
   for (const int m : {kRoad, kSidewalk, kGrass}) {
     const GLuint program = surface[static_cast<std::size_t>(m)];
     if (program == 0) continue;
     glUseProgram(program);
-    glUniform4f(uniform(program, "u_ground_sun_map"), sx, sy, -sx * b.min().x(), -sy * b.min().y());
+    glUniform4f(uniform(program, "u_ground_map"), sx, sy, -sx * b.min().x(), -sy * b.min().y());
   }
 }
 
@@ -1220,7 +1232,7 @@ void Renderer::Impl::draw_views(const Eigen::Matrix4f& clip_from_world, const Ei
   glActiveTexture(GL_TEXTURE1);
   glBindTexture(GL_TEXTURE_2D, noise_tex);
   glActiveTexture(GL_TEXTURE2);
-  glBindTexture(GL_TEXTURE_2D, ground_sun_tex);
+  glBindTexture(GL_TEXTURE_2D, ground_tex);
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D, shadow_tex);
   for (int m : kDrawOrder) {
@@ -1238,7 +1250,8 @@ void Renderer::Impl::draw_views(const Eigen::Matrix4f& clip_from_world, const Ei
     if (holes) glEnable(GL_CULL_FACE);
   }
   glDisable(GL_CULL_FACE);
-  if (with_sky) {  // after the scene, only where nothing was drawn (depth still 1)
+  if (with_sky) {  // after the scene, only where nothing was drawn (depth still 1); colour only
+    select_outputs(true, false);
     glDepthFunc(GL_LEQUAL);
     glDepthMask(GL_FALSE);
     glUseProgram(sky);
@@ -1288,9 +1301,12 @@ CameraImage Renderer::render_camera(const Eigen::Isometry3d& T_world_camera, con
   clear_target(Eigen::Vector3f::Zero());
   glUseProgram(impl_->sky);
   const Eigen::Matrix3f R = T_world_camera.linear().cast<float>();
-  glUniformMatrix3fv(uniform(impl_->sky, "u_R_world_camera"), 1, GL_FALSE, R.data());
-  glUniform4f(uniform(impl_->sky, "u_intrinsics"), static_cast<float>(cam.fx_px), static_cast<float>(cam.fy_px),
-              static_cast<float>(cam.cx_px), static_cast<float>(cam.cy_px));
+  Eigen::Matrix3f K_inv = Eigen::Matrix3f::Identity();
+  K_inv.row(0) << static_cast<float>(1.0 / cam.fx_px), 0.0f, static_cast<float>(-cam.cx_px / cam.fx_px);
+  K_inv.row(1) << 0.0f, static_cast<float>(1.0 / cam.fy_px), static_cast<float>(-cam.cy_px / cam.fy_px);
+  const Eigen::Matrix3f world_from_pixel = R * K_inv;
+  glUniformMatrix3fv(uniform(impl_->sky, "u_world_from_pixel"), 1, GL_FALSE, world_from_pixel.data());
+  glUniform2f(uniform(impl_->sky, "u_viewport_px"), static_cast<float>(cam.width_px), static_cast<float>(cam.height_px));
   impl_->draw_views(clip, T_camera_world.row(2).cast<float>(), false, eye.cast<float>(), true);
   CameraImage out;
   impl_->read_outputs(cam.width_px, cam.height_px, out.rgb, out.labels, out.depth_m);

@@ -35,7 +35,9 @@ struct CameraImage {
 };
 
 // Owns an OSMesa context and the scene uploaded once into vertex buffers; per frame only uniforms
-// change. Not thread-safe: use one Renderer per thread. LP_NUM_THREADS (llvmpipe's worker count)
+// change. Camera views draw tree crowns and shrubs farther than 35 m as coarser meshes (built at
+// upload, same class and material): their label outlines stay within ~1 px of the full geometry's
+// that the LiDAR traces; ortho views and shadows always use the full geometry. Not thread-safe: use one Renderer per thread. LP_NUM_THREADS (llvmpipe's worker count)
 // is read from the environment when the process creates its first context.
 // Throws std::runtime_error if no OpenGL 3.3 core context can be created.
 class Renderer {
