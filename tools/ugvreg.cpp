@@ -256,7 +256,7 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"learned", "oracle"}));
   run->add_option("--models", ro.models, "Segmenter models (default: train them into OUT/models)")->check(CLI::ExistingDirectory);
   run->add_flag("--reuse-dataset", ro.reuse_dataset, "Keep OUT/dataset if it was simulated before");
-  run->add_option("--check", ro.check, "Upper bounds on the mean errors (exit 3 if exceeded)")->check(CLI::ExistingFile);
+  run->add_option("--check", ro.check, "Bounds on the mean errors, and variants that must beat others (exit 3 if one fails)")->check(CLI::ExistingFile);
 
   CLI11_PARSE(app, argc, argv);
   try {
