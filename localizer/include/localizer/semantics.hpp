@@ -65,7 +65,7 @@ cv::Mat correct_aerial_labels(const cv::Mat& match_labels, const cv::Mat& ground
 // distance; lower vegetation (shrubs, hedges) and every other obstacle block from anywhere.
 struct CanopyConfig {
   double crown_base_m = 4.0;               // lowest leaves; street trees are pruned to 2.5-4.5 m
-  double lidar_max_elevation_deg = 10.67;  // HDL-32E: +10.67 deg (docs/DATASET.md)
+  double lidar_max_elevation_deg = 10.67;  // the HDL-32E sees +10.67 to -30.67 deg
   bool IsValid(std::string* why) const;
 };
 // CV_32F distances for descriptor.hpp's visible_from_m. dem_m: CV_32F metres; ground: CV_8U,
