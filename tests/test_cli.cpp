@@ -87,6 +87,37 @@ TEST_CASE("missing inputs and bad options are rejected") {
   CHECK_FALSE(fs::exists(out));
 }
 
+TEST_CASE("ugvreg run --check: bounds and 'below' pass, fail with exit 3, or name a bad check file") {
+  // A tiny scenario (60 m site, 13 frames), oracle labels so that no segmenter is needed.
+  const fs::path d = scratch("run_check");
+  const fs::path scenario = write(d / "tiny.yaml",
+        "format: ugvreg-scenario-1\nname: tiny\nseed: 1\n"
+        "scene:\n  generate: {seed: 7, size_m: 60, num_vehicles: 4, num_containers: 1}\n"
+        "route:\n  streets: {length_m: 24, seed: 3}\n  speed_mps: 2.0\nframes: {period_s: 1.0}\n"
+        "camera: {width_px: 160, height_px: 120, hfov_deg: 90}\nlocalizer: {num_particles: 200}\n");
+  const std::string run_args = "run --scenario " + scenario.string() + " --runs 1 --semantics oracle --out " + (d / "out").string();
+  const Result pass = run(run_args + " --check " + write(d / "pass.yaml", "RANGE: {mean_truth_m: 1000}\n").string());
+  INFO(pass.output);
+  REQUIRE(pass.exit_code == 0);
+  CHECK(pass.output.find("check RANGE                mean_truth_m") != std::string::npos);
+  // A variant is never below itself: the check fails, and says which comparison did.
+  const Result fail = run(run_args + " --reuse-dataset --check " +
+                          write(d / "fail.yaml", "RANGE-SEMANTIC: {below: RANGE-SEMANTIC}\n").string());
+  INFO(fail.output);
+  CHECK(fail.exit_code == 3);
+  CHECK(fail.output.find("below RANGE-SEMANTIC") != std::string::npos);
+  CHECK(fail.output.find("FAILED") != std::string::npos);
+  // An unknown variant to compare with names the file and the variant.
+  const fs::path bad = write(d / "bad.yaml", "RANGE-SEMANTIC: {below: RANGE-PLUS}\n");
+  const Result wrong = run(run_args + " --reuse-dataset --check " + bad.string());
+  INFO(wrong.output);
+  CHECK(wrong.exit_code != 0);
+  CHECK(wrong.exit_code != 3);
+  CHECK(wrong.output.find(bad.string()) != std::string::npos);
+  CHECK(wrong.output.find("RANGE-PLUS") != std::string::npos);
+  fs::remove_all(d);
+}
+
 TEST_CASE("a dataset with a corrupt scan: localize names the scan and writes no estimates") {
   // A hand-made minimal dataset: flat DEM, one frame whose PCD is broken.
   const fs::path d = scratch("corrupt");
