@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <opencv2/imgcodecs.hpp>
@@ -31,26 +32,46 @@ std::uint8_t correct_label(std::uint8_t l, bool on_obstacle) {
   return l;
 }
 
+namespace {
+
+// For every pixel, the nearest pixel (L2, 5x5 mask) where `source` is non-zero, as CV_32SC2
+// (x, y); `distance` receives the distance. At least one pixel must be a source.
+cv::Mat nearest_source(const cv::Mat& source, cv::Mat* distance) {
+  cv::Mat labels;
+  cv::distanceTransform(source == 0, *distance, labels, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
+  std::vector<cv::Vec2i> where(static_cast<std::size_t>(source.total()) + 1);
+  for (int r = 0; r < source.rows; ++r)
+    for (int c = 0; c < source.cols; ++c)
+      if (source.at<std::uint8_t>(r, c) != 0) where[static_cast<std::size_t>(labels.at<int>(r, c))] = cv::Vec2i(c, r);
+  cv::Mat nearest(source.size(), CV_32SC2);
+  for (int r = 0; r < source.rows; ++r)
+    for (int c = 0; c < source.cols; ++c) nearest.at<cv::Vec2i>(r, c) = where[static_cast<std::size_t>(labels.at<int>(r, c))];
+  return nearest;
+}
+
+cv::Point at(const cv::Mat& nearest, int r, int c) {
+  const cv::Vec2i p = nearest.at<cv::Vec2i>(r, c);
+  return {p[0], p[1]};
+}
+
+}  // namespace
+
 cv::Mat correct_aerial_labels(const cv::Mat& match_labels, const cv::Mat& ground, double halo_px) {
   CV_Assert(match_labels.type() == CV_8U && ground.type() == CV_8U && match_labels.size() == ground.size());
   auto traversable = [](std::uint8_t l) {
     return l == static_cast<std::uint8_t>(MatchClass::kRoad) || l == static_cast<std::uint8_t>(MatchClass::kGround) ||
            l == static_cast<std::uint8_t>(MatchClass::kGrass);
   };
-  // Nearest obstacle-class pixel of every pixel (zero pixels of `seeds` are the obstacle classes).
-  cv::Mat seeds(match_labels.size(), CV_8U, cv::Scalar(255));
+  // The nearest obstacle-class pixel of every pixel.
+  cv::Mat seeds(match_labels.size(), CV_8U, cv::Scalar(0));
   for (int r = 0; r < seeds.rows; ++r)
     for (int c = 0; c < seeds.cols; ++c) {
       const std::uint8_t l = match_labels.at<std::uint8_t>(r, c);
-      if (ground.at<std::uint8_t>(r, c) == 0 && l != kUnknownClass && !traversable(l)) seeds.at<std::uint8_t>(r, c) = 0;
+      if (ground.at<std::uint8_t>(r, c) == 0 && l != kUnknownClass && !traversable(l)) seeds.at<std::uint8_t>(r, c) = 255;
     }
-  cv::Mat distance, nearest;
-  cv::distanceTransform(seeds, distance, nearest, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
-  std::vector<std::uint8_t> class_of_seed(static_cast<std::size_t>(seeds.total()) + 1, kUnknownClass);
-  for (int r = 0; r < seeds.rows; ++r)
-    for (int c = 0; c < seeds.cols; ++c)
-      if (seeds.at<std::uint8_t>(r, c) == 0)
-        class_of_seed[static_cast<std::size_t>(nearest.at<int>(r, c))] = match_labels.at<std::uint8_t>(r, c);
+  cv::Mat distance(seeds.size(), CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
+  cv::Mat nearest;
+  if (cv::countNonZero(seeds) > 0) nearest = nearest_source(seeds, &distance);
 
   cv::Mat out = match_labels.clone();
   for (int r = 0; r < out.rows; ++r) {
@@ -58,7 +79,7 @@ cv::Mat correct_aerial_labels(const cv::Mat& match_labels, const cv::Mat& ground
       std::uint8_t& l = out.at<std::uint8_t>(r, c);
       const bool on_obstacle = ground.at<std::uint8_t>(r, c) == 0;
       if (on_obstacle && traversable(l) && distance.at<float>(r, c) <= halo_px) {
-        l = class_of_seed[static_cast<std::size_t>(nearest.at<int>(r, c))];
+        l = match_labels.at<std::uint8_t>(at(nearest, r, c));
       } else {
         l = correct_label(l, on_obstacle);
       }
@@ -86,14 +107,8 @@ cv::Mat canopy_visible_from_m(const cv::Mat& dem_m, const cv::Mat& ground, const
   cv::Mat visible_from(dem_m.size(), CV_32F, cv::Scalar(0.0f));
   const double reach_m = (config.crown_base_m - lidar_height_m) / std::tan(config.lidar_max_elevation_deg * M_PI / 180.0);
   if (!(reach_m > 0.0) || cv::countNonZero(ground) == 0) return visible_from;
-  // The nearest ground pixel of every pixel: the zero pixels of `not_ground`.
-  const cv::Mat not_ground = ground == 0;
-  cv::Mat distance, nearest;
-  cv::distanceTransform(not_ground, distance, nearest, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
-  std::vector<float> ground_height(static_cast<std::size_t>(dem_m.total()) + 1, 0.0f);
-  for (int r = 0; r < dem_m.rows; ++r)
-    for (int c = 0; c < dem_m.cols; ++c)
-      if (ground.at<std::uint8_t>(r, c) != 0) ground_height[static_cast<std::size_t>(nearest.at<int>(r, c))] = dem_m.at<float>(r, c);
+  cv::Mat distance;
+  const cv::Mat nearest_ground = nearest_source(ground, &distance);
   // A crown's rim reads low in a smoothed DEM: judge each pixel by the highest point within
   // kRimPx (the DEM ground region's edge band).
   constexpr int kRimPx = 4;
@@ -103,7 +118,7 @@ cv::Mat canopy_visible_from_m(const cv::Mat& dem_m, const cv::Mat& ground, const
   for (int r = 0; r < dem_m.rows; ++r)
     for (int c = 0; c < dem_m.cols; ++c) {
       if (ground.at<std::uint8_t>(r, c) != 0 || match_labels.at<std::uint8_t>(r, c) != vegetation) continue;
-      const double above = top.at<float>(r, c) - ground_height[static_cast<std::size_t>(nearest.at<int>(r, c))];
+      const double above = top.at<float>(r, c) - dem_m.at<float>(at(nearest_ground, r, c));
       if (above > config.crown_base_m) visible_from.at<float>(r, c) = static_cast<float>(reach_m);
     }
   return visible_from;
