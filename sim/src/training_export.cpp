@@ -165,6 +165,16 @@ void export_aerial(const TrainingExportConfig& config, const FlatScene& flat, st
   }
 }
 
+// T_world_camera of the robot's camera, the base standing on the ground (z = 0) at p, heading yaw.
+Eigen::Isometry3d camera_pose_at(const TrainingExportConfig& config, const Eigen::Vector2d& p, double yaw_rad) {
+  Eigen::Isometry3d T_world_base = Eigen::Isometry3d::Identity();
+  T_world_base.linear() = Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  T_world_base.translation() << p.x(), p.y(), 0.0;
+  Eigen::Isometry3d T_base_camera = RobotConfig::default_T_base_camera();
+  T_base_camera.translation().z() = config.camera_height_m;
+  return T_world_base * T_base_camera;
+}
+
 // A camera pose on a street: a random edge, a random point along it, a lateral offset within
 // the road, heading along the edge in either direction; the base stands on the road (z = 0).
 Eigen::Isometry3d street_camera_pose(const TrainingExportConfig& config, const StreetNetwork& streets, std::uint64_t key) {
@@ -177,12 +187,7 @@ Eigen::Isometry3d street_camera_pose(const TrainingExportConfig& config, const S
   const Eigen::Vector2d left(-dir.y(), dir.x());
   const double lateral = rng.uniform(-1.0, 1.0) * std::max(0.0, 0.5 * streets.road_width_m - 1.5);
   const Eigen::Vector2d p = a + rng.uniform(0.1, 0.9) * (b - a) + lateral * left;
-  Eigen::Isometry3d T_world_base = Eigen::Isometry3d::Identity();
-  T_world_base.linear() = Eigen::AngleAxisd(std::atan2(dir.y(), dir.x()), Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  T_world_base.translation() << p.x(), p.y(), 0.0;
-  Eigen::Isometry3d T_base_camera = RobotConfig::default_T_base_camera();
-  T_base_camera.translation().z() = config.camera_height_m;
-  return T_world_base * T_base_camera;
+  return camera_pose_at(config, p, std::atan2(dir.y(), dir.x()));
 }
 
 // A camera pose standing on lawn: a random point whose ground is grass at z ~ 0 with nothing
@@ -202,13 +207,7 @@ std::optional<Eigen::Isometry3d> lawn_camera_pose(const TrainingExportConfig& co
       const float a = static_cast<float>(k * M_PI / 8.0);
       clear = !raycaster.intersect(p + Eigen::Vector3f(0.0f, 0.0f, 0.5f), Eigen::Vector3f(std::cos(a), std::sin(a), 0.0f), 2.0f);
     }
-    if (!clear) continue;
-    Eigen::Isometry3d T_world_base = Eigen::Isometry3d::Identity();
-    T_world_base.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    T_world_base.translation() << p.x(), p.y(), 0.0;
-    Eigen::Isometry3d T_base_camera = RobotConfig::default_T_base_camera();
-    T_base_camera.translation().z() = config.camera_height_m;
-    return T_world_base * T_base_camera;
+    if (clear) return camera_pose_at(config, p.head<2>().cast<double>(), yaw);
   }
   return std::nullopt;
 }
