@@ -1,14 +1,19 @@
 // Scan-line descriptors (§III-A) on analytic grids with exact answers.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <string>
 #include <tbb/global_control.h>
+#include <unistd.h>
 
 #include "localizer/descriptor.hpp"
 #include "localizer/rng.hpp"
 #include "localizer/scorer.hpp"
 
 using namespace localizer;
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -107,14 +112,18 @@ TEST_CASE("an obstacle not visible from near lets lines pass until they are far 
   const Descriptor through = compute_descriptor(obstacles, labels, {50.5, 50.5}, config, visible_from);
   CHECK(through.range[0] == 59);  // passed under the crown, stopped at the wall
   CHECK(through.label[0] == 4);
+  CHECK(through.passed[0] == 19);  // where it passed into the crown
+  CHECK(through.passed[30] == kInvalidRange);  // line 30 (west) passes nothing
   // Without the visibility grid the crown stops the line.
   const Descriptor plain = compute_descriptor(obstacles, labels, {50.5, 50.5}, config);
   CHECK(plain.range[0] == 19);
   CHECK(plain.label[0] == 5);
+  CHECK(plain.passed[0] == kInvalidRange);
   // From 3.9 m west of the crown it is far enough to be seen.
   const Descriptor far = compute_descriptor(obstacles, labels, {40.5, 50.5}, config, visible_from);
   CHECK(far.range[0] == 39);
   CHECK(far.label[0] == 5);
+  CHECK(far.passed[0] == kInvalidRange);
   // The map path agrees with compute_descriptor at every pixel centre.
   const MapDescriptors map = compute_map_descriptors(obstacles, labels, obstacles == 0, config, visible_from);
   for (std::size_t p = 0; p < map.size(); p += 13) {
@@ -123,8 +132,10 @@ TEST_CASE("an obstacle not visible from near lets lines pass until they are far 
     for (int i = 0; i < config.num_lines; ++i) {
       REQUIRE(d.range[i] == map.range_of(p)[i]);
       REQUIRE(d.label[i] == map.label_of(p)[i]);
+      REQUIRE(d.passed[i] == map.passed_of(p)[i]);
     }
   }
+  CHECK(compute_map_descriptors(obstacles, labels, obstacles == 0, config).passed.empty());
   // Bad visibility grids are rejected.
   cv::Mat bad = visible_from.clone();
   bad.at<float>(3, 3) = std::nanf("");
@@ -292,4 +303,39 @@ TEST_CASE("UGV grid of the scene rotated by k*6 deg: the best shift is k", "[des
       CHECK(std::hypot(bp.x + 0.5 - center.x(), bp.y + 0.5 - center.y()) <= 3.0);
     }
   }
+}
+
+TEST_CASE("map descriptors survive their file, passed ranges included; bad files read as absent", "[descriptor]") {
+  cv::Mat obstacles(60, 60, CV_8U, cv::Scalar(0)), labels(60, 60, CV_8U, cv::Scalar(kInvalidLabel));
+  cv::Mat visible_from(60, 60, CV_32F, cv::Scalar(0.0f));
+  obstacles.colRange(40, 42).setTo(1);
+  labels.colRange(40, 42).setTo(5);
+  visible_from.colRange(40, 42).setTo(6.0f);
+  obstacles.rowRange(0, 2).setTo(1);
+  const DescriptorConfig config = room_config();
+  const fs::path dir = fs::temp_directory_path() / ("ugvreg_test_descriptor_file_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  for (bool crowns : {false, true}) {
+    const MapDescriptors map =
+        compute_map_descriptors(obstacles, labels, obstacles == 0, config, crowns ? visible_from : cv::Mat());
+    REQUIRE(map.passed.empty() == !crowns);
+    if (crowns) REQUIRE(std::count_if(map.passed.begin(), map.passed.end(), [](std::uint8_t v) { return v != kInvalidRange; }) > 0);
+    const fs::path file = dir / "sub" / (crowns ? "crowns.bin" : "plain.bin");
+    REQUIRE(write_map_descriptors(file, map));
+    const auto back = read_map_descriptors(file);
+    REQUIRE(back.has_value());
+    CHECK(back->num_lines == map.num_lines);
+    CHECK(back->pixels == map.pixels);
+    CHECK(back->range == map.range);
+    CHECK(back->label == map.label);
+    CHECK(back->passed == map.passed);
+    // Truncated, or with bytes appended: absent, so the caller recomputes.
+    const auto size = fs::file_size(file);
+    fs::resize_file(file, size - 1);
+    CHECK_FALSE(read_map_descriptors(file).has_value());
+    fs::resize_file(file, size + 1);
+    CHECK_FALSE(read_map_descriptors(file).has_value());
+  }
+  CHECK_FALSE(read_map_descriptors(dir / "missing.bin").has_value());
+  fs::remove_all(dir);
 }

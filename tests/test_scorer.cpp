@@ -1,6 +1,7 @@
 // Scoring (§III-A): the fast paths against the plain-loop oracle, bit for bit.
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <cstring>
 
 #include "localizer/rng.hpp"
@@ -18,7 +19,8 @@ std::uint8_t random_label(Rng& rng, double p_invalid) {
   return rng.uniform() < p_invalid ? kInvalidLabel : static_cast<std::uint8_t>(rng.below(4));
 }
 
-MapDescriptors random_map(std::size_t n, int lines, std::uint64_t seed) {
+// with_passed: a quarter of the lines also get a passed range (a crown the line went under).
+MapDescriptors random_map(std::size_t n, int lines, std::uint64_t seed, bool with_passed = false) {
   MapDescriptors m;
   m.num_lines = lines;
   Rng rng(seed);
@@ -28,6 +30,7 @@ MapDescriptors random_map(std::size_t n, int lines, std::uint64_t seed) {
       const bool pad = i >= lines;
       m.range.push_back(pad ? static_cast<std::uint8_t>(rng.below(256)) : random_range(rng, 0.2));
       m.label.push_back(pad ? static_cast<std::uint8_t>(rng.below(256)) : random_label(rng, 0.3));
+      if (with_passed) m.passed.push_back(pad ? static_cast<std::uint8_t>(rng.below(256)) : random_range(rng, 0.75));
     }
   }
   return m;
@@ -134,7 +137,8 @@ TEST_CASE("score_map equals score_reference bit for bit, AVX2 and portable kerne
   const bool avx2 = detail::avx2_available();
   if (!avx2) WARN("no AVX2 on this CPU: only the portable kernel is checked");
   for (int lines : {60, 64, 37, 1}) {
-    const MapDescriptors m = random_map(3000, lines, 100 + static_cast<std::uint64_t>(lines));
+   for (bool with_passed : {false, true}) {
+    const MapDescriptors m = random_map(3000, lines, 100 + static_cast<std::uint64_t>(lines), with_passed);
     for (double p_invalid_label : {0.4, 1.0}) {  // 1.0: v = 0, gamma = 0
       const Descriptor ugv = random_ugv(lines, 200 + static_cast<std::uint64_t>(lines), p_invalid_label);
       for (bool sem : {true, false}) {
@@ -142,7 +146,9 @@ TEST_CASE("score_map equals score_reference bit for bit, AVX2 and portable kerne
           ScoreConfig config;
           config.use_semantics = sem;
           config.semantic_weight = weight;
-          INFO("lines " << lines << " p_invalid_label " << p_invalid_label << " semantics " << sem << " weight " << weight);
+          config.passed_threshold_m = 0.6 + weight;  // 3, 8 and 16 range units
+          INFO("lines " << lines << " passed " << with_passed << " p_invalid_label " << p_invalid_label << " semantics "
+                        << sem << " weight " << weight);
           const auto ref = score_reference(m, ugv, config);
           CHECK(same_bits(ref, detail::score_map_with(m, ugv, config, detail::ScoreKernel::kPortable)));
           if (avx2) CHECK(same_bits(ref, detail::score_map_with(m, ugv, config, detail::ScoreKernel::kAvx2)));
@@ -152,7 +158,58 @@ TEST_CASE("score_map equals score_reference bit for bit, AVX2 and portable kerne
         }
       }
     }
+   }
   }
+}
+
+TEST_CASE("a map line with a passed range matches a UGV range near either of its two ranges", "[scorer]") {
+  // The UGV sees, at shift k, what the map sees except on lines 0..9: there the map's line
+  // passed under a crown (passed range = the UGV's range) and stops 10 m farther on.
+  const Descriptor ugv = [] {
+    Descriptor d = random_ugv(60, 21, 1.0);  // no labels: pure range
+    Rng rng(22);
+    for (int i = 0; i < 60; ++i) d.range[i] = static_cast<std::uint8_t>(rng.below(201));  // all valid
+    return d;
+  }();
+  const int k = 17;
+  MapDescriptors m;
+  m.num_lines = 60;
+  append_shifted(ugv, k, &m);
+  m.passed.assign(kDescriptorStride, kInvalidRange);
+  for (int i = 0; i < 10; ++i) {
+    const int j = (i + k) % 60;
+    m.passed[j] = m.range[j];
+    m.range[j] = static_cast<std::uint8_t>(m.range[j] + 50);  // 10 m beyond: no match by itself
+  }
+  ScoreConfig config;
+  config.use_semantics = false;
+  const auto with = score_reference(m, ugv, config);
+  CHECK(with[0].score == 60.0f);
+  CHECK(with[0].shift == k);
+  CHECK(same_bits(with, score_map(m, ugv, config)));
+  MapDescriptors without = m;
+  without.passed.clear();
+  CHECK(score_reference(without, ugv, config)[0].score == 50.0f);
+  // The passed range has its own threshold (default 1 m = 5 units): 1.2 m off no longer
+  // matches, though it is within d_th; with a 2 m passed threshold it does again.
+  MapDescriptors off = m;
+  for (int i = 0; i < 10; ++i) off.passed[(i + k) % 60] = static_cast<std::uint8_t>(off.passed[(i + k) % 60] + 6);
+  CHECK(score_reference(off, ugv, config)[0].score == 50.0f);
+  CHECK(same_bits(score_reference(off, ugv, config), score_map(off, ugv, config)));
+  ScoreConfig wide = config;
+  wide.passed_threshold_m = 2.0;
+  CHECK(score_reference(off, ugv, wide)[0].score == 60.0f);
+  CHECK(same_bits(score_reference(off, ugv, wide), score_map(off, ugv, wide)));
+  // A passed range never matches an invalid UGV range, and an invalid one is no alternative.
+  Descriptor open = ugv;
+  for (int i = 0; i < 10; ++i) open.range[i] = kInvalidRange;
+  const auto o = score_reference(m, open, config);
+  CHECK(o[0].score <= 50.0f);
+  for (int j = 0; j < 60; ++j) m.passed[j] = kInvalidRange;
+  CHECK(same_bits(score_reference(m, ugv, config), score_reference(without, ugv, config)));
+  // Sizes are checked.
+  m.passed.resize(10);
+  CHECK_THROWS_AS(score_map(m, ugv, config), std::runtime_error);
 }
 
 TEST_CASE("a fixed semantic weight gamma scores s = cr + gamma cs", "[scorer]") {
@@ -246,4 +303,9 @@ TEST_CASE("scorer rejects inconsistent inputs", "[scorer]") {
   CHECK_FALSE(bad.IsValid(nullptr));
   CHECK_THROWS_AS(best_score(random_map(10, 60, 1), random_ugv(60, 1, 0.5), bad), std::runtime_error);
   CHECK_THROWS_AS(best_score(random_map(0, 60, 1), random_ugv(60, 1, 0.5), ScoreConfig{}), std::runtime_error);
+  ScoreConfig bad_passed;
+  bad_passed.passed_threshold_m = std::nan("");
+  CHECK_FALSE(bad_passed.IsValid(nullptr));
+  bad_passed.passed_threshold_m = 0.05;  // rounds to 0 range units
+  CHECK_FALSE(bad_passed.IsValid(nullptr));
 }

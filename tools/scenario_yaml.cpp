@@ -180,6 +180,7 @@ void parse_localizer(Section s, localizer::LocalizerConfig& l) {
   s.get("max_range_m", l.descriptor.max_range_m);
   s.get("range_threshold_m", l.score.range_threshold_m);
   s.get("semantic_weight", l.score.semantic_weight);
+  s.get("passed_threshold_m", l.score.passed_threshold_m);
   s.get("surface_gating", l.surface_gating);
   s.get("crown_base_m", l.canopy.crown_base_m);
   s.get("num_particles", l.particle_filter.num_particles);

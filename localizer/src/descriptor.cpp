@@ -7,8 +7,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <fstream>
 #include <limits>
 #include <stdexcept>
+
+#include <unistd.h>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -119,17 +123,22 @@ struct Tracer {
     }
   }
 
-  // March every line from cell (c0, r0) (inside the grid); writes num_lines entries.
-  void describe(int c0, int r0, std::uint8_t* range, std::uint8_t* label) const {
+  // March every line from cell (c0, r0) (inside the grid); writes num_lines entries (passed:
+  // where the line first passed through an obstacle, or nullptr).
+  void describe(int c0, int r0, std::uint8_t* range, std::uint8_t* label, std::uint8_t* passed) const {
     const std::uint8_t* base = padded.ptr<std::uint8_t>(r0 + border) + border + c0;
     for (std::size_t i = 0; i < lines.size(); ++i) {
       range[i] = kInvalidRange;
       label[i] = kInvalidLabel;
+      if (passed != nullptr) passed[i] = kInvalidRange;
       for (const LineStep& s : lines[i]) {
         const std::uint8_t v = base[s.offset];
         if (v == kFree) continue;
         if (v == kOutside) break;  // the line left the grid (it cannot come back: the grid is convex)
-        if (s.range_q + 1 < v) continue;  // an obstacle not seen from this close
+        if (s.range_q + 1 < v) {  // an obstacle not seen from this close
+          if (passed != nullptr && passed[i] == kInvalidRange) passed[i] = s.range_q;
+          continue;
+        }
         range[i] = s.range_q;
         if (!labels.empty()) label[i] = labels.at<std::uint8_t>(r0 + s.dr, c0 + s.dc);
         break;
@@ -166,7 +175,8 @@ Descriptor compute_descriptor(const cv::Mat& obstacles, const cv::Mat& labels, c
   d.num_lines = config.num_lines;
   d.range.fill(0);  // padding: 0 never matches a map's padding kInvalidRange
   d.label.fill(kInvalidLabel);
-  tracer.describe(static_cast<int>(c0), static_cast<int>(r0), d.range.data(), d.label.data());
+  d.passed.fill(kInvalidRange);
+  tracer.describe(static_cast<int>(c0), static_cast<int>(r0), d.range.data(), d.label.data(), d.passed.data());
   return d;
 }
 
@@ -185,15 +195,76 @@ MapDescriptors compute_map_descriptors(const cv::Mat& obstacles, const cv::Mat& 
   }
   out.range.assign(out.pixels.size() * kDescriptorStride, kInvalidRange);
   out.label.assign(out.pixels.size() * kDescriptorStride, kInvalidLabel);
+  if (!visible_from_m.empty()) out.passed.assign(out.pixels.size() * kDescriptorStride, kInvalidRange);
   const Tracer tracer(obstacles, labels, visible_from_m, 0.5, 0.5, config);  // every pixel from its centre
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out.pixels.size(), 256),
                     [&](const tbb::blocked_range<std::size_t>& block) {
                       for (std::size_t p = block.begin(); p != block.end(); ++p) {
-                        tracer.describe(out.pixels[p].x, out.pixels[p].y, out.range.data() + p * kDescriptorStride,
-                                        out.label.data() + p * kDescriptorStride);
+                        const std::size_t at = p * kDescriptorStride;
+                        tracer.describe(out.pixels[p].x, out.pixels[p].y, out.range.data() + at, out.label.data() + at,
+                                        out.passed.empty() ? nullptr : out.passed.data() + at);
                       }
                     });
   return out;
 }
+
+// --- The map descriptors' file (the cache next to the map) ---------------------------------
+namespace {
+constexpr char kCacheMagic[8] = {'U', 'G', 'V', 'D', 'E', 'S', 'C', '2'};
+}  // namespace
+
+std::optional<MapDescriptors> read_map_descriptors(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return std::nullopt;
+  char magic[8];
+  std::uint64_t n = 0;
+  std::int32_t lines = 0, has_passed = 0;
+  in.read(magic, 8).read(reinterpret_cast<char*>(&n), 8).read(reinterpret_cast<char*>(&lines), 4);
+  in.read(reinterpret_cast<char*>(&has_passed), 4);
+  if (!in || std::memcmp(magic, kCacheMagic, 8) != 0 || n > (1ull << 28) || lines < 1 || lines > kDescriptorStride)
+    return std::nullopt;
+  MapDescriptors d;
+  d.num_lines = lines;
+  d.pixels.resize(n);
+  d.range.resize(n * kDescriptorStride);
+  d.label.resize(n * kDescriptorStride);
+  in.read(reinterpret_cast<char*>(d.pixels.data()), static_cast<std::streamsize>(n * sizeof(cv::Point)));
+  in.read(reinterpret_cast<char*>(d.range.data()), static_cast<std::streamsize>(d.range.size()));
+  in.read(reinterpret_cast<char*>(d.label.data()), static_cast<std::streamsize>(d.label.size()));
+  if (has_passed != 0) {
+    d.passed.resize(n * kDescriptorStride);
+    in.read(reinterpret_cast<char*>(d.passed.data()), static_cast<std::streamsize>(d.passed.size()));
+  }
+  if (!in || in.peek() != EOF) return std::nullopt;  // truncated or foreign: recompute
+  return d;
+}
+
+bool write_map_descriptors(const std::filesystem::path& file, const MapDescriptors& d) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::create_directories(file.parent_path(), ec);
+  const fs::path tmp = file.string() + ".tmp-" + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    if (!out) return false;
+    const std::uint64_t n = d.pixels.size();
+    const std::int32_t lines = d.num_lines, has_passed = d.passed.empty() ? 0 : 1;
+    out.write(kCacheMagic, 8).write(reinterpret_cast<const char*>(&n), 8).write(reinterpret_cast<const char*>(&lines), 4);
+    out.write(reinterpret_cast<const char*>(&has_passed), 4);
+    out.write(reinterpret_cast<const char*>(d.pixels.data()), static_cast<std::streamsize>(n * sizeof(cv::Point)));
+    out.write(reinterpret_cast<const char*>(d.range.data()), static_cast<std::streamsize>(d.range.size()));
+    out.write(reinterpret_cast<const char*>(d.label.data()), static_cast<std::streamsize>(d.label.size()));
+    out.write(reinterpret_cast<const char*>(d.passed.data()), static_cast<std::streamsize>(d.passed.size()));
+    if (!out) {
+      out.close();
+      fs::remove(tmp, ec);
+      return false;
+    }
+  }
+  fs::rename(tmp, file, ec);
+  if (ec) fs::remove(tmp, ec);
+  return !ec;
+}
+
 
 }  // namespace localizer

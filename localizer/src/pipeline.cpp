@@ -3,9 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstring>
-#include <fstream>
-#include <unistd.h>
 
 namespace localizer {
 namespace fs = std::filesystem;
@@ -48,52 +45,6 @@ std::uint64_t hash_mat(std::uint64_t h, const cv::Mat& m) {
 template <typename T>
 std::uint64_t hash_value(std::uint64_t h, const T& v) { return fnv1a(h, &v, sizeof v); }
 
-constexpr char kCacheMagic[8] = {'U', 'G', 'V', 'D', 'E', 'S', 'C', '1'};
-
-std::optional<MapDescriptors> read_cache(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) return std::nullopt;
-  char magic[8];
-  std::uint64_t n = 0;
-  std::int32_t lines = 0;
-  in.read(magic, 8).read(reinterpret_cast<char*>(&n), 8).read(reinterpret_cast<char*>(&lines), 4);
-  if (!in || std::memcmp(magic, kCacheMagic, 8) != 0 || n > (1ull << 28)) return std::nullopt;
-  MapDescriptors d;
-  d.num_lines = lines;
-  d.pixels.resize(n);
-  d.range.resize(n * kDescriptorStride);
-  d.label.resize(n * kDescriptorStride);
-  in.read(reinterpret_cast<char*>(d.pixels.data()), static_cast<std::streamsize>(n * sizeof(cv::Point)));
-  in.read(reinterpret_cast<char*>(d.range.data()), static_cast<std::streamsize>(d.range.size()));
-  in.read(reinterpret_cast<char*>(d.label.data()), static_cast<std::streamsize>(d.label.size()));
-  if (!in || in.peek() != EOF) return std::nullopt;  // truncated or foreign: recompute
-  return d;
-}
-
-void write_cache(const fs::path& file, const MapDescriptors& d) {
-  // Best effort (a read-only dataset simply has no cache); atomic by rename.
-  std::error_code ec;
-  fs::create_directories(file.parent_path(), ec);
-  const fs::path tmp = file.string() + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out) return;
-    const std::uint64_t n = d.pixels.size();
-    const std::int32_t lines = d.num_lines;
-    out.write(kCacheMagic, 8).write(reinterpret_cast<const char*>(&n), 8).write(reinterpret_cast<const char*>(&lines), 4);
-    out.write(reinterpret_cast<const char*>(d.pixels.data()), static_cast<std::streamsize>(n * sizeof(cv::Point)));
-    out.write(reinterpret_cast<const char*>(d.range.data()), static_cast<std::streamsize>(d.range.size()));
-    out.write(reinterpret_cast<const char*>(d.label.data()), static_cast<std::streamsize>(d.label.size()));
-    if (!out) {
-      out.close();
-      fs::remove(tmp, ec);
-      return;
-    }
-  }
-  fs::rename(tmp, file, ec);
-  if (ec) fs::remove(tmp, ec);
-}
-
 MapModel build_map(const Dataset& dataset, const LocalizerConfig& config, const DescriptorConfig& dcfg,
                    const SemanticSource* semantics, Observations& result) {
   const auto t0 = Clock::now();
@@ -122,10 +73,10 @@ MapModel build_map(const Dataset& dataset, const LocalizerConfig& config, const 
   std::snprintf(name, sizeof name, "descriptors-%016llx.bin", static_cast<unsigned long long>(key));
   const fs::path cache = dataset.dir() / "sensor" / "aerial" / ".ugvreg-cache" / name;
 
-  std::optional<MapDescriptors> cached = config.use_descriptor_cache ? read_cache(cache) : std::nullopt;
+  std::optional<MapDescriptors> cached = config.use_descriptor_cache ? read_map_descriptors(cache) : std::nullopt;
   result.descriptors_from_cache = cached.has_value();
   m.descriptors = cached ? std::move(*cached) : compute_map_descriptors(obstacles, m.labels, m.ground, dcfg, visible_from);
-  if (!cached && config.use_descriptor_cache) write_cache(cache, m.descriptors);
+  if (!cached && config.use_descriptor_cache) write_map_descriptors(cache, m.descriptors);
   if (m.descriptors.pixels.empty()) throw DatasetError(dataset.dir() / "sensor/aerial/dem.tiff", "the DEM has no traversable ground");
 
   m.index_of_pixel = cv::Mat(m.ground.size(), CV_32S, cv::Scalar(-1));

@@ -4,8 +4,10 @@
 // at once, so a line costs one 64-byte table load + add. Labels: only the v UGV lines with a
 // valid label can match, so for each of them the pixel's labels, repeated ([L, L, ...]), are
 // compared at offset i, giving L[(i + k) mod N] in lane k. With AVX2 the 64 lanes are two
-// registers; the portable path does the same in plain C++ (SWAR / auto-vectorised). All paths
-// count exactly, so they agree bit for bit with the reference.
+// registers; the portable path does the same in plain C++ (SWAR / auto-vectorised). A map with
+// passed ranges (descriptor.hpp) ORs a second table row per line: the UGV range matches the
+// map's range or its passed range. All paths count exactly, so they agree bit for bit with the
+// reference.
 #include "localizer/scorer.hpp"
 
 #include <algorithm>
@@ -35,11 +37,15 @@ bool ScoreConfig::IsValid(std::string* why) const {
   if (!(range_threshold_m > 0.0) || !std::isfinite(range_threshold_m)) return fail("range_threshold_m must be > 0");
   const double q = std::round(range_threshold_m / range_quantum_m);
   if (q < 1.0 || q > 255.0) return fail("range_threshold_m / range_quantum_m must round to 1..255");
+  const double qp = std::round(passed_threshold_m / range_quantum_m);
+  if (!std::isfinite(passed_threshold_m) || qp < 1.0 || qp > 255.0)
+    return fail("passed_threshold_m / range_quantum_m must round to 1..255");
   if (!(semantic_weight >= 0.0 && semantic_weight <= 60.0)) return fail("semantic_weight must be in [0, 60]");
   return true;
 }
 
 int ScoreConfig::threshold_q() const { return static_cast<int>(std::round(range_threshold_m / range_quantum_m)); }
+int ScoreConfig::passed_threshold_q() const { return static_cast<int>(std::round(passed_threshold_m / range_quantum_m)); }
 
 namespace {
 
@@ -50,6 +56,12 @@ bool range_match(std::uint8_t a, std::uint8_t b, int threshold_q) {
   const bool invalid_a = a == kInvalidRange, invalid_b = b == kInvalidRange;
   if (invalid_a || invalid_b) return invalid_a && invalid_b;
   return std::abs(int{a} - int{b}) < threshold_q;
+}
+
+// Map line with a passed range: the range matches within d_th, or the passed range within its own
+// threshold.
+bool line_match(std::uint8_t ugv, std::uint8_t map_range, std::uint8_t map_passed, int threshold_q, int passed_q) {
+  return range_match(ugv, map_range, threshold_q) || (map_passed != kInvalidRange && range_match(ugv, map_passed, passed_q));
 }
 
 // Eq. (2): equal and both valid.
@@ -87,16 +99,18 @@ void check_inputs(const MapDescriptors& map, const Descriptor& ugv, const ScoreC
   if (ugv.num_lines < 1 || ugv.num_lines > kDescriptorStride || ugv.num_lines != map.num_lines)
     throw std::runtime_error(std::string(where) + ": UGV and map descriptors need the same num_lines in 1..64");
   const std::size_t bytes = map.pixels.size() * kDescriptorStride;
-  if (map.range.size() != bytes || map.label.size() != bytes)
-    throw std::runtime_error(std::string(where) + ": MapDescriptors range/label sizes do not match pixels");
+  if (map.range.size() != bytes || map.label.size() != bytes || (!map.passed.empty() && map.passed.size() != bytes))
+    throw std::runtime_error(std::string(where) + ": MapDescriptors range/label/passed sizes do not match pixels");
 }
 
 // Per-frame tables (about 40 KB; read-only while scoring, shared by all threads).
 struct Frame {
   Weights w;
   std::vector<std::uint8_t> range_table;   // [256][kRow] delta_range of map value a vs window x
+  std::vector<std::uint8_t> passed_table;  // the same for a passed range (row kInvalidRange: 0)
   std::vector<std::uint8_t> sem_line, sem_label;  // UGV lines with a valid label, and the label
-  std::array<std::uint8_t, 256> range_any{};  // map value matches some UGV line (upper bound)
+  std::array<std::uint8_t, 256> range_any{};   // map value matches some UGV line (upper bound)
+  std::array<std::uint8_t, 256> passed_any{};  // the same for a passed range
   std::array<std::int16_t, kDescriptorStride> lane_mask{};  // -1 for shifts < N
 };
 
@@ -115,6 +129,15 @@ std::unique_ptr<Frame> make_frame(const Descriptor& ugv, const ScoreConfig& conf
       f->range_table[a * kRow + x] = m ? 1 : 0;
     }
     for (int i = 0; i < n; ++i) f->range_any[a] |= range_match(static_cast<std::uint8_t>(a), ugv.range[i], th) ? 1 : 0;
+  }
+  // A passed range is a valid range (kInvalidRange there means "none"), matched within its own
+  // threshold.
+  const int pth = config.passed_threshold_q();
+  f->passed_table.assign(256 * kRow, 0);
+  for (int a = 0; a < kInvalidRange; ++a) {
+    for (int x = 0; x < n + kDescriptorStride - 1; ++x)
+      f->passed_table[a * kRow + x] = range_match(static_cast<std::uint8_t>(a), ugv.range[window_line(x, n)], pth) ? 1 : 0;
+    for (int i = 0; i < n; ++i) f->passed_any[a] |= range_match(static_cast<std::uint8_t>(a), ugv.range[i], pth) ? 1 : 0;
   }
   for (int i = 0; i < n && f->w.sem; ++i) {
     if (ugv.label[i] == kInvalidLabel) continue;
@@ -148,8 +171,8 @@ Eval pick_best(const Weights& w, const std::uint8_t* cr, const std::uint8_t* cs)
 
 // Kernels: `repeated` = repeat_labels of the pixel's labels (read only with semantics).
 // Portable kernel: 64 uint8 counters per pixel, one per shift.
-template <bool kSem>
-Eval eval_portable(const Frame& f, const std::uint8_t* range, const std::uint8_t* repeated) {
+template <bool kSem, bool kPassed>
+Eval eval_portable(const Frame& f, const std::uint8_t* range, const std::uint8_t* passed, const std::uint8_t* repeated) {
   constexpr int kWords = kDescriptorStride / 8;
   std::uint64_t acc[kWords] = {};  // 8 counters per word; counts <= 64 never carry
   const int n = f.w.n;
@@ -159,6 +182,19 @@ Eval eval_portable(const Frame& f, const std::uint8_t* range, const std::uint8_t
       std::uint64_t word = 0;
       std::memcpy(&word, t + 8 * w, 8);
       acc[w] += word;
+    }
+  }
+  if constexpr (kPassed) {  // the few lines with a passed range add what their range did not match
+    for (int j = 0; j < n; ++j) {
+      if (passed[j] == kInvalidRange) continue;
+      const std::uint8_t* t = f.range_table.data() + range[j] * kRow + (n - 1 - j);
+      const std::uint8_t* tp = f.passed_table.data() + passed[j] * kRow + (n - 1 - j);
+      for (int w = 0; w < kWords; ++w) {
+        std::uint64_t word = 0, word_p = 0;
+        std::memcpy(&word, t + 8 * w, 8);
+        std::memcpy(&word_p, tp + 8 * w, 8);
+        acc[w] += word_p & ~word;
+      }
     }
   }
   std::uint64_t acc_s[kWords] = {};
@@ -188,8 +224,8 @@ __attribute__((target("avx2"))) inline __m256i load32(const std::uint8_t* p) {
 }
 
 // The same counts with two 32-lane registers, and the argmax of the keys in 16-bit lanes.
-template <bool kSem>
-__attribute__((target("avx2"))) Eval eval_avx2(const Frame& f, const std::uint8_t* range,
+template <bool kSem, bool kPassed>
+__attribute__((target("avx2"))) Eval eval_avx2(const Frame& f, const std::uint8_t* range, const std::uint8_t* passed,
                                                  const std::uint8_t* repeated) {
   __m256i r0 = _mm256_setzero_si256(), r1 = r0, s0 = r0, s1 = r0;
   const int n = f.w.n;
@@ -197,6 +233,21 @@ __attribute__((target("avx2"))) Eval eval_avx2(const Frame& f, const std::uint8_
     const std::uint8_t* t = f.range_table.data() + range[j] * kRow + (n - 1 - j);
     r0 = _mm256_add_epi8(r0, load32(t));
     r1 = _mm256_add_epi8(r1, load32(t + 32));
+  }
+  if constexpr (kPassed) {  // lines with a passed range add what their range did not match
+    const __m256i none = _mm256_set1_epi8(static_cast<char>(kInvalidRange));
+    std::uint64_t lines =
+        ~(std::uint64_t{static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi8(load32(passed), none)))} |
+          std::uint64_t{static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi8(load32(passed + 32), none)))}
+              << 32);
+    if (n < 64) lines &= (std::uint64_t{1} << n) - 1;
+    for (; lines != 0; lines &= lines - 1) {
+      const int j = __builtin_ctzll(lines);
+      const std::uint8_t* t = f.range_table.data() + range[j] * kRow + (n - 1 - j);
+      const std::uint8_t* tp = f.passed_table.data() + passed[j] * kRow + (n - 1 - j);
+      r0 = _mm256_add_epi8(r0, _mm256_andnot_si256(load32(t), load32(tp)));
+      r1 = _mm256_add_epi8(r1, _mm256_andnot_si256(load32(t + 32), load32(tp + 32)));
+    }
   }
   if constexpr (kSem) {
     for (std::size_t s = 0; s < f.sem_line.size(); ++s) {  // cmpeq gives -1: subtract
@@ -239,26 +290,35 @@ __attribute__((target("avx2"))) Eval eval_avx2(const Frame& f, const std::uint8_
 }
 #endif
 
-using EvalFn = Eval (*)(const Frame&, const std::uint8_t*, const std::uint8_t*);
+using EvalFn = Eval (*)(const Frame&, const std::uint8_t*, const std::uint8_t*, const std::uint8_t*);
 
-EvalFn choose_kernel(const Frame& f, detail::ScoreKernel kernel) {
+EvalFn choose_kernel(const Frame& f, bool passed, detail::ScoreKernel kernel) {
   if (kernel == detail::ScoreKernel::kAuto)
     kernel = detail::avx2_available() ? detail::ScoreKernel::kAvx2 : detail::ScoreKernel::kPortable;
   if (kernel == detail::ScoreKernel::kAvx2) {
 #ifdef UGVREG_HAVE_X86
-    if (detail::avx2_available()) return f.w.sem ? &eval_avx2<true> : &eval_avx2<false>;
+    if (detail::avx2_available()) {
+      if (passed) return f.w.sem ? &eval_avx2<true, true> : &eval_avx2<false, true>;
+      return f.w.sem ? &eval_avx2<true, false> : &eval_avx2<false, false>;
+    }
 #endif
     throw std::runtime_error("score_map: the AVX2 kernel was requested on a CPU without AVX2");
   }
-  return f.w.sem ? &eval_portable<true> : &eval_portable<false>;
+  if (passed) return f.w.sem ? &eval_portable<true, true> : &eval_portable<false, true>;
+  return f.w.sem ? &eval_portable<true, false> : &eval_portable<false, false>;
+}
+
+// The map's passed ranges of pixel p, or nullptr.
+const std::uint8_t* passed_of(const MapDescriptors& map, std::size_t p) {
+  return map.passed.empty() ? nullptr : map.passed_of(p);
 }
 
 // Heading-independent upper bound on the key: cr_k <= #{map lines matching some UGV line}
 // (one lookup per line), cs_k <= v. (The tighter sum over labels of min(map count, UGV count)
 // cost more than it pruned on the benchmark map.)
-int upper_bound_key(const Frame& f, const std::uint8_t* range) {
+int upper_bound_key(const Frame& f, const std::uint8_t* range, const std::uint8_t* passed) {
   int ub_r = 0;
-  for (int j = 0; j < f.w.n; ++j) ub_r += f.range_any[range[j]];
+  for (int j = 0; j < f.w.n; ++j) ub_r += f.range_any[range[j]] | (passed != nullptr ? f.passed_any[passed[j]] : 0);
   return f.w.key(ub_r, f.w.v);
 }
 
@@ -279,7 +339,7 @@ std::vector<PixelScore> score_map_with(const MapDescriptors& map, const Descript
                                        ScoreKernel kernel) {
   check_inputs(map, ugv, config, "score_map");
   const auto frame = make_frame(ugv, config);
-  const EvalFn eval = choose_kernel(*frame, kernel);
+  const EvalFn eval = choose_kernel(*frame, !map.passed.empty(), kernel);
   std::vector<PixelScore> out(map.size());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, map.size(), 2048), [&](const tbb::blocked_range<std::size_t>& b) {
     // Labels are repeated one pixel ahead, so the loads never wait for just-written bytes.
@@ -288,7 +348,7 @@ std::vector<PixelScore> score_map_with(const MapDescriptors& map, const Descript
     for (std::size_t p = b.begin(); p != b.end(); ++p) {
       const std::size_t slot = (p - b.begin()) & 1;
       if (frame->w.sem && p + 1 != b.end()) repeat_labels(map.label_of(p + 1), frame->w.n, repeated[slot ^ 1]);
-      const Eval e = eval(*frame, map.range_of(p), repeated[slot]);
+      const Eval e = eval(*frame, map.range_of(p), passed_of(map, p), repeated[slot]);
       out[p] = PixelScore{make_score(e.cr, e.cs, frame->w.gamma), static_cast<std::uint8_t>(e.shift)};
     }
   });
@@ -300,7 +360,7 @@ BestScore best_score_with(const MapDescriptors& map, const Descriptor& ugv, cons
   check_inputs(map, ugv, config, "best_score");
   if (map.size() == 0) throw std::runtime_error("best_score: the map has no descriptors");
   const auto frame = make_frame(ugv, config);
-  const EvalFn eval = choose_kernel(*frame, kernel);
+  const EvalFn eval = choose_kernel(*frame, !map.passed.empty(), kernel);
   constexpr std::size_t kChunk = 4096;
   const std::size_t num_chunks = (map.size() + kChunk - 1) / kChunk;
   struct ChunkBest {
@@ -312,12 +372,12 @@ BestScore best_score_with(const MapDescriptors& map, const Descriptor& ugv, cons
   tbb::parallel_for(std::size_t{0}, num_chunks, [&](std::size_t c) {
     ChunkBest& best = chunks[c];
     for (std::size_t p = c * kChunk; p < std::min(map.size(), (c + 1) * kChunk); ++p) {
-      const int ub = upper_bound_key(*frame, map.range_of(p));
+      const int ub = upper_bound_key(*frame, map.range_of(p), passed_of(map, p));
       // Exact pruning: p cannot beat a strictly better key, nor tie with a lower index.
       if (ub <= best.eval.key || ub < global_key.load(std::memory_order_relaxed)) continue;
       alignas(64) std::uint8_t repeated[kRepeated];
       if (frame->w.sem) repeat_labels(map.label_of(p), frame->w.n, repeated);
-      const Eval e = eval(*frame, map.range_of(p), repeated);
+      const Eval e = eval(*frame, map.range_of(p), passed_of(map, p), repeated);
       if (e.key <= best.eval.key) continue;
       best = ChunkBest{p, e};
       int g = global_key.load(std::memory_order_relaxed);
@@ -337,16 +397,17 @@ BestScore best_score_with(const MapDescriptors& map, const Descriptor& ugv, cons
 std::vector<PixelScore> score_reference(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config) {
   check_inputs(map, ugv, config, "score_reference");
   const Weights w = make_weights(ugv, config);
-  const int n = w.n, th = config.threshold_q();
+  const int n = w.n, th = config.threshold_q(), pth = config.passed_threshold_q();
   std::vector<PixelScore> out(map.size());
   for (std::size_t p = 0; p < map.size(); ++p) {
     const std::uint8_t* range = map.range_of(p);
     const std::uint8_t* label = map.label_of(p);
+    const std::uint8_t* passed = passed_of(map, p);
     int best_key = -1;
     for (int k = 0; k < n; ++k) {  // Eq. (4): max over headings
       int cr = 0, cs = 0;
       for (int i = 0, j = k; i < n; ++i, j = j + 1 == n ? 0 : j + 1) {  // j = (i + k) mod N
-        cr += range_match(ugv.range[i], range[j], th) ? 1 : 0;
+        cr += (passed != nullptr ? line_match(ugv.range[i], range[j], passed[j], th, pth) : range_match(ugv.range[i], range[j], th)) ? 1 : 0;
         cs += w.sem && label_match(ugv.label[i], label[j]) ? 1 : 0;
       }
       const int key = w.key(cr, cs);

@@ -10,6 +10,8 @@
 
 #include <array>
 #include <cstdint>
+#include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,9 +36,13 @@ inline constexpr std::uint8_t kMaxValidRange = 254; // quantised ranges are capp
 // to the point where line i enters the first obstacle cell, or kInvalidRange; label[i] is that
 // cell's class or kInvalidLabel. Entries num_lines..63 are padding that no scorer reads;
 // compute_descriptor sets them to range 0 / kInvalidLabel (never matches a map's padding).
+// passed[i]: where line i entered the first obstacle it passed through because that obstacle is
+// not visible from so close (see visible_from_m below), or kInvalidRange; scorers read it on
+// the map side only.
 struct Descriptor {
   std::array<std::uint8_t, kDescriptorStride> range{};
   std::array<std::uint8_t, kDescriptorStride> label{};
+  std::array<std::uint8_t, kDescriptorStride> passed{};
   int num_lines = 0;
 };
 
@@ -53,19 +59,33 @@ Descriptor compute_descriptor(const cv::Mat& obstacles, const cv::Mat& labels, c
 
 // Descriptors of all pixels where `traversable` is non-zero, in row-major order; each pixel is
 // described from its centre (identical to compute_descriptor at pixel + (0.5, 0.5)).
-// range/label hold pixels.size() * kDescriptorStride bytes; padding is kInvalidRange/kInvalidLabel.
+// range/label (and passed, with a visibility grid) hold pixels.size() * kDescriptorStride bytes;
+// padding is kInvalidRange/kInvalidLabel.
+// passed holds, per line, the quantised distance at which the line entered the first obstacle
+// it passed through (one not visible from that close), or kInvalidRange; it is filled only when
+// a visibility grid is given and is empty otherwise. The scorer lets a UGV range match either
+// the range or the passed range: under a crown there may be nothing (the LiDAR sees what lies
+// behind) or something standing under it (a trunk, a parked car) near the crown's edge.
 struct MapDescriptors {
   std::vector<cv::Point> pixels;  // (x = column, y = row)
-  std::vector<std::uint8_t> range, label;
+  std::vector<std::uint8_t> range, label, passed;
   int num_lines = 0;
   std::size_t size() const { return pixels.size(); }
   const std::uint8_t* range_of(std::size_t p) const { return range.data() + p * kDescriptorStride; }
   const std::uint8_t* label_of(std::size_t p) const { return label.data() + p * kDescriptorStride; }
+  const std::uint8_t* passed_of(std::size_t p) const { return passed.data() + p * kDescriptorStride; }
 };
 
 // Parallel over pixels (TBB); the output does not depend on the thread count.
 MapDescriptors compute_map_descriptors(const cv::Mat& obstacles, const cv::Mat& labels,
                                        const cv::Mat& traversable, const DescriptorConfig& config,
                                        const cv::Mat& visible_from_m = cv::Mat());
+
+// The map descriptors as a file (the localizer's cache next to the map): a magic, the sizes,
+// and the arrays as they are in memory (this machine's byte order). read returns nullopt for a
+// missing, truncated or foreign file; write is atomic (rename) and returns false when it cannot
+// write, leaving no file behind.
+std::optional<MapDescriptors> read_map_descriptors(const std::filesystem::path& file);
+bool write_map_descriptors(const std::filesystem::path& file, const MapDescriptors& descriptors);
 
 }  // namespace localizer

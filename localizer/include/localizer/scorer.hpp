@@ -3,6 +3,8 @@
 //
 //   delta_range,i = |f_i - F_{(i+k) mod N}| < d_th   (quantised: |a - b| < round(d_th / quantum)
 //                   range units; invalid vs invalid matches, invalid vs valid never does)
+//                   or, where the map line passed under a crown (MapDescriptors::passed, P),
+//                   |f_i - P_{(i+k) mod N}| < passed threshold (f_i valid)
 //   delta_sem,i   = labels equal and both valid
 //   s_k = cr_k + gamma * cs_k,  gamma = N / v  (v = valid UGV labels; gamma = 0 if v = 0 or
 //                                               semantics are off)
@@ -30,8 +32,14 @@ struct ScoreConfig {
   // camera that sees a quarter of the lines, N / v weighs each label match like four to six
   // range matches, and labels are the noisier cue.
   double semantic_weight = 1.0;
+  // Where a map line passed under a crown, a UGV range also matches within this of where it
+  // entered the crown: what stands under a crown's rim (a parked car, a hedge) is seen there.
+  // Decision (measured in docs/RESULTS.md): 1 m. With d_th (4 m) the crown-lined streets
+  // matched short ranges almost everywhere and the predictions lost precision.
+  double passed_threshold_m = 1.0;
   bool IsValid(std::string* why) const;
   int threshold_q() const;         // round(d_th / quantum) in range units
+  int passed_threshold_q() const;  // round(passed_threshold_m / quantum)
 };
 
 struct PixelScore {
