@@ -97,16 +97,30 @@ TEST_CASE("descriptor facing a single wall", "[descriptor]") {
   for (int i = 0; i < 60; ++i) CHECK(unlabeled.label[i] == kInvalidLabel);
 }
 
+namespace {
+
+// A 'crown' (label 5) at columns 60-61, visible from 3 m on, and a wall (label 4) at columns
+// 80-81, on a 101 x 101 grid.
+struct CrownAndWall {
+  cv::Mat obstacles = cv::Mat(101, 101, CV_8U, cv::Scalar(0));
+  cv::Mat labels = cv::Mat(101, 101, CV_8U, cv::Scalar(kInvalidLabel));
+  cv::Mat visible_from = cv::Mat(101, 101, CV_32F, cv::Scalar(0.0f));
+  CrownAndWall() {
+    obstacles.colRange(60, 62).setTo(1);
+    labels.colRange(60, 62).setTo(5);
+    visible_from.colRange(60, 62).setTo(3.0f);
+    obstacles.colRange(80, 82).setTo(1);
+    labels.colRange(80, 82).setTo(4);
+  }
+};
+
+}  // namespace
+
 TEST_CASE("an obstacle not visible from near lets lines pass until they are far enough", "[descriptor]") {
-  // East of the centre (50.5, 50.5): a 'crown' at columns 60-61, visible from 3 m on, and a wall
-  // at columns 80-81. At 0.2 m/px the crown is entered at 9.5 px = 1.9 m, the wall at 5.9 m.
-  cv::Mat obstacles(101, 101, CV_8U, cv::Scalar(0)), labels(101, 101, CV_8U, cv::Scalar(kInvalidLabel));
-  cv::Mat visible_from(101, 101, CV_32F, cv::Scalar(0.0f));
-  obstacles.colRange(60, 62).setTo(1);
-  labels.colRange(60, 62).setTo(5);
-  visible_from.colRange(60, 62).setTo(3.0f);
-  obstacles.colRange(80, 82).setTo(1);
-  labels.colRange(80, 82).setTo(4);
+  // From the centre (50.5, 50.5) at 0.2 m/px the crown is entered at 9.5 px = 1.9 m, the wall
+  // at 5.9 m.
+  const CrownAndWall scene;
+  const cv::Mat &obstacles = scene.obstacles, &labels = scene.labels, &visible_from = scene.visible_from;
   DescriptorConfig config = room_config();
   config.range_quantum_m = 0.1;
   const Descriptor through = compute_descriptor(obstacles, labels, {50.5, 50.5}, config, visible_from);
@@ -306,12 +320,8 @@ TEST_CASE("UGV grid of the scene rotated by k*6 deg: the best shift is k", "[des
 }
 
 TEST_CASE("map descriptors survive their file, passed ranges included; bad files read as absent", "[descriptor]") {
-  cv::Mat obstacles(60, 60, CV_8U, cv::Scalar(0)), labels(60, 60, CV_8U, cv::Scalar(kInvalidLabel));
-  cv::Mat visible_from(60, 60, CV_32F, cv::Scalar(0.0f));
-  obstacles.colRange(40, 42).setTo(1);
-  labels.colRange(40, 42).setTo(5);
-  visible_from.colRange(40, 42).setTo(6.0f);
-  obstacles.rowRange(0, 2).setTo(1);
+  const CrownAndWall scene;
+  const cv::Mat &obstacles = scene.obstacles, &labels = scene.labels, &visible_from = scene.visible_from;
   const DescriptorConfig config = room_config();
   const fs::path dir = fs::temp_directory_path() / ("ugvreg_test_descriptor_file_" + std::to_string(::getpid()));
   fs::remove_all(dir);
