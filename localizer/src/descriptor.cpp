@@ -266,5 +266,4 @@ bool write_map_descriptors(const std::filesystem::path& file, const MapDescripto
   return !ec;
 }
 
-
 }  // namespace localizer

@@ -76,6 +76,7 @@ MapModel build_map(const Dataset& dataset, const LocalizerConfig& config, const 
   std::optional<MapDescriptors> cached = config.use_descriptor_cache ? read_map_descriptors(cache) : std::nullopt;
   result.descriptors_from_cache = cached.has_value();
   m.descriptors = cached ? std::move(*cached) : compute_map_descriptors(obstacles, m.labels, m.ground, dcfg, visible_from);
+  // Best effort: a read-only dataset simply has no cache.
   if (!cached && config.use_descriptor_cache) write_map_descriptors(cache, m.descriptors);
   if (m.descriptors.pixels.empty()) throw DatasetError(dataset.dir() / "sensor/aerial/dem.tiff", "the DEM has no traversable ground");
 

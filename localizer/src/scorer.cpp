@@ -103,7 +103,7 @@ void check_inputs(const MapDescriptors& map, const Descriptor& ugv, const ScoreC
     throw std::runtime_error(std::string(where) + ": MapDescriptors range/label/passed sizes do not match pixels");
 }
 
-// Per-frame tables (about 40 KB; read-only while scoring, shared by all threads).
+// Per-frame tables (about 70 KB; read-only while scoring, shared by all threads).
 struct Frame {
   Weights w;
   std::vector<std::uint8_t> range_table;   // [256][kRow] delta_range of map value a vs window x
@@ -184,7 +184,7 @@ Eval eval_portable(const Frame& f, const std::uint8_t* range, const std::uint8_t
       acc[w] += word;
     }
   }
-  if constexpr (kPassed) {  // the few lines with a passed range add what their range did not match
+  if constexpr (kPassed) {  // lines with a passed range add what their range did not match
     for (int j = 0; j < n; ++j) {
       if (passed[j] == kInvalidRange) continue;
       const std::uint8_t* t = f.range_table.data() + range[j] * kRow + (n - 1 - j);
@@ -407,7 +407,9 @@ std::vector<PixelScore> score_reference(const MapDescriptors& map, const Descrip
     for (int k = 0; k < n; ++k) {  // Eq. (4): max over headings
       int cr = 0, cs = 0;
       for (int i = 0, j = k; i < n; ++i, j = j + 1 == n ? 0 : j + 1) {  // j = (i + k) mod N
-        cr += (passed != nullptr ? line_match(ugv.range[i], range[j], passed[j], th, pth) : range_match(ugv.range[i], range[j], th)) ? 1 : 0;
+        const bool match = passed != nullptr ? line_match(ugv.range[i], range[j], passed[j], th, pth)
+                                             : range_match(ugv.range[i], range[j], th);
+        cr += match ? 1 : 0;
         cs += w.sem && label_match(ugv.label[i], label[j]) ? 1 : 0;
       }
       const int key = w.key(cr, cs);
