@@ -2,12 +2,15 @@
 // writes nothing when it fails.
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include "localizer/dataset.hpp"
 #include "sim/simulate.hpp"
@@ -88,18 +91,48 @@ TEST_CASE("missing inputs and bad options are rejected") {
 }
 
 TEST_CASE("ugvreg run --check: bounds and 'below' pass, fail with exit 3, or name a bad check file") {
-  // A tiny scenario (60 m site, 13 frames), oracle labels so that no segmenter is needed.
+  // A tiny scenario (60 m site, an L-shaped 28 m route), oracle labels so that no segmenter is needed.
   const fs::path d = scratch("run_check");
   const fs::path scenario = write(d / "tiny.yaml",
         "format: ugvreg-scenario-1\nname: tiny\nseed: 1\n"
         "scene:\n  generate: {seed: 7, size_m: 60, num_vehicles: 4, num_containers: 1}\n"
-        "route:\n  streets: {length_m: 24, seed: 3}\n  speed_mps: 2.0\nframes: {period_s: 1.0}\n"
+        "route:\n  waypoints_m: [[14, 30], [30, 30], [30, 42]]\n  speed_mps: 2.0\nframes: {period_s: 1.0}\n"
         "camera: {width_px: 160, height_px: 120, hfov_deg: 90}\nlocalizer: {num_particles: 200}\n");
   const std::string run_args = "run --scenario " + scenario.string() + " --runs 1 --semantics oracle --out " + (d / "out").string();
   const Result pass = run(run_args + " --check " + write(d / "pass.yaml", "RANGE: {mean_truth_m: 1000}\n").string());
   INFO(pass.output);
   REQUIRE(pass.exit_code == 0);
   CHECK(pass.output.find("check RANGE                mean_truth_m") != std::string::npos);
+  // The intersection heat map is drawn at the frame where the true heading turns most (brute
+  // force here, from the TUM quaternions of truth/poses.txt, 3 frames either side).
+  {
+    std::ifstream metrics(d / "out" / "results" / "metrics.json");
+    std::stringstream buffer;
+    buffer << metrics.rdbuf();
+    const std::string text = buffer.str();
+    const std::size_t at = text.find("\"intersection\"");
+    REQUIRE(at != std::string::npos);
+    const int frame = std::stoi(text.substr(text.find(':', at) + 1));
+    std::vector<double> yaw;
+    std::ifstream poses(d / "out" / "dataset" / "truth" / "poses.txt");
+    for (std::string line; std::getline(poses, line);) {
+      if (line.empty() || line[0] == '#') continue;
+      double t, x, y, z, qx, qy, qz, qw;
+      REQUIRE(std::sscanf(line.c_str(), "%lf %lf %lf %lf %lf %lf %lf %lf", &t, &x, &y, &z, &qx, &qy, &qz, &qw) == 8);
+      yaw.push_back(std::atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)));
+    }
+    REQUIRE(yaw.size() >= 7);
+    const auto turn = [&yaw](int k) { return std::abs(std::remainder(yaw[k + 3] - yaw[k - 3], 2.0 * M_PI)); };
+    int expected = 3;
+    for (int k = 3; k + 3 < static_cast<int>(yaw.size()); ++k)
+      if (turn(k) > turn(expected)) expected = k;
+    INFO("frame " << frame << " turns " << turn(frame) << " rad, the largest turn is " << turn(expected) << " at " << expected);
+    REQUIRE(frame >= 3);
+    REQUIRE(frame + 3 < static_cast<int>(yaw.size()));
+    CHECK(turn(frame) >= turn(expected) - 1e-6);  // the largest turn (poses.txt has 9 decimals)
+    CHECK(turn(frame) > 1.4);  // the route's 90 degree corner
+    CHECK(fs::exists(d / "out" / "results" / "RANGE-SEMANTIC_heatmap_intersection.png"));
+  }
   // A variant is never below itself: the check fails, and says which comparison did.
   const Result fail = run(run_args + " --reuse-dataset --check " +
                           write(d / "fail.yaml", "RANGE-SEMANTIC: {below: RANGE-SEMANTIC}\n").string());

@@ -56,6 +56,25 @@ double standard_error(const std::vector<double>& v) {
   return std::sqrt(s / static_cast<double>(v.size() - 1)) / std::sqrt(static_cast<double>(v.size()));
 }
 
+// The frame in the middle of the route's sharpest turn: the largest change of the true heading
+// between the frames `half` before and after it (lowest index on ties; 0 for a route too short).
+std::size_t sharpest_turn(const std::vector<localizer::StampedPose>& truth, std::size_t half = 3) {
+  const auto yaw = [&truth](std::size_t k) {
+    const Eigen::Matrix3d R = truth[k].T.linear();
+    return std::atan2(R(1, 0), R(0, 0));
+  };
+  std::size_t best = 0;
+  double best_turn = -1.0;
+  for (std::size_t k = half; k + half < truth.size(); ++k) {
+    const double turn = std::abs(std::remainder(yaw(k + half) - yaw(k - half), 2.0 * M_PI));
+    if (turn > best_turn) {
+      best_turn = turn;
+      best = k;
+    }
+  }
+  return best;
+}
+
 std::string base64_png(const cv::Mat& image) {
   std::vector<unsigned char> png;
   cv::imencode(".png", image, png);
@@ -277,13 +296,14 @@ int run_scenario(const RunOptions& o) {
                     {"scoring_ms_per_frame", 1e3 * scoring / static_cast<double>(obs.frames.size())},
                     {"tracking_s_per_run", seconds_tracking / o.runs},
                     {"traversable_pixels", obs.map.descriptors.size()}};
-    // Pictures of the first run: trajectories, and heat maps at the most ambiguous frame (the
-    // independent prediction farthest from the truth) and the most distinctive one (nearest).
+    // Pictures of the first run: trajectories, and heat maps (Fig. 2) at the most ambiguous frame
+    // (the independent prediction farthest from the truth) and at an intersection (the middle of
+    // the route's sharpest turn; routes turn at intersections).
     write_trajectory_picture(out.path(name + "_trajectory.png"), dataset, first.online,
                              first.full.empty() ? first.online : first.full, truth, gps);
     figures.emplace_back(name + " and " + name + "-FULL (first run) over the orthophoto: truth green, GPS blue, online red, full yellow (Fig. 5)",
                          read_picture(out.path(name + "_trajectory.png")));
-    std::size_t worst = 0, best = 0;
+    std::size_t worst = 0;
     std::vector<double> prediction_error;
     for (std::size_t k = 0; k < obs.frames.size(); ++k)
       prediction_error.push_back((obs.frames[k].prediction_map - truth[k].T.translation().head<2>()).norm());
@@ -294,23 +314,23 @@ int run_scenario(const RunOptions& o) {
                                                [m](double e) { return e < m; })) /
              static_cast<double>(prediction_error.size());
     };
-    predictions[name] = {{"share_within_2m", within(2.0)}, {"share_within_5m", within(5.0)},
-                         {"median_m", error_stats(prediction_error).median_m}};
-    for (std::size_t k = 0; k < obs.frames.size(); ++k) {
+    for (std::size_t k = 0; k < obs.frames.size(); ++k)
       if (prediction_error[k] > prediction_error[worst]) worst = k;
-      if (prediction_error[k] < prediction_error[best] ||
-          (prediction_error[k] == prediction_error[best] && obs.frames[k].best_score > obs.frames[best].best_score))
-        best = k;
-    }
-    for (const auto& [k, what] : std::vector<std::pair<std::size_t, std::string>>{{worst, "ambiguous"}, {best, "distinctive"}}) {
+    const std::size_t turn = sharpest_turn(truth);
+    predictions[name] = {{"share_within_2m", within(2.0)}, {"share_within_5m", within(5.0)},
+                         {"median_m", error_stats(prediction_error).median_m},
+                         {"heatmap_frames", {{"ambiguous", worst}, {"intersection", turn}}}};
+    for (const auto& [k, what] : std::vector<std::pair<std::size_t, std::string>>{{worst, "ambiguous"}, {turn, "intersection"}}) {
       const Eigen::Vector2d truth_xy = truth[k].T.translation().head<2>();
       const std::string file = name + "_heatmap_" + what + ".png";
       write_heatmap(out.path(file), dataset, obs, first, k, &truth_xy);
       char caption[256];
       std::snprintf(caption, sizeof caption,
-                    "%s score heat map S at frame %zu, the %s frame (prediction error %.1f m): truth green circle, "
+                    "%s score heat map S at frame %zu, %s (prediction error %.1f m): truth green circle, "
                     "argmax white cross, particle estimate magenta (Fig. 2)",
-                    name.c_str(), k, what.c_str(), prediction_error[k]);
+                    name.c_str(), k,
+                    what == "ambiguous" ? "the most ambiguous frame" : "at an intersection (the route's sharpest turn)",
+                    prediction_error[k]);
       figures.emplace_back(caption, read_picture(out.path(file)));
     }
     variants.push_back(std::move(online));
