@@ -11,6 +11,7 @@
 #include <sstream>
 #include <string>
 #include <vector>
+#include <unistd.h>
 
 #include "localizer/dataset.hpp"
 #include "sim/simulate.hpp"
@@ -36,7 +37,7 @@ Result run(const std::string& args) {
 }
 
 fs::path scratch(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("ugvreg_test_cli_" + name);
+  const fs::path p = fs::temp_directory_path() / ("ugvreg_test_cli_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(p);
   return p;
 }

@@ -7,6 +7,7 @@
 #include <iterator>
 #include <opencv2/imgcodecs.hpp>
 #include <tbb/global_control.h>
+#include <unistd.h>
 
 #include "localizer/dataset.hpp"
 #include "sim/dataset_writer.hpp"
@@ -34,7 +35,7 @@ sim::SimulationConfig tiny_config() {
 }
 
 fs::path temp_dir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("ugvreg_test_dataset_" + name);
+  const fs::path p = fs::temp_directory_path() / ("ugvreg_test_dataset_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(p);
   return p;
 }

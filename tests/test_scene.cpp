@@ -6,6 +6,7 @@
 #include <limits>
 #include <sstream>
 #include <string>
+#include <unistd.h>
 
 #include "sim/scene.hpp"
 #include "sim/scene_io.hpp"
@@ -28,7 +29,7 @@ std::string read_bytes(const fs::path& p) {
 // A fresh, empty folder under the system temp dir, removed when the test ends.
 struct TempDir {
   fs::path path;
-  explicit TempDir(const std::string& name) : path(fs::temp_directory_path() / ("ugvreg_test_scene_" + name)) {
+  explicit TempDir(const std::string& name) : path(fs::temp_directory_path() / ("ugvreg_test_scene_" + name + "_" + std::to_string(::getpid()))) {
     fs::remove_all(path);
     fs::create_directories(path);
   }

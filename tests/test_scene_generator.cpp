@@ -8,6 +8,7 @@
 #include <fstream>
 #include <limits>
 #include <sstream>
+#include <unistd.h>
 
 #include "sim/scene_generator.hpp"
 #include "sim/scene_io.hpp"
@@ -155,7 +156,7 @@ TEST_CASE("distance_to_centre_line and is_drivable on a hand-made network") {
 }
 
 TEST_CASE("same seed gives byte-identical files, another seed another site") {
-  const fs::path dir = fs::temp_directory_path() / "ugvreg_test_scene_generator";
+  const fs::path dir = fs::temp_directory_path() / ("ugvreg_test_scene_generator_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   const sim::GeneratedSite a = sim::generate_scene();
   const sim::GeneratedSite b = sim::generate_scene();
