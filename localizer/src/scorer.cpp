@@ -107,7 +107,7 @@ void check_inputs(const MapDescriptors& map, const Descriptor& ugv, const ScoreC
 struct Frame {
   Weights w;
   std::vector<std::uint8_t> range_table;   // [256][kRow] delta_range of map value a vs window x
-  std::vector<std::uint8_t> passed_table;  // the same for a passed range (row kInvalidRange: 0)
+  std::vector<std::uint8_t> passed_table;  // the same for a passed range (row kInvalidRange: 0), if needed
   std::vector<std::uint8_t> sem_line, sem_label;  // UGV lines with a valid label, and the label
   std::array<std::uint8_t, 256> range_any{};   // map value matches some UGV line (upper bound)
   std::array<std::uint8_t, 256> passed_any{};  // the same for a passed range
@@ -118,7 +118,8 @@ struct Frame {
 // line (j - k) mod N, so lane k pairs UGV line i with map line (i + k) mod N.
 int window_line(int x, int n) { return (((n - 1 - x) % n) + n) % n; }
 
-std::unique_ptr<Frame> make_frame(const Descriptor& ugv, const ScoreConfig& config) {
+// with_passed: the map has passed ranges, so the passed tables are needed.
+std::unique_ptr<Frame> make_frame(const Descriptor& ugv, const ScoreConfig& config, bool with_passed) {
   auto f = std::make_unique<Frame>();
   f->w = make_weights(ugv, config);
   const int n = f->w.n, th = config.threshold_q();
@@ -130,14 +131,14 @@ std::unique_ptr<Frame> make_frame(const Descriptor& ugv, const ScoreConfig& conf
     }
     for (int i = 0; i < n; ++i) f->range_any[a] |= range_match(static_cast<std::uint8_t>(a), ugv.range[i], th) ? 1 : 0;
   }
-  // A passed range is a valid range (kInvalidRange there means "none"), matched within its own
-  // threshold.
-  const int pth = config.passed_threshold_q();
-  f->passed_table.assign(256 * kRow, 0);
-  for (int a = 0; a < kInvalidRange; ++a) {
-    for (int x = 0; x < n + kDescriptorStride - 1; ++x)
-      f->passed_table[a * kRow + x] = range_match(static_cast<std::uint8_t>(a), ugv.range[window_line(x, n)], pth) ? 1 : 0;
-    for (int i = 0; i < n; ++i) f->passed_any[a] |= range_match(static_cast<std::uint8_t>(a), ugv.range[i], pth) ? 1 : 0;
+  if (with_passed) {  // a passed range is a valid range (kInvalidRange there means "none")
+    const int pth = config.passed_threshold_q();
+    f->passed_table.assign(256 * kRow, 0);
+    for (int a = 0; a < kInvalidRange; ++a) {
+      for (int x = 0; x < n + kDescriptorStride - 1; ++x)
+        f->passed_table[a * kRow + x] = range_match(static_cast<std::uint8_t>(a), ugv.range[window_line(x, n)], pth) ? 1 : 0;
+      for (int i = 0; i < n; ++i) f->passed_any[a] |= range_match(static_cast<std::uint8_t>(a), ugv.range[i], pth) ? 1 : 0;
+    }
   }
   for (int i = 0; i < n && f->w.sem; ++i) {
     if (ugv.label[i] == kInvalidLabel) continue;
@@ -338,7 +339,7 @@ bool avx2_available() {
 std::vector<PixelScore> score_map_with(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
                                        ScoreKernel kernel) {
   check_inputs(map, ugv, config, "score_map");
-  const auto frame = make_frame(ugv, config);
+  const auto frame = make_frame(ugv, config, !map.passed.empty());
   const EvalFn eval = choose_kernel(*frame, !map.passed.empty(), kernel);
   std::vector<PixelScore> out(map.size());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, map.size(), 2048), [&](const tbb::blocked_range<std::size_t>& b) {
@@ -359,7 +360,7 @@ BestScore best_score_with(const MapDescriptors& map, const Descriptor& ugv, cons
                           ScoreKernel kernel) {
   check_inputs(map, ugv, config, "best_score");
   if (map.size() == 0) throw std::runtime_error("best_score: the map has no descriptors");
-  const auto frame = make_frame(ugv, config);
+  const auto frame = make_frame(ugv, config, !map.passed.empty());
   const EvalFn eval = choose_kernel(*frame, !map.passed.empty(), kernel);
   constexpr std::size_t kChunk = 4096;
   const std::size_t num_chunks = (map.size() + kChunk - 1) / kChunk;
