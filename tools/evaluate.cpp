@@ -36,6 +36,19 @@ double yaw_of(const Eigen::Isometry3d& T) { return std::atan2(T.linear()(1, 0), 
 
 }  // namespace
 
+std::size_t sharpest_turn(const std::vector<localizer::StampedPose>& truth, std::size_t half) {
+  std::size_t best = 0;
+  double best_turn = -1.0;
+  for (std::size_t k = half; k + half < truth.size(); ++k) {
+    const double turn = std::abs(std::remainder(yaw_of(truth[k + half].T) - yaw_of(truth[k - half].T), 2.0 * M_PI));
+    if (turn > best_turn) {
+      best_turn = turn;
+      best = k;
+    }
+  }
+  return best;
+}
+
 TrajectoryErrors evaluate_trajectory(const std::vector<localizer::StampedPose>& estimate,
                                      const std::vector<localizer::StampedPose>& truth,
                                      const std::vector<localizer::StampedPose>& gps,

@@ -31,4 +31,9 @@ TrajectoryErrors evaluate_trajectory(const std::vector<localizer::StampedPose>& 
 
 ErrorStats error_stats(std::vector<double> errors);
 
+// The frame in the middle of the route's sharpest turn (routes turn at intersections): the
+// largest change of the true heading between the frames `half` before and after it (lowest
+// index on ties; 0 for a route too short).
+std::size_t sharpest_turn(const std::vector<localizer::StampedPose>& truth, std::size_t half = 3);
+
 }  // namespace ugvreg

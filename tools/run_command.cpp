@@ -56,25 +56,6 @@ double standard_error(const std::vector<double>& v) {
   return std::sqrt(s / static_cast<double>(v.size() - 1)) / std::sqrt(static_cast<double>(v.size()));
 }
 
-// The frame in the middle of the route's sharpest turn: the largest change of the true heading
-// between the frames `half` before and after it (lowest index on ties; 0 for a route too short).
-std::size_t sharpest_turn(const std::vector<localizer::StampedPose>& truth, std::size_t half = 3) {
-  const auto yaw = [&truth](std::size_t k) {
-    const Eigen::Matrix3d R = truth[k].T.linear();
-    return std::atan2(R(1, 0), R(0, 0));
-  };
-  std::size_t best = 0;
-  double best_turn = -1.0;
-  for (std::size_t k = half; k + half < truth.size(); ++k) {
-    const double turn = std::abs(std::remainder(yaw(k + half) - yaw(k - half), 2.0 * M_PI));
-    if (turn > best_turn) {
-      best_turn = turn;
-      best = k;
-    }
-  }
-  return best;
-}
-
 std::string base64_png(const cv::Mat& image) {
   std::vector<unsigned char> png;
   cv::imencode(".png", image, png);

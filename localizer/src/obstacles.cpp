@@ -1,10 +1,10 @@
 #include "localizer/obstacles.hpp"
 
 #include <algorithm>
-#include <limits>
 #include <array>
 #include <cmath>
 #include <deque>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <unordered_map>
