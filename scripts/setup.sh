@@ -11,6 +11,7 @@ packages=(
   libembree-dev libeigen3-dev libopencv-dev libosmesa6-dev libtinyobjloader-dev catch2
   libyaml-cpp-dev libcli11-dev nlohmann-json3-dev libtbb-dev libbenchmark-dev
   liblzf-dev  # PCL's binary_compressed PCDs
+  libzstd-dev liblz4-dev  # compressed MCAP chunks (ROS 2 bags)
   tcpdump gdal-bin  # used by the interop tests to check our pcap and GeoTIFF output
 )
 missing=()

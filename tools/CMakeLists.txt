@@ -9,13 +9,24 @@ target_link_libraries(ugvreg_tools PUBLIC localizer PRIVATE nlohmann_json::nlohm
 target_compile_definitions(ugvreg_tools PRIVATE UGVREG_VERSION="${PROJECT_VERSION}")
 ugvreg_set_warnings(ugvreg_tools)
 
+# MCAP (ROS 2 bags) and the CDR messages ugvreg reads and writes in them (docs/INTEROP.md); zstd and
+# lz4 for compressed chunks. The localizer does not depend on it.
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+add_library(ugvreg_mcap STATIC mcap.cpp ros_msgs.cpp)
+target_include_directories(ugvreg_mcap PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(ugvreg_mcap PRIVATE PkgConfig::ZSTD PkgConfig::LZ4)
+ugvreg_set_warnings(ugvreg_mcap)
+
 add_executable(ugvreg
   ugvreg.cpp
+  cmd_mcap.cpp
   scenario_yaml.cpp
   pictures.cpp
   run_command.cpp
   cmd_segment.cpp
 )
-target_link_libraries(ugvreg PRIVATE ugvreg_tools sim localizer yaml-cpp CLI11::CLI11 nlohmann_json::nlohmann_json
-  opencv_core opencv_imgcodecs opencv_imgproc)
+target_link_libraries(ugvreg PRIVATE ugvreg_tools ugvreg_mcap sim localizer yaml-cpp CLI11::CLI11 nlohmann_json::nlohmann_json
+  opencv_core opencv_imgcodecs opencv_imgproc opencv_calib3d)
 ugvreg_set_warnings(ugvreg)
+set_source_files_properties(cmd_mcap.cpp PROPERTIES COMPILE_DEFINITIONS UGVREG_VERSION="${PROJECT_VERSION}")

@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 #include <unistd.h>
 
+#include "cmd_mcap.hpp"
 #include "cmd_segment.hpp"
 #include "evaluate.hpp"
 #include "localizer/learned_semantics.hpp"
@@ -319,6 +320,7 @@ int main(int argc, char** argv) {
   pcap->add_flag("--overwrite", pcap_overwrite, "Replace scans/ and frames.csv that ugvreg pcap-to-scans did not write");
 
   ugvreg::add_segment_commands(app);
+  ugvreg::add_mcap_commands(app);
 
   ugvreg::RunOptions ro;
   auto* run = app.add_subcommand("run", "Simulate a scenario once, run the four variants K times, write metrics and a report");
