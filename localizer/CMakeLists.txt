@@ -8,6 +8,7 @@ add_library(localizer
   src/dataset.cpp
   src/semantics.cpp
   src/segmentation.cpp
+  src/flat_forest.cpp
   src/learned_semantics.cpp
   src/pipeline.cpp
   src/velodyne_pcap.cpp

@@ -1,5 +1,6 @@
 #include "localizer/segmentation.hpp"
 
+#include "localizer/flat_forest.hpp"
 #include "localizer/rng.hpp"
 
 #include <algorithm>
@@ -227,12 +228,12 @@ SegmenterModel SegmenterModel::train(const std::vector<LabelledImage>& images_in
   model.forest_->setTermCriteria(cv::TermCriteria(cv::TermCriteria::MAX_ITER, config.num_trees, 0.0));
   cv::theRNG().state = config.seed;  // RTrees draws its bootstrap samples and split variables here
   if (!model.forest_->train(data)) throw std::invalid_argument("segmenter: RTrees training failed");
+  model.flat_ = std::make_shared<const FlatForest>(*model.forest_, FlatForest::inputs_of(*data));
   return model;
 }
 
 cv::Mat SegmenterModel::predict_features(const cv::Mat& features, cv::Size size) const {
-  cv::Mat predicted;
-  forest_->predict(features, predicted);
+  const cv::Mat predicted = flat_->predict(features);
   cv::Mat labels;
   predicted.convertTo(labels, CV_8U);
   return mode_filter(labels.reshape(1, size.height), mode_window_px_);
@@ -246,6 +247,102 @@ cv::Mat SegmenterModel::segment(const cv::Mat& bgr) const {
   if (labels.size() == bgr.size()) return labels;
   cv::Mat out;
   cv::resize(labels, out, bgr.size(), 0, 0, cv::INTER_NEAREST);
+  return out;
+}
+
+namespace {
+
+// Which source index cv::resize(INTER_NEAREST) reads for each of `to` destination indices when
+// resizing `from` to `to` along one axis (found by resizing the indices themselves, so it is
+// OpenCV's own rounding; the two axes are independent).
+std::vector<int> nearest_source(int from, int to) {
+  cv::Mat index(1, from, CV_32S), mapped;
+  for (int i = 0; i < from; ++i) index.at<int>(i) = i;
+  cv::resize(index, mapped, cv::Size(to, 1), 0, 0, cv::INTER_NEAREST);
+  return std::vector<int>(mapped.begin<int>(), mapped.end<int>());
+}
+
+// borderInterpolate(i - r, n, BORDER_REFLECT) for i in [0, n + 2r): a window's reflected indices.
+std::vector<int> reflected(int n, int r) {
+  std::vector<int> out(static_cast<std::size_t>(n + 2 * r));
+  for (int i = 0; i < n + 2 * r; ++i) out[static_cast<std::size_t>(i)] = cv::borderInterpolate(i - r, n, cv::BORDER_REFLECT);
+  return out;
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> SegmenterModel::segment_at(const cv::Mat& bgr, const std::vector<cv::Point>& pixels) const {
+  check_image({bgr, {}}, false);
+  for (const cv::Point& p : pixels)
+    if (p.x < 0 || p.y < 0 || p.x >= bgr.cols || p.y >= bgr.rows)
+      throw std::invalid_argument("segment_at: pixel (" + std::to_string(p.x) + ", " + std::to_string(p.y) +
+                                  ") outside the " + std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows) + " image");
+  // What segment() sees: the downscaled image, its size, and which of its pixels each image pixel reads.
+  const cv::Mat small = domain_ == SegmentationDomain::kAerial ? bgr : scaled({bgr, {}}, domain_, ground_scale_).bgr;
+  const int w = small.cols, h = small.rows, r = mode_window_px_ / 2;
+  std::vector<int> map_x, map_y;
+  if (small.size() == bgr.size()) {
+    map_x.resize(static_cast<std::size_t>(w));
+    map_y.resize(static_cast<std::size_t>(h));
+    for (int i = 0; i < w; ++i) map_x[static_cast<std::size_t>(i)] = i;
+    for (int i = 0; i < h; ++i) map_y[static_cast<std::size_t>(i)] = i;
+  } else {
+    map_x = nearest_source(w, bgr.cols);
+    map_y = nearest_source(h, bgr.rows);
+  }
+  const std::vector<int> wx = reflected(w, r), wy = reflected(h, r);
+
+  // The mode filter's centres, then every pixel of their windows: the ones to predict.
+  std::vector<cv::Point> centres;
+  cv::Mat is_centre(h, w, CV_8U, cv::Scalar(0)), needed(h, w, CV_8U, cv::Scalar(0));
+  for (const cv::Point& p : pixels) {
+    const cv::Point c(map_x[static_cast<std::size_t>(p.x)], map_y[static_cast<std::size_t>(p.y)]);
+    std::uint8_t& flag = is_centre.at<std::uint8_t>(c);
+    if (flag) continue;
+    flag = 1;
+    centres.push_back(c);
+    for (int dy = 0; dy <= 2 * r; ++dy) {
+      std::uint8_t* row = needed.ptr<std::uint8_t>(wy[static_cast<std::size_t>(c.y + dy)]);
+      for (int dx = 0; dx <= 2 * r; ++dx) row[wx[static_cast<std::size_t>(c.x + dx)]] = 1;
+    }
+  }
+  std::vector<int> rows;  // feature rows (row-major pixel indices), in raster order
+  for (int y = 0; y < h; ++y) {
+    const std::uint8_t* row = needed.ptr<std::uint8_t>(y);
+    for (int x = 0; x < w; ++x)
+      if (row[x]) rows.push_back(y * w + x);
+  }
+  std::vector<float> predicted(rows.size());
+  if (!rows.empty()) flat_->predict_rows(pixel_features(small, domain_), rows, predicted.data());
+  cv::Mat labels(h, w, CV_8U, cv::Scalar(kIgnoreLabel));  // only the needed pixels are read
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    labels.at<std::uint8_t>(rows[i]) = cv::saturate_cast<std::uint8_t>(predicted[i]);  // as convertTo(CV_8U)
+
+  // mode_filter() at each centre: the smallest label of those (not kIgnoreLabel) most frequent
+  // in the window, the pixel's own label when there are none.
+  cv::Mat mode(h, w, CV_8U, cv::Scalar(0));
+  std::array<int, 256> count{};
+  std::vector<std::uint8_t> window(static_cast<std::size_t>((2 * r + 1) * (2 * r + 1)));
+  for (const cv::Point& c : centres) {
+    std::size_t k = 0;
+    for (int dy = 0; dy <= 2 * r; ++dy) {
+      const std::uint8_t* row = labels.ptr<std::uint8_t>(wy[static_cast<std::size_t>(c.y + dy)]);
+      for (int dx = 0; dx <= 2 * r; ++dx) window[k++] = row[wx[static_cast<std::size_t>(c.x + dx)]];
+    }
+    for (std::uint8_t l : window) ++count[l];
+    std::uint8_t best = labels.at<std::uint8_t>(c);
+    int best_count = 0;
+    for (std::uint8_t l : window) {
+      if (l == kIgnoreLabel) continue;
+      const int n = count[l];
+      if (n > best_count || (n == best_count && l < best)) best = l, best_count = n;
+    }
+    for (std::uint8_t l : window) count[l] = 0;
+    mode.at<std::uint8_t>(c) = best;
+  }
+  std::vector<std::uint8_t> out(pixels.size());
+  for (std::size_t i = 0; i < pixels.size(); ++i)
+    out[i] = mode.at<std::uint8_t>(map_y[static_cast<std::size_t>(pixels[i].y)], map_x[static_cast<std::size_t>(pixels[i].x)]);
   return out;
 }
 
@@ -287,11 +384,14 @@ SegmenterModel SegmenterModel::load(const fs::path& file) {
       throw fail("mode_window_px or ground_scale out of range");
     model.forest_ = cv::ml::RTrees::create();
     model.forest_->read(in["forest"]);
+    if (model.forest_->empty() || model.forest_->getVarCount() != num_features(model.domain_))
+      throw fail("the forest is missing or has the wrong number of features");
+    model.flat_ = std::make_shared<const FlatForest>(*model.forest_, FlatForest::inputs_of(in["forest"]));
   } catch (const cv::Exception& e) {
     throw fail(std::string("malformed model: ") + e.what());
+  } catch (const std::invalid_argument& e) {
+    throw fail(std::string("malformed model: ") + e.what());
   }
-  if (model.forest_->empty() || model.forest_->getVarCount() != num_features(model.domain_))
-    throw fail("the forest is missing or has the wrong number of features");
   return model;
 }
 

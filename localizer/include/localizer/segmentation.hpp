@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -16,6 +17,8 @@ class RTrees;
 }
 
 namespace localizer {
+
+class FlatForest;
 
 enum class SegmentationDomain { kAerial, kGround };
 
@@ -58,8 +61,9 @@ struct LabelledImage {
 cv::Mat pixel_features(const cv::Mat& bgr, SegmentationDomain domain);
 int num_features(SegmentationDomain domain);
 
-// A trained forest for one domain. predict()/segment() are const and may be called from
-// several threads at once (the forest is only read).
+// A trained forest for one domain. segment()/segment_at() are const and may be called from
+// several threads at once (the forest is only read). Prediction runs on a FlatForest built from
+// the RTrees when the model is trained or loaded: the same labels as RTrees::predict, bit for bit.
 class SegmenterModel {
  public:
   // Deterministic: the same images, config and seed give the same model file.
@@ -67,8 +71,18 @@ class SegmenterModel {
   static SegmenterModel train(const std::vector<LabelledImage>& images, SegmentationDomain domain,
                               const SegmenterConfig& config = {});
 
-  // Class per pixel (CV_8U, the image's size, training_label() space).
+  // Class per pixel (CV_8U, the image's size, training_label() space): features of the image
+  // (ground: downscaled by ground_scale, INTER_AREA, size rounded), the forest's label per
+  // pixel, mode_filter(), then (ground) nearest-neighbour upsampling to the image's size.
   cv::Mat segment(const cv::Mat& bgr) const;
+
+  // Exactly segment(bgr).at<uchar>(p) for each p of `pixels` (x = column, y = row, full
+  // resolution), in order, but the forest predicts only the (downscaled) pixels that decide them:
+  // the mode windows, with mode_filter()'s BORDER_REFLECT, around the pixels the upsampling reads.
+  // The features are still computed over the whole (downscaled) image, as segment() does, so the
+  // answers are bit-identical. Throws std::invalid_argument for an image that is not CV_8UC3 or a
+  // pixel outside it. Repeated pixels are fine.
+  std::vector<std::uint8_t> segment_at(const cv::Mat& bgr, const std::vector<cv::Point>& pixels) const;
 
   // Versioned file (YAML via cv::FileStorage, header `format: ugvreg-segmenter-2`).
   // Both throw std::runtime_error naming the file.
@@ -84,7 +98,8 @@ class SegmenterModel {
   SegmentationDomain domain_ = SegmentationDomain::kAerial;
   int mode_window_px_ = 5;
   double ground_scale_ = 0.5;
-  cv::Ptr<cv::ml::RTrees> forest_;
+  cv::Ptr<cv::ml::RTrees> forest_;          // what save() writes
+  std::shared_ptr<const FlatForest> flat_;  // what predicts, built from forest_
 };
 
 // Majority label over a square window (odd `window_px`); ties keep the smaller id. Labels
