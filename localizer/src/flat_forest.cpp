@@ -176,12 +176,17 @@ void FlatForest::predict_block(RowFn row, std::size_t count, float* out) const {
       for (std::size_t gi = 0; gi < groups; ++gi) {
         const float* g = &x[gi * group_size];
         std::array<std::uint32_t, kGroup> at{};
-        for (int d = tree_depth_[t]; d > 0; --d)
+        for (int d = tree_depth_[t]; d > 0; --d) {
+          std::uint32_t moved = 0;  // a leaf is the only node that leads to itself
 #pragma GCC unroll 16
           for (std::size_t s = 0; s < kGroup; ++s) {
             const std::uint32_t i = at[s];
-            at[s] = left[i] + (g[var[i] + s] <= threshold[i] ? 0u : 1u);  // NaN goes right
+            const std::uint32_t next = left[i] + (g[var[i] + s] <= threshold[i] ? 0u : 1u);  // NaN goes right
+            moved |= next ^ i;
+            at[s] = next;
           }
+          if (moved == 0) break;  // the whole group is at leaves
+        }
         std::uint32_t* v = &votes[gi * kGroup * nc];
         for (std::size_t s = 0; s < kGroup; ++s) ++v[s * nc + static_cast<std::size_t>(threshold[at[s]])];
       }

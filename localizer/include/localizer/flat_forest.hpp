@@ -15,7 +15,7 @@
 // categorical input variables, a var_idx that is not all input variables in order.
 // Internally every tree's nodes are stored breadth first with both children side by side (10
 // bytes each, structure of arrays), a leaf pointing to itself, and groups of 16 samples walk a
-// tree in lock step for the tree's depth, branch free, while the tree stays in L1.
+// tree in lock step, branch free, until all 16 are at leaves, while the tree stays in L1.
 
 #include <cstddef>
 #include <cstdint>
