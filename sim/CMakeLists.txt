@@ -10,6 +10,7 @@ add_library(sim
   src/changes.cpp
   src/dataset_writer.cpp
   src/simulate.cpp
+  src/faults.cpp
   src/renderer.cpp
   src/aerial.cpp
   src/velodyne_pcap.cpp

@@ -15,6 +15,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/ml.hpp>
 #include <string>
+#include <thread>
 #include <unistd.h>
 
 #include "localizer/flat_forest.hpp"
@@ -459,4 +460,25 @@ TEST_CASE("segment_at() checks its pixels and image") {
   CHECK_THROWS_AS(t.model.segment_at(cv::Mat(), {{0, 0}}), std::invalid_argument);
   cv::Mat grey(21, 31, CV_8U, cv::Scalar(0));
   CHECK_THROWS_AS(t.model.segment_at(grey, {{0, 0}}), std::invalid_argument);
+}
+
+TEST_CASE("segment() and segment_at() may run on several threads at once") {
+  const Trained t = trained(SegmentationDomain::kGround, 5, 0.5);
+  const LabelledImage im = synthetic_image({80, 60}, 11, true);
+  const cv::Mat expected = t.model.segment(im.bgr);
+  std::vector<cv::Point> pixels;
+  for (int y = 0; y < 60; y += 3)
+    for (int x = y % 7; x < 80; x += 5) pixels.push_back({x, y});
+  const std::vector<std::uint8_t> expected_at = labels_at(expected, pixels);
+  std::vector<int> wrong(4, 0);
+  std::vector<std::thread> threads;
+  for (std::size_t k = 0; k < wrong.size(); ++k)
+    threads.emplace_back([&, k] {
+      for (int i = 0; i < 5; ++i) {
+        wrong[k] += cv::countNonZero(t.model.segment(im.bgr) != expected) > 0;
+        wrong[k] += t.model.segment_at(im.bgr, pixels) != expected_at;
+      }
+    });
+  for (std::thread& th : threads) th.join();
+  CHECK(wrong == std::vector<int>(4, 0));
 }

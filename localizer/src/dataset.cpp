@@ -751,12 +751,12 @@ std::vector<Frame> read_frames(const fs::path& csv, const fs::path& sensor_dir) 
       throw DatasetError(csv, at + "index " + std::to_string(f.index) + " does not increase (previous " + std::to_string(frames.back().index) + ")");
     if (!frames.empty() && !(f.t_s > frames.back().t_s))
       throw DatasetError(csv, at + "t_s " + num(f.t_s) + " does not increase (previous " + num(frames.back().t_s) + ")");
+    // An empty scan or image cell: no scan (a LiDAR blackout) or no image this frame.
     const std::string_view scan = trim(cols[2]), image = trim(cols[3]);
-    if (scan.empty()) throw DatasetError(csv, at + "every frame needs a scan");
     for (const std::string_view p : {scan, image}) {
       if (!p.empty() && fs::path(p).is_absolute()) throw DatasetError(csv, at + "path " + quote_text(p) + " must be relative to sensor/");
     }
-    f.scan = sensor_dir / fs::path(std::string(scan));
+    if (!scan.empty()) f.scan = sensor_dir / fs::path(std::string(scan));
     if (!image.empty()) f.image = sensor_dir / fs::path(std::string(image));
     f.csv_line = number;
     frames.push_back(f);

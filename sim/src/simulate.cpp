@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cctype>
 #include <cmath>
@@ -51,8 +52,21 @@ double SimulationConfig::planned_route_length_m() const {
   return length;
 }
 
+double SimulationConfig::planned_duration_s() const {
+  double duration_s = planned_route_length_m() / speed_mps;
+  double last_kidnap_s = -1.0;
+  for (const Fault& f : faults) {
+    if (f.type != FaultType::kKidnap || !(f.t_s >= last_kidnap_s)) continue;
+    double length = 0.0;
+    for (std::size_t i = 0; i + 1 < f.waypoints_m.size(); ++i) length += (f.waypoints_m[i + 1] - f.waypoints_m[i]).norm();
+    last_kidnap_s = f.t_s;
+    duration_s = f.t_s + length / speed_mps;
+  }
+  return duration_s;
+}
+
 std::size_t SimulationConfig::planned_frames() const {
-  const double frames = std::floor(planned_route_length_m() / speed_mps / frame_period_s + 1e-9) + 1.0;
+  const double frames = std::floor(planned_duration_s() / frame_period_s + 1e-9) + 1.0;
   if (!(frames >= 1.0)) return 1;
   return frames < 1e18 ? static_cast<std::size_t>(frames) : static_cast<std::size_t>(1e18);
 }
@@ -67,6 +81,15 @@ bool SimulationConfig::fits_site(const Eigen::AlignedBox2f& site_m, std::string*
     if (!site_m.cast<double>().contains(p)) {
       return fail("route.waypoints_m[" + std::to_string(i) + "] (" + num(p.x()) + ", " + num(p.y()) +
                   ") lies outside the site " + site);
+    }
+  }
+  for (std::size_t k = 0; k < faults.size(); ++k) {
+    for (std::size_t i = 0; i < faults[k].waypoints_m.size(); ++i) {
+      const Eigen::Vector2d& p = faults[k].waypoints_m[i];
+      if (!site_m.cast<double>().contains(p)) {
+        return fail("faults[" + std::to_string(k) + "].waypoints_m[" + std::to_string(i) + "] (" + num(p.x()) + ", " +
+                    num(p.y()) + ") lies outside the site " + site);
+      }
     }
   }
   const double side_px = std::ceil(static_cast<double>(site_m.sizes().maxCoeff()) / aerial_resolution_m - 1e-6);
@@ -101,9 +124,35 @@ bool SimulationConfig::IsValid(std::string* why) const {
   if (!(corner_radius_m >= 0.0 && corner_radius_m <= kMaxCornerRadius_m))
     return fail("route.corner_radius_m must be in [0, " + num(kMaxCornerRadius_m) + "]");
   if (!(frame_period_s >= 0.05 && frame_period_s <= 60.0)) return fail("frames.period_s must be in [0.05, 60]");
-  if (planned_frames() > kMaxFrames)
+  if (faults.size() > kMaxFaults)
+    return fail("faults: " + std::to_string(faults.size()) + " faults, more than the limit of " + std::to_string(kMaxFaults));
+  std::size_t all_waypoints = waypoints_m.size();
+  for (std::size_t i = 0; i < faults.size(); ++i) {
+    std::string key;
+    if (!faults[i].IsValid(&sub, &key)) return fail("faults[" + std::to_string(i) + "]." + key + " " + sub);
+    all_waypoints += faults[i].waypoints_m.size();
+  }
+  if (all_waypoints > kMaxRouteWaypoints)
+    return fail("faults: the route and the kidnaps' routes have " + std::to_string(all_waypoints) +
+                " waypoints, more than the limit of " + std::to_string(kMaxRouteWaypoints));
+  const bool kidnapped = std::any_of(faults.begin(), faults.end(), [](const Fault& f) { return f.type == FaultType::kKidnap; });
+  if (planned_frames() > kMaxFrames && !kidnapped)
     return fail("frames: the route gives " + std::to_string(planned_frames()) + " frames (" + num(planned_route_length_m()) +
                 " m / route.speed_mps / frames.period_s + 1), more than the limit of " + std::to_string(kMaxFrames));
+  if (planned_frames() > kMaxFrames)
+    return fail("frames: the mission gives " + std::to_string(planned_frames()) + " frames (" + num(planned_duration_s()) +
+                " s with the kidnaps' routes / frames.period_s + 1), more than the limit of " + std::to_string(kMaxFrames));
+  if (!faults.empty()) {
+    double first_route_s = street_route_length_m / speed_mps;
+    if (!waypoints_m.empty()) {
+      try {
+        first_route_s = Route(waypoints_m, speed_mps, corner_radius_m).duration_s();
+      } catch (const std::invalid_argument& e) {
+        return fail(std::string("route.waypoints_m: ") + e.what());
+      }
+    }
+    if (!check_faults(faults, first_route_s, speed_mps, corner_radius_m, frame_period_s, kMaxFrames, &sub)) return fail(sub);
+  }
   if (!lidar.IsValid(&sub)) return fail("lidar: " + sub);
   if (!(lidar.max_range_m <= kMaxLidarRange_m))
     return fail("lidar.max_range_m must be <= " + num(kMaxLidarRange_m) + " (an HDL-32E packet's range field: 65535 x 2 mm)");
@@ -333,20 +382,36 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   write_georeference(out.path("sensor").parent_path(), aerial.grid, config.georeference);
   report("aerial", 1, 1);
 
-  // The mission (T1).
+  // The mission (T1): the route, and after each kidnap the kidnap's route (faults.hpp).
   const Route route(plan_route(config, base.streets), config.speed_mps, config.corner_radius_m);
-  summary.route_length_m = route.length_m();
-  std::vector<double> times;
-  for (double t = 0.0; t <= route.duration_s() + 1e-9; t += config.frame_period_s) {
-    if (times.size() > kMaxFrames) {
-      throw std::invalid_argument("frames: the route gives more than the limit of " + std::to_string(kMaxFrames) + " frames");
-    }
-    times.push_back(t);
+  if (!check_faults(config.faults, route.duration_s(), config.speed_mps, config.corner_radius_m, config.frame_period_s,
+                    kMaxFrames, &why)) {
+    throw std::invalid_argument(why + (config.waypoints_m.empty() ? " (with the driven street route of " +
+                                                                        num(route.length_m()) + " m)"
+                                                                  : ""));
   }
+  const MissionMotion motion(route, config.faults, config.speed_mps, config.corner_radius_m);
+  summary.route_length_m = motion.length_m();
+  const std::vector<double> times = mission_frame_times(motion.duration_s(), config.frame_period_s, kMaxFrames);
   auto T_world_base = [&](double t) {
-    const Pose2 pose = route.at_time(t);
+    const Pose2 pose = motion.at_time(t);
     return to_isometry3(pose, ground_z(raycaster, pose.position_m));
   };
+  auto active = [&](FaultType type, double t) -> const Fault* {
+    for (const Fault& f : config.faults) {
+      if (f.type == type && f.hits(t)) return &f;
+    }
+    return nullptr;
+  };
+  std::vector<FaultRecord> records(config.faults.size());
+  for (std::size_t i = 0; i < config.faults.size(); ++i) {
+    fault_frames(config.faults[i], times, &records[i].first_frame, &records[i].last_frame);  // check_faults: there is one
+    if (config.faults[i].type == FaultType::kKidnap) {
+      const std::size_t leg = motion.leg_at(config.faults[i].t_s);
+      records[i].before = motion.leg_pose(leg - 1, config.faults[i].t_s);
+      records[i].after = motion.leg_pose(leg, config.faults[i].t_s);
+    }
+  }
   std::optional<Renderer> camera;
   if (config.robot.render_camera) camera.emplace(mission_flat, config.mission_appearance);
 
@@ -358,17 +423,25 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   for (std::size_t k = 0; k < times.size(); ++k) {
     report("frames", k, times.size());
     const std::string name = frame_name(k);
-    const LidarScan scan = simulate_revolution(
-        raycaster, [&](double t) { return Eigen::Isometry3f((T_world_base(t) * config.robot.T_base_lidar).cast<float>()); },
-        times[k], config.lidar, config.seed, k);
-    write_pcd(out.path("sensor/scans/" + name + ".pcd"), scan);
-    write_semantickitti_labels(out.path("truth/labels/" + name + ".label"), scan);
-    if (pcap) pcap->write(scan, config.lidar.rotation_hz);
-    summary.num_points += scan.points.size();
+    std::string scan_name;  // empty in a lidar_blackout: no scan, no labels, no packets
+    if (!active(FaultType::kLidarBlackout, times[k])) {
+      LidarScan scan = simulate_revolution(
+          raycaster, [&](double t) { return Eigen::Isometry3f((T_world_base(t) * config.robot.T_base_lidar).cast<float>()); },
+          times[k], config.lidar, config.seed, k);
+      if (const Fault* occlusion = active(FaultType::kLidarOcclusion, times[k])) {
+        records[static_cast<std::size_t>(occlusion - config.faults.data())].truck_points +=
+            occlude_scan(scan, *occlusion, config.robot.T_base_lidar.translation().z(), config.lidar, config.seed, k);
+      }
+      scan_name = "scans/" + name + ".pcd";
+      write_pcd(out.path("sensor/" + scan_name), scan);
+      write_semantickitti_labels(out.path("truth/labels/" + name + ".label"), scan);
+      if (pcap) pcap->write(scan, config.lidar.rotation_hz);
+      summary.num_points += scan.points.size();
+    }
     const Eigen::Isometry3d T_wb = T_world_base(times[k]);
     truth_poses.push_back({times[k], T_wb});
-    std::string image_name;
-    if (camera) {
+    std::string image_name;  // empty without a camera or in a camera_blackout
+    if (camera && !active(FaultType::kCameraBlackout, times[k])) {
       const CameraImage image = camera->render_camera(T_wb * config.robot.T_base_camera, config.robot.camera);
       image_name = "images/" + name + ".png";
       write_image(out.path("sensor/" + image_name), image.rgb);
@@ -376,7 +449,7 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
       write_image(out.path("truth/images/" + name + "_depth.tiff"), image.depth_m);
     }
     char row[160];
-    std::snprintf(row, sizeof row, "%zu,%.6f,scans/%s.pcd,%s\n", k, times[k], name.c_str(), image_name.c_str());
+    std::snprintf(row, sizeof row, "%zu,%.6f,%s,%s\n", k, times[k], scan_name.c_str(), image_name.c_str());
     frames_csv << row;
   }
   if (pcap) pcap->close();
@@ -385,8 +458,9 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
 
   // Trajectories: GPS-free SLAM (sensor), truth and GPS (truth).
   report("write", 0, 1);
-  const std::vector<Pose2> slam = simulate_slam(route, times, config.slam, hash_combine(config.seed, 0x51A));
-  const std::vector<Eigen::Vector2d> gps = simulate_gps(route, times, config.gps, hash_combine(config.seed, 0x695));
+  const std::vector<Pose2> slam =
+      simulate_slam(motion, times, config.faults, config.slam, hash_combine(config.seed, 0x51A), &records);
+  const std::vector<Eigen::Vector2d> gps = simulate_gps(motion, times, config.gps, hash_combine(config.seed, 0x695));
   std::vector<StampedPose3> slam_poses, gps_fixes;
   for (std::size_t k = 0; k < times.size(); ++k) {
     slam_poses.push_back({times[k], to_isometry3(slam[k])});
@@ -401,7 +475,8 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   write_text(out.path("sensor/frames.csv"), frames_csv.str());
   write_text(out.path("sensor/calibration.yaml"), calibration_yaml(config));
   write_text(out.path("truth/changes.yaml"), changes_yaml(config, mission.changes));
-  write_text(out.path("dataset.yaml"), dataset_yaml(config, times.size(), route.length_m(), summary.num_triangles));
+  write_text(out.path("truth/faults.yaml"), faults_yaml(config.faults, records));
+  write_text(out.path("dataset.yaml"), dataset_yaml(config, times.size(), motion.length_m(), summary.num_triangles));
   out.commit();
   report("write", 1, 1);
   summary.seconds_total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "sim/faults.hpp"
 #include "sim/rng.hpp"
 
 namespace sim {
@@ -180,29 +181,7 @@ bool SlamDriftConfig::IsValid(std::string* why) const {
 
 std::vector<Pose2> simulate_slam(const Route& route, const std::vector<double>& times_s,
                                  const SlamDriftConfig& config, std::uint64_t seed) {
-  std::vector<Pose2> slam;
-  if (times_s.empty()) return slam;
-  Rng rng(hash_combine(seed, 0x51A4));
-  Pose2 truth_prev = route.at_time(times_s.front());
-  Pose2 estimate;  // identity: the SLAM frame is the first base pose
-  slam.push_back(estimate);
-  for (std::size_t k = 1; k < times_s.size(); ++k) {
-    const Pose2 truth = route.at_time(times_s[k]);
-    // The true increment in the previous base frame.
-    const Eigen::Rotation2Dd R_prev(truth_prev.yaw_rad);
-    const Eigen::Vector2d delta_base = R_prev.inverse() * (truth.position_m - truth_prev.position_m);
-    const double delta_yaw = wrap_pi(truth.yaw_rad - truth_prev.yaw_rad);
-    const double dist = delta_base.norm();
-    const double heading_step = config.heading_walk_rad_per_sqrt_m * std::sqrt(dist) * rng.normal();
-    const Eigen::Vector2d noise(rng.normal(), rng.normal());
-    const Eigen::Vector2d measured = (1.0 + config.scale_error) * delta_base +
-                                     config.position_noise_m_per_sqrt_m * std::sqrt(dist) * noise;
-    estimate.position_m += Eigen::Rotation2Dd(estimate.yaw_rad) * measured;
-    estimate.yaw_rad = wrap_pi(estimate.yaw_rad + delta_yaw + heading_step);  // the walk accumulates
-    slam.push_back(estimate);
-    truth_prev = truth;
-  }
-  return slam;
+  return simulate_slam(MissionMotion(route), times_s, {}, config, seed);  // faults.cpp
 }
 
 bool GpsConfig::IsValid(std::string* why) const {
@@ -214,20 +193,7 @@ bool GpsConfig::IsValid(std::string* why) const {
 
 std::vector<Eigen::Vector2d> simulate_gps(const Route& route, const std::vector<double>& times_s,
                                           const GpsConfig& config, std::uint64_t seed) {
-  std::vector<Eigen::Vector2d> fixes;
-  fixes.reserve(times_s.size());
-  Rng rng(hash_combine(seed, 0x6B5));
-  Eigen::Vector2d error(rng.normal(), rng.normal());
-  error *= config.sigma_m;
-  double t_prev = times_s.empty() ? 0.0 : times_s.front();
-  for (double t : times_s) {
-    // First-order Gauss–Markov: stationary with standard deviation sigma_m.
-    const double a = std::exp(-(t - t_prev) / config.correlation_time_s);
-    error = a * error + std::sqrt(1.0 - a * a) * config.sigma_m * Eigen::Vector2d(rng.normal(), rng.normal());
-    fixes.push_back(route.at_time(t).position_m + error);
-    t_prev = t;
-  }
-  return fixes;
+  return simulate_gps(MissionMotion(route), times_s, config, seed);  // faults.cpp
 }
 
 }  // namespace sim

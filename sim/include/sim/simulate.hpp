@@ -13,6 +13,7 @@
 #include "sim/aerial.hpp"
 #include "sim/appearance.hpp"
 #include "sim/changes.hpp"
+#include "sim/faults.hpp"
 #include "sim/georeference.hpp"
 #include "sim/hdl32e.hpp"
 #include "sim/renderer.hpp"
@@ -72,18 +73,24 @@ struct SimulationConfig {
   // Interoperability (docs/INTEROP.md): the map's place in a projected CRS, raw packets.
   GeoReference georeference;
   bool write_pcap = true;  // sensor/lidar.pcap: the scans as the HDL-32E's UDP stream
+  // Faults injected into the mission (faults.hpp, docs/SCENARIOS.md "Faults"), in scenario order.
+  std::vector<Fault> faults;
   std::uint64_t seed = 1;
 
   // False (and why, naming the scenario key) when a value is out of range or beyond a limit. For
-  // a generated scene it includes fits_site() for the generator's square.
+  // a generated scene it includes fits_site() for the generator's square. The faults are
+  // checked against the time line (check_faults): exactly for route waypoints, for a streets
+  // route against street_route_length_m (simulate() checks again with the driven route).
   bool IsValid(std::string* why) const;
   // The route's planned length: street_route_length_m, or the waypoint polyline (corners make
-  // the driven route a little shorter), and the frames it gives at most.
+  // the driven route a little shorter); the mission's planned duration (the last kidnap's time
+  // plus its route, else the route's), and the frames it gives at most.
   double planned_route_length_m() const;
+  double planned_duration_s() const;
   std::size_t planned_frames() const;
   // The checks that need the site (the generator's [0, size_m]^2 or a scene file's bounds_m):
-  // every waypoint inside it (why names the waypoint's index), the aerial map at most
-  // kMaxMapSide_px a side.
+  // every waypoint inside it, the kidnaps' too (why names the waypoint's index), the aerial map
+  // at most kMaxMapSide_px a side.
   bool fits_site(const Eigen::AlignedBox2f& site_m, std::string* why) const;
 };
 
