@@ -11,6 +11,8 @@ add_library(localizer
   src/flat_forest.cpp
   src/learned_semantics.cpp
   src/pipeline.cpp
+  src/grid_tracker.cpp
+  src/localizer.cpp
   src/velodyne_pcap.cpp
 )
 target_include_directories(localizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

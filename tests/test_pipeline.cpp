@@ -57,6 +57,8 @@ Observations observations(const std::vector<Eigen::Vector2d>& peaks, const std::
   Observations obs;
   obs.method = Method::kRange;
   obs.grid = MapGrid{kRes_m, 0.0, kSize_px * kRes_m, kSize_px, kSize_px};
+  obs.map.grid = obs.grid;
+  obs.map.ground = cv::Mat(kSize_px, kSize_px, CV_8U, cv::Scalar(255));
   obs.map.index_of_pixel = cv::Mat(kSize_px, kSize_px, CV_32S);
   for (int r = 0; r < kSize_px; ++r)
     for (int c = 0; c < kSize_px; ++c) {
@@ -85,6 +87,7 @@ Observations observations(const std::vector<Eigen::Vector2d>& peaks, const std::
 LocalizerConfig config() {
   LocalizerConfig c;
   c.method = Method::kRange;
+  c.tracker = TrackerKind::kPaper;
   c.particle_filter.lambda_px = 6.0;  // 3 m, the distance between frames
   return c;
 }

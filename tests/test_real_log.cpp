@@ -208,8 +208,8 @@ bool same_descriptors(const localizer::MapDescriptors& a, const localizer::MapDe
 class CraftedSemantics final : public localizer::SemanticSource {
  public:
   std::optional<localizer::Surface> under_robot;
-  cv::Mat aerial_labels(const localizer::Dataset& dataset) const override {
-    const cv::Mat& dem = dataset.aerial().dem_m;
+  cv::Mat aerial_labels(const localizer::AerialMap& map) const override {
+    const cv::Mat& dem = map.dem_m;
     cv::Mat labels(dem.size(), CV_8U);
     for (int r = 0; r < dem.rows; ++r)
       for (int c = 0; c < dem.cols; ++c)
@@ -218,10 +218,10 @@ class CraftedSemantics final : public localizer::SemanticSource {
                                        : (c < dem.cols / 2 ? localizer::MatchClass::kGrass : localizer::MatchClass::kRoad));
     return labels;
   }
-  std::vector<std::uint8_t> point_labels(const localizer::Dataset&, std::size_t, const localizer::PointCloud& cloud) const override {
-    return std::vector<std::uint8_t>(cloud.points.size(), static_cast<std::uint8_t>(localizer::MatchClass::kBuilding));
+  localizer::FrameLabels frame_labels(const localizer::SensorFrame&, const localizer::Calibration&,
+                                      const std::vector<int>& wanted) const override {
+    return {std::vector<std::uint8_t>(wanted.size(), static_cast<std::uint8_t>(localizer::MatchClass::kBuilding)), under_robot};
   }
-  std::optional<localizer::Surface> surface(const localizer::Dataset&, std::size_t) const override { return under_robot; }
 };
 
 }  // namespace

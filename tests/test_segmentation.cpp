@@ -313,17 +313,26 @@ TEST_CASE("LearnedSemantics labels a crafted dataset's map, points and surface")
   LearnedSemantics semantics(SegmenterModel::train({aerial_train}, SegmentationDomain::kAerial, cfg),
                              SegmenterModel::train(two_class_training_set(), SegmentationDomain::kGround, cfg));
 
-  const cv::Mat map_labels = semantics.aerial_labels(dataset);
+  const cv::Mat map_labels = semantics.aerial_labels(dataset.aerial());
   REQUIRE(map_labels.size() == cv::Size(96, 96));
   CHECK(map_labels.at<std::uint8_t>(48, 48) == kBuilding);
   CHECK(agreement(map_labels(cv::Rect(0, 0, 30, 30)), aerial.labels(cv::Rect(0, 0, 30, 30))) > 0.9);
 
   PointCloud cloud;  // ahead-left (grass half of the image), ahead-right (road), behind
   cloud.points = {Eigen::Vector3f(10.0f, 5.0f, -1.0f), Eigen::Vector3f(10.0f, -5.0f, -1.0f), Eigen::Vector3f(-10.0f, 0.0f, 0.0f)};
-  const std::vector<std::uint8_t> labels = semantics.point_labels(dataset, 0, cloud);
-  CHECK(labels == std::vector<std::uint8_t>{kGrass, kRoad, kUnknownClass});
+  SensorFrame frame;  // the dataset names a scan it does not hold: the points are the test's
+  frame.image = dataset.load_image(0);
+  frame.scan = cloud;
+  const FrameLabels labels = semantics.frame_labels(frame, dataset.calibration(), {0, 1, 2});
+  CHECK(labels.points == std::vector<std::uint8_t>{kGrass, kRoad, kUnknownClass});
+  CHECK(semantics.frame_labels(frame, dataset.calibration(), {2, 0}).points == std::vector<std::uint8_t>{kUnknownClass, kGrass});
   // Bottom quarter: 40 grass columns, 56 road columns.
-  CHECK(semantics.surface(dataset, 0) == Surface::kRoad);
+  CHECK(labels.surface == Surface::kRoad);
+  // Without the image: no labels, no surface.
+  frame.image = cv::Mat();
+  const FrameLabels blind = semantics.frame_labels(frame, dataset.calibration(), {0, 1});
+  CHECK(blind.points == std::vector<std::uint8_t>{kUnknownClass, kUnknownClass});
+  CHECK_FALSE(blind.surface.has_value());
 }
 
 // Measurement, not a check (docs/RESULTS.md, "What the numbers say"): run with
@@ -340,10 +349,10 @@ TEST_CASE("measure: descriptor agreement at the true pose", "[.][measure]") {
   const std::vector<StampedPose> truth = read_tum(fs::path(dataset_dir) / "truth/poses.txt");
   std::unique_ptr<SemanticSource> source;
   if (models_dir != nullptr) source = LearnedSemantics::load(models_dir);
-  else source = std::make_unique<OracleSemantics>();
+  else source = std::make_unique<OracleSemantics>(dataset_dir);
   const AerialMap& map = dataset.aerial();
   const cv::Mat ground = dem_ground_region(map.dem_m);
-  const cv::Mat map_labels = correct_aerial_labels(source->aerial_labels(dataset), ground);
+  const cv::Mat map_labels = correct_aerial_labels(source->aerial_labels(dataset.aerial()), ground);
   CanopyConfig canopy;  // UGVREG_CROWN_BASE=0 measures without the canopy model
   if (const char* base = std::getenv("UGVREG_CROWN_BASE")) canopy.crown_base_m = std::atof(base);
   const cv::Mat visible_from = canopy_visible_from_m(map.dem_m, ground, map_labels,
@@ -359,11 +368,12 @@ TEST_CASE("measure: descriptor agreement at the true pose", "[.][measure]") {
     REQUIRE(t != truth.end());
     const Eigen::Vector2d px = map.grid.map_to_pixel(t->T.translation().head<2>());
     const Descriptor at_truth = compute_descriptor(255 - ground, map_labels, {px.x(), px.y()}, dcfg, visible_from);
-    const PointCloud cloud = dataset.load_scan(k);
+    const SensorFrame frame = dataset.load_frame(k);
+    const PointCloud& cloud = *frame.scan;
     const std::vector<int> obstacles = scan_obstacles(cloud.points);
-    const std::vector<std::uint8_t> labels = source->point_labels(dataset, k, cloud);
+    const FrameLabels labels = source->frame_labels(frame, dataset.calibration(), obstacles);
     std::vector<std::uint8_t> obstacle_labels;
-    for (int i : obstacles) obstacle_labels.push_back(correct_label(labels[static_cast<std::size_t>(i)], true));
+    for (std::uint8_t l : labels.points) obstacle_labels.push_back(correct_label(l, true));
     ScanGrid grid = rasterize_scan(cloud.points, obstacles, obstacle_labels, dcfg.resolution_m,
                                    static_cast<int>(std::ceil(dcfg.max_range_m / dcfg.resolution_m)) + 2);
     label_crowns(grid, dataset.calibration().T_base_lidar.translation().z(), canopy);

@@ -25,6 +25,7 @@ add_executable(ugvreg
   pictures.cpp
   run_command.cpp
   cmd_segment.cpp
+  cmd_localize.cpp
 )
 target_link_libraries(ugvreg PRIVATE ugvreg_tools ugvreg_mcap sim localizer yaml-cpp CLI11::CLI11 nlohmann_json::nlohmann_json
   opencv_core opencv_imgcodecs opencv_imgproc opencv_calib3d)

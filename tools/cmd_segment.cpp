@@ -50,20 +50,6 @@ void print_iou(const char* title, const IouTable& t) {
   std::printf(" | mIoU %.3f | acc %.3f\n", t.miou(), t.accuracy());
 }
 
-// Runs a throwing command inside a CLI11 callback (see cmd_segment.hpp).
-template <class F>
-void run_command(F&& f) {
-  int rc = 1;
-  try {
-    rc = f();
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "ugvreg: error: %s\n", e.what());
-    throw CLI::RuntimeError(1);
-  }
-  if (rc != 0) throw CLI::RuntimeError(rc);
-  throw CLI::Success();
-}
-
 }  // namespace
 
 void IouTable::add(const cv::Mat& predicted, const cv::Mat& truth) {
@@ -169,7 +155,7 @@ int cmd_segment_eval(const SegmentEvalArgs& a) {
   std::size_t n_images = 0;
   const auto t1 = std::chrono::steady_clock::now();
   for (std::size_t k = 0; k < dataset.frames().size(); k += static_cast<std::size_t>(a.every)) {
-    const cv::Mat predicted = learned->image_labels(dataset, k);
+    const cv::Mat predicted = learned->image_labels(dataset.load_image(k));
     if (predicted.empty()) continue;
     const fs::path truth_file = a.dataset / "truth/images" / (dataset.frames()[k].scan.stem().string() + "_label.png");
     images.add(predicted, dataset_to_match(localizer::read_image(truth_file, cv::IMREAD_GRAYSCALE)));

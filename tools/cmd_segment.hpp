@@ -6,6 +6,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -33,6 +34,21 @@ struct SegmentEvalArgs {
   int every = 1;  // evaluate every n-th camera frame
   bool overwrite = false;  // replace an existing --out file
 };
+
+// Runs a throwing command inside a CLI11 callback: ends the parse with CLI::Success, or prints
+// `ugvreg: error: ...` and ends it with the command's exit code (1 for an exception).
+template <class F>
+void run_command(F&& f) {
+  int rc = 1;
+  try {
+    rc = f();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "ugvreg: error: %s\n", e.what());
+    throw CLI::RuntimeError(1);
+  }
+  if (rc != 0) throw CLI::RuntimeError(rc);
+  throw CLI::Success();
+}
 
 int cmd_export_training(const ExportTrainingArgs& args);
 int cmd_train_segmenter(const TrainSegmenterArgs& args);

@@ -59,7 +59,8 @@ TrajectoryErrors evaluate_trajectory(const std::vector<localizer::StampedPose>& 
     const localizer::StampedPose* g = at_time(gps, e.t_s);
     if (!t || !g) throw localizer::DatasetError(estimate_file, "no truth/GPS pose at t = " + std::to_string(e.t_s));
     r.t_s.push_back(e.t_s);
-    r.error_truth_m.push_back((e.T.translation().head<2>() - t->T.translation().head<2>()).norm());
+    r.error_vector_m.push_back(t->T.translation().head<2>() - e.T.translation().head<2>());
+    r.error_truth_m.push_back(r.error_vector_m.back().norm());
     r.error_gps_m.push_back((e.T.translation().head<2>() - g->T.translation().head<2>()).norm());
     const double dyaw = yaw_of(e.T) - yaw_of(t->T);
     r.heading_error_deg.push_back(std::abs(std::atan2(std::sin(dyaw), std::cos(dyaw))) * 180.0 / M_PI);

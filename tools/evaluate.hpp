@@ -18,6 +18,7 @@ struct ErrorStats {
 struct TrajectoryErrors {
   std::vector<double> t_s;
   std::vector<double> error_truth_m, error_gps_m, heading_error_deg;
+  std::vector<Eigen::Vector2d> error_vector_m;  // truth − estimate, map axes
   ErrorStats vs_truth, vs_gps;
   double mean_heading_error_deg = 0.0;
   double time_to_first_fix_s = -1.0;  // first time after which the error stays < 5 m; -1: never

@@ -10,22 +10,32 @@
 
 namespace ugvreg {
 
-void write_frames_csv(const std::filesystem::path& file, const localizer::Observations& observations,
-                      const localizer::LocalizationResult& result);
+// Per-frame diagnostics (docs/DATASET.md, "Localizer output"): observation, tracker internals, estimate.
+std::string frames_csv_header();
+std::string frames_csv_row(const localizer::FrameObservation& observation, const localizer::FrameResult& result);
+void write_frames_csv(const std::filesystem::path& file, const std::vector<localizer::FrameObservation>& observations,
+                      const std::vector<localizer::FrameResult>& results);
+// The documented per-frame estimates: index,t_s,status,x_m,y_m,yaw_rad,cov_xx_m2,cov_xy_m2,cov_yy_m2,yaw_sigma_rad.
+std::string estimates_csv_header();
+std::string estimates_csv_row(int index, double t_s, const localizer::Estimate& estimate);
 void write_errors_csv(const std::filesystem::path& file, const TrajectoryErrors& errors);
 
 // S over the orthophoto (jet colour map on the traversable pixels), x̂ as a white cross and
 // the online estimate as a magenta circle.
 // `frame` indexes observations.frames; `truth_map` (optional) is drawn as a green circle.
-void write_heatmap(const std::filesystem::path& file, const localizer::Dataset& dataset,
-                   const localizer::Observations& observations, const localizer::LocalizationResult& result,
-                   std::size_t frame, const Eigen::Vector2d* truth_map = nullptr);
+void write_heatmap(const std::filesystem::path& file, const localizer::Dataset& dataset, const localizer::MapModel& map,
+                   const localizer::FrameObservation& observation, const Eigen::Vector2d& estimate_map,
+                   const Eigen::Vector2d* truth_map = nullptr);
 
 // Truth (green), GPS (blue), online (red) and full (yellow) trajectories over the orthophoto.
 void write_trajectory_picture(const std::filesystem::path& file, const localizer::Dataset& dataset,
                               const std::vector<localizer::StampedPose>& online,
                               const std::vector<localizer::StampedPose>& full,
                               const std::vector<localizer::StampedPose>& truth,
-                              const std::vector<localizer::StampedPose>& gps);
+                              const std::vector<localizer::StampedPose>& gps,
+                              const std::vector<localizer::FrameResult>* estimates = nullptr);
+// With `estimates`, the online trajectory is drawn in the colour of each frame's status
+// (tracking red, localizing grey, lost magenta) and the 95 % covariance ellipses of a few
+// tracking frames in white.
 
 }  // namespace ugvreg

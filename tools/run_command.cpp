@@ -42,12 +42,6 @@ void progress_line(const char* stage, std::size_t done, std::size_t total) {
   }
 }
 
-struct Variant {
-  std::string name;
-  std::vector<double> mean_truth_m, mean_gps_m;  // one per run: the run's mean over all frames
-  std::vector<double> errors_seed1_m;            // per frame, first run (error over time)
-};
-
 double mean(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size()); }
 double standard_error(const std::vector<double>& v) {
   if (v.size() < 2) return 0.0;
@@ -55,6 +49,53 @@ double standard_error(const std::vector<double>& v) {
   double s = 0.0;
   for (double x : v) s += (x - m) * (x - m);
   return std::sqrt(s / static_cast<double>(v.size() - 1)) / std::sqrt(static_cast<double>(v.size()));
+}
+
+struct Variant {
+  std::string name;
+  std::vector<double> mean_truth_m, mean_gps_m;  // one per run: the run's mean over all frames
+  std::vector<double> errors_seed1_m;            // per frame, first run (error over time)
+  json tracking;                                 // online variants: tracking_metrics() of the first run
+  double seconds_tracking = 0.0;
+};
+
+// What a robot's user asks of an online estimate, per status (docs/SCENARIOS.md, "Metrics"):
+// errors over the frames reported `tracking`, the first fix (first frame reported tracking
+// within 5 m of the truth), the worst tracking error, and calibration: the share of tracking
+// frames whose true position lies inside the estimate's 95 % covariance ellipse
+// (NEES = dᵀ Σ⁻¹ d ≤ 5.991, χ² with 2 degrees of freedom; 0.95 for an honest filter).
+json tracking_metrics(const std::vector<localizer::FrameResult>& frames, const TrajectoryErrors& e) {
+  std::vector<double> tracking_errors, heading_errors;
+  std::size_t inside = 0, counts[3] = {0, 0, 0};
+  int first_fix = -1;
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    const localizer::Estimate& est = frames[k].estimate;
+    ++counts[static_cast<int>(est.status)];
+    if (est.status != localizer::TrackStatus::kTracking) continue;
+    tracking_errors.push_back(e.error_truth_m[k]);
+    heading_errors.push_back(e.heading_error_deg[k]);
+    if (first_fix < 0 && e.error_truth_m[k] <= 5.0) first_fix = static_cast<int>(k);
+    const Eigen::Vector2d d = e.error_vector_m[k];
+    const Eigen::Matrix2d cov = est.covariance_m2;
+    if (std::abs(cov.determinant()) > 0 && d.dot(cov.inverse() * d) <= 5.991) ++inside;
+  }
+  const ErrorStats st = error_stats(tracking_errors);
+  return {{"frames_localizing", counts[0]},
+          {"frames_tracking", counts[1]},
+          {"frames_lost", counts[2]},
+          {"mean_tracking_m", st.mean_m},
+          {"median_tracking_m", st.median_m},
+          {"p95_tracking_m", st.p95_m},
+          {"max_tracking_m", st.max_m},
+          {"mean_heading_tracking_deg", heading_errors.empty() ? 0.0 : mean(heading_errors)},
+          {"first_fix_frame", first_fix},
+          {"calibration_95", tracking_errors.empty() ? 0.0 : static_cast<double>(inside) / static_cast<double>(tracking_errors.size())}};
+}
+
+void write_estimates(const fs::path& file, const localizer::Observations& obs, const localizer::LocalizationResult& r) {
+  std::string text = estimates_csv_header();
+  for (std::size_t k = 0; k < r.frames.size(); ++k) text += estimates_csv_row(obs.frames[k].index, obs.frames[k].t_s, r.frames[k].estimate);
+  sim::write_text(file, text);
 }
 
 std::string base64_png(const cv::Mat& image) {
@@ -92,13 +133,13 @@ cv::Mat error_plot(const std::vector<Variant>& variants, const std::vector<doubl
   }
   cv::putText(plot, "time (s), 0 .. " + std::to_string(static_cast<int>(tmax)), {w / 2 - 60, h - 10}, cv::FONT_HERSHEY_SIMPLEX,
               0.45, {0, 0, 0});
-  const cv::Scalar colours[] = {{40, 40, 220}, {40, 160, 240}, {200, 80, 30}, {30, 160, 30}};
+  const cv::Scalar colours[] = {{40, 40, 220}, {40, 160, 240}, {200, 80, 30}, {30, 160, 30}, {160, 40, 160}, {120, 120, 120}, {20, 20, 20}, {0, 200, 200}};
   for (std::size_t k = 0; k < variants.size(); ++k) {
     std::vector<cv::Point> line;
     for (std::size_t i = 0; i < variants[k].errors_seed1_m.size(); ++i) line.push_back(px(t_s[i], variants[k].errors_seed1_m[i]));
-    cv::polylines(plot, line, false, colours[k % 4], 2, cv::LINE_AA);
+    cv::polylines(plot, line, false, colours[k % 8], 2, cv::LINE_AA);
     cv::putText(plot, variants[k].name, {w - 230, top + 18 * static_cast<int>(k + 1)}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
-                colours[k % 4], 1);
+                colours[k % 8], 1);
   }
   return plot;
 }
@@ -242,7 +283,7 @@ int run_scenario(const RunOptions& o) {
   const localizer::Dataset dataset = localizer::Dataset::open(dataset_dir);
   const auto truth = localizer::read_tum(dataset_dir / "truth/poses.txt");
   const auto gps = localizer::read_tum(dataset_dir / "truth/gps.txt");
-  const localizer::OracleSemantics oracle;
+  const localizer::OracleSemantics oracle(dataset_dir);
   std::unique_ptr<localizer::LearnedSemantics> learned;
   fs::path models = o.models;
   if (o.semantics == "learned") {
@@ -284,9 +325,10 @@ int run_scenario(const RunOptions& o) {
                                (o.semantics == "learned" ? "learned segmentation" : "true labels (oracle)") +
                                " after the DEM refinement (left) beside the true labels (right)",
                            map_labels_picture(obs.map.labels, dataset_dir / "truth/aerial/labels.png"));
-    Variant online{name, {}, {}, {}}, full{name + "-FULL", {}, {}, {}};
+    Variant online{name, {}, {}, {}, {}, 0.0}, full{name + "-FULL", {}, {}, {}, {}, 0.0};
     double seconds_tracking = 0.0;
     localizer::LocalizationResult first;
+    config.tracker = localizer::TrackerKind::kPaper;
     for (int run = 1; run <= o.runs; ++run) {
       const localizer::LocalizationResult r = localizer::track(obs, dataset.slam(), config, static_cast<std::uint64_t>(run));
       seconds_tracking += r.seconds;
@@ -302,9 +344,23 @@ int run_scenario(const RunOptions& o) {
         full.errors_seed1_m = e_full.error_truth_m;
         t_s = e_online.t_s;
         first = r;
+        online.tracking = tracking_metrics(r.frames, e_online);
       }
       progress_line(("track " + name).c_str(), static_cast<std::size_t>(run), static_cast<std::size_t>(o.runs));
     }
+    // The grid tracker is deterministic: one run stands for all seeds.
+    config.tracker = localizer::TrackerKind::kGrid;
+    const localizer::LocalizationResult g = localizer::track(obs, dataset.slam(), config, 1);
+    const TrajectoryErrors e_grid = evaluate_trajectory(g.online, truth, gps, o.out / (name + "-GRID"));
+    const TrajectoryErrors e_grid_full = evaluate_trajectory(g.full.empty() ? g.online : g.full, truth, gps, o.out / (name + "-GRID"));
+    Variant grid{name + "-GRID", {e_grid.vs_truth.mean_m}, {e_grid.vs_gps.mean_m}, e_grid.error_truth_m, {}, 0.0};
+    Variant grid_full{name + "-GRID-FULL", {e_grid_full.vs_truth.mean_m}, {e_grid_full.vs_gps.mean_m}, e_grid_full.error_truth_m, {}, 0.0};
+    grid.tracking = tracking_metrics(g.frames, e_grid);
+    grid.seconds_tracking = g.seconds;
+    write_trajectory_picture(out.path(name + "-GRID_trajectory.png"), dataset, g.online, g.full.empty() ? g.online : g.full, truth,
+                             gps, &g.frames);
+    write_estimates(out.path(name + "-GRID_estimates.csv"), obs, g);
+    write_estimates(out.path(name + "_estimates.csv"), obs, first);
     double scoring = 0.0;
     for (const auto& f : obs.frames) scoring += f.seconds_scoring;
     timing[name] = {{"descriptors_s", obs.seconds_descriptors},
@@ -316,9 +372,12 @@ int run_scenario(const RunOptions& o) {
     // (the independent prediction farthest from the truth) and at an intersection (the middle of
     // the route's sharpest turn; routes turn at intersections).
     write_trajectory_picture(out.path(name + "_trajectory.png"), dataset, first.online,
-                             first.full.empty() ? first.online : first.full, truth, gps);
-    figures.emplace_back(name + " and " + name + "-FULL (first run) over the orthophoto: truth green, GPS blue, online red, full yellow (Fig. 5)",
+                             first.full.empty() ? first.online : first.full, truth, gps, &first.frames);
+    figures.emplace_back(name + " and " + name + "-FULL (paper tracker, first run) over the orthophoto: truth green, GPS blue, "
+                         "online red where tracking, grey while localizing, magenta when lost, full yellow, 95 % ellipses white (Fig. 5)",
                          read_picture(out.path(name + "_trajectory.png")));
+    figures.emplace_back(name + "-GRID and " + name + "-GRID-FULL (grid tracker), colours as above",
+                         read_picture(out.path(name + "-GRID_trajectory.png")));
     std::size_t worst = 0;
     std::vector<double> prediction_error;
     for (std::size_t k = 0; k < obs.frames.size(); ++k)
@@ -339,7 +398,7 @@ int run_scenario(const RunOptions& o) {
     for (const auto& [k, what] : std::vector<std::pair<std::size_t, std::string>>{{worst, "ambiguous"}, {turn, "intersection"}}) {
       const Eigen::Vector2d truth_xy = truth[k].T.translation().head<2>();
       const std::string file = name + "_heatmap_" + what + ".png";
-      write_heatmap(out.path(file), dataset, obs, first, k, &truth_xy);
+      write_heatmap(out.path(file), dataset, obs.map, obs.frames[k], first.frames[k].estimate_map, &truth_xy);
       char caption[256];
       std::snprintf(caption, sizeof caption,
                     "%s score heat map S at frame %zu, %s (prediction error %.1f m): truth green circle, "
@@ -351,6 +410,8 @@ int run_scenario(const RunOptions& o) {
     }
     variants.push_back(std::move(online));
     variants.push_back(std::move(full));
+    variants.push_back(std::move(grid));
+    variants.push_back(std::move(grid_full));
   }
   figures.emplace_back("Error vs truth over time, first run", error_plot(variants, t_s));
 
@@ -363,6 +424,7 @@ int run_scenario(const RunOptions& o) {
     metrics["variants"][v.name] = {{"mean_truth_m", mean(v.mean_truth_m)}, {"stderr_truth_m", standard_error(v.mean_truth_m)},
                                    {"mean_gps_m", mean(v.mean_gps_m)},     {"stderr_gps_m", standard_error(v.mean_gps_m)},
                                    {"runs_truth_m", v.mean_truth_m},       {"runs_gps_m", v.mean_gps_m}};
+    if (!v.tracking.is_null()) metrics["variants"][v.name]["online"] = v.tracking;
   }
   if (learned) {
     SegmentEvalArgs ev;

@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 #include <unistd.h>
 
+#include "cmd_localize.hpp"
 #include "cmd_mcap.hpp"
 #include "cmd_segment.hpp"
 #include "evaluate.hpp"
@@ -52,15 +53,6 @@ class Progress {
   int next_ = 0;
 };
 
-// The descriptor cache (docs/DATASET.md): --cache DIR, else $XDG_CACHE_HOME/ugvreg, else
-// ~/.cache/ugvreg; '' turns it off. Never inside a dataset.
-fs::path cache_dir(const std::optional<fs::path>& option) {
-  if (option) return *option;
-  if (const char* xdg = std::getenv("XDG_CACHE_HOME"); xdg != nullptr && *xdg == '/') return fs::path(xdg) / "ugvreg";
-  if (const char* home = std::getenv("HOME"); home != nullptr && *home == '/') return fs::path(home) / ".cache" / "ugvreg";
-  return {};
-}
-
 // ---------------------------------------------------------------------------------------------
 int cmd_make_scene(std::uint64_t seed, float size_m, const fs::path& out_dir, bool overwrite) {
   sim::SceneGeneratorConfig config;
@@ -89,78 +81,6 @@ int cmd_simulate(const fs::path& scenario_file, const fs::path& out, std::option
               "overview: %s\n",
               out.c_str(), s.num_frames, s.route_length_m, s.num_points, s.num_triangles, s.num_changes, s.seconds_total,
               (out / "truth/aerial/overview.png").c_str());
-  return 0;
-}
-
-struct LocalizeArgs {
-  fs::path dataset, out, scenario;
-  std::string method = "range-semantic";
-  std::string semantics = "learned";
-  fs::path models;
-  std::uint64_t seed = 1;
-  std::vector<int> heatmaps;
-  std::optional<fs::path> cache;
-  bool overwrite = false;
-};
-
-int cmd_localize(const LocalizeArgs& a) {
-  ugvreg::OutputFolder out(a.out, "localize", {a.dataset, a.models, a.scenario}, a.overwrite);
-  localizer::LocalizerConfig config;
-  if (!a.scenario.empty()) config = ugvreg::load_scenario(a.scenario).localizer;
-  config.method = a.method == "range" ? localizer::Method::kRange : localizer::Method::kRangeSemantic;
-  config.descriptor_cache_dir = cache_dir(a.cache);
-  const localizer::Dataset dataset = localizer::Dataset::open(a.dataset);
-  for (int frame : a.heatmaps) {
-    if (frame < 0 || static_cast<std::size_t>(frame) >= dataset.frames().size())
-      throw std::invalid_argument("--heatmaps: frame " + std::to_string(frame) + " is not in the dataset");
-  }
-  localizer::OracleSemantics oracle;
-  std::unique_ptr<localizer::LearnedSemantics> learned;
-  const localizer::SemanticSource* semantics = nullptr;
-  if (config.method == localizer::Method::kRangeSemantic) {
-    if (a.semantics == "oracle") {
-      semantics = &oracle;
-    } else {
-      if (a.models.empty())
-        throw std::invalid_argument("--method range-semantic needs --models DIR (from `ugvreg train-segmenter`), "
-                                    "or the ablation --semantics oracle");
-      learned = localizer::LearnedSemantics::load(a.models);
-      semantics = learned.get();
-    }
-  }
-  Progress progress;
-  const localizer::Observations obs = localizer::observe(dataset, config, semantics, [&progress](std::size_t d, std::size_t t) {
-    progress("frames", d, t);
-  });
-  const localizer::LocalizationResult r = localizer::track(obs, dataset.slam(), config, a.seed);
-
-  localizer::write_tum(out.path("online.txt"), r.online);
-  localizer::write_tum(out.path("full.txt"), r.full.empty() ? r.online : r.full);
-  ugvreg::write_frames_csv(out.path("frames.csv"), obs, r);
-  for (int frame : a.heatmaps) {
-    char name[64];
-    std::snprintf(name, sizeof name, "heatmap_%06d.png", frame);
-    ugvreg::write_heatmap(out.path(name), dataset, obs, r, static_cast<std::size_t>(frame));
-  }
-  double seconds_scoring = 0.0;
-  for (const auto& f : obs.frames) seconds_scoring += f.seconds_scoring;
-  json summary = {{"method", localizer::method_name(config.method)},
-                  {"semantics", semantics ? a.semantics : "none"},
-                  {"seed", a.seed},
-                  {"frames", obs.frames.size()},
-                  {"traversable_pixels", obs.map.descriptors.size()},
-                  {"seconds_descriptors", obs.seconds_descriptors},
-                  {"descriptors_from_cache", obs.descriptors_from_cache},
-                  {"seconds_scoring_per_frame", seconds_scoring / static_cast<double>(obs.frames.size())},
-                  {"seconds_tracking", r.seconds},
-                  {"full_converged", !r.full.empty()},
-                  {"full_inliers", r.full_inliers}};
-  sim::write_text(out.path("summary.json"), summary.dump(2) + "\n");
-  out.commit();
-  std::printf("estimates: %s (online.txt, full.txt, frames.csv; %zu frames, %zu traversable px, descriptors %.2f s%s, "
-              "scoring %.1f ms/frame)\n",
-              a.out.c_str(), obs.frames.size(), obs.map.descriptors.size(), obs.seconds_descriptors,
-              obs.descriptors_from_cache ? " from cache" : "", 1e3 * seconds_scoring / static_cast<double>(obs.frames.size()));
   return 0;
 }
 
@@ -289,19 +209,7 @@ int main(int argc, char** argv) {
   bool sim_overwrite = false;
   simulate->add_flag("--overwrite", sim_overwrite, "Replace a non-empty --out that ugvreg simulate did not write");
 
-  LocalizeArgs la;
-  auto* localize = app.add_subcommand("localize", "Localize the UGV in the aerial map of a dataset (reads sensor/ only)");
-  localize->add_option("--dataset", la.dataset, "Dataset folder")->required()->check(CLI::ExistingDirectory);
-  localize->add_option("--method", la.method, "range | range-semantic")->check(CLI::IsMember({"range", "range-semantic"}));
-  localize->add_option("--semantics", la.semantics, "learned (default, needs --models) | oracle (ablation reading truth/ labels)")
-      ->check(CLI::IsMember({"learned", "oracle"}));
-  localize->add_option("--models", la.models, "Folder of `ugvreg train-segmenter`")->check(CLI::ExistingDirectory);
-  localize->add_option("--out", la.out, "Output folder")->required();
-  localize->add_option("--seed", la.seed, "Seed of RANSAC and the particle filter");
-  localize->add_option("--scenario", la.scenario, "Take the localizer settings from this scenario's localizer: section");
-  localize->add_option("--heatmaps", la.heatmaps, "Frames whose score heat map to draw")->delimiter(',');
-  localize->add_option("--cache", la.cache, "Descriptor cache folder (default $XDG_CACHE_HOME/ugvreg; '' for none)");
-  localize->add_flag("--overwrite", la.overwrite, "Replace a non-empty --out that ugvreg localize did not write");
+  ugvreg::add_localize_command(app);
 
   fs::path eval_dataset, eval_estimates;
   auto* evaluate = app.add_subcommand("evaluate", "Errors of estimates against the dataset's truth/ poses and GPS");
@@ -351,10 +259,9 @@ int main(int argc, char** argv) {
   try {
     if (*make_scene) return cmd_make_scene(scene_seed, size_m, scene_out, scene_overwrite);
     if (*simulate) return cmd_simulate(scenario, sim_out, sim_seed, sim_overwrite);
-    if (*localize) return cmd_localize(la);
     if (*evaluate) return cmd_evaluate(eval_dataset, eval_estimates, eval_overwrite);
     if (*run) {
-      ro.cache = cache_dir(ro.cache_option);
+      ro.cache = ugvreg::cache_dir(ro.cache_option);
       return ugvreg::run_scenario(ro);
     }
     if (*pcap) return cmd_pcap_to_scans(pcap_file, pcap_out, pcap_every, pcap_overwrite);

@@ -902,6 +902,7 @@ Dataset Dataset::open(const fs::path& dir) {
     return read_image_of_size(aerial / "orthophoto.png", cv::IMREAD_COLOR, size, "map.yaml");
   });
   d.aerial_.dem_m = guarded(aerial / "dem.tiff", [&] { return read_dem(aerial / "dem.tiff", d.aerial_.grid); });
+  d.aerial_.dem_file = aerial / "dem.tiff";
   d.calibration_ = read_calibration(sensor / "calibration.yaml");
   d.frames_ = guarded(sensor / "frames.csv", [&] { return read_frames(sensor / "frames.csv", sensor); });
   d.slam_ = read_tum(sensor / "slam.txt");
@@ -918,6 +919,7 @@ Dataset Dataset::open(const fs::path& dir) {
 
 PointCloud Dataset::load_scan(std::size_t frame) const {
   const Frame& f = frames_.at(frame);
+  if (f.scan.empty()) throw DatasetError(dir_ / "sensor/frames.csv", "line " + std::to_string(f.csv_line) + " names no scan");
   if (!file_exists(f.scan)) throw DatasetError(f.scan, "file not found (named on frames.csv line " + std::to_string(f.csv_line) + ")");
   return read_pcd(f.scan);
 }
@@ -929,6 +931,18 @@ cv::Mat Dataset::load_image(std::size_t frame) const {
   if (!calibration_.camera) return read_image(f.image, cv::IMREAD_COLOR);
   const cv::Size size(calibration_.camera->width_px, calibration_.camera->height_px);
   return guarded(f.image, [&] { return read_image_of_size(f.image, cv::IMREAD_COLOR, size, "calibration.yaml's camera"); });
+}
+
+SensorFrame Dataset::load_frame(std::size_t frame) const {
+  const Frame& f = frames_.at(frame);
+  SensorFrame s;
+  s.index = f.index;
+  s.t_s = f.t_s;
+  if (!f.scan.empty()) s.scan = load_scan(frame);
+  s.image = load_image(frame);
+  s.slam = slam_.at(frame);
+  s.name = (f.scan.empty() ? f.image : f.scan).stem().string();
+  return s;
 }
 
 }  // namespace localizer

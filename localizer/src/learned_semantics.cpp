@@ -11,6 +11,11 @@ constexpr std::uint8_t kGroundClass = static_cast<std::uint8_t>(MatchClass::kGro
 constexpr std::uint8_t kBuildingClass = static_cast<std::uint8_t>(MatchClass::kBuilding);
 }  // namespace
 
+std::uint8_t segmenter_to_match(std::uint8_t segmented) {
+  if (segmented >= 1 && segmented <= 6) return segmented;
+  return segmented == kShadowLabel ? kGroundClass : kUnknownClass;
+}
+
 cv::Mat segmenter_to_match(const cv::Mat& segmented) {
   CV_Assert(segmented.type() == CV_8U);
   cv::Mat lut(1, 256, CV_8U, cv::Scalar(kUnknownClass));
@@ -66,19 +71,27 @@ cv::Mat refine_aerial_labels(const cv::Mat& segmented, const cv::Mat& ground, do
   return correct_aerial_labels(labels, ground, halo_px);
 }
 
+namespace {
+// The pixel a LiDAR point projects to (nearest pixel centre), or nullopt behind or outside the image.
+std::optional<cv::Point> project_point(const PinholeIntrinsics& k, const Eigen::Isometry3d& T_camera_lidar,
+                                       const Eigen::Vector3f& point, cv::Size image) {
+  const Eigen::Vector3d p = T_camera_lidar * point.cast<double>();
+  if (p.z() <= 0.1) return std::nullopt;  // as in_camera_view()
+  // Integer pixel coordinates are pixel centres (docs/DATASET.md): round to the nearest.
+  const double u = std::round(k.fx_px * p.x() / p.z() + k.cx_px), v = std::round(k.fy_px * p.y() / p.z() + k.cy_px);
+  if (!(u >= 0 && v >= 0 && u < image.width && v < image.height)) return std::nullopt;
+  return cv::Point(static_cast<int>(u), static_cast<int>(v));
+}
+}  // namespace
+
 std::vector<std::uint8_t> project_labels(const Calibration& calibration, const PointCloud& cloud, const cv::Mat& match_labels) {
   std::vector<std::uint8_t> labels(cloud.points.size(), kUnknownClass);
   if (!calibration.camera || match_labels.empty()) return labels;
   CV_Assert(match_labels.type() == CV_8U);
-  const PinholeIntrinsics& k = *calibration.camera;
   const Eigen::Isometry3d T_camera_lidar = calibration.T_base_camera.inverse() * calibration.T_base_lidar;
   for (std::size_t i = 0; i < cloud.points.size(); ++i) {
-    const Eigen::Vector3d p = T_camera_lidar * cloud.points[i].cast<double>();
-    if (p.z() <= 0.1) continue;  // as in_camera_view()
-    // Integer pixel coordinates are pixel centres (docs/DATASET.md): round to the nearest.
-    const long u = std::lround(k.fx_px * p.x() / p.z() + k.cx_px), v = std::lround(k.fy_px * p.y() / p.z() + k.cy_px);
-    if (u < 0 || v < 0 || u >= match_labels.cols || v >= match_labels.rows) continue;
-    labels[i] = match_labels.at<std::uint8_t>(static_cast<int>(v), static_cast<int>(u));
+    const std::optional<cv::Point> px = project_point(*calibration.camera, T_camera_lidar, cloud.points[i], match_labels.size());
+    if (px) labels[i] = match_labels.at<std::uint8_t>(*px);
   }
   return labels;
 }
@@ -93,34 +106,49 @@ std::unique_ptr<LearnedSemantics> LearnedSemantics::load(const fs::path& model_d
   return std::make_unique<LearnedSemantics>(SegmenterModel::load(model_dir / "aerial.yml"), SegmenterModel::load(model_dir / "ground.yml"), config);
 }
 
-cv::Mat LearnedSemantics::aerial_labels(const Dataset& dataset) const {
-  const AerialMap& map = dataset.aerial();
+cv::Mat LearnedSemantics::aerial_labels(const AerialMap& map) const {
   const cv::Mat segmented = aerial_.segment(map.orthophoto);
   return refine_aerial_labels(segmented, dem_ground_region(map.dem_m, config_.dem_ground), config_.halo_px);
 }
 
-cv::Mat LearnedSemantics::image_labels(const Dataset& dataset, std::size_t frame) const {
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (!cached_dataset_.empty() && cached_dataset_ == dataset.dir() && cached_frame_ == frame) return cached_labels_;
-  const cv::Mat image = dataset.load_image(frame);
-  cached_labels_ = image.empty() ? cv::Mat() : segmenter_to_match(ground_.segment(image));
-  cached_dataset_ = dataset.dir();
-  cached_frame_ = frame;
-  return cached_labels_;
+cv::Mat LearnedSemantics::image_labels(const cv::Mat& image) const {
+  return image.empty() ? cv::Mat() : segmenter_to_match(ground_.segment(image));
 }
 
-std::vector<std::uint8_t> LearnedSemantics::point_labels(const Dataset& dataset, std::size_t frame, const PointCloud& cloud) const {
-  const cv::Mat labels = image_labels(dataset, frame);
-  if (!labels.empty() && dataset.calibration().camera &&
-      (labels.cols != dataset.calibration().camera->width_px || labels.rows != dataset.calibration().camera->height_px))
-    throw DatasetError(dataset.frames().at(frame).image, "image size differs from calibration.yaml");
-  return project_labels(dataset.calibration(), cloud, labels);
-}
-
-std::optional<Surface> LearnedSemantics::surface(const Dataset& dataset, std::size_t frame) const {
-  const cv::Mat labels = image_labels(dataset, frame);
-  if (labels.empty()) return std::nullopt;
-  return surface_from_labels(labels);
+FrameLabels LearnedSemantics::frame_labels(const SensorFrame& frame, const Calibration& calibration,
+                                           const std::vector<int>& wanted) const {
+  if (!frame.scan) throw std::invalid_argument("LearnedSemantics::frame_labels: the frame has no scan");
+  FrameLabels out;
+  out.points.assign(wanted.size(), kUnknownClass);
+  if (frame.image.empty()) return out;
+  if (calibration.camera && (frame.image.cols != calibration.camera->width_px || frame.image.rows != calibration.camera->height_px))
+    throw std::invalid_argument("LearnedSemantics::frame_labels: the image's size differs from the calibration's camera");
+  // The pixels to label: where the wanted points land, then the bottom quarter (surface_from_labels).
+  std::vector<cv::Point> pixels;
+  std::vector<int> slot(wanted.size(), -1);
+  if (calibration.camera) {
+    const Eigen::Isometry3d T_camera_lidar = calibration.T_base_camera.inverse() * calibration.T_base_lidar;
+    for (std::size_t k = 0; k < wanted.size(); ++k) {
+      const std::size_t i = static_cast<std::size_t>(wanted[k]);
+      if (i >= frame.scan->points.size()) throw std::out_of_range("LearnedSemantics::frame_labels: point index out of range");
+      if (const auto px = project_point(*calibration.camera, T_camera_lidar, frame.scan->points[i], frame.image.size())) {
+        slot[k] = static_cast<int>(pixels.size());
+        pixels.push_back(*px);
+      }
+    }
+  }
+  const std::size_t first_bottom = pixels.size();
+  const int first_row = static_cast<int>(frame.image.rows * (1.0 - kSurfaceBottomFraction));
+  for (int r = first_row; r < frame.image.rows; ++r)
+    for (int c = 0; c < frame.image.cols; ++c) pixels.emplace_back(c, r);
+  const std::vector<std::uint8_t> segmented = ground_.segment_at(frame.image, pixels);
+  for (std::size_t k = 0; k < wanted.size(); ++k)
+    if (slot[k] >= 0) out.points[k] = segmenter_to_match(segmented[static_cast<std::size_t>(slot[k])]);
+  cv::Mat bottom(frame.image.rows - first_row, frame.image.cols, CV_8U);
+  for (std::size_t i = first_bottom; i < pixels.size(); ++i)
+    bottom.at<std::uint8_t>(pixels[i].y - first_row, pixels[i].x) = segmenter_to_match(segmented[i]);
+  out.surface = surface_from_labels(bottom, 1.0);
+  return out;
 }
 
 }  // namespace localizer

@@ -173,39 +173,38 @@ cv::Mat to_match_classes(const cv::Mat& dataset_labels) {
   return out;
 }
 
-std::string stem_of(const fs::path& scan) { return scan.stem().string(); }
-
 }  // namespace
 
-cv::Mat OracleSemantics::aerial_labels(const Dataset& dataset) const {
-  const fs::path file = dataset.dir() / "truth" / "aerial" / "labels.png";
+cv::Mat OracleSemantics::aerial_labels(const AerialMap& map) const {
+  const fs::path file = dir_ / "truth" / "aerial" / "labels.png";
   const cv::Mat labels = read_image(file, cv::IMREAD_GRAYSCALE);
-  const MapGrid& g = dataset.aerial().grid;
-  if (labels.cols != g.width_px || labels.rows != g.height_px) throw DatasetError(file, "size differs from map.yaml");
+  if (labels.cols != map.grid.width_px || labels.rows != map.grid.height_px) throw DatasetError(file, "size differs from map.yaml");
   return to_match_classes(labels);
 }
 
-std::vector<std::uint8_t> OracleSemantics::point_labels(const Dataset& dataset, std::size_t frame,
-                                                        const PointCloud& cloud) const {
-  const fs::path file = dataset.dir() / "truth" / "labels" / (stem_of(dataset.frames().at(frame).scan) + ".label");
+FrameLabels OracleSemantics::frame_labels(const SensorFrame& frame, const Calibration& calibration,
+                                          const std::vector<int>& wanted) const {
+  if (!frame.scan) throw std::invalid_argument("OracleSemantics::frame_labels: the frame has no scan");
+  const PointCloud& cloud = *frame.scan;
+  const fs::path file = dir_ / "truth" / "labels" / (frame.name + ".label");
   std::ifstream in(file, std::ios::binary);
   if (!in) throw DatasetError(file, "file not found (the oracle ablation needs the simulator's truth/)");
   std::vector<std::uint32_t> raw(cloud.points.size());
   in.read(reinterpret_cast<char*>(raw.data()), static_cast<std::streamsize>(raw.size() * sizeof(std::uint32_t)));
   if (static_cast<std::size_t>(in.gcount()) != raw.size() * sizeof(std::uint32_t) || in.peek() != EOF)
     throw DatasetError(file, "label count differs from the scan's point count");
-  const std::vector<bool> visible = in_camera_view(dataset.calibration(), cloud);
-  std::vector<std::uint8_t> labels(raw.size(), kUnknownClass);
-  for (std::size_t i = 0; i < raw.size(); ++i) {
-    if (visible[i]) labels[i] = match_class(static_cast<std::uint8_t>(raw[i] & 0xFFFFu));
+  const std::vector<bool> visible = in_camera_view(calibration, cloud);
+  FrameLabels out;
+  out.points.assign(wanted.size(), kUnknownClass);
+  for (std::size_t k = 0; k < wanted.size(); ++k) {
+    const std::size_t i = static_cast<std::size_t>(wanted[k]);
+    if (i >= raw.size()) throw std::out_of_range("OracleSemantics::frame_labels: point index out of range");
+    if (visible[i] && !frame.image.empty()) out.points[k] = match_class(static_cast<std::uint8_t>(raw[i] & 0xFFFFu));
   }
-  return labels;
-}
-
-std::optional<Surface> OracleSemantics::surface(const Dataset& dataset, std::size_t frame) const {
-  const fs::path file = dataset.dir() / "truth" / "images" / (stem_of(dataset.frames().at(frame).scan) + "_label.png");
-  if (!fs::exists(file)) return std::nullopt;
-  return surface_from_labels(to_match_classes(read_image(file, cv::IMREAD_GRAYSCALE)));
+  const fs::path image_labels = dir_ / "truth" / "images" / (frame.name + "_label.png");
+  if (!frame.image.empty() && fs::exists(image_labels))
+    out.surface = surface_from_labels(to_match_classes(read_image(image_labels, cv::IMREAD_GRAYSCALE)));
+  return out;
 }
 
 }  // namespace localizer

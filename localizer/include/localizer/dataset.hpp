@@ -46,6 +46,7 @@ struct AerialMap {
   // CV_32F, metres. NaN = NoData (no height known: never ground, never traversable). The DEM
   // file's NaN pixels, its -9999 pixels and those equal to its GDAL_NODATA tag all become NaN.
   cv::Mat dem_m;
+  std::filesystem::path dem_file;  // where dem_m came from (error messages); may be empty
 };
 
 struct PinholeIntrinsics {
@@ -81,6 +82,19 @@ struct PointCloud {
   std::vector<std::uint16_t> ring;
 };
 
+// What a robot hands the localizer each frame (localizer.hpp): the frame's LiDAR revolution
+// (absent during a LiDAR blackout), its camera image (empty without one) and the SLAM pose
+// T_slam_base at t_s. `name` identifies the frame in its log (the scan file's stem, e.g.
+// "000042"); only the oracle ablation uses it, to find the simulator's truth.
+struct SensorFrame {
+  int index = 0;
+  double t_s = 0.0;
+  std::optional<PointCloud> scan;
+  cv::Mat image;  // CV_8UC3 BGR
+  StampedPose slam;
+  std::string name;
+};
+
 // DATA ascii, binary or binary_compressed (PCL's LZF). Points with a non-finite x, y or z are
 // PCL's "no return" and are dropped; every other point is kept, in file order.
 PointCloud read_pcd(const std::filesystem::path& file);
@@ -105,6 +119,8 @@ class Dataset {
 
   PointCloud load_scan(std::size_t frame) const;
   cv::Mat load_image(std::size_t frame) const;  // empty if the frame has none
+  // The frame as the localizer takes it: scan (absent where frames.csv names none), image, SLAM pose.
+  SensorFrame load_frame(std::size_t frame) const;
 
  private:
   std::filesystem::path dir_;

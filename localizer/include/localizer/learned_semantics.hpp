@@ -5,7 +5,6 @@
 
 #include <filesystem>
 #include <memory>
-#include <mutex>
 #include <opencv2/core.hpp>
 #include <optional>
 #include <vector>
@@ -19,6 +18,7 @@ namespace localizer {
 // Segmenter output (training_label() space) -> MatchClass without height data: sky -> unknown,
 // shadow -> ground (the "before DEM refinement" labels).
 cv::Mat segmenter_to_match(const cv::Mat& segmented);
+std::uint8_t segmenter_to_match(std::uint8_t segmented);
 
 // §IV-B with the DEM: shadow becomes building on obstacles and, inside the ground region, the
 // ground class (road, ground or grass) of the nearest unshadowed ground-region pixel (kGround if
@@ -35,29 +35,25 @@ struct LearnedSemanticsConfig {
   double halo_px = 4.0;        // correct_aerial_labels()
 };
 
-// Thread safety: the calls are const; the per-frame cache of the segmented image is guarded
-// by a mutex, so concurrent calls are safe (the pipeline calls them sequentially).
+// Thread safety: the calls are const and keep no state; concurrent calls are safe.
 class LearnedSemantics final : public SemanticSource {
  public:
   LearnedSemantics(SegmenterModel aerial, SegmenterModel ground, LearnedSemanticsConfig config = {});
   // MODEL_DIR/aerial.yml and MODEL_DIR/ground.yml (`ugvreg train-segmenter`); throws
-  // std::runtime_error naming the file. (A pointer: the object holds a mutex and cannot move.)
+  // std::runtime_error naming the file.
   static std::unique_ptr<LearnedSemantics> load(const std::filesystem::path& model_dir, LearnedSemanticsConfig config = {});
 
-  cv::Mat aerial_labels(const Dataset& dataset) const override;
-  std::vector<std::uint8_t> point_labels(const Dataset& dataset, std::size_t frame, const PointCloud& cloud) const override;
-  std::optional<Surface> surface(const Dataset& dataset, std::size_t frame) const override;
+  cv::Mat aerial_labels(const AerialMap& map) const override;
+  // Segments only what it needs: the pixels the wanted points project to and the bottom
+  // quarter of the image (the surface); the labels equal those of image_labels() there.
+  FrameLabels frame_labels(const SensorFrame& frame, const Calibration& calibration, const std::vector<int>& wanted) const override;
 
-  // MatchClass per pixel of the frame's camera image (kUnknownClass for sky); empty without an image.
-  cv::Mat image_labels(const Dataset& dataset, std::size_t frame) const;
+  // MatchClass per pixel of a camera image (kUnknownClass for sky); empty for an empty image.
+  cv::Mat image_labels(const cv::Mat& image) const;
 
  private:
   SegmenterModel aerial_, ground_;
   LearnedSemanticsConfig config_;
-  mutable std::mutex mutex_;
-  mutable std::filesystem::path cached_dataset_;  // dir of the cached frame's dataset
-  mutable std::size_t cached_frame_ = 0;
-  mutable cv::Mat cached_labels_;
 };
 
 }  // namespace localizer

@@ -1,10 +1,15 @@
 #pragma once
-// The whole localizer (paper §III): map descriptors once per map, then per frame the UGV
-// descriptor, the heading-searched score map S, the independent prediction x̂_t, the
-// RANSAC+Procrustes prior x̃_t and the particle filter's estimate x̄_t; at the end of the
-// mission one fit on all correspondences maps the whole SLAM trajectory ("FULL" variants).
+// The localizer's stages (paper §III): the map side once per map (build_map_model), then per
+// frame the UGV descriptor, the heading-searched score map S and the independent prediction
+// x̂_t (observe_frame), then a tracker turns observations and SLAM poses into estimates with
+// their uncertainty and a status. Two trackers: the paper's (RANSAC+Procrustes prior x̃_t and
+// the particle filter's x̄_t, §III-B/C) and the grid tracker (grid_tracker.hpp), the default. At
+// the end of a mission one fit maps the whole SLAM trajectory ("FULL" variants).
+// localizer.hpp wraps these stages into the streaming Localizer a robot runs; observe() and
+// track() run the same stages over a whole dataset (cheap seed repeats).
 
 #include <Eigen/Core>
+#include <cmath>
 #include <filesystem>
 #include <functional>
 #include <map>
@@ -16,6 +21,7 @@
 #include "localizer/alignment.hpp"
 #include "localizer/dataset.hpp"
 #include "localizer/descriptor.hpp"
+#include "localizer/grid_tracker.hpp"
 #include "localizer/obstacles.hpp"
 #include "localizer/particle_filter.hpp"
 #include "localizer/scorer.hpp"
@@ -24,6 +30,7 @@
 namespace localizer {
 
 enum class Method { kRange, kRangeSemantic };
+enum class TrackerKind { kGrid, kPaper };  // grid_tracker.hpp; the paper's RANSAC prior + particle filter
 
 struct LocalizerConfig {
   Method method = Method::kRangeSemantic;
@@ -42,6 +49,8 @@ struct LocalizerConfig {
   RansacConfig ransac;
   int min_frames_for_prior = 3;  // RANSAC runs once this many predictions exist
   ParticleFilterConfig particle_filter;
+  TrackerKind tracker = TrackerKind::kGrid;
+  GridTrackerConfig grid;
   // Decision (the paper is silent): when the particles' estimate lies farther than this many
   // standard deviations of σ²Σ (plus λ) from the prior x̃_t — a wrong early fit that later
   // predictions have overruled — the particles are redrawn from the prior.
@@ -61,7 +70,9 @@ struct LocalizerConfig {
 struct FrameObservation {
   int index = 0;
   double t_s = 0.0;
+  bool has_scan = true;                  // false: no scan this frame (nothing below is set)
   std::vector<float> scores;             // S per MapModel::descriptors pixel, after surface gating
+  std::vector<std::uint8_t> shifts;      // the best heading shift per pixel (scorer.hpp)
   std::size_t best = 0;                  // argmax of scores (ties: lowest index)
   Eigen::Vector2d prediction_map{0, 0};  // x̂_t: centre of the best pixel, map metres
   float best_score = 0.0f;
@@ -75,11 +86,24 @@ struct FrameObservation {
 
 // The aerial side, computed once per map (and cached on disk).
 struct MapModel {
+  MapGrid grid;
   cv::Mat ground;          // CV_8U, 255 = traversable (DEM ground region)
   cv::Mat labels;          // CV_8U MatchClass per pixel after the corrections; empty for RANGE
   MapDescriptors descriptors;
   cv::Mat index_of_pixel;  // CV_32S, index into descriptors or -1
+  double seconds = 0.0;
+  bool descriptors_from_cache = false;
 };
+
+// The map side for `config.method` (semantics required for kRangeSemantic). Throws
+// DatasetError naming map.dem_file for a DEM with too little ground, std::invalid_argument for
+// an invalid config.
+MapModel build_map_model(const AerialMap& map, const Calibration& calibration, const LocalizerConfig& config,
+                         const SemanticSource* semantics);
+
+// One frame's observation (§III-A). A frame without a scan gives has_scan = false.
+FrameObservation observe_frame(const MapModel& map, const Calibration& calibration, const SensorFrame& frame,
+                               const LocalizerConfig& config, const SemanticSource* semantics);
 
 struct Observations {
   Method method = Method::kRange;
@@ -90,13 +114,28 @@ struct Observations {
   bool descriptors_from_cache = false;
 };
 
+enum class TrackStatus { kLocalizing, kTracking, kLost };
+const char* status_name(TrackStatus s);  // "localizing", "tracking", "lost"
+
+// What a tracker says at a frame: the robot's pose in the map with its uncertainty.
+struct Estimate {
+  TrackStatus status = TrackStatus::kLocalizing;
+  Eigen::Vector2d position_map{0, 0};
+  double yaw_rad = 0.0;
+  Eigen::Matrix2d covariance_m2 = Eigen::Matrix2d::Identity();  // position covariance, map axes
+  double yaw_sigma_rad = M_PI;
+  double mode_mass = 0.0;  // share of the belief near the reported position (grid); paper: 1
+};
+
 // Per frame, what the seeded part of the method did (frames.csv).
 struct FrameResult {
+  Estimate estimate;
+  // The paper tracker's internals (zero for the grid tracker).
   bool has_prior = false;
   Eigen::Vector2d prior_map{0, 0};       // x̃_t
   int prior_inliers = 0;
-  Eigen::Vector2d estimate_map{0, 0};    // x̄_t (online estimate)
-  double spread_m = 0.0;                 // particle spread
+  Eigen::Vector2d estimate_map{0, 0};    // = estimate.position_map (x̄_t for the paper tracker)
+  double spread_m = 0.0;                 // particle spread (grid: sqrt of the covariance's trace)
   bool relocalized = false;              // particles redrawn from the prior (relocalize_sigmas)
 };
 
@@ -108,14 +147,27 @@ struct LocalizationResult {
   double seconds = 0.0;
 };
 
-// The seed-independent part: map descriptors (cached next to the map, see LocalizerConfig),
-// then per frame the UGV descriptor and S. `semantics` supplies labels for kRangeSemantic
-// (ignored for kRange, required for it). progress(done, total) is called after each frame.
+// A tracker: observations and SLAM poses in, one estimate per frame out; causal.
+class Tracker {
+ public:
+  virtual ~Tracker() = default;
+  // `slam` is T_slam_base at the observation's time.
+  virtual FrameResult step(const FrameObservation& observation, const StampedPose& slam) = 0;
+  // The FULL fit on what the tracker has seen so far, applied to `slam` (every frame's SLAM
+  // pose); empty if it does not converge. `inliers` (optional) receives its inlier count.
+  virtual std::vector<StampedPose> full(const std::vector<StampedPose>& slam, int* inliers) const = 0;
+};
+// config.tracker's tracker over `map` (kept by reference: it must outlive the tracker).
+std::unique_ptr<Tracker> make_tracker(const MapModel& map, const LocalizerConfig& config, std::uint64_t seed);
+std::unique_ptr<Tracker> make_grid_tracker(const MapModel& map, const LocalizerConfig& config);  // grid_tracker.cpp
+
+// The seed-independent part over a whole dataset: build_map_model, then observe_frame for each
+// frame. progress(done, total) is called after each frame.
 Observations observe(const Dataset& dataset, const LocalizerConfig& config, const SemanticSource* semantics,
                      const std::function<void(std::size_t, std::size_t)>& progress = {});
 
-// The seeded part: RANSAC + Procrustes prior (§III-B), particle filter (§III-C), and the
-// FULL fit. Same observations + seed -> the same result.
+// The seeded part: config.tracker's tracker stepped through the frames, then the FULL fit.
+// Same observations + seed -> the same result; the grid tracker does not use the seed.
 LocalizationResult track(const Observations& observations, const std::vector<StampedPose>& slam,
                          const LocalizerConfig& config, std::uint64_t seed);
 

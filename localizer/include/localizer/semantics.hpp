@@ -4,6 +4,7 @@
 // a dataset's truth/ labels (the simulator's ground truth) to bound what perfect labels give.
 
 #include <cstdint>
+#include <filesystem>
 #include <opencv2/core.hpp>
 #include <optional>
 #include <string>
@@ -23,25 +24,37 @@ std::uint8_t match_class(std::uint8_t dataset_class);
 
 enum class Surface { kRoad, kGrass };  // what the UGV drives on (§IV-B): gates S
 
+// One frame's labels: MatchClass of the requested scan points (kUnknownClass outside the
+// camera's view or without an image) and the surface under the robot (nullopt if unknown).
+struct FrameLabels {
+  std::vector<std::uint8_t> points;
+  std::optional<Surface> surface;
+};
+
+// Implementations must be safe to call concurrently (they are const).
 class SemanticSource {
  public:
   virtual ~SemanticSource() = default;
   // MatchClass per map pixel (CV_8U, the map grid's size).
-  virtual cv::Mat aerial_labels(const Dataset& dataset) const = 0;
-  // MatchClass per point of the frame's scan (kUnknownClass outside the camera's view).
-  virtual std::vector<std::uint8_t> point_labels(const Dataset& dataset, std::size_t frame,
-                                                 const PointCloud& cloud) const = 0;
-  // The surface under the robot, from the bottom of the camera image; nullopt if unknown.
-  virtual std::optional<Surface> surface(const Dataset& dataset, std::size_t frame) const = 0;
+  virtual cv::Mat aerial_labels(const AerialMap& map) const = 0;
+  // Labels of the points `wanted` (indices into frame.scan->points, in that order; the
+  // localizer asks only for the obstacle points its descriptor uses) and the surface, from the
+  // frame's image. frame.scan must be present.
+  virtual FrameLabels frame_labels(const SensorFrame& frame, const Calibration& calibration,
+                                   const std::vector<int>& wanted) const = 0;
 };
 
-// Reads truth/aerial/labels.png, truth/labels/*.label (kept only for points that project into
-// the camera image, as a camera-based segmentation would be) and truth/images/*_label.png.
+// The ablation: reads DATASET/truth/aerial/labels.png, truth/labels/NAME.label (kept only for
+// points that project into the camera image, as a camera-based segmentation would be) and
+// truth/images/NAME_label.png, NAME being SensorFrame::name.
 class OracleSemantics final : public SemanticSource {
  public:
-  cv::Mat aerial_labels(const Dataset& dataset) const override;
-  std::vector<std::uint8_t> point_labels(const Dataset& dataset, std::size_t frame, const PointCloud& cloud) const override;
-  std::optional<Surface> surface(const Dataset& dataset, std::size_t frame) const override;
+  explicit OracleSemantics(std::filesystem::path dataset_dir) : dir_(std::move(dataset_dir)) {}
+  cv::Mat aerial_labels(const AerialMap& map) const override;
+  FrameLabels frame_labels(const SensorFrame& frame, const Calibration& calibration, const std::vector<int>& wanted) const override;
+
+ private:
+  std::filesystem::path dir_;
 };
 
 // The rule-based corrections of §IV-B, with obstacles known from height data: a traversable
@@ -87,6 +100,7 @@ std::vector<bool> in_camera_view(const Calibration& calibration, const PointClou
 
 // Surface type from a label image (MatchClass or dataset ids mapped): mode of the bottom
 // `fraction` of the rows over road/ground vs grass pixels; nullopt when neither is present.
-std::optional<Surface> surface_from_labels(const cv::Mat& match_labels, double bottom_fraction = 0.25);
+inline constexpr double kSurfaceBottomFraction = 0.25;
+std::optional<Surface> surface_from_labels(const cv::Mat& match_labels, double bottom_fraction = kSurfaceBottomFraction);
 
 }  // namespace localizer

@@ -1,0 +1,354 @@
+// The grid tracker (grid_tracker.hpp).
+#include "localizer/grid_tracker.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+
+#include "localizer/alignment.hpp"
+#include "localizer/pipeline.hpp"
+
+namespace localizer {
+
+bool GridTrackerConfig::IsValid(std::string* why) const {
+  auto fail = [why](const char* m) { if (why) *why = m; return false; };
+  auto positive = [](double v) { return v > 0.0 && std::isfinite(v); };
+  auto non_negative = [](double v) { return v >= 0.0 && std::isfinite(v); };
+  if (cell_px < 1 || cell_px > 64) return fail("grid.cell_px must be in [1, 64]");
+  if (num_headings < 4 || num_headings > 720) return fail("grid.num_headings must be in [4, 720]");
+  if (!positive(score_beta) || !positive(heading_sigma_deg) || !positive(cluster_radius_m) || !positive(jump_m) ||
+      !positive(max_speed_mps) || !positive(max_yaw_rate_dps) || !positive(max_tracking_sigma_m))
+    return fail("grid: score_beta, heading_sigma_deg, cluster_radius_m, jump_m, max_speed_mps, max_yaw_rate_dps and "
+                "max_tracking_sigma_m must be > 0");
+  if (!non_negative(motion_sigma_m) || !non_negative(motion_sigma_per_m) || !non_negative(heading_drift_deg_per_sqrt_m))
+    return fail("grid: motion noise must be >= 0");
+  if (!(heading_floor >= 0.0 && heading_floor <= 1.0)) return fail("grid.heading_floor must be in [0, 1]");
+  if (!(uniform_mix >= 0.0 && uniform_mix < 1.0) || !(widen_mix >= 0.0 && widen_mix <= 1.0))
+    return fail("grid.uniform_mix must be in [0, 1), grid.widen_mix in [0, 1]");
+  if (!(tracking_mass > 0.0 && tracking_mass <= 1.0)) return fail("grid.tracking_mass must be in (0, 1]");
+  if (!(lost_score_gap > 0.0 && lost_score_gap <= 1.0)) return fail("grid.lost_score_gap must be in (0, 1]");
+  if (lost_after_frames < 1 || lost_after_frames > 1000) return fail("grid.lost_after_frames must be in [1, 1000]");
+  return true;
+}
+
+namespace {
+
+double wrap(double a) { return std::remainder(a, 2.0 * M_PI); }
+double yaw_of(const Eigen::Isometry3d& T) { return std::atan2(T.linear()(1, 0), T.linear()(0, 0)); }
+
+Eigen::Isometry3d pose_at(const Eigen::Vector2d& p_map, double yaw_rad) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  T.translation().head<2>() = p_map;
+  return T;
+}
+
+class GridTracker final : public Tracker {
+ public:
+  GridTracker(const MapModel& map, const LocalizerConfig& config) : map_(map), c_(config.grid), num_lines_(config.descriptor.num_lines) {
+    const int cell = c_.cell_px;
+    cols_ = (map.ground.cols + cell - 1) / cell;
+    rows_ = (map.ground.rows + cell - 1) / cell;
+    cell_m_ = cell * map.grid.resolution_m;
+    mask_ = cv::Mat(rows_, cols_, CV_32F, cv::Scalar(0));
+    cell_of_pixel_.resize(map.descriptors.size());
+    for (std::size_t i = 0; i < map.descriptors.size(); ++i) {
+      const cv::Point& p = map.descriptors.pixels[i];
+      const int q = (p.y / cell) * cols_ + p.x / cell;
+      cell_of_pixel_[i] = q;
+      mask_.at<float>(q / cols_, q % cols_) = 1.0f;
+    }
+    cells_ = cv::countNonZero(mask_);
+    // h(θ_j − o°) for the observed rotation o rounded to whole degrees.
+    const double kappa = 1.0 / std::pow(c_.heading_sigma_deg * M_PI / 180.0, 2);
+    agreement_.resize(static_cast<std::size_t>(c_.num_headings) * 360);
+    for (int j = 0; j < c_.num_headings; ++j)
+      for (int o = 0; o < 360; ++o) {
+        const double d = heading_of(j) - o * M_PI / 180.0;
+        agreement_[static_cast<std::size_t>(j) * 360 + o] =
+            static_cast<float>(c_.heading_floor + (1.0 - c_.heading_floor) * std::exp(kappa * (std::cos(d) - 1.0)));
+      }
+    belief_.assign(plane() * static_cast<std::size_t>(c_.num_headings), 0.0f);
+    finish(1.0);
+  }
+
+  FrameResult step(const FrameObservation& f, const StampedPose& slam) override {
+    const Eigen::Vector2d slam_xy = slam.T.translation().head<2>();
+    const double slam_yaw = yaw_of(slam.T);
+    bool fault = false;
+    double travelled = 0.0;
+    if (previous_) {
+      const Eigen::Vector2d delta = slam_xy - previous_->T.translation().head<2>();
+      const double dt = std::max(f.t_s - previous_->t_s, 1e-3);
+      const double dyaw = wrap(slam_yaw - yaw_of(previous_->T));
+      travelled = delta.norm();
+      // A SLAM reset or a wrong loop closure: a step no robot makes. The step is not trusted,
+      // and the map–SLAM rotation is unknown again.
+      fault = travelled > c_.max_speed_mps * dt + 0.5 || std::abs(dyaw) > c_.max_yaw_rate_dps * M_PI / 180.0 * dt + 0.1;
+      if (fault) {
+        forget_rotation();
+        move(Eigen::Vector2d::Zero(), c_.max_speed_mps * dt);
+        mix_uniform(c_.widen_mix);
+      } else {
+        move(delta, c_.motion_sigma_m + c_.motion_sigma_per_m * travelled);
+        drift_rotation(c_.heading_drift_deg_per_sqrt_m * std::sqrt(travelled) * M_PI / 180.0);
+      }
+    }
+    previous_ = slam;
+
+    double score_gap = 0.0;  // filled below
+    std::vector<float> cell_score;
+    if (f.has_scan && !f.scores.empty()) {
+      cell_score = update(f, slam_yaw);
+    }
+    finish(c_.uniform_mix);
+
+    FrameResult fr;
+    Estimate& e = fr.estimate;
+    Eigen::Vector2d mean_px;
+    estimate(slam_yaw, e, mean_px);
+    if (!cell_score.empty()) score_gap = gap_at(cell_score, mean_px, f.best_score);
+
+    // Status.
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(e.covariance_m2);
+    const double sigma_major = std::sqrt(std::max(0.0, eig.eigenvalues().maxCoeff()));
+    const bool confident = e.mode_mass >= c_.tracking_mass && sigma_major <= c_.max_tracking_sigma_m;
+    disagreeing_ = (!cell_score.empty() && score_gap > c_.lost_score_gap) ? disagreeing_ + 1 : (cell_score.empty() ? disagreeing_ : 0);
+    bool jumped = false;
+    if (last_fix_) {
+      const Eigen::Vector2d predicted = *last_fix_ + rotation(last_rotation_) * (slam_xy - last_fix_slam_);
+      jumped = (e.position_map - predicted).norm() > c_.jump_m;
+    }
+    const bool disagrees = disagreeing_ >= c_.lost_after_frames;
+    if (had_fix_ && disagrees && !widened_) {
+      mix_uniform(c_.widen_mix);  // look everywhere again
+      widened_ = true;
+    }
+    if (!fault && confident && !jumped && disagreeing_ == 0) {
+      e.status = TrackStatus::kTracking;
+      had_fix_ = true;
+      widened_ = false;
+      last_fix_ = e.position_map;
+      last_fix_slam_ = slam_xy;
+      last_rotation_ = wrap(e.yaw_rad - slam_yaw);
+    } else {
+      e.status = had_fix_ ? TrackStatus::kLost : TrackStatus::kLocalizing;
+      if (fault || jumped) last_fix_.reset();
+    }
+    fr.estimate_map = e.position_map;
+    fr.spread_m = std::sqrt(e.covariance_m2.trace());
+    if (e.status == TrackStatus::kTracking && f.has_scan) {
+      fit_slam_.push_back(slam_xy);
+      fit_map_.push_back(e.position_map);
+    }
+    return fr;
+  }
+
+  // FULL: one similarity fit of the SLAM positions to the estimates of the tracking frames.
+  std::vector<StampedPose> full(const std::vector<StampedPose>& slam, int* inliers) const override {
+    RansacConfig rc;
+    rc.inlier_threshold_m = 2.0;
+    const RansacResult fit = ransac_align(fit_slam_, fit_map_, rc, 0xF0110ull);
+    if (inliers) *inliers = fit.converged ? static_cast<int>(fit.inliers.size()) : 0;
+    std::vector<StampedPose> out;
+    if (!fit.converged) return out;
+    for (const StampedPose& p : slam)
+      out.push_back({p.t_s, pose_at(fit.T_dst_src(p.T.translation().head<2>()), fit.T_dst_src.yaw_rad() + yaw_of(p.T))});
+    return out;
+  }
+
+ private:
+  double heading_of(int j) const { return 2.0 * M_PI * j / c_.num_headings; }
+  static Eigen::Matrix2d rotation(double a) {
+    Eigen::Matrix2d R;
+    R << std::cos(a), -std::sin(a), std::sin(a), std::cos(a);
+    return R;
+  }
+
+  float* layer(int j) { return belief_.data() + static_cast<std::size_t>(j) * plane(); }
+  const float* layer(int j) const { return belief_.data() + static_cast<std::size_t>(j) * plane(); }
+  std::size_t plane() const { return static_cast<std::size_t>(rows_) * static_cast<std::size_t>(cols_); }
+  cv::Mat layer_mat(int j) { return cv::Mat(rows_, cols_, CV_32F, layer(j)); }
+
+  // Each rotation layer moves by R(θ)·delta (map metres; cells: x east = +column, y north = −row).
+  void move(const Eigen::Vector2d& delta, double sigma_m) {
+    const double sigma_cells = sigma_m / cell_m_;
+    const float* mask = mask_.ptr<float>();
+    for (int j = 0; j < c_.num_headings; ++j) {
+      cv::Mat l = layer_mat(j);
+      const Eigen::Vector2d d = rotation(heading_of(j)) * delta / cell_m_;
+      if (d.squaredNorm() > 1e-12) {
+        const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, d.x(), 0, 1, -d.y());
+        cv::warpAffine(l, scratch_, shift, l.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
+        if (sigma_cells > 0.05) cv::GaussianBlur(scratch_, l, cv::Size(0, 0), sigma_cells, sigma_cells, cv::BORDER_CONSTANT);
+        else scratch_.copyTo(l);
+      } else if (sigma_cells > 0.05) {
+        cv::GaussianBlur(l, scratch_, cv::Size(0, 0), sigma_cells, sigma_cells, cv::BORDER_CONSTANT);
+        scratch_.copyTo(l);
+      }
+      float* p = layer(j);
+      for (std::size_t q = 0; q < plane(); ++q) p[q] *= mask[q];
+    }
+  }
+
+  // SLAM heading drift: each layer shares mass with its neighbours (a discrete diffusion).
+  void drift_rotation(double sigma_rad) {
+    const double bin = 2.0 * M_PI / c_.num_headings;
+    const float mu = static_cast<float>(std::min(0.3, 0.5 * (sigma_rad / bin) * (sigma_rad / bin)));
+    if (mu <= 0.0f) return;
+    const int n = c_.num_headings;
+    const std::size_t m = plane();
+    std::vector<float> first(layer(0), layer(0) + m), previous(layer(n - 1), layer(n - 1) + m), current(m);
+    for (int j = 0; j < n; ++j) {
+      float* p = layer(j);
+      std::copy(p, p + m, current.begin());
+      const float* next = j + 1 < n ? layer(j + 1) : first.data();
+      for (std::size_t q = 0; q < m; ++q) p[q] = (1.0f - 2.0f * mu) * current[q] + mu * (previous[q] + next[q]);
+      previous.swap(current);
+    }
+  }
+
+  void forget_rotation() {
+    const std::vector<float> marginal = marginal_of();
+    for (int j = 0; j < c_.num_headings; ++j) {
+      float* p = layer(j);
+      for (std::size_t q = 0; q < plane(); ++q) p[q] = marginal[q] / static_cast<float>(c_.num_headings);
+    }
+  }
+
+  std::vector<float> marginal_of() const {
+    std::vector<float> marginal(plane(), 0.0f);
+    for (int j = 0; j < c_.num_headings; ++j) {
+      const float* p = layer(j);
+      for (std::size_t q = 0; q < plane(); ++q) marginal[q] += p[q];
+    }
+    return marginal;
+  }
+
+  // Normalises the belief and spreads `share` of it uniformly over the ground cells. A belief
+  // with nothing left (it moved off the map) starts again from uniform.
+  void finish(double share) {
+    double sum = 0.0;
+    for (float v : belief_) sum += v;
+    if (!(sum > 0.0) || !std::isfinite(sum)) share = 1.0, sum = 1.0;
+    const float scale = static_cast<float>((1.0 - share) / sum);
+    const float add = static_cast<float>(share / (static_cast<double>(cells_) * c_.num_headings));
+    const float* mask = mask_.ptr<float>();
+    for (int j = 0; j < c_.num_headings; ++j) {
+      float* p = layer(j);
+      for (std::size_t q = 0; q < plane(); ++q) p[q] = p[q] * scale + add * mask[q];
+    }
+  }
+  void mix_uniform(double share) {
+    if (share > 0.0) finish(share);
+  }
+
+  // Measurement update (unnormalised: finish() follows); returns the best score per cell (−1 off the ground).
+  std::vector<float> update(const FrameObservation& f, double slam_yaw) {
+    const std::size_t ncells = static_cast<std::size_t>(rows_) * static_cast<std::size_t>(cols_);
+    std::vector<float> best(ncells, -1.0f);
+    std::vector<std::uint8_t> shift(ncells, 0);
+    for (std::size_t i = 0; i < f.scores.size(); ++i) {
+      const std::size_t q = static_cast<std::size_t>(cell_of_pixel_[i]);
+      if (f.scores[i] > best[q]) best[q] = f.scores[i], shift[q] = f.shifts[i];
+    }
+    std::vector<float> base(ncells, 0.0f);
+    std::vector<int> observed(ncells, 0);
+    const double beta = c_.score_beta, top = f.best_score;
+    for (std::size_t q = 0; q < ncells; ++q) {
+      if (best[q] < 0.0f) continue;
+      base[q] = static_cast<float>(std::exp(beta * std::max(static_cast<double>(best[q]) - top, -c_.score_cap)));
+      const double rot = shift[q] * 2.0 * M_PI / num_lines_ - slam_yaw;  // the rotation this heading implies
+      int o = static_cast<int>(std::lround(rot * 180.0 / M_PI)) % 360;
+      observed[q] = o < 0 ? o + 360 : o;
+    }
+    for (int j = 0; j < c_.num_headings; ++j) {
+      float* p = layer(j);
+      const float* h = &agreement_[static_cast<std::size_t>(j) * 360];
+      for (std::size_t q = 0; q < ncells; ++q) p[q] *= base[q] * h[observed[q]];
+    }
+    return best;
+  }
+
+  void estimate(double slam_yaw, Estimate& e, Eigen::Vector2d& mean_px) const {
+    const std::vector<float> marginal_cells = marginal_of();
+    const cv::Mat marginal(rows_, cols_, CV_32F, const_cast<float*>(marginal_cells.data()));
+    cv::Point mode;
+    cv::minMaxLoc(marginal, nullptr, nullptr, nullptr, &mode);
+    const int radius = static_cast<int>(std::ceil(c_.cluster_radius_m / cell_m_));
+    double mass = 0.0;
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    Eigen::Matrix2d second = Eigen::Matrix2d::Zero();
+    std::vector<double> rot(static_cast<std::size_t>(c_.num_headings), 0.0);
+    for (int r = std::max(0, mode.y - radius); r <= std::min(rows_ - 1, mode.y + radius); ++r)
+      for (int c = std::max(0, mode.x - radius); c <= std::min(cols_ - 1, mode.x + radius); ++c) {
+        if ((r - mode.y) * (r - mode.y) + (c - mode.x) * (c - mode.x) > radius * radius) continue;
+        const double w = marginal.at<float>(r, c);
+        if (w <= 0.0) continue;
+        const Eigen::Vector2d centre((c + 0.5) * c_.cell_px, (r + 0.5) * c_.cell_px);  // map pixels
+        mass += w;
+        sum += w * centre;
+        second += w * centre * centre.transpose();
+        for (int j = 0; j < c_.num_headings; ++j)
+          rot[static_cast<std::size_t>(j)] += layer(j)[static_cast<std::size_t>(r) * static_cast<std::size_t>(cols_) + static_cast<std::size_t>(c)];
+      }
+    const double res = map_.grid.resolution_m;
+    mean_px = sum / std::max(mass, 1e-300);
+    Eigen::Matrix2d cov_px = second / std::max(mass, 1e-300) - mean_px * mean_px.transpose();
+    cov_px += Eigen::Matrix2d::Identity() * (c_.cell_px * c_.cell_px / 12.0);
+    const Eigen::Matrix2d J = Eigen::Vector2d(res, -res).asDiagonal();  // pixel -> map axes
+    e.covariance_m2 = J * cov_px * J.transpose();
+    e.position_map = map_.grid.pixel_to_map(mean_px);
+    e.mode_mass = mass;
+    double cs = 0.0, sn = 0.0, total = 0.0;
+    for (int j = 0; j < c_.num_headings; ++j) {
+      cs += rot[static_cast<std::size_t>(j)] * std::cos(heading_of(j));
+      sn += rot[static_cast<std::size_t>(j)] * std::sin(heading_of(j));
+      total += rot[static_cast<std::size_t>(j)];
+    }
+    const double resultant = total > 0.0 ? std::hypot(cs, sn) / total : 0.0;
+    const double bin = 2.0 * M_PI / c_.num_headings;
+    e.yaw_rad = wrap(std::atan2(sn, cs) + slam_yaw);
+    e.yaw_sigma_rad = resultant > 1e-9 ? std::sqrt(std::max(0.0, -2.0 * std::log(resultant)) + bin * bin / 12.0) : M_PI;
+  }
+
+  // 1 − (best score near the estimate) / (best score anywhere): how much better the frame's
+  // descriptor matches elsewhere.
+  double gap_at(const std::vector<float>& cell_score, const Eigen::Vector2d& mean_px, double top) const {
+    if (!(top > 0.0)) return 0.0;
+    const int radius = static_cast<int>(std::ceil(c_.cluster_radius_m / cell_m_));
+    const int mc = static_cast<int>(mean_px.x() / c_.cell_px), mr = static_cast<int>(mean_px.y() / c_.cell_px);
+    float near = 0.0f;
+    for (int r = std::max(0, mr - radius); r <= std::min(rows_ - 1, mr + radius); ++r)
+      for (int c = std::max(0, mc - radius); c <= std::min(cols_ - 1, mc + radius); ++c)
+        near = std::max(near, cell_score[static_cast<std::size_t>(r) * static_cast<std::size_t>(cols_) + static_cast<std::size_t>(c)]);
+    return 1.0 - near / top;
+  }
+
+  const MapModel& map_;
+  GridTrackerConfig c_;
+  int num_lines_;
+  int rows_ = 0, cols_ = 0, cells_ = 0;
+  double cell_m_ = 1.0;
+  cv::Mat mask_;                    // CV_32F, 1 on cells with ground
+  std::vector<int> cell_of_pixel_;  // per MapModel::descriptors pixel
+  std::vector<float> agreement_;    // [j * 360 + observed degrees]
+  std::vector<float> belief_;       // [θ][row][column]; sums to 1
+  cv::Mat scratch_;
+  std::optional<StampedPose> previous_;
+  int disagreeing_ = 0;
+  bool had_fix_ = false, widened_ = false;
+  std::optional<Eigen::Vector2d> last_fix_;
+  Eigen::Vector2d last_fix_slam_{0, 0};
+  double last_rotation_ = 0.0;
+  std::vector<Eigen::Vector2d> fit_slam_, fit_map_;
+};
+
+}  // namespace
+
+std::unique_ptr<Tracker> make_grid_tracker(const MapModel& map, const LocalizerConfig& config) {
+  return std::make_unique<GridTracker>(map, config);
+}
+
+}  // namespace localizer

@@ -1,0 +1,25 @@
+#include "localizer/localizer.hpp"
+
+#include <stdexcept>
+
+namespace localizer {
+
+Localizer::Localizer(const AerialMap& map, const Calibration& calibration, const LocalizerConfig& config,
+                     const SemanticSource* semantics, std::uint64_t seed)
+    : calibration_(calibration),
+      config_(config),
+      semantics_(semantics),
+      map_(std::make_unique<MapModel>(build_map_model(map, calibration, config, semantics))),
+      tracker_(make_tracker(*map_, config, seed)) {}
+
+FrameResult Localizer::process(const SensorFrame& frame) {
+  if (!slam_.empty() && !(frame.t_s > slam_.back().t_s))
+    throw std::invalid_argument("Localizer::process: frame " + std::to_string(frame.index) + " is not after the previous one");
+  last_ = observe_frame(*map_, calibration_, frame, config_, semantics_);
+  slam_.push_back(frame.slam);
+  return tracker_->step(last_, frame.slam);
+}
+
+std::vector<StampedPose> Localizer::full(int* inliers) const { return tracker_->full(slam_, inliers); }
+
+}  // namespace localizer
