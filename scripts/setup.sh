@@ -14,6 +14,9 @@ packages=(
   libzstd-dev liblz4-dev  # compressed MCAP chunks (ROS 2 bags)
   tcpdump gdal-bin  # used by the interop tests to check our pcap and GeoTIFF output
 )
+# Node.js and npm run the independent MCAP reader of the interop test (tests/mcap_check); a machine
+# that has node and npm already keeps its own.
+command -v node >/dev/null 2>&1 && command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")
@@ -28,3 +31,8 @@ fi
 export MESA_SHADER_CACHE_DISABLE=true
 cmake -S . -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE="${UGVREG_BUILD_TYPE:-Release}" ${UGVREG_CMAKE_ARGS:-}
 cmake --build "$build_dir" -j"$(nproc)"
+
+# @mcap/core and friends, pinned by tests/mcap_check/package-lock.json, into BUILD/mcap-node.
+mkdir -p "$build_dir/mcap-node"
+cp tests/mcap_check/package.json tests/mcap_check/package-lock.json "$build_dir/mcap-node/"
+(cd "$build_dir/mcap-node" && npm ci --ignore-scripts --no-audit --no-fund --loglevel=error)

@@ -53,6 +53,15 @@ ugvreg_add_test(test_evaluate ugvreg_tools)
 ugvreg_add_test(test_output ugvreg_tools)
 ugvreg_add_test(test_scenario_yaml sim localizer yaml-cpp ugvreg_tools)
 target_sources(test_scenario_yaml PRIVATE ${PROJECT_SOURCE_DIR}/tools/scenario_yaml.cpp)
+# ROS 2 bags (docs/INTEROP.md): MCAP and CDR, export-mcap/import-mcap through the program, and the
+# independent reader (@mcap/core under node, installed by scripts/setup.sh; skipped without node).
+ugvreg_add_test(test_mcap ugvreg_mcap localizer opencv_imgcodecs opencv_core)
+target_compile_definitions(test_mcap PRIVATE UGVREG_EXE="$<TARGET_FILE:ugvreg>")
+add_dependencies(test_mcap ugvreg)
+add_test(NAME mcap:independent-reader
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/mcap_check/run.sh $<TARGET_FILE:ugvreg> ${PROJECT_SOURCE_DIR}
+          ${CMAKE_BINARY_DIR}/mcap-node ${CMAKE_CURRENT_BINARY_DIR}/mcap-independent-reader)
+set_tests_properties(mcap:independent-reader PROPERTIES SKIP_RETURN_CODE 77 ENVIRONMENT "${UGVREG_TEST_ENVIRONMENT}" TIMEOUT 300)
 # docs/RELIABILITY.md's cases, through the program
 ugvreg_add_test(test_reliability opencv_imgcodecs opencv_core)
 target_compile_definitions(test_reliability PRIVATE UGVREG_EXE="$<TARGET_FILE:ugvreg>")
