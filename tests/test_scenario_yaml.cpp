@@ -245,3 +245,203 @@ TEST_CASE("values at the limits load, and a name with YAML syntax is kept exactl
   CHECK(s.simulation.changes.move_count == 65534);
   CHECK(s.simulation.planned_frames() <= 100000);
 }
+
+// ---- faults (docs/SCENARIOS.md "Faults") ---------------------------------------------------------
+
+namespace {
+
+// A 60 m site with a 30 m route: 20 s at 1.5 m/s, frames every second (0 .. 20).
+const std::string kFaultSite = kHead + "scene: {generate: {size_m: 60}}\nroute: {waypoints_m: [[10, 10], [40, 10]]}\n";
+
+}  // namespace
+
+TEST_CASE("faults: each type's keys load") {
+  const fs::path file = write("faults_all.yaml", kFaultSite +
+                                                     "faults:\n"
+                                                     "  - {type: kidnap, t_s: 12, waypoints_m: [[10, 30], [50, 30], [50, 50]]}\n"
+                                                     "  - {type: slam_reset, t_s: 5}\n"
+                                                     "  - {type: slam_jump, t_s: 7.5, step_m: 2, direction_deg: 90, yaw_deg: -4}\n"
+                                                     "  - {type: lidar_blackout, t_s: 2, duration_s: 3}\n"
+                                                     "  - {type: camera_blackout, t_s: 3, duration_s: 1.5}\n"
+                                                     "  - type: lidar_occlusion\n"
+                                                     "    t_s: 6\n"
+                                                     "    duration_s: 4\n"
+                                                     "    centre_deg: -90\n"
+                                                     "    width_deg: 45\n"
+                                                     "    distance_m: 2.5\n"
+                                                     "  - {type: slam_jump, t_s: 9, yaw_deg: 3}\n");
+  REQUIRE(error_of(file) == "");
+  const std::vector<sim::Fault> f = ugvreg::load_scenario(file).simulation.faults;
+  REQUIRE(f.size() == 7);
+  CHECK(f[0].type == sim::FaultType::kKidnap);
+  CHECK(f[0].t_s == 12.0);
+  REQUIRE(f[0].waypoints_m.size() == 3);
+  CHECK(f[0].waypoints_m[2] == Eigen::Vector2d(50, 50));
+  CHECK(f[1].type == sim::FaultType::kSlamReset);
+  CHECK(f[1].t_s == 5.0);
+  CHECK(f[2].type == sim::FaultType::kSlamJump);
+  CHECK(f[2].step_m == 2.0);
+  CHECK(f[2].direction_deg == 90.0);
+  CHECK(f[2].yaw_deg == -4.0);
+  CHECK(f[3].type == sim::FaultType::kLidarBlackout);
+  CHECK(f[3].duration_s == 3.0);
+  CHECK(f[4].type == sim::FaultType::kCameraBlackout);
+  CHECK(f[4].duration_s == 1.5);
+  CHECK(f[5].type == sim::FaultType::kLidarOcclusion);
+  CHECK(f[5].centre_deg == -90.0);
+  CHECK(f[5].width_deg == 45.0);
+  CHECK(f[5].distance_m == 2.5);
+  CHECK(f[5].height_m == 3.5);  // the default
+  CHECK(f[6].step_m == 0.0);
+  CHECK(f[6].yaw_deg == 3.0);
+  // The kidnap lengthens the mission: 12 s, then 60 m at 1.5 m/s (corners rounded: a little less).
+  const ugvreg::Scenario s = ugvreg::load_scenario(file);
+  CHECK(s.simulation.planned_duration_s() == Approx(52.0));
+  CHECK(s.simulation.planned_frames() == 53);
+  // No faults, an empty list, an empty value: none.
+  CHECK(ugvreg::load_scenario(write("faults_none.yaml", kFaultSite + "faults: []\n")).simulation.faults.empty());
+  CHECK(ugvreg::load_scenario(write("faults_null.yaml", kFaultSite + "faults:\n")).simulation.faults.empty());
+}
+
+TEST_CASE("hostile faults: the file, the key and the problem are named") {
+  struct Case {
+    std::string name, faults, key, problem;
+  };
+  const std::vector<Case> cases{
+      // Structure.
+      {"not_list", "faults: {type: kidnap}\n", "'faults'", "has the wrong type: must be a list of faults, not a mapping (line 4)"},
+      {"entry_scalar", "faults: [5]\n", "'faults[0]'", "must be a mapping, not '5' (line 4)"},
+      {"entry_list", "faults: [[1]]\n", "'faults[0]'", "must be a mapping, not a list"},
+      {"no_type", "faults:\n  - {t_s: 3}\n", "'faults[0].type'", "is required (line 5)"},
+      {"type_unknown", "faults:\n  - {type: teleport, t_s: 3}\n", "'faults[0].type'",
+       "must be one of kidnap, slam_reset, slam_jump, lidar_blackout, camera_blackout, lidar_occlusion, not 'teleport' (line 5)"},
+      {"type_list", "faults:\n  - {type: [kidnap], t_s: 3}\n", "'faults[0].type'", "has the wrong type: must be a string, not a list"},
+      {"no_t", "faults:\n  - {type: slam_reset}\n", "'faults[0].t_s'", "is required (line 5)"},
+      {"t_text", "faults:\n  - {type: slam_reset, t_s: soon}\n", "'faults[0].t_s'", "has the wrong type: must be a number, not 'soon' (line 5)"},
+      {"t_negative", "faults:\n  - {type: slam_reset, t_s: -2}\n", "'faults[0].t_s'", "must be a time >= 0 s (line 5)"},
+      {"unknown_key", "faults:\n  - {type: slam_reset, t_s: 3, duration_s: 2}\n", "'faults[0].duration_s'",
+       "is not a known key of a slam_reset fault (its keys: type, t_s) (line 5)"},
+      {"unknown_key_kidnap", "faults:\n  - {type: kidnap, t_s: 3, waypoints_m: [[1, 1], [2, 2]], heading_deg: 4}\n",
+       "'faults[0].heading_deg'", "is not a known key of a kidnap fault (its keys: type, t_s, waypoints_m)"},
+      {"duplicate", "faults:\n  - {type: slam_reset, t_s: 3, t_s: 4}\n", "'faults[0].t_s'", "is given twice"},
+      {"duplicate_type", "faults:\n  - type: slam_reset\n    type: kidnap\n    t_s: 3\n", "'faults[0].type'", "is given twice, on lines 5 and 6"},
+      {"second_entry", "faults:\n  - {type: slam_reset, t_s: 3}\n  - {type: slam_jump, t_s: 4, stp_m: 2}\n", "'faults[1].stp_m'",
+       "is not a known key of a slam_jump fault (its keys: type, t_s, step_m, direction_deg, yaw_deg) (line 6)"},
+      // Values.
+      {"no_duration", "faults:\n  - {type: lidar_blackout, t_s: 3}\n", "'faults[0].duration_s'", "is required"},
+      {"duration_negative", "faults:\n  - {type: camera_blackout, t_s: 3, duration_s: -1}\n", "'faults[0].duration_s'", "must be > 0 s (line 5)"},
+      {"duration_zero", "faults:\n  - {type: lidar_blackout, t_s: 3, duration_s: 0}\n", "'faults[0].duration_s'", "must be > 0 s"},
+      {"duration_nan", "faults:\n  - {type: lidar_blackout, t_s: 3, duration_s: .nan}\n", "'faults[0].duration_s'", "is not finite"},
+      {"occlusion_missing", "faults:\n  - {type: lidar_occlusion, t_s: 3, duration_s: 2, width_deg: 30, distance_m: 3}\n",
+       "'faults[0].centre_deg'", "is required"},
+      {"occlusion_wide", "faults:\n  - {type: lidar_occlusion, t_s: 3, duration_s: 2, centre_deg: 90, width_deg: 200, distance_m: 3}\n",
+       "'faults[0].width_deg'", "must be in (0, 170] degrees"},
+      {"occlusion_near", "faults:\n  - {type: lidar_occlusion, t_s: 3, duration_s: 2, centre_deg: 90, width_deg: 20, distance_m: 0.1}\n",
+       "'faults[0].distance_m'", "must be in [0.5, 50] m"},
+      {"occlusion_tall", "faults:\n  - {type: lidar_occlusion, t_s: 3, duration_s: 2, centre_deg: 90, width_deg: 20, distance_m: 3, height_m: 0}\n",
+       "'faults[0].height_m'", "must be in (0, 10] m"},
+      {"jump_nothing", "faults:\n  - {type: slam_jump, t_s: 3, direction_deg: 90}\n", "'faults[0].step_m'",
+       "and yaw_deg are both 0: a slam_jump needs a step or a turn"},
+      {"jump_far", "faults:\n  - {type: slam_jump, t_s: 3, step_m: 5000}\n", "'faults[0].step_m'", "must be in [0, 1000] m"},
+      {"jump_turn", "faults:\n  - {type: slam_jump, t_s: 3, yaw_deg: 270}\n", "'faults[0].yaw_deg'", "must be in [-180, 180] degrees"},
+      {"kidnap_no_route", "faults:\n  - {type: kidnap, t_s: 3}\n", "'faults[0].waypoints_m'", "is required"},
+      {"kidnap_one_point", "faults:\n  - {type: kidnap, t_s: 3, waypoints_m: [[5, 5]]}\n", "'faults[0].waypoints_m'", "needs at least 2 waypoints"},
+      {"kidnap_point_text", "faults:\n  - {type: kidnap, t_s: 3, waypoints_m: [[5, 5], [x, 5]]}\n", "'faults[0].waypoints_m[1][0]'",
+       "must be a number, not 'x'"},
+      {"kidnap_same_points", "faults:\n  - {type: kidnap, t_s: 3, waypoints_m: [[5, 5], [5, 5]]}\n", "faults[0].waypoints_m",
+       "a route needs at least two distinct waypoints"},
+      {"kidnap_outside", "faults:\n  - {type: kidnap, t_s: 3, waypoints_m: [[5, 5], [500, 10]]}\n", "faults[0].waypoints_m[1] (500, 10)",
+       "lies outside the site [0, 60] x [0, 60]"},
+      {"too_many", "faults: [" + [] {
+         std::string list;
+         for (int i = 0; i < 1001; ++i) list += std::string(i ? ", " : "") + "{type: slam_reset, t_s: 1}";
+         return list;
+       }() + "]\n", "'faults'", "has 1001 entries, more than the limit of 1000"},
+      // The time line (the route lasts 20 s; frames at 0, 1, .., 20 s).
+      {"after_end", "faults:\n  - {type: lidar_blackout, t_s: 19, duration_s: 2}\n", "faults[0].t_s",
+       "the lidar_blackout at 19 s ends at 21 s, after the end of the mission (20 s)"},
+      {"instant_after", "faults:\n  - {type: slam_jump, t_s: 20.5, step_m: 1}\n", "faults[0].t_s",
+       "the slam_jump at 20.5 s comes after the last frame (20 s; the mission ends at 20 s)"},
+      {"instant_at_start", "faults:\n  - {type: slam_reset, t_s: 0}\n", "faults[0].t_s", "must come after the mission's start"},
+      {"no_frame", "faults:\n  - {type: camera_blackout, t_s: 3.2, duration_s: 0.5}\n", "faults[0].t_s",
+       "the camera_blackout at 3.2 s lasting 0.5 s covers no frame (frames every 1 s)"},
+      {"overlap", "faults:\n  - {type: lidar_blackout, t_s: 3, duration_s: 4}\n  - {type: lidar_occlusion, t_s: 6, duration_s: 2, "
+                  "centre_deg: 90, width_deg: 20, distance_m: 3}\n",
+       "faults[0] (lidar_blackout at 3 s) and faults[1] (lidar_occlusion at 6 s)", "overlap in time (3 to 7 s, 6 to 8 s): one LiDAR fault at a time"},
+      {"overlap_camera", "faults:\n  - {type: camera_blackout, t_s: 3, duration_s: 4}\n  - {type: camera_blackout, t_s: 4, duration_s: 1}\n",
+       "faults[0] (camera_blackout at 3 s) and faults[1] (camera_blackout at 4 s)", "one camera fault at a time"},
+      {"slam_same_time", "faults:\n  - {type: slam_reset, t_s: 8}\n  - {type: slam_jump, t_s: 8, step_m: 1}\n",
+       "faults[0] (slam_reset at 8 s) and faults[1] (slam_jump at 8 s)", "are two SLAM faults at the same time"},
+      {"kidnap_late", "faults:\n  - {type: kidnap, t_s: 25, waypoints_m: [[10, 30], [50, 30]]}\n", "faults[0].t_s",
+       "the kidnap at 25 s comes after the end of the route being driven (20 s)"},
+      {"kidnap_second_late", "faults:\n  - {type: kidnap, t_s: 10, waypoints_m: [[10, 30], [25, 30]]}\n"
+                             "  - {type: kidnap, t_s: 25, waypoints_m: [[10, 50], [50, 50]]}\n",
+       "faults[1].t_s", "the kidnap at 25 s comes after the end of the route being driven (20 s)"},
+  };
+  for (const Case& c : cases) {
+    INFO(c.name);
+    const fs::path file = write("faults_" + c.name + ".yaml", kFaultSite + c.faults);
+    const std::string what = error_of(file);
+    CHECK_THAT(what, Catch::StartsWith(file.string() + ": ") && Catch::Contains(c.key) && Catch::Contains(c.problem));
+  }
+  // A streets route is checked against its planned length (30 m: 20 s) when the scenario is read.
+  const fs::path streets = write("faults_streets.yaml", kHead + "route: {streets: {length_m: 30}}\n"
+                                                                "faults:\n  - {type: lidar_blackout, t_s: 19, duration_s: 2}\n");
+  CHECK_THAT(error_of(streets), Catch::Contains("faults[0].t_s: the lidar_blackout at 19 s ends at 21 s, after the end of the mission (20 s)"));
+  // A kidnap lengthens the mission: the same blackout fits after one.
+  CHECK(error_of(write("faults_later.yaml", kFaultSite + "faults:\n  - {type: kidnap, t_s: 10, waypoints_m: [[10, 30], [50, 30]]}\n"
+                                                         "  - {type: lidar_blackout, t_s: 19, duration_s: 2}\n")) == "");
+}
+
+TEST_CASE("the fault scenarios: about 60 s before the fault, 40 s or more after it; the kidnap lands on another street") {
+  auto load = [](const std::string& name) { return ugvreg::load_scenario(kSource / "scenarios" / (name + ".yaml")).simulation; };
+  {
+    const sim::SimulationConfig c = load("kidnap");
+    REQUIRE(c.faults.size() == 1);
+    const sim::Fault& k = c.faults[0];
+    REQUIRE(k.type == sim::FaultType::kKidnap);
+    CHECK(k.t_s >= 55.0);
+    const sim::MissionMotion motion(sim::Route(c.waypoints_m, c.speed_mps, c.corner_radius_m), c.faults, c.speed_mps, c.corner_radius_m);
+    const sim::Pose2 picked_up = motion.leg_pose(0, k.t_s), put_down = motion.at_time(k.t_s);
+    CHECK((put_down.position_m - picked_up.position_m).norm() >= 40.0);
+    // Another street: the landing lies well off the line of the street the robot was on.
+    const Eigen::Vector2d along(std::cos(picked_up.yaw_rad), std::sin(picked_up.yaw_rad));
+    const Eigen::Vector2d off = put_down.position_m - picked_up.position_m;
+    CHECK(std::abs(along.x() * off.y() - along.y() * off.x()) >= 40.0);
+    CHECK(motion.duration_s() - k.t_s >= 40.0);
+    const double route_m = motion.length_m();
+    CHECK(route_m >= 240.0);
+    CHECK(route_m <= 300.0);
+  }
+  {
+    const sim::SimulationConfig c = load("slam-reset");
+    REQUIRE(c.faults.size() == 1);
+    CHECK(c.faults[0].type == sim::FaultType::kSlamReset);
+    const sim::Route route(c.waypoints_m, c.speed_mps, c.corner_radius_m);
+    CHECK(c.faults[0].t_s >= 55.0);
+    CHECK(route.duration_s() - c.faults[0].t_s >= 40.0);
+    CHECK(route.length_m() >= 240.0);
+    CHECK(route.length_m() <= 300.0);
+  }
+  {
+    const sim::SimulationConfig c = load("blackout");
+    REQUIRE(c.faults.size() == 3);
+    CHECK(c.faults[0].type == sim::FaultType::kLidarBlackout);
+    CHECK(c.faults[1].type == sim::FaultType::kCameraBlackout);
+    CHECK(c.faults[2].type == sim::FaultType::kLidarOcclusion);
+    CHECK(c.faults[0].duration_s <= 10.0);  // a few seconds
+    const sim::Route route(c.waypoints_m, c.speed_mps, c.corner_radius_m);
+    double first = 1e9, last_end = 0.0;
+    for (std::size_t i = 0; i < c.faults.size(); ++i) {
+      first = std::min(first, c.faults[i].t_s);
+      last_end = std::max(last_end, c.faults[i].t_s + c.faults[i].duration_s);
+      for (std::size_t j = 0; j < i; ++j) {  // at different times
+        CHECK((c.faults[i].t_s >= c.faults[j].t_s + c.faults[j].duration_s || c.faults[j].t_s >= c.faults[i].t_s + c.faults[i].duration_s));
+      }
+    }
+    CHECK(first >= 55.0);
+    CHECK(route.duration_s() - last_end >= 40.0);
+    CHECK(route.length_m() >= 240.0);
+    CHECK(route.length_m() <= 300.0);
+  }
+}

@@ -81,7 +81,7 @@ std::optional<T> parse_integer(std::string text) {
 // throws. Every error is "FILE: 'KEY' problem (line N)".
 class Section {
  public:
-  Section(const YAML::Node& node, std::string path, const fs::path& file) : path_(std::move(path)), file_(file) {
+  Section(const YAML::Node& node, std::string path, const fs::path& file) : path_(std::move(path)), file_(file), node_(node) {
     if (!node.IsDefined() || node.IsNull()) return;
     const std::string here = path_.empty() ? "(top level)" : path_;
     if (!node.IsMap()) throw_at(here, node, "must be a mapping, not " + describe(node));
@@ -193,6 +193,24 @@ class Section {
     return out;
   }
 
+  // A list of at most max_count entries (their nodes), empty when the key is not given.
+  std::vector<YAML::Node> get_list(const std::string& key, std::size_t max_count, const std::string& what) {
+    std::vector<YAML::Node> out;
+    const YAML::Node c = take(key);
+    if (!c) return out;
+    if (!c.IsSequence()) fail_node(key, c, "has the wrong type: must be " + what + ", not " + describe(c));
+    if (c.size() > max_count) fail_node(key, c, "has " + std::to_string(c.size()) + " entries, more than the limit of " + std::to_string(max_count));
+    for (std::size_t i = 0; i < c.size(); ++i) out.push_back(c[i]);
+    return out;
+  }
+  // An error for a key that must be given (the line of this mapping).
+  void require(const std::string& key) const {
+    if (!has(key)) throw_at(full(key), node_, "is required");
+  }
+  // Appended to "is not a known key" (e.g. which keys a fault of this type has).
+  void set_unknown_key_hint(std::string hint) { hint_ = std::move(hint); }
+  std::string full_key(const std::string& key) const { return full(key); }
+
   Section sub(const std::string& key) {
     const YAML::Node c = take(key);
     return Section(c ? c : YAML::Node(YAML::NodeType::Undefined), full(key), file_);
@@ -202,7 +220,7 @@ class Section {
   }
   void finish() const {
     for (const auto& [key, node] : keys_) {
-      if (!used_.count(key)) fail_node(key, node, "is not a known key");
+      if (!used_.count(key)) fail_node(key, node, "is not a known key" + (hint_.empty() ? "" : " " + hint_));
     }
   }
 
@@ -242,6 +260,8 @@ class Section {
 
   std::string path_;
   const fs::path& file_;
+  YAML::Node node_;
+  std::string hint_;
   std::map<std::string, YAML::Node> children_;
   std::map<std::string, YAML::Node> keys_;
   std::set<std::string> used_;
@@ -369,6 +389,61 @@ void parse_localizer(Section s, localizer::LocalizerConfig& l) {
   s.get_int("min_frames_for_prior", l.min_frames_for_prior, 2, kMaxFramesForPrior);
 }
 
+// faults: a list of {type: ..., t_s: ..., ...} (docs/SCENARIOS.md "Faults"). Each entry's keys
+// are those of its type; the values are checked here with the entry's line (Fault::IsValid), the
+// time line once the whole scenario is read (SimulationConfig::IsValid).
+void parse_faults(Section& top, const fs::path& file, std::vector<sim::Fault>& faults) {
+  const std::vector<YAML::Node> entries = top.get_list("faults", sim::kMaxFaults, "a list of faults");
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    Section f(entries[i], top.full_key("faults[" + std::to_string(i) + "]"), file);
+    sim::Fault fault;
+    f.require("type");
+    std::string type;
+    f.get_string("type", type);
+    const std::optional<sim::FaultType> t = sim::fault_type_from_name(type);
+    if (!t) f.fail("type", "must be one of " + sim::fault_type_names() + ", not '" + type + "'");
+    fault.type = *t;
+    f.require("t_s");
+    f.get_double("t_s", fault.t_s);
+    std::string keys = "type, t_s";
+    switch (fault.type) {
+      case sim::FaultType::kKidnap:
+        f.require("waypoints_m");
+        fault.waypoints_m = f.get_points("waypoints_m", sim::kMaxRouteWaypoints);
+        keys += ", waypoints_m";
+        break;
+      case sim::FaultType::kSlamReset:
+        break;
+      case sim::FaultType::kSlamJump:
+        f.get_double("step_m", fault.step_m);
+        f.get_double("direction_deg", fault.direction_deg);
+        f.get_double("yaw_deg", fault.yaw_deg);
+        keys += ", step_m, direction_deg, yaw_deg";
+        break;
+      case sim::FaultType::kLidarBlackout:
+      case sim::FaultType::kCameraBlackout:
+        f.require("duration_s");
+        f.get_double("duration_s", fault.duration_s);
+        keys += ", duration_s";
+        break;
+      case sim::FaultType::kLidarOcclusion:
+        for (const char* k : {"duration_s", "centre_deg", "width_deg", "distance_m"}) f.require(k);
+        f.get_double("duration_s", fault.duration_s);
+        f.get_double("centre_deg", fault.centre_deg);
+        f.get_double("width_deg", fault.width_deg);
+        f.get_double("distance_m", fault.distance_m);
+        f.get_double("height_m", fault.height_m);
+        keys += ", duration_s, centre_deg, width_deg, distance_m, height_m";
+        break;
+    }
+    f.set_unknown_key_hint("of a " + type + " fault (its keys: " + keys + ")");
+    f.finish();  // unknown keys before values
+    std::string why, key;
+    if (!fault.IsValid(&why, &key)) f.fail(key, why);
+    faults.push_back(std::move(fault));
+  }
+}
+
 void parse_name(Section& top, std::string& name) {
   top.get_string("name", name);
   if (name.size() > kMaxNameBytes) top.fail("name", "is longer than " + std::to_string(kMaxNameBytes) + " bytes");
@@ -461,6 +536,7 @@ Scenario load_scenario(const fs::path& file) {
     c.mission_appearance = parse_appearance(top.sub("mission"));
     parse_changes(top.sub("changes"), c.changes);
     parse_localizer(top.sub("localizer"), sc.localizer);
+    parse_faults(top, file, c.faults);
   } catch (const YAML::Exception& e) {  // not expected: every access above is checked
     throw ConfigError(file.string() + ": YAML error: " + e.what());
   }
