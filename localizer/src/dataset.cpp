@@ -722,10 +722,32 @@ cv::Mat read_dem(const fs::path& file, const MapGrid& grid) {
 }
 
 // --- CSV / TUM ---------------------------------------------------------------------------
-std::vector<Frame> read_frames(const fs::path& csv, const fs::path& sensor_dir) {
-  std::ifstream in = open_input(csv);
+// Live mode: the file's complete lines, up to and including its last newline (what follows it is
+// a line still being written).
+std::istringstream complete_lines(const fs::path& file) {
+  std::ifstream in = open_input(file);
+  std::string text;
+  char chunk[1 << 16];
+  while (in.read(chunk, sizeof chunk) || in.gcount() > 0) text.append(chunk, static_cast<std::size_t>(in.gcount()));
+  if (in.bad()) throw DatasetError(file, "read failed");
+  const std::size_t last = text.rfind('\n');
+  text.resize(last == std::string::npos ? 0 : last + 1);
+  return std::istringstream(std::move(text));
+}
+
+// `growing` (live mode): only complete lines count, and no frame yet is not an error.
+std::vector<Frame> read_frames(const fs::path& csv, const fs::path& sensor_dir, bool growing = false) {
+  std::ifstream file;
+  std::istringstream complete;
+  if (growing) complete = complete_lines(csv);
+  else file = open_input(csv);
+  std::istream& in = growing ? static_cast<std::istream&>(complete) : file;
   std::string line;
-  if (!std::getline(in, line) || line.rfind("index,t_s,scan,image", 0) != 0)
+  if (!std::getline(in, line)) {
+    if (growing) return {};  // not even the header yet
+    throw DatasetError(csv, "first line must be the header 'index,t_s,scan,image'");
+  }
+  if (line.rfind("index,t_s,scan,image", 0) != 0)
     throw DatasetError(csv, "first line must be the header 'index,t_s,scan,image'");
   std::vector<Frame> frames;
   for (std::size_t number = 2; std::getline(in, line); ++number) {
@@ -761,8 +783,34 @@ std::vector<Frame> read_frames(const fs::path& csv, const fs::path& sensor_dir) 
     f.csv_line = number;
     frames.push_back(f);
   }
-  if (frames.empty()) throw DatasetError(csv, "no frames");
+  if (frames.empty() && !growing) throw DatasetError(csv, "no frames");
   return frames;
+}
+
+std::vector<StampedPose> parse_tum(std::istream& in, const fs::path& file) {
+  std::vector<StampedPose> poses;
+  std::string line;
+  for (std::size_t number = 1; std::getline(in, line); ++number) {
+    const std::vector<std::string_view> t = split_whitespace(line);
+    if (t.empty() || t[0].front() == '#') continue;
+    const std::string at = line_at(number);
+    if (t.size() != 8) throw DatasetError(file, at + "expected 8 values 't x y z qx qy qz qw', found " + std::to_string(t.size()));
+    double v[8];
+    for (std::size_t k = 0; k < 8; ++k) {
+      if (!parse_double(t[k], v[k]) || !std::isfinite(v[k]))
+        throw DatasetError(file, at + quote_text(t[k]) + " is not a finite number (expected 't x y z qx qy qz qw')");
+    }
+    const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
+    if (!(std::abs(q.norm() - 1.0) < kQuaternionTolerance)) throw DatasetError(file, at + "quaternion is not unit length");
+    if (!poses.empty() && !(v[0] > poses.back().t_s))
+      throw DatasetError(file, at + "timestamps must increase (" + num(v[0]) + " after " + num(poses.back().t_s) + ")");
+    StampedPose p;
+    p.t_s = v[0];
+    p.T.linear() = q.normalized().toRotationMatrix();
+    p.T.translation() << v[1], v[2], v[3];
+    poses.push_back(p);
+  }
+  return poses;
 }
 
 }  // namespace
@@ -784,29 +832,7 @@ PointCloud read_pcd(const fs::path& file) {
 std::vector<StampedPose> read_tum(const fs::path& file) {
   return guarded(file, [&] {
     std::ifstream in = open_input(file);
-    std::vector<StampedPose> poses;
-    std::string line;
-    for (std::size_t number = 1; std::getline(in, line); ++number) {
-      const std::vector<std::string_view> t = split_whitespace(line);
-      if (t.empty() || t[0].front() == '#') continue;
-      const std::string at = line_at(number);
-      if (t.size() != 8) throw DatasetError(file, at + "expected 8 values 't x y z qx qy qz qw', found " + std::to_string(t.size()));
-      double v[8];
-      for (std::size_t k = 0; k < 8; ++k) {
-        if (!parse_double(t[k], v[k]) || !std::isfinite(v[k]))
-          throw DatasetError(file, at + quote_text(t[k]) + " is not a finite number (expected 't x y z qx qy qz qw')");
-      }
-      const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
-      if (!(std::abs(q.norm() - 1.0) < kQuaternionTolerance)) throw DatasetError(file, at + "quaternion is not unit length");
-      if (!poses.empty() && !(v[0] > poses.back().t_s))
-        throw DatasetError(file, at + "timestamps must increase (" + num(v[0]) + " after " + num(poses.back().t_s) + ")");
-      StampedPose p;
-      p.t_s = v[0];
-      p.T.linear() = q.normalized().toRotationMatrix();
-      p.T.translation() << v[1], v[2], v[3];
-      poses.push_back(p);
-    }
-    return poses;
+    return parse_tum(in, file);
   });
 }
 
@@ -889,21 +915,84 @@ cv::Mat read_image(const fs::path& file, int imread_flags) {
   });
 }
 
-Dataset Dataset::open(const fs::path& dir) {
-  Dataset d;
-  d.dir_ = dir;
-  const fs::path sensor = dir / "sensor";
+void Dataset::read_map_side() {
+  const fs::path sensor = dir_ / "sensor";
   std::error_code ec;
   if (!fs::is_directory(sensor, ec)) throw DatasetError(sensor, "not a dataset: no sensor/ folder");
   const fs::path aerial = sensor / "aerial";
-  d.aerial_.grid = read_map_grid(aerial / "map.yaml");
-  const cv::Size size(d.aerial_.grid.width_px, d.aerial_.grid.height_px);
-  d.aerial_.orthophoto = guarded(aerial / "orthophoto.png", [&] {
+  aerial_.grid = read_map_grid(aerial / "map.yaml");
+  const cv::Size size(aerial_.grid.width_px, aerial_.grid.height_px);
+  aerial_.orthophoto = guarded(aerial / "orthophoto.png", [&] {
     return read_image_of_size(aerial / "orthophoto.png", cv::IMREAD_COLOR, size, "map.yaml");
   });
-  d.aerial_.dem_m = guarded(aerial / "dem.tiff", [&] { return read_dem(aerial / "dem.tiff", d.aerial_.grid); });
-  d.aerial_.dem_file = aerial / "dem.tiff";
-  d.calibration_ = read_calibration(sensor / "calibration.yaml");
+  aerial_.dem_m = guarded(aerial / "dem.tiff", [&] { return read_dem(aerial / "dem.tiff", aerial_.grid); });
+  aerial_.dem_file = aerial / "dem.tiff";
+  calibration_ = read_calibration(sensor / "calibration.yaml");
+}
+
+Dataset Dataset::open_growing(const fs::path& dir) {
+  Dataset d;
+  d.dir_ = dir;
+  d.read_map_side();
+  d.refresh();
+  return d;
+}
+
+std::size_t Dataset::refresh() {
+  const fs::path sensor = dir_ / "sensor", csv = sensor / "frames.csv", slam_file = sensor / "slam.txt";
+  // Stamped before reading: a line added during the read changes the stamp, so the next call reads it.
+  const auto stamp_of = [](const fs::path& file) {
+    FileStamp s;
+    std::error_code ec;
+    const fs::file_status status = fs::status(file, ec);
+    s.exists = fs::exists(status);
+    if (!s.exists) return s;
+    if (!fs::is_regular_file(status)) throw DatasetError(file, "is not a regular file");
+    s.size = fs::file_size(file, ec);
+    s.time = fs::last_write_time(file, ec);
+    return s;
+  };
+  const FileStamp frames_stamp = stamp_of(csv), slam_stamp = stamp_of(slam_file);
+  if (frames_stamp == frames_stamp_ && slam_stamp == slam_stamp_) return 0;
+  // frames.csv first: a writer appends a frame's pose before its row (docs/DATASET.md, "Live mode").
+  const std::vector<Frame> frames =
+      frames_stamp.exists ? guarded(csv, [&] { return read_frames(csv, sensor, /*growing=*/true); }) : std::vector<Frame>();
+  const std::vector<StampedPose> slam = slam_stamp.exists ? guarded(slam_file, [&] {
+    std::istringstream in = complete_lines(slam_file);
+    return parse_tum(in, slam_file);
+  })
+                                                          : std::vector<StampedPose>();
+  const std::size_t n = std::min(frames.size(), slam.size()), before = frames_.size();
+  if (n < before)
+    throw DatasetError(frames.size() < before ? csv : slam_file,
+                       "holds fewer frames (" + std::to_string(n) + ") than were read from it before (" +
+                           std::to_string(before) + "): was the file rewritten while it was followed?");
+  for (std::size_t k = 0; k < before; ++k) {
+    const Frame &a = frames_[k], &b = frames[k];
+    if (a.index != b.index || a.t_s != b.t_s || a.scan != b.scan || a.image != b.image || a.csv_line != b.csv_line)
+      throw DatasetError(csv, "line " + std::to_string(b.csv_line) +
+                                  " differs from what was read there before: was the file rewritten while it was followed?");
+    if (slam_[k].t_s != slam[k].t_s || slam_[k].T.matrix() != slam[k].T.matrix())
+      throw DatasetError(slam_file, "pose " + std::to_string(k) +
+                                        " differs from what was read before: was the file rewritten while it was followed?");
+  }
+  for (std::size_t k = before; k < n; ++k) {
+    if (std::abs(slam[k].t_s - frames[k].t_s) > 1e-3)
+      throw DatasetError(slam_file, "pose " + std::to_string(k) + " is not at its frame's time (frames.csv line " +
+                                        std::to_string(frames[k].csv_line) + ")");
+  }
+  frames_.insert(frames_.end(), frames.begin() + static_cast<std::ptrdiff_t>(before), frames.begin() + static_cast<std::ptrdiff_t>(n));
+  slam_.insert(slam_.end(), slam.begin() + static_cast<std::ptrdiff_t>(before), slam.begin() + static_cast<std::ptrdiff_t>(n));
+  frames_stamp_ = frames_stamp;
+  slam_stamp_ = slam_stamp;
+  return n - before;
+}
+
+Dataset Dataset::open(const fs::path& dir) {
+  Dataset d;
+  d.dir_ = dir;
+  d.read_map_side();
+  const fs::path sensor = dir / "sensor";
   d.frames_ = guarded(sensor / "frames.csv", [&] { return read_frames(sensor / "frames.csv", sensor); });
   d.slam_ = read_tum(sensor / "slam.txt");
   if (d.slam_.size() != d.frames_.size())

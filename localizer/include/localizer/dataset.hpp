@@ -110,6 +110,16 @@ cv::Mat read_image(const std::filesystem::path& file, int imread_flags);  // thr
 class Dataset {
  public:
   static Dataset open(const std::filesystem::path& dir);
+  // Live mode (docs/DATASET.md, "Live mode"): a dataset that a robot's logger or `ugvreg replay`
+  // is still writing. The map side and calibration.yaml are read and checked as by open();
+  // frames.csv and slam.txt may be missing or hold no frame yet. A last line without its newline
+  // is not written yet, and a frame is there once its frames.csv row and its slam.txt pose both are.
+  static Dataset open_growing(const std::filesystem::path& dir);
+  // Re-reads frames.csv and slam.txt by open_growing's rules if either has changed (size or
+  // modification time) and appends the frames that have arrived; returns how many. The frames
+  // read before stay as they are: a file that no longer starts with them (rewritten, truncated)
+  // is a DatasetError, as is any error open() would report for the new lines.
+  std::size_t refresh();
 
   const std::filesystem::path& dir() const { return dir_; }
   const AerialMap& aerial() const { return aerial_; }
@@ -128,6 +138,15 @@ class Dataset {
   Calibration calibration_;
   std::vector<Frame> frames_;
   std::vector<StampedPose> slam_;
+  // Live mode: frames.csv and slam.txt as refresh() last read them.
+  struct FileStamp {
+    std::uintmax_t size = 0;
+    std::filesystem::file_time_type time{};
+    bool exists = false;
+    bool operator==(const FileStamp& o) const { return size == o.size && time == o.time && exists == o.exists; }
+  };
+  FileStamp frames_stamp_, slam_stamp_;
+  void read_map_side();
 };
 
 }  // namespace localizer
