@@ -609,7 +609,7 @@ TEST_CASE("a dataset with every fault: frames.csv, scans, pcap, poses and truth/
     CHECK(starts[r++] == Approx(static_cast<double>(k)).margin(1e-3));
   }
 
-  // The truck: its returns are vehicle / instance 65535 in truth/labels, only in frames 8 and 9.
+  // The truck: its returns are instance 65535 in truth/labels (no scene object's), only in frames 8 and 9.
   auto truck_returns = [&](std::size_t k) {
     char name[32];
     std::snprintf(name, sizeof name, "%06zu", k);
@@ -618,7 +618,7 @@ TEST_CASE("a dataset with every fault: frames.csv, scans, pcap, poses and truth/
     for (std::size_t i = 0; i + 4 <= labels.size(); i += 4) {
       std::uint32_t v = 0;
       std::memcpy(&v, labels.data() + i, 4);
-      n += v == (8u | (0xFFFFu << 16));
+      n += (v >> 16) == 0xFFFFu;
     }
     return n;
   };
