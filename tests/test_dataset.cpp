@@ -23,6 +23,7 @@
 
 #include "localizer/dataset.hpp"
 #include "sim/dataset_writer.hpp"
+#include "sim/semantic_class.hpp"
 #include "sim/simulate.hpp"
 #include "temp_dir.hpp"
 
@@ -124,7 +125,8 @@ TEST_CASE("LiDAR points projected with the calibration see the class of their ow
       const int v = static_cast<int>(std::lround(k.fy_px * p.y() / p.z() + k.cy_px));
       if (u < 0 || v < 0 || u >= truth.cols || v >= truth.rows) continue;
       ++projected;
-      agree += truth.at<std::uint8_t>(v, u) == (labels[i] & 0xFFFFu);
+      // The .label files hold SemanticKITTI ids (docs/DATASET.md, "Class table").
+      agree += sim::class_info(static_cast<sim::SemanticClass>(truth.at<std::uint8_t>(v, u))).kitti_id == (labels[i] & 0xFFFFu);
     }
   }
   REQUIRE(projected > 1000);

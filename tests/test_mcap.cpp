@@ -8,6 +8,8 @@
 
 #include <cmath>
 #include <cstring>
+#include <map>
+#include <set>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -531,4 +533,55 @@ TEST_CASE("malformed bags and inputs: a clear error, non-zero exit, no partial o
   CHECK(t.exit_code == 1);
   CHECK(read_text(dir / "theirs/notes.txt") == "keep");
   CHECK(cli::run("import-mcap --mcap " + q(good)).exit_code == 2);  // neither --out nor --list
+}
+
+TEST_CASE("truth/labels/*.label hold SemanticKITTI ids, truth/labels.yaml their table, and the oracle reads them") {
+  const fs::path dir = kRoot / "labels";
+  const fs::path scenario = write(dir / "tiny.yaml",
+                                  "format: ugvreg-scenario-1\nname: tiny\nseed: 1\n"
+                                  "scene:\n  generate: {seed: 7, size_m: 60, num_vehicles: 4, num_containers: 1}\n"
+                                  "route:\n  waypoints_m: [[14, 30], [30, 30], [30, 42]]\n  speed_mps: 2.0\nframes: {period_s: 1.0}\n"
+                                  "camera: {width_px: 160, height_px: 120, hfov_deg: 90}\nlocalizer: {num_particles: 200}\n");
+  REQUIRE(cli::run("simulate --scenario " + q(scenario) + " --out " + q(dir / "ds")).exit_code == 0);
+  const std::map<std::uint32_t, std::string> kitti = {{0, "unlabeled"}, {10, "car"}, {40, "road"}, {48, "sidewalk"}, {50, "building"},
+                                                      {70, "vegetation"}, {71, "trunk"}, {72, "terrain"}, {99, "other-object"}};
+  std::map<std::uint32_t, std::size_t> seen;
+  std::set<std::uint32_t> instances;
+  for (const auto& e : fs::directory_iterator(dir / "ds/truth/labels")) {
+    const std::string b = read_text(e.path());
+    const std::string pcd = read_text(dir / "ds/sensor/scans" / (e.path().stem().string() + ".pcd"));
+    const std::size_t points = std::stoul(pcd.substr(pcd.find("\nPOINTS ") + 8));
+    REQUIRE(b.size() == 4 * points);
+    for (std::size_t i = 0; i < points; ++i) {
+      std::uint32_t v = 0;
+      std::memcpy(&v, b.data() + 4 * i, 4);
+      ++seen[v & 0xFFFFu];
+      if (v >> 16) instances.insert(v >> 16);
+    }
+  }
+  for (const auto& [id, n] : seen) CHECK(kitti.count(id) == 1);  // only SemanticKITTI ids, none of the old 1..9
+  CHECK(seen.count(40));   // road
+  CHECK(seen.count(50));   // building
+  CHECK(seen.count(10));   // the scene's vehicles, with instance ids
+  CHECK(!instances.empty());
+  // labels.yaml: semantic-kitti.yaml's keys; learning_map takes each id to the ugvreg class.
+  const std::string yaml = read_text(dir / "ds/truth/labels.yaml");
+  for (const char* key : {"\nlabels:\n", "\ncolor_map:\n", "\nlearning_map:\n", "\nlearning_map_inv:\n", "\nlearning_ignore:\n"})
+    CHECK(yaml.find(key) != std::string::npos);
+  CHECK(yaml.find("  40: road\n") != std::string::npos);
+  CHECK(yaml.find("  72: terrain\n") != std::string::npos);
+  CHECK(yaml.find("  99: other-object\n") != std::string::npos);
+  CHECK(yaml.find("  40: [255, 0, 255]\n") != std::string::npos);  // semantic-kitti.yaml's road colour (B G R)
+  const std::string learning = yaml.substr(yaml.find("\nlearning_map:\n"));
+  CHECK(learning.find("  40: 1\n") != std::string::npos);  // road -> ugvreg road
+  CHECK(learning.find("  10: 8\n") != std::string::npos);  // car -> vehicle
+  // The oracle ablation reads them through that map: with the map broken it must fail.
+  const std::string oracle = "localize --method range-semantic --semantics oracle --cache '' --dataset " + q(dir / "ds") + " --out ";
+  const cli::Streams ok = cli::run(oracle + q(dir / "oracle"));
+  INFO(ok.err);
+  CHECK(ok.exit_code == 0);
+  write(dir / "ds/truth/labels.yaml", "name: broken\n");
+  const cli::Streams bad = cli::run(oracle + q(dir / "oracle2"));
+  CHECK(bad.exit_code == 1);
+  CHECK(bad.err.find("labels.yaml: no learning_map") != std::string::npos);
 }

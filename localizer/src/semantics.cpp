@@ -9,6 +9,7 @@
 #include <string>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <yaml-cpp/yaml.h>
 
 namespace localizer {
 namespace fs = std::filesystem;
@@ -182,6 +183,27 @@ cv::Mat OracleSemantics::aerial_labels(const AerialMap& map) const {
   return to_match_classes(labels);
 }
 
+namespace {
+
+// truth/labels.yaml's learning_map: SemanticKITTI id (the .label files) -> dataset class id.
+std::vector<std::uint8_t> kitti_to_dataset_class(const fs::path& file) {
+  std::vector<std::uint8_t> table(65536, 0);
+  try {
+    const YAML::Node map = YAML::LoadFile(file.string())["learning_map"];
+    if (!map || !map.IsMap()) throw DatasetError(file, "no learning_map (SemanticKITTI id -> class)");
+    for (const auto& entry : map) {
+      const int id = entry.first.as<int>(), c = entry.second.as<int>();
+      if (id < 0 || id > 65535 || c < 0 || c > 255) throw DatasetError(file, "learning_map: " + std::to_string(id) + ": " + std::to_string(c) + " out of range");
+      table[static_cast<std::size_t>(id)] = static_cast<std::uint8_t>(c);
+    }
+  } catch (const YAML::Exception& e) {
+    throw DatasetError(file, std::string("not readable (the oracle ablation needs the simulator's truth/): ") + e.what());
+  }
+  return table;
+}
+
+}  // namespace
+
 FrameLabels OracleSemantics::frame_labels(const SensorFrame& frame, const Calibration& calibration,
                                           const std::vector<int>& wanted) const {
   if (!frame.scan) throw std::invalid_argument("OracleSemantics::frame_labels: the frame has no scan");
@@ -193,13 +215,14 @@ FrameLabels OracleSemantics::frame_labels(const SensorFrame& frame, const Calibr
   in.read(reinterpret_cast<char*>(raw.data()), static_cast<std::streamsize>(raw.size() * sizeof(std::uint32_t)));
   if (static_cast<std::size_t>(in.gcount()) != raw.size() * sizeof(std::uint32_t) || in.peek() != EOF)
     throw DatasetError(file, "label count differs from the scan's point count");
+  const std::vector<std::uint8_t> classes = kitti_to_dataset_class(dir_ / "truth" / "labels.yaml");
   const std::vector<bool> visible = in_camera_view(calibration, cloud);
   FrameLabels out;
   out.points.assign(wanted.size(), kUnknownClass);
   for (std::size_t k = 0; k < wanted.size(); ++k) {
     const std::size_t i = static_cast<std::size_t>(wanted[k]);
     if (i >= raw.size()) throw std::out_of_range("OracleSemantics::frame_labels: point index out of range");
-    if (visible[i] && !frame.image.empty()) out.points[k] = match_class(static_cast<std::uint8_t>(raw[i] & 0xFFFFu));
+    if (visible[i] && !frame.image.empty()) out.points[k] = match_class(classes[raw[i] & 0xFFFFu]);
   }
   const fs::path image_labels = dir_ / "truth" / "images" / (frame.name + "_label.png");
   if (!frame.image.empty() && fs::exists(image_labels))

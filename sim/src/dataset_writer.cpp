@@ -5,8 +5,11 @@
 
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <stdexcept>
+
+#include "sim/semantic_class.hpp"
 
 namespace sim {
 namespace fs = std::filesystem;
@@ -61,9 +64,43 @@ void write_semantickitti_labels(const fs::path& file, const LidarScan& scan) {
   std::ofstream out = open_output(file, std::ios::binary);
   std::vector<char> buffer;
   buffer.reserve(scan.points.size() * 4);
-  for (const LidarPoint& p : scan.points) put(buffer, p.label);
+  for (const LidarPoint& p : scan.points) {
+    const std::uint32_t c = p.label & 0xFFFFu;
+    if (c >= static_cast<std::uint32_t>(kNumSemanticClasses)) fail(file, "a point of unknown class " + std::to_string(c));
+    put(buffer, static_cast<std::uint32_t>(class_info(static_cast<SemanticClass>(c)).kitti_id) | (p.label & 0xFFFF0000u));
+  }
   out.write(buffer.data(), static_cast<std::streamsize>(buffer.size()));
   close_checked(out, file);
+}
+
+void write_semantickitti_yaml(const fs::path& file) {
+  YAML::Emitter y;
+  y << YAML::Comment("SemanticKITTI ids of truth/labels/*.label (semantic-kitti.yaml's shape); learning_map: id -> ugvreg class");
+  y << YAML::BeginMap << YAML::Key << "name" << YAML::Value << "ugvreg";
+  std::map<std::uint16_t, std::string_view> names;
+  for (int c = 0; c < kNumSemanticClasses; ++c) names.emplace(class_info(static_cast<SemanticClass>(c)).kitti_id, class_info(static_cast<SemanticClass>(c)).kitti_name);
+  y << YAML::Key << "labels" << YAML::Value << YAML::BeginMap;
+  for (const auto& [id, name] : names) y << YAML::Key << id << YAML::Value << std::string(name);
+  y << YAML::EndMap << YAML::Key << "color_map" << YAML::Value << YAML::BeginMap;
+  for (const auto& [id, name] : names) {
+    const KittiColour* k = kitti_colour(id);
+    if (k == nullptr) fail(file, "no colour for SemanticKITTI id " + std::to_string(id));
+    y << YAML::Key << id << YAML::Value << YAML::Flow << YAML::BeginSeq << int{k->b} << int{k->g} << int{k->r} << YAML::EndSeq;
+  }
+  y << YAML::EndMap << YAML::Key << "learning_map" << YAML::Value << YAML::BeginMap;
+  for (const auto& [id, name] : names)  // the first ugvreg class of each id (vegetation: the canopy)
+    for (int c = 0; c < kNumSemanticClasses; ++c)
+      if (class_info(static_cast<SemanticClass>(c)).kitti_id == id) {
+        y << YAML::Key << id << YAML::Value << c;
+        break;
+      }
+  y << YAML::EndMap << YAML::Key << "learning_map_inv" << YAML::Value << YAML::BeginMap;
+  for (int c = 0; c < kNumSemanticClasses; ++c) y << YAML::Key << c << YAML::Value << class_info(static_cast<SemanticClass>(c)).kitti_id;
+  y << YAML::EndMap << YAML::Key << "learning_ignore" << YAML::Value << YAML::BeginMap;
+  for (int c = 0; c < kNumSemanticClasses; ++c) y << YAML::Key << c << YAML::Value << (c == 0);
+  y << YAML::EndMap << YAML::EndMap;
+  if (!y.good()) fail(file, "YAML emitter error: " + y.GetLastError());
+  write_text(file, std::string(y.c_str()) + "\n");
 }
 
 void write_tum(const fs::path& file, const std::vector<StampedPose3>& poses) {

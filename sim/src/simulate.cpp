@@ -475,6 +475,7 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   write_text(out.path("sensor/frames.csv"), frames_csv.str());
   write_text(out.path("sensor/calibration.yaml"), calibration_yaml(config));
   write_text(out.path("truth/changes.yaml"), changes_yaml(config, mission.changes));
+  write_semantickitti_yaml(out.path("truth/labels.yaml"));
   write_text(out.path("truth/faults.yaml"), faults_yaml(config.faults, records));
   write_text(out.path("dataset.yaml"), dataset_yaml(config, times.size(), motion.length_m(), summary.num_triangles));
   out.commit();

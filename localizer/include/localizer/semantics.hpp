@@ -44,7 +44,8 @@ class SemanticSource {
                                    const std::vector<int>& wanted) const = 0;
 };
 
-// The ablation: reads DATASET/truth/aerial/labels.png, truth/labels/NAME.label (kept only for
+// The ablation: reads DATASET/truth/aerial/labels.png, truth/labels/NAME.label (SemanticKITTI ids,
+// turned into dataset classes by truth/labels.yaml's learning_map; kept only for
 // points that project into the camera image, as a camera-based segmentation would be) and
 // truth/images/NAME_label.png, NAME being SensorFrame::name.
 class OracleSemantics final : public SemanticSource {

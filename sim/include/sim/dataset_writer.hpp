@@ -22,7 +22,11 @@ struct StampedPose3 {
 
 // Standard-format writers; each throws std::runtime_error naming the file on failure.
 void write_pcd(const std::filesystem::path& file, const LidarScan& scan);             // binary PCD
+// .label: one uint32 per point, SemanticKITTI class id | instance << 16 (semantic_class.hpp).
 void write_semantickitti_labels(const std::filesystem::path& file, const LidarScan& scan);
+// truth/labels.yaml in semantic-kitti.yaml's shape: labels (id: name), color_map (B G R),
+// learning_map (SemanticKITTI id -> ugvreg class), learning_map_inv, learning_ignore.
+void write_semantickitti_yaml(const std::filesystem::path& file);
 void write_tum(const std::filesystem::path& file, const std::vector<StampedPose3>& poses);
 void write_map_yaml(const std::filesystem::path& file, const AerialGrid& grid);  // yaml-cpp emitter
 void write_image(const std::filesystem::path& file, const cv::Mat& image);  // PNG or float TIFF
