@@ -2,8 +2,8 @@
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 # What the tests check of the tools on its own: trajectory errors against truth/ (evaluate.cpp)
-# and the output policy (output.cpp).
-add_library(ugvreg_tools STATIC evaluate.cpp output.cpp)
+# the output policy (output.cpp) and the live mode's helpers (live.cpp).
+add_library(ugvreg_tools STATIC evaluate.cpp output.cpp live.cpp)
 target_include_directories(ugvreg_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ugvreg_tools PUBLIC localizer PRIVATE nlohmann_json::nlohmann_json)
 target_compile_definitions(ugvreg_tools PRIVATE UGVREG_VERSION="${PROJECT_VERSION}")
@@ -26,6 +26,7 @@ add_executable(ugvreg
   run_command.cpp
   cmd_segment.cpp
   cmd_localize.cpp
+  cmd_replay.cpp
 )
 target_link_libraries(ugvreg PRIVATE ugvreg_tools ugvreg_mcap sim localizer yaml-cpp CLI11::CLI11 nlohmann_json::nlohmann_json
   opencv_core opencv_imgcodecs opencv_imgproc opencv_calib3d)

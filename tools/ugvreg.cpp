@@ -13,6 +13,7 @@
 
 #include "cmd_localize.hpp"
 #include "cmd_mcap.hpp"
+#include "cmd_replay.hpp"
 #include "cmd_segment.hpp"
 #include "evaluate.hpp"
 #include "localizer/learned_semantics.hpp"
@@ -210,6 +211,7 @@ int main(int argc, char** argv) {
   simulate->add_flag("--overwrite", sim_overwrite, "Replace a non-empty --out that ugvreg simulate did not write");
 
   ugvreg::add_localize_command(app);
+  ugvreg::add_replay_command(app);
 
   fs::path eval_dataset, eval_estimates;
   auto* evaluate = app.add_subcommand("evaluate", "Errors of estimates against the dataset's truth/ poses and GPS");
