@@ -37,6 +37,7 @@ ugvreg_add_test(test_particle_filter localizer)
 ugvreg_add_test(test_obstacles localizer)
 ugvreg_add_test(test_semantics localizer)
 ugvreg_add_test(test_pipeline localizer)
+ugvreg_add_test(test_localizer localizer)
 ugvreg_add_test(test_segmentation localizer opencv_imgcodecs opencv_imgproc)
 ugvreg_add_test(test_flat_forest localizer opencv_imgproc opencv_ml)
 # Both, through a dataset on disk

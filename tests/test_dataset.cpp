@@ -662,13 +662,24 @@ TEST_CASE("frames.csv and slam.txt: bad rows are errors naming the file and the 
       {header + row0 + "1,nan,scans/000001.pcd,\n", "line 3: t_s is not finite"},
       {header + row0 + "1,0.0,scans/000001.pcd,\n", "line 3: t_s 0 does not increase (previous 0)"},
       {header + row0 + "0,0.5,scans/000001.pcd,\n", "line 3: index 0 does not increase"},
-      {header + row0 + "1,0.5,,\n", "line 3: every frame needs a scan"},
       {header + row0 + "1,0.5,/etc/passwd,\n", "line 3: path '/etc/passwd' must be relative to sensor/"},
       {header, "no frames"},
   };
   for (const auto& [text, what] : frames_cases) {
     write_file(csv, text);
     expect_error([&] { (void)localizer::Dataset::open(d.dir); }, csv, what);
+  }
+  // An empty scan cell is a frame without a scan (a LiDAR blackout): listed, loaded without one.
+  write_file(csv, header + row0 + "1,0.5,,\n");
+  {
+    const localizer::Dataset blackout = localizer::Dataset::open(d.dir);
+    REQUIRE(blackout.frames().size() == 2);
+    CHECK(blackout.frames()[1].scan.empty());
+    const localizer::SensorFrame f = blackout.load_frame(1);
+    CHECK_FALSE(f.scan.has_value());
+    CHECK(f.index == 1);
+    CHECK(blackout.load_frame(0).scan.has_value());
+    expect_error([&] { (void)blackout.load_scan(1); }, csv, "line 3 names no scan");
   }
   write_file(csv, header + row0 + "1,0.5,scans/000001.pcd,\n");
   const std::vector<std::pair<std::string, std::string>> slam_cases = {

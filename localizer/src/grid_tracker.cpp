@@ -17,9 +17,9 @@ bool GridTrackerConfig::IsValid(std::string* why) const {
   auto non_negative = [](double v) { return v >= 0.0 && std::isfinite(v); };
   if (cell_px < 1 || cell_px > 64) return fail("grid.cell_px must be in [1, 64]");
   if (num_headings < 4 || num_headings > 720) return fail("grid.num_headings must be in [4, 720]");
-  if (!positive(score_beta) || !positive(heading_sigma_deg) || !positive(cluster_radius_m) || !positive(jump_m) ||
+  if (!positive(score_beta_range) || !positive(score_beta_semantic) || !positive(score_cap) || !positive(heading_sigma_deg) || !positive(cluster_radius_m) || !positive(jump_m) ||
       !positive(max_speed_mps) || !positive(max_yaw_rate_dps) || !positive(max_tracking_sigma_m))
-    return fail("grid: score_beta, heading_sigma_deg, cluster_radius_m, jump_m, max_speed_mps, max_yaw_rate_dps and "
+    return fail("grid: score_beta_range, score_beta_semantic, score_cap, heading_sigma_deg, cluster_radius_m, jump_m, max_speed_mps, max_yaw_rate_dps and "
                 "max_tracking_sigma_m must be > 0");
   if (!non_negative(motion_sigma_m) || !non_negative(motion_sigma_per_m) || !non_negative(heading_drift_deg_per_sqrt_m))
     return fail("grid: motion noise must be >= 0");
@@ -46,7 +46,11 @@ Eigen::Isometry3d pose_at(const Eigen::Vector2d& p_map, double yaw_rad) {
 
 class GridTracker final : public Tracker {
  public:
-  GridTracker(const MapModel& map, const LocalizerConfig& config) : map_(map), c_(config.grid), num_lines_(config.descriptor.num_lines) {
+  GridTracker(const MapModel& map, const LocalizerConfig& config)
+      : map_(map),
+        c_(config.grid),
+        num_lines_(config.descriptor.num_lines),
+        beta_(config.method == Method::kRangeSemantic ? config.grid.score_beta_semantic : config.grid.score_beta_range) {
     const int cell = c_.cell_px;
     cols_ = (map.ground.cols + cell - 1) / cell;
     rows_ = (map.ground.rows + cell - 1) / cell;
@@ -255,7 +259,7 @@ class GridTracker final : public Tracker {
     }
     std::vector<float> base(ncells, 0.0f);
     std::vector<int> observed(ncells, 0);
-    const double beta = c_.score_beta, top = f.best_score;
+    const double beta = beta_, top = f.best_score;
     for (std::size_t q = 0; q < ncells; ++q) {
       if (best[q] < 0.0f) continue;
       base[q] = static_cast<float>(std::exp(beta * std::max(static_cast<double>(best[q]) - top, -c_.score_cap)));
@@ -296,7 +300,11 @@ class GridTracker final : public Tracker {
     const double res = map_.grid.resolution_m;
     mean_px = sum / std::max(mass, 1e-300);
     Eigen::Matrix2d cov_px = second / std::max(mass, 1e-300) - mean_px * mean_px.transpose();
-    cov_px += Eigen::Matrix2d::Identity() * (c_.cell_px * c_.cell_px / 12.0);
+    // Within a cell the position is unknown: a uniform cell adds cell²/12 per axis. Decision
+    // (measured in docs/RESULTS.md): half of it, cell²/24; the spread over cells already holds
+    // most of it, and with the whole term the 95 % ellipse held the truth on 99.2 % of
+    // paper-site's tracking frames (over-cautious) instead of 98.1 %.
+    cov_px += Eigen::Matrix2d::Identity() * (c_.cell_px * c_.cell_px / 24.0);
     const Eigen::Matrix2d J = Eigen::Vector2d(res, -res).asDiagonal();  // pixel -> map axes
     e.covariance_m2 = J * cov_px * J.transpose();
     e.position_map = map_.grid.pixel_to_map(mean_px);
@@ -329,6 +337,7 @@ class GridTracker final : public Tracker {
   const MapModel& map_;
   GridTrackerConfig c_;
   int num_lines_;
+  double beta_;
   int rows_ = 0, cols_ = 0, cells_ = 0;
   double cell_m_ = 1.0;
   cv::Mat mask_;                    // CV_32F, 1 on cells with ground

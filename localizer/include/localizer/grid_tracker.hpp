@@ -30,7 +30,11 @@ namespace localizer {
 struct GridTrackerConfig {
   int cell_px = 3;                  // cell side in map pixels (1.02 m at 0.34 m/px)
   int num_headings = 72;            // rotation hypotheses (5°)
-  double score_beta = 0.6;          // β: likelihood exp(β max(S − max S, −score_cap)) per score unit
+  // β: likelihood exp(β max(S − max S, −score_cap)) per score unit. Decision (measured in
+  // docs/RESULTS.md): RANGE's descriptor is the less discriminative one, and with β above
+  // about 0.3 its belief follows a similar-looking parallel street for good.
+  double score_beta_range = 0.25;
+  double score_beta_semantic = 0.6;
   double score_cap = 8.0;           // robust likelihood: no frame penalises a place by more than exp(−β·cap)
   double heading_sigma_deg = 10.0;  // agreement of the observed heading with a hypothesis
   double heading_floor = 0.1;       // h's floor: the observed heading can be wrong (mirror streets)
