@@ -92,6 +92,38 @@ json tracking_metrics(const std::vector<localizer::FrameResult>& frames, const T
           {"calibration_95", tracking_errors.empty() ? 0.0 : static_cast<double>(inside) / static_cast<double>(tracking_errors.size())}};
 }
 
+// The faults of truth/faults.yaml (docs/DATASET.md) as the tracker lived them: for each, how
+// many frames after its first frame the status left `tracking` (kidnap, slam_reset,
+// slam_jump: a robot that does not notice is confidently wrong), and how many frames after its
+// first frame the robot was tracked again within 2 m of the truth (after the fault's last
+// frame for blackouts and occlusions). -1: never.
+json fault_metrics(const std::vector<localizer::FrameResult>& frames, const TrajectoryErrors& e, const fs::path& faults_file) {
+  json out = json::array();
+  if (!fs::exists(faults_file)) return out;
+  YAML::Node doc;
+  try {
+    doc = YAML::LoadFile(faults_file.string());
+  } catch (const YAML::Exception& ex) {
+    throw localizer::DatasetError(faults_file, std::string("malformed YAML: ") + ex.what());
+  }
+  for (const YAML::Node& f : doc["faults"]) {
+    const std::string type = f["type"].as<std::string>();
+    const int first = f["first_frame"].as<int>();
+    const int last = f["last_frame"] ? f["last_frame"].as<int>() : first;
+    const bool needs_lost = type == "kidnap" || type == "slam_reset" || type == "slam_jump";
+    int lost = -1, recovered = -1;
+    for (int k = first; k < static_cast<int>(frames.size()); ++k) {
+      const bool tracking = frames[static_cast<std::size_t>(k)].estimate.status == localizer::TrackStatus::kTracking;
+      if (lost < 0 && !tracking) lost = k - first;
+      const bool after = needs_lost ? lost >= 0 : k > last;
+      if (after && recovered < 0 && tracking && e.error_truth_m[static_cast<std::size_t>(k)] <= 2.0) recovered = k - first;
+    }
+    out.push_back({{"type", type}, {"first_frame", first}, {"last_frame", last}, {"lost_after_frames", needs_lost ? json(lost) : json()},
+                   {"recovered_after_frames", recovered}});
+  }
+  return out;
+}
+
 void write_estimates(const fs::path& file, const localizer::Observations& obs, const localizer::LocalizationResult& r) {
   std::string text = estimates_csv_header();
   for (std::size_t k = 0; k < r.frames.size(); ++k) text += estimates_csv_row(obs.frames[k].index, obs.frames[k].t_s, r.frames[k].estimate);
@@ -194,67 +226,106 @@ std::string html_report(const json& metrics, const std::vector<std::pair<std::st
   return h;
 }
 
-// The check file's structure (docs/SCENARIOS.md): variants of Table I, each with bounds.
-void validate_check(const fs::path& check_file) {
-  YAML::Node bounds;
+// The check file (docs/SCENARIOS.md): variants, each with bounds. On every variant: mean_truth_m,
+// mean_gps_m (<=) and below (a variant whose mean error vs truth must be larger). On the online
+// variants (RANGE, RANGE-SEMANTIC and their -GRID twins) also the tracking metrics:
+// mean_tracking_m, p95_tracking_m, max_tracking_m, mean_heading_tracking_deg, first_fix_frame
+// (<=), calibration_min (>=), calibration_max (<=), and for the faults of truth/faults.yaml
+// lost_within_frames and recovered_within_frames (<=, every fault that has the figure; never is
+// a failure).
+const char* const kVariants[] = {"RANGE", "RANGE-FULL", "RANGE-SEMANTIC", "RANGE-SEMANTIC-FULL",
+                                 "RANGE-GRID", "RANGE-GRID-FULL", "RANGE-SEMANTIC-GRID", "RANGE-SEMANTIC-GRID-FULL"};
+const char* const kOnlineUpper[] = {"mean_tracking_m", "p95_tracking_m", "max_tracking_m", "mean_heading_tracking_deg",
+                                    "first_fix_frame"};
+
+bool online_variant(const std::string& name) { return name.size() < 5 || name.compare(name.size() - 5, 5, "-FULL") != 0; }
+
+YAML::Node load_check(const fs::path& check_file) {
   try {
-    bounds = YAML::LoadFile(check_file.string());
+    return YAML::LoadFile(check_file.string());
   } catch (const YAML::Exception& e) {
     throw ConfigError(check_file.string() + ": malformed YAML: " + e.what());
   }
+}
+
+void validate_check(const fs::path& check_file) {
+  const YAML::Node bounds = load_check(check_file);
   if (!bounds.IsMap()) throw ConfigError(check_file.string() + ": must map variants to their bounds");
   for (const auto& variant : bounds) {
     const std::string name = variant.first.Scalar();
-    if (name != "RANGE" && name != "RANGE-FULL" && name != "RANGE-SEMANTIC" && name != "RANGE-SEMANTIC-FULL")
+    if (std::find(std::begin(kVariants), std::end(kVariants), name) == std::end(kVariants))
       throw ConfigError(check_file.string() + ": unknown variant '" + name + "'");
     if (!variant.second.IsMap()) throw ConfigError(check_file.string() + ": '" + name + "' must map bounds to values");
     for (const auto& bound : variant.second) {
       const std::string key = bound.first.Scalar();
-      if (key != "below" && key != "mean_truth_m" && key != "mean_gps_m")
-        throw ConfigError(check_file.string() + ": '" + name + "." + key + "' is not mean_truth_m, mean_gps_m or below");
+      const bool common = key == "below" || key == "mean_truth_m" || key == "mean_gps_m";
+      const bool online = std::find(std::begin(kOnlineUpper), std::end(kOnlineUpper), key) != std::end(kOnlineUpper) ||
+                          key == "calibration_min" || key == "calibration_max" || key == "lost_within_frames" ||
+                          key == "recovered_within_frames";
+      if (!common && !(online && online_variant(name)))
+        throw ConfigError(check_file.string() + ": '" + name + "." + key + "' is not a bound of this variant (docs/SCENARIOS.md)");
+      if (key == "below") {
+        if (!bound.second.IsScalar() || std::find(std::begin(kVariants), std::end(kVariants), bound.second.Scalar()) == std::end(kVariants))
+          throw ConfigError(check_file.string() + ": '" + name + ".below' must name a variant");
+        continue;
+      }
+      try {
+        (void)bound.second.as<double>();
+      } catch (const YAML::Exception&) {
+        throw ConfigError(check_file.string() + ": '" + name + "." + key + "' must be a number");
+      }
     }
   }
 }
 
 // Compares the metrics with the bounds of a check file; prints every comparison.
 bool passes_check(const json& metrics, const fs::path& check_file) {
-  YAML::Node bounds;
-  try {
-    bounds = YAML::LoadFile(check_file.string());
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(check_file.string() + ": malformed YAML: " + e.what());
-  }
+  const YAML::Node bounds = load_check(check_file);
   bool ok = true;
+  auto report = [&ok](const std::string& name, const std::string& what, double value, const char* op, double limit, bool pass) {
+    std::printf("check %-26s %-26s %8.3f %s %8.3f  %s\n", name.c_str(), what.c_str(), value, op, limit, pass ? "ok" : "FAILED");
+    ok = ok && pass;
+  };
   for (const auto& variant : bounds) {
     const std::string name = variant.first.as<std::string>();
-    if (!metrics["variants"].contains(name)) throw ConfigError(check_file.string() + ": unknown variant '" + name + "'");
+    const json& v = metrics["variants"][name];
     for (const auto& bound : variant.second) {
       const std::string key = bound.first.as<std::string>();
       if (key == "below") {  // this variant's error vs truth is smaller than another's
         const std::string other = bound.second.as<std::string>();
-        if (!metrics["variants"].contains(other))
-          throw ConfigError(check_file.string() + ": '" + name + ".below' names unknown variant '" + other + "'");
-        const double value = metrics["variants"][name]["mean_truth_m"].get<double>();
-        const double limit = metrics["variants"][other]["mean_truth_m"].get<double>();
-        std::printf("check %-20s below %-13s %7.3f <  %7.3f  %s\n", name.c_str(), other.c_str(), value, limit,
-                    value < limit ? "ok" : "FAILED");
-        ok = ok && value < limit;
+        report(name, "below " + other, v["mean_truth_m"].get<double>(), "< ", metrics["variants"][other]["mean_truth_m"].get<double>(),
+               v["mean_truth_m"].get<double>() < metrics["variants"][other]["mean_truth_m"].get<double>());
         continue;
       }
-      if (key != "mean_truth_m" && key != "mean_gps_m")
-        throw ConfigError(check_file.string() + ": '" + name + "." + key + "' is not mean_truth_m, mean_gps_m or below");
-      const double limit = bound.second.as<double>(), value = metrics["variants"][name][key].get<double>();
-      std::printf("check %-20s %-13s %7.3f <= %7.3f  %s\n", name.c_str(), key.c_str(), value, limit,
-                  value <= limit ? "ok" : "FAILED");
-      ok = ok && value <= limit;
+      const double limit = bound.second.as<double>();
+      if (key == "mean_truth_m" || key == "mean_gps_m") {
+        report(name, key, v[key].get<double>(), "<=", limit, v[key].get<double>() <= limit);
+      } else if (key == "calibration_min" || key == "calibration_max") {
+        const double c = v["online"]["calibration_95"].get<double>();
+        report(name, key == "calibration_min" ? "calibration_95 >=" : "calibration_95 <=", c, key == "calibration_min" ? ">=" : "<=", limit,
+               key == "calibration_min" ? c >= limit : c <= limit);
+      } else if (key == "lost_within_frames" || key == "recovered_within_frames") {
+        const std::string figure = key == "lost_within_frames" ? "lost_after_frames" : "recovered_after_frames";
+        for (const json& f : v["online"]["faults"]) {
+          if (f[figure].is_null()) continue;
+          const int n = f[figure].get<int>();
+          report(name, f["type"].get<std::string>() + "@" + std::to_string(f["first_frame"].get<int>()) + " " + figure, n, "<=", limit,
+                 n >= 0 && n <= limit);
+        }
+      } else {
+        const double value = v["online"][key].get<double>();
+        report(name, key, value, "<=", limit, value <= limit && !(key == "first_fix_frame" && value < 0));
+      }
     }
   }
-  // The paper's finding that holds on every scenario: the FULL fit is no worse than online.
-  for (const char* v : {"RANGE", "RANGE-SEMANTIC"}) {
-    const double online = metrics["variants"][v]["mean_truth_m"].get<double>();
-    const double full = metrics["variants"][std::string(v) + "-FULL"]["mean_truth_m"].get<double>();
-    std::printf("check %-20s FULL <= online  %7.3f <= %7.3f  %s\n", v, full, online, full <= online ? "ok" : "FAILED");
-    ok = ok && full <= online;
+  // The paper's finding on every scenario without faults: the FULL fit is no worse than online
+  // (a kidnapping or a SLAM reset breaks the one similarity FULL fits).
+  if (metrics["faults"].empty()) {
+    for (const char* v : {"RANGE", "RANGE-SEMANTIC"}) {
+      const double online = metrics["variants"][v]["mean_truth_m"].get<double>();
+      const double full = metrics["variants"][std::string(v) + "-FULL"]["mean_truth_m"].get<double>();
+      report(v, "FULL <= online", full, "<=", online, full <= online);
+    }
   }
   return ok;
 }
@@ -345,6 +416,7 @@ int run_scenario(const RunOptions& o) {
         t_s = e_online.t_s;
         first = r;
         online.tracking = tracking_metrics(r.frames, e_online);
+        online.tracking["faults"] = fault_metrics(r.frames, e_online, dataset_dir / "truth/faults.yaml");
       }
       progress_line(("track " + name).c_str(), static_cast<std::size_t>(run), static_cast<std::size_t>(o.runs));
     }
@@ -356,6 +428,7 @@ int run_scenario(const RunOptions& o) {
     Variant grid{name + "-GRID", {e_grid.vs_truth.mean_m}, {e_grid.vs_gps.mean_m}, e_grid.error_truth_m, {}, 0.0};
     Variant grid_full{name + "-GRID-FULL", {e_grid_full.vs_truth.mean_m}, {e_grid_full.vs_gps.mean_m}, e_grid_full.error_truth_m, {}, 0.0};
     grid.tracking = tracking_metrics(g.frames, e_grid);
+    grid.tracking["faults"] = fault_metrics(g.frames, e_grid, dataset_dir / "truth/faults.yaml");
     grid.seconds_tracking = g.seconds;
     write_trajectory_picture(out.path(name + "-GRID_trajectory.png"), dataset, g.online, g.full.empty() ? g.online : g.full, truth,
                              gps, &g.frames);
@@ -437,6 +510,8 @@ int run_scenario(const RunOptions& o) {
     metrics["segmentation"] = json::parse(in);
   }
   metrics["independent_predictions"] = predictions;
+  metrics["faults"] = fault_metrics({}, {}, dataset_dir / "truth/faults.yaml");  // what happened (figures per variant)
+  for (json& f : metrics["faults"]) f.erase("lost_after_frames"), f.erase("recovered_after_frames");
   timing["total_s"] = seconds_since(t0);
   metrics["timing"] = timing;
   sim::write_text(out.path("metrics.json"), metrics.dump(2) + "\n");

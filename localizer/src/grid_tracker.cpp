@@ -26,9 +26,10 @@ bool GridTrackerConfig::IsValid(std::string* why) const {
   if (!(heading_floor >= 0.0 && heading_floor <= 1.0)) return fail("grid.heading_floor must be in [0, 1]");
   if (!(uniform_mix >= 0.0 && uniform_mix < 1.0) || !(widen_mix >= 0.0 && widen_mix <= 1.0))
     return fail("grid.uniform_mix must be in [0, 1), grid.widen_mix in [0, 1]");
-  if (!(tracking_mass > 0.0 && tracking_mass <= 1.0)) return fail("grid.tracking_mass must be in (0, 1]");
+  if (!(tracking_mass > 0.0 && tracking_mass <= 1.0) || !(reacquire_mass > 0.0 && reacquire_mass <= 1.0))
+    return fail("grid.tracking_mass and grid.reacquire_mass must be in (0, 1]");
   if (!(lost_score_gap > 0.0 && lost_score_gap <= 1.0)) return fail("grid.lost_score_gap must be in (0, 1]");
-  if (lost_after_frames < 1 || lost_after_frames > 1000) return fail("grid.lost_after_frames must be in [1, 1000]");
+  if (confirm_frames < 1 || confirm_frames > 1000) return fail("grid.confirm_frames must be in [1, 1000]");
   return true;
 }
 
@@ -118,26 +119,32 @@ class GridTracker final : public Tracker {
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(e.covariance_m2);
     const double sigma_major = std::sqrt(std::max(0.0, eig.eigenvalues().maxCoeff()));
     const bool confident = e.mode_mass >= c_.tracking_mass && sigma_major <= c_.max_tracking_sigma_m;
-    disagreeing_ = (!cell_score.empty() && score_gap > c_.lost_score_gap) ? disagreeing_ + 1 : (cell_score.empty() ? disagreeing_ : 0);
+    if (!cell_score.empty()) disagreeing_ = score_gap > c_.lost_score_gap ? disagreeing_ + 1 : 0;
     bool jumped = false;
     if (last_fix_) {
       const Eigen::Vector2d predicted = *last_fix_ + rotation(last_rotation_) * (slam_xy - last_fix_slam_);
       jumped = (e.position_map - predicted).norm() > c_.jump_m;
     }
-    const bool disagrees = disagreeing_ >= c_.lost_after_frames;
-    if (had_fix_ && disagrees && !widened_) {
-      mix_uniform(c_.widen_mix);  // look everywhere again
+    // The frame's scores disagree with the estimate: look everywhere again, once per episode.
+    if (had_fix_ && disagreeing_ > 0 && !widened_) {
+      mix_uniform(c_.widen_mix);
       widened_ = true;
     }
-    if (!fault && confident && !jumped && disagreeing_ == 0) {
+    const bool good = !fault && confident && !jumped && disagreeing_ == 0;
+    good_frames_ = good ? good_frames_ + 1 : 0;
+    // Tracking at once on the first fix (nothing to unlearn); after losing it, only once
+    // confirm_frames good frames in a row agree.
+    if (good && (!had_fix_ || !lost_ || (good_frames_ >= c_.confirm_frames && e.mode_mass >= c_.reacquire_mass))) {
       e.status = TrackStatus::kTracking;
       had_fix_ = true;
+      lost_ = false;
       widened_ = false;
       last_fix_ = e.position_map;
       last_fix_slam_ = slam_xy;
       last_rotation_ = wrap(e.yaw_rad - slam_yaw);
     } else {
       e.status = had_fix_ ? TrackStatus::kLost : TrackStatus::kLocalizing;
+      lost_ = had_fix_;
       if (fault || jumped) last_fix_.reset();
     }
     fr.estimate_map = e.position_map;
@@ -347,7 +354,8 @@ class GridTracker final : public Tracker {
   cv::Mat scratch_;
   std::optional<StampedPose> previous_;
   int disagreeing_ = 0;
-  bool had_fix_ = false, widened_ = false;
+  bool had_fix_ = false, widened_ = false, lost_ = false;
+  int good_frames_ = 0;
   std::optional<Eigen::Vector2d> last_fix_;
   Eigen::Vector2d last_fix_slam_{0, 0};
   double last_rotation_ = 0.0;

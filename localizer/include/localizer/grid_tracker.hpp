@@ -17,10 +17,12 @@
 // cell): its weighted mean and covariance (plus the cells' own quantisation), the heading from
 // the cluster's θ distribution. Status: `tracking` once the cluster holds tracking_mass of the
 // belief and the frame's scores agree with it; `localizing` before the first fix; `lost`
-// after one, when the belief spreads, the mode jumps, the frame's best score lies far from the
-// estimate for lost_after_frames frames, or SLAM makes an implausible step (a reset or a wrong
-// loop closure: speed or yaw rate beyond the limits). Losing the fix widens the belief again
-// (`widen_mix` of it spread uniformly; after a SLAM jump the rotation hypotheses too).
+// after one, when the belief spreads, the mode jumps, the frame's best score near the
+// estimate falls lost_score_gap below the best anywhere, or SLAM makes an implausible step (a
+// reset or a wrong loop closure: speed or yaw rate beyond the limits). Losing the fix widens
+// the belief again (`widen_mix` of it spread uniformly; after a SLAM fault the rotation
+// hypotheses too), and `tracking` returns only after confirm_frames good frames in a row
+// holding reacquire_mass.
 // Deterministic: no random numbers.
 
 #include <string>
@@ -49,7 +51,9 @@ struct GridTrackerConfig {
   double tracking_mass = 0.85;      // cluster share needed to report `tracking`
   double max_tracking_sigma_m = 3.0;  // and at most this standard deviation (major axis)
   double lost_score_gap = 0.2;      // the estimate's best score below (1 − this)·max S: disagreement
-  int lost_after_frames = 2;        // consecutive disagreeing frames that lose the fix
+  int confirm_frames = 3;           // good frames in a row that end a `lost` episode
+  double reacquire_mass = 0.95;     // and the cluster share they need (a belief that has just
+                                    // moved elsewhere must have settled)
   double jump_m = 8.0;              // the estimate moving this far from its prediction loses the fix
   bool IsValid(std::string* why) const;
 };
