@@ -15,7 +15,11 @@ namespace {
 // while their node and feature loads are in flight; the block's features are stored variable-major
 // per group, x[var * kGroup + sample], so a node's variable is its row offset.
 constexpr std::size_t kGroup = 16;
+constexpr int kLanes = static_cast<int>(kGroup);
 constexpr std::size_t kGroupsPerBlock = 4;  // a block of 64 samples stays in L1 with the tree
+// Checking whether a group is done costs registers; every 4th level it costs nothing measurable
+// (checking every level made the walk 45 % slower).
+constexpr int kCheckEvery = 4;
 
 std::invalid_argument bad(const std::string& what) { return std::invalid_argument("flat forest: " + what); }
 
@@ -175,17 +179,26 @@ void FlatForest::predict_block(RowFn row, std::size_t count, float* out) const {
       const std::uint32_t* left = left_.data() + tree_offset_[t];
       for (std::size_t gi = 0; gi < groups; ++gi) {
         const float* g = &x[gi * group_size];
-        std::array<std::uint32_t, kGroup> at{};
-        for (int d = tree_depth_[t]; d > 0; --d) {
-          std::uint32_t moved = 0;  // a leaf is the only node that leads to itself
+        std::uint32_t at[kGroup] = {};
+        for (int d = tree_depth_[t]; d > 0;) {
+          // kCheckEvery levels, the last one noting whether any sample moved: a leaf is the only
+          // node that leads to itself, so none moving means the whole group is at leaves.
+          const int run = std::min(d, kCheckEvery);
+          for (int r = 1; r < run; ++r)
 #pragma GCC unroll 16
-          for (std::size_t s = 0; s < kGroup; ++s) {
-            const std::uint32_t i = at[s];
-            const std::uint32_t next = left[i] + (g[var[i] + s] <= threshold[i] ? 0u : 1u);  // NaN goes right
+            for (int s = 0; s < kLanes; ++s) {
+              const std::uint32_t i = at[s];
+              at[s] = left[i] + (g[var[i] + s] <= threshold[i] ? 0u : 1u);  // NaN goes right
+            }
+          std::uint32_t moved = 0;
+#pragma GCC unroll 16
+          for (int s = 0; s < kLanes; ++s) {
+            const std::uint32_t i = at[s], next = left[i] + (g[var[i] + s] <= threshold[i] ? 0u : 1u);
             moved |= next ^ i;
             at[s] = next;
           }
-          if (moved == 0) break;  // the whole group is at leaves
+          d -= run;
+          if (moved == 0) break;
         }
         std::uint32_t* v = &votes[gi * kGroup * nc];
         for (std::size_t s = 0; s < kGroup; ++s) ++v[s * nc + static_cast<std::size_t>(threshold[at[s]])];
