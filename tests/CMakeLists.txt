@@ -67,6 +67,11 @@ set_tests_properties(mcap:independent-reader PROPERTIES SKIP_RETURN_CODE 77 ENVI
 ugvreg_add_test(test_reliability opencv_imgcodecs opencv_core)
 target_compile_definitions(test_reliability PRIVATE UGVREG_EXE="$<TARGET_FILE:ugvreg>")
 add_dependencies(test_reliability ugvreg)
+# Live mode (docs/DATASET.md): Dataset::refresh, the skip rule, replay and localize --follow
+find_package(nlohmann_json 3 REQUIRED)
+ugvreg_add_test(test_live ugvreg_tools localizer opencv_imgcodecs opencv_core nlohmann_json::nlohmann_json)
+target_compile_definitions(test_live PRIVATE UGVREG_EXE="$<TARGET_FILE:ugvreg>")
+add_dependencies(test_live ugvreg)
 
 # Every Catch2 test case is exactly one ctest entry (a name with ';' becomes two, neither of
 # which runs anything) and no name holds a character that catch_discover_tests mangles.
@@ -86,7 +91,7 @@ add_test(NAME scenario:train-segmenters
   COMMAND sh -c "rm -rf '${UGVREG_SCENARIO_DIR}/models' && '$<TARGET_FILE:ugvreg>' export-training --out '${UGVREG_SCENARIO_DIR}/training' && '$<TARGET_FILE:ugvreg>' train-segmenter --data '${UGVREG_SCENARIO_DIR}/training' --out '${UGVREG_SCENARIO_DIR}/models'")
 set_tests_properties(scenario:train-segmenters PROPERTIES FIXTURES_SETUP segmenters LABELS scenario
   ENVIRONMENT "${UGVREG_TEST_ENVIRONMENT}" TIMEOUT 900)
-foreach(name default winter paper-site moved-vehicles new-obstacles heavy-drift dropout second-site)
+foreach(name default winter paper-site moved-vehicles new-obstacles heavy-drift dropout second-site kidnap slam-reset blackout)
   add_test(NAME scenario:${name}
     COMMAND ugvreg run --scenario ${PROJECT_SOURCE_DIR}/scenarios/${name}.yaml --runs 3
             --models ${UGVREG_SCENARIO_DIR}/models --out ${UGVREG_SCENARIO_DIR}/${name}

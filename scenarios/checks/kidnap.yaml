@@ -1,0 +1,8 @@
+# Bounds for `ugvreg run --runs 3 --check` (docs/SCENARIOS.md); measured values in docs/RESULTS.md.
+# The robot is carried 89 m to another street at t = 60 s (frame 60) and SLAM does not notice:
+# the grid tracker must say `lost` within 5 frames, be tracking within 2 m again within 20, and
+# never report `tracking` more than 10 m off. FULL fits one similarity to a trajectory that
+# jumped: not bounded.
+RANGE-GRID: {max_tracking_m: 10.0, lost_within_frames: 5}
+RANGE-SEMANTIC-GRID: {max_tracking_m: 10.0, lost_within_frames: 5, recovered_within_frames: 20, mean_tracking_m: 1.0,
+                      calibration_min: 0.85, calibration_max: 0.99, first_fix_frame: 3, below: RANGE-SEMANTIC}
