@@ -313,7 +313,12 @@ TEST_CASE("grid tracker: frames without a scan are dead-reckoned with growing un
     const TruePose& p = route[static_cast<std::size_t>(k)];
     FrameObservation f = bench.observe(k, k, p.p, p.yaw_rad);
     const bool blackout = k >= 20 && k < 30;
-    if (blackout) f = FrameObservation{k, static_cast<double>(k), false};
+    if (blackout) {
+      f = FrameObservation{};
+      f.index = k;
+      f.t_s = k;
+      f.has_scan = false;
+    }
     const FrameResult r = tracker->step(f, slam_pose(k, p, 30.0, {5.0, -3.0}));
     const double err = (r.estimate.position_map - p.p).norm();
     INFO("frame " << k << " error " << err << " m, status " << status_name(r.estimate.status));

@@ -30,6 +30,8 @@ bool GridTrackerConfig::IsValid(std::string* why) const {
     return fail("grid.tracking_mass and grid.reacquire_mass must be in (0, 1]");
   if (!(lost_score_gap > 0.0 && lost_score_gap <= 1.0)) return fail("grid.lost_score_gap must be in (0, 1]");
   if (confirm_frames < 1 || confirm_frames > 1000) return fail("grid.confirm_frames must be in [1, 1000]");
+  if (!(window_m > cluster_radius_m) || !std::isfinite(window_m) || !(window_mass > 0.0 && window_mass <= 1.0))
+    return fail("grid.window_m must exceed grid.cluster_radius_m, grid.window_mass be in (0, 1]");
   return true;
 }
 
@@ -75,6 +77,7 @@ class GridTracker final : public Tracker {
             static_cast<float>(c_.heading_floor + (1.0 - c_.heading_floor) * std::exp(kappa * (std::cos(d) - 1.0)));
       }
     belief_.assign(plane() * static_cast<std::size_t>(c_.num_headings), 0.0f);
+    roi_ = cv::Rect(0, 0, cols_, rows_);
     finish(1.0);
   }
 
@@ -112,7 +115,8 @@ class GridTracker final : public Tracker {
     FrameResult fr;
     Estimate& e = fr.estimate;
     Eigen::Vector2d mean_px;
-    estimate(slam_yaw, e, mean_px);
+    cv::Point mode_cell;
+    estimate(slam_yaw, e, mean_px, mode_cell);
     if (!cell_score.empty()) score_gap = gap_at(cell_score, mean_px, f.best_score);
 
     // Status.
@@ -147,6 +151,9 @@ class GridTracker final : public Tracker {
       lost_ = had_fix_;
       if (fault || jumped) last_fix_.reset();
     }
+    // A sure fix: from the next frame on, only the window around it is kept.
+    if (e.status == TrackStatus::kTracking && e.mode_mass >= c_.window_mass) window_at(mode_cell);
+    else unwindow();
     fr.estimate_map = e.position_map;
     fr.spread_m = std::sqrt(e.covariance_m2.trace());
     if (e.status == TrackStatus::kTracking && f.has_scan) {
@@ -187,7 +194,7 @@ class GridTracker final : public Tracker {
     const double sigma_cells = sigma_m / cell_m_;
     const float* mask = mask_.ptr<float>();
     for (int j = 0; j < c_.num_headings; ++j) {
-      cv::Mat l = layer_mat(j);
+      cv::Mat l = layer_mat(j)(roi_);
       const Eigen::Vector2d d = rotation(heading_of(j)) * delta / cell_m_;
       if (d.squaredNorm() > 1e-12) {
         const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, d.x(), 0, 1, -d.y());
@@ -199,8 +206,73 @@ class GridTracker final : public Tracker {
         scratch_.copyTo(l);
       }
       float* p = layer(j);
-      for (std::size_t q = 0; q < plane(); ++q) p[q] *= mask[q];
+      for_roi([&](std::size_t q) { p[q] *= mask[q]; });
     }
+  }
+
+  template <class F>
+  void for_roi(F&& f) const {
+    for (int r = roi_.y; r < roi_.y + roi_.height; ++r)
+      for (int c = roi_.x; c < roi_.x + roi_.width; ++c) f(static_cast<std::size_t>(r) * static_cast<std::size_t>(cols_) + static_cast<std::size_t>(c));
+  }
+  bool in_roi(int r, int c) const { return roi_.contains(cv::Point(c, r)); }
+  // The belief of hypothesis j at cell (r, c), the floor outside the window.
+  float value(int j, int r, int c) const {
+    const std::size_t q = static_cast<std::size_t>(r) * static_cast<std::size_t>(cols_) + static_cast<std::size_t>(c);
+    return in_roi(r, c) ? layer(j)[q] : static_cast<float>(floor_) * mask_.ptr<float>()[q];
+  }
+  int ground_cells_outside(const cv::Rect& rect) const {
+    return cells_ - cv::countNonZero(mask_(rect));
+  }
+
+  // Keeps only the window around `centre` (a cell): entering it, the belief outside becomes the
+  // floor that keeps the total; moving it, the cells that enter it start at the floor.
+  void window_at(const cv::Point& centre) {
+    const int half = static_cast<int>(std::ceil(c_.window_m / cell_m_));
+    const cv::Rect rect = cv::Rect(centre.x - half, centre.y - half, 2 * half + 1, 2 * half + 1) & cv::Rect(0, 0, cols_, rows_);
+    const float* mask = mask_.ptr<float>();
+    if (!windowed_) {
+      double inside = 0.0;
+      for (int j = 0; j < c_.num_headings; ++j) {
+        const float* p = layer(j);
+        for (int r = rect.y; r < rect.y + rect.height; ++r)
+          for (int c = rect.x; c < rect.x + rect.width; ++c) inside += p[static_cast<std::size_t>(r) * static_cast<std::size_t>(cols_) + static_cast<std::size_t>(c)];
+      }
+      const int outside = ground_cells_outside(rect);
+      floor_ = outside > 0 ? std::max(0.0, 1.0 - inside) / (static_cast<double>(outside) * c_.num_headings) : 0.0;
+      windowed_ = true;
+    } else {
+      for (int j = 0; j < c_.num_headings; ++j) {
+        float* p = layer(j);
+        for (int r = rect.y; r < rect.y + rect.height; ++r)
+          for (int c = rect.x; c < rect.x + rect.width; ++c) {
+            if (in_roi(r, c)) continue;
+            const std::size_t q = static_cast<std::size_t>(r) * static_cast<std::size_t>(cols_) + static_cast<std::size_t>(c);
+            p[q] = static_cast<float>(floor_) * mask[q];
+          }
+      }
+    }
+    roi_ = rect;
+    outside_cells_ = ground_cells_outside(rect);
+  }
+
+  // Back to the whole grid: the cells outside the window take the floor.
+  void unwindow() {
+    if (!windowed_) return;
+    const float* mask = mask_.ptr<float>();
+    for (int j = 0; j < c_.num_headings; ++j) {
+      float* p = layer(j);
+      for (int r = 0; r < rows_; ++r)
+        for (int c = 0; c < cols_; ++c) {
+          if (in_roi(r, c)) continue;
+          const std::size_t q = static_cast<std::size_t>(r) * static_cast<std::size_t>(cols_) + static_cast<std::size_t>(c);
+          p[q] = static_cast<float>(floor_) * mask[q];
+        }
+    }
+    roi_ = cv::Rect(0, 0, cols_, rows_);
+    windowed_ = false;
+    outside_cells_ = 0;
+    floor_ = 0.0;
   }
 
   // SLAM heading drift: each layer shares mass with its neighbours (a discrete diffusion).
@@ -213,14 +285,15 @@ class GridTracker final : public Tracker {
     std::vector<float> first(layer(0), layer(0) + m), previous(layer(n - 1), layer(n - 1) + m), current(m);
     for (int j = 0; j < n; ++j) {
       float* p = layer(j);
-      std::copy(p, p + m, current.begin());
+      for_roi([&](std::size_t q) { current[q] = p[q]; });
       const float* next = j + 1 < n ? layer(j + 1) : first.data();
-      for (std::size_t q = 0; q < m; ++q) p[q] = (1.0f - 2.0f * mu) * current[q] + mu * (previous[q] + next[q]);
+      for_roi([&](std::size_t q) { p[q] = (1.0f - 2.0f * mu) * current[q] + mu * (previous[q] + next[q]); });
       previous.swap(current);
     }
   }
 
   void forget_rotation() {
+    unwindow();
     const std::vector<float> marginal = marginal_of();
     for (int j = 0; j < c_.num_headings; ++j) {
       float* p = layer(j);
@@ -230,9 +303,14 @@ class GridTracker final : public Tracker {
 
   std::vector<float> marginal_of() const {
     std::vector<float> marginal(plane(), 0.0f);
+    if (windowed_) {
+      const float* mask = mask_.ptr<float>();
+      for (std::size_t q = 0; q < plane(); ++q) marginal[q] = static_cast<float>(floor_ * c_.num_headings) * mask[q];
+      for_roi([&](std::size_t q) { marginal[q] = 0.0f; });
+    }
     for (int j = 0; j < c_.num_headings; ++j) {
       const float* p = layer(j);
-      for (std::size_t q = 0; q < plane(); ++q) marginal[q] += p[q];
+      for_roi([&](std::size_t q) { marginal[q] += p[q]; });
     }
     return marginal;
   }
@@ -240,19 +318,28 @@ class GridTracker final : public Tracker {
   // Normalises the belief and spreads `share` of it uniformly over the ground cells. A belief
   // with nothing left (it moved off the map) starts again from uniform.
   void finish(double share) {
-    double sum = 0.0;
-    for (float v : belief_) sum += v;
-    if (!(sum > 0.0) || !std::isfinite(sum)) share = 1.0, sum = 1.0;
+    double sum = floor_ * static_cast<double>(outside_cells_) * c_.num_headings;
+    for (int j = 0; j < c_.num_headings; ++j) {
+      const float* p = layer(j);
+      for_roi([&](std::size_t q) { sum += p[q]; });
+    }
+    if (!(sum > 0.0) || !std::isfinite(sum)) {
+      unwindow();
+      share = 1.0, sum = 1.0;
+    }
     const float scale = static_cast<float>((1.0 - share) / sum);
     const float add = static_cast<float>(share / (static_cast<double>(cells_) * c_.num_headings));
     const float* mask = mask_.ptr<float>();
     for (int j = 0; j < c_.num_headings; ++j) {
       float* p = layer(j);
-      for (std::size_t q = 0; q < plane(); ++q) p[q] = p[q] * scale + add * mask[q];
+      for_roi([&](std::size_t q) { p[q] = p[q] * scale + add * mask[q]; });
     }
+    floor_ = floor_ * scale + add;
   }
   void mix_uniform(double share) {
-    if (share > 0.0) finish(share);
+    if (share <= 0.0) return;
+    unwindow();
+    finish(share);
   }
 
   // Measurement update (unnormalised: finish() follows); returns the best score per cell (−1 off the ground).
@@ -277,16 +364,17 @@ class GridTracker final : public Tracker {
     for (int j = 0; j < c_.num_headings; ++j) {
       float* p = layer(j);
       const float* h = &agreement_[static_cast<std::size_t>(j) * 360];
-      for (std::size_t q = 0; q < ncells; ++q) p[q] *= base[q] * h[observed[q]];
+      for_roi([&](std::size_t q) { p[q] *= base[q] * h[observed[q]]; });
     }
     return best;
   }
 
-  void estimate(double slam_yaw, Estimate& e, Eigen::Vector2d& mean_px) const {
+  void estimate(double slam_yaw, Estimate& e, Eigen::Vector2d& mean_px, cv::Point& mode_cell) const {
     const std::vector<float> marginal_cells = marginal_of();
     const cv::Mat marginal(rows_, cols_, CV_32F, const_cast<float*>(marginal_cells.data()));
     cv::Point mode;
     cv::minMaxLoc(marginal, nullptr, nullptr, nullptr, &mode);
+    mode_cell = mode;
     const int radius = static_cast<int>(std::ceil(c_.cluster_radius_m / cell_m_));
     double mass = 0.0;
     Eigen::Vector2d sum = Eigen::Vector2d::Zero();
@@ -301,8 +389,7 @@ class GridTracker final : public Tracker {
         mass += w;
         sum += w * centre;
         second += w * centre * centre.transpose();
-        for (int j = 0; j < c_.num_headings; ++j)
-          rot[static_cast<std::size_t>(j)] += layer(j)[static_cast<std::size_t>(r) * static_cast<std::size_t>(cols_) + static_cast<std::size_t>(c)];
+        for (int j = 0; j < c_.num_headings; ++j) rot[static_cast<std::size_t>(j)] += value(j, r, c);
       }
     const double res = map_.grid.resolution_m;
     mean_px = sum / std::max(mass, 1e-300);
@@ -350,7 +437,14 @@ class GridTracker final : public Tracker {
   cv::Mat mask_;                    // CV_32F, 1 on cells with ground
   std::vector<int> cell_of_pixel_;  // per MapModel::descriptors pixel
   std::vector<float> agreement_;    // [j * 360 + observed degrees]
-  std::vector<float> belief_;       // [θ][row][column]; sums to 1
+  std::vector<float> belief_;       // [θ][row][column]; sums to 1 (with the floor outside the window)
+  // While tracking, only a window of cells around the estimate is kept (window_m): the belief
+  // outside it is the uniform floor `floor_` per ground cell and hypothesis, and the stored
+  // values there are stale. Everywhere else roi_ is the whole grid.
+  cv::Rect roi_;
+  bool windowed_ = false;
+  double floor_ = 0.0;
+  int outside_cells_ = 0;
   cv::Mat scratch_;
   std::optional<StampedPose> previous_;
   int disagreeing_ = 0;

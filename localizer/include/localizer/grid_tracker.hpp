@@ -50,11 +50,16 @@ struct GridTrackerConfig {
   double cluster_radius_m = 5.0;
   double tracking_mass = 0.85;      // cluster share needed to report `tracking`
   double max_tracking_sigma_m = 3.0;  // and at most this standard deviation (major axis)
-  double lost_score_gap = 0.2;      // the estimate's best score below (1 − this)·max S: disagreement
+  double lost_score_gap = 0.25;     // the estimate's best score below (1 − this)·max S: disagreement
   int confirm_frames = 3;           // good frames in a row that end a `lost` episode
   double reacquire_mass = 0.95;     // and the cluster share they need (a belief that has just
                                     // moved elsewhere must have settled)
   double jump_m = 8.0;              // the estimate moving this far from its prediction loses the fix
+  // While tracking with at least window_mass of the belief in the mode's cluster, only the
+  // cells within window_m of the estimate are kept; the rest of the map is the uniform floor
+  // (uniform_mix keeps every place reachable; a disagreeing frame widens to the whole map).
+  double window_m = 30.0;
+  double window_mass = 0.99;
   bool IsValid(std::string* why) const;
 };
 
