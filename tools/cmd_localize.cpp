@@ -158,6 +158,12 @@ int cmd_localize(const LocalizeArgs& a) {
   return 0;
 }
 
+std::string seconds_text(double s) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", s);
+  return text;
+}
+
 // Writes `file` through a hidden temporary sibling and a rename (live mode writes into the
 // published --out, where a reader must never see half a file).
 template <class Write>
@@ -267,7 +273,7 @@ int cmd_localize_follow(const LocalizeArgs& a) {
   if (results.empty()) {
     const fs::path csv = a.dataset / "sensor" / "frames.csv";
     if (stopped_by == "idle-timeout")
-      throw localizer::DatasetError(csv, "no frame arrived within --idle-timeout " + std::to_string(a.idle_timeout_s) +
+      throw localizer::DatasetError(csv, "no frame arrived within --idle-timeout " + seconds_text(a.idle_timeout_s) +
                                              " s (a frame is there once its row and its slam.txt pose are); nothing written");
     throw std::runtime_error("stopped by " + stopped_by + " before any frame arrived in " + csv.string() + "; nothing written");
   }
