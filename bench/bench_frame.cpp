@@ -12,6 +12,7 @@
 // A paper-site dataset and models: `ugvreg simulate --scenario scenarios/paper-site.yaml --out D`,
 // `ugvreg export-training --out T && ugvreg train-segmenter --data T --out M`.
 #include <tbb/global_control.h>
+#include <malloc.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -81,6 +82,11 @@ const char* const kStages[] = {"read scan + image", "obstacle points", "camera l
 }  // namespace
 
 int main(int argc, char** argv) {
+  // The per-frame path allocates and frees ~20 MB of image temporaries (segmentation features):
+  // with glibc's defaults each is a fresh mmap whose pages fault in again, which cost more than
+  // the arithmetic (docs/BENCHMARKS.md). Keep such blocks on the heap and the heap untrimmed.
+  mallopt(M_MMAP_THRESHOLD, 64 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
   fs::path dataset_dir, models;
   std::string method = "range-semantic";
   int frames = 40, threads = 1;
@@ -135,73 +141,98 @@ int main(int argc, char** argv) {
 
   Stages fast, ref;
   const std::size_t n = dataset.frames().size();
-  const std::size_t step = std::max<std::size_t>(1, n / static_cast<std::size_t>(frames));
+  const std::size_t first = std::min<std::size_t>(n - 1, 5);  // past the first fix
   int mismatches = 0, measured = 0;
-  for (std::size_t k = 0; k < n && measured < frames; k += step, ++measured) {
-    for (const bool is_fast : {true, false}) {
-      Stages& s = is_fast ? fast : ref;
-      const auto t_frame = Clock::now();
-      auto t = Clock::now();
-      const SensorFrame frame = dataset.load_frame(k);
-      s.add("read scan + image", ms_since(t));
-      if (!frame.scan) continue;
+  for (std::size_t k = 0; k < n && measured < frames; ++k) {
+    // Both trackers see every frame (their state depends on it); frames from `first` on are timed.
+    const bool timed = k >= first;
+    auto t = Clock::now();
+    const SensorFrame frame = dataset.load_frame(k);
+    const double read_ms = ms_since(t);
+    if (!frame.scan) continue;
+    // Fast: what Localizer::process runs, the observation asking only for the tracker's region.
+    t = Clock::now();
+    const std::vector<int> obstacles = scan_obstacles(frame.scan->points, config.scan_obstacles);
+    const double obstacles_ms = ms_since(t);
+    t = Clock::now();
+    const FrameObservation f = observe_frame(map, dataset.calibration(), frame, config, learned.get());
+    const double observe_ms = ms_since(t);
+    t = Clock::now();
+    grid->step(f, frame.slam);
+    const double tracker_ms = ms_since(t);
+    // Camera labels alone (the observation above includes them).
+    double labels_ms = 0.0;
+    if (semantic) {
       t = Clock::now();
-      const std::vector<int> obstacles = scan_obstacles(frame.scan->points, config.scan_obstacles);
-      s.add("obstacle points", ms_since(t));
-      std::vector<std::uint8_t> obstacle_labels;
-      std::optional<Surface> surface;
-      t = Clock::now();
-      if (semantic) {
-        if (is_fast) {
-          const FrameLabels labels = learned->frame_labels(frame, dataset.calibration(), obstacles);
-          for (std::uint8_t l : labels.points) obstacle_labels.push_back(correct_label(l, true));
-          surface = labels.surface;
-        } else {
-          const cv::Mat image_labels = frame.image.empty() ? cv::Mat() : segmenter_to_match(reference->segment(frame.image));
-          const std::vector<std::uint8_t> all = project_labels(dataset.calibration(), *frame.scan, image_labels);
-          for (int i : obstacles) obstacle_labels.push_back(correct_label(all[static_cast<std::size_t>(i)], true));
-          if (!image_labels.empty()) surface = surface_from_labels(image_labels);
-        }
-      }
-      s.add("camera labels", ms_since(t));
-      t = Clock::now();
-      ScanGrid grid_scan = rasterize_scan(frame.scan->points, obstacles, obstacle_labels, dcfg.resolution_m, half);
-      if (semantic) label_crowns(grid_scan, lidar_z, config.canopy);
-      const Descriptor ugv = compute_descriptor(grid_scan.obstacles, grid_scan.labels, grid_scan.center_px, dcfg);
-      s.add("descriptor", ms_since(t));
-      t = Clock::now();
-      const std::vector<PixelScore> scores = score_map(map.descriptors, ugv, scfg);
-      FrameObservation f;
-      f.index = frame.index;
-      f.t_s = frame.t_s;
-      f.scores.resize(scores.size());
-      f.shifts.resize(scores.size());
-      for (std::size_t i = 0; i < scores.size(); ++i) f.scores[i] = scores[i].score, f.shifts[i] = scores[i].shift;
-      if (semantic && surface && config.surface_gating) {
-        for (std::size_t i = 0; i < f.scores.size(); ++i) {
-          const std::uint8_t l = map.labels.at<std::uint8_t>(map.descriptors.pixels[i]);
-          const bool grass = l == static_cast<std::uint8_t>(MatchClass::kGrass);
-          const bool paved = l == static_cast<std::uint8_t>(MatchClass::kRoad) || l == static_cast<std::uint8_t>(MatchClass::kGround);
-          if ((*surface == Surface::kRoad && grass) || (*surface == Surface::kGrass && paved)) f.scores[i] = 0.0f;
-        }
-      }
-      f.best = static_cast<std::size_t>(std::max_element(f.scores.begin(), f.scores.end()) - f.scores.begin());
-      const cv::Point b = map.descriptors.pixels[f.best];
-      f.prediction_map = map.grid.pixel_to_map({b.x + 0.5, b.y + 0.5});
-      f.best_score = f.scores[f.best];
-      f.heading_rad = scores[f.best].shift * 2.0 * M_PI / dcfg.num_lines;
-      s.add("scoring", ms_since(t));
-      t = Clock::now();
-      (is_fast ? grid : paper)->step(f, frame.slam);
-      s.add("tracker", ms_since(t));
-      s.add("total", ms_since(t_frame));
-      // The fast path must see what the pipeline sees.
-      if (is_fast) {
-        const FrameObservation pipeline = observe_frame(map, dataset.calibration(), frame, config, learned.get());
-        mismatches += pipeline.scores != f.scores;
-      }
+      (void)learned->frame_labels(frame, dataset.calibration(), obstacles);
+      labels_ms = ms_since(t);
     }
+    if (timed) {
+      fast.add("read scan + image", read_ms);
+      fast.add("obstacle points", obstacles_ms);
+      fast.add("camera labels", labels_ms);
+      fast.add("descriptor", std::max(0.0, observe_ms - obstacles_ms - labels_ms - 1e3 * f.seconds_scoring));
+      fast.add("scoring", 1e3 * f.seconds_scoring);
+      fast.add("tracker", tracker_ms);
+      fast.add("total", read_ms + observe_ms + tracker_ms);
+    }
+
+    // Reference: the path before the fast paths.
+    const auto t_ref = Clock::now();
+    t = Clock::now();
+    const std::vector<int> ref_obstacles = scan_obstacles(frame.scan->points, config.scan_obstacles);
+    const double ref_obstacles_ms = ms_since(t);
+    std::vector<std::uint8_t> obstacle_labels;
+    std::optional<Surface> surface;
+    t = Clock::now();
+    if (semantic) {
+      const cv::Mat image_labels = frame.image.empty() ? cv::Mat() : segmenter_to_match(reference->segment(frame.image));
+      const std::vector<std::uint8_t> all = project_labels(dataset.calibration(), *frame.scan, image_labels);
+      for (int i : ref_obstacles) obstacle_labels.push_back(correct_label(all[static_cast<std::size_t>(i)], true));
+      if (!image_labels.empty()) surface = surface_from_labels(image_labels);
+    }
+    const double ref_labels_ms = ms_since(t);
+    t = Clock::now();
+    ScanGrid grid_scan = rasterize_scan(frame.scan->points, ref_obstacles, obstacle_labels, dcfg.resolution_m, half);
+    if (semantic) label_crowns(grid_scan, lidar_z, config.canopy);
+    const Descriptor ugv = compute_descriptor(grid_scan.obstacles, grid_scan.labels, grid_scan.center_px, dcfg);
+    const double ref_descriptor_ms = ms_since(t);
+    t = Clock::now();
+    const std::vector<PixelScore> scores = score_map(map.descriptors, ugv, scfg);
+    FrameObservation r;
+    r.index = frame.index;
+    r.t_s = frame.t_s;
+    r.scores.resize(scores.size());
+    r.shifts.resize(scores.size());
+    for (std::size_t i = 0; i < scores.size(); ++i) r.scores[i] = scores[i].score, r.shifts[i] = scores[i].shift;
+    if (semantic && surface && config.surface_gating) {
+      const std::vector<std::uint8_t>& kept = *surface == Surface::kRoad ? map.kept_on_road : map.kept_on_grass;
+      for (std::size_t i = 0; i < r.scores.size(); ++i)
+        if (!kept[i]) r.scores[i] = 0.0f;
+    }
+    r.best = static_cast<std::size_t>(std::max_element(r.scores.begin(), r.scores.end()) - r.scores.begin());
+    const cv::Point b = map.descriptors.pixels[r.best];
+    r.prediction_map = map.grid.pixel_to_map({b.x + 0.5, b.y + 0.5});
+    r.best_score = r.scores[r.best];
+    r.heading_rad = scores[r.best].shift * 2.0 * M_PI / dcfg.num_lines;
+    const double ref_scoring_ms = ms_since(t);
+    t = Clock::now();
+    paper->step(r, frame.slam);
+    const double ref_tracker_ms = ms_since(t);
+    if (timed) {
+      ref.add("read scan + image", read_ms);
+      ref.add("obstacle points", ref_obstacles_ms);
+      ref.add("camera labels", ref_labels_ms);
+      ref.add("descriptor", ref_descriptor_ms);
+      ref.add("scoring", ref_scoring_ms);
+      ref.add("tracker", ref_tracker_ms);
+      ref.add("total", read_ms + ms_since(t_ref));
+      ++measured;
+    }
+    // The fast observation must agree with the reference's where it was computed.
+    mismatches += f.best != r.best || f.best_score != r.best_score || f.heading_rad != r.heading_rad;
   }
+  const std::size_t step = 1;
 
   std::printf("bench_frame: %s, %d frames (every %zu-th) of %s, %d thread(s), %zu traversable pixels\n", method.c_str(), measured, step,
               dataset_dir.c_str(), threads, map.descriptors.size());

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <malloc.h>
 #include <unistd.h>
 
 #include "cmd_localize.hpp"
@@ -188,6 +189,11 @@ int cmd_pcap_to_scans(const fs::path& pcap, const fs::path& out_dir, int every, 
 }  // namespace
 
 int main(int argc, char** argv) {
+  // The per-frame path allocates and frees ~20 MB of image temporaries (segmentation features):
+  // with glibc's defaults each is a fresh mmap whose pages fault in again, which cost more than
+  // the arithmetic (docs/BENCHMARKS.md). Keep such blocks on the heap and the heap untrimmed.
+  mallopt(M_MMAP_THRESHOLD, 64 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
   CLI::App app{"ugvreg: UGV registration in UAV maps without GPS, and its simulation testbed"};
   app.require_subcommand(1);
 

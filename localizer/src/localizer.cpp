@@ -13,7 +13,7 @@ Localizer::Localizer(const AerialMap& map, const Calibration& calibration, const
       tracker_(make_tracker(*map_, config, seed)) {}
 
 FrameResult Localizer::process(const SensorFrame& frame) {
-  if (!slam_.empty() && !(frame.t_s > slam_.back().t_s))
+  if (!slam_.empty() && !(frame.t_s > last_.t_s))
     throw std::invalid_argument("Localizer::process: frame " + std::to_string(frame.index) + " is not after the previous one");
   last_ = observe_frame(*map_, calibration_, frame, config_, semantics_);
   slam_.push_back(frame.slam);

@@ -105,6 +105,15 @@ MapModel build_map_model(const AerialMap& aerial, const Calibration& calibration
 
   m.index_of_pixel = cv::Mat(m.ground.size(), CV_32S, cv::Scalar(-1));
   for (std::size_t i = 0; i < m.descriptors.size(); ++i) m.index_of_pixel.at<int>(m.descriptors.pixels[i]) = static_cast<int>(i);
+  if (!m.labels.empty()) {
+    m.kept_on_road.resize(m.descriptors.size());
+    m.kept_on_grass.resize(m.descriptors.size());
+    for (std::size_t i = 0; i < m.descriptors.size(); ++i) {
+      const std::uint8_t l = m.labels.at<std::uint8_t>(m.descriptors.pixels[i]);
+      m.kept_on_road[i] = l != static_cast<std::uint8_t>(MatchClass::kGrass);
+      m.kept_on_grass[i] = l != static_cast<std::uint8_t>(MatchClass::kRoad) && l != static_cast<std::uint8_t>(MatchClass::kGround);
+    }
+  }
   m.seconds = seconds_since(t0);
   return m;
 }
@@ -113,12 +122,9 @@ namespace {
 
 // §IV-B: on road, the scores of grass pixels are set to 0; on grass, those of road pixels.
 void gate_by_surface(const MapModel& map, Surface surface, std::vector<float>& scores) {
-  for (std::size_t i = 0; i < scores.size(); ++i) {
-    const std::uint8_t l = map.labels.at<std::uint8_t>(map.descriptors.pixels[i]);
-    const bool grass = l == static_cast<std::uint8_t>(MatchClass::kGrass);
-    const bool paved = l == static_cast<std::uint8_t>(MatchClass::kRoad) || l == static_cast<std::uint8_t>(MatchClass::kGround);
-    if ((surface == Surface::kRoad && grass) || (surface == Surface::kGrass && paved)) scores[i] = 0.0f;
-  }
+  const std::vector<std::uint8_t>& kept = surface == Surface::kRoad ? map.kept_on_road : map.kept_on_grass;
+  for (std::size_t i = 0; i < scores.size(); ++i)
+    if (!kept[i]) scores[i] = 0.0f;
 }
 
 // --- One frame's UGV descriptor -----------------------------------------------------------
@@ -187,14 +193,13 @@ FrameObservation observe_frame(const MapModel& map, const Calibration& calibrati
   f.obstacle_points = ugv.obstacle_points;
   f.valid_labels = ugv.valid_labels;
   const auto t_score = Clock::now();
+  const bool gate = scfg.use_semantics && config.surface_gating && surface.has_value();
+  if (scfg.use_semantics && config.surface_gating) f.surface = surface;
   const std::vector<PixelScore> scores = score_map(map.descriptors, ugv.descriptor, scfg);
   f.scores.resize(scores.size());
   f.shifts.resize(scores.size());
   for (std::size_t i = 0; i < scores.size(); ++i) f.scores[i] = scores[i].score, f.shifts[i] = scores[i].shift;
-  if (scfg.use_semantics && config.surface_gating) {
-    f.surface = surface;
-    if (f.surface) gate_by_surface(map, *f.surface, f.scores);
-  }
+  if (gate) gate_by_surface(map, *surface, f.scores);
   f.seconds_scoring = seconds_since(t_score);
   f.best = static_cast<std::size_t>(std::max_element(f.scores.begin(), f.scores.end()) - f.scores.begin());
   const cv::Point best_px = map.descriptors.pixels[f.best];

@@ -91,6 +91,8 @@ struct MapModel {
   cv::Mat labels;          // CV_8U MatchClass per pixel after the corrections; empty for RANGE
   MapDescriptors descriptors;
   cv::Mat index_of_pixel;  // CV_32S, index into descriptors or -1
+  // Semantic only: per descriptor pixel, whether surface gating keeps its score on road / on grass.
+  std::vector<std::uint8_t> kept_on_road, kept_on_grass;
   double seconds = 0.0;
   bool descriptors_from_cache = false;
 };
