@@ -280,17 +280,27 @@ TEST_CASE("Dataset::refresh: a frame counts once its row and its pose are writte
     append(csv, "3,3.0,scans/000003.pcd,\n");
     CHECK_THROWS_WITH(ds.refresh(), Catch::Contains("slam.txt") && Catch::Contains("pose 3 is not at its frame's time"));
   }
-  SECTION("a rewritten frames.csv or slam.txt is an error, not other frames") {
-    write(csv, "index,t_s,scan,image\n0,0.0,scans/000000.pcd,\n1,1.0,scans/000009.pcd,\n2,2.0,,\n3,3.0,,\n");
-    CHECK_THROWS_WITH(ds.refresh(), Catch::Contains("frames.csv") && Catch::Contains("line 3 differs"));
-  }
-  SECTION("a truncated frames.csv is an error") {
+  SECTION("a frames.csv rewritten at its end, shortened or replaced is an error, not other frames") {
+    write(csv, "index,t_s,scan,image\n0,0.0,scans/000000.pcd,\n1,1.0,scans/000001.pcd,\n2,2.5,,\n3,3.0,,\n");
+    CHECK_THROWS_WITH(ds.refresh(), Catch::Contains("frames.csv: line 4 changed after it was read"));
     write(csv, "index,t_s,scan,image\n0,0.0,scans/000000.pcd,\n");
-    CHECK_THROWS_WITH(ds.refresh(), Catch::Contains("frames.csv") && Catch::Contains("fewer frames (1) than were read"));
+    CHECK_THROWS_WITH(ds.refresh(), Catch::Contains("frames.csv: is 45 bytes, shorter than the 77 read before"));
+    const fs::path other = write(d / "other.csv", read_text(csv) + "1,1.0,scans/000001.pcd,\n2,2.0,,\n3,3.0,,\n");
+    fs::rename(other, csv);
+    CHECK_THROWS_WITH(ds.refresh(), Catch::Contains("frames.csv: was replaced by another file"));
+    CHECK(ds.frames().size() == 3);
   }
-  SECTION("a rewritten slam.txt is an error") {
-    write(slam, "0 1 2 0 0 0 0 1\n1 1.5 2 0 0 0 0 1\n2 2 2.5 0 0 0 0 1\n");
-    CHECK_THROWS_WITH(ds.refresh(), Catch::Contains("slam.txt") && Catch::Contains("pose 2 differs"));
+  SECTION("a slam.txt rewritten at its end is an error") {
+    write(slam, "# t x y z qx qy qz qw\n0 1 2 0 0 0 0 1\n1 1.5 2 0 0 0 0 1\n2 2 2.5 0 0 0 0 1\n");
+    CHECK_THROWS_WITH(ds.refresh(), Catch::Contains("slam.txt: line 4 changed after it was read"));
+  }
+  SECTION("a removed frames.csv is an error") {
+    fs::remove(csv);
+    CHECK_THROWS_WITH(ds.refresh(), Catch::Contains("frames.csv: disappeared"));
+  }
+  SECTION("refresh() is for a live dataset only") {
+    localizer::Dataset batch = localizer::Dataset::open(d);
+    CHECK_THROWS_AS(batch.refresh(), std::logic_error);
   }
   SECTION("a header that is not frames.csv's is an error") {
     const fs::path e = map_side(scratch("growing_bad_header"));

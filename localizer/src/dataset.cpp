@@ -17,6 +17,8 @@
 #include <string_view>
 #include <system_error>
 
+#include <sys/stat.h>
+
 namespace localizer {
 namespace fs = std::filesystem;
 
@@ -722,95 +724,80 @@ cv::Mat read_dem(const fs::path& file, const MapGrid& grid) {
 }
 
 // --- CSV / TUM ---------------------------------------------------------------------------
-// Live mode: the file's complete lines, up to and including its last newline (what follows it is
-// a line still being written).
-std::istringstream complete_lines(const fs::path& file) {
-  std::ifstream in = open_input(file);
-  std::string text;
-  char chunk[1 << 16];
-  while (in.read(chunk, sizeof chunk) || in.gcount() > 0) text.append(chunk, static_cast<std::size_t>(in.gcount()));
-  if (in.bad()) throw DatasetError(file, "read failed");
-  const std::size_t last = text.rfind('\n');
-  text.resize(last == std::string::npos ? 0 : last + 1);
-  return std::istringstream(std::move(text));
+// One non-empty data row of frames.csv, line `number`; `previous` is the row before it (nullptr
+// for the first).
+Frame parse_frame_row(const std::string& line, std::size_t number, const fs::path& csv, const fs::path& sensor_dir,
+                      const Frame* previous) {
+  const std::string at = line_at(number);
+  std::vector<std::string_view> cols;
+  for (std::size_t pos = 0;;) {
+    const std::size_t comma = line.find(',', pos);
+    cols.push_back(std::string_view(line).substr(pos, comma == std::string::npos ? std::string::npos : comma - pos));
+    if (comma == std::string::npos) break;
+    pos = comma + 1;
+  }
+  if (cols.size() != 4) throw DatasetError(csv, at + "expected 4 columns 'index,t_s,scan,image', found " + std::to_string(cols.size()));
+  Frame f;
+  std::uint64_t index = 0;
+  if (!parse_u64(trim(cols[0]), index, static_cast<std::uint64_t>(std::numeric_limits<int>::max())))
+    throw DatasetError(csv, at + "index " + quote_text(cols[0]) + " is not a whole number in 0..2^31-1");
+  f.index = static_cast<int>(index);
+  if (!parse_double(trim(cols[1]), f.t_s)) throw DatasetError(csv, at + "t_s " + quote_text(cols[1]) + " is not a number");
+  if (!std::isfinite(f.t_s)) throw DatasetError(csv, at + "t_s is not finite");
+  if (previous != nullptr && !(f.index > previous->index))
+    throw DatasetError(csv, at + "index " + std::to_string(f.index) + " does not increase (previous " + std::to_string(previous->index) + ")");
+  if (previous != nullptr && !(f.t_s > previous->t_s))
+    throw DatasetError(csv, at + "t_s " + num(f.t_s) + " does not increase (previous " + num(previous->t_s) + ")");
+  // An empty scan or image cell: no scan (a LiDAR blackout) or no image this frame.
+  const std::string_view scan = trim(cols[2]), image = trim(cols[3]);
+  for (const std::string_view p : {scan, image}) {
+    if (!p.empty() && fs::path(p).is_absolute()) throw DatasetError(csv, at + "path " + quote_text(p) + " must be relative to sensor/");
+  }
+  if (!scan.empty()) f.scan = sensor_dir / fs::path(std::string(scan));
+  if (!image.empty()) f.image = sensor_dir / fs::path(std::string(image));
+  f.csv_line = number;
+  return f;
 }
 
-// `growing` (live mode): only complete lines count, and no frame yet is not an error.
-std::vector<Frame> read_frames(const fs::path& csv, const fs::path& sensor_dir, bool growing = false) {
-  std::ifstream file;
-  std::istringstream complete;
-  if (growing) complete = complete_lines(csv);
-  else file = open_input(csv);
-  std::istream& in = growing ? static_cast<std::istream&>(complete) : file;
+bool is_frames_header(const std::string& line) { return line.rfind("index,t_s,scan,image", 0) == 0; }
+
+std::vector<Frame> read_frames(const fs::path& csv, const fs::path& sensor_dir) {
+  std::ifstream in = open_input(csv);
   std::string line;
-  if (!std::getline(in, line)) {
-    if (growing) return {};  // not even the header yet
-    throw DatasetError(csv, "first line must be the header 'index,t_s,scan,image'");
-  }
-  if (line.rfind("index,t_s,scan,image", 0) != 0)
+  if (!std::getline(in, line) || !is_frames_header(line))
     throw DatasetError(csv, "first line must be the header 'index,t_s,scan,image'");
   std::vector<Frame> frames;
   for (std::size_t number = 2; std::getline(in, line); ++number) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (trim(line).empty()) continue;
-    const std::string at = line_at(number);
-    std::vector<std::string_view> cols;
-    for (std::size_t pos = 0;;) {
-      const std::size_t comma = line.find(',', pos);
-      cols.push_back(std::string_view(line).substr(pos, comma == std::string::npos ? std::string::npos : comma - pos));
-      if (comma == std::string::npos) break;
-      pos = comma + 1;
-    }
-    if (cols.size() != 4) throw DatasetError(csv, at + "expected 4 columns 'index,t_s,scan,image', found " + std::to_string(cols.size()));
-    Frame f;
-    std::uint64_t index = 0;
-    if (!parse_u64(trim(cols[0]), index, static_cast<std::uint64_t>(std::numeric_limits<int>::max())))
-      throw DatasetError(csv, at + "index " + quote_text(cols[0]) + " is not a whole number in 0..2^31-1");
-    f.index = static_cast<int>(index);
-    if (!parse_double(trim(cols[1]), f.t_s)) throw DatasetError(csv, at + "t_s " + quote_text(cols[1]) + " is not a number");
-    if (!std::isfinite(f.t_s)) throw DatasetError(csv, at + "t_s is not finite");
-    if (!frames.empty() && !(f.index > frames.back().index))
-      throw DatasetError(csv, at + "index " + std::to_string(f.index) + " does not increase (previous " + std::to_string(frames.back().index) + ")");
-    if (!frames.empty() && !(f.t_s > frames.back().t_s))
-      throw DatasetError(csv, at + "t_s " + num(f.t_s) + " does not increase (previous " + num(frames.back().t_s) + ")");
-    // An empty scan or image cell: no scan (a LiDAR blackout) or no image this frame.
-    const std::string_view scan = trim(cols[2]), image = trim(cols[3]);
-    for (const std::string_view p : {scan, image}) {
-      if (!p.empty() && fs::path(p).is_absolute()) throw DatasetError(csv, at + "path " + quote_text(p) + " must be relative to sensor/");
-    }
-    if (!scan.empty()) f.scan = sensor_dir / fs::path(std::string(scan));
-    if (!image.empty()) f.image = sensor_dir / fs::path(std::string(image));
-    f.csv_line = number;
-    frames.push_back(f);
+    frames.push_back(parse_frame_row(line, number, csv, sensor_dir, frames.empty() ? nullptr : &frames.back()));
   }
-  if (frames.empty() && !growing) throw DatasetError(csv, "no frames");
+  if (frames.empty()) throw DatasetError(csv, "no frames");
   return frames;
 }
 
-std::vector<StampedPose> parse_tum(std::istream& in, const fs::path& file) {
-  std::vector<StampedPose> poses;
-  std::string line;
-  for (std::size_t number = 1; std::getline(in, line); ++number) {
-    const std::vector<std::string_view> t = split_whitespace(line);
-    if (t.empty() || t[0].front() == '#') continue;
-    const std::string at = line_at(number);
-    if (t.size() != 8) throw DatasetError(file, at + "expected 8 values 't x y z qx qy qz qw', found " + std::to_string(t.size()));
-    double v[8];
-    for (std::size_t k = 0; k < 8; ++k) {
-      if (!parse_double(t[k], v[k]) || !std::isfinite(v[k]))
-        throw DatasetError(file, at + quote_text(t[k]) + " is not a finite number (expected 't x y z qx qy qz qw')");
-    }
-    const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
-    if (!(std::abs(q.norm() - 1.0) < kQuaternionTolerance)) throw DatasetError(file, at + "quaternion is not unit length");
-    if (!poses.empty() && !(v[0] > poses.back().t_s))
-      throw DatasetError(file, at + "timestamps must increase (" + num(v[0]) + " after " + num(poses.back().t_s) + ")");
-    StampedPose p;
-    p.t_s = v[0];
-    p.T.linear() = q.normalized().toRotationMatrix();
-    p.T.translation() << v[1], v[2], v[3];
-    poses.push_back(p);
+// One line of a TUM file, line `number`: a pose, or nothing for an empty or comment line.
+// `previous` is the pose before it (nullptr for the first).
+std::optional<StampedPose> parse_tum_line(const std::string& line, std::size_t number, const fs::path& file,
+                                          const StampedPose* previous) {
+  const std::vector<std::string_view> t = split_whitespace(line);
+  if (t.empty() || t[0].front() == '#') return std::nullopt;
+  const std::string at = line_at(number);
+  if (t.size() != 8) throw DatasetError(file, at + "expected 8 values 't x y z qx qy qz qw', found " + std::to_string(t.size()));
+  double v[8];
+  for (std::size_t k = 0; k < 8; ++k) {
+    if (!parse_double(t[k], v[k]) || !std::isfinite(v[k]))
+      throw DatasetError(file, at + quote_text(t[k]) + " is not a finite number (expected 't x y z qx qy qz qw')");
   }
-  return poses;
+  const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
+  if (!(std::abs(q.norm() - 1.0) < kQuaternionTolerance)) throw DatasetError(file, at + "quaternion is not unit length");
+  if (previous != nullptr && !(v[0] > previous->t_s))
+    throw DatasetError(file, at + "timestamps must increase (" + num(v[0]) + " after " + num(previous->t_s) + ")");
+  StampedPose p;
+  p.t_s = v[0];
+  p.T.linear() = q.normalized().toRotationMatrix();
+  p.T.translation() << v[1], v[2], v[3];
+  return p;
 }
 
 }  // namespace
@@ -832,7 +819,13 @@ PointCloud read_pcd(const fs::path& file) {
 std::vector<StampedPose> read_tum(const fs::path& file) {
   return guarded(file, [&] {
     std::ifstream in = open_input(file);
-    return parse_tum(in, file);
+    std::vector<StampedPose> poses;
+    std::string line;
+    for (std::size_t number = 1; std::getline(in, line); ++number) {
+      if (std::optional<StampedPose> p = parse_tum_line(line, number, file, poses.empty() ? nullptr : &poses.back()))
+        poses.push_back(*p);
+    }
+    return poses;
   });
 }
 
@@ -933,59 +926,107 @@ void Dataset::read_map_side() {
 Dataset Dataset::open_growing(const fs::path& dir) {
   Dataset d;
   d.dir_ = dir;
+  d.growing_ = true;
   d.read_map_side();
   d.refresh();
   return d;
 }
 
+namespace {
+
+// Live mode: the complete lines appended to `file` since `g` was read, each without its newline;
+// `next` is `g` after reading them. Returns false if the file is as `g` saw it.
+template <class GrowingFile>
+bool read_appended(const fs::path& file, const GrowingFile& g, GrowingFile& next, std::vector<std::string>& lines) {
+  next = g;
+  struct stat st {};
+  if (::stat(file.c_str(), &st) != 0) {
+    if (g.exists) throw DatasetError(file, "disappeared while it was followed");
+    return false;
+  }
+  if (!S_ISREG(st.st_mode)) throw DatasetError(file, "is not a regular file");
+  next.exists = true;
+  next.size = static_cast<std::uintmax_t>(st.st_size);
+  next.inode = static_cast<std::uintmax_t>(st.st_ino);
+  next.mtime_ns = static_cast<std::int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
+  if (g.exists && next.size == g.size && next.inode == g.inode && next.mtime_ns == g.mtime_ns) return false;
+  const std::string appended_only = ": a followed file may only be appended to";
+  if (g.offset > 0 && next.inode != g.inode) throw DatasetError(file, "was replaced by another file" + appended_only);
+  if (next.size < g.offset)
+    throw DatasetError(file, "is " + std::to_string(next.size) + " bytes, shorter than the " + std::to_string(g.offset) +
+                                 " read before" + appended_only);
+  // From the start of the last line read: it must be unchanged.
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw DatasetError(file, "cannot be opened");
+  const std::uintmax_t from = g.offset - g.last_line.size();
+  in.seekg(static_cast<std::streamoff>(from));
+  std::string text;
+  char chunk[1 << 16];
+  while (in.read(chunk, sizeof chunk) || in.gcount() > 0) text.append(chunk, static_cast<std::size_t>(in.gcount()));
+  if (in.bad()) throw DatasetError(file, "read failed");
+  if (text.compare(0, g.last_line.size(), g.last_line) != 0)
+    throw DatasetError(file, "line " + std::to_string(g.lines) + " changed after it was read" + appended_only);
+  const std::size_t end = text.rfind('\n');
+  if (end == std::string::npos || end < g.last_line.size()) return true;  // no complete line yet
+  std::size_t start = g.last_line.size();
+  for (std::size_t nl; start <= end && (nl = text.find('\n', start)) != std::string::npos; start = nl + 1)
+    lines.push_back(text.substr(start, nl - start));
+  next.offset = from + end + 1;
+  next.lines = g.lines + lines.size();
+  next.last_line = lines.back() + "\n";
+  return true;
+}
+
+}  // namespace
+
 std::size_t Dataset::refresh() {
+  if (!growing_) throw std::logic_error("Dataset::refresh() needs a dataset from Dataset::open_growing()");
   const fs::path sensor = dir_ / "sensor", csv = sensor / "frames.csv", slam_file = sensor / "slam.txt";
-  // Stamped before reading: a line added during the read changes the stamp, so the next call reads it.
-  const auto stamp_of = [](const fs::path& file) {
-    FileStamp s;
-    std::error_code ec;
-    const fs::file_status status = fs::status(file, ec);
-    s.exists = fs::exists(status);
-    if (!s.exists) return s;
-    if (!fs::is_regular_file(status)) throw DatasetError(file, "is not a regular file");
-    s.size = fs::file_size(file, ec);
-    s.time = fs::last_write_time(file, ec);
-    return s;
-  };
-  const FileStamp frames_stamp = stamp_of(csv), slam_stamp = stamp_of(slam_file);
-  if (frames_stamp == frames_stamp_ && slam_stamp == slam_stamp_) return 0;
   // frames.csv first: a writer appends a frame's pose before its row (docs/DATASET.md, "Live mode").
-  const std::vector<Frame> frames =
-      frames_stamp.exists ? guarded(csv, [&] { return read_frames(csv, sensor, /*growing=*/true); }) : std::vector<Frame>();
-  const std::vector<StampedPose> slam = slam_stamp.exists ? guarded(slam_file, [&] {
-    std::istringstream in = complete_lines(slam_file);
-    return parse_tum(in, slam_file);
-  })
-                                                          : std::vector<StampedPose>();
-  const std::size_t n = std::min(frames.size(), slam.size()), before = frames_.size();
-  if (n < before)
-    throw DatasetError(frames.size() < before ? csv : slam_file,
-                       "holds fewer frames (" + std::to_string(n) + ") than were read from it before (" +
-                           std::to_string(before) + "): was the file rewritten while it was followed?");
-  for (std::size_t k = 0; k < before; ++k) {
-    const Frame &a = frames_[k], &b = frames[k];
-    if (a.index != b.index || a.t_s != b.t_s || a.scan != b.scan || a.image != b.image || a.csv_line != b.csv_line)
-      throw DatasetError(csv, "line " + std::to_string(b.csv_line) +
-                                  " differs from what was read there before: was the file rewritten while it was followed?");
-    if (slam_[k].t_s != slam[k].t_s || slam_[k].T.matrix() != slam[k].T.matrix())
-      throw DatasetError(slam_file, "pose " + std::to_string(k) +
-                                        " differs from what was read before: was the file rewritten while it was followed?");
+  GrowingFile frames_next, slam_next;
+  std::vector<std::string> row_lines, pose_lines;
+  const bool rows_changed = guarded(csv, [&] { return read_appended(csv, frames_file_, frames_next, row_lines); });
+  const bool poses_changed = guarded(slam_file, [&] { return read_appended(slam_file, slam_file_, slam_next, pose_lines); });
+  if (!rows_changed && !poses_changed) return 0;
+  std::vector<Frame> rows = rows_ahead_;
+  std::vector<StampedPose> poses = poses_ahead_;
+  guarded(csv, [&] {
+    std::size_t number = frames_file_.lines;
+    for (std::string& line : row_lines) {
+      ++number;
+      if (!line.empty() && line.back() == '\r') line.pop_back();
+      if (number == 1) {
+        if (!is_frames_header(line)) throw DatasetError(csv, "first line must be the header 'index,t_s,scan,image'");
+        continue;
+      }
+      if (trim(line).empty()) continue;
+      const Frame* previous = !rows.empty() ? &rows.back() : !frames_.empty() ? &frames_.back() : nullptr;
+      rows.push_back(parse_frame_row(line, number, csv, sensor, previous));
+    }
+    return 0;
+  });
+  guarded(slam_file, [&] {
+    std::size_t number = slam_file_.lines;
+    for (const std::string& line : pose_lines) {
+      const StampedPose* previous = !poses.empty() ? &poses.back() : !slam_.empty() ? &slam_.back() : nullptr;
+      if (std::optional<StampedPose> p = parse_tum_line(line, ++number, slam_file, previous)) poses.push_back(*p);
+    }
+    return 0;
+  });
+  const std::size_t n = std::min(rows.size(), poses.size());
+  for (std::size_t k = 0; k < n; ++k) {
+    if (std::abs(poses[k].t_s - rows[k].t_s) > 1e-3)
+      throw DatasetError(slam_file, "pose " + std::to_string(frames_.size() + k) + " is not at its frame's time (frames.csv line " +
+                                        std::to_string(rows[k].csv_line) + ")");
   }
-  for (std::size_t k = before; k < n; ++k) {
-    if (std::abs(slam[k].t_s - frames[k].t_s) > 1e-3)
-      throw DatasetError(slam_file, "pose " + std::to_string(k) + " is not at its frame's time (frames.csv line " +
-                                        std::to_string(frames[k].csv_line) + ")");
-  }
-  frames_.insert(frames_.end(), frames.begin() + static_cast<std::ptrdiff_t>(before), frames.begin() + static_cast<std::ptrdiff_t>(n));
-  slam_.insert(slam_.end(), slam.begin() + static_cast<std::ptrdiff_t>(before), slam.begin() + static_cast<std::ptrdiff_t>(n));
-  frames_stamp_ = frames_stamp;
-  slam_stamp_ = slam_stamp;
-  return n - before;
+  const auto split = static_cast<std::ptrdiff_t>(n);
+  frames_.insert(frames_.end(), rows.begin(), rows.begin() + split);
+  slam_.insert(slam_.end(), poses.begin(), poses.begin() + split);
+  rows_ahead_.assign(rows.begin() + split, rows.end());
+  poses_ahead_.assign(poses.begin() + split, poses.end());
+  frames_file_ = frames_next;
+  slam_file_ = slam_next;
+  return n;
 }
 
 Dataset Dataset::open(const fs::path& dir) {

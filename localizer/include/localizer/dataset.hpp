@@ -115,10 +115,11 @@ class Dataset {
   // frames.csv and slam.txt may be missing or hold no frame yet. A last line without its newline
   // is not written yet, and a frame is there once its frames.csv row and its slam.txt pose both are.
   static Dataset open_growing(const std::filesystem::path& dir);
-  // Re-reads frames.csv and slam.txt by open_growing's rules if either has changed (size or
-  // modification time) and appends the frames that have arrived; returns how many. The frames
-  // read before stay as they are: a file that no longer starts with them (rewritten, truncated)
-  // is a DatasetError, as is any error open() would report for the new lines.
+  // Live mode: reads what has been appended to frames.csv and slam.txt since the last call (only
+  // that: the cost of a call does not grow with the mission) and appends the frames that have
+  // arrived; returns how many. The files may only grow: one that is replaced, shortened or whose
+  // last line read has changed is a DatasetError, as is any error open() would report for the new
+  // lines. Only for a dataset from open_growing() (std::logic_error otherwise).
   std::size_t refresh();
 
   const std::filesystem::path& dir() const { return dir_; }
@@ -138,14 +139,19 @@ class Dataset {
   Calibration calibration_;
   std::vector<Frame> frames_;
   std::vector<StampedPose> slam_;
-  // Live mode: frames.csv and slam.txt as refresh() last read them.
-  struct FileStamp {
-    std::uintmax_t size = 0;
-    std::filesystem::file_time_type time{};
+  // Live mode: how far refresh() has read frames.csv and slam.txt, and what it has read ahead.
+  struct GrowingFile {
     bool exists = false;
-    bool operator==(const FileStamp& o) const { return size == o.size && time == o.time && exists == o.exists; }
+    std::uintmax_t size = 0, inode = 0;
+    std::int64_t mtime_ns = 0;
+    std::uintmax_t offset = 0;  // bytes read: complete lines only
+    std::size_t lines = 0;      // lines read
+    std::string last_line;      // the last line read, with its newline: it must still be there
   };
-  FileStamp frames_stamp_, slam_stamp_;
+  bool growing_ = false;
+  GrowingFile frames_file_, slam_file_;
+  std::vector<Frame> rows_ahead_;         // frames.csv rows whose slam.txt pose has not come yet
+  std::vector<StampedPose> poses_ahead_;  // slam.txt poses whose row has not come yet
   void read_map_side();
 };
 
