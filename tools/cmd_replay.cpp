@@ -13,6 +13,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -135,7 +136,7 @@ int cmd_replay(const ReplayArgs& a) {
   const double t0 = dataset.frames()[0].t_s;
   std::size_t written = 1;
   for (std::size_t k = 1; k < n; ++k) {
-    const double due_s = (dataset.frames()[k].t_s - t0) / a.rate;
+    const double due_s = std::min((dataset.frames()[k].t_s - t0) / a.rate, 1e9);  // a tiny rate: no overflow
     const auto due = t_start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(due_s));
     if (!stop.sleep_until(due)) break;
     for (const fs::path& rel : frames[k].files) copy_file_atomically(source / rel, live / rel);
