@@ -171,7 +171,7 @@ TEST_CASE("ugvreg run --check: bounds and 'below' pass, fail with exit 3, or nam
   const Result pass = run(run_args + " --check " + write(d / "pass.yaml", "RANGE: {mean_truth_m: 1000}\n").string());
   INFO(pass.output);
   REQUIRE(pass.exit_code == 0);
-  CHECK(pass.output.find("check RANGE                mean_truth_m") != std::string::npos);
+  CHECK(check_line(pass.output, "RANGE", "mean_truth_m").find(" ok") != std::string::npos);
   // The intersection heat map is drawn at the frame where the true heading turns most (brute
   // force here, from the TUM quaternions of truth/poses.txt, 3 frames either side).
   {

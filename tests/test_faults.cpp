@@ -203,7 +203,7 @@ TEST_CASE("kidnap between two frames: the frame after it is on the new route, SL
   CHECK(last == 11);
 }
 
-TEST_CASE("two kidnaps chain three routes; SLAM with drift is that of the motion without the jumps") {
+TEST_CASE("two kidnaps chain three routes, and SLAM with drift is that of the motion without the jumps") {
   const sim::Route route({{0, 0}, {100, 0}}, 2.0, 0.0);
   const std::vector<sim::Fault> faults{kidnap(20.0, {{0, 50}, {0, 100}}), kidnap(10.0, {{50, 50}, {100, 50}})};
   const sim::MissionMotion motion(route, faults, 2.0, 0.0);
@@ -304,7 +304,7 @@ TEST_CASE("slam_jump: every SLAM pose from t_s on carries the step, in the robot
 
 // ---- blackouts: which frames ----------------------------------------------------------------------
 
-TEST_CASE("interval faults hit the frames in [t_s, t_s + duration_s), instant ones the first at or after t_s") {
+TEST_CASE("interval faults hit the frames from t_s up to t_s + duration_s (excluded), instant ones the first at or after t_s") {
   const std::vector<double> times = every_second(20.0);
   std::size_t first = 0, last = 0;
   REQUIRE(sim::fault_frames(lasting(sim::FaultType::kLidarBlackout, 5.0, 3.0), times, &first, &last));

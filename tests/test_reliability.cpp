@@ -432,7 +432,8 @@ TEST_CASE("an earlier output of the same command is replaced whole, --overwrite 
   const Fixture& f = fixture();
   const fs::path d = kRoot / "replace";
   fs::remove_all(d);
-  const std::string loc = "localize --method range --cache " + q(f.cache) + " --dataset " + q(f.dataset);
+  // The paper's tracker: its estimates depend on the seed, so the second run's differ.
+  const std::string loc = "localize --method range --tracker paper --cache " + q(f.cache) + " --dataset " + q(f.dataset);
   REQUIRE(cli::run(loc + " --out " + q(d / "est") + " --seed 1").exit_code == 0);
   const std::string first = read_text(d / "est/online.txt");
   write(d / "est/stale.txt", "left by hand\n");

@@ -393,7 +393,7 @@ TEST_CASE("hostile faults: the file, the key and the problem are named") {
                                                          "  - {type: lidar_blackout, t_s: 19, duration_s: 2}\n")) == "");
 }
 
-TEST_CASE("the fault scenarios: about 60 s before the fault, 40 s or more after it; the kidnap lands on another street") {
+TEST_CASE("the fault scenarios: about 60 s before the fault, 40 s or more after it, the kidnap on another street") {
   auto load = [](const std::string& name) { return ugvreg::load_scenario(kSource / "scenarios" / (name + ".yaml")).simulation; };
   {
     const sim::SimulationConfig c = load("kidnap");

@@ -266,7 +266,7 @@ void validate_check(const fs::path& check_file) {
         throw ConfigError(check_file.string() + ": '" + name + "." + key + "' is not a bound of this variant (docs/SCENARIOS.md)");
       if (key == "below") {
         if (!bound.second.IsScalar() || std::find(std::begin(kVariants), std::end(kVariants), bound.second.Scalar()) == std::end(kVariants))
-          throw ConfigError(check_file.string() + ": '" + name + ".below' must name a variant");
+          throw ConfigError(check_file.string() + ": '" + name + ".below' names unknown variant '" + bound.second.Scalar() + "'");
         continue;
       }
       try {
