@@ -273,7 +273,7 @@ TEST_CASE("grid tracker: a kidnapped robot is reported lost and found again", "[
     if (lost_at >= 0 && found_at < 0 && e.status == TrackStatus::kTracking && err <= 2.0) found_at = k;
   }
   REQUIRE(lost_at >= 0);
-  CHECK(lost_at - fault <= 5);
+  CHECK(lost_at == fault);  // the first frame after the carry disagrees with the estimate
   REQUIRE(found_at >= 0);
   CHECK(found_at - fault <= 20);
 }
@@ -294,7 +294,11 @@ TEST_CASE("grid tracker: a SLAM reset is a fault, the robot is found again", "[l
     const FrameResult r = tracker->step(bench.observe(k, k, route[static_cast<std::size_t>(k)].p, route[static_cast<std::size_t>(k)].yaw_rad), slam);
     const double err = (r.estimate.position_map - route[static_cast<std::size_t>(k)].p).norm();
     INFO("frame " << k << " status " << status_name(r.estimate.status) << " error " << err << " m");
-    if (k == reset) CHECK(r.estimate.status == TrackStatus::kLost);
+    if (k == reset) {
+      CHECK(r.estimate.status == TrackStatus::kLost);
+      CHECK(r.estimate.yaw_sigma_rad > 30.0 * kPi / 180.0);  // the SLAM-map rotation is unknown again
+      CHECK(err < 5.0);  // the impossible step was not applied
+    }
     lost = lost || (k >= reset && r.estimate.status == TrackStatus::kLost);
     if (r.estimate.status == TrackStatus::kTracking) CHECK(err < 10.0);
     if (k > reset && found_at < 0 && r.estimate.status == TrackStatus::kTracking && err <= 2.0) found_at = k;

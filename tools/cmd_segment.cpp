@@ -157,7 +157,7 @@ int cmd_segment_eval(const SegmentEvalArgs& a) {
   for (std::size_t k = 0; k < dataset.frames().size(); k += static_cast<std::size_t>(a.every)) {
     const cv::Mat predicted = learned->image_labels(dataset.load_image(k));
     if (predicted.empty()) continue;
-    const fs::path truth_file = a.dataset / "truth/images" / (dataset.frames()[k].scan.stem().string() + "_label.png");
+    const fs::path truth_file = a.dataset / "truth/images" / (dataset.frames()[k].image.stem().string() + "_label.png");
     images.add(predicted, dataset_to_match(localizer::read_image(truth_file, cv::IMREAD_GRAYSCALE)));
     ++n_images;
   }
