@@ -10,6 +10,8 @@
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <string>
+#include <unistd.h>
 #include <vector>
 
 namespace hand_log {
@@ -137,5 +139,16 @@ inline fs::path assemble(const fs::path& dir) {
   }
   return dir;
 }
+
+// The log assembled in a fresh temporary folder, removed at the end of the scope.
+struct Scratch {
+  fs::path dir;
+  Scratch(const std::string& test, const std::string& name)
+      : dir(fs::temp_directory_path() / ("ugvreg_" + test + "_" + name + "_" + std::to_string(::getpid()))) {
+    fs::remove_all(dir);
+    assemble(dir);
+  }
+  ~Scratch() { fs::remove_all(dir); }
+};
 
 }  // namespace hand_log

@@ -27,14 +27,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct Scratch {
-  fs::path dir;
-  explicit Scratch(const std::string& name)
-      : dir(fs::temp_directory_path() / ("ugvreg_test_localizer_" + name + "_" + std::to_string(::getpid()))) {
-    fs::remove_all(dir);
-    hand_log::assemble(dir);
-  }
-  ~Scratch() { fs::remove_all(dir); }
+struct Scratch : hand_log::Scratch {
+  explicit Scratch(const std::string& name) : hand_log::Scratch("test_localizer", name) {}
 };
 
 LocalizerConfig log_config(TrackerKind tracker) {

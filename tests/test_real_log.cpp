@@ -66,15 +66,7 @@ TEST_CASE("a hand-assembled log (no simulator) is localized to within half a met
 
 namespace {
 
-struct Scratch {
-  fs::path dir;
-  explicit Scratch(const std::string& name)
-      : dir(fs::temp_directory_path() / ("ugvreg_test_real_log_" + name + "_" + std::to_string(::getpid()))) {
-    fs::remove_all(dir);
-    assemble(dir);
-  }
-  ~Scratch() { fs::remove_all(dir); }
-};
+
 
 bool same_descriptors(const localizer::MapDescriptors& a, const localizer::MapDescriptors& b) {
   return a.pixels == b.pixels && a.range == b.range && a.label == b.label && a.passed == b.passed &&
@@ -106,7 +98,7 @@ class CraftedSemantics final : public localizer::SemanticSource {
 }  // namespace
 
 TEST_CASE("the descriptor cache is reused for the same inputs and recomputed when they change") {
-  const Scratch scratch("cache");
+  const hand_log::Scratch scratch("test_real_log", "cache");
   localizer::LocalizerConfig config;
   config.method = localizer::Method::kRange;
   config.score.range_threshold_m = 1.0;
@@ -189,7 +181,7 @@ TEST_CASE("the descriptor cache is reused for the same inputs and recomputed whe
 }
 
 TEST_CASE("surface gating: on grass the road pixels score 0, on road the grass pixels, unknown gates nothing") {
-  const Scratch scratch("gating");
+  const hand_log::Scratch scratch("test_real_log", "gating");
   const localizer::Dataset dataset = localizer::Dataset::open(scratch.dir);
   localizer::LocalizerConfig config;
   config.method = localizer::Method::kRangeSemantic;

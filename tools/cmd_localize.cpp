@@ -54,6 +54,26 @@ double percentile(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size() - 1) + 0.5))];
 }
 
+// summary.json's keys common to the batch command and --follow (docs/DATASET.md).
+json summary_of(const LocalizeArgs& a, bool semantic, const localizer::Localizer& loc, std::size_t frames, std::size_t tracking,
+                double seconds_startup, const std::vector<double>& ms_frame, const std::vector<localizer::StampedPose>& full,
+                int full_inliers) {
+  return {{"method", localizer::method_name(loc.config().method)},
+          {"tracker", a.tracker},
+          {"semantics", semantic ? a.semantics : "none"},
+          {"seed", a.seed},
+          {"frames", frames},
+          {"frames_tracking", tracking},
+          {"traversable_pixels", loc.map().descriptors.size()},
+          {"seconds_startup", seconds_startup},
+          {"seconds_descriptors", loc.map().seconds},
+          {"descriptors_from_cache", loc.map().descriptors_from_cache},
+          {"ms_per_frame_median", percentile(ms_frame, 0.5)},
+          {"ms_per_frame_p95", percentile(ms_frame, 0.95)},
+          {"full_converged", !full.empty()},
+          {"full_inliers", full_inliers}};
+}
+
 localizer::LocalizerConfig localizer_config(const LocalizeArgs& a) {
   localizer::LocalizerConfig config;
   if (!a.scenario.empty()) config = load_scenario(a.scenario).localizer;
@@ -135,20 +155,7 @@ int cmd_localize(const LocalizeArgs& a) {
   write_frames_csv(out.path("frames.csv"), observations, results);
   std::size_t tracking = 0;
   for (const auto& r : results) tracking += r.estimate.status == localizer::TrackStatus::kTracking;
-  const json summary = {{"method", localizer::method_name(config.method)},
-                        {"tracker", a.tracker},
-                        {"semantics", semantics ? a.semantics : "none"},
-                        {"seed", a.seed},
-                        {"frames", n},
-                        {"frames_tracking", tracking},
-                        {"traversable_pixels", loc.map().descriptors.size()},
-                        {"seconds_startup", seconds_startup},
-                        {"seconds_descriptors", loc.map().seconds},
-                        {"descriptors_from_cache", loc.map().descriptors_from_cache},
-                        {"ms_per_frame_median", percentile(ms_frame, 0.5)},
-                        {"ms_per_frame_p95", percentile(ms_frame, 0.95)},
-                        {"full_converged", !full.empty()},
-                        {"full_inliers", full_inliers}};
+  const json summary = summary_of(a, semantics != nullptr, loc, n, tracking, seconds_startup, ms_frame, full, full_inliers);
   sim::write_text(out.path("summary.json"), summary.dump(2) + "\n");
   out.commit();
   std::printf("estimates: %s (estimates.csv, online.txt, full.txt, frames.csv; %zu frames, %zu tracking; start-up %.2f s%s, "
@@ -286,21 +293,8 @@ int cmd_localize_follow(const LocalizeArgs& a) {
   write_atomically(dir / "frames.csv", [&](const fs::path& f) { write_frames_csv(f, observations, results); });
   std::size_t tracking = 0;
   for (const auto& r : results) tracking += r.estimate.status == localizer::TrackStatus::kTracking;
-  const json summary = {{"method", localizer::method_name(config.method)},
-                        {"tracker", a.tracker},
-                        {"semantics", semantics ? a.semantics : "none"},
-                        {"seed", a.seed},
-                        {"frames", results.size()},
-                        {"frames_tracking", tracking},
-                        {"traversable_pixels", loc.map().descriptors.size()},
-                        {"seconds_startup", seconds_startup},
-                        {"seconds_descriptors", loc.map().seconds},
-                        {"descriptors_from_cache", loc.map().descriptors_from_cache},
-                        {"ms_per_frame_median", percentile(ms_frame, 0.5)},
-                        {"ms_per_frame_p95", percentile(ms_frame, 0.95)},
-                        {"full_converged", !full.empty()},
-                        {"full_inliers", full_inliers},
-                        {"follow", true},
+  json summary = summary_of(a, semantics != nullptr, loc, results.size(), tracking, seconds_startup, ms_frame, full, full_inliers);
+  summary.update(json{{"follow", true},
                         {"skip_when_behind", !a.no_skip},
                         {"frames_arrived", dataset.frames().size()},
                         {"frames_skipped", skipped.size()},
@@ -309,7 +303,7 @@ int cmd_localize_follow(const LocalizeArgs& a) {
                         {"latency_ms_p95", percentile(ms_latency, 0.95)},
                         {"latency_ms_max", percentile(ms_latency, 1.0)},
                         {"stopped_by", stopped_by},
-                        {"error", error.empty() ? json(nullptr) : json(error)}};
+                        {"error", error.empty() ? json(nullptr) : json(error)}});
   write_file_atomically(dir / "summary.json", summary.dump(2) + "\n");
   if (!error.empty())
     throw std::runtime_error(error + " (localize --follow stopped there; " + dir.string() + " holds the " +
