@@ -77,7 +77,8 @@ struct Stages {
   void add(const std::string& stage, double v) { ms[stage].push_back(v); }
 };
 
-const char* const kStages[] = {"read scan + image", "obstacle points", "camera labels", "descriptor", "scoring", "tracker", "total"};
+const char* const kStages[] = {"read scan + image", "obstacle points", "camera labels", "descriptor", "scoring", "tracker", "total",
+                               "tracker, no window"};
 
 }  // namespace
 
@@ -137,7 +138,10 @@ int main(int argc, char** argv) {
   LocalizerConfig grid_config = config, paper_config = config;
   grid_config.tracker = TrackerKind::kGrid;
   paper_config.tracker = TrackerKind::kPaper;
-  const std::unique_ptr<Tracker> grid = make_tracker(map, grid_config, 1), paper = make_tracker(map, paper_config, 1);
+  LocalizerConfig whole_config = grid_config;  // the grid tracker never keeping only its window
+  whole_config.grid.window_mass = 1.0;
+  const std::unique_ptr<Tracker> grid = make_tracker(map, grid_config, 1), paper = make_tracker(map, paper_config, 1),
+                                 whole = make_tracker(map, whole_config, 1);
 
   Stages fast, ref;
   const std::size_t n = dataset.frames().size();
@@ -160,6 +164,9 @@ int main(int argc, char** argv) {
     t = Clock::now();
     grid->step(f, frame.slam);
     const double tracker_ms = ms_since(t);
+    t = Clock::now();
+    whole->step(f, frame.slam);
+    const double whole_ms = ms_since(t);
     // Camera labels alone (the observation above includes them).
     double labels_ms = 0.0;
     if (semantic) {
@@ -174,6 +181,7 @@ int main(int argc, char** argv) {
       fast.add("descriptor", std::max(0.0, observe_ms - obstacles_ms - labels_ms - 1e3 * f.seconds_scoring));
       fast.add("scoring", 1e3 * f.seconds_scoring);
       fast.add("tracker", tracker_ms);
+      fast.add("tracker, no window", whole_ms);
       fast.add("total", read_ms + observe_ms + tracker_ms);
     }
 
@@ -232,9 +240,8 @@ int main(int argc, char** argv) {
     // The fast observation must agree with the reference's where it was computed.
     mismatches += f.best != r.best || f.best_score != r.best_score || f.heading_rad != r.heading_rad;
   }
-  const std::size_t step = 1;
 
-  std::printf("bench_frame: %s, %d frames (every %zu-th) of %s, %d thread(s), %zu traversable pixels\n", method.c_str(), measured, step,
+  std::printf("bench_frame: %s, %d frames (from frame %zu) of %s, %d thread(s), %zu traversable pixels\n", method.c_str(), measured, first,
               dataset_dir.c_str(), threads, map.descriptors.size());
   std::printf("%-20s %12s %12s %8s\n", "stage (median ms)", "fast", "reference", "ratio");
   for (const char* stage : kStages) {
@@ -242,6 +249,6 @@ int main(int argc, char** argv) {
     std::printf("%-20s %12.2f %12.2f %7.1fx\n", stage, a, b, a > 0 ? b / a : 0.0);
   }
   std::printf("start-up: cold %.2f s, warm %.2f s (descriptors from the cache)\n", cold_ms / 1e3, warm_ms / 1e3);
-  std::printf("fast path vs the pipeline's own observe_frame: %d of %d frames differ\n", mismatches, measured);
+  std::printf("best pixel, score or heading of the fast path differing from the reference's: %d frames\n", mismatches);
   return mismatches == 0 ? 0 : 1;
 }

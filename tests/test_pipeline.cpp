@@ -92,7 +92,6 @@ LocalizerConfig config() {
   return c;
 }
 
-double yaw_of(const Eigen::Isometry3d& T) { return std::atan2(T.linear()(1, 0), T.linear()(0, 0)); }
 double yaw_error_deg(const Eigen::Isometry3d& T, double truth_rad) {
   return std::abs(std::remainder(yaw_of(T) - truth_rad, 2 * kPi)) * 180.0 / kPi;
 }

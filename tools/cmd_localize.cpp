@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "cmd_segment.hpp"
+#include "evaluate.hpp"
 #include "live.hpp"
 #include "localizer/learned_semantics.hpp"
 #include "localizer/localizer.hpp"
@@ -48,11 +49,6 @@ struct LocalizeArgs {
   bool no_skip = false;          // process every frame, however far behind
 };
 
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size() - 1) + 0.5))];
-}
 
 // summary.json's keys common to the batch command and --follow (docs/DATASET.md).
 json summary_of(const LocalizeArgs& a, bool semantic, const localizer::Localizer& loc, std::size_t frames, std::size_t tracking,
@@ -68,8 +64,8 @@ json summary_of(const LocalizeArgs& a, bool semantic, const localizer::Localizer
           {"seconds_startup", seconds_startup},
           {"seconds_descriptors", loc.map().seconds},
           {"descriptors_from_cache", loc.map().descriptors_from_cache},
-          {"ms_per_frame_median", percentile(ms_frame, 0.5)},
-          {"ms_per_frame_p95", percentile(ms_frame, 0.95)},
+          {"ms_per_frame_median", error_stats(ms_frame).median_m},
+          {"ms_per_frame_p95", error_stats(ms_frame).p95_m},
           {"full_converged", !full.empty()},
           {"full_inliers", full_inliers}};
 }
@@ -100,10 +96,7 @@ std::unique_ptr<localizer::SemanticSource> semantic_source(const LocalizeArgs& a
 
 // The pose of an estimate in online.txt: planar position and yaw.
 localizer::StampedPose online_pose(double t_s, const localizer::Estimate& e) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::AngleAxisd(e.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  T.translation().head<2>() = e.position_map;
-  return {t_s, T};
+  return {t_s, localizer::pose_at(e.position_map, e.yaw_rad)};
 }
 
 int cmd_localize(const LocalizeArgs& a) {
@@ -161,7 +154,7 @@ int cmd_localize(const LocalizeArgs& a) {
   std::printf("estimates: %s (estimates.csv, online.txt, full.txt, frames.csv; %zu frames, %zu tracking; start-up %.2f s%s, "
               "%.1f ms/frame median)\n",
               a.out.c_str(), n, tracking, seconds_startup, loc.map().descriptors_from_cache ? " (descriptors from cache)" : "",
-              percentile(ms_frame, 0.5));
+              error_stats(ms_frame).median_m);
   return 0;
 }
 
@@ -269,7 +262,7 @@ int cmd_localize_follow(const LocalizeArgs& a) {
                      results.size(), skipped.size(), localizer::status_name(e.status), ms_frame.back(), ms_latency.back());
       else if (results.size() % 10 == 0)
         std::fprintf(stderr, "frames %zu processed, %zu skipped, latency median %.1f ms\n", results.size(), skipped.size(),
-                     percentile(ms_latency, 0.5));
+                     error_stats(ms_latency).median_m);
     }
   } catch (const std::exception& e) {
     if (!estimates) throw;  // nothing written yet: no output, as the batch command
@@ -299,9 +292,9 @@ int cmd_localize_follow(const LocalizeArgs& a) {
                         {"frames_arrived", dataset.frames().size()},
                         {"frames_skipped", skipped.size()},
                         {"skipped", skipped},
-                        {"latency_ms_median", percentile(ms_latency, 0.5)},
-                        {"latency_ms_p95", percentile(ms_latency, 0.95)},
-                        {"latency_ms_max", percentile(ms_latency, 1.0)},
+                        {"latency_ms_median", error_stats(ms_latency).median_m},
+                        {"latency_ms_p95", error_stats(ms_latency).p95_m},
+                        {"latency_ms_max", error_stats(ms_latency).max_m},
                         {"stopped_by", stopped_by},
                         {"error", error.empty() ? json(nullptr) : json(error)}});
   write_file_atomically(dir / "summary.json", summary.dump(2) + "\n");
@@ -310,7 +303,7 @@ int cmd_localize_follow(const LocalizeArgs& a) {
                              std::to_string(results.size()) + " frames before it)");
   std::printf("estimates: %s (estimates.csv, online.txt, full.txt, frames.csv; %zu frames processed, %zu skipped, %zu tracking; "
               "latency median %.1f ms, p95 %.1f ms; stopped by %s)\n",
-              dir.c_str(), results.size(), skipped.size(), tracking, percentile(ms_latency, 0.5), percentile(ms_latency, 0.95),
+              dir.c_str(), results.size(), skipped.size(), tracking, error_stats(ms_latency).median_m, error_stats(ms_latency).p95_m,
               stopped_by.c_str());
   return 0;
 }

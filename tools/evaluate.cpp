@@ -1,4 +1,5 @@
 #include "evaluate.hpp"
+#include "localizer/pipeline.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -32,7 +33,6 @@ const localizer::StampedPose* at_time(const std::vector<localizer::StampedPose>&
   return it != poses.end() && std::abs(it->t_s - t) <= 1e-3 ? &*it : nullptr;
 }
 
-double yaw_of(const Eigen::Isometry3d& T) { return std::atan2(T.linear()(1, 0), T.linear()(0, 0)); }
 
 }  // namespace
 
@@ -40,7 +40,7 @@ std::size_t sharpest_turn(const std::vector<localizer::StampedPose>& truth, std:
   std::size_t best = 0;
   double best_turn = -1.0;
   for (std::size_t k = half; k + half < truth.size(); ++k) {
-    const double turn = std::abs(std::remainder(yaw_of(truth[k + half].T) - yaw_of(truth[k - half].T), 2.0 * M_PI));
+    const double turn = std::abs(std::remainder(localizer::yaw_of(truth[k + half].T) - localizer::yaw_of(truth[k - half].T), 2.0 * M_PI));
     if (turn > best_turn) {
       best_turn = turn;
       best = k;
@@ -62,7 +62,7 @@ TrajectoryErrors evaluate_trajectory(const std::vector<localizer::StampedPose>& 
     r.error_vector_m.push_back(t->T.translation().head<2>() - e.T.translation().head<2>());
     r.error_truth_m.push_back(r.error_vector_m.back().norm());
     r.error_gps_m.push_back((e.T.translation().head<2>() - g->T.translation().head<2>()).norm());
-    const double dyaw = yaw_of(e.T) - yaw_of(t->T);
+    const double dyaw = localizer::yaw_of(e.T) - localizer::yaw_of(t->T);
     r.heading_error_deg.push_back(std::abs(std::atan2(std::sin(dyaw), std::cos(dyaw))) * 180.0 / M_PI);
   }
   r.vs_truth = error_stats(r.error_truth_m);

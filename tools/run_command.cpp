@@ -92,34 +92,54 @@ json tracking_metrics(const std::vector<localizer::FrameResult>& frames, const T
           {"calibration_95", tracking_errors.empty() ? 0.0 : static_cast<double>(inside) / static_cast<double>(tracking_errors.size())}};
 }
 
-// The faults of truth/faults.yaml (docs/DATASET.md) as the tracker lived them: for each, how
-// many frames after its first frame the status left `tracking` (kidnap, slam_reset,
-// slam_jump: a robot that does not notice is confidently wrong), and how many frames after its
-// first frame the robot was tracked again within 2 m of the truth (after the fault's last
-// frame for blackouts and occlusions). -1: never.
-json fault_metrics(const std::vector<localizer::FrameResult>& frames, const TrajectoryErrors& e, const fs::path& faults_file) {
-  json out = json::array();
-  if (!fs::exists(faults_file)) return out;
-  YAML::Node doc;
+// What happened, from truth/faults.yaml (docs/DATASET.md): type and the frames it spans.
+struct FaultSpan {
+  std::string type;
+  int first_frame = 0, last_frame = 0;
+};
+
+std::vector<FaultSpan> read_faults(const fs::path& file) {
+  std::vector<FaultSpan> out;
+  if (!fs::exists(file)) return out;
   try {
-    doc = YAML::LoadFile(faults_file.string());
-  } catch (const YAML::Exception& ex) {
-    throw localizer::DatasetError(faults_file, std::string("malformed YAML: ") + ex.what());
-  }
-  for (const YAML::Node& f : doc["faults"]) {
-    const std::string type = f["type"].as<std::string>();
-    const int first = f["first_frame"].as<int>();
-    const int last = f["last_frame"] ? f["last_frame"].as<int>() : first;
-    const bool needs_lost = type == "kidnap" || type == "slam_reset" || type == "slam_jump";
-    int lost = -1, recovered = -1;
-    for (int k = first; k < static_cast<int>(frames.size()); ++k) {
-      const bool tracking = frames[static_cast<std::size_t>(k)].estimate.status == localizer::TrackStatus::kTracking;
-      if (lost < 0 && !tracking) lost = k - first;
-      const bool after = needs_lost ? lost >= 0 : k > last;
-      if (after && recovered < 0 && tracking && e.error_truth_m[static_cast<std::size_t>(k)] <= 2.0) recovered = k - first;
+    const YAML::Node doc = YAML::LoadFile(file.string());
+    for (const YAML::Node& f : doc["faults"]) {
+      FaultSpan span{f["type"].as<std::string>(), f["first_frame"].as<int>(), 0};
+      span.last_frame = f["last_frame"] ? f["last_frame"].as<int>() : span.first_frame;
+      if (span.first_frame < 0 || span.last_frame < span.first_frame)
+        throw localizer::DatasetError(file, "a fault's first_frame must be >= 0 and its last_frame not before it");
+      out.push_back(span);
     }
-    out.push_back({{"type", type}, {"first_frame", first}, {"last_frame", last}, {"lost_after_frames", needs_lost ? json(lost) : json()},
-                   {"recovered_after_frames", recovered}});
+  } catch (const YAML::Exception& ex) {
+    throw localizer::DatasetError(file, std::string("malformed: ") + ex.what());
+  }
+  return out;
+}
+
+json faults_json(const std::vector<FaultSpan>& faults) {
+  json out = json::array();
+  for (const FaultSpan& f : faults) out.push_back({{"type", f.type}, {"first_frame", f.first_frame}, {"last_frame", f.last_frame}});
+  return out;
+}
+
+// The faults as the tracker lived them: for each, how many frames after its first frame the
+// status left `tracking` (kidnap, slam_reset, slam_jump: a robot that does not notice is
+// confidently wrong), and how many frames after its first frame the robot was tracked again
+// within 2 m of the truth (after the fault's last frame for blackouts and occlusions). -1: never.
+json fault_metrics(const std::vector<localizer::FrameResult>& frames, const TrajectoryErrors& e, const std::vector<FaultSpan>& faults) {
+  json out = faults_json(faults);
+  for (std::size_t n = 0; n < faults.size(); ++n) {
+    const FaultSpan& f = faults[n];
+    const bool needs_lost = f.type == "kidnap" || f.type == "slam_reset" || f.type == "slam_jump";
+    int lost = -1, recovered = -1;
+    for (int k = f.first_frame; k < static_cast<int>(frames.size()); ++k) {
+      const bool tracking = frames[static_cast<std::size_t>(k)].estimate.status == localizer::TrackStatus::kTracking;
+      if (lost < 0 && !tracking) lost = k - f.first_frame;
+      const bool after = needs_lost ? lost >= 0 : k > f.last_frame;
+      if (after && recovered < 0 && tracking && e.error_truth_m[static_cast<std::size_t>(k)] <= 2.0) recovered = k - f.first_frame;
+    }
+    out[n]["lost_after_frames"] = needs_lost ? json(lost) : json();
+    out[n]["recovered_after_frames"] = recovered;
   }
   return out;
 }
@@ -354,6 +374,7 @@ int run_scenario(const RunOptions& o) {
   const localizer::Dataset dataset = localizer::Dataset::open(dataset_dir);
   const auto truth = localizer::read_tum(dataset_dir / "truth/poses.txt");
   const auto gps = localizer::read_tum(dataset_dir / "truth/gps.txt");
+  const std::vector<FaultSpan> faults = read_faults(dataset_dir / "truth/faults.yaml");
   const localizer::OracleSemantics oracle(dataset_dir);
   std::unique_ptr<localizer::LearnedSemantics> learned;
   fs::path models = o.models;
@@ -416,7 +437,7 @@ int run_scenario(const RunOptions& o) {
         t_s = e_online.t_s;
         first = r;
         online.tracking = tracking_metrics(r.frames, e_online);
-        online.tracking["faults"] = fault_metrics(r.frames, e_online, dataset_dir / "truth/faults.yaml");
+        online.tracking["faults"] = fault_metrics(r.frames, e_online, faults);
       }
       progress_line(("track " + name).c_str(), static_cast<std::size_t>(run), static_cast<std::size_t>(o.runs));
     }
@@ -428,7 +449,7 @@ int run_scenario(const RunOptions& o) {
     Variant grid{name + "-GRID", {e_grid.vs_truth.mean_m}, {e_grid.vs_gps.mean_m}, e_grid.error_truth_m, {}, 0.0};
     Variant grid_full{name + "-GRID-FULL", {e_grid_full.vs_truth.mean_m}, {e_grid_full.vs_gps.mean_m}, e_grid_full.error_truth_m, {}, 0.0};
     grid.tracking = tracking_metrics(g.frames, e_grid);
-    grid.tracking["faults"] = fault_metrics(g.frames, e_grid, dataset_dir / "truth/faults.yaml");
+    grid.tracking["faults"] = fault_metrics(g.frames, e_grid, faults);
     grid.seconds_tracking = g.seconds;
     write_trajectory_picture(out.path(name + "-GRID_trajectory.png"), dataset, g.online, g.full.empty() ? g.online : g.full, truth,
                              gps, &g.frames);
@@ -510,8 +531,7 @@ int run_scenario(const RunOptions& o) {
     metrics["segmentation"] = json::parse(in);
   }
   metrics["independent_predictions"] = predictions;
-  metrics["faults"] = fault_metrics({}, {}, dataset_dir / "truth/faults.yaml");  // what happened (figures per variant)
-  for (json& f : metrics["faults"]) f.erase("lost_after_frames"), f.erase("recovered_after_frames");
+  metrics["faults"] = faults_json(faults);  // what happened (the figures are per variant)
   timing["total_s"] = seconds_since(t0);
   metrics["timing"] = timing;
   sim::write_text(out.path("metrics.json"), metrics.dump(2) + "\n");

@@ -38,14 +38,7 @@ bool GridTrackerConfig::IsValid(std::string* why) const {
 namespace {
 
 double wrap(double a) { return std::remainder(a, 2.0 * M_PI); }
-double yaw_of(const Eigen::Isometry3d& T) { return std::atan2(T.linear()(1, 0), T.linear()(0, 0)); }
 
-Eigen::Isometry3d pose_at(const Eigen::Vector2d& p_map, double yaw_rad) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  T.translation().head<2>() = p_map;
-  return T;
-}
 
 class GridTracker final : public Tracker {
  public:

@@ -157,7 +157,6 @@ UgvObservation describe_scan(const SensorFrame& frame, const Calibration& calibr
 }
 
 Eigen::Vector2d xy(const StampedPose& p) { return p.T.translation().head<2>(); }
-double yaw_of(const Eigen::Isometry3d& T) { return std::atan2(T.linear()(1, 0), T.linear()(0, 0)); }
 
 Eigen::Isometry3d map_pose(const Similarity2& T_map_slam, const StampedPose& slam) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
@@ -167,12 +166,6 @@ Eigen::Isometry3d map_pose(const Similarity2& T_map_slam, const StampedPose& sla
   return T;
 }
 
-Eigen::Isometry3d pose_at(const Eigen::Vector2d& p_map, double yaw_rad) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  T.translation().head<2>() = p_map;
-  return T;
-}
 
 }  // namespace
 
@@ -337,6 +330,15 @@ class PaperTracker final : public Tracker {
 };
 
 }  // namespace
+
+double yaw_of(const Eigen::Isometry3d& T) { return std::atan2(T.linear()(1, 0), T.linear()(0, 0)); }
+
+Eigen::Isometry3d pose_at(const Eigen::Vector2d& p_map, double yaw_rad) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  T.translation().head<2>() = p_map;
+  return T;
+}
 
 const char* status_name(TrackStatus s) {
   switch (s) {

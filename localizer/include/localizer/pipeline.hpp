@@ -9,6 +9,7 @@
 // track() run the same stages over a whole dataset (cheap seed repeats).
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cmath>
 #include <filesystem>
 #include <functional>
@@ -174,5 +175,9 @@ LocalizationResult track(const Observations& observations, const std::vector<Sta
                          const LocalizerConfig& config, std::uint64_t seed);
 
 const char* method_name(Method m);
+
+// The yaw of a pose (rotation about z, rad), and the planar pose at p_map with that yaw.
+double yaw_of(const Eigen::Isometry3d& T);
+Eigen::Isometry3d pose_at(const Eigen::Vector2d& p_map, double yaw_rad);
 
 }  // namespace localizer
