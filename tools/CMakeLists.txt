@@ -23,6 +23,7 @@ add_executable(ugvreg
   cmd_mcap.cpp
   scenario_yaml.cpp
   pictures.cpp
+  report.cpp
   run_command.cpp
   cmd_segment.cpp
   cmd_localize.cpp

@@ -7,6 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "sim/aerial.hpp"
 #include "sim/dataset_writer.hpp"
 
 namespace ugvreg {
@@ -96,6 +97,19 @@ void write_heatmap(const fs::path& file, const localizer::Dataset& dataset, cons
   cv::drawMarker(picture, to_pixel(g, f.prediction_map, s), {255, 255, 255}, cv::MARKER_CROSS, 8 * s, std::max(1, s));
   cv::circle(picture, to_pixel(g, estimate_map, s), 6 * s, {255, 0, 255}, std::max(1, s));
   sim::write_image(file, picture);
+}
+
+cv::Mat map_labels_picture(const cv::Mat& match_labels, const fs::path& truth_labels_png) {
+  cv::Mat lut(1, 256, CV_8U, cv::Scalar(0));
+  const std::uint8_t dataset_id[7] = {0, 1, 2, 3, 4, 5, 8};
+  for (int m = 1; m <= 6; ++m) lut.at<std::uint8_t>(m) = dataset_id[m];
+  cv::Mat ids, both;
+  cv::LUT(match_labels, lut, ids);
+  const cv::Mat truth = cv::imread(truth_labels_png.string(), cv::IMREAD_GRAYSCALE);
+  if (truth.size() != ids.size()) return sim::label_colours(ids);
+  cv::Mat gap(ids.rows, 8, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::hconcat(std::vector<cv::Mat>{sim::label_colours(ids), gap, sim::label_colours(truth)}, both);
+  return both;
 }
 
 void write_trajectory_picture(const fs::path& file, const localizer::Dataset& dataset,

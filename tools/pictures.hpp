@@ -3,6 +3,7 @@
 // Fig. 2), trajectories over the orthophoto (Fig. 5), per-frame CSV files.
 
 #include <filesystem>
+#include <opencv2/core.hpp>
 #include <vector>
 
 #include "evaluate.hpp"
@@ -26,6 +27,11 @@ void write_errors_csv(const std::filesystem::path& file, const TrajectoryErrors&
 void write_heatmap(const std::filesystem::path& file, const localizer::Dataset& dataset, const localizer::MapModel& map,
                    const localizer::FrameObservation& observation, const Eigen::Vector2d& estimate_map,
                    const Eigen::Vector2d* truth_map = nullptr);
+
+// The map labels RANGE-SEMANTIC matches against (MatchClass values) beside the true labels
+// (`truth_labels_png`, dataset class ids), both in the colours of their dataset classes (object as
+// vehicle, ground as sidewalk); only the first when the sizes differ.
+cv::Mat map_labels_picture(const cv::Mat& match_labels, const std::filesystem::path& truth_labels_png);
 
 // Truth (green), GPS (blue), online (red) and full (yellow) trajectories over the orthophoto.
 void write_trajectory_picture(const std::filesystem::path& file, const localizer::Dataset& dataset,

@@ -19,6 +19,7 @@
 #include "localizer/learned_semantics.hpp"
 #include "localizer/pipeline.hpp"
 #include "pictures.hpp"
+#include "report.hpp"
 #include "scenario_yaml.hpp"
 #include "sim/dataset_writer.hpp"
 #include "sim/aerial.hpp"
@@ -148,102 +149,6 @@ void write_estimates(const fs::path& file, const localizer::Observations& obs, c
   std::string text = estimates_csv_header();
   for (std::size_t k = 0; k < r.frames.size(); ++k) text += estimates_csv_row(obs.frames[k].index, obs.frames[k].t_s, r.frames[k].estimate);
   sim::write_text(file, text);
-}
-
-std::string base64_png(const cv::Mat& image) {
-  std::vector<unsigned char> png;
-  cv::imencode(".png", image, png);
-  static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  for (std::size_t i = 0; i < png.size(); i += 3) {
-    const std::uint32_t n = (std::uint32_t(png[i]) << 16) | (i + 1 < png.size() ? std::uint32_t(png[i + 1]) << 8 : 0) |
-                            (i + 2 < png.size() ? std::uint32_t(png[i + 2]) : 0);
-    out += k[(n >> 18) & 63];
-    out += k[(n >> 12) & 63];
-    out += i + 1 < png.size() ? k[(n >> 6) & 63] : '=';
-    out += i + 2 < png.size() ? k[n & 63] : '=';
-  }
-  return "data:image/png;base64," + out;
-}
-
-// Error over time for the four variants (first run), as a line plot.
-cv::Mat error_plot(const std::vector<Variant>& variants, const std::vector<double>& t_s) {
-  const int w = 960, h = 360, left = 60, right = 20, top = 20, bottom = 40;
-  cv::Mat plot(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
-  double ymax = 5.0;
-  for (const Variant& v : variants)
-    for (double e : v.errors_seed1_m) ymax = std::max(ymax, std::min(e, 40.0));
-  ymax = std::ceil(ymax / 5.0) * 5.0;
-  const double tmax = t_s.empty() ? 1.0 : std::max(1.0, t_s.back());
-  auto px = [&](double t, double e) {
-    return cv::Point(left + static_cast<int>((w - left - right) * t / tmax),
-                     h - bottom - static_cast<int>((h - top - bottom) * std::min(e, ymax) / ymax));
-  };
-  for (double y = 0; y <= ymax + 1e-9; y += 5.0) {
-    cv::line(plot, px(0, y), px(tmax, y), {225, 225, 225});
-    cv::putText(plot, std::to_string(static_cast<int>(y)) + " m", {5, px(0, y).y + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0});
-  }
-  cv::putText(plot, "time (s), 0 .. " + std::to_string(static_cast<int>(tmax)), {w / 2 - 60, h - 10}, cv::FONT_HERSHEY_SIMPLEX,
-              0.45, {0, 0, 0});
-  const cv::Scalar colours[] = {{40, 40, 220}, {40, 160, 240}, {200, 80, 30}, {30, 160, 30}, {160, 40, 160}, {120, 120, 120}, {20, 20, 20}, {0, 200, 200}};
-  for (std::size_t k = 0; k < variants.size(); ++k) {
-    std::vector<cv::Point> line;
-    for (std::size_t i = 0; i < variants[k].errors_seed1_m.size(); ++i) line.push_back(px(t_s[i], variants[k].errors_seed1_m[i]));
-    cv::polylines(plot, line, false, colours[k % 8], 2, cv::LINE_AA);
-    cv::putText(plot, variants[k].name, {w - 230, top + 18 * static_cast<int>(k + 1)}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
-                colours[k % 8], 1);
-  }
-  return plot;
-}
-
-cv::Mat read_picture(const fs::path& file) { return cv::imread(file.string(), cv::IMREAD_COLOR); }
-
-// The map labels RANGE-SEMANTIC matches against (MatchClass) beside the true labels, both in the
-// colours of their dataset classes (object as vehicle, ground as sidewalk).
-cv::Mat map_labels_picture(const cv::Mat& match_labels, const fs::path& truth_labels_png) {
-  cv::Mat lut(1, 256, CV_8U, cv::Scalar(0));
-  const std::uint8_t dataset_id[7] = {0, 1, 2, 3, 4, 5, 8};
-  for (int m = 1; m <= 6; ++m) lut.at<std::uint8_t>(m) = dataset_id[m];
-  cv::Mat ids, both;
-  cv::LUT(match_labels, lut, ids);
-  const cv::Mat truth = cv::imread(truth_labels_png.string(), cv::IMREAD_GRAYSCALE);
-  if (truth.size() != ids.size()) return sim::label_colours(ids);
-  cv::Mat gap(ids.rows, 8, CV_8UC3, cv::Scalar(255, 255, 255));
-  cv::hconcat(std::vector<cv::Mat>{sim::label_colours(ids), gap, sim::label_colours(truth)}, both);
-  return both;
-}
-
-std::string html_report(const json& metrics, const std::vector<std::pair<std::string, cv::Mat>>& figures) {
-  std::string h =
-      "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>ugvreg report</title><style>"
-      "body{font-family:sans-serif;max-width:1300px;margin:auto;padding:1em}table{border-collapse:collapse}"
-      "td,th{border:1px solid #aaa;padding:4px 10px;text-align:center}img{max-width:100%;border:1px solid #ccc}"
-      "figure{margin:1em 0}</style></head><body>";
-  h += "<h1>ugvreg: " + metrics["scenario"].get<std::string>() + "</h1>";
-  h += "<p>" + std::to_string(metrics["runs"].get<int>()) + " runs (seeds 1.." + std::to_string(metrics["runs"].get<int>()) +
-       "), " + std::to_string(metrics["frames"].get<int>()) + " frames, semantics: " + metrics["semantics"].get<std::string>() +
-       ". Mean error over all positions of a run, mean &plusmn; standard error over runs (the paper's Table I).</p>";
-  h += "<table><tr><th></th>";
-  for (const char* v : {"RANGE", "RANGE-FULL", "RANGE-SEMANTIC", "RANGE-SEMANTIC-FULL"}) h += std::string("<th>") + v + "</th>";
-  h += "</tr>";
-  for (const auto& [key, label] : std::vector<std::pair<std::string, std::string>>{{"gps", "difference to GPS (m)"}, {"truth", "error vs truth (m)"}}) {
-    h += "<tr><th>" + label + "</th>";
-    for (const char* v : {"RANGE", "RANGE-FULL", "RANGE-SEMANTIC", "RANGE-SEMANTIC-FULL"}) {
-      char cell[64];
-      const json& m = metrics["variants"][v];
-      std::snprintf(cell, sizeof cell, "%.3f &plusmn; %.3f", m["mean_" + key + "_m"].get<double>(),
-                    m["stderr_" + key + "_m"].get<double>());
-      h += std::string("<td>") + cell + "</td>";
-    }
-    h += "</tr>";
-  }
-  h += "</table>";
-  for (const auto& [caption, image] : figures) {
-    if (image.empty()) continue;
-    h += "<figure><img src=\"" + base64_png(image) + "\"><figcaption>" + caption + "</figcaption></figure>";
-  }
-  h += "<h2>metrics.json</h2><pre>" + metrics.dump(2) + "</pre></body></html>\n";
-  return h;
 }
 
 // The check file (docs/SCENARIOS.md): variants, each with bounds. On every variant: mean_truth_m,
@@ -402,8 +307,8 @@ int run_scenario(const RunOptions& o) {
   std::vector<Variant> variants;
   json timing, predictions;
   std::vector<double> t_s;
-  std::vector<std::pair<std::string, cv::Mat>> figures{
-      {"Orthophoto, DEM and true labels of the UAV flight (the paper's Fig. 4)", read_picture(dataset_dir / "truth/aerial/overview.png")}};
+  std::vector<ReportFigure> figures;
+  const auto read_picture = [](const fs::path& file) { return cv::imread(file.string(), cv::IMREAD_COLOR); };
   for (const localizer::Method method : {localizer::Method::kRange, localizer::Method::kRangeSemantic}) {
     localizer::LocalizerConfig config = scenario.localizer;
     config.method = method;
@@ -413,10 +318,10 @@ int run_scenario(const RunOptions& o) {
         dataset, config, method == localizer::Method::kRange ? nullptr : semantics,
         [&name](std::size_t d, std::size_t t) { progress_line(("observe " + name).c_str(), d, t); });
     if (method == localizer::Method::kRangeSemantic)
-      figures.emplace_back(std::string("Aerial labels RANGE-SEMANTIC matches against: the ") +
-                               (o.semantics == "learned" ? "learned segmentation" : "true labels (oracle)") +
-                               " after the DEM refinement (left) beside the true labels (right)",
-                           map_labels_picture(obs.map.labels, dataset_dir / "truth/aerial/labels.png"));
+      figures.push_back({std::string("Aerial labels RANGE-SEMANTIC matches against: the ") +
+                             (o.semantics == "learned" ? "learned segmentation" : "true labels (oracle)") +
+                             " after the DEM refinement (left) beside the true labels (right)",
+                         map_labels_picture(obs.map.labels, dataset_dir / "truth/aerial/labels.png")});
     Variant online{name, {}, {}, {}, {}, 0.0}, full{name + "-FULL", {}, {}, {}, {}, 0.0};
     double seconds_tracking = 0.0;
     localizer::LocalizationResult first;
@@ -467,11 +372,11 @@ int run_scenario(const RunOptions& o) {
     // the route's sharpest turn; routes turn at intersections).
     write_trajectory_picture(out.path(name + "_trajectory.png"), dataset, first.online,
                              first.full.empty() ? first.online : first.full, truth, gps, &first.frames);
-    figures.emplace_back(name + " and " + name + "-FULL (paper tracker, first run) over the orthophoto: truth green, GPS blue, "
-                         "online red where tracking, grey while localizing, magenta when lost, full yellow, 95 % ellipses white (Fig. 5)",
-                         read_picture(out.path(name + "_trajectory.png")));
-    figures.emplace_back(name + "-GRID and " + name + "-GRID-FULL (grid tracker), colours as above",
-                         read_picture(out.path(name + "-GRID_trajectory.png")));
+    figures.push_back({name + " and " + name + "-FULL (paper tracker, first run) over the orthophoto: truth green, GPS blue, "
+                       "online red where tracking, grey while localizing, magenta when lost, full yellow, 95 % ellipses white (Fig. 5)",
+                       read_picture(out.path(name + "_trajectory.png"))});
+    figures.push_back({name + "-GRID and " + name + "-GRID-FULL (grid tracker), colours as above",
+                       read_picture(out.path(name + "-GRID_trajectory.png"))});
     std::size_t worst = 0;
     std::vector<double> prediction_error;
     for (std::size_t k = 0; k < obs.frames.size(); ++k)
@@ -500,14 +405,13 @@ int run_scenario(const RunOptions& o) {
                     name.c_str(), k,
                     what == "ambiguous" ? "the most ambiguous frame" : "at an intersection (the route's sharpest turn)",
                     prediction_error[k]);
-      figures.emplace_back(caption, read_picture(out.path(file)));
+      figures.push_back({caption, read_picture(out.path(file))});
     }
     variants.push_back(std::move(online));
     variants.push_back(std::move(full));
     variants.push_back(std::move(grid));
     variants.push_back(std::move(grid_full));
   }
-  figures.emplace_back("Error vs truth over time, first run", error_plot(variants, t_s));
 
   json metrics;
   metrics["scenario"] = scenario.simulation.name;
@@ -535,7 +439,9 @@ int run_scenario(const RunOptions& o) {
   timing["total_s"] = seconds_since(t0);
   metrics["timing"] = timing;
   sim::write_text(out.path("metrics.json"), metrics.dump(2) + "\n");
-  sim::write_text(out.path("report/index.html"), html_report(metrics, figures));
+  ReportInputs report{metrics, dataset_dir, std::move(figures), t_s, {}};
+  for (const Variant& v : variants) report.errors.push_back({v.name, v.errors_seed1_m});
+  write_report(report, out.path("report"));
   out.commit();
 
   std::printf("%-22s %18s %18s\n", "variant", "vs truth (m)", "vs GPS (m)");
