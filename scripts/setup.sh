@@ -13,6 +13,7 @@ packages=(
   liblzf-dev  # PCL's binary_compressed PCDs
   libzstd-dev liblz4-dev  # compressed MCAP chunks (ROS 2 bags)
   tcpdump gdal-bin  # used by the interop tests to check our pcap and GeoTIFF output
+  chromium  # headless, by the report test (tests/report_check) that loads run's HTML report
 )
 # Node.js and npm run the independent MCAP reader of the interop test (tests/mcap_check); a machine
 # that has node and npm already keeps its own.

@@ -18,18 +18,22 @@ target_include_directories(ugvreg_mcap PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ugvreg_mcap PRIVATE PkgConfig::ZSTD PkgConfig::LZ4)
 ugvreg_set_warnings(ugvreg_mcap)
 
+# The pictures and the HTML report of `ugvreg run` (docs/SCENARIOS.md, "The report").
+add_library(ugvreg_report STATIC figure.cpp pictures.cpp report.cpp)
+target_include_directories(ugvreg_report PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(ugvreg_report PUBLIC localizer nlohmann_json::nlohmann_json PRIVATE sim opencv_core opencv_imgcodecs opencv_imgproc)
+ugvreg_set_warnings(ugvreg_report)
+
 add_executable(ugvreg
   ugvreg.cpp
   cmd_mcap.cpp
   scenario_yaml.cpp
-  pictures.cpp
-  report.cpp
   run_command.cpp
   cmd_segment.cpp
   cmd_localize.cpp
   cmd_replay.cpp
 )
-target_link_libraries(ugvreg PRIVATE ugvreg_tools ugvreg_mcap sim localizer yaml-cpp CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(ugvreg PRIVATE ugvreg_report ugvreg_tools ugvreg_mcap sim localizer yaml-cpp CLI11::CLI11 nlohmann_json::nlohmann_json
   opencv_core opencv_imgcodecs opencv_imgproc opencv_calib3d)
 ugvreg_set_warnings(ugvreg)
 set_source_files_properties(cmd_mcap.cpp PROPERTIES COMPILE_DEFINITIONS UGVREG_VERSION="${PROJECT_VERSION}")

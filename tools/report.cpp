@@ -2,10 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdint>
 #include <cstdio>
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "sim/dataset_writer.hpp"
 
@@ -15,94 +13,241 @@ using json = nlohmann::json;
 
 namespace {
 
-std::string base64_png(const cv::Mat& image) {
-  std::vector<unsigned char> png;
-  cv::imencode(".png", image, png);
-  static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+const char* const kStyle =
+    "body{font-family:sans-serif;max-width:1300px;margin:auto;padding:1em;color:#222}"
+    "table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #aaa;padding:4px 10px;text-align:center}"
+    "th.row{text-align:left}td.best{font-weight:bold}img{max-width:100%;height:auto;border:1px solid #ccc}"
+    "figure{margin:1.5em 0}figcaption{max-width:1100px}p.note{font-size:90%;max-width:1100px;color:#444}";
+
+// Paper tracker (seeded, K runs) and grid tracker (deterministic, one run), the paper's order.
+const char* const kPaperVariants[] = {"RANGE", "RANGE-FULL", "RANGE-SEMANTIC", "RANGE-SEMANTIC-FULL"};
+const char* const kGridVariants[] = {"RANGE-GRID", "RANGE-GRID-FULL", "RANGE-SEMANTIC-GRID", "RANGE-SEMANTIC-GRID-FULL"};
+
+std::string escape(const std::string& text) {
   std::string out;
-  for (std::size_t i = 0; i < png.size(); i += 3) {
-    const std::uint32_t n = (std::uint32_t(png[i]) << 16) | (i + 1 < png.size() ? std::uint32_t(png[i + 1]) << 8 : 0) |
-                            (i + 2 < png.size() ? std::uint32_t(png[i + 2]) : 0);
-    out += k[(n >> 18) & 63];
-    out += k[(n >> 12) & 63];
-    out += i + 1 < png.size() ? k[(n >> 6) & 63] : '=';
-    out += i + 2 < png.size() ? k[n & 63] : '=';
+  for (char c : text) {
+    if (c == '<') out += "&lt;";
+    else if (c == '>') out += "&gt;";
+    else if (c == '&') out += "&amp;";
+    else if (c == '"') out += "&quot;";
+    else out += c;
   }
-  return "data:image/png;base64," + out;
+  return out;
 }
 
-// Error over time for the variants (first run), as a line plot.
-cv::Mat error_plot(const std::vector<ErrorSeries>& series, const std::vector<double>& t_s) {
-  const int w = 960, h = 360, left = 60, right = 20, top = 20, bottom = 40;
-  cv::Mat plot(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
-  double ymax = 5.0;
-  for (const ErrorSeries& v : series)
-    for (double e : v.error_m) ymax = std::max(ymax, std::min(e, 40.0));
-  ymax = std::ceil(ymax / 5.0) * 5.0;
-  const double tmax = t_s.empty() ? 1.0 : std::max(1.0, t_s.back());
-  auto px = [&](double t, double e) {
-    return cv::Point(left + static_cast<int>((w - left - right) * t / tmax),
-                     h - bottom - static_cast<int>((h - top - bottom) * std::min(e, ymax) / ymax));
-  };
-  for (double y = 0; y <= ymax + 1e-9; y += 5.0) {
-    cv::line(plot, px(0, y), px(tmax, y), {225, 225, 225});
-    cv::putText(plot, std::to_string(static_cast<int>(y)) + " m", {5, px(0, y).y + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0});
-  }
-  cv::putText(plot, "time (s), 0 .. " + std::to_string(static_cast<int>(tmax)), {w / 2 - 60, h - 10}, cv::FONT_HERSHEY_SIMPLEX,
-              0.45, {0, 0, 0});
-  const cv::Scalar colours[] = {{40, 40, 220}, {40, 160, 240}, {200, 80, 30}, {30, 160, 30}, {160, 40, 160}, {120, 120, 120}, {20, 20, 20}, {0, 200, 200}};
-  for (std::size_t k = 0; k < series.size(); ++k) {
-    std::vector<cv::Point> line;
-    for (std::size_t i = 0; i < series[k].error_m.size(); ++i) line.push_back(px(t_s[i], series[k].error_m[i]));
-    cv::polylines(plot, line, false, colours[k % 8], 2, cv::LINE_AA);
-    cv::putText(plot, series[k].name, {w - 230, top + 18 * static_cast<int>(k + 1)}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
-                colours[k % 8], 1);
-  }
-  return plot;
+std::string number(double value, int decimals = 3) {
+  char text[64];
+  std::snprintf(text, sizeof text, "%.*f", decimals, value);
+  return text;
 }
 
-std::string html_report(const json& metrics, const std::vector<ReportFigure>& figures) {
-  std::string h =
-      "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>ugvreg report</title><style>"
-      "body{font-family:sans-serif;max-width:1300px;margin:auto;padding:1em}table{border-collapse:collapse}"
-      "td,th{border:1px solid #aaa;padding:4px 10px;text-align:center}img{max-width:100%;border:1px solid #ccc}"
-      "figure{margin:1em 0}</style></head><body>";
-  h += "<h1>ugvreg: " + metrics["scenario"].get<std::string>() + "</h1>";
-  h += "<p>" + std::to_string(metrics["runs"].get<int>()) + " runs (seeds 1.." + std::to_string(metrics["runs"].get<int>()) +
-       "), " + std::to_string(metrics["frames"].get<int>()) + " frames, semantics: " + metrics["semantics"].get<std::string>() +
-       ". Mean error over all positions of a run, mean &plusmn; standard error over runs (the paper's Table I).</p>";
-  h += "<table><tr><th></th>";
-  for (const char* v : {"RANGE", "RANGE-FULL", "RANGE-SEMANTIC", "RANGE-SEMANTIC-FULL"}) h += std::string("<th>") + v + "</th>";
+std::vector<std::string> present(const json& variants, const char* const (&names)[4]) {
+  std::vector<std::string> out;
+  for (const char* n : names)
+    if (variants.contains(n)) out.push_back(n);
+  return out;
+}
+
+// One cell of Table I: mean ± standard error over the runs, marked † for a single run and * for
+// runs that all gave the same value (the note below the table says why).
+std::string table_one_cell(const json& v, const std::string& key, bool best) {
+  const std::vector<double> runs = v.value("runs_" + key + "_m", std::vector<double>{});
+  std::string cell = number(v["mean_" + key + "_m"].get<double>());
+  if (runs.size() == 1) cell += "&nbsp;&dagger;";
+  else if (std::adjacent_find(runs.begin(), runs.end(), std::not_equal_to<>()) == runs.end()) cell += " &plusmn; 0.000&nbsp;*";
+  else cell += " &plusmn; " + number(v["stderr_" + key + "_m"].get<double>());
+  return std::string(best ? "<td class=\"best\">" : "<td>") + cell + "</td>";
+}
+
+std::string table_one(const json& metrics) {
+  const json& variants = metrics["variants"];
+  const std::vector<std::string> paper = present(variants, kPaperVariants), grid = present(variants, kGridVariants);
+  std::vector<std::string> all = paper;
+  all.insert(all.end(), grid.begin(), grid.end());
+  std::string h = "<table><tr><th></th>";
+  if (!paper.empty()) h += "<th colspan=\"" + std::to_string(paper.size()) + "\">paper tracker (particle filter), seeds 1.." +
+                           std::to_string(metrics["runs"].get<int>()) + "</th>";
+  if (!grid.empty()) h += "<th colspan=\"" + std::to_string(grid.size()) + "\">grid tracker (deterministic, one run)</th>";
+  h += "</tr><tr><th></th>";
+  for (const std::string& v : all) h += "<th>" + v + "</th>";
   h += "</tr>";
   for (const auto& [key, label] : std::vector<std::pair<std::string, std::string>>{{"gps", "difference to GPS (m)"}, {"truth", "error vs truth (m)"}}) {
-    h += "<tr><th>" + label + "</th>";
-    for (const char* v : {"RANGE", "RANGE-FULL", "RANGE-SEMANTIC", "RANGE-SEMANTIC-FULL"}) {
-      char cell[64];
-      const json& m = metrics["variants"][v];
-      std::snprintf(cell, sizeof cell, "%.3f &plusmn; %.3f", m["mean_" + key + "_m"].get<double>(),
-                    m["stderr_" + key + "_m"].get<double>());
-      h += std::string("<td>") + cell + "</td>";
-    }
+    double lowest = INFINITY;
+    for (const std::string& v : all) lowest = std::min(lowest, variants[v]["mean_" + key + "_m"].get<double>());
+    h += "<tr><th class=\"row\">" + label + "</th>";
+    for (const std::string& v : all) h += table_one_cell(variants[v], key, variants[v]["mean_" + key + "_m"].get<double>() == lowest);
     h += "</tr>";
   }
-  h += "</table>";
-  for (const auto& [caption, image] : figures) {
-    if (image.empty()) continue;
-    h += "<figure><img src=\"" + base64_png(image) + "\"><figcaption>" + caption + "</figcaption></figure>";
+  return h + "</table>";
+}
+
+std::string table_one_notes(const json& metrics) {
+  const std::string table = table_one(metrics);
+  std::string h = "<p class=\"note\">Each run's mean error over all frames, then the mean over the runs &plusmn; its standard error "
+                  "(the paper's Table I gives standard errors; the per-run values are <code>runs_gps_m</code> and "
+                  "<code>runs_truth_m</code> in metrics.json). Bold: the lowest of a row. The difference to GPS includes "
+                  "the GPS's own error; the error vs truth does not.";
+  if (table.find("0.000&nbsp;*") != std::string::npos)
+    h += "</p><p class=\"note\">* The same value in every run, so &plusmn; 0.000 is exact, not rounded. A FULL variant is one "
+         "fit of the whole SLAM trajectory onto the independent predictions x&#770;<sub>t</sub> of all frames (RANSAC, then "
+         "a least-squares refit on its inliers). The x&#770;<sub>t</sub> (the argmax of S) do not depend on the seed, and "
+         "RANSAC's seeded draws find the same consensus set, so the FULL fit is deterministic given the observations.";
+  if (table.find("&dagger;") != std::string::npos)
+    h += "</p><p class=\"note\">&dagger; One run, so no spread: the grid tracker does not use the seed"
+         " (or the run was made with <code>--runs 1</code>).";
+  return table + h + "</p>";
+}
+
+// What a robot's user asks of the online estimate (first run), docs/SCENARIOS.md "Metrics".
+std::string tracking_table(const json& variants) {
+  std::string h = "<table><tr><th>online variant</th><th>frames tracking / localizing / lost</th><th>mean (m)</th>"
+                  "<th>median (m)</th><th>p95 (m)</th><th>max (m)</th><th>heading (&deg;)</th><th>first fix (frame)</th>"
+                  "<th>inside 95 % ellipse</th></tr>";
+  for (auto it = variants.begin(); it != variants.end(); ++it) {
+    if (!it->contains("online")) continue;
+    const json& o = (*it)["online"];
+    h += "<tr><th class=\"row\">" + escape(it.key()) + "</th><td>" + std::to_string(o["frames_tracking"].get<int>()) + " / " +
+         std::to_string(o["frames_localizing"].get<int>()) + " / " + std::to_string(o["frames_lost"].get<int>()) + "</td>";
+    for (const char* k : {"mean_tracking_m", "median_tracking_m", "p95_tracking_m", "max_tracking_m"})
+      h += "<td>" + number(o[k].get<double>(), 2) + "</td>";
+    const int fix = o["first_fix_frame"].get<int>();
+    h += "<td>" + number(o["mean_heading_tracking_deg"].get<double>(), 1) + "</td><td>" + (fix < 0 ? "never" : std::to_string(fix)) +
+         "</td><td>" + number(100.0 * o["calibration_95"].get<double>(), 1) + " %</td></tr>";
   }
-  h += "<h2>metrics.json</h2><pre>" + metrics.dump(2) + "</pre></body></html>\n";
+  return h + "</table>";
+}
+
+std::string faults_table(const json& variants) {
+  std::string h = "<table><tr><th>online variant</th><th>fault</th><th>frames</th><th>left tracking after (frames)</th>"
+                  "<th>tracked within 2 m again after (frames)</th></tr>";
+  const auto frames = [](const json& n) { return n.is_null() ? std::string("&ndash;") : n.get<int>() < 0 ? "never" : std::to_string(n.get<int>()); };
+  for (auto it = variants.begin(); it != variants.end(); ++it)
+    for (const json& f : it->contains("online") ? (*it)["online"].value("faults", json::array()) : json::array())
+      h += "<tr><th class=\"row\">" + escape(it.key()) + "</th><td>" + escape(f["type"].get<std::string>()) + "</td><td>" +
+           std::to_string(f["first_frame"].get<int>()) + "&ndash;" + std::to_string(f["last_frame"].get<int>()) + "</td><td>" +
+           frames(f["lost_after_frames"]) + "</td><td>" + frames(f["recovered_after_frames"]) + "</td></tr>";
+  return h + "</table>";
+}
+
+std::string predictions_table(const json& predictions) {
+  std::string h = "<table><tr><th>descriptor</th><th>x&#770;<sub>t</sub> within 2 m</th><th>within 5 m</th><th>median error (m)</th></tr>";
+  for (auto it = predictions.begin(); it != predictions.end(); ++it)
+    h += "<tr><th class=\"row\">" + escape(it.key()) + "</th><td>" + number(100.0 * (*it)["share_within_2m"].get<double>(), 1) +
+         " %</td><td>" + number(100.0 * (*it)["share_within_5m"].get<double>(), 1) + " %</td><td>" +
+         number((*it)["median_m"].get<double>(), 2) + "</td></tr>";
+  return h + "</table>";
+}
+
+// segmentation.json's evaluations (those with per-class IoU), one row each.
+std::string segmentation_table(const json& segmentation) {
+  std::vector<std::string> classes;
+  for (auto it = segmentation.begin(); it != segmentation.end(); ++it)
+    if (it->is_object() && it->contains("iou"))
+      for (auto c = (*it)["iou"].begin(); c != (*it)["iou"].end(); ++c)
+        if (std::find(classes.begin(), classes.end(), c.key()) == classes.end()) classes.push_back(c.key());
+  std::string h = "<table><tr><th>evaluation</th><th>mIoU</th><th>pixel accuracy</th>";
+  for (const std::string& c : classes) h += "<th>IoU " + escape(c) + "</th>";
+  h += "</tr>";
+  for (auto it = segmentation.begin(); it != segmentation.end(); ++it) {
+    if (!it->is_object() || !it->contains("iou")) continue;
+    h += "<tr><th class=\"row\">" + escape(it.key()) + "</th><td>" + number(it->value("miou", 0.0)) + "</td><td>" +
+         number(it->value("pixel_accuracy", 0.0)) + "</td>";
+    for (const std::string& c : classes)
+      h += "<td>" + ((*it)["iou"].contains(c) ? number((*it)["iou"][c].get<double>()) : std::string("&ndash;")) + "</td>";
+    h += "</tr>";
+  }
+  return h + "</table>";
+}
+
+std::string file_links(const std::vector<std::string>& files) {
+  std::string h;
+  for (const std::string& n : files) h += std::string(h.empty() ? "" : ", ") + "<a href=\"../" + escape(n) + "\">" + escape(n) + "</a>";
   return h;
+}
+
+// The files beside the report (metrics.json, the estimates CSVs, ...), not its pictures.
+std::vector<std::string> files_in(const fs::path& results) {
+  std::vector<std::string> names;
+  for (const fs::directory_entry& e : fs::directory_iterator(results))
+    if (e.is_regular_file() && e.path().extension() != ".png") names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+std::vector<TimeSpan> fault_spans(const json& faults, const std::vector<double>& t_s) {
+  std::vector<TimeSpan> out;
+  for (const json& f : faults) {
+    const int a = f["first_frame"].get<int>(), b = f["last_frame"].get<int>();
+    if (a < 0 || a >= static_cast<int>(t_s.size())) continue;
+    const double t1 = t_s[static_cast<std::size_t>(std::min<int>(b + 1, static_cast<int>(t_s.size()) - 1))];
+    out.push_back({t_s[static_cast<std::size_t>(a)], std::max(t1, t_s[static_cast<std::size_t>(a)]), f["type"].get<std::string>()});
+  }
+  return out;
+}
+
+std::string error_plot_caption(const ErrorAxis& axis, bool faults) {
+  std::string c = "Error vs truth over time of every variant, first run (paper tracker: seed 1).";
+  if (faults) c += " Shaded: the faults of truth/faults.yaml.";
+  if (axis.clipped > 0)
+    c += " The error axis ends at " + number(axis.y_max_m, 0) + " m so that the rest stays readable: " +
+         std::to_string(axis.clipped) + " values above it (the largest " + number(axis.max_m, 1) +
+         " m) are drawn as triangles on the top edge.";
+  else
+    c += " The error axis covers every value (the largest " + number(axis.max_m, 1) + " m).";
+  return c;
 }
 
 }  // namespace
 
+std::string report_html(const json& m, const std::vector<PageFigure>& figures, const std::vector<std::string>& files) {
+  const int runs = m["runs"].get<int>();
+  const json faults = m.value("faults", json::array());
+  std::string h = std::string("<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>ugvreg: ") +
+                  escape(m["scenario"].get<std::string>()) + "</title><style>" + kStyle + "</style></head><body>";
+  h += "<h1>ugvreg run: " + escape(m["scenario"].get<std::string>()) + "</h1>";
+  h += "<p>" + std::to_string(runs) + (runs == 1 ? " run (seed 1), " : " runs (seeds 1.." + std::to_string(runs) + "), ") +
+       std::to_string(m["frames"].get<int>()) + " frames, semantics of the RANGE-SEMANTIC variants: " +
+       escape(m["semantics"].get<std::string>()) + ". Files: " + file_links(files) + ".</p>";
+  h += "<h2>Table I</h2>" + table_one_notes(m);
+  h += "<h2>Online estimate (first run)</h2>" + tracking_table(m["variants"]);
+  if (!faults.empty()) h += "<h2>Faults</h2>" + faults_table(m["variants"]);
+  if (m.contains("independent_predictions"))
+    h += "<h2>Independent predictions</h2><p class=\"note\">How often argmax S lands near the truth, before RANSAC and the "
+         "filter (seed-independent).</p>" + predictions_table(m["independent_predictions"]);
+  if (m.contains("segmentation")) h += "<h2>Segmentation</h2>" + segmentation_table(m["segmentation"]);
+  h += "<h2>Figures</h2>";
+  for (std::size_t n = 0; n < figures.size(); ++n) {
+    const PageFigure& f = figures[n];
+    const std::string number = std::to_string(n + 1);
+    h += "<figure><img src=\"" + escape(f.file) + "\" width=\"" + std::to_string(f.size.width) + "\" height=\"" +
+         std::to_string(f.size.height) + "\" alt=\"Figure " + number + "\"><figcaption>Figure " + number + ". " + escape(f.caption) +
+         "</figcaption></figure>";
+  }
+  return h + "</body></html>\n";
+}
+
 void write_report(const ReportInputs& in, const fs::path& dir) {
-  std::vector<ReportFigure> figures{{"Orthophoto, DEM and true labels of the UAV flight (the paper's Fig. 4)",
-                                     cv::imread((in.dataset_dir / "truth/aerial/overview.png").string(), cv::IMREAD_COLOR)}};
+  std::vector<ReportFigure> figures;
+  const localizer::Dataset dataset = localizer::Dataset::open(in.dataset_dir);
+  const cv::Mat truth_labels = cv::imread((in.dataset_dir / "truth/aerial/labels.png").string(), cv::IMREAD_GRAYSCALE);
+  figures.push_back({"The aerial map (the paper's Fig. 4): orthophoto, DEM (height of the top surface; NoData white) and the "
+                     "true labels of the UAV flight",
+                     aerial_overview_picture(dataset.aerial(), truth_labels)});
   figures.insert(figures.end(), in.figures.begin(), in.figures.end());
-  figures.push_back({"Error vs truth over time, first run", error_plot(in.errors, in.t_s)});
+  const ErrorAxis axis = error_axis(in.errors);
+  const json faults = in.metrics.value("faults", json::array());
+  figures.push_back({error_plot_caption(axis, !faults.empty()), error_plot(in.errors, in.t_s, axis, fault_spans(faults, in.t_s))});
+
   fs::create_directories(dir);
-  sim::write_text(dir / "index.html", html_report(in.metrics, figures));
+  std::vector<PageFigure> page;
+  for (const ReportFigure& f : figures) {
+    if (f.image.empty()) continue;
+    char file[32];
+    std::snprintf(file, sizeof file, "figure-%02zu.png", page.size() + 1);
+    sim::write_image(dir / file, f.image);
+    page.push_back({file, f.caption, f.image.size()});
+  }
+  sim::write_text(dir / "index.html", report_html(in.metrics, page, files_in(dir.parent_path())));
 }
 
 }  // namespace ugvreg
