@@ -90,7 +90,7 @@ void write_heatmap(const fs::path& file, const localizer::Dataset& dataset, cons
   cv::Mat scores(map.ground.size(), CV_32F, cv::Scalar(0));
   for (std::size_t i = 0; i < f.scores.size(); ++i) scores.at<float>(map.descriptors.pixels[i]) = f.scores[i];
   const cv::Mat mask = scores > 0;
-  const ColourScale scale = scale_of(scores, mask, "score S (no unit)", cv::COLORMAP_JET);
+  const ColourScale scale = scale_of(scores, mask, "score S (matched lines)", cv::COLORMAP_JET);
   cv::Mat colour = apply_scale(scores, scale);
   cv::Mat picture = grey_background(dataset.aerial().orthophoto);
   cv::addWeighted(picture, 0.35, colour, 0.65, 0.0, colour);

@@ -15,7 +15,7 @@ namespace {
 
 const char* const kStyle =
     "body{font-family:sans-serif;max-width:1300px;margin:auto;padding:1em;color:#222}"
-    "table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #aaa;padding:4px 10px;text-align:center}"
+    "table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #aaa;padding:4px 10px;text-align:center}td{white-space:nowrap}"
     "th.row{text-align:left}td.best{font-weight:bold}img{max-width:100%;height:auto;border:1px solid #ccc}"
     "figure{margin:1.5em 0}figcaption{max-width:1100px}p.note{font-size:90%;max-width:1100px;color:#444}";
 
@@ -88,9 +88,9 @@ std::string table_one_notes(const json& metrics) {
                   "<code>runs_truth_m</code> in metrics.json). Bold: the lowest of a row. The difference to GPS includes "
                   "the GPS's own error; the error vs truth does not.";
   if (table.find("0.000&nbsp;*") != std::string::npos)
-    h += "</p><p class=\"note\">* The same value in every run, so &plusmn; 0.000 is exact, not rounded. A FULL variant is one "
-         "fit of the whole SLAM trajectory onto the independent predictions x&#770;<sub>t</sub> of all frames (RANSAC, then "
-         "a least-squares refit on its inliers). The x&#770;<sub>t</sub> (the argmax of S) do not depend on the seed, and "
+    h += "</p><p class=\"note\">* The same value in every run, so &plusmn; 0.000 is exact, not rounded. The paper tracker's "
+         "FULL variant is one fit of the whole SLAM trajectory onto the independent predictions x&#770;<sub>t</sub> of all "
+         "frames with a scan (RANSAC, then a least-squares refit on its inliers). The x&#770;<sub>t</sub> (the argmax of S) do not depend on the seed, and "
          "RANSAC's seeded draws find the same consensus set, so the FULL fit is deterministic given the observations.";
   if (table.find("&dagger;") != std::string::npos)
     h += "</p><p class=\"note\">&dagger; One run, so no spread: the grid tracker does not use the seed"
