@@ -6,6 +6,7 @@ add_library(sim
   src/scene_generator.cpp
   src/raycaster.cpp
   src/hdl32e.cpp
+  src/actors.cpp
   src/trajectory.cpp
   src/changes.cpp
   src/dataset_writer.cpp

@@ -500,6 +500,36 @@ Scenario load_scenario(const fs::path& file) {
         lidar.fail("max_range_m", "must be > min_range_m and <= " + std::to_string(static_cast<int>(sim::kMaxLidarRange_m)) +
                                       " (an HDL-32E packet holds at most 65535 x 2 mm)");
       }
+      lidar.get_bool("continuous", c.lidar_continuous);
+      lidar.get_bool("scans_all", c.write_scans_all);
+      lidar.get_int("sub_rays", c.lidar.sub_rays, 1, sim::kHdl32eMaxSubRays);
+      lidar.get_float("divergence_mrad", c.lidar.divergence_mrad);
+      if (!(c.lidar.divergence_mrad > 0.0f && c.lidar.divergence_mrad <= 20.0f)) lidar.fail("divergence_mrad", "must be in (0, 20]");
+      std::string mode = sim::hdl32e_return_mode_name(c.lidar.return_mode);
+      lidar.get_string("return_mode", mode);
+      if (mode == "strongest") {
+        c.lidar.return_mode = sim::Hdl32eReturnMode::kStrongest;
+      } else if (mode == "last") {
+        c.lidar.return_mode = sim::Hdl32eReturnMode::kLast;
+      } else if (mode == "dual") {
+        c.lidar.return_mode = sim::Hdl32eReturnMode::kDual;
+      } else {
+        lidar.fail("return_mode", "must be strongest, last or dual, not '" + mode.substr(0, 40) + "'");
+      }
+    }
+    {
+      Section actors = top.sub("actors");
+      actors.get_int("vehicles", c.actors.vehicles, 0, sim::kMaxActorsPerKind);
+      actors.get_int("cyclists", c.actors.cyclists, 0, sim::kMaxActorsPerKind);
+      actors.get_int("pedestrians", c.actors.pedestrians, 0, sim::kMaxActorsPerKind);
+      actors.get_double("vehicle_speed_mps", c.actors.vehicle_speed_mps);
+      actors.get_double("cyclist_speed_mps", c.actors.cyclist_speed_mps);
+      actors.get_double("pedestrian_speed_mps", c.actors.pedestrian_speed_mps);
+      for (const auto& [key, v] : {std::pair{"vehicle_speed_mps", c.actors.vehicle_speed_mps},
+                                   {"cyclist_speed_mps", c.actors.cyclist_speed_mps},
+                                   {"pedestrian_speed_mps", c.actors.pedestrian_speed_mps}}) {
+        if (!(v > 0.0 && v <= 30.0)) actors.fail(key, "must be in (0, 30]");
+      }
     }
     {
       Section camera = top.sub("camera");

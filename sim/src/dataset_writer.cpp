@@ -3,7 +3,9 @@
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <iterator>
 #include <fstream>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
@@ -39,9 +41,16 @@ void put(std::vector<char>& buffer, T value) {
 
 }  // namespace
 
+bool in_pcd(const LidarScan& scan, const LidarPoint& p) {
+  return scan.return_mode != Hdl32eReturnMode::kDual || (p.returns & LidarPoint::kReturnStrongest) != 0;
+}
+
 void write_pcd(const fs::path& file, const LidarScan& scan) {
   std::ofstream out = open_output(file, std::ios::binary);
-  const std::size_t n = scan.points.size();
+  std::size_t n = scan.points.size();
+  if (scan.return_mode == Hdl32eReturnMode::kDual) {
+    n = static_cast<std::size_t>(std::count_if(scan.points.begin(), scan.points.end(), [&](const LidarPoint& p) { return in_pcd(scan, p); }));
+  }
   out << "# .PCD v0.7 - ugvreg HDL-32E revolution, lidar frame at each point's firing time\n"
       << "VERSION 0.7\nFIELDS x y z intensity ring time\nSIZE 4 4 4 4 2 4\nTYPE F F F F U F\n"
       << "COUNT 1 1 1 1 1 1\nWIDTH " << n << "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << n
@@ -49,6 +58,7 @@ void write_pcd(const fs::path& file, const LidarScan& scan) {
   std::vector<char> buffer;
   buffer.reserve(n * 22);
   for (const LidarPoint& p : scan.points) {
+    if (!in_pcd(scan, p)) continue;
     put(buffer, p.x);
     put(buffer, p.y);
     put(buffer, p.z);
@@ -60,40 +70,73 @@ void write_pcd(const fs::path& file, const LidarScan& scan) {
   close_checked(out, file);
 }
 
-void write_semantickitti_labels(const fs::path& file, const LidarScan& scan) {
+void write_semantickitti_labels(const fs::path& file, const LidarScan& scan, const MovingInstances* moving) {
   std::ofstream out = open_output(file, std::ios::binary);
   std::vector<char> buffer;
   buffer.reserve(scan.points.size() * 4);
   for (const LidarPoint& p : scan.points) {
+    if (!in_pcd(scan, p)) continue;
     const std::uint32_t c = p.label & 0xFFFFu;
     if (c >= static_cast<std::uint32_t>(kNumSemanticClasses)) fail(file, "a point of unknown class " + std::to_string(c));
-    put(buffer, static_cast<std::uint32_t>(class_info(static_cast<SemanticClass>(c)).kitti_id) | (p.label & 0xFFFF0000u));
+    std::uint32_t id = class_info(static_cast<SemanticClass>(c)).kitti_id;
+    const std::uint32_t instance = p.label >> 16;
+    if (moving != nullptr && instance >= moving->first_instance && instance - moving->first_instance < moving->kitti_id.size()) {
+      id = moving->kitti_id[instance - moving->first_instance];
+    }
+    put(buffer, id | (p.label & 0xFFFF0000u));
   }
   out.write(buffer.data(), static_cast<std::streamsize>(buffer.size()));
   close_checked(out, file);
 }
 
-void write_semantickitti_yaml(const fs::path& file) {
+void write_semantickitti_yaml(const fs::path& file, bool moving_actors) {
   YAML::Emitter y;
   y << YAML::Comment("SemanticKITTI ids of truth/labels/*.label (semantic-kitti.yaml's shape); learning_map: id -> ugvreg class");
   y << YAML::BeginMap << YAML::Key << "name" << YAML::Value << "ugvreg";
   std::map<std::uint16_t, std::string_view> names;
   for (int c = 0; c < kNumSemanticClasses; ++c) names.emplace(class_info(static_cast<SemanticClass>(c)).kitti_id, class_info(static_cast<SemanticClass>(c)).kitti_name);
+  // The actors' moving classes (semantic-kitti.yaml's ids, names and colours) and the ugvreg
+  // class their geometry has.
+  struct MovingClass {
+    std::uint16_t id;
+    std::string_view name;
+    int b, g, r;
+    SemanticClass learning;
+  };
+  static constexpr MovingClass kMoving[] = {{252, "moving-car", 245, 150, 100, SemanticClass::kVehicle},
+                                            {253, "moving-bicyclist", 200, 40, 255, SemanticClass::kObstacle},
+                                            {254, "moving-person", 30, 30, 255, SemanticClass::kObstacle}};
+  const std::size_t num_moving = moving_actors ? std::size(kMoving) : 0;
+  for (std::size_t k = 0; k < num_moving; ++k) names.emplace(kMoving[k].id, kMoving[k].name);
+  auto moving_class = [&](std::uint16_t id) -> const MovingClass* {
+    for (std::size_t k = 0; k < num_moving; ++k)
+      if (kMoving[k].id == id) return &kMoving[k];
+    return nullptr;
+  };
   y << YAML::Key << "labels" << YAML::Value << YAML::BeginMap;
   for (const auto& [id, name] : names) y << YAML::Key << id << YAML::Value << std::string(name);
   y << YAML::EndMap << YAML::Key << "color_map" << YAML::Value << YAML::BeginMap;
   for (const auto& [id, name] : names) {
+    if (const MovingClass* m = moving_class(id)) {
+      y << YAML::Key << id << YAML::Value << YAML::Flow << YAML::BeginSeq << m->b << m->g << m->r << YAML::EndSeq;
+      continue;
+    }
     const KittiColour* k = kitti_colour(id);
     if (k == nullptr) fail(file, "no colour for SemanticKITTI id " + std::to_string(id));
     y << YAML::Key << id << YAML::Value << YAML::Flow << YAML::BeginSeq << int{k->b} << int{k->g} << int{k->r} << YAML::EndSeq;
   }
   y << YAML::EndMap << YAML::Key << "learning_map" << YAML::Value << YAML::BeginMap;
-  for (const auto& [id, name] : names)  // the first ugvreg class of each id (vegetation: the canopy)
+  for (const auto& [id, name] : names) {  // the first ugvreg class of each id (vegetation: the canopy)
+    if (const MovingClass* m = moving_class(id)) {
+      y << YAML::Key << id << YAML::Value << static_cast<int>(m->learning);
+      continue;
+    }
     for (int c = 0; c < kNumSemanticClasses; ++c)
       if (class_info(static_cast<SemanticClass>(c)).kitti_id == id) {
         y << YAML::Key << id << YAML::Value << c;
         break;
       }
+  }
   y << YAML::EndMap << YAML::Key << "learning_map_inv" << YAML::Value << YAML::BeginMap;
   for (int c = 0; c < kNumSemanticClasses; ++c) y << YAML::Key << c << YAML::Value << class_info(static_cast<SemanticClass>(c)).kitti_id;
   y << YAML::EndMap << YAML::Key << "learning_ignore" << YAML::Value << YAML::BeginMap;

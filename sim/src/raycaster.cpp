@@ -6,6 +6,7 @@
 #include <xmmintrin.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <limits>
@@ -261,6 +262,186 @@ const Eigen::Vector3f& Raycaster::triangle_albedo(std::uint32_t t) const { retur
 Eigen::Vector3f Raycaster::triangle_normal(std::uint32_t t) const { return impl_->triangle_normal.at(t); }
 const TriangleSurface* Raycaster::triangle_surfaces() const { return impl_->triangle_surface.data(); }
 const char* Raycaster::isa() const { return impl_->isa; }
+
+// ---- MovingRaycaster -----------------------------------------------------------------------
+
+struct MovingRaycaster::Impl {
+  RTCDevice device = nullptr;
+  RTCScene scene = nullptr;
+  std::vector<TriangleSurface> surface;  // class and instance per triangle (normals from the hit)
+  std::atomic<int> error_code{RTC_ERROR_NONE};
+  std::mutex error_mutex;
+  std::string error_message;
+
+  ~Impl() {
+    if (scene != nullptr) rtcReleaseScene(scene);
+    if (device != nullptr) rtcReleaseDevice(device);
+  }
+  void check(const char* call) {
+    if (error_code.load(std::memory_order_relaxed) == RTC_ERROR_NONE) return;
+    std::lock_guard<std::mutex> lock(error_mutex);
+    throw std::runtime_error(std::string("Embree error after ") + call + ": " + error_message);
+  }
+};
+
+MovingRaycaster::MovingRaycaster() : impl_(std::make_unique<Impl>()) {
+  Impl& im = *impl_;
+  im.device = rtcNewDevice((std::string("isa=") + pinned_isa()).c_str());
+  if (im.device == nullptr) throw std::runtime_error("Embree: rtcNewDevice failed for the moving geometry");
+  rtcSetDeviceErrorFunction(
+      im.device,
+      [](void* user, RTCError code, const char* message) {
+        auto* impl = static_cast<Impl*>(user);
+        std::lock_guard<std::mutex> lock(impl->error_mutex);
+        if (impl->error_code.load() != RTC_ERROR_NONE) return;
+        impl->error_message = "code " + std::to_string(static_cast<int>(code)) + " (" +
+                              (message != nullptr ? message : "no message") + ")";
+        impl->error_code.store(static_cast<int>(code));
+      },
+      &im);
+}
+
+MovingRaycaster::~MovingRaycaster() = default;
+
+bool MovingRaycaster::empty() const { return impl_->scene == nullptr; }
+
+void MovingRaycaster::commit(const MovingTriangles& m) {
+  const std::size_t n = m.triangles.size();
+  if (m.time_steps < 2 || m.time_steps > 129) throw std::runtime_error("MovingRaycaster: time_steps must be in [2, 129]");
+  if (m.vertices.size() != static_cast<std::size_t>(m.time_steps) * m.num_vertices || m.semantic_class.size() != n ||
+      m.instance.size() != n) {
+    throw std::runtime_error("MovingRaycaster: MovingTriangles arrays differ in size");
+  }
+  for (const Eigen::Vector3f& v : m.vertices) {
+    if (!v.allFinite()) throw std::runtime_error("MovingRaycaster: a vertex is not finite");
+  }
+  for (const Eigen::Vector3i& t : m.triangles) {
+    if (t.minCoeff() < 0 || static_cast<std::size_t>(t.maxCoeff()) >= m.num_vertices) {
+      throw std::runtime_error("MovingRaycaster: a triangle references a vertex out of range");
+    }
+  }
+  Impl& im = *impl_;
+  if (im.scene != nullptr) rtcReleaseScene(im.scene);
+  im.scene = nullptr;
+  im.surface.clear();
+  if (n == 0) return;
+  RTCScene scene = rtcNewScene(im.device);
+  RTCGeometry geom = rtcNewGeometry(im.device, RTC_GEOMETRY_TYPE_TRIANGLE);
+  rtcSetGeometryTimeStepCount(geom, static_cast<unsigned>(m.time_steps));
+  for (int k = 0; k < m.time_steps; ++k) {
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, static_cast<unsigned>(k),
+                                                          RTC_FORMAT_FLOAT3, 3 * sizeof(float), m.num_vertices));
+    if (v == nullptr) continue;
+    const Eigen::Vector3f* snapshot = m.vertices.data() + static_cast<std::size_t>(k) * m.num_vertices;
+    for (std::size_t i = 0; i < m.num_vertices; ++i) {
+      for (int c = 0; c < 3; ++c) v[3 * i + c] = snapshot[i][c];
+    }
+  }
+  auto* idx = static_cast<unsigned*>(
+      rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), n));
+  if (idx != nullptr) {
+    for (std::size_t t = 0; t < n; ++t) {
+      for (int c = 0; c < 3; ++c) idx[3 * t + c] = static_cast<unsigned>(m.triangles[t][c]);
+    }
+  }
+  rtcCommitGeometry(geom);
+  rtcAttachGeometry(scene, geom);
+  rtcReleaseGeometry(geom);
+  rtcCommitScene(scene);
+  im.scene = scene;
+  im.check("committing the moving geometry");
+  im.surface.resize(n);
+  for (std::size_t t = 0; t < n; ++t) im.surface[t] = {0.0f, 0.0f, 1.0f, m.semantic_class[t], m.instance[t]};
+}
+
+namespace {
+
+TriangleSurface moving_surface(const std::vector<TriangleSurface>& surfaces, unsigned prim, float ng_x, float ng_y,
+                               float ng_z) {
+  TriangleSurface s = surfaces[prim];
+  const float norm = std::sqrt(ng_x * ng_x + ng_y * ng_y + ng_z * ng_z);
+  if (norm > 0.0f) {
+    s.normal_x = ng_x / norm;
+    s.normal_y = ng_y / norm;
+    s.normal_z = ng_z / norm;
+  }
+  return s;
+}
+
+}  // namespace
+
+MovingHit MovingRaycaster::intersect(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction, float tmax_m,
+                                     float time01) const {
+  MovingHit out;
+  if (impl_->scene == nullptr || !origin.allFinite() || !direction.allFinite() || !(tmax_m >= 0.0f)) return out;
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRayHit rh;
+  rh.ray.org_x = origin.x();
+  rh.ray.org_y = origin.y();
+  rh.ray.org_z = origin.z();
+  rh.ray.dir_x = direction.x();
+  rh.ray.dir_y = direction.y();
+  rh.ray.dir_z = direction.z();
+  rh.ray.tnear = 0.0f;
+  rh.ray.tfar = tmax_m;
+  rh.ray.time = std::clamp(time01, 0.0f, 1.0f);
+  rh.ray.mask = ~0u;
+  rh.ray.id = 0;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(impl_->scene, &context, &rh);
+  impl_->check("rtcIntersect1 (moving)");
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return out;
+  out.range_m = rh.ray.tfar;
+  out.surface = moving_surface(impl_->surface, rh.hit.primID, rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
+  return out;
+}
+
+void MovingRaycaster::intersect(const RayPacket16& p, const float* time01, MovingHit* hits) const {
+  for (int i = 0; i < RayPacket16::kSize; ++i) hits[i] = MovingHit{};
+  if (impl_->scene == nullptr) return;
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  for (int h = 0; h < 2; ++h) {
+    RTCRayHit8 rh;
+    alignas(32) int valid[kHalf];
+    bool any = false;
+    for (int j = 0; j < kHalf; ++j) {
+      const int i = h * kHalf + j;
+      rh.ray.org_x[j] = p.origin_x[i];
+      rh.ray.org_y[j] = p.origin_y[i];
+      rh.ray.org_z[j] = p.origin_z[i];
+      rh.ray.dir_x[j] = p.dir_x[i];
+      rh.ray.dir_y[j] = p.dir_y[i];
+      rh.ray.dir_z[j] = p.dir_z[i];
+      rh.ray.tnear[j] = 0.0f;
+      rh.ray.tfar[j] = p.tmax_m[i];
+      rh.ray.time[j] = std::clamp(time01[i], 0.0f, 1.0f);
+      rh.ray.mask[j] = ~0u;
+      rh.ray.id[j] = static_cast<unsigned>(i);
+      rh.ray.flags[j] = 0;
+      rh.hit.geomID[j] = RTC_INVALID_GEOMETRY_ID;
+      rh.hit.instID[0][j] = RTC_INVALID_GEOMETRY_ID;
+      const bool ok = p.active[i] != 0 && std::isfinite(p.origin_x[i]) && std::isfinite(p.origin_y[i]) &&
+                      std::isfinite(p.origin_z[i]) && std::isfinite(p.dir_x[i]) && std::isfinite(p.dir_y[i]) &&
+                      std::isfinite(p.dir_z[i]) && p.tmax_m[i] >= 0.0f;
+      valid[j] = ok ? -1 : 0;
+      any = any || ok;
+    }
+    if (!any) continue;
+    rtcIntersect8(valid, impl_->scene, &context, &rh);
+    impl_->check("rtcIntersect8 (moving)");
+    for (int j = 0; j < kHalf; ++j) {
+      if (valid[j] == 0 || rh.hit.geomID[j] == RTC_INVALID_GEOMETRY_ID) continue;
+      MovingHit& out = hits[h * kHalf + j];
+      out.range_m = rh.ray.tfar[j];
+      out.surface = moving_surface(impl_->surface, rh.hit.primID[j], rh.hit.Ng_x[j], rh.hit.Ng_y[j], rh.hit.Ng_z[j]);
+    }
+  }
+}
 
 ScopedFlushDenormals::ScopedFlushDenormals() : saved_mxcsr_(_mm_getcsr()) {
   _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);

@@ -849,6 +849,8 @@ struct Renderer::Impl {
   std::vector<Cell> cells;
   Eigen::AlignedBox3f box;
   GLuint vao = 0, vbo = 0, ibo = 0, noise_tex = 0;
+  GLuint moving_vao = 0, moving_vbo = 0;  // set_moving: flat triangles, 3 vertices each
+  GLsizei moving_vertices = 0;
   std::array<GLuint, kNumMaterials> surface{};  // per material; 0 where the scene has none
   GLuint label = 0, shadow = 0, sky = 0, ground = 0;
   GLuint shadow_fbo = 0, shadow_tex = 0, ground_tex = 0;
@@ -872,6 +874,7 @@ struct Renderer::Impl {
   void draw_views(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector4f& value_row, bool ortho,
                   const Eigen::Vector3f& eye, bool with_sky);
   void read_outputs(int w, int h, cv::Mat& rgb, cv::Mat& labels, cv::Mat& value);
+  void draw_moving();
 };
 
 Renderer::Impl::Impl(const FlatScene& scene, const Appearance& appearance) {
@@ -911,6 +914,8 @@ Renderer::Impl::~Impl() {
   for (GLuint p : {label, shadow, sky, ground}) glDeleteProgram(p);
   glDeleteBuffers(1, &vbo);
   glDeleteBuffers(1, &ibo);
+  if (moving_vbo != 0) glDeleteBuffers(1, &moving_vbo);
+  if (moving_vao != 0) glDeleteVertexArrays(1, &moving_vao);
   glDeleteTextures(1, &noise_tex);
   glDeleteVertexArrays(1, &vao);
   OSMesaDestroyContext(context);
@@ -968,6 +973,7 @@ void Renderer::Impl::setup_programs(const Appearance& appearance) {
   };
   std::array<bool, kNumMaterials> present{};
   for (const Cell& c : cells) present[static_cast<std::size_t>(c.material)] = true;
+  present[kMisc] = true;  // also what set_moving draws
   for (int m = 0; m < kNumMaterials; ++m) {
     if (!present[static_cast<std::size_t>(m)]) continue;
     GLuint& program = surface[static_cast<std::size_t>(m)];
@@ -1223,6 +1229,7 @@ void Renderer::Impl::draw_views(const Eigen::Matrix4f& clip_from_world, const Ei
     set_mat4(label, "u_clip_from_world", clip_from_world);
     glUniform4fv(uniform(label, "u_value_row"), 1, value_row.data());
     draw_scene(clip_from_world, ortho ? nullptr : &eye);
+    if (!ortho) draw_moving();
     const GLfloat far_depth = 1.0f;
     glClearBufferfv(GL_DEPTH, 0, &far_depth);
     select_outputs(true, false);
@@ -1247,6 +1254,7 @@ void Renderer::Impl::draw_views(const Eigen::Matrix4f& clip_from_world, const Ei
     const bool holes = see_through && m == kVegetation;
     if (holes) glDisable(GL_CULL_FACE);
     draw_scene(clip_from_world, ortho ? nullptr : &eye, m);
+    if (m == kMisc && !ortho) draw_moving();
     if (holes) glEnable(GL_CULL_FACE);
   }
   glDisable(GL_CULL_FACE);
@@ -1260,6 +1268,12 @@ void Renderer::Impl::draw_views(const Eigen::Matrix4f& clip_from_world, const Ei
     glDepthMask(GL_TRUE);
     glDepthFunc(GL_LESS);
   }
+}
+
+void Renderer::Impl::draw_moving() {
+  if (moving_vertices == 0) return;
+  glBindVertexArray(moving_vao);
+  glDrawArrays(GL_TRIANGLES, 0, moving_vertices);
 }
 
 void Renderer::Impl::read_outputs(int w, int h, cv::Mat& rgb, cv::Mat& labels, cv::Mat& value) {
@@ -1311,6 +1325,39 @@ CameraImage Renderer::render_camera(const Eigen::Isometry3d& T_world_camera, con
   CameraImage out;
   impl_->read_outputs(cam.width_px, cam.height_px, out.rgb, out.labels, out.depth_m);
   return out;
+}
+
+void Renderer::set_moving(const FlatScene& moving) {
+  Impl& im = *impl_;
+  im.make_current();
+  std::vector<Vertex> vertices;
+  vertices.reserve(3 * moving.triangles.size());
+  for (std::size_t t = 0; t < moving.triangles.size(); ++t) {
+    const Eigen::Vector3f n = triangle_normal(moving, t, true);
+    for (int c = 0; c < 3; ++c) {
+      vertices.push_back(make_vertex(moving.vertices[static_cast<std::size_t>(moving.triangles[t][c])], n,
+                                     moving.triangle_albedo[t], moving.triangle_class[t]));
+    }
+  }
+  if (im.moving_vao == 0) {
+    glGenVertexArrays(1, &im.moving_vao);
+    glBindVertexArray(im.moving_vao);
+    glGenBuffers(1, &im.moving_vbo);
+    glBindBuffer(GL_ARRAY_BUFFER, im.moving_vbo);
+    const auto stride = static_cast<GLsizei>(sizeof(Vertex));
+    glEnableVertexAttribArray(0);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<const void*>(offsetof(Vertex, position)));
+    glEnableVertexAttribArray(1);
+    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<const void*>(offsetof(Vertex, normal)));
+    glEnableVertexAttribArray(2);
+    glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<const void*>(offsetof(Vertex, albedo)));
+    glEnableVertexAttribArray(3);
+    glVertexAttribIPointer(3, 1, GL_UNSIGNED_INT, stride, reinterpret_cast<const void*>(offsetof(Vertex, semantic_class)));
+  }
+  glBindVertexArray(im.moving_vao);
+  glBindBuffer(GL_ARRAY_BUFFER, im.moving_vbo);
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(Vertex)), vertices.data(), GL_DYNAMIC_DRAW);
+  im.moving_vertices = static_cast<GLsizei>(vertices.size());
 }
 
 Renderer::Ortho Renderer::render_ortho(const AerialGrid& grid) {

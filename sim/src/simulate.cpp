@@ -172,6 +172,10 @@ bool SimulationConfig::IsValid(std::string* why) const {
   if (changes.remove_ids.size() > kMaxSceneObjects)
     return fail("changes.remove_ids has more than " + std::to_string(kMaxSceneObjects) + " entries");
   if (!georeference.IsValid(&sub)) return fail("georeference: " + sub);
+  if (!actors.IsValid(&sub)) return fail("actors." + sub);
+  if (write_scans_all && !lidar_continuous) return fail("lidar.scans_all needs lidar.continuous: true");
+  if (lidar_continuous && frame_period_s < hdl32e_revolution_duration_s(lidar.rotation_hz))
+    return fail("lidar.continuous: frames.period_s must be at least one revolution (1 / lidar.rotation_hz)");
   const PinholeCamera& k = robot.camera;
   const std::string sides = "[" + std::to_string(kMinImageSide_px) + ", " + std::to_string(kMaxImageSide_px) + "]";
   if (k.width_px < kMinImageSide_px || k.width_px > kMaxImageSide_px) return fail("camera.width_px must be in " + sides);
@@ -392,7 +396,17 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   }
   const MissionMotion motion(route, config.faults, config.speed_mps, config.corner_radius_m);
   summary.route_length_m = motion.length_m();
-  const std::vector<double> times = mission_frame_times(motion.duration_s(), config.frame_period_s, kMaxFrames);
+  std::vector<double> times = mission_frame_times(motion.duration_s(), config.frame_period_s, kMaxFrames);
+  // The continuous stream: frame k is revolution round(t_k / revolution), its time that
+  // revolution's start, so that the frames are a subset of the stream.
+  const double revolution_s = hdl32e_revolution_duration_s(config.lidar.rotation_hz);
+  std::vector<std::uint64_t> frame_revolution(times.size(), 0);
+  if (config.lidar_continuous) {
+    for (std::size_t k = 0; k < times.size(); ++k) {
+      frame_revolution[k] = static_cast<std::uint64_t>(std::llround(times[k] / revolution_s));
+      times[k] = static_cast<double>(frame_revolution[k]) * revolution_s;
+    }
+  }
   auto T_world_base = [&](double t) {
     const Pose2 pose = motion.at_time(t);
     return to_isometry3(pose, ground_z(raycaster, pose.position_m));
@@ -415,33 +429,99 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   std::optional<Renderer> camera;
   if (config.robot.render_camera) camera.emplace(mission_flat, config.mission_appearance);
 
+  // Moving actors (mission only): instances after the scene's objects (flatten's numbering).
+  std::optional<Actors> actors;
+  MovingInstances moving_instances;
+  if (config.actors.any()) {
+    if (!base.streets) throw std::invalid_argument("actors: the scene has no streets for them (a scene file without streets)");
+    actors.emplace(config.actors, *base.streets, config.generator.sidewalk_width_m, motion.duration_s() + 1.0,
+                   hash_combine(config.seed, 0xAC7025), static_cast<std::uint16_t>(mission.scene.objects.size() + 1),
+                   [&raycaster](const Eigen::Vector2d& xy) { return ground_z(raycaster, xy); });
+    moving_instances.first_instance = actors->first_instance();
+    for (std::size_t a = 0; a < actors->size(); ++a) moving_instances.kitti_id.push_back(actor_kitti_id(actors->kind(a)));
+  }
+  MovingRaycaster moving;
+  // One revolution starting at t0 (noise stream `index`), with the actors where they are at
+  // each firing's time and the occlusion fault applied; *occluded gets the truck's points.
+  auto lidar_scan = [&](double t_rev, std::uint64_t index, std::size_t* occluded) {
+    auto T_world_lidar = [&](double t) { return Eigen::Isometry3f((T_world_base(t) * config.robot.T_base_lidar).cast<float>()); };
+    if (actors) {
+      const Eigen::Vector2d centre = T_world_lidar(t_rev).translation().head<2>().cast<double>();
+      moving.commit(actors->moving_triangles(t_rev, t_rev + revolution_s, 5, centre, config.lidar.max_range_m));
+    }
+    LidarScan scan = simulate_revolution(raycaster, T_world_lidar, t_rev, config.lidar, config.seed, index,
+                                         Hdl32eTracing::kPacket16, actors ? &moving : nullptr);
+    if (const Fault* occlusion = active(FaultType::kLidarOcclusion, t_rev)) {
+      const std::size_t n = occlude_scan(scan, *occlusion, config.robot.T_base_lidar.translation().z(), config.lidar, config.seed, index);
+      if (occluded != nullptr) *occluded += n;
+    }
+    return scan;
+  };
+  std::uint64_t next_revolution = 0;  // continuous: the first not yet simulated
+  std::ostringstream scans_all_csv;
+  scans_all_csv << "index,t_s,scan\n";
+
   std::optional<VelodynePcapWriter> pcap;
   if (config.write_pcap) pcap.emplace(out.path("sensor/lidar.pcap"));
-  std::ostringstream frames_csv;
+  std::ostringstream frames_csv, actors_csv;
   frames_csv << "index,t_s,scan,image\n";
+  actors_csv << "frame,t_s,instance,kind,kitti_id,x_m,y_m,z_m,yaw_rad,speed_mps\n";
   std::vector<StampedPose3> truth_poses;
   for (std::size_t k = 0; k < times.size(); ++k) {
     report("frames", k, times.size());
     const std::string name = frame_name(k);
+    const double t_k = times[k];
     std::string scan_name;  // empty in a lidar_blackout: no scan, no labels, no packets
-    if (!active(FaultType::kLidarBlackout, times[k])) {
-      LidarScan scan = simulate_revolution(
-          raycaster, [&](double t) { return Eigen::Isometry3f((T_world_base(t) * config.robot.T_base_lidar).cast<float>()); },
-          times[k], config.lidar, config.seed, k);
-      if (const Fault* occlusion = active(FaultType::kLidarOcclusion, times[k])) {
-        records[static_cast<std::size_t>(occlusion - config.faults.data())].truck_points +=
-            occlude_scan(scan, *occlusion, config.robot.T_base_lidar.translation().z(), config.lidar, config.seed, k);
+    std::size_t* occluded = nullptr;
+    if (const Fault* occlusion = active(FaultType::kLidarOcclusion, t_k)) {
+      occluded = &records[static_cast<std::size_t>(occlusion - config.faults.data())].truck_points;
+    }
+    if (config.lidar_continuous) {
+      // The stream's revolutions up to this frame's (none while the LiDAR is blacked out).
+      for (; next_revolution <= frame_revolution[k]; ++next_revolution) {
+        const std::uint64_t r = next_revolution;
+        const double t_rev = static_cast<double>(r) * revolution_s;
+        if (active(FaultType::kLidarBlackout, t_rev)) continue;
+        const bool frame = r == frame_revolution[k];
+        const LidarScan scan = lidar_scan(t_rev, r, frame ? occluded : nullptr);
+        if (pcap) pcap->write(scan, config.lidar.rotation_hz);
+        if (config.write_scans_all) {
+          const std::string all = "scans_all/" + frame_name(r) + ".pcd";
+          write_pcd(out.path("sensor/" + all), scan);
+          char row[96];
+          std::snprintf(row, sizeof row, "%llu,%.6f,%s\n", static_cast<unsigned long long>(r), t_rev, all.c_str());
+          scans_all_csv << row;
+        }
+        if (!frame) continue;
+        scan_name = "scans/" + name + ".pcd";
+        write_pcd(out.path("sensor/" + scan_name), scan);
+        write_semantickitti_labels(out.path("truth/labels/" + name + ".label"), scan, actors ? &moving_instances : nullptr);
+        summary.num_points += scan.points.size();
       }
+    } else if (!active(FaultType::kLidarBlackout, t_k)) {
+      const LidarScan scan = lidar_scan(t_k, k, occluded);
       scan_name = "scans/" + name + ".pcd";
       write_pcd(out.path("sensor/" + scan_name), scan);
-      write_semantickitti_labels(out.path("truth/labels/" + name + ".label"), scan);
+      write_semantickitti_labels(out.path("truth/labels/" + name + ".label"), scan, actors ? &moving_instances : nullptr);
       if (pcap) pcap->write(scan, config.lidar.rotation_hz);
       summary.num_points += scan.points.size();
     }
-    const Eigen::Isometry3d T_wb = T_world_base(times[k]);
-    truth_poses.push_back({times[k], T_wb});
+    const Eigen::Isometry3d T_wb = T_world_base(t_k);
+    truth_poses.push_back({t_k, T_wb});
+    if (actors) {
+      for (std::size_t a = 0; a < actors->size(); ++a) {
+        const Eigen::Isometry3f T = actors->T_world_actor(a, t_k);
+        char row[200];
+        std::snprintf(row, sizeof row, "%zu,%.6f,%u,%s,%u,%.3f,%.3f,%.3f,%.4f,%.3f\n", k, t_k,
+                      static_cast<unsigned>(actors->instance(a)), actor_kind_name(actors->kind(a)),
+                      static_cast<unsigned>(actor_kitti_id(actors->kind(a))), T.translation().x(), T.translation().y(),
+                      T.translation().z(), actors->pose(a, t_k).yaw_rad, actors->speed_mps(a));
+        actors_csv << row;
+      }
+    }
     std::string image_name;  // empty without a camera or in a camera_blackout
-    if (camera && !active(FaultType::kCameraBlackout, times[k])) {
+    if (camera && !active(FaultType::kCameraBlackout, t_k)) {
+      if (actors) camera->set_moving(actors->flat_at(t_k));
       const CameraImage image = camera->render_camera(T_wb * config.robot.T_base_camera, config.robot.camera);
       image_name = "images/" + name + ".png";
       write_image(out.path("sensor/" + image_name), image.rgb);
@@ -449,7 +529,7 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
       write_image(out.path("truth/images/" + name + "_depth.tiff"), image.depth_m);
     }
     char row[160];
-    std::snprintf(row, sizeof row, "%zu,%.6f,%s,%s\n", k, times[k], scan_name.c_str(), image_name.c_str());
+    std::snprintf(row, sizeof row, "%zu,%.6f,%s,%s\n", k, t_k, scan_name.c_str(), image_name.c_str());
     frames_csv << row;
   }
   if (pcap) pcap->close();
@@ -475,7 +555,9 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   write_text(out.path("sensor/frames.csv"), frames_csv.str());
   write_text(out.path("sensor/calibration.yaml"), calibration_yaml(config));
   write_text(out.path("truth/changes.yaml"), changes_yaml(config, mission.changes));
-  write_semantickitti_yaml(out.path("truth/labels.yaml"));
+  write_semantickitti_yaml(out.path("truth/labels.yaml"), actors.has_value());
+  if (actors) write_text(out.path("truth/actors.csv"), actors_csv.str());
+  if (config.write_scans_all) write_text(out.path("sensor/scans_all.csv"), scans_all_csv.str());
   write_text(out.path("truth/faults.yaml"), faults_yaml(config.faults, records));
   write_text(out.path("dataset.yaml"), dataset_yaml(config, times.size(), motion.length_m(), summary.num_triangles));
   out.commit();

@@ -12,7 +12,7 @@ constexpr std::size_t kFrameBytes = kEthernetBytes + kIpv4Bytes + kUdpBytes + kV
 constexpr std::uint8_t kSourceIp[4] = {192, 168, 1, 201};
 constexpr std::uint8_t kBroadcastIp[4] = {255, 255, 255, 255};
 constexpr std::uint8_t kSourceMac[6] = {0x60, 0x76, 0x88, 0x00, 0x00, 0x01};  // Velodyne's OUI 60:76:88
-constexpr std::uint8_t kReturnModeStrongest = 0x37, kProductHdl32e = 0x21;
+constexpr std::uint8_t kReturnModeStrongest = 0x37, kReturnModeLast = 0x38, kReturnModeDual = 0x39, kProductHdl32e = 0x21;
 
 void put_le16(std::uint8_t* p, std::uint32_t v) {
   p[0] = static_cast<std::uint8_t>(v);
@@ -119,6 +119,14 @@ void VelodynePcapWriter::write(const LidarScan& scan, double rotation_hz) {
   if (closed_) throw std::invalid_argument(path_.string() + ": write() after close()");
   if (!(rotation_hz >= 5.0 && rotation_hz <= 20.0)) throw std::invalid_argument("rotation_hz must be in [5, 20]");
   const int num_firings = hdl32e_firings_per_revolution(rotation_hz);
+  const bool dual = scan.return_mode == Hdl32eReturnMode::kDual;
+  if (mode_set_ && dual != dual_) throw std::invalid_argument(path_.string() + ": a scan of another return mode than the capture's");
+  if (!mode_set_) {
+    mode_set_ = true;
+    dual_ = dual;
+    return_mode_byte_ = dual ? kReturnModeDual : scan.return_mode == Hdl32eReturnMode::kLast ? kReturnModeLast : kReturnModeStrongest;
+    pending_.reserve(static_cast<std::size_t>(firings_per_packet()));
+  }
 
   // The full firing grid, no-returns included (the scan omits them).
   std::vector<Firing> grid(static_cast<std::size_t>(num_firings));
@@ -140,9 +148,34 @@ void VelodynePcapWriter::write(const LidarScan& scan, double rotation_hz) {
       throw std::invalid_argument(where + "azimuth disagrees with its firing's (wrong rotation_hz?)");
     const double units = static_cast<double>(p.range_m) / kVelodyneDistanceUnit_m;
     if (!(units >= 0.5 && units < 65535.5)) throw std::invalid_argument(where + "range not encodable in 2 mm units");
-    if (f.distance[static_cast<std::size_t>(laser)] != 0) throw std::invalid_argument(where + "duplicate (firing, laser)");
-    f.distance[static_cast<std::size_t>(laser)] = static_cast<std::uint16_t>(std::lround(units));
-    f.intensity[static_cast<std::size_t>(laser)] = encode_intensity(p.intensity);
+    const auto l = static_cast<std::size_t>(laser);
+    const auto d = static_cast<std::uint16_t>(std::lround(units));
+    if (!dual) {
+      if (f.distance[l] != 0) throw std::invalid_argument(where + "duplicate (firing, laser)");
+      f.distance[l] = d;
+      f.intensity[l] = encode_intensity(p.intensity);
+    } else if ((p.returns & LidarPoint::kReturnLast) != 0) {
+      if (f.last_distance[l] != 0) throw std::invalid_argument(where + "two last returns of one (firing, laser)");
+      f.last_distance[l] = d;
+      f.last_intensity[l] = encode_intensity(p.intensity);
+    } else {
+      if (f.distance[l] != 0) throw std::invalid_argument(where + "two strongest returns of one (firing, laser)");
+      f.distance[l] = d;
+      f.intensity[l] = encode_intensity(p.intensity);
+    }
+  }
+  if (dual) {  // one return: both blocks carry it
+    for (Firing& f : grid) {
+      for (std::size_t l = 0; l < kHdl32eNumLasers; ++l) {
+        if (f.distance[l] == 0) {
+          f.distance[l] = f.last_distance[l];
+          f.intensity[l] = f.last_intensity[l];
+        } else if (f.last_distance[l] == 0) {
+          f.last_distance[l] = f.distance[l];
+          f.last_intensity[l] = f.intensity[l];
+        }
+      }
+    }
   }
   // A revolution that does not follow the last one in time (frames sampled from a longer run)
   // starts a new packet, so that every packet's firings are consecutive.
@@ -157,25 +190,26 @@ void VelodynePcapWriter::write(const LidarScan& scan, double rotation_hz) {
 
 void VelodynePcapWriter::push(const Firing& firing) {
   pending_.push_back(firing);
-  if (static_cast<int>(pending_.size()) == kVelodyneBlocksPerPacket) emit_packet();
+  if (static_cast<int>(pending_.size()) == firings_per_packet()) emit_packet();
 }
 
 void VelodynePcapWriter::emit_packet() {
   std::array<std::uint8_t, kFrameBytes> frame{};
   std::uint8_t* payload = frame.data() + kEthernetBytes + kIpv4Bytes + kUdpBytes;
   for (int k = 0; k < kVelodyneBlocksPerPacket; ++k) {
-    const Firing& f = pending_[static_cast<std::size_t>(k)];
+    const Firing& f = pending_[static_cast<std::size_t>(dual_ ? k / 2 : k)];
+    const bool last_block = dual_ && k % 2 == 0;
     std::uint8_t* block = payload + 100 * k;  // 2 + 2 + 32 * 3 bytes
     block[0] = 0xFF;
     block[1] = 0xEE;
     put_le16(block + 2, f.azimuth_centideg);
     for (int l = 0; l < kHdl32eNumLasers; ++l) {
-      put_le16(block + 4 + 3 * l, f.distance[static_cast<std::size_t>(l)]);
-      block[4 + 3 * l + 2] = f.intensity[static_cast<std::size_t>(l)];
+      put_le16(block + 4 + 3 * l, (last_block ? f.last_distance : f.distance)[static_cast<std::size_t>(l)]);
+      block[4 + 3 * l + 2] = (last_block ? f.last_intensity : f.intensity)[static_cast<std::size_t>(l)];
     }
   }
   put_le32(payload + 1200, us_past_hour(pending_.front().t_s));
-  payload[1204] = kReturnModeStrongest;
+  payload[1204] = return_mode_byte_;
   payload[1205] = kProductHdl32e;
   write_headers(frame.data(), ip_id_++);
 
@@ -195,7 +229,7 @@ void VelodynePcapWriter::emit_packet() {
 
 void VelodynePcapWriter::pad_and_emit() {
   // Empty firings continuing the spin, as if the sensor had kept turning.
-  while (static_cast<int>(pending_.size()) < kVelodyneBlocksPerPacket) {
+  while (static_cast<int>(pending_.size()) < firings_per_packet()) {
     Firing pad;
     pad.t_s = pending_.back().t_s + kHdl32eFiringCycle_s;
     pad.azimuth_centideg = static_cast<std::uint16_t>((pending_.back().azimuth_centideg + last_azimuth_step_) % 36000);

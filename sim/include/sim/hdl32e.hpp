@@ -34,6 +34,19 @@ inline constexpr int kHdl32eNumLasers = 32;
 inline constexpr double kHdl32eFiringCycle_s = 46.080e-6;  // all 32 lasers, one firing
 inline constexpr double kHdl32eLaserSlot_s = 1.152e-6;     // lasers fire in pairs, one slot each
 
+// Which returns a beam reports (the packet's return-mode byte: docs/INTEROP.md).
+enum class Hdl32eReturnMode : std::uint8_t {
+  kStrongest,  // 0x37: the return of the most energy (the sensor's default)
+  kLast,       // 0x38: the farthest return
+  kDual,       // 0x39: both; two blocks per firing in the packets
+};
+const char* hdl32e_return_mode_name(Hdl32eReturnMode mode);  // "strongest", "last", "dual"
+
+// Two surfaces along one beam give separate returns when their ranges differ by more than this
+// (nearer ones merge into one return at their mean range).
+inline constexpr float kHdl32eReturnSeparation_m = 1.0f;
+inline constexpr int kHdl32eMaxSubRays = 64;
+
 struct Hdl32eConfig {
   // Spin.
   double rotation_hz = 10.0;           // 5..20 (driver default 600 RPM)
@@ -50,6 +63,14 @@ struct Hdl32eConfig {
   float intensity_gain = 400.0f;
   float intensity_falloff_m = 100.0f;  // the intensity halves at this range
   float min_intensity = 1.0f;
+  // Beam footprint. sub_rays = 1: one ray along the beam axis. N > 1: N rays spread over the
+  // beam's cone of full angle divergence_mrad (a sunflower pattern of equal areas), each carrying
+  // 1/N of the energy; those hitting within kHdl32eReturnSeparation_m of each other form one
+  // return (mean range; intensity scaled by the share of rays), and return_mode picks which
+  // returns are reported (docs/SCENARIOS.md "The LiDAR's stream and beam").
+  int sub_rays = 1;                    // 1..kHdl32eMaxSubRays
+  float divergence_mrad = 2.0f;        // full angle, (0, 20]; assumed (the VLS-128 manual: 3.0 x 1.5)
+  Hdl32eReturnMode return_mode = Hdl32eReturnMode::kStrongest;
 
   // False (and the reason in *why, if given) when a value is out of range or not finite.
   bool IsValid(std::string* why = nullptr) const;
@@ -63,11 +84,19 @@ struct LidarPoint {
   std::uint16_t azimuth_centideg;   // packet azimuth of the firing, 0..35999
   float range_m;                    // measured: noisy, quantised
   std::uint32_t label;              // truth: SemanticClass | (instance << 16), SemanticKITTI style
+  std::uint8_t returns = kReturnStrongest | kReturnLast;  // which of its beam's returns this is
+
+  static constexpr std::uint8_t kReturnStrongest = 1;  // the strongest return of its beam
+  static constexpr std::uint8_t kReturnLast = 2;       // the farthest return of its beam
+  // Neither flag (dual mode only): the second strongest, reported when the strongest is the last.
 };
 
 struct LidarScan {
   double t_start_s = 0.0;           // time of firing 0
   std::vector<LidarPoint> points;   // firing-major, lasers in firing order; no-returns omitted
+  // kDual: up to two points per beam (the strongest first; `returns` says which is which); the
+  // frame's PCD holds those flagged kReturnStrongest, the pcap both (dataset_writer.hpp).
+  Hdl32eReturnMode return_mode = Hdl32eReturnMode::kStrongest;
 };
 
 // The beam table. Elevations in degrees, indexed by laser id (= firing order), as docs/METHOD.md lists them.
@@ -89,7 +118,10 @@ enum class Hdl32eTracing {
   kSingleRay,  // rtcIntersect1, one ray at a time (reference; same scan bit for bit)
 };
 
-// Simulates one revolution starting at t_start_s. T_world_lidar is called once per firing,
+// Simulates one revolution starting at t_start_s. `moving` (may be null or empty): geometry
+// committed for the window [t_start_s, t_start_s + hdl32e_revolution_duration_s] whose ray
+// time of a laser's shot is its time since t_start_s over that duration, so each firing sees
+// the actors where they are at its own time. T_world_lidar is called once per firing,
 // from the calling thread only, in firing order (2170 calls at 10 Hz). Firings are traced in
 // parallel with TBB; noise and drop-outs come from a counter-based hash of
 // (seed, revolution_index, ray index = 32 * firing + laser), so the scan is identical for any
@@ -98,6 +130,7 @@ LidarScan simulate_revolution(const Raycaster& raycaster,
                               const std::function<Eigen::Isometry3f(double t_s)>& T_world_lidar,
                               double t_start_s, const Hdl32eConfig& config, std::uint64_t seed,
                               std::uint64_t revolution_index,
-                              Hdl32eTracing tracing = Hdl32eTracing::kPacket16);
+                              Hdl32eTracing tracing = Hdl32eTracing::kPacket16,
+                              const MovingRaycaster* moving = nullptr);
 
 }  // namespace sim

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <vector>
 
 #include "sim/scene.hpp"
 
@@ -76,6 +77,49 @@ class Raycaster {
   const TriangleSurface* triangle_surfaces() const;
 
   const char* isa() const;  // the pinned Embree ISA: "avx2" or "sse4.2"
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Triangles that move during one time window (the moving actors of one LiDAR revolution):
+// `time_steps` snapshots of every vertex, evenly spaced over the window, between which Embree's
+// motion blur interpolates linearly; a ray's time is its place in the window, in [0, 1].
+struct MovingTriangles {
+  int time_steps = 2;                          // >= 2
+  std::size_t num_vertices = 0;                // per snapshot
+  std::vector<Eigen::Vector3f> vertices;       // time_steps * num_vertices, snapshot-major
+  std::vector<Eigen::Vector3i> triangles;
+  std::vector<std::uint16_t> semantic_class;   // per triangle, static_cast<std::uint16_t>(SemanticClass)
+  std::vector<std::uint16_t> instance;         // per triangle
+};
+
+// A hit on a MovingTriangles: the surface at the ray's time.
+struct MovingHit {
+  float range_m = -1.0f;                       // < 0: no hit
+  TriangleSurface surface{0.0f, 0.0f, 1.0f, 0, 0};  // unit geometric normal (not oriented) at the ray's time
+};
+
+// Ray queries against MovingTriangles (an Embree scene with motion blur), rebuilt by commit()
+// for each time window; queries on a committed tracer are thread-safe, commit() is not.
+class MovingRaycaster {
+ public:
+  MovingRaycaster();
+  ~MovingRaycaster();
+  MovingRaycaster(const MovingRaycaster&) = delete;
+  MovingRaycaster& operator=(const MovingRaycaster&) = delete;
+
+  // Replaces the geometry. Throws std::runtime_error for a malformed set (sizes, indices,
+  // non-finite vertices, time_steps < 2) or an Embree error.
+  void commit(const MovingTriangles& triangles);
+  bool empty() const;
+  // The nearest hit on (0, tmax_m] along unit `direction` at `time01` in [0, 1].
+  MovingHit intersect(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction, float tmax_m,
+                      float time01) const;
+  // The active lanes of `packet` at their times (range_m < 0 where nothing is hit within
+  // tmax_m); `packet`'s own results are not touched.
+  void intersect(const RayPacket16& packet, const float* time01, MovingHit* hits) const;
 
  private:
   struct Impl;

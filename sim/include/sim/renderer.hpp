@@ -50,6 +50,10 @@ class Renderer {
   // T_world_camera maps camera-frame (OpenCV) points into the world frame.
   CameraImage render_camera(const Eigen::Isometry3d& T_world_camera, const PinholeCamera& camera);
 
+  // Geometry drawn in camera views (not in ortho views, not in the shadow map) on top of the
+  // scene until replaced: the moving actors at the image's time (actors.hpp). Empty: none.
+  void set_moving(const FlatScene& moving);
+
   struct Ortho {
     cv::Mat rgb;       // CV_8UC3, BGR
     cv::Mat labels;    // CV_8U, 0 = nothing below

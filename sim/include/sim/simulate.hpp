@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "sim/actors.hpp"
 #include "sim/aerial.hpp"
 #include "sim/appearance.hpp"
 #include "sim/changes.hpp"
@@ -73,6 +74,13 @@ struct SimulationConfig {
   // Interoperability (docs/INTEROP.md): the map's place in a projected CRS, raw packets.
   GeoReference georeference;
   bool write_pcap = true;  // sensor/lidar.pcap: the scans as the HDL-32E's UDP stream
+  // The continuous stream (docs/DATASET.md): every revolution at rotation_hz from t = 0 to the
+  // last frame into lidar.pcap (frames are the revolutions nearest their period's times), and
+  // with scans_all also into sensor/scans_all/. Off: one revolution per frame.
+  bool lidar_continuous = false;
+  bool write_scans_all = false;
+  // Moving actors in the mission (actors.hpp); none by default.
+  ActorConfig actors;
   // Faults injected into the mission (faults.hpp, docs/SCENARIOS.md "Faults"), in scenario order.
   std::vector<Fault> faults;
   std::uint64_t seed = 1;

@@ -6,8 +6,11 @@
 // Per packet: Ethernet / IPv4 / UDP 192.168.1.201:2368 -> 255.255.255.255:2368 (the sensor's
 // factory defaults), payload 1206 bytes = 12 blocks x (FF EE, azimuth uint16 in 0.01 deg,
 // 32 x (distance uint16 in 2 mm, intensity uint8)), uint32 timestamp in us past the hour,
-// return mode 0x37 (strongest), product id 0x21 (HDL-32E). All integers little-endian.
-// One block = one firing, channels in laser id (firing) order; 0 distance = no return.
+// return mode (0x37 strongest, 0x38 last, 0x39 dual: LidarScan::return_mode), product id 0x21
+// (HDL-32E). All integers little-endian. One block = one firing, channels in laser id (firing)
+// order; 0 distance = no return. Dual: two blocks per firing, both with the firing's azimuth, the
+// even one the last return, the odd one the strongest (the second strongest where the strongest is
+// the last; the last again where there is one return), so 6 firings per packet (3616.9 packets/s).
 //
 // Clock: mission time t (LidarScan::t_start_s + firing offsets) is written as the Unix time
 // kVelodynePcapEpochUnix_s + t. The pcap record time is the packet's last firing time; the
@@ -56,6 +59,8 @@ class VelodynePcapWriter {
   void close();
 
   std::size_t packets_written() const { return packets_; }
+  // Firings per packet: 12, or 6 in dual-return mode.
+  int firings_per_packet() const { return dual_ ? kVelodyneBlocksPerPacket / 2 : kVelodyneBlocksPerPacket; }
 
  private:
   struct Firing {
@@ -63,6 +68,9 @@ class VelodynePcapWriter {
     std::uint16_t azimuth_centideg = 0;
     std::array<std::uint16_t, kHdl32eNumLasers> distance{};  // 2 mm units, 0 = no return
     std::array<std::uint8_t, kHdl32eNumLasers> intensity{};
+    // Dual-return mode: the last return (`distance`, `intensity` hold the strongest block's).
+    std::array<std::uint16_t, kHdl32eNumLasers> last_distance{};
+    std::array<std::uint8_t, kHdl32eNumLasers> last_intensity{};
   };
   void push(const Firing& firing);
   void emit_packet();
@@ -75,6 +83,8 @@ class VelodynePcapWriter {
   std::uint16_t ip_id_ = 0;
   int last_azimuth_step_ = 0;        // centideg, to pad the final packet
   bool closed_ = false;
+  bool mode_set_ = false, dual_ = false;
+  std::uint8_t return_mode_byte_ = 0x37;
 };
 
 }  // namespace sim
