@@ -2,8 +2,10 @@
 add_library(sim
   src/semantic_class.cpp
   src/scene.cpp
+  src/terrain.cpp
   src/scene_io.cpp
   src/scene_generator.cpp
+  src/organic_site.cpp
   src/raycaster.cpp
   src/hdl32e.cpp
   src/actors.cpp

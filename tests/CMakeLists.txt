@@ -23,6 +23,7 @@ endfunction()
 # Simulator
 ugvreg_add_test(test_scene sim)
 ugvreg_add_test(test_scene_generator sim)
+ugvreg_add_test(test_layout sim)
 ugvreg_add_test(test_raycaster sim)
 ugvreg_add_test(test_hdl32e sim)
 ugvreg_add_test(test_actors sim)

@@ -317,6 +317,16 @@ void parse_scene(Section s, const fs::path& file, sim::SimulationConfig& c) {
   sim::SceneGeneratorConfig& gc = c.generator;
   g.get_seed("seed", gc.seed);
   g.get_float("size_m", gc.size_m);
+  {
+    std::string layout;
+    g.get_string("layout", layout);
+    if (layout == "organic") gc.layout = sim::SiteLayout::kOrganic;
+    else if (!layout.empty() && layout != "grid") g.fail("layout", "must be grid or organic");
+  }
+  g.get_float("max_grade", gc.max_grade);
+  g.get_float("parking_fraction", gc.parking_fraction);
+  g.get_float("plaza_fraction", gc.plaza_fraction);
+  g.get_int("num_cul_de_sacs", gc.num_cul_de_sacs, 0, 1000);
   g.get_float("road_width_m", gc.road_width_m);
   g.get_float("block_min_m", gc.block_min_m);
   g.get_float("block_max_m", gc.block_max_m);

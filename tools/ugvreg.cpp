@@ -56,10 +56,13 @@ class Progress {
 };
 
 // ---------------------------------------------------------------------------------------------
-int cmd_make_scene(std::uint64_t seed, float size_m, const fs::path& out_dir, bool overwrite) {
+int cmd_make_scene(std::uint64_t seed, float size_m, const std::string& layout, float max_grade, const fs::path& out_dir,
+                   bool overwrite) {
   sim::SceneGeneratorConfig config;
   config.seed = seed;
   config.size_m = size_m;
+  config.layout = layout == "organic" ? sim::SiteLayout::kOrganic : sim::SiteLayout::kGrid;
+  config.max_grade = max_grade;
   ugvreg::OutputFolder out(out_dir, "make-scene", {}, overwrite);
   const sim::GeneratedSite site = sim::generate_scene(config);
   sim::save_scene(site.scene, &site.streets, out.staging());
@@ -203,6 +206,12 @@ int main(int argc, char** argv) {
   auto* make_scene = app.add_subcommand("make-scene", "Generate a procedural urban site (scene.yaml + OBJ/MTL)");
   make_scene->add_option("--seed", scene_seed, "Generator seed");
   make_scene->add_option("--size-m", size_m, "Site size (m)");
+  std::string scene_layout = "grid";
+  float scene_max_grade = 0.0f;
+  make_scene->add_option("--layout", scene_layout, "Street layout: grid or organic (docs/SCENES.md)")
+      ->check(CLI::IsMember({"grid", "organic"}));
+  make_scene->add_option("--max-grade", scene_max_grade, "Terrain relief: the steepest grade, 0 (flat) to 0.3")
+      ->check(CLI::Range(0.0f, 0.3f));
   make_scene->add_option("--out", scene_out, "Output folder")->required();
   bool scene_overwrite = false;
   make_scene->add_flag("--overwrite", scene_overwrite, "Replace a non-empty --out that ugvreg make-scene did not write");
@@ -265,7 +274,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
-    if (*make_scene) return cmd_make_scene(scene_seed, size_m, scene_out, scene_overwrite);
+    if (*make_scene) return cmd_make_scene(scene_seed, size_m, scene_layout, scene_max_grade, scene_out, scene_overwrite);
     if (*simulate) return cmd_simulate(scenario, sim_out, sim_seed, sim_overwrite);
     if (*evaluate) return cmd_evaluate(eval_dataset, eval_estimates, eval_overwrite);
     if (*run) {

@@ -33,6 +33,11 @@ Eigen::Isometry3f SceneObject::T_world_object() const {
   return T;
 }
 
+Eigen::Isometry3f Scene::T_world_object(const SceneObject& o) const {
+  if (terrain.flat()) return o.T_world_object();
+  return terrain.frame_on_surface(o.position_m.cast<double>(), static_cast<double>(o.yaw_rad)).cast<float>();
+}
+
 const Mesh& Scene::object_mesh(const std::string& name) const {
   for (const auto& [key, mesh] : object_meshes) {
     if (key == name) return mesh;
@@ -63,7 +68,7 @@ FlatScene flatten(const Scene& scene) {
   append_flat(flat, scene.static_mesh, Eigen::Isometry3f::Identity(), 0);
   for (std::size_t k = 0; k < scene.objects.size(); ++k) {
     const SceneObject& o = scene.objects[k];
-    append_flat(flat, scene.object_mesh(o.mesh), o.T_world_object(), static_cast<std::uint16_t>(k + 1));
+    append_flat(flat, scene.object_mesh(o.mesh), scene.T_world_object(o), static_cast<std::uint16_t>(k + 1));
   }
   return flat;
 }

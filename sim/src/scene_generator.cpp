@@ -7,213 +7,12 @@
 #include <stdexcept>
 #include <string_view>
 
+#include "generator_parts.hpp"
+
 namespace sim {
 namespace {
 
-using Eigen::Vector2f;
-using Eigen::Vector3f;
-using Box2 = Eigen::AlignedBox2f;
-constexpr float kPi = 3.14159265f;
-
-// ---------------------------------------------------------------------------------------------
-// Random numbers: counter-based streams (splitmix64 of seed, stream, index), so one feature's
-// draws never shift another's, and uniform numbers made from raw bits (portable, unlike
-// std::uniform_real_distribution).
-
-std::uint64_t splitmix64(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-
-enum Stream : std::uint64_t {
-  kStreetsX = 1, kStreetsY, kBlockKind, kBlockLayout, kArcadePick, kStreetTree, kLawnTree,
-  kShrub, kTreeShape, kContainer, kVehicleSlot, kVehicleType, kRoadVariant,
-};
-
-class Rng {
- public:
-  Rng(std::uint64_t seed, Stream stream, std::uint64_t index = 0)
-      : state_(splitmix64(splitmix64(seed) ^ splitmix64((static_cast<std::uint64_t>(stream) << 40) ^ index))) {}
-  std::uint64_t next() {
-    state_ += 0x9E3779B97F4A7C15ull;
-    return splitmix64(state_);
-  }
-  float uniform() { return static_cast<float>(static_cast<double>(next() >> 11) * 0x1.0p-53); }  // [0, 1)
-  float uniform(float lo, float hi) { return lo + (hi - lo) * uniform(); }
-  int below(int n) { return std::min(n - 1, static_cast<int>(uniform() * static_cast<float>(n))); }
-  bool chance(float p) { return uniform() < p; }
-
- private:
-  std::uint64_t state_;
-};
-
-float snap(float v, float step = 0.5f) { return std::round(v / step) * step; }
-
-float distance_to_box(const Vector2f& p, const Box2& box) {
-  const Vector2f q = p.cwiseMax(box.min()).cwiseMin(box.max());
-  return (p - q).norm();
-}
-
-// ---------------------------------------------------------------------------------------------
-// Materials: several variants per class, so renderers get colour variety.
-
-struct MaterialSpec {
-  std::string_view name;
-  float r, g, b;  // Kd
-};
-constexpr std::array<MaterialSpec, 33> kMaterials{{
-    {"road_asphalt", 0.18f, 0.18f, 0.19f},        {"road_worn", 0.30f, 0.29f, 0.28f},
-    {"road_patched", 0.13f, 0.13f, 0.14f},        {"sidewalk_paving", 0.55f, 0.53f, 0.50f},
-    {"sidewalk_concrete", 0.66f, 0.65f, 0.62f},   {"sidewalk_plaza", 0.62f, 0.50f, 0.40f},
-    {"sidewalk_kerb", 0.72f, 0.72f, 0.70f},       {"grass_lawn", 0.22f, 0.45f, 0.15f},
-    {"grass_meadow", 0.35f, 0.50f, 0.20f},        {"grass_dry", 0.48f, 0.50f, 0.26f},
-    {"building_brick", 0.50f, 0.24f, 0.17f},      {"building_concrete", 0.60f, 0.60f, 0.58f},
-    {"building_plaster", 0.82f, 0.77f, 0.64f},    {"building_glass", 0.22f, 0.30f, 0.36f},
-    {"building_roof_tar", 0.16f, 0.16f, 0.17f},   {"building_roof_gravel", 0.42f, 0.40f, 0.37f},
-    {"building_roof_tile", 0.55f, 0.25f, 0.18f},  {"tree_trunk_bark", 0.30f, 0.22f, 0.14f},
-    {"tree_canopy_oak", 0.16f, 0.34f, 0.10f},     {"tree_canopy_lime", 0.30f, 0.46f, 0.16f},
-    {"tree_canopy_pine", 0.10f, 0.24f, 0.12f},    {"shrub_boxwood", 0.14f, 0.36f, 0.12f},
-    {"shrub_privet", 0.22f, 0.42f, 0.16f},        {"vehicle_paint_red", 0.60f, 0.06f, 0.05f},
-    {"vehicle_paint_blue", 0.08f, 0.16f, 0.50f},  {"vehicle_paint_silver", 0.70f, 0.70f, 0.72f},
-    {"vehicle_paint_black", 0.04f, 0.04f, 0.05f}, {"vehicle_paint_white", 0.85f, 0.85f, 0.85f},
-    {"vehicle_glass", 0.08f, 0.10f, 0.12f},       {"vehicle_tyre", 0.03f, 0.03f, 0.03f},
-    {"obstacle_container_rust", 0.45f, 0.20f, 0.10f}, {"obstacle_container_blue", 0.10f, 0.25f, 0.45f},
-    {"obstacle_container_green", 0.15f, 0.35f, 0.20f},
-}};
-
-Material make_material(std::string_view name) {
-  for (const MaterialSpec& spec : kMaterials) {
-    if (spec.name == name) {
-      Material m;
-      m.name = std::string(name);
-      m.semantic_class = class_from_material_name(name).value();
-      m.albedo = Vector3f(spec.r, spec.g, spec.b);
-      return m;
-    }
-  }
-  throw std::logic_error("scene_generator: no material named " + std::string(name));
-}
-
-// ---------------------------------------------------------------------------------------------
-// Mesh building: appends primitives to one Mesh. Triangles face outward (counter-clockwise seen
-// from outside); convex primitives orient each triangle away from their centre.
-
-class Builder {
- public:
-  explicit Builder(Mesh& mesh) : mesh_(mesh) {}
-  std::uint16_t material(std::string_view name) { return mesh_.material_index(make_material(name)); }
-  int vertex(const Vector3f& p) {
-    mesh_.vertices.push_back(p);
-    return static_cast<int>(mesh_.vertices.size()) - 1;
-  }
-  void tri(int a, int b, int c, std::uint16_t m) {
-    mesh_.triangles.emplace_back(a, b, c);
-    mesh_.triangle_material.push_back(m);
-  }
-  // Flips the triangle if its normal points against `outward`.
-  void tri_facing(int a, int b, int c, const Vector3f& outward, std::uint16_t m) {
-    const Vector3f& pa = mesh_.vertices[static_cast<std::size_t>(a)];
-    const Vector3f n = (mesh_.vertices[static_cast<std::size_t>(b)] - pa).cross(mesh_.vertices[static_cast<std::size_t>(c)] - pa);
-    if (n.dot(outward) < 0.0f) std::swap(b, c);
-    tri(a, b, c, m);
-  }
-  void quad(int a, int b, int c, int d, std::uint16_t m) {  // a b c d counter-clockwise
-    tri(a, b, c, m);
-    tri(a, c, d, m);
-  }
-  void quad(const Vector3f& a, const Vector3f& b, const Vector3f& c, const Vector3f& d, std::uint16_t m) {
-    quad(vertex(a), vertex(b), vertex(c), vertex(d), m);
-  }
-  // A vertical wall over the segment a -> b; its outside is to the right of a -> b.
-  void wall(const Vector2f& a, const Vector2f& b, float z0, float z1, std::uint16_t m) {
-    if (z1 <= z0) return;
-    quad(Vector3f(a.x(), a.y(), z0), Vector3f(b.x(), b.y(), z0), Vector3f(b.x(), b.y(), z1),
-         Vector3f(a.x(), a.y(), z1), m);
-  }
-  // A horizontal rectangle facing up (or down).
-  void horizontal(const Box2& r, float z, bool up, std::uint16_t m) {
-    const Vector3f p00(r.min().x(), r.min().y(), z), p10(r.max().x(), r.min().y(), z);
-    const Vector3f p11(r.max().x(), r.max().y(), z), p01(r.min().x(), r.max().y(), z);
-    if (up) quad(p00, p10, p11, p01, m);
-    else quad(p00, p01, p11, p10, m);
-  }
-  void box(const Vector3f& lo, const Vector3f& hi, std::uint16_t m, bool with_bottom = true) {
-    const Vector2f a(lo.x(), lo.y()), b(hi.x(), lo.y()), c(hi.x(), hi.y()), d(lo.x(), hi.y());
-    wall(a, b, lo.z(), hi.z(), m);
-    wall(b, c, lo.z(), hi.z(), m);
-    wall(c, d, lo.z(), hi.z(), m);
-    wall(d, a, lo.z(), hi.z(), m);
-    horizontal(Box2(a, c), hi.z(), true, m);
-    if (with_bottom) horizontal(Box2(a, c), lo.z(), false, m);
-  }
-  // A closed cylinder between centres c0 and c1.
-  void cylinder(const Vector3f& c0, const Vector3f& c1, float r, int sides, std::uint16_t m, bool caps) {
-    const Vector3f axis = (c1 - c0).normalized();
-    const Vector3f u = (std::abs(axis.z()) < 0.9f ? axis.cross(Vector3f::UnitZ()) : axis.cross(Vector3f::UnitX())).normalized();
-    const Vector3f v = axis.cross(u);
-    const Vector3f centre = 0.5f * (c0 + c1);
-    const int base = static_cast<int>(mesh_.vertices.size());
-    for (int k = 0; k < sides; ++k) {
-      const float t = 2.0f * kPi * static_cast<float>(k) / static_cast<float>(sides);
-      const Vector3f offset = r * (std::cos(t) * u + std::sin(t) * v);
-      vertex(c0 + offset);
-      vertex(c1 + offset);
-    }
-    for (int k = 0; k < sides; ++k) {
-      const int a0 = base + 2 * k, a1 = a0 + 1, b0 = base + 2 * ((k + 1) % sides), b1 = b0 + 1;
-      const Vector3f out = mesh_.vertices[static_cast<std::size_t>(a0)] + mesh_.vertices[static_cast<std::size_t>(b1)] - 2.0f * centre;
-      tri_facing(a0, b0, b1, out, m);
-      tri_facing(a0, b1, a1, out, m);
-    }
-    if (!caps) return;
-    const int m0 = vertex(c0), m1 = vertex(c1);
-    for (int k = 0; k < sides; ++k) {
-      const int a = base + 2 * k, b = base + 2 * ((k + 1) % sides);
-      tri_facing(m0, a, b, c0 - c1, m);
-      tri_facing(m1, a + 1, b + 1, c1 - c0, m);
-    }
-  }
-  // An ellipsoid (UV sphere) whose vertex radii are jittered by +-jitter (relative), flattened
-  // where it would reach below floor_z.
-  void ellipsoid(const Vector3f& c, const Vector3f& radii, int segments, int rings, float jitter, float floor_z,
-                 Rng& rng, std::uint16_t m) {
-    auto point = [&](float polar, float azimuth) {
-      const float s = 1.0f + jitter * (2.0f * rng.uniform() - 1.0f);
-      const Vector3f unit(std::sin(polar) * std::cos(azimuth), std::sin(polar) * std::sin(azimuth), std::cos(polar));
-      Vector3f p = c + s * radii.cwiseProduct(unit);
-      p.z() = std::max(p.z(), floor_z);
-      return vertex(p);
-    };
-    const int top = point(0.0f, 0.0f);
-    std::vector<int> ring_start;
-    for (int r = 1; r < rings; ++r) {
-      ring_start.push_back(static_cast<int>(mesh_.vertices.size()));
-      for (int k = 0; k < segments; ++k) {
-        point(kPi * static_cast<float>(r) / static_cast<float>(rings), 2.0f * kPi * static_cast<float>(k) / static_cast<float>(segments));
-      }
-    }
-    const int bottom = point(kPi, 0.0f);
-    auto at = [&](int r, int k) { return ring_start[static_cast<std::size_t>(r)] + (k % segments); };
-    auto out = [&](int a, int b, int d) {
-      return mesh_.vertices[static_cast<std::size_t>(a)] + mesh_.vertices[static_cast<std::size_t>(b)] +
-             mesh_.vertices[static_cast<std::size_t>(d)] - 3.0f * c;
-    };
-    const int last = rings - 2;
-    for (int k = 0; k < segments; ++k) {
-      tri_facing(top, at(0, k), at(0, k + 1), out(top, at(0, k), at(0, k + 1)), m);
-      tri_facing(bottom, at(last, k), at(last, k + 1), out(bottom, at(last, k), at(last, k + 1)), m);
-      for (int r = 0; r < last; ++r) {
-        tri_facing(at(r, k), at(r + 1, k), at(r + 1, k + 1), out(at(r, k), at(r + 1, k), at(r + 1, k + 1)), m);
-        tri_facing(at(r, k), at(r + 1, k + 1), at(r, k + 1), out(at(r, k), at(r + 1, k + 1), at(r, k + 1)), m);
-      }
-    }
-  }
-
- private:
-  Mesh& mesh_;
-};
+using namespace gen;
 
 // ---------------------------------------------------------------------------------------------
 // Layout: street centre lines along both axes, the lots between them, blocks.
@@ -464,6 +263,31 @@ Buildings plan_buildings(const SceneGeneratorConfig& cfg, const std::vector<Bloc
   return out;
 }
 
+// On sloped terrain a building stands on a level base at the lowest ground point under its
+// footprint (the foundation shows on the downhill side), its roof raised by the footprint's
+// rise; an arcade's floor and roof go with it.
+void place_on_terrain(const Terrain& terrain, Buildings& bs) {
+  for (BuildingPlan& b : bs.plans) {
+    const Box2 fp = b.box();
+    float lo = std::numeric_limits<float>::infinity(), hi = -lo;
+    for (int j = 0; j <= 4; ++j) {
+      for (int i = 0; i <= 4; ++i) {
+        const Vector2f p = fp.min() + fp.sizes().cwiseProduct(Vector2f(0.25f * static_cast<float>(i), 0.25f * static_cast<float>(j)));
+        lo = std::min(lo, terrain.height(p));
+        hi = std::max(hi, terrain.height(p));
+      }
+    }
+    for (Arcade& a : bs.arcades) {
+      if (fp.contains(a.area_m)) {
+        a.floor_z_m += lo;
+        a.roof_z_m += hi;
+      }
+    }
+    b.base_z += lo;
+    b.top_z += hi;
+  }
+}
+
 // Walls of a building between z0 and z1, in the building's style (glass bands per 3 m storey).
 void facade(Builder& mb, const BuildingPlan& b, const Vector2f& p, const Vector2f& q, float z0, float z1) {
   static constexpr std::array<std::string_view, 3> kWalls{"building_brick", "building_plaster", "building_concrete"};
@@ -563,6 +387,7 @@ struct GroundContext {
   const Axis& ay;
   const std::vector<Block>& blocks;
   const std::vector<Arcade>& arcades;
+  const Terrain& terrain;
 };
 
 // The material of the ground at cell centre p; `raised` tells whether it is off the road.
@@ -594,7 +419,11 @@ void build_ground(Builder& mb, const GroundContext& g) {
   std::vector<int> ids(static_cast<std::size_t>((nx + 1) * (ny + 1) * 2), -1);
   auto vid = [&](int i, int j, bool raised) {
     int& id = ids[static_cast<std::size_t>((j * (nx + 1) + i) * 2 + (raised ? 1 : 0))];
-    if (id < 0) id = mb.vertex(Vector3f(xs[static_cast<std::size_t>(i)], ys[static_cast<std::size_t>(j)], raised ? g.cfg.kerb_height_m : 0.0f));
+    if (id < 0) {
+      const Vector2f p(xs[static_cast<std::size_t>(i)], ys[static_cast<std::size_t>(j)]);
+      const float z = raised ? g.cfg.kerb_height_m : 0.0f;
+      id = mb.vertex(Vector3f(p.x(), p.y(), g.terrain.flat() ? z : z + g.terrain.height(p)));
+    }
     return id;
   };
   std::vector<char> level(static_cast<std::size_t>(nx * ny));
@@ -630,17 +459,6 @@ void build_ground(Builder& mb, const GroundContext& g) {
 // ---------------------------------------------------------------------------------------------
 // Vegetation
 
-struct Tree {
-  Vector2f p;
-  float trunk_height_m, trunk_radius_m, canopy_radius_m, canopy_half_height_m;
-  int kind;  // canopy material
-};
-
-struct Shrub {
-  Vector2f p;
-  Vector3f radii;
-  int kind;
-};
 
 // Room for a canopy at p: the distance to the nearest building and to the site's edge.
 float clearance(const Vector2f& p, const Buildings& bs) {
@@ -649,17 +467,6 @@ float clearance(const Vector2f& p, const Buildings& bs) {
   return d;
 }
 
-Tree make_tree(const SceneGeneratorConfig& cfg, const Vector2f& p, std::uint64_t index, float max_radius) {
-  Rng rng(cfg.seed, kTreeShape, index);
-  Tree t;
-  t.p = p;
-  t.kind = rng.below(3);
-  t.trunk_height_m = rng.uniform(3.2f, 4.5f);
-  t.trunk_radius_m = rng.uniform(0.15f, 0.3f);
-  t.canopy_radius_m = std::min(max_radius, rng.uniform(2.0f, 3.5f));
-  t.canopy_half_height_m = t.kind == 2 ? rng.uniform(3.0f, 4.5f) : rng.uniform(1.8f, 3.0f);
-  return t;
-}
 
 // Trees along both sides of every street, 1.2 m from the kerb, clear of intersections.
 // `along` holds the streets' centre coordinates (x when centres_are_x), `across` the crossing streets.
@@ -721,66 +528,8 @@ void plan_lawn_vegetation(const SceneGeneratorConfig& cfg, const std::vector<Blo
   }
 }
 
-void build_vegetation(Builder& mb, const SceneGeneratorConfig& cfg, const std::vector<Tree>& trees,
-                      const std::vector<Shrub>& shrubs) {
-  static constexpr std::array<std::string_view, 3> kCanopies{"tree_canopy_oak", "tree_canopy_lime", "tree_canopy_pine"};
-  static constexpr std::array<std::string_view, 2> kShrubs{"shrub_boxwood", "shrub_privet"};
-  const std::uint16_t bark = mb.material("tree_trunk_bark");
-  const float z0 = cfg.kerb_height_m;
-  for (std::size_t k = 0; k < trees.size(); ++k) {
-    const Tree& t = trees[k];
-    const Vector3f base(t.p.x(), t.p.y(), z0);
-    // The canopy's centre, high enough that its (jittered) bottom is >= 2.6 m above the ground.
-    const float h = std::max(t.trunk_height_m + 0.8f * t.canopy_half_height_m, 2.6f + 1.07f * t.canopy_half_height_m);
-    mb.cylinder(base, base + Vector3f(0.0f, 0.0f, h), t.trunk_radius_m, 8, bark, false);  // up to the centre
-    Rng rng(cfg.seed, kTreeShape, 1000000 + k);
-    const Vector3f centre = base + Vector3f(0.0f, 0.0f, h);
-    mb.ellipsoid(centre, Vector3f(t.canopy_radius_m, t.canopy_radius_m, t.canopy_half_height_m), cfg.canopy_segments,
-                 cfg.canopy_rings, 0.06f, z0, rng, mb.material(kCanopies[static_cast<std::size_t>(t.kind)]));
-  }
-  for (std::size_t k = 0; k < shrubs.size(); ++k) {
-    const Shrub& s = shrubs[k];
-    Rng rng(cfg.seed, kShrub, 1000000 + k);
-    const Vector3f centre(s.p.x(), s.p.y(), z0 + 0.8f * s.radii.z());
-    mb.ellipsoid(centre, s.radii, 12, 7, 0.1f, z0 + 0.02f, rng, mb.material(kShrubs[static_cast<std::size_t>(s.kind)]));
-  }
-}
-
 // ---------------------------------------------------------------------------------------------
-// Movable objects: vehicle and container prototypes in their own frame (x forward, y left,
-// z up, origin on the ground under their centre), placed as SceneObjects.
-
-Mesh vehicle_mesh(bool van, std::string_view paint) {
-  Mesh mesh;
-  Builder mb(mesh);
-  const std::uint16_t body = mb.material(paint), glass = mb.material("vehicle_glass"), tyre = mb.material("vehicle_tyre");
-  const float hl = van ? 2.65f : 2.2f, hw = van ? 1.0f : 0.9f, wheel_r = van ? 0.36f : 0.32f;
-  const float wheel_x = van ? 1.8f : 1.35f;
-  for (const float sx : {-1.0f, 1.0f}) {
-    for (const float sy : {-1.0f, 1.0f}) {
-      const Vector3f c(sx * wheel_x, sy * (hw - 0.12f), wheel_r);
-      mb.cylinder(c - Vector3f(0.0f, 0.11f, 0.0f), c + Vector3f(0.0f, 0.11f, 0.0f), wheel_r, 12, tyre, true);
-    }
-  }
-  if (van) {
-    mb.box(Vector3f(-hl, -hw, 0.3f), Vector3f(hl - 1.1f, hw, 2.3f), body);
-    mb.box(Vector3f(hl - 1.1f, -hw, 0.3f), Vector3f(hl, hw, 1.2f), body);
-    mb.box(Vector3f(hl - 1.1f, -hw + 0.05f, 1.2f), Vector3f(hl - 0.2f, hw - 0.05f, 1.95f), glass);
-  } else {
-    mb.box(Vector3f(-hl, -hw, 0.28f), Vector3f(hl, hw, 0.95f), body);
-    mb.box(Vector3f(-1.2f, -hw + 0.08f, 0.95f), Vector3f(0.9f, hw - 0.08f, 1.42f), glass);
-    mb.box(Vector3f(-1.15f, -hw + 0.1f, 1.42f), Vector3f(0.8f, hw - 0.1f, 1.48f), body);
-  }
-  return mesh;
-}
-
-// A 20-foot container standing on the kerb-level ground (its frame's origin is at z = 0).
-Mesh container_mesh(std::string_view paint, float floor_z) {
-  Mesh mesh;
-  Builder mb(mesh);
-  mb.box(Vector3f(-3.03f, -1.22f, floor_z), Vector3f(3.03f, 1.22f, floor_z + 2.59f), mb.material(paint), false);
-  return mesh;
-}
+// Placed objects: vehicles parked at the road edges, containers inside blocks.
 
 struct Slot {
   Vector2f p;
@@ -871,16 +620,6 @@ void place_containers(const SceneGeneratorConfig& cfg, const std::vector<Block>&
   }
 }
 
-void add_prototypes(const SceneGeneratorConfig& cfg, Scene& scene) {
-  scene.object_meshes.emplace_back("car_red", vehicle_mesh(false, "vehicle_paint_red"));
-  scene.object_meshes.emplace_back("car_blue", vehicle_mesh(false, "vehicle_paint_blue"));
-  scene.object_meshes.emplace_back("car_silver", vehicle_mesh(false, "vehicle_paint_silver"));
-  scene.object_meshes.emplace_back("car_black", vehicle_mesh(false, "vehicle_paint_black"));
-  scene.object_meshes.emplace_back("van_white", vehicle_mesh(true, "vehicle_paint_white"));
-  scene.object_meshes.emplace_back("container_rust", container_mesh("obstacle_container_rust", cfg.kerb_height_m));
-  scene.object_meshes.emplace_back("container_blue", container_mesh("obstacle_container_blue", cfg.kerb_height_m));
-  scene.object_meshes.emplace_back("container_green", container_mesh("obstacle_container_green", cfg.kerb_height_m));
-}
 
 // ---------------------------------------------------------------------------------------------
 // The street graph: intersections (i, j) first, then the street ends, road_width / 2 inside the
@@ -923,6 +662,99 @@ bool check(bool ok, const char* message, std::string* why) {
 
 }  // namespace
 
+namespace gen {
+
+Tree make_tree(const SceneGeneratorConfig& cfg, const Vector2f& p, std::uint64_t index, float max_radius) {
+  Rng rng(cfg.seed, kTreeShape, index);
+  Tree t;
+  t.p = p;
+  t.kind = rng.below(3);
+  t.trunk_height_m = rng.uniform(3.2f, 4.5f);
+  t.trunk_radius_m = rng.uniform(0.15f, 0.3f);
+  t.canopy_radius_m = std::min(max_radius, rng.uniform(2.0f, 3.5f));
+  t.canopy_half_height_m = t.kind == 2 ? rng.uniform(3.0f, 4.5f) : rng.uniform(1.8f, 3.0f);
+  return t;
+}
+
+void build_vegetation(Builder& mb, const SceneGeneratorConfig& cfg, const Terrain& terrain, const std::vector<Tree>& trees,
+                      const std::vector<Shrub>& shrubs) {
+  static constexpr std::array<std::string_view, 3> kCanopies{"tree_canopy_oak", "tree_canopy_lime", "tree_canopy_pine"};
+  static constexpr std::array<std::string_view, 2> kShrubs{"shrub_boxwood", "shrub_privet"};
+  const std::uint16_t bark = mb.material("tree_trunk_bark");
+  for (std::size_t k = 0; k < trees.size(); ++k) {
+    const Tree& t = trees[k];
+    const float z0 = cfg.kerb_height_m + terrain.height(t.p);
+    const Vector3f base(t.p.x(), t.p.y(), z0);
+    // The canopy's centre, high enough that its (jittered) bottom is >= 2.6 m above the ground.
+    const float h = std::max(t.trunk_height_m + 0.8f * t.canopy_half_height_m, 2.6f + 1.07f * t.canopy_half_height_m);
+    mb.cylinder(base, base + Vector3f(0.0f, 0.0f, h), t.trunk_radius_m, 8, bark, false);  // up to the centre
+    Rng rng(cfg.seed, kTreeShape, 1000000 + k);
+    const Vector3f centre = base + Vector3f(0.0f, 0.0f, h);
+    mb.ellipsoid(centre, Vector3f(t.canopy_radius_m, t.canopy_radius_m, t.canopy_half_height_m), cfg.canopy_segments,
+                 cfg.canopy_rings, 0.06f, z0, rng, mb.material(kCanopies[static_cast<std::size_t>(t.kind)]));
+  }
+  for (std::size_t k = 0; k < shrubs.size(); ++k) {
+    const Shrub& s = shrubs[k];
+    const float z0 = cfg.kerb_height_m + terrain.height(s.p);
+    Rng rng(cfg.seed, kShrub, 1000000 + k);
+    const Vector3f centre(s.p.x(), s.p.y(), z0 + 0.8f * s.radii.z());
+    mb.ellipsoid(centre, s.radii, 12, 7, 0.1f, z0 + 0.02f, rng, mb.material(kShrubs[static_cast<std::size_t>(s.kind)]));
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Movable objects: vehicle and container prototypes in their own frame (x forward, y left,
+// z up, origin on the ground under their centre), placed as SceneObjects.
+
+namespace {
+
+Mesh vehicle_mesh(bool van, std::string_view paint) {
+  Mesh mesh;
+  Builder mb(mesh);
+  const std::uint16_t body = mb.material(paint), glass = mb.material("vehicle_glass"), tyre = mb.material("vehicle_tyre");
+  const float hl = van ? 2.65f : 2.2f, hw = van ? 1.0f : 0.9f, wheel_r = van ? 0.36f : 0.32f;
+  const float wheel_x = van ? 1.8f : 1.35f;
+  for (const float sx : {-1.0f, 1.0f}) {
+    for (const float sy : {-1.0f, 1.0f}) {
+      const Vector3f c(sx * wheel_x, sy * (hw - 0.12f), wheel_r);
+      mb.cylinder(c - Vector3f(0.0f, 0.11f, 0.0f), c + Vector3f(0.0f, 0.11f, 0.0f), wheel_r, 12, tyre, true);
+    }
+  }
+  if (van) {
+    mb.box(Vector3f(-hl, -hw, 0.3f), Vector3f(hl - 1.1f, hw, 2.3f), body);
+    mb.box(Vector3f(hl - 1.1f, -hw, 0.3f), Vector3f(hl, hw, 1.2f), body);
+    mb.box(Vector3f(hl - 1.1f, -hw + 0.05f, 1.2f), Vector3f(hl - 0.2f, hw - 0.05f, 1.95f), glass);
+  } else {
+    mb.box(Vector3f(-hl, -hw, 0.28f), Vector3f(hl, hw, 0.95f), body);
+    mb.box(Vector3f(-1.2f, -hw + 0.08f, 0.95f), Vector3f(0.9f, hw - 0.08f, 1.42f), glass);
+    mb.box(Vector3f(-1.15f, -hw + 0.1f, 1.42f), Vector3f(0.8f, hw - 0.1f, 1.48f), body);
+  }
+  return mesh;
+}
+
+// A 20-foot container standing on the kerb-level ground (its frame's origin is at z = 0).
+Mesh container_mesh(std::string_view paint, float floor_z) {
+  Mesh mesh;
+  Builder mb(mesh);
+  mb.box(Vector3f(-3.03f, -1.22f, floor_z), Vector3f(3.03f, 1.22f, floor_z + 2.59f), mb.material(paint), false);
+  return mesh;
+}
+
+}  // namespace
+
+void add_prototypes(const SceneGeneratorConfig& cfg, Scene& scene) {
+  scene.object_meshes.emplace_back("car_red", vehicle_mesh(false, "vehicle_paint_red"));
+  scene.object_meshes.emplace_back("car_blue", vehicle_mesh(false, "vehicle_paint_blue"));
+  scene.object_meshes.emplace_back("car_silver", vehicle_mesh(false, "vehicle_paint_silver"));
+  scene.object_meshes.emplace_back("car_black", vehicle_mesh(false, "vehicle_paint_black"));
+  scene.object_meshes.emplace_back("van_white", vehicle_mesh(true, "vehicle_paint_white"));
+  scene.object_meshes.emplace_back("container_rust", container_mesh("obstacle_container_rust", cfg.kerb_height_m));
+  scene.object_meshes.emplace_back("container_blue", container_mesh("obstacle_container_blue", cfg.kerb_height_m));
+  scene.object_meshes.emplace_back("container_green", container_mesh("obstacle_container_green", cfg.kerb_height_m));
+}
+
+}  // namespace gen
+
 float distance_to_centre_line(const StreetNetwork& streets, const Eigen::Vector2f& p_world) {
   float best = std::numeric_limits<float>::infinity();
   for (const auto& [a, b] : streets.edges) {
@@ -936,7 +768,15 @@ float distance_to_centre_line(const StreetNetwork& streets, const Eigen::Vector2
 }
 
 bool is_drivable(const StreetNetwork& streets, const Eigen::Vector2f& p_world, float margin_m) {
-  return distance_to_centre_line(streets, p_world) <= 0.5f * streets.road_width_m - margin_m;
+  for (std::size_t k = 0; k < streets.edges.size(); ++k) {
+    const auto [a, b] = streets.edges[k];
+    const Vector2f pa = streets.nodes_m[static_cast<std::size_t>(a)], pb = streets.nodes_m[static_cast<std::size_t>(b)];
+    const Vector2f d = pb - pa;
+    const float len2 = d.squaredNorm();
+    const float t = len2 > 0.0f ? std::clamp((p_world - pa).dot(d) / len2, 0.0f, 1.0f) : 0.0f;
+    if ((p_world - (pa + t * d)).norm() <= 0.5f * streets.width_of(k) - margin_m) return true;
+  }
+  return false;
 }
 
 bool SceneGeneratorConfig::IsValid(std::string* why) const {
@@ -961,16 +801,24 @@ bool SceneGeneratorConfig::IsValid(std::string* why) const {
          check(num_vehicles >= 0 && num_vehicles <= 100000 && num_containers >= 0 && num_containers <= 10000,
                "num_vehicles / num_containers out of range", why) &&
          check(in(ground_cell_m, 0.1f, 50.0f) && size_m / ground_cell_m <= 4000.0f,
-               "ground_cell_m must be in [0.1, 50] with at most 4000 cells per side", why);
+               "ground_cell_m must be in [0.1, 50] with at most 4000 cells per side", why) &&
+         check(in(max_grade, 0.0f, 0.3f), "max_grade must be in [0, 0.3]", why) &&
+         check(in(parking_fraction, 0.0f, 1.0f) && in(plaza_fraction, 0.0f, 1.0f), "fractions must be in [0, 1]", why) &&
+         check(num_cul_de_sacs >= 0 && num_cul_de_sacs <= 1000, "num_cul_de_sacs must be in [0, 1000]", why) &&
+         check(layout == SiteLayout::kGrid || (size_m <= 2000.0f && road_width_m >= 5.0f),
+               "the organic layout needs size_m <= 2000 and road_width_m >= 5", why);
 }
 
 GeneratedSite generate_scene(const SceneGeneratorConfig& cfg) {
   std::string why;
   if (!cfg.IsValid(&why)) throw std::invalid_argument("SceneGeneratorConfig: " + why);
+  const Terrain terrain = make_terrain(cfg.seed, cfg.max_grade, cfg.size_m);
+  if (cfg.layout == SiteLayout::kOrganic) return gen::generate_organic(cfg, terrain);
   const Axis ax = make_axis(cfg, Rng(cfg.seed, kStreetsX));
   const Axis ay = make_axis(cfg, Rng(cfg.seed, kStreetsY));
   const std::vector<Block> blocks = make_blocks(cfg, ax, ay);
-  const Buildings buildings = plan_buildings(cfg, blocks);
+  Buildings buildings = plan_buildings(cfg, blocks);
+  if (!terrain.flat()) place_on_terrain(terrain, buildings);
 
   std::vector<Tree> trees;
   std::vector<Shrub> shrubs;
@@ -983,10 +831,11 @@ GeneratedSite generate_scene(const SceneGeneratorConfig& cfg) {
   site.arcades = buildings.arcades;
   Scene& scene = site.scene;
   scene.bounds_m = Box2(Vector2f(0.0f, 0.0f), Vector2f(cfg.size_m, cfg.size_m));
+  scene.terrain = terrain;
   Builder mb(scene.static_mesh);
-  build_ground(mb, GroundContext{cfg, ax, ay, blocks, buildings.arcades});
+  build_ground(mb, GroundContext{cfg, ax, ay, blocks, buildings.arcades, terrain});
   for (const BuildingPlan& b : buildings.plans) build_building(mb, b, cfg.arcade_clear_height_m);
-  build_vegetation(mb, cfg, trees, shrubs);
+  build_vegetation(mb, cfg, terrain, trees, shrubs);
   add_prototypes(cfg, scene);
   place_vehicles(cfg, site.streets, scene);
   place_containers(cfg, blocks, buildings, trees, shrubs, scene);

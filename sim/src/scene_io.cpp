@@ -354,7 +354,7 @@ std::vector<SceneObject> read_objects(const YamlContext& ctx, const YAML::Node& 
 }
 
 StreetNetwork read_streets(const YamlContext& ctx, const YAML::Node& node, const Eigen::AlignedBox2f& bounds) {
-  ctx.check_keys(node, "streets", {"road_width_m", "nodes_m", "edges"}, {"road_width_m", "nodes_m", "edges"});
+  ctx.check_keys(node, "streets", {"road_width_m", "nodes_m", "edges", "edge_width_m"}, {"road_width_m", "nodes_m", "edges"});
   StreetNetwork streets;
   const double road_width_m = ctx.number(node["road_width_m"], "streets.road_width_m");
   if (!(road_width_m > 0.0 && road_width_m <= kMaxRoadWidth_m)) {
@@ -387,6 +387,15 @@ StreetNetwork read_streets(const YamlContext& ctx, const YAML::Node& node, const
     }
     streets.edges.emplace_back(a, b);
   }
+  if (node["edge_width_m"].IsDefined()) {
+    const std::vector<double> w = ctx.numbers(node["edge_width_m"], "streets.edge_width_m", streets.edges.size());
+    for (const double v : w) {
+      if (!(v > 0.0 && v <= kMaxRoadWidth_m)) {
+        ctx.fail_at(node["edge_width_m"], "streets.edge_width_m", "every width must be in (0, " + std::to_string(static_cast<int>(kMaxRoadWidth_m)) + " m]");
+      }
+      streets.edge_width_m.push_back(static_cast<float>(v));
+    }
+  }
   return streets;
 }
 
@@ -397,12 +406,29 @@ struct SceneYaml {
   std::vector<std::pair<std::string, std::string>> object_meshes;  // name, file
   std::vector<SceneObject> objects;
   std::optional<StreetNetwork> streets;
+  Terrain terrain;
 };
+
+// terrain: a list of [amplitude_m, kx_per_m, ky_per_m, phase_rad] waves (terrain.hpp).
+Terrain read_terrain(const YamlContext& ctx, const YAML::Node& node) {
+  if (!node.IsSequence()) ctx.fail_at(node, "terrain", "must be a list of [amplitude_m, kx_per_m, ky_per_m, phase_rad]");
+  if (node.size() > 64) ctx.fail_at(node, "terrain", "has more than the limit of 64 waves");
+  Terrain t;
+  for (std::size_t i = 0; i < node.size(); ++i) {
+    const std::string key = "terrain[" + std::to_string(i) + "]";
+    const std::vector<double> v = ctx.numbers(node[i], key, 4);
+    if (!(std::abs(v[0]) <= 100.0 && std::abs(v[1]) <= 10.0 && std::abs(v[2]) <= 10.0 && std::abs(v[3]) <= 1000.0)) {
+      ctx.fail_at(node[i], key, "out of range (|amplitude_m| <= 100, |k| <= 10 per m, |phase_rad| <= 1000)");
+    }
+    t.waves.push_back({v[0], Eigen::Vector2d(v[1], v[2]), v[3]});
+  }
+  return t;
+}
 
 SceneYaml read_scene_yaml(const fs::path& file) {
   const YamlContext ctx{file};
   const YAML::Node root = parse_yaml(file);
-  ctx.check_keys(root, "", {"format", "bounds_m", "static", "object_meshes", "objects", "streets"},
+  ctx.check_keys(root, "", {"format", "bounds_m", "static", "object_meshes", "objects", "streets", "terrain"},
                  {"format", "bounds_m", "static"});
   if (ctx.string(root["format"], "format") != kFormat) {
     ctx.fail_at(root["format"], "format", std::string("must be ") + kFormat);
@@ -415,6 +441,7 @@ SceneYaml read_scene_yaml(const fs::path& file) {
   for (const auto& [name, path] : out.object_meshes) names.insert(name);
   out.objects = read_objects(ctx, root["objects"], names, out.bounds_m);
   if (root["streets"].IsDefined()) out.streets = read_streets(ctx, root["streets"], out.bounds_m);
+  if (root["terrain"].IsDefined()) out.terrain = read_terrain(ctx, root["terrain"]);
   return out;
 }
 
@@ -465,7 +492,25 @@ std::string scene_yaml_text(const Scene& scene, const StreetNetwork* streets,
     if (streets->edges.empty()) y << YAML::Flow;
     y << YAML::BeginSeq;
     for (const auto& [a, b] : streets->edges) y << YAML::Flow << YAML::BeginSeq << a << b << YAML::EndSeq;
-    y << YAML::EndSeq << YAML::EndMap;
+    y << YAML::EndSeq;
+    if (!streets->edge_width_m.empty()) {
+      y << YAML::Key << "edge_width_m" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+      for (const float w : streets->edge_width_m) y << fixed4(w);
+      y << YAML::EndSeq;
+    }
+    y << YAML::EndMap;
+  }
+  if (!scene.terrain.flat()) {  // waves with 12 significant digits: the height field reads back exactly enough
+    y << YAML::Key << "terrain" << YAML::Value << YAML::BeginSeq;
+    for (const TerrainWave& w : scene.terrain.waves) {
+      char text[4][40];
+      std::snprintf(text[0], sizeof text[0], "%.12g", w.amplitude_m);
+      std::snprintf(text[1], sizeof text[1], "%.12g", w.wavenumber_per_m.x());
+      std::snprintf(text[2], sizeof text[2], "%.12g", w.wavenumber_per_m.y());
+      std::snprintf(text[3], sizeof text[3], "%.12g", w.phase_rad);
+      y << YAML::Flow << YAML::BeginSeq << text[0] << text[1] << text[2] << text[3] << YAML::EndSeq;
+    }
+    y << YAML::EndSeq;
   }
   y << YAML::EndMap;
   if (!y.good()) fail(file, "YAML emitter error: " + y.GetLastError());
@@ -621,6 +666,7 @@ Scene load_scene(const fs::path& scene_yaml) {
   const fs::path base = scene_yaml.parent_path();
   Scene scene;
   scene.bounds_m = parsed.bounds_m;
+  scene.terrain = parsed.terrain;
   // Static geometry may reach a little beyond the site, never far (the renderers grid the whole
   // extent); objects are small; and the whole, once every object is placed, stays countable.
   const Eigen::Vector2f margin = Eigen::Vector2f::Constant(kMaxOutsideSite_m);

@@ -211,12 +211,14 @@ std::vector<Eigen::Vector2d> plan_route(const SimulationConfig& config, const st
   return random_street_route(streets->nodes_m, streets->edges, config.street_route_length_m, config.route_seed);
 }
 
-// Height of the ground under xy (the robot drives on roads at 0 and raised ground at the kerb
-// height): a downward ray from just above the highest kerb.
-double ground_z(const Raycaster& raycaster, const Eigen::Vector2d& xy) {
-  const auto hit = raycaster.intersect(Eigen::Vector3f(static_cast<float>(xy.x()), static_cast<float>(xy.y()), 0.5f),
+// Height of the ground under xy (the robot drives on roads on the terrain and on raised ground a
+// kerb higher): a downward ray from just above the highest kerb.
+double ground_z(const Raycaster& raycaster, const Terrain& terrain, const Eigen::Vector2d& xy) {
+  const double h = terrain.height(xy);
+  const float top = static_cast<float>(h) + 0.5f;
+  const auto hit = raycaster.intersect(Eigen::Vector3f(static_cast<float>(xy.x()), static_cast<float>(xy.y()), top),
                                        Eigen::Vector3f(0.0f, 0.0f, -1.0f), 2.0f);
-  return hit ? 0.5 - hit->range_m : 0.0;
+  return hit ? static_cast<double>(top) - hit->range_m : h;
 }
 
 // The YAML files below are written with yaml-cpp's emitter, which quotes any string that needs
@@ -409,7 +411,7 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   }
   auto T_world_base = [&](double t) {
     const Pose2 pose = motion.at_time(t);
-    return to_isometry3(pose, ground_z(raycaster, pose.position_m));
+    return to_isometry3(pose, ground_z(raycaster, base.scene.terrain, pose.position_m), base.scene.terrain.gradient(pose.position_m));
   };
   auto active = [&](FaultType type, double t) -> const Fault* {
     for (const Fault& f : config.faults) {
@@ -436,7 +438,7 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
     if (!base.streets) throw std::invalid_argument("actors: the scene has no streets for them (a scene file without streets)");
     actors.emplace(config.actors, *base.streets, config.generator.sidewalk_width_m, motion.duration_s() + 1.0,
                    hash_combine(config.seed, 0xAC7025), static_cast<std::uint16_t>(mission.scene.objects.size() + 1),
-                   [&raycaster](const Eigen::Vector2d& xy) { return ground_z(raycaster, xy); });
+                   [&raycaster, &base](const Eigen::Vector2d& xy) { return ground_z(raycaster, base.scene.terrain, xy); });
     moving_instances.first_instance = actors->first_instance();
     for (std::size_t a = 0; a < actors->size(); ++a) moving_instances.kitti_id.push_back(actor_kitti_id(actors->kind(a)));
   }

@@ -8,6 +8,7 @@
 
 #include "sim/faults.hpp"
 #include "sim/rng.hpp"
+#include "sim/terrain.hpp"
 
 namespace sim {
 namespace {
@@ -31,6 +32,14 @@ std::vector<Eigen::Vector2d> distinct(std::vector<Eigen::Vector2d> w) {
 Eigen::Isometry3d to_isometry3(const Pose2& pose, double z_m) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = Eigen::AngleAxisd(pose.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  T.translation() << pose.position_m.x(), pose.position_m.y(), z_m;
+  return T;
+}
+
+Eigen::Isometry3d to_isometry3(const Pose2& pose, double z_m, const Eigen::Vector2d& ground_gradient) {
+  if (ground_gradient.isZero(0.0)) return to_isometry3(pose, z_m);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = rotation_on_slope(ground_gradient, pose.yaw_rad);
   T.translation() << pose.position_m.x(), pose.position_m.y(), z_m;
   return T;
 }

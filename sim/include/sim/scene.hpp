@@ -1,7 +1,7 @@
 #pragma once
 // The scene model: triangle meshes whose materials carry semantic classes, plus movable
 // objects placed by a pose. Units are metres; the world frame is x east, y north, z up,
-// with the ground plane at z = 0. File format: docs/SCENES.md.
+// with the ground at z = 0 unless the scene has a terrain (terrain.hpp). File format: docs/SCENES.md.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "sim/semantic_class.hpp"
+#include "sim/terrain.hpp"
 
 namespace sim {
 
@@ -46,7 +47,11 @@ struct Scene {
   std::vector<std::pair<std::string, Mesh>> object_meshes;  // named prototypes, object frame
   std::vector<SceneObject> objects;
   Eigen::AlignedBox2f bounds_m;                   // the site's extent in xy
+  Terrain terrain;                                // objects stand on it (flat: z = 0)
 
+  // Where object `o` stands: on flat terrain o.T_world_object(), else on the terrain's surface
+  // under its position, tilted with it.
+  Eigen::Isometry3f T_world_object(const SceneObject& o) const;
   const Mesh& object_mesh(const std::string& name) const;  // throws std::out_of_range
 };
 

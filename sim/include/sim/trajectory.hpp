@@ -21,6 +21,10 @@ struct Pose2 {
 };
 
 Eigen::Isometry3d to_isometry3(const Pose2& pose, double z_m = 0.0);
+// The base standing at `pose`, z_m, on ground whose gradient (dz/dx, dz/dy) is `ground_gradient`:
+// pitched and rolled with it (terrain.hpp rotation_on_slope: pitch = -atan(g . heading), roll =
+// atan((g . left) cos(pitch))); exactly to_isometry3(pose, z_m) on level ground.
+Eigen::Isometry3d to_isometry3(const Pose2& pose, double z_m, const Eigen::Vector2d& ground_gradient);
 
 // A polyline route whose corners are rounded by circular arcs, driven at constant speed.
 // Heading follows the path tangent, so it is continuous.
