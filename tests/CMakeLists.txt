@@ -58,7 +58,7 @@ ugvreg_add_test(test_scenario_yaml sim localizer yaml-cpp ugvreg_tools)
 target_sources(test_scenario_yaml PRIVATE ${PROJECT_SOURCE_DIR}/tools/scenario_yaml.cpp)
 # run's report (docs/SCENARIOS.md, "The report"): its figure parts and page here, the whole page in
 # headless Chromium in report:chromium (ctest -L report; the screenshot stays in report-check/).
-ugvreg_add_test(test_report ugvreg_report sim opencv_imgproc)
+ugvreg_add_test(test_report ugvreg_report sim opencv_imgproc opencv_imgcodecs)
 add_test(NAME report:chromium
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/report_check/run.sh $<TARGET_FILE:ugvreg> ${CMAKE_BINARY_DIR}/report-check)
 set_tests_properties(report:chromium PROPERTIES LABELS report ENVIRONMENT "${UGVREG_TEST_ENVIRONMENT}" TIMEOUT 300)

@@ -6,12 +6,15 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <string>
+#include <unistd.h>
 
 #include "figure.hpp"
 #include "pictures.hpp"
 #include "report.hpp"
 #include "sim/aerial.hpp"
+#include "temp_dir.hpp"
 
 using namespace ugvreg;
 using json = nlohmann::json;
@@ -102,6 +105,28 @@ TEST_CASE("class legend: exactly the classes present, each swatch in its class c
   cv::Mat match(1, 6, CV_8U);
   for (int m = 0; m < 6; ++m) match.at<std::uint8_t>(m) = static_cast<std::uint8_t>(m + 1);
   CHECK(classes_present(match_labels_as_classes(match)) == std::vector<int>{1, 2, 3, 4, 5, 8});
+}
+
+TEST_CASE("map labels picture: its legend lists exactly the classes of either panel") {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("ugvreg_test_report_" + std::to_string(::getpid()));
+  const RemoveAtExit cleanup{dir};
+  std::filesystem::create_directories(dir / "truth/aerial");  // no sensor/aerial/map.yaml: panels without axes
+  cv::Mat match(30, 40, CV_8U, cv::Scalar(1));                // MatchClass 1 (road)
+  match(cv::Rect(0, 0, 5, 5)).setTo(6);                       // MatchClass 6 (object: vehicle, 8)
+  cv::Mat truth(30, 40, CV_8U, cv::Scalar(3));                // grass
+  truth.at<std::uint8_t>(29, 39) = 4;                         // building
+  REQUIRE(cv::imwrite((dir / "truth/aerial/labels.png").string(), truth));
+  const cv::Mat picture = map_labels_picture(match, dir / "truth/aerial/labels.png");
+  const std::vector<int> expected{1, 3, 4, 8};
+  const int x = 2 * (40 + 12);  // the legend, after both panels and their gaps
+  REQUIRE(picture.cols > x + 30);
+  for (std::size_t i = 0; i < expected.size(); ++i) {
+    const cv::Mat id(1, 1, CV_8U, cv::Scalar(expected[i]));
+    CHECK(picture.at<cv::Vec3b>(kLegendRow * static_cast<int>(i + 1) + kLegendRow / 2, x + 16) ==
+          sim::label_colours(id).at<cv::Vec3b>(0, 0));
+  }
+  const int below = kLegendRow * static_cast<int>(expected.size() + 1) + kLegendRow / 2;  // no fifth row
+  CHECK((below >= picture.rows || picture.at<cv::Vec3b>(below, x + 16) == cv::Vec3b(255, 255, 255)));
 }
 
 TEST_CASE("map axes: each tick label is the map coordinate of the pixel it marks, and the scale bar fits") {
