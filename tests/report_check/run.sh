@@ -84,4 +84,5 @@ for f in $(grep -o 'href="\.\./[^"]*"' "$report/index.html" | sed 's#href="\.\./
 done
 grep -q 'href="../metrics.json"' "$report/index.html" || { echo "FAIL: no link to metrics.json"; exit 1; }
 [ -s "$work/report.png" ] || { echo "FAIL: no screenshot"; exit 1; }
+rm -rf "$work/profile"  # Chromium's; the screenshot and the report stay
 echo "report:chromium: $images images decoded, no console messages; screenshot $work/report.png"
