@@ -14,6 +14,7 @@ packages=(
   libzstd-dev liblz4-dev  # compressed MCAP chunks (ROS 2 bags)
   tcpdump gdal-bin  # used by the interop tests to check our pcap and GeoTIFF output
   chromium  # headless, by the report test (tests/report_check) that loads run's HTML report
+  slurm-wlm munge parallel  # sweep engines (docs/SWEEPS.md); the sweep:engines test starts a one-node Slurm cluster
 )
 # Node.js and npm run the independent MCAP reader of the interop test (tests/mcap_check); a machine
 # that has node and npm already keeps its own.

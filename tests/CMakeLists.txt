@@ -108,6 +108,16 @@ foreach(name default winter paper-site moved-vehicles new-obstacles heavy-drift 
     ENVIRONMENT "${UGVREG_TEST_ENVIRONMENT};LP_NUM_THREADS=1" TIMEOUT 900)
 endforeach()
 
+# Sweeps on real engines (docs/SWEEPS.md): a 3-scenario x 2-point x 3-seed sweep run sequentially,
+# through GNU parallel, as a Slurm job array on a single-node cluster the test starts, and killed
+# with SIGKILL then resumed; all give the same metrics.json. Needs root, parallel, slurm-wlm and
+# munge (scripts/setup.sh); fails, not skips, without them. About 2 min on 2 cores.
+add_test(NAME sweep:engines
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_sweep.sh $<TARGET_FILE:ugvreg> ${PROJECT_SOURCE_DIR}
+          ${UGVREG_SCENARIO_DIR}/models ${CMAKE_CURRENT_BINARY_DIR}/sweep-engines)
+set_tests_properties(sweep:engines PROPERTIES FIXTURES_REQUIRED segmenters LABELS "sweep"
+  ENVIRONMENT "${UGVREG_TEST_ENVIRONMENT}" TIMEOUT 600)
+
 # --- Fuzzing (docs/RELIABILITY.md "Fuzzing") ---------------------------------------------------
 # One fuzz target per reader of outside input, in tests/fuzz/. Here (the normal build) each runs
 # under a replay driver as ctest entry fuzz:<reader> (ctest -L fuzz): its seed corpus, fixed

@@ -2,12 +2,21 @@
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 # What the tests check of the tools on its own: trajectory errors against truth/ (evaluate.cpp)
-# the output policy (output.cpp) and the live mode's helpers (live.cpp).
-add_library(ugvreg_tools STATIC evaluate.cpp output.cpp live.cpp)
-target_include_directories(ugvreg_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(ugvreg_tools PUBLIC localizer PRIVATE nlohmann_json::nlohmann_json)
+# the output policy (output.cpp) and the live mode's helpers (live.cpp), provenance and threads
+# (provenance.cpp), the statistics and gates of sweeps (sweep_stats.cpp, sweep_gate.cpp).
+add_library(ugvreg_tools STATIC evaluate.cpp output.cpp live.cpp provenance.cpp sweep_stats.cpp sweep_gate.cpp)
+target_include_directories(ugvreg_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(ugvreg_tools PUBLIC localizer nlohmann_json::nlohmann_json PRIVATE yaml-cpp TBB::tbb opencv_core)
 target_compile_definitions(ugvreg_tools PRIVATE UGVREG_VERSION="${PROJECT_VERSION}")
 ugvreg_set_warnings(ugvreg_tools)
+# The git commit of the source tree, looked up at every build (tools/git_commit.cmake); the header
+# changes, and provenance.cpp is recompiled, only when the commit or its modified state does.
+add_custom_target(ugvreg_git_commit
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/ugvreg_git_commit.inc
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/git_commit.cmake
+  BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/ugvreg_git_commit.inc
+  COMMENT "git commit for ugvreg --version")
+add_dependencies(ugvreg_tools ugvreg_git_commit)
 
 # MCAP (ROS 2 bags) and the CDR messages ugvreg reads and writes in them (docs/INTEROP.md); zstd and
 # lz4 for compressed chunks. The localizer does not depend on it.
@@ -29,6 +38,10 @@ add_executable(ugvreg
   cmd_mcap.cpp
   scenario_yaml.cpp
   run_command.cpp
+  run_prepare.cpp
+  sweep_plan.cpp
+  sweep_shard.cpp
+  sweep_command.cpp
   cmd_segment.cpp
   cmd_localize.cpp
   cmd_replay.cpp

@@ -22,11 +22,13 @@
 #include "localizer/pipeline.hpp"
 #include "output.hpp"
 #include "pictures.hpp"
+#include "provenance.hpp"
 #include "run_command.hpp"
 #include "scenario_yaml.hpp"
 #include "sim/dataset_writer.hpp"
 #include "sim/scene_io.hpp"
 #include "sim/simulate.hpp"
+#include "sweep_command.hpp"
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;
@@ -81,6 +83,7 @@ int cmd_simulate(const fs::path& scenario_file, const fs::path& out, std::option
   const sim::SimulationSummary s = sim::simulate(scenario.simulation, folder.staging(), [&progress](const sim::SimulationProgress& p) {
     progress(p.stage, p.done, p.total);
   });
+  ugvreg::stamp_dataset_yaml(folder.staging());
   folder.commit();
   std::printf("dataset: %s (%zu frames, %.0f m route, %zu points, %zu triangles, %zu changes, %.1f s)\n"
               "overview: %s\n",
@@ -199,6 +202,14 @@ int main(int argc, char** argv) {
   mallopt(M_TRIM_THRESHOLD, 256 << 20);
   CLI::App app{"ugvreg: UGV registration in UAV maps without GPS, and its simulation testbed"};
   app.require_subcommand(1);
+  app.set_version_flag("--version", ugvreg::version_line());
+  // --threads N anywhere on the line (fallthrough), applied as soon as it is parsed: before any
+  // command runs, including those run by their CLI11 callback.
+  app.fallthrough();
+  app.add_option_function<int>("--threads", [](const int& n) { ugvreg::set_threads(n); },
+                               "Worker threads of every command (TBB, OpenCV, Mesa llvmpipe); 0: every core")
+      ->check(CLI::Range(0, 4096))
+      ->trigger_on_parse();
 
   std::uint64_t scene_seed = 1;
   float size_m = 200.0f;
@@ -248,7 +259,7 @@ int main(int argc, char** argv) {
   ugvreg::add_mcap_commands(app);
 
   ugvreg::RunOptions ro;
-  auto* run = app.add_subcommand("run", "Simulate a scenario once, run the four variants K times, write metrics and a report");
+  auto* run = app.add_subcommand("run", "Simulate a scenario once, run the eight variants over seeds 1..K (a one-scenario sweep), write metrics, per-run files and a report");
   run->add_option("--scenario", ro.scenario, "Scenario YAML")->required()->check(CLI::ExistingFile);
   run->add_option("--out", ro.out, "Output folder (dataset/ and results/)")->required();
   run->add_option("--runs", ro.runs, "Seeds per variant (the paper: 20)");
@@ -259,9 +270,13 @@ int main(int argc, char** argv) {
   run->add_option("--cache", ro.cache_option, "Descriptor cache folder (default $XDG_CACHE_HOME/ugvreg; '' for none)");
   run->add_flag("--overwrite", ro.overwrite, "Replace a non-empty --out that ugvreg run did not write");
   run->add_option("--check", ro.check, "Bounds on the mean errors, and variants that must beat others (exit 3 if one fails)")->check(CLI::ExistingFile);
+  run->add_option("--baseline", ro.baseline, "Gate against a recorded baseline (docs/SWEEPS.md; exit 3 if worse)")->check(CLI::ExistingFile);
+  run->add_option("--set", ro.set, "Override a scenario key, KEY=VALUE (e.g. localizer.range_threshold_m=6; repeatable)");
+  ugvreg::add_sweep_commands(app);
 
   // Exit codes: 0 done, 1 bad input or a failure (the message names the file and the problem),
-  // 2 a bad command line, 3 a regression check that does not hold (run --check).
+  // 2 a bad command line, 3 a regression check or gate that does not hold (run --check/--baseline,
+  // sweep aggregate --baselines).
   try {
     app.parse(argc, argv);
   } catch (const CLI::Success& e) {  // --help
