@@ -50,7 +50,7 @@ Terrain make_terrain(std::uint64_t seed, double max_grade, double size_m) {
   double bound = 0.0;
   for (int k = 0; k < 3; ++k) {
     TerrainWave w;
-    const double wavelength = size_m * rng.uniform(0.8, 2.0);
+    const double wavelength = size_m * rng.uniform(0.5, 1.2);
     const double direction = rng.uniform(0.0, 2.0 * M_PI);
     w.wavenumber_per_m = (2.0 * M_PI / wavelength) * Eigen::Vector2d(std::cos(direction), std::sin(direction));
     w.phase_rad = rng.uniform(0.0, 2.0 * M_PI);

@@ -32,7 +32,7 @@ struct Terrain {
   Eigen::Isometry3d frame_on_surface(const Eigen::Vector2d& p_m, double yaw_rad, double z_offset_m = 0.0) const;
 };
 
-// Three waves of wavelength 0.8 to 2 site sizes in seeded directions, scaled so that the grade
+// Three waves of wavelength 0.5 to 1.2 site sizes in seeded directions, scaled so that the grade
 // never exceeds max_grade (0.1 = 10 %). max_grade 0 gives flat terrain.
 Terrain make_terrain(std::uint64_t seed, double max_grade, double size_m);
 
