@@ -99,7 +99,7 @@ add_test(NAME scenario:train-segmenters
   COMMAND sh -c "rm -rf '${UGVREG_SCENARIO_DIR}/models' && '$<TARGET_FILE:ugvreg>' export-training --out '${UGVREG_SCENARIO_DIR}/training' && '$<TARGET_FILE:ugvreg>' train-segmenter --data '${UGVREG_SCENARIO_DIR}/training' --out '${UGVREG_SCENARIO_DIR}/models'")
 set_tests_properties(scenario:train-segmenters PROPERTIES FIXTURES_SETUP segmenters LABELS scenario
   ENVIRONMENT "${UGVREG_TEST_ENVIRONMENT}" TIMEOUT 900)
-foreach(name default winter paper-site moved-vehicles new-obstacles heavy-drift dropout second-site kidnap slam-reset blackout)
+foreach(name default winter paper-site moved-vehicles new-obstacles heavy-drift dropout second-site kidnap slam-reset blackout campus)
   add_test(NAME scenario:${name}
     COMMAND ugvreg run --scenario ${PROJECT_SOURCE_DIR}/scenarios/${name}.yaml --runs 3
             --models ${UGVREG_SCENARIO_DIR}/models --out ${UGVREG_SCENARIO_DIR}/${name}
