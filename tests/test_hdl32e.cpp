@@ -527,3 +527,81 @@ TEST_CASE("on a generated site, non-watertight tracing (the default) returns wha
   CHECK(points > 200000u);
   CHECK(ranges_differ * 1000 < points);
 }
+
+TEST_CASE("with sub-rays a beam grazing a crown's edge in front of a wall returns both, the crown and the wall") {
+  // A panel of tree canopy at x = 10 over y <= 0 (its edge where the beams of azimuth 0 point)
+  // before a wall at x = 20: the beams of firing 0 meet both within their 2 mrad footprint.
+  FlatScene s;
+  add_wall_x(s, 20.0f, 30.0f, 15.0f);
+  add_quad(s, {10, -10, -8}, {10, 0, -8}, {10, 0, 8}, {10, -10, 8}, SemanticClass::kTreeCanopy, 1);
+  const sim::Raycaster rc(s);
+  Hdl32eConfig config;
+  config.range_noise_sigma_m = 0.0f;
+  auto firing0 = [&](const Hdl32eConfig& c) {
+    std::vector<LidarPoint> out;
+    for (const LidarPoint& p : sim::simulate_revolution(rc, static_pose(), 0.0, c, 1, 0).points) {
+      if (p.azimuth_centideg == 0 && std::abs(p.z) < 0.5f * p.range_m * std::sin(10.0 * kPi / 180.0)) out.push_back(p);
+    }
+    return out;
+  };
+  // One ray per beam: exactly on the edge it meets one surface or the other, never both.
+  for (const sim::Hdl32eReturnMode mode : {sim::Hdl32eReturnMode::kStrongest, sim::Hdl32eReturnMode::kDual}) {
+    config.return_mode = mode;
+    const std::vector<LidarPoint> single = firing0(config);
+    std::set<std::uint16_t> rings;
+    for (const LidarPoint& p : single) CHECK(rings.insert(p.ring).second);
+  }
+  config.sub_rays = 16;
+  config.return_mode = sim::Hdl32eReturnMode::kDual;
+  const std::vector<LidarPoint> dual = firing0(config);
+  std::size_t both = 0;
+  for (std::uint16_t ring = 0; ring < 32; ++ring) {
+    const LidarPoint* crown = nullptr;
+    const LidarPoint* wall = nullptr;
+    for (const LidarPoint& p : dual) {
+      if (p.ring != ring) continue;
+      if ((p.label & 0xFFFFu) == static_cast<std::uint32_t>(SemanticClass::kTreeCanopy)) crown = &p;
+      if ((p.label & 0xFFFFu) == static_cast<std::uint32_t>(SemanticClass::kBuilding)) wall = &p;
+    }
+    if (crown == nullptr || wall == nullptr) continue;
+    ++both;
+    const float cos_el = std::cos(static_cast<float>(sim::hdl32e_elevations_deg()[static_cast<std::size_t>(sim::hdl32e_laser(ring))] * kPi / 180.0));
+    CHECK(crown->range_m * cos_el == Approx(10.0f).margin(0.01f));
+    CHECK(wall->range_m * cos_el == Approx(20.0f).margin(0.01f));
+    // The farther one is the last return; the crown (more reflective, nearer, about half the
+    // footprint) the strongest; each with its share of the energy.
+    CHECK(wall->returns == LidarPoint::kReturnLast);
+    CHECK(crown->returns == LidarPoint::kReturnStrongest);
+    CHECK(crown->intensity < 400.0f * 0.5f / 1.1f);
+  }
+  CHECK(both >= 7);  // the rings of |elevation| <= 4 deg (those kept above)
+  // Last mode reports the wall for those beams; strongest mode the crown.
+  config.return_mode = sim::Hdl32eReturnMode::kLast;
+  std::size_t last_wall = 0;
+  for (const LidarPoint& p : firing0(config)) last_wall += (p.label & 0xFFFFu) == static_cast<std::uint32_t>(SemanticClass::kBuilding) ? 1 : 0;
+  CHECK(last_wall >= 7);
+  // The reference tracing agrees bit for bit with the packets.
+  const LidarScan fast = sim::simulate_revolution(rc, static_pose(), 0.0, config, 1, 0, sim::Hdl32eTracing::kPacket16);
+  const LidarScan slow = sim::simulate_revolution(rc, static_pose(), 0.0, config, 1, 0, sim::Hdl32eTracing::kSingleRay);
+  REQUIRE(fast.points.size() == slow.points.size());
+  for (std::size_t i = 0; i < fast.points.size(); ++i) REQUIRE(std::memcmp(&fast.points[i], &slow.points[i], sizeof(LidarPoint)) == 0);
+}
+
+TEST_CASE("one sub-ray in strongest mode is the single-ray model bit for bit, and the beam model is deterministic") {
+  const FlatScene s = box_room({-7, -4, -1.5f}, {12, 9, 3.5f});
+  const sim::Raycaster rc(s);
+  Hdl32eConfig config;
+  config.dropout_probability = 0.1f;
+  const LidarScan a = sim::simulate_revolution(rc, static_pose(), 2.0, config, 5, 3);
+  config.return_mode = sim::Hdl32eReturnMode::kDual;  // one ray: one return, in the beam model's code
+  const LidarScan b = sim::simulate_revolution(rc, static_pose(), 2.0, config, 5, 3);
+  REQUIRE(a.points.size() == b.points.size());
+  for (std::size_t i = 0; i < a.points.size(); ++i) REQUIRE(std::memcmp(&a.points[i], &b.points[i], sizeof(LidarPoint)) == 0);
+  config.sub_rays = 8;
+  const LidarScan c1 = sim::simulate_revolution(rc, static_pose(), 2.0, config, 5, 3);
+  const LidarScan c2 = sim::simulate_revolution(rc, static_pose(), 2.0, config, 5, 3);
+  REQUIRE(c1.points.size() == c2.points.size());
+  for (std::size_t i = 0; i < c1.points.size(); ++i) REQUIRE(std::memcmp(&c1.points[i], &c2.points[i], sizeof(LidarPoint)) == 0);
+  config.sub_rays = 65;
+  CHECK_THROWS_AS(sim::simulate_revolution(rc, static_pose(), 2.0, config, 5, 3), std::runtime_error);
+}

@@ -5,16 +5,20 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <string>
 #include <vector>
 
 #include "localizer/velodyne_pcap.hpp"
+#include "sim/dataset_writer.hpp"
 #include "sim/hdl32e.hpp"
+#include "sim/simulate.hpp"
 #include "sim/velodyne_pcap.hpp"
 
 #include "temp_dir.hpp"
@@ -608,4 +612,174 @@ TEST_CASE("malformed pcapng captures are rejected with the file, the place and t
     put32(b, 0, 0x0A0D0D0A);
     expect_error(b, "ng_no_section.pcapng", "bad pcapng byte-order magic");
   }
+}
+
+TEST_CASE("the continuous stream of a simulated mission decodes to one revolution per 0.1 s with no gap") {
+  // A 10 s mission with lidar.continuous: every revolution in lidar.pcap, the frames among them.
+  sim::SimulationConfig config;
+  config.name = "stream";
+  config.generator.size_m = 80.0f;
+  config.generator.num_vehicles = 2;
+  config.generator.num_containers = 0;
+  config.street_route_length_m = 15.0;
+  config.robot.render_camera = false;
+  config.lidar_continuous = true;
+  const fs::path out = capture().dir / "stream";
+  sim::simulate(config, out);
+  const double revolution_s = sim::hdl32e_revolution_duration_s(10.0);
+
+  // Frames: revolution starts, one per period.
+  std::ifstream frames(out / "sensor/frames.csv");
+  std::string line;
+  std::getline(frames, line);
+  std::vector<double> frame_t;
+  std::vector<std::string> frame_scan;
+  while (std::getline(frames, line)) {
+    const std::size_t a = line.find(','), b = line.find(',', a + 1), c = line.find(',', b + 1);
+    frame_t.push_back(std::stod(line.substr(a + 1, b - a - 1)));
+    frame_scan.push_back(line.substr(b + 1, c - b - 1));
+  }
+  REQUIRE(frame_t.size() >= 8);
+  const long last = std::lround(frame_t.back() / revolution_s);
+  for (const double t : frame_t) CHECK(std::abs(t / revolution_s - std::round(t / revolution_s)) < 1e-4);
+
+  // The project's reader: every revolution from 0 to the last frame's, complete, back to back.
+  const auto revs = localizer::read_velodyne_pcap(out / "sensor/lidar.pcap");
+  REQUIRE(static_cast<long>(revs.size()) == last + 1);
+  for (std::size_t r = 0; r < revs.size(); ++r) {
+    CHECK(revs[r].num_firings == 2170);
+    CHECK(revs[r].t_start_s - sim::kVelodynePcapEpochUnix_s == Approx(static_cast<double>(r) * revolution_s).margin(1.5e-6));
+  }
+  // Each frame's PCD is its revolution of the stream.
+  for (std::size_t k = 0; k < frame_t.size(); ++k) {
+    std::ifstream pcd(out / "sensor" / frame_scan[k]);
+    std::size_t points = 0;
+    while (std::getline(pcd, line) && line.rfind("DATA", 0) != 0) {
+      if (line.rfind("POINTS ", 0) == 0) points = std::stoul(line.substr(7));
+    }
+    CHECK(points == revs[static_cast<std::size_t>(std::lround(frame_t[k] / revolution_s))].cloud.points.size());
+  }
+  // The packets: ceil(revolutions * 2170 / 12), every record 552.96 us after the previous.
+  const std::vector<unsigned char> b = read_bytes(out / "sensor/lidar.pcap");
+  std::vector<std::int64_t> t;  // record times, us
+  for (std::size_t at = kGlobalHeader; at + kRecordHeader <= b.size(); at += kRecordHeader + le32(&b[at + 8])) {
+    t.push_back(std::int64_t{le32(&b[at])} * 1000000 + le32(&b[at + 4]));
+  }
+  CHECK(t.size() == static_cast<std::size_t>((revs.size() * 2170 + 11) / 12));
+  std::size_t off_grid = 0;  // 552.96 us apart, rounded to the us
+  for (std::size_t i = 1; i < t.size(); ++i) off_grid += t[i] - t[i - 1] == 552 || t[i] - t[i - 1] == 553 ? 0 : 1;
+  CHECK(off_grid == 0);
+  CHECK(std::abs(t.back() - t.front() - std::llround(1e6 * static_cast<double>(t.size() - 1) * 12 * sim::kHdl32eFiringCycle_s)) <= 1);
+  // tcpdump's reading of the same capture: 1808 packets/s.
+  if (run("command -v tcpdump").empty()) {
+    FAIL("tcpdump is not installed (scripts/setup.sh installs it)");
+  }
+  const std::string rate = run("tcpdump -tt -nn -r '" + (out / "sensor/lidar.pcap").string() +
+                               "' 'udp dst port 2368' 2>/dev/null | awk 'NR == 1 {a = $1} {b = $1; n++} END {printf \"%d %.3f\", n, (n - 1) / (b - a)}'");
+  INFO(rate);
+  const std::size_t space = rate.find(' ');
+  REQUIRE(space != std::string::npos);
+  CHECK(std::stoul(rate.substr(0, space)) == t.size());
+  CHECK(std::stod(rate.substr(space + 1)) == Approx(1808.45).margin(0.3));
+}
+
+namespace {
+
+// A wall of class building at x = 20 and in front of it, at x = 10, a panel of tree canopy over
+// y <= 0 (its edge at y = 0, where the beams of azimuth 0 point): their footprints straddle it.
+sim::FlatScene panel_before_wall() {
+  sim::FlatScene s;
+  auto quad = [&s](const Eigen::Vector3f& a, const Eigen::Vector3f& b, const Eigen::Vector3f& c, const Eigen::Vector3f& d,
+                   sim::SemanticClass cls) {
+    const int base = static_cast<int>(s.vertices.size());
+    s.vertices.insert(s.vertices.end(), {a, b, c, d});
+    s.triangles.emplace_back(base, base + 1, base + 2);
+    s.triangles.emplace_back(base, base + 2, base + 3);
+    for (int k = 0; k < 2; ++k) {
+      s.triangle_class.push_back(cls);
+      s.triangle_instance.push_back(0);
+      s.triangle_albedo.emplace_back(0.5f, 0.5f, 0.5f);
+    }
+  };
+  quad({20, -30, -15}, {20, 30, -15}, {20, 30, 15}, {20, -30, 15}, sim::SemanticClass::kBuilding);
+  quad({10, -10, -8}, {10, 0, -8}, {10, 0, 8}, {10, -10, 8}, sim::SemanticClass::kTreeCanopy);
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("dual-return packets decode with the project's reader to the simulator's strongest and last returns") {
+  const sim::Raycaster rc(panel_before_wall());
+  sim::Hdl32eConfig config;
+  config.sub_rays = 16;
+  config.return_mode = sim::Hdl32eReturnMode::kDual;
+  const sim::LidarScan scan = sim::simulate_revolution(rc, [](double) { return Eigen::Isometry3f::Identity(); }, 0.5, config, 3, 0);
+  REQUIRE(scan.return_mode == sim::Hdl32eReturnMode::kDual);
+  const fs::path f = capture().dir / "dual.pcap";
+  {
+    sim::VelodynePcapWriter writer(f);
+    writer.write(scan, 10.0);
+    writer.close();
+    CHECK(writer.firings_per_packet() == 6);
+    CHECK(writer.packets_written() == (2170 + 5) / 6);
+  }
+  const std::vector<unsigned char> b = read_bytes(f);
+  CHECK(b[kGlobalHeader + kRecordHeader + kPayloadAt + 1204] == 0x39);
+  const auto revs = localizer::read_velodyne_pcap(f);
+  REQUIRE(revs.size() == 1);
+  const localizer::VelodyneRevolution& r = revs[0];
+  CHECK(r.dual);
+  // (firing, ring) -> the simulator's point in each block: the last block holds the point
+  // flagged last, the strongest block the other one (strongest, or second strongest where the
+  // strongest is the last), or the last again where there is one.
+  using Key = std::pair<long, int>;
+  std::map<Key, const sim::LidarPoint*> sim_last, sim_strong;
+  std::size_t two_returns = 0;
+  for (const sim::LidarPoint& p : scan.points) {
+    const Key key{std::lround((p.time_s - sim::hdl32e_laser_time_s(0, sim::hdl32e_laser(p.ring))) / sim::kHdl32eFiringCycle_s), p.ring};
+    ((p.returns & sim::LidarPoint::kReturnLast) != 0 ? sim_last : sim_strong)[key] = &p;
+  }
+  for (const auto& [key, p] : sim_last) {
+    if (sim_strong.count(key) != 0) {
+      ++two_returns;
+    } else {
+      sim_strong[key] = p;
+    }
+  }
+  CHECK(two_returns > 10);  // beams at the panel's edge
+  std::map<Key, std::pair<float, float>> got_last, got_strong;  // (range, intensity)
+  for (std::size_t i = 0; i < r.cloud.points.size(); ++i) {
+    const long firing = std::lround((r.time_s[i] - sim::hdl32e_laser_time_s(0, sim::hdl32e_laser(r.cloud.ring[i]))) / sim::kHdl32eFiringCycle_s);
+    const Key key{firing, r.cloud.ring[i]};
+    if ((r.returns[i] & localizer::VelodyneRevolution::kLast) != 0) got_last[key] = {r.range_m[i], r.cloud.intensity[i]};
+    if ((r.returns[i] & localizer::VelodyneRevolution::kStrongest) != 0) got_strong[key] = {r.range_m[i], r.cloud.intensity[i]};
+  }
+  REQUIRE(got_last.size() == sim_last.size());
+  REQUIRE(got_strong.size() == sim_strong.size());
+  std::size_t bad = 0;
+  for (const auto& [key, p] : sim_last) {
+    const auto it = got_last.find(key);
+    bad += it == got_last.end() || std::abs(it->second.first - p->range_m) > 1e-3f || it->second.second != p->intensity ? 1 : 0;
+  }
+  for (const auto& [key, p] : sim_strong) {
+    const auto it = got_strong.find(key);
+    bad += it == got_strong.end() || std::abs(it->second.first - p->range_m) > 1e-3f || it->second.second != p->intensity ? 1 : 0;
+  }
+  CHECK(bad == 0);
+  // The frame's PCD holds the strongest return of each beam, as pcap-to-scans writes it.
+  sim::write_pcd(capture().dir / "dual.pcd", scan);
+  localizer::write_revolution_pcd(capture().dir / "dual_read.pcd", r);
+  std::size_t strongest = 0;
+  for (const sim::LidarPoint& p : scan.points) strongest += (p.returns & sim::LidarPoint::kReturnStrongest) != 0 ? 1 : 0;
+  CHECK(strongest < scan.points.size());
+  auto pcd_points = [](const fs::path& pcd) {
+    std::ifstream in(pcd);
+    std::string line;
+    while (std::getline(in, line) && line.rfind("DATA", 0) != 0) {
+      if (line.rfind("POINTS ", 0) == 0) return std::stoul(line.substr(7));
+    }
+    return 0ul;
+  };
+  CHECK(pcd_points(capture().dir / "dual.pcd") == strongest);
+  CHECK(pcd_points(capture().dir / "dual_read.pcd") == strongest);  // one per beam
 }

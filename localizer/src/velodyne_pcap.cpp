@@ -24,6 +24,7 @@ constexpr double kDistanceUnit_m = 0.002;
 constexpr double kFiringCycle_s = 46.080e-6;
 constexpr double kLaserSlot_s = 1.152e-6;
 constexpr double kPi = 3.14159265358979323846;
+constexpr std::uint8_t kReturnModeLast = 0x38, kReturnModeDual = 0x39;  // the payload's byte 1204
 
 // Vertical corrections in laser id order, degrees: the HDL-32E manual's table, equal to the ROS
 // driver's 32db.yaml (and to the simulator's sim::hdl32e_elevations_deg(), which we may not use).
@@ -351,6 +352,7 @@ class RevolutionAssembler {
       : options_(options), out_(out), beams_(make_beams()) {}
 
   void add_packet(const unsigned char* payload, double t_record_s, const std::string& where, const fs::path& file) {
+    std::uint16_t azimuth[kBlocks];
     for (int k = 0; k < kBlocks; ++k) {
       const unsigned char* block = payload + kBlockBytes * static_cast<std::size_t>(k);
       if (block[0] != 0xFF || block[1] != 0xEE) {
@@ -358,9 +360,25 @@ class RevolutionAssembler {
         std::snprintf(flag, sizeof flag, "%02X %02X", block[0], block[1]);
         throw DatasetError(file, where + ", block " + std::to_string(k) + ": bad block flag " + flag + " (expected FF EE)");
       }
-      const std::uint16_t azimuth = le16(block + 2);
-      if (azimuth >= 36000) throw DatasetError(file, where + ", block " + std::to_string(k) + ": azimuth " + std::to_string(azimuth) + " >= 36000");
-      add_block(block, azimuth, t_record_s - kFiringCycle_s * (kBlocks - 1 - k));
+      azimuth[k] = le16(block + 2);
+      if (azimuth[k] >= 36000) throw DatasetError(file, where + ", block " + std::to_string(k) + ": azimuth " + std::to_string(azimuth[k]) + " >= 36000");
+    }
+    const std::uint8_t mode = payload[kBlocks * kBlockBytes + 4];
+    if (mode == kReturnModeDual) {
+      for (int j = 0; j < kBlocks / 2; ++j) {
+        if (azimuth[2 * j] != azimuth[2 * j + 1])
+          throw DatasetError(file, where + ", blocks " + std::to_string(2 * j) + " and " + std::to_string(2 * j + 1) +
+                                       ": a dual-return pair with azimuths " + std::to_string(azimuth[2 * j]) + " and " +
+                                       std::to_string(azimuth[2 * j + 1]));
+        const unsigned char* last = payload + kBlockBytes * static_cast<std::size_t>(2 * j);
+        add_firing(last + kBlockBytes, last, azimuth[2 * j], t_record_s - kFiringCycle_s * (kBlocks / 2 - 1 - j));
+      }
+      return;
+    }
+    const std::uint8_t flags = mode == kReturnModeLast ? VelodyneRevolution::kLast : VelodyneRevolution::kStrongest;
+    for (int k = 0; k < kBlocks; ++k) {
+      const unsigned char* block = payload + kBlockBytes * static_cast<std::size_t>(k);
+      add_firing(block, nullptr, azimuth[k], t_record_s - kFiringCycle_s * (kBlocks - 1 - k), flags);
     }
   }
 
@@ -370,26 +388,46 @@ class RevolutionAssembler {
   }
 
  private:
-  void add_block(const unsigned char* block, std::uint16_t azimuth, double t_firing_s) {
+  // One firing: `block` (the strongest in dual mode, with `flags`) and, in dual mode, the
+  // `last` block; a beam whose two blocks agree gives one point flagged as both.
+  void add_firing(const unsigned char* block, const unsigned char* last, std::uint16_t azimuth, double t_firing_s,
+                  std::uint8_t flags = VelodyneRevolution::kStrongest) {
     if (previous_azimuth_ >= 0 && azimuth < previous_azimuth_) finish();  // wrap-around: a new revolution
     previous_azimuth_ = azimuth;
     if (current_.num_firings++ == 0) current_.t_start_s = t_firing_s;
+    if (last != nullptr) current_.dual = true;
     const double a = azimuth * (kPi / 18000.0);
     const float cos_a = static_cast<float>(std::cos(a)), sin_a = static_cast<float>(std::sin(a));
     for (int l = 0; l < kLasers; ++l) {
       const unsigned char* m = block + 4 + 3 * l;
-      const std::uint16_t d = le16(m);
-      if (d == 0) continue;  // no return
-      const float r = static_cast<float>(d * kDistanceUnit_m);
-      if (r < options_.min_range_m) continue;
-      const Beam& beam = beams_[static_cast<std::size_t>(l)];
-      current_.cloud.points.emplace_back(r * beam.cos_el * cos_a, -r * beam.cos_el * sin_a, r * beam.sin_el);
-      current_.cloud.intensity.push_back(static_cast<float>(m[2]));
-      current_.cloud.ring.push_back(beam.ring);
-      current_.time_s.push_back(static_cast<float>(t_firing_s - current_.t_start_s + kLaserSlot_s * (l / 2)));
-      current_.azimuth_centideg.push_back(azimuth);
-      current_.range_m.push_back(r);
+      if (last == nullptr) {
+        add_point(m, l, cos_a, sin_a, azimuth, t_firing_s, flags);
+        continue;
+      }
+      const unsigned char* n = last + 4 + 3 * l;
+      if (std::memcmp(m, n, 3) == 0) {
+        add_point(m, l, cos_a, sin_a, azimuth, t_firing_s, VelodyneRevolution::kStrongest | VelodyneRevolution::kLast);
+      } else {
+        add_point(m, l, cos_a, sin_a, azimuth, t_firing_s, VelodyneRevolution::kStrongest);
+        add_point(n, l, cos_a, sin_a, azimuth, t_firing_s, VelodyneRevolution::kLast);
+      }
     }
+  }
+
+  void add_point(const unsigned char* m, int l, float cos_a, float sin_a, std::uint16_t azimuth, double t_firing_s,
+                 std::uint8_t flags) {
+    const std::uint16_t d = le16(m);
+    if (d == 0) return;  // no return
+    const float r = static_cast<float>(d * kDistanceUnit_m);
+    if (r < options_.min_range_m) return;
+    const Beam& beam = beams_[static_cast<std::size_t>(l)];
+    current_.cloud.points.emplace_back(r * beam.cos_el * cos_a, -r * beam.cos_el * sin_a, r * beam.sin_el);
+    current_.cloud.intensity.push_back(static_cast<float>(m[2]));
+    current_.cloud.ring.push_back(beam.ring);
+    current_.time_s.push_back(static_cast<float>(t_firing_s - current_.t_start_s + kLaserSlot_s * (l / 2)));
+    current_.azimuth_centideg.push_back(azimuth);
+    current_.range_m.push_back(r);
+    current_.returns.push_back(flags);
   }
 
   const VelodynePcapOptions& options_;
@@ -448,17 +486,26 @@ std::vector<VelodyneRevolution> read_velodyne_pcap(const fs::path& pcap, const V
 }
 
 void write_revolution_pcd(const fs::path& pcd, const VelodyneRevolution& revolution) {
-  const std::size_t n = revolution.cloud.points.size();
-  if (revolution.cloud.intensity.size() != n || revolution.cloud.ring.size() != n || revolution.time_s.size() != n)
+  const std::size_t all = revolution.cloud.points.size();
+  if (revolution.cloud.intensity.size() != all || revolution.cloud.ring.size() != all || revolution.time_s.size() != all ||
+      (!revolution.returns.empty() && revolution.returns.size() != all))
     throw DatasetError(pcd, "revolution's per-point arrays differ in size");
+  // A dual-return revolution: its strongest returns (one per beam), as the simulator's scans.
+  std::vector<std::size_t> keep;
+  keep.reserve(all);
+  for (std::size_t i = 0; i < all; ++i) {
+    if (!revolution.dual || revolution.returns.empty() || (revolution.returns[i] & VelodyneRevolution::kStrongest) != 0) keep.push_back(i);
+  }
+  const std::size_t n = keep.size();
   std::ofstream out(pcd, std::ios::binary | std::ios::trunc);
   if (!out) throw DatasetError(pcd, "cannot be written");
   out << "# .PCD v0.7 - one HDL-32E revolution (ugvreg read_velodyne_pcap)\n"
       << "VERSION 0.7\nFIELDS x y z intensity ring time\nSIZE 4 4 4 4 2 4\nTYPE F F F F U F\nCOUNT 1 1 1 1 1 1\n"
       << "WIDTH " << n << "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << n << "\nDATA binary\n";
   std::vector<char> buffer(n * 22);
-  for (std::size_t i = 0; i < n; ++i) {
-    char* p = buffer.data() + 22 * i;
+  for (std::size_t j = 0; j < n; ++j) {
+    const std::size_t i = keep[j];
+    char* p = buffer.data() + 22 * j;
     const Eigen::Vector3f& q = revolution.cloud.points[i];
     std::memcpy(p, q.data(), 12);
     std::memcpy(p + 12, &revolution.cloud.intensity[i], 4);

@@ -521,8 +521,10 @@ void simulate_chunk_beam(const Revolution& rev, int b0, int count, Hdl32eTracing
         float dx = beam.cos_el * ca + h * -sa + v * -beam.sin_el * ca;
         float dy = -beam.cos_el * sa + h * -ca + v * beam.sin_el * sa;
         float dz = beam.sin_el + v * beam.cos_el;
-        const float norm = std::sqrt(dx * dx + dy * dy + dz * dz);
-        dx /= norm, dy /= norm, dz /= norm;
+        if (h != 0.0f || v != 0.0f) {  // the axis itself stays the single-ray model's direction
+          const float norm = std::sqrt(dx * dx + dy * dy + dz * dz);
+          dx /= norm, dy /= norm, dz /= norm;
+        }
         p.dir_x[i] = cf.R[0][i] * dx + cf.R[1][i] * dy + cf.R[2][i] * dz;
         p.dir_y[i] = cf.R[3][i] * dx + cf.R[4][i] * dy + cf.R[5][i] * dz;
         p.dir_z[i] = cf.R[6][i] * dx + cf.R[7][i] * dy + cf.R[8][i] * dz;

@@ -93,6 +93,8 @@ std::uint8_t encode_intensity(float intensity) {
 }  // namespace
 
 VelodynePcapWriter::VelodynePcapWriter(const std::filesystem::path& pcap) : path_(pcap) {
+  buffer_.resize(1 << 20);
+  out_.rdbuf()->pubsetbuf(buffer_.data(), static_cast<std::streamsize>(buffer_.size()));
   out_.open(pcap, std::ios::binary | std::ios::trunc);
   if (!out_) throw std::runtime_error(pcap.string() + ": cannot be created");
   std::uint8_t header[24];
@@ -128,6 +130,11 @@ void VelodynePcapWriter::write(const LidarScan& scan, double rotation_hz) {
     pending_.reserve(static_cast<std::size_t>(firings_per_packet()));
   }
 
+  static const std::array<int, kHdl32eNumLasers> laser_of_ring = [] {
+    std::array<int, kHdl32eNumLasers> table{};
+    for (int l = 0; l < kHdl32eNumLasers; ++l) table[hdl32e_ring(l)] = l;
+    return table;
+  }();
   // The full firing grid, no-returns included (the scan omits them).
   std::vector<Firing> grid(static_cast<std::size_t>(num_firings));
   for (int b = 0; b < num_firings; ++b) {
@@ -136,30 +143,30 @@ void VelodynePcapWriter::write(const LidarScan& scan, double rotation_hz) {
   }
   for (std::size_t i = 0; i < scan.points.size(); ++i) {
     const LidarPoint& p = scan.points[i];
-    const std::string where = "point " + std::to_string(i) + ": ";
-    if (p.ring >= kHdl32eNumLasers) throw std::invalid_argument(where + "ring out of 0..31");
-    const int laser = hdl32e_laser(p.ring);
+    auto where = [i] { return "point " + std::to_string(i) + ": "; };  // only for an error
+    if (p.ring >= kHdl32eNumLasers) throw std::invalid_argument(where() + "ring out of 0..31");
+    const int laser = laser_of_ring[p.ring];
     const double b_real = (static_cast<double>(p.time_s) - hdl32e_laser_time_s(0, laser)) / kHdl32eFiringCycle_s;
     const long b = std::lround(b_real);
     if (!std::isfinite(b_real) || b < 0 || b >= num_firings || std::abs(b_real - static_cast<double>(b)) > 0.25)
-      throw std::invalid_argument(where + "time_s is not on the firing grid of " + std::to_string(rotation_hz) + " Hz");
+      throw std::invalid_argument(where() + "time_s is not on the firing grid of " + std::to_string(rotation_hz) + " Hz");
     Firing& f = grid[static_cast<std::size_t>(b)];
     if (p.azimuth_centideg != f.azimuth_centideg)
-      throw std::invalid_argument(where + "azimuth disagrees with its firing's (wrong rotation_hz?)");
+      throw std::invalid_argument(where() + "azimuth disagrees with its firing's (wrong rotation_hz?)");
     const double units = static_cast<double>(p.range_m) / kVelodyneDistanceUnit_m;
-    if (!(units >= 0.5 && units < 65535.5)) throw std::invalid_argument(where + "range not encodable in 2 mm units");
+    if (!(units >= 0.5 && units < 65535.5)) throw std::invalid_argument(where() + "range not encodable in 2 mm units");
     const auto l = static_cast<std::size_t>(laser);
     const auto d = static_cast<std::uint16_t>(std::lround(units));
     if (!dual) {
-      if (f.distance[l] != 0) throw std::invalid_argument(where + "duplicate (firing, laser)");
+      if (f.distance[l] != 0) throw std::invalid_argument(where() + "duplicate (firing, laser)");
       f.distance[l] = d;
       f.intensity[l] = encode_intensity(p.intensity);
     } else if ((p.returns & LidarPoint::kReturnLast) != 0) {
-      if (f.last_distance[l] != 0) throw std::invalid_argument(where + "two last returns of one (firing, laser)");
+      if (f.last_distance[l] != 0) throw std::invalid_argument(where() + "two last returns of one (firing, laser)");
       f.last_distance[l] = d;
       f.last_intensity[l] = encode_intensity(p.intensity);
     } else {
-      if (f.distance[l] != 0) throw std::invalid_argument(where + "two strongest returns of one (firing, laser)");
+      if (f.distance[l] != 0) throw std::invalid_argument(where() + "two strongest returns of one (firing, laser)");
       f.distance[l] = d;
       f.intensity[l] = encode_intensity(p.intensity);
     }

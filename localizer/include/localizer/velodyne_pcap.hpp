@@ -33,17 +33,26 @@ struct VelodyneRevolution {
   std::vector<float> time_s;                     // per point, since t_start_s (firing + laser slot)
   std::vector<std::uint16_t> azimuth_centideg;   // per point, the block azimuth
   std::vector<float> range_m;                    // per point
+  // Per point, which return of its beam it is: kStrongest, kLast or both. The return-mode byte
+  // of its packet decides: 0x38 (last) gives kLast, 0x39 (dual) kStrongest for the odd block,
+  // kLast for the even one and both where the two blocks agree, anything else kStrongest.
+  std::vector<std::uint8_t> returns;
+  static constexpr std::uint8_t kStrongest = 1, kLast = 2;
+  bool dual = false;  // some packet of this revolution was in dual-return mode
 };
 
 // All revolutions with at least one return, in capture order, from a classic libpcap file
 // (microsecond or nanosecond, either byte order) or a pcapng file (what current tcpdump and
 // Wireshark write: any number of sections and interfaces, if_tsresol and if_tsoffset honoured).
 // A packet's record time is taken as its last firing's time (block k fired 46.08 us * (11 - k)
-// earlier); the 1.152 us laser slots are added per point. Throws DatasetError naming the file,
+// earlier); the 1.152 us laser slots are added per point. Dual-return packets (return mode 0x39)
+// hold 6 firings of two blocks each (the even one the last return, the odd one the strongest, both
+// with the firing's azimuth; block pair j fired 46.08 us * (5 - j) before the record time): a
+// beam whose two blocks agree gives one point, else one per non-empty block, the strongest first. Throws DatasetError naming the file,
 // the byte offset or packet number and the problem for: a missing file, a bad magic, a link type
 // other than Ethernet, a truncated header, record or block, a pcapng block whose lengths are
 // malformed or disagree, a packet on an undescribed interface, a data packet whose payload is
-// not 1206 bytes, or a block flag other than FF EE. Non-IPv4, non-UDP and other-port packets
+// not 1206 bytes, a block flag other than FF EE, or a dual-return block pair whose azimuths differ. Non-IPv4, non-UDP and other-port packets
 // and pcapng blocks other than packets are skipped.
 std::vector<VelodyneRevolution> read_velodyne_pcap(const std::filesystem::path& pcap,
                                                    const VelodynePcapOptions& options = {});
@@ -52,8 +61,8 @@ std::vector<VelodyneRevolution> read_velodyne_pcap(const std::filesystem::path& 
 const std::array<float, 32>& hdl32e_elevations_deg();
 
 // Writes a revolution as a binary PCD with the dataset's scan fields (x y z intensity ring
-// time; docs/DATASET.md). Throws DatasetError if the file cannot be written or the
-// revolution's per-point arrays differ in size.
+// time; docs/DATASET.md): of a dual-return revolution only the strongest returns. Throws
+// DatasetError if the file cannot be written or the revolution's per-point arrays differ in size.
 void write_revolution_pcd(const std::filesystem::path& pcd, const VelodyneRevolution& revolution);
 
 }  // namespace localizer

@@ -77,6 +77,7 @@ class VelodynePcapWriter {
   void pad_and_emit();  // completes the pending packet with empty firings
 
   std::filesystem::path path_;
+  std::vector<char> buffer_;         // the stream's buffer: 1 MiB, few write calls for a long capture
   std::ofstream out_;
   std::vector<Firing> pending_;      // < 12 firings waiting for their packet
   std::size_t packets_ = 0;
