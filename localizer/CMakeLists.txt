@@ -5,6 +5,7 @@ add_library(localizer
   src/alignment.cpp
   src/particle_filter.cpp
   src/obstacles.cpp
+  src/delaunay.cpp
   src/dataset.cpp
   src/semantics.cpp
   src/segmentation.cpp

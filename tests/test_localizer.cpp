@@ -72,13 +72,28 @@ TEST_CASE("the streaming Localizer gives what observe() + track() give, for both
     const Observations obs = observe(dataset, config, nullptr);
     const LocalizationResult batch = track(obs, dataset.slam(), config, 7);
     Localizer loc(dataset.aerial(), dataset.calibration(), config, nullptr, 7);
+    int partial_frames = 0;
     for (std::size_t k = 0; k < dataset.frames().size(); ++k) {
       const FrameResult r = loc.process(dataset.load_frame(k));
       INFO("tracker " << (tracker == TrackerKind::kGrid ? "grid" : "paper") << ", frame " << k);
       CHECK(same(r.estimate, batch.frames[k].estimate));
-      CHECK(loc.last_observation().scores == obs.frames[k].scores);
-      CHECK(loc.last_observation().best == obs.frames[k].best);
+      // The Localizer scores only the pixels its tracker asks for (the grid tracker: its window
+      // and a coarse lattice once it tracks surely); those equal the batch's scores.
+      const std::vector<float>& scores = loc.last_observation().scores;
+      REQUIRE(scores.size() == obs.frames[k].scores.size());
+      std::size_t unscored = 0, differing = 0;
+      for (std::size_t i = 0; i < scores.size(); ++i) {
+        if (scores[i] == kNotScored) ++unscored;
+        else differing += scores[i] != obs.frames[k].scores[i];
+      }
+      CHECK(differing == 0);
+      CHECK(unscored < scores.size());
+      if (unscored == 0) CHECK(loc.last_observation().best == obs.frames[k].best);
+      partial_frames += unscored > 0;
     }
+    // The grid tracker's window engages on this log, the paper tracker always scores everything.
+    if (tracker == TrackerKind::kGrid) CHECK(partial_frames >= 3);
+    else CHECK(partial_frames == 0);
     int inliers = -1;
     const std::vector<StampedPose> full = loc.full(&inliers);
     REQUIRE(full.size() == batch.full.size());

@@ -1,6 +1,7 @@
 // Scoring (§III-A): the fast paths against the plain-loop oracle, bit for bit.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -159,6 +160,43 @@ TEST_CASE("score_map equals score_reference bit for bit, AVX2 and portable kerne
       }
     }
    }
+  }
+}
+
+TEST_CASE("score_map_at scores exactly the pixels asked for, as score_map does", "[scorer]") {
+  for (bool with_passed : {false, true}) {
+    const MapDescriptors m = random_map(5000, 60, 300 + (with_passed ? 1 : 0), with_passed);
+    const Descriptor ugv = random_ugv(60, 301, 0.4);
+    Rng rng(302);
+    std::vector<std::uint32_t> at;
+    for (std::uint32_t p = 0; p < m.size(); ++p)
+      if (rng.below(5) == 0 || (p >= 1000 && p < 1400)) at.push_back(p);  // scattered and a run
+    for (bool sem : {true, false}) {
+      ScoreConfig config;
+      config.use_semantics = sem;
+      const auto all = score_map(m, ugv, config);
+      for (auto kernel : {detail::ScoreKernel::kPortable, detail::ScoreKernel::kAuto}) {
+        const auto some = detail::score_map_at_with(m, ugv, config, at, kernel);
+        REQUIRE(some.size() == m.size());
+        std::size_t next = 0, scored = 0;
+        for (std::size_t p = 0; p < m.size(); ++p) {
+          const bool wanted = next < at.size() && at[next] == p;
+          INFO("pixel " << p << " wanted " << wanted << " semantics " << sem);
+          if (wanted) {
+            ++next, ++scored;
+            REQUIRE(std::memcmp(&some[p].score, &all[p].score, sizeof(float)) == 0);
+            REQUIRE(some[p].shift == all[p].shift);
+          } else {
+            REQUIRE(some[p].score == kNotScored);
+          }
+        }
+        CHECK(scored == at.size());
+      }
+    }
+    CHECK_THROWS_AS(score_map_at(m, ugv, ScoreConfig{}, {3, 2}), std::runtime_error);
+    CHECK_THROWS_AS(score_map_at(m, ugv, ScoreConfig{}, {static_cast<std::uint32_t>(m.size())}), std::runtime_error);
+    CHECK(std::all_of(score_map_at(m, ugv, ScoreConfig{}, {}).begin(), score_map_at(m, ugv, ScoreConfig{}, {}).end(),
+                      [](const PixelScore& s) { return s.score == kNotScored; }));
   }
 }
 

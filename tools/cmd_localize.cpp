@@ -121,7 +121,7 @@ int cmd_localize(const LocalizeArgs& a) {
   std::string estimates = estimates_csv_header();
   for (std::size_t k = 0; k < n; ++k) {
     const auto t0 = Clock::now();
-    const localizer::SensorFrame frame = dataset.load_frame(k);
+    const localizer::SensorFrame frame = dataset.load_frame(k, loc.needs_images());
     results.push_back(loc.process(frame));
     ms_frame.push_back(1e3 * std::chrono::duration<double>(Clock::now() - t0).count());
     observations.push_back(loc.last_observation());
@@ -239,7 +239,7 @@ int cmd_localize_follow(const LocalizeArgs& a) {
       next = pick->frame + 1;
       const std::size_t k = pick->frame;
       const auto t0 = Clock::now();
-      const localizer::SensorFrame frame = dataset.load_frame(k);
+      const localizer::SensorFrame frame = dataset.load_frame(k, loc.needs_images());
       const localizer::FrameResult result = loc.process(frame);
       ms_frame.push_back(1e3 * std::chrono::duration<double>(Clock::now() - t0).count());
       const localizer::Estimate& e = result.estimate;

@@ -18,6 +18,7 @@
 #include <system_error>
 
 #include <sys/stat.h>
+#include <tbb/parallel_invoke.h>
 
 namespace localizer {
 namespace fs = std::filesystem;
@@ -1063,13 +1064,15 @@ cv::Mat Dataset::load_image(std::size_t frame) const {
   return guarded(f.image, [&] { return read_image_of_size(f.image, cv::IMREAD_COLOR, size, "calibration.yaml's camera"); });
 }
 
-SensorFrame Dataset::load_frame(std::size_t frame) const {
+SensorFrame Dataset::load_frame(std::size_t frame, bool with_image) const {
   const Frame& f = frames_.at(frame);
   SensorFrame s;
   s.index = f.index;
   s.t_s = f.t_s;
-  if (!f.scan.empty()) s.scan = load_scan(frame);
-  s.image = load_image(frame);
+  // The scan and the image side by side where there are threads (TBB; an exception in either
+  // reaches the caller).
+  tbb::parallel_invoke([&] { if (!f.scan.empty()) s.scan = load_scan(frame); },
+                       [&] { if (with_image) s.image = load_image(frame); });
   s.slam = slam_.at(frame);
   s.name = (f.scan.empty() ? f.image : f.scan).stem().string();
   return s;

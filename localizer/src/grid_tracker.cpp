@@ -4,6 +4,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <opencv2/imgproc.hpp>
 
 #include "localizer/alignment.hpp"
@@ -60,6 +61,21 @@ class GridTracker final : public Tracker {
       mask_.at<float>(q / cols_, q % cols_) = 1.0f;
     }
     cells_ = cv::countNonZero(mask_);
+    // The pixels scored outside the window: every other pixel in x and y, and the first pixel
+    // of any cell without one of those, so that each cell keeps a score.
+    row_begin_.assign(static_cast<std::size_t>(map.ground.rows) + 1, 0);
+    std::vector<char> covered(static_cast<std::size_t>(rows_) * static_cast<std::size_t>(cols_), 0);
+    for (std::size_t i = 0; i < map.descriptors.size(); ++i) {
+      const cv::Point& p = map.descriptors.pixels[i];
+      row_begin_[static_cast<std::size_t>(p.y) + 1] = static_cast<std::uint32_t>(i + 1);
+      if (p.x % 2 == 0 && p.y % 2 == 0) covered[static_cast<std::size_t>(cell_of_pixel_[i])] = 1;
+    }
+    for (std::size_t r = 1; r < row_begin_.size(); ++r) row_begin_[r] = std::max(row_begin_[r], row_begin_[r - 1]);
+    for (std::size_t i = 0; i < map.descriptors.size(); ++i) {
+      const cv::Point& p = map.descriptors.pixels[i];
+      char& c = covered[static_cast<std::size_t>(cell_of_pixel_[i])];
+      if ((p.x % 2 == 0 && p.y % 2 == 0) || !c) coarse_.push_back(static_cast<std::uint32_t>(i)), c = 1;
+    }
     // h(θ_j − o°) for the observed rotation o rounded to whole degrees.
     const double kappa = 1.0 / std::pow(c_.heading_sigma_deg * M_PI / 180.0, 2);
     agreement_.resize(static_cast<std::size_t>(c_.num_headings) * 360);
@@ -74,7 +90,32 @@ class GridTracker final : public Tracker {
     finish(1.0);
   }
 
+  // While the window is kept: its pixels, and the coarse lattice elsewhere (whose best score
+  // stands in for the best anywhere, and which a fault that drops the window falls back on).
+  const std::vector<std::uint32_t>* wanted_pixels() override {
+    if (!windowed_) return nullptr;
+    if (wanted_step_ == steps_) return &wanted_;
+    const auto& pixels = map_.descriptors.pixels;
+    const int cell = c_.cell_px;
+    const int x0 = roi_.x * cell, x1 = (roi_.x + roi_.width) * cell;
+    const int y0 = roi_.y * cell, y1 = std::min(map_.ground.rows, (roi_.y + roi_.height) * cell);
+    std::vector<std::uint32_t> window;
+    for (int r = y0; r < y1; ++r) {
+      const auto begin = pixels.begin() + row_begin_[static_cast<std::size_t>(r)];
+      const auto end = pixels.begin() + row_begin_[static_cast<std::size_t>(r) + 1];
+      auto by_x = [](const cv::Point& p, int x) { return p.x < x; };
+      const auto lo = std::lower_bound(begin, end, x0, by_x), hi = std::lower_bound(lo, end, x1, by_x);
+      for (auto it = lo; it != hi; ++it) window.push_back(static_cast<std::uint32_t>(it - pixels.begin()));
+    }
+    wanted_.clear();
+    std::set_union(window.begin(), window.end(), coarse_.begin(), coarse_.end(), std::back_inserter(wanted_));
+    wanted_step_ = steps_;
+    return &wanted_;
+  }
+
   FrameResult step(const FrameObservation& f, const StampedPose& slam) override {
+    const std::vector<std::uint32_t>* read = wanted_pixels();  // decided before anything moves
+    ++steps_;
     const Eigen::Vector2d slam_xy = slam.T.translation().head<2>();
     const double slam_yaw = yaw_of(slam.T);
     bool fault = false;
@@ -98,10 +139,10 @@ class GridTracker final : public Tracker {
     }
     previous_ = slam;
 
-    double score_gap = 0.0;  // filled below
+    double score_gap = 0.0, top = 0.0;  // filled below
     std::vector<float> cell_score;
     if (f.has_scan && !f.scores.empty()) {
-      cell_score = update(f, slam_yaw);
+      cell_score = update(f, slam_yaw, read, top);
     }
     finish(c_.uniform_mix);
 
@@ -110,7 +151,7 @@ class GridTracker final : public Tracker {
     Eigen::Vector2d mean_px;
     cv::Point mode_cell;
     estimate(slam_yaw, e, mean_px, mode_cell);
-    if (!cell_score.empty()) score_gap = gap_at(cell_score, mean_px, f.best_score);
+    if (!cell_score.empty()) score_gap = gap_at(cell_score, mean_px, top);
 
     // Status.
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(e.covariance_m2);
@@ -335,18 +376,28 @@ class GridTracker final : public Tracker {
     finish(share);
   }
 
-  // Measurement update (unnormalised: finish() follows); returns the best score per cell (−1 off the ground).
-  std::vector<float> update(const FrameObservation& f, double slam_yaw) {
+  // Measurement update (unnormalised: finish() follows) from the scores of the pixels `read`
+  // (nullptr: all); returns the best score per cell (−1 off the ground) and in `top` the best
+  // of all read.
+  std::vector<float> update(const FrameObservation& f, double slam_yaw, const std::vector<std::uint32_t>* read, double& top) {
     const std::size_t ncells = static_cast<std::size_t>(rows_) * static_cast<std::size_t>(cols_);
     std::vector<float> best(ncells, -1.0f);
     std::vector<std::uint8_t> shift(ncells, 0);
-    for (std::size_t i = 0; i < f.scores.size(); ++i) {
+    auto take = [&](std::size_t i) {
       const std::size_t q = static_cast<std::size_t>(cell_of_pixel_[i]);
       if (f.scores[i] > best[q]) best[q] = f.scores[i], shift[q] = f.shifts[i];
+    };
+    top = f.best_score;
+    if (read != nullptr) {
+      float read_top = 0.0f;
+      for (std::uint32_t i : *read) take(i), read_top = std::max(read_top, f.scores[i]);
+      top = read_top;
+    } else {
+      for (std::size_t i = 0; i < f.scores.size(); ++i) take(i);
     }
     std::vector<float> base(ncells, 0.0f);
     std::vector<int> observed(ncells, 0);
-    const double beta = beta_, top = f.best_score;
+    const double beta = beta_;
     for (std::size_t q = 0; q < ncells; ++q) {
       if (best[q] < 0.0f) continue;
       base[q] = static_cast<float>(std::exp(beta * std::max(static_cast<double>(best[q]) - top, -c_.score_cap)));
@@ -429,6 +480,10 @@ class GridTracker final : public Tracker {
   double cell_m_ = 1.0;
   cv::Mat mask_;                    // CV_32F, 1 on cells with ground
   std::vector<int> cell_of_pixel_;  // per MapModel::descriptors pixel
+  std::vector<std::uint32_t> row_begin_;  // per map row, its first MapModel::descriptors pixel (rows + 1 entries)
+  std::vector<std::uint32_t> coarse_;     // the pixels scored outside the window (wanted_pixels)
+  std::vector<std::uint32_t> wanted_;
+  long steps_ = 0, wanted_step_ = -1;
   std::vector<float> agreement_;    // [j * 360 + observed degrees]
   std::vector<float> belief_;       // [θ][row][column]; sums to 1 (with the floor outside the window)
   // While tracking, only a window of cells around the estimate is kept (window_m): the belief

@@ -15,7 +15,7 @@ Localizer::Localizer(const AerialMap& map, const Calibration& calibration, const
 FrameResult Localizer::process(const SensorFrame& frame) {
   if (!slam_.empty() && !(frame.t_s > last_.t_s))
     throw std::invalid_argument("Localizer::process: frame " + std::to_string(frame.index) + " is not after the previous one");
-  last_ = observe_frame(*map_, calibration_, frame, config_, semantics_);
+  last_ = observe_frame(*map_, calibration_, frame, config_, semantics_, tracker_->wanted_pixels());
   slam_.push_back(frame.slam);
   return tracker_->step(last_, frame.slam);
 }

@@ -1,5 +1,7 @@
 #include "localizer/obstacles.hpp"
 
+#include "localizer/delaunay.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -102,61 +104,54 @@ cv::Mat dem_ground_region(const cv::Mat& dem_m, const DemGroundConfig& config) {
 }
 
 std::vector<int> scan_obstacles(const std::vector<Eigen::Vector3f>& points_lidar, const ScanObstacleConfig& config) {
-  // 1. Round xy to the cell size; keep the highest point per cell.
-  struct Cell { float h; std::vector<int> members; };
-  std::unordered_map<std::int64_t, int> cell_of_key;
-  std::vector<Cell> cells;
-  std::vector<cv::Point2f> cell_xy;
+  if (!(config.cell_m > 0.0) || !(config.max_range_m / config.cell_m < 0.5 * kMaxLatticeCoordinate))
+    throw std::invalid_argument("scan_obstacles: cell_m must be > 0 and max_range_m / cell_m below 2^22");
+  // 1. Round xy to the cell size; keep the highest point per cell. Cells are found through a
+  //    dense index over the square of side 2 max_range_m (a hash where that would be large).
   const double r2_max = config.max_range_m * config.max_range_m, r2_min = config.min_range_m * config.min_range_m;
+  const int half = static_cast<int>(std::ceil(config.max_range_m / config.cell_m)) + 1, side = 2 * half + 1;
+  const bool dense = static_cast<std::int64_t>(side) * side <= (std::int64_t{1} << 24);
+  // Kept per thread between calls (2.6 MB at the defaults) and left all −1 again on return.
+  thread_local std::vector<int> dense_index;
+  if (dense) dense_index.resize(static_cast<std::size_t>(side) * static_cast<std::size_t>(side), -1);
+  std::vector<std::size_t> used_slots;
+  std::unordered_map<std::int64_t, int> sparse_index;
+  std::vector<LatticePoint> cells;
+  std::vector<float> height;
+  std::vector<int> cell_of_point(points_lidar.size(), -1);
   for (std::size_t i = 0; i < points_lidar.size(); ++i) {
     const Eigen::Vector3f& p = points_lidar[i];
     const double r2 = double(p.x()) * p.x() + double(p.y()) * p.y();
     if (!p.allFinite() || r2 > r2_max || r2 < r2_min) continue;
-    const auto ix = static_cast<std::int64_t>(std::lround(p.x() / config.cell_m));
-    const auto iy = static_cast<std::int64_t>(std::lround(p.y() / config.cell_m));
-    const std::int64_t key = static_cast<std::int64_t>((static_cast<std::uint64_t>(ix) << 32) ^ (static_cast<std::uint64_t>(iy) & 0xffffffffu));
-    auto [it, inserted] = cell_of_key.emplace(key, static_cast<int>(cells.size()));
-    if (inserted) {
-      cells.push_back({p.z(), {}});
-      cell_xy.emplace_back(static_cast<float>(ix * config.cell_m), static_cast<float>(iy * config.cell_m));
+    const auto ix = static_cast<int>(std::lround(p.x() / config.cell_m));
+    const auto iy = static_cast<int>(std::lround(p.y() / config.cell_m));
+    int* slot = nullptr;
+    if (dense) {
+      slot = &dense_index[static_cast<std::size_t>(iy + half) * static_cast<std::size_t>(side) + static_cast<std::size_t>(ix + half)];
+    } else {
+      slot = &sparse_index.emplace((std::int64_t{ix} << 32) ^ (std::int64_t{iy} & 0xffffffff), -1).first->second;
     }
-    Cell& cell = cells[static_cast<std::size_t>(it->second)];
-    cell.h = std::max(cell.h, p.z());
-    cell.members.push_back(static_cast<int>(i));
+    if (*slot < 0) {
+      if (dense) used_slots.push_back(static_cast<std::size_t>(slot - dense_index.data()));
+      *slot = static_cast<int>(cells.size());
+      cells.push_back({ix, iy});
+      height.push_back(p.z());
+    }
+    height[static_cast<std::size_t>(*slot)] = std::max(height[static_cast<std::size_t>(*slot)], p.z());
+    cell_of_point[i] = *slot;
   }
-  if (cells.size() < 3) return {};
-
-  // 2. Delaunay triangulation of the unique cells in the xy plane.
-  const float extent = static_cast<float>(config.max_range_m + 1.0);
-  cv::Subdiv2D subdiv(cv::Rect2f(-extent, -extent, 2 * extent, 2 * extent));
-  std::vector<int> vertex_to_cell;
-  for (std::size_t k = 0; k < cell_xy.size(); ++k) {
-    const int vertex = subdiv.insert(cell_xy[k]);
-    if (vertex >= static_cast<int>(vertex_to_cell.size())) vertex_to_cell.resize(static_cast<std::size_t>(vertex) + 1, -1);
-    vertex_to_cell[static_cast<std::size_t>(vertex)] = static_cast<int>(k);
-  }
-  // 3. An edge (i, j) makes the higher end an obstacle when the step exceeds step_m.
+  for (std::size_t slot : used_slots) dense_index[slot] = -1;
+  // 2. A Delaunay neighbour (delaunay.hpp: the graph, unique whatever the cells' order) lower
+  //    by more than step_m makes a cell an obstacle.
   std::vector<char> is_obstacle(cells.size(), 0);
-  std::vector<int> edge_ids;
-  std::vector<cv::Vec4f> edge_list;
-  subdiv.getEdgeList(edge_list);
-  for (int e = 0; e < static_cast<int>(edge_list.size()); ++e) {
-    const int edge = 4 * (e + 1);  // Subdiv2D's first 4 edges are the virtual outer ones
-    cv::Point2f a, b;
-    const int va = subdiv.edgeOrg(edge, &a), vb = subdiv.edgeDst(edge, &b);
-    if (va < 4 || vb < 4 || va >= static_cast<int>(vertex_to_cell.size()) || vb >= static_cast<int>(vertex_to_cell.size()))
-      continue;  // an edge to the bounding triangle
-    const int ca = vertex_to_cell[static_cast<std::size_t>(va)], cb = vertex_to_cell[static_cast<std::size_t>(vb)];
-    if (ca < 0 || cb < 0) continue;
-    const float ha = cells[static_cast<std::size_t>(ca)].h, hb = cells[static_cast<std::size_t>(cb)].h;
-    if (ha - hb > config.step_m) is_obstacle[static_cast<std::size_t>(ca)] = 1;
-    if (hb - ha > config.step_m) is_obstacle[static_cast<std::size_t>(cb)] = 1;
+  for (const auto& [a, b] : delaunay_graph(cells)) {
+    const float ha = height[static_cast<std::size_t>(a)], hb = height[static_cast<std::size_t>(b)];
+    if (ha - hb > config.step_m) is_obstacle[static_cast<std::size_t>(a)] = 1;
+    if (hb - ha > config.step_m) is_obstacle[static_cast<std::size_t>(b)] = 1;
   }
   std::vector<int> obstacles;
-  for (std::size_t k = 0; k < cells.size(); ++k) {
-    if (is_obstacle[k]) obstacles.insert(obstacles.end(), cells[k].members.begin(), cells[k].members.end());
-  }
-  std::sort(obstacles.begin(), obstacles.end());
+  for (std::size_t i = 0; i < points_lidar.size(); ++i)
+    if (cell_of_point[i] >= 0 && is_obstacle[static_cast<std::size_t>(cell_of_point[i])]) obstacles.push_back(static_cast<int>(i));
   return obstacles;
 }
 

@@ -124,7 +124,7 @@ namespace {
 void gate_by_surface(const MapModel& map, Surface surface, std::vector<float>& scores) {
   const std::vector<std::uint8_t>& kept = surface == Surface::kRoad ? map.kept_on_road : map.kept_on_grass;
   for (std::size_t i = 0; i < scores.size(); ++i)
-    if (!kept[i]) scores[i] = 0.0f;
+    if (!kept[i] && scores[i] != kNotScored) scores[i] = 0.0f;
 }
 
 // --- One frame's UGV descriptor -----------------------------------------------------------
@@ -170,7 +170,8 @@ Eigen::Isometry3d map_pose(const Similarity2& T_map_slam, const StampedPose& sla
 }  // namespace
 
 FrameObservation observe_frame(const MapModel& map, const Calibration& calibration, const SensorFrame& frame,
-                               const LocalizerConfig& config, const SemanticSource* semantics) {
+                               const LocalizerConfig& config, const SemanticSource* semantics,
+                               const std::vector<std::uint32_t>* wanted) {
   const auto t_frame = Clock::now();
   FrameObservation f;
   f.index = frame.index;
@@ -188,7 +189,8 @@ FrameObservation observe_frame(const MapModel& map, const Calibration& calibrati
   const auto t_score = Clock::now();
   const bool gate = scfg.use_semantics && config.surface_gating && surface.has_value();
   if (scfg.use_semantics && config.surface_gating) f.surface = surface;
-  const std::vector<PixelScore> scores = score_map(map.descriptors, ugv.descriptor, scfg);
+  const std::vector<PixelScore> scores = wanted != nullptr ? score_map_at(map.descriptors, ugv.descriptor, scfg, *wanted)
+                                                           : score_map(map.descriptors, ugv.descriptor, scfg);
   f.scores.resize(scores.size());
   f.shifts.resize(scores.size());
   for (std::size_t i = 0; i < scores.size(); ++i) f.scores[i] = scores[i].score, f.shifts[i] = scores[i].shift;
@@ -213,7 +215,7 @@ Observations observe(const Dataset& dataset, const LocalizerConfig& config, cons
   obs.descriptors_from_cache = obs.map.descriptors_from_cache;
   const std::size_t n = dataset.frames().size();
   for (std::size_t k = 0; k < n; ++k) {
-    obs.frames.push_back(observe_frame(obs.map, dataset.calibration(), dataset.load_frame(k), config, semantics));
+    obs.frames.push_back(observe_frame(obs.map, dataset.calibration(), dataset.load_frame(k, config.method == Method::kRangeSemantic), config, semantics));
     if (progress) progress(k + 1, n);
   }
   return obs;

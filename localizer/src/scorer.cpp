@@ -336,23 +336,49 @@ bool avx2_available() {
 #endif
 }
 
-std::vector<PixelScore> score_map_with(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
-                                       ScoreKernel kernel) {
-  check_inputs(map, ugv, config, "score_map");
+}  // namespace detail
+
+namespace {
+
+// Scores the pixels index(0..count-1) into out (TBB over them).
+template <class Index>
+void score_pixels(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config, detail::ScoreKernel kernel,
+                  std::size_t count, Index index, std::vector<PixelScore>& out) {
   const auto frame = make_frame(ugv, config, !map.passed.empty());
   const EvalFn eval = choose_kernel(*frame, !map.passed.empty(), kernel);
-  std::vector<PixelScore> out(map.size());
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, map.size(), 2048), [&](const tbb::blocked_range<std::size_t>& b) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 2048), [&](const tbb::blocked_range<std::size_t>& b) {
     // Labels are repeated one pixel ahead, so the loads never wait for just-written bytes.
     alignas(64) std::uint8_t repeated[2][kRepeated];
-    if (frame->w.sem) repeat_labels(map.label_of(b.begin()), frame->w.n, repeated[0]);
-    for (std::size_t p = b.begin(); p != b.end(); ++p) {
-      const std::size_t slot = (p - b.begin()) & 1;
-      if (frame->w.sem && p + 1 != b.end()) repeat_labels(map.label_of(p + 1), frame->w.n, repeated[slot ^ 1]);
+    if (frame->w.sem) repeat_labels(map.label_of(index(b.begin())), frame->w.n, repeated[0]);
+    for (std::size_t k = b.begin(); k != b.end(); ++k) {
+      const std::size_t slot = (k - b.begin()) & 1, p = index(k);
+      if (frame->w.sem && k + 1 != b.end()) repeat_labels(map.label_of(index(k + 1)), frame->w.n, repeated[slot ^ 1]);
       const Eval e = eval(*frame, map.range_of(p), passed_of(map, p), repeated[slot]);
       out[p] = PixelScore{make_score(e.cr, e.cs, frame->w.gamma), static_cast<std::uint8_t>(e.shift)};
     }
   });
+}
+
+}  // namespace
+
+namespace detail {
+
+std::vector<PixelScore> score_map_with(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
+                                       ScoreKernel kernel) {
+  check_inputs(map, ugv, config, "score_map");
+  std::vector<PixelScore> out(map.size());
+  score_pixels(map, ugv, config, kernel, map.size(), [](std::size_t k) { return k; }, out);
+  return out;
+}
+
+std::vector<PixelScore> score_map_at_with(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
+                                          const std::vector<std::uint32_t>& at, ScoreKernel kernel) {
+  check_inputs(map, ugv, config, "score_map_at");
+  for (std::size_t k = 0; k < at.size(); ++k)
+    if (at[k] >= map.size() || (k > 0 && at[k] <= at[k - 1]))
+      throw std::runtime_error("score_map_at: pixel indices must be ascending and below the map's size");
+  std::vector<PixelScore> out(map.size(), PixelScore{kNotScored, 0});
+  score_pixels(map, ugv, config, kernel, at.size(), [&at](std::size_t k) { return std::size_t{at[k]}; }, out);
   return out;
 }
 
@@ -425,6 +451,11 @@ std::vector<PixelScore> score_reference(const MapDescriptors& map, const Descrip
 
 std::vector<PixelScore> score_map(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config) {
   return detail::score_map_with(map, ugv, config, detail::ScoreKernel::kAuto);
+}
+
+std::vector<PixelScore> score_map_at(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
+                                     const std::vector<std::uint32_t>& at) {
+  return detail::score_map_at_with(map, ugv, config, at, detail::ScoreKernel::kAuto);
 }
 
 BestScore best_score(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config) {

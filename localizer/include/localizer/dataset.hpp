@@ -130,8 +130,9 @@ class Dataset {
 
   PointCloud load_scan(std::size_t frame) const;
   cv::Mat load_image(std::size_t frame) const;  // empty if the frame has none
-  // The frame as the localizer takes it: scan (absent where frames.csv names none), image, SLAM pose.
-  SensorFrame load_frame(std::size_t frame) const;
+  // The frame as the localizer takes it: scan (absent where frames.csv names none), image
+  // (not read unless with_image: RANGE needs none), SLAM pose.
+  SensorFrame load_frame(std::size_t frame, bool with_image = true) const;
 
  private:
   std::filesystem::path dir_;

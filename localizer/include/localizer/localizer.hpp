@@ -33,6 +33,8 @@ class Localizer {
   // The FULL fit on the frames so far, applied to their SLAM poses (empty if it fails).
   std::vector<StampedPose> full(int* inliers = nullptr) const;
 
+  // Whether frames need their camera image (the semantic method); Dataset::load_frame's with_image.
+  bool needs_images() const { return config_.method == Method::kRangeSemantic; }
   const MapModel& map() const { return *map_; }
   const LocalizerConfig& config() const { return config_; }
 

@@ -34,9 +34,11 @@ struct ScanObstacleConfig {
   double min_range_m = 1.0;     // the robot's own body
 };
 
-// Indices into `points_lidar` of obstacle points. Points are rounded to cell_m in xy; of the
-// points sharing a cell the highest is kept and stands for the cell (all of them share its
-// verdict). A cell is an obstacle if its height exceeds a Delaunay neighbour's by > step_m.
+// Indices into `points_lidar` of obstacle points, ascending. Points are rounded to cell_m in
+// xy; of the points sharing a cell the highest is kept and stands for the cell (all of them
+// share its verdict). A cell is an obstacle if its height exceeds a neighbour's in the cells'
+// Delaunay graph (delaunay.hpp: unique, unlike a triangulation of lattice points) by > step_m.
+// Throws std::invalid_argument unless cell_m > 0 and max_range_m / cell_m < 2^22.
 std::vector<int> scan_obstacles(const std::vector<Eigen::Vector3f>& points_lidar,
                                 const ScanObstacleConfig& config = {});
 

@@ -72,9 +72,10 @@ struct FrameObservation {
   int index = 0;
   double t_s = 0.0;
   bool has_scan = true;                  // false: no scan this frame (nothing below is set)
-  std::vector<float> scores;             // S per MapModel::descriptors pixel, after surface gating
+  std::vector<float> scores;             // S per MapModel::descriptors pixel, after surface gating;
+                                         // kNotScored (scorer.hpp) where the tracker did not ask
   std::vector<std::uint8_t> shifts;      // the best heading shift per pixel (scorer.hpp)
-  std::size_t best = 0;                  // argmax of scores (ties: lowest index)
+  std::size_t best = 0;                  // argmax of the scores (ties: lowest index)
   Eigen::Vector2d prediction_map{0, 0};  // x̂_t: centre of the best pixel, map metres
   float best_score = 0.0f;
   double heading_rad = 0.0;              // from the best shift at x̂_t
@@ -104,9 +105,11 @@ struct MapModel {
 MapModel build_map_model(const AerialMap& map, const Calibration& calibration, const LocalizerConfig& config,
                          const SemanticSource* semantics);
 
-// One frame's observation (§III-A). A frame without a scan gives has_scan = false.
+// One frame's observation (§III-A). A frame without a scan gives has_scan = false. `wanted`
+// (Tracker::wanted_pixels): score only these pixels; nullptr: all of them.
 FrameObservation observe_frame(const MapModel& map, const Calibration& calibration, const SensorFrame& frame,
-                               const LocalizerConfig& config, const SemanticSource* semantics);
+                               const LocalizerConfig& config, const SemanticSource* semantics,
+                               const std::vector<std::uint32_t>* wanted = nullptr);
 
 struct Observations {
   Method method = Method::kRange;
@@ -154,6 +157,10 @@ struct LocalizationResult {
 class Tracker {
  public:
   virtual ~Tracker() = default;
+  // The map pixels (indices into MapModel::descriptors, ascending) whose scores the next
+  // step() reads, or nullptr for all of them; valid until the next step(). A tracker reads no
+  // other score, so observations scored everywhere and scored only here give the same steps.
+  virtual const std::vector<std::uint32_t>* wanted_pixels() { return nullptr; }
   // `slam` is T_slam_base at the observation's time.
   virtual FrameResult step(const FrameObservation& observation, const StampedPose& slam) = 0;
   // The FULL fit on what the tracker has seen so far, applied to `slam` (every frame's SLAM

@@ -53,6 +53,14 @@ std::vector<PixelScore> score_reference(const MapDescriptors& map, const Descrip
 // Fast (table lookups + SIMD, TBB over pixels); bit-identical to score_reference.
 std::vector<PixelScore> score_map(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config);
 
+// score_map at the pixels `at` only (indices into map.pixels, strictly ascending): the others
+// are {kNotScored, 0}. What a tracker that keeps only a window of the map needs (pipeline.hpp,
+// Tracker::wanted_pixels). Bit-identical to score_map where scored; std::runtime_error on
+// indices out of order or range.
+inline constexpr float kNotScored = -1.0f;
+std::vector<PixelScore> score_map_at(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
+                                     const std::vector<std::uint32_t>& at);
+
 struct BestScore {
   std::size_t index = 0;  // into map.pixels
   PixelScore score;
@@ -70,6 +78,8 @@ bool avx2_available();
 // kAvx2 on a CPU without AVX2 throws std::runtime_error.
 std::vector<PixelScore> score_map_with(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
                                        ScoreKernel kernel);
+std::vector<PixelScore> score_map_at_with(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
+                                          const std::vector<std::uint32_t>& at, ScoreKernel kernel);
 BestScore best_score_with(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
                           ScoreKernel kernel);
 }  // namespace detail
