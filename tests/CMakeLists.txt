@@ -57,6 +57,8 @@ ugvreg_add_test(test_evaluate ugvreg_tools)
 ugvreg_add_test(test_output ugvreg_tools)
 ugvreg_add_test(test_scenario_yaml sim localizer yaml-cpp ugvreg_tools)
 target_sources(test_scenario_yaml PRIVATE ${PROJECT_SOURCE_DIR}/tools/scenario_yaml.cpp)
+ugvreg_add_test(test_sweep sim localizer yaml-cpp ugvreg_tools)
+target_sources(test_sweep PRIVATE ${PROJECT_SOURCE_DIR}/tools/sweep_plan.cpp ${PROJECT_SOURCE_DIR}/tools/scenario_yaml.cpp)
 # run's report (docs/SCENARIOS.md, "The report"): its figure parts and page here, the whole page in
 # headless Chromium in report:chromium (ctest -L report; the screenshot stays in report-check/).
 ugvreg_add_test(test_report ugvreg_report sim opencv_imgproc opencv_imgcodecs)
@@ -93,8 +95,9 @@ add_test(NAME meta:discovery
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_discovery.sh ${CMAKE_BINARY_DIR} ${UGVREG_UNIT_TEST_FILES})
 
 # Scenario regression suite (ctest -L scenario): short runs of the bundled scenarios, checked
-# against the bounds in scenarios/checks/ (docs/SCENARIOS.md). The segmenters are trained once,
-# on other generated sites, by a fixture.
+# against the bounds in scenarios/checks/ (docs/SCENARIOS.md) and gated against the baselines in
+# scenarios/baselines/ (docs/SWEEPS.md; refresh: scripts/sweep-refresh-baselines.sh). The
+# segmenters are trained once, on other generated sites, by a fixture.
 set(UGVREG_SCENARIO_DIR ${CMAKE_BINARY_DIR}/scenario)
 add_test(NAME scenario:train-segmenters
   COMMAND sh -c "rm -rf '${UGVREG_SCENARIO_DIR}/models' && '$<TARGET_FILE:ugvreg>' export-training --out '${UGVREG_SCENARIO_DIR}/training' && '$<TARGET_FILE:ugvreg>' train-segmenter --data '${UGVREG_SCENARIO_DIR}/training' --out '${UGVREG_SCENARIO_DIR}/models'")
@@ -104,7 +107,8 @@ foreach(name default winter paper-site moved-vehicles new-obstacles heavy-drift 
   add_test(NAME scenario:${name}
     COMMAND ugvreg run --scenario ${PROJECT_SOURCE_DIR}/scenarios/${name}.yaml --runs 3
             --models ${UGVREG_SCENARIO_DIR}/models --out ${UGVREG_SCENARIO_DIR}/${name}
-            --check ${PROJECT_SOURCE_DIR}/scenarios/checks/${name}.yaml)
+            --check ${PROJECT_SOURCE_DIR}/scenarios/checks/${name}.yaml
+            --baseline ${PROJECT_SOURCE_DIR}/scenarios/baselines/${name}.json)
   set_tests_properties(scenario:${name} PROPERTIES FIXTURES_REQUIRED segmenters LABELS scenario
     ENVIRONMENT "${UGVREG_TEST_ENVIRONMENT};LP_NUM_THREADS=1" TIMEOUT 900)
 endforeach()
@@ -118,6 +122,14 @@ add_test(NAME sweep:engines
           ${UGVREG_SCENARIO_DIR}/models ${CMAKE_CURRENT_BINARY_DIR}/sweep-engines)
 set_tests_properties(sweep:engines PROPERTIES FIXTURES_REQUIRED segmenters LABELS "sweep"
   ENVIRONMENT "${UGVREG_TEST_ENVIRONMENT}" TIMEOUT 600)
+# The gate against scenarios/baselines/ bites where the check files' bounds do not: default with a
+# worse range threshold passes every bound and fails the gate (tests/test_sweep_gate.sh, ~30 s).
+set_tests_properties(scenario:default PROPERTIES FIXTURES_SETUP default-dataset)
+add_test(NAME sweep:gate
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_sweep_gate.sh $<TARGET_FILE:ugvreg> ${PROJECT_SOURCE_DIR}
+          ${UGVREG_SCENARIO_DIR}/models ${UGVREG_SCENARIO_DIR}/default/dataset ${CMAKE_CURRENT_BINARY_DIR}/sweep-gate)
+set_tests_properties(sweep:gate PROPERTIES FIXTURES_REQUIRED "segmenters;default-dataset" LABELS "sweep"
+  ENVIRONMENT "${UGVREG_TEST_ENVIRONMENT};LP_NUM_THREADS=1" TIMEOUT 600)
 
 # --- Fuzzing (docs/RELIABILITY.md "Fuzzing") ---------------------------------------------------
 # One fuzz target per reader of outside input, in tests/fuzz/. Here (the normal build) each runs

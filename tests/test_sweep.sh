@@ -23,6 +23,7 @@ cp "$ugvreg_built" "$w/ugvreg"
 u=$w/ugvreg
 export LP_NUM_THREADS=1 MESA_SHADER_CACHE_DISABLE=true
 
+"$u" --version | grep -Eq '^ugvreg [0-9]+\.[0-9]+\.[0-9]+ \(commit ([0-9a-f]{12}|unknown)(, modified)?\)$' || fail "ugvreg --version: $("$u" --version)"
 "$u" sweep plan --sweep "$src/tests/data/sweep/tiny.yaml" --out "$w/base" --models "$models" --cache "$w/cache"
 [ "$("$u" sweep list --plan "$w/base" | wc -l)" -eq 6 ] || fail "tiny.yaml should expand to 6 shards"
 # The plan is deterministic: planning again into another folder gives the same plan.json.
@@ -30,6 +31,7 @@ export LP_NUM_THREADS=1 MESA_SHADER_CACHE_DISABLE=true
 cmp <(grep -v git_ "$w/base/plan.json") <(grep -v git_ "$w/again/plan.json") || fail "two plans of one sweep differ"
 "$u" sweep prepare --plan "$w/base"
 [ "$(ls -d "$w"/base/datasets/*/ | wc -l)" -eq 3 ] || fail "3 scenarios with localizer-only grid points need 3 datasets"
+grep -q '^  git_commit: ' "$w"/base/datasets/default-*/dataset.yaml || fail "dataset.yaml does not record the build's commit"
 for e in seq par slurm kill; do cp -a "$w/base" "$w/$e"; done
 
 echo "== sequential"
@@ -73,7 +75,7 @@ kill -9 "$pid"
 wait "$pid" 2>/dev/null && fail "shard 2 finished before it was killed"
 [ ! -e "$w/kill/shards/0002" ] || fail "a killed shard left shards/0002"
 before=$(stat -c '%n %i %Y' "$w"/kill/shards/000[01345]/shard.json)
-"$u" sweep run --plan "$w/kill" | tee "$w/kill2.log"
+"$u" sweep run --plan "$w/kill" --threads 1 | tee "$w/kill2.log"  # --threads after the command too
 [ "$(grep -c 'done, skipped' "$w/kill2.log")" -eq 5 ] || fail "the resumed sweep did not skip the 5 finished shards"
 grep -q '^shard 2 .*: ran in' "$w/kill2.log" || fail "the killed shard 2 was not run again"
 [ "$(grep -c ': ran in' "$w/kill2.log")" -eq 1 ] || fail "more than the killed shard ran again"

@@ -1,4 +1,5 @@
 #include "output.hpp"
+#include "provenance.hpp"
 
 #include <signal.h>
 #include <unistd.h>
@@ -153,7 +154,9 @@ void OutputFolder::commit() {
   char stamp[32];
   const std::time_t now = std::time(nullptr);
   std::strftime(stamp, sizeof stamp, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-  const nlohmann::json manifest = {{"command", command_}, {"written_utc", stamp}, {"ugvreg_version", UGVREG_VERSION}};
+  nlohmann::json manifest = provenance_json();  // ugvreg_version, git_commit, git_modified
+  manifest["command"] = command_;
+  manifest["written_utc"] = stamp;
   write_file_atomically(staging_ / kManifestName, manifest.dump(2) + "\n");
   // Two renames: `out` is always either the old output or the new one, never half of either.
   const fs::path old = out_.parent_path() / ("." + out_.filename().string() + ".old-" + std::to_string(::getpid()));

@@ -141,6 +141,7 @@ int cmd_evaluate(const fs::path& dataset_dir, const fs::path& estimates, bool ov
     ugvreg::write_trajectory_picture(temporary("trajectory.png"), localizer::Dataset::open(dataset_dir), estimated[0],
                                      estimated[1], truth, gps);
     for (const auto& [file, e] : errors) ugvreg::write_errors_csv(temporary(file.filename().string()), e);
+    report["provenance"] = ugvreg::provenance_json();
     sim::write_text(temporary("evaluation.json"), report.dump(2) + "\n");
     for (const auto& [tmp, final_file] : staged) fs::rename(tmp, final_file);
   } catch (...) {
