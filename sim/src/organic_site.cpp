@@ -310,11 +310,41 @@ struct Plan {
   };
   std::vector<Building> buildings;
   std::vector<Vector2f> junctions;          // nodes where three or more streets meet
+  // The pieces within kReach (plus their half width and sidewalk) of each cell of a kCell grid
+  // over the site, in increasing order, so that a field costs the same whatever the site's size.
+  // Fields are clamped at kReach (every decision below compares them with a few metres).
+  static constexpr float kCell = 16.0f, kReach = 25.0f;
+  int index_n = 0;
+  std::vector<std::vector<int>> index;  // empty until build_index(): every piece is a candidate
+
+  void build_index() {
+    index_n = static_cast<int>(std::ceil(cfg.size_m / kCell)) + 2;  // cells from -kCell
+    index.assign(static_cast<std::size_t>(index_n * index_n), {});
+    for (std::size_t k = 0; k < net.pieces.size(); ++k) {
+      const float grow = kReach + 0.5f * net.width[k] + cfg.sidewalk_width_m;
+      const Vector2f lo = net.a(k).cwiseMin(net.b(k)) - Vector2f::Constant(grow), hi = net.a(k).cwiseMax(net.b(k)) + Vector2f::Constant(grow);
+      const int i0 = std::max(0, static_cast<int>(std::floor(lo.x() / kCell)) + 1), i1 = std::min(index_n - 1, static_cast<int>(std::floor(hi.x() / kCell)) + 1);
+      const int j0 = std::max(0, static_cast<int>(std::floor(lo.y() / kCell)) + 1), j1 = std::min(index_n - 1, static_cast<int>(std::floor(hi.y() / kCell)) + 1);
+      for (int j = j0; j <= j1; ++j) {
+        for (int i = i0; i <= i1; ++i) index[static_cast<std::size_t>(j * index_n + i)].push_back(static_cast<int>(k));
+      }
+    }
+  }
+  template <typename F>
+  void for_pieces_near(const Vector2f& p, F&& f) const {
+    if (index.empty()) {
+      for (std::size_t k = 0; k < net.pieces.size(); ++k) f(k);
+      return;
+    }
+    const int i = std::clamp(static_cast<int>(std::floor(p.x() / kCell)) + 1, 0, index_n - 1);
+    const int j = std::clamp(static_cast<int>(std::floor(p.y() / kCell)) + 1, 0, index_n - 1);
+    for (const int k : index[static_cast<std::size_t>(j * index_n + i)]) f(static_cast<std::size_t>(k));
+  }
 
   // Signed distance to the road surface (streets, turning circles, parking lots): < 0 on it.
   float road(const Vector2f& p) const {
-    float f = kInf;
-    for (std::size_t k = 0; k < net.pieces.size(); ++k) f = std::min(f, segment_distance(p, net.a(k), net.b(k)) - 0.5f * net.width[k]);
+    float f = kReach;
+    for_pieces_near(p, [&](std::size_t k) { f = std::min(f, segment_distance(p, net.a(k), net.b(k)) - 0.5f * net.width[k]); });
     for (std::size_t k = 0; k < net.circles.size(); ++k) f = std::min(f, (p - net.circles[k]).norm() - net.circle_radius[k]);
     for (const Rect& r : lots) f = std::min(f, r.sdf(p));
     return f;
@@ -322,18 +352,19 @@ struct Plan {
   // ... to the outer edge of the sidewalks (streets and turning circles): < 0 on road or sidewalk.
   float paved(const Vector2f& p) const {
     const float sw = cfg.sidewalk_width_m;
-    float f = kInf;
-    for (std::size_t k = 0; k < net.pieces.size(); ++k) f = std::min(f, segment_distance(p, net.a(k), net.b(k)) - 0.5f * net.width[k] - sw);
+    float f = kReach;
+    for_pieces_near(p, [&](std::size_t k) { f = std::min(f, segment_distance(p, net.a(k), net.b(k)) - 0.5f * net.width[k] - sw); });
     for (std::size_t k = 0; k < net.circles.size(); ++k) f = std::min(f, (p - net.circles[k]).norm() - net.circle_radius[k] - sw);
     return f;
   }
+  // The piece whose road is nearest (the first of equals); for points near a road.
   std::size_t nearest_piece(const Vector2f& p) const {
     std::size_t best = 0;
     float d = kInf;
-    for (std::size_t k = 0; k < net.pieces.size(); ++k) {
+    for_pieces_near(p, [&](std::size_t k) {
       const float e = segment_distance(p, net.a(k), net.b(k)) - 0.5f * net.width[k];
       if (e < d) { d = e; best = k; }
-    }
+    });
     return best;
   }
   int block_at(const Vector2f& p) const {
@@ -922,7 +953,7 @@ StreetNetwork route_graph(const SceneGeneratorConfig& cfg, const Net& net) {
 }  // namespace
 
 GeneratedSite generate_organic(const SceneGeneratorConfig& cfg, const Terrain& terrain) {
-  Plan plan{cfg, terrain, make_network(cfg), {}, {}, {}, {}, {}, {}, {}};
+  Plan plan{cfg, terrain, make_network(cfg), {}, {}, {}, {}, {}, {}, {}, 0, {}};
   for (std::vector<Vector2f>& face : network_faces(plan.net)) {
     std::vector<Vector2f> clipped = clip_to_square(face, cfg.size_m);
     if (clipped.size() < 3 || polygon_area(clipped) < 150.0f) continue;
@@ -955,6 +986,7 @@ GeneratedSite generate_organic(const SceneGeneratorConfig& cfg, const Terrain& t
     }
   }
   add_cul_de_sacs(plan);
+  plan.build_index();
   {
     std::vector<int> degree(plan.net.nodes.size(), 0);
     for (const auto& p : plan.net.pieces) { ++degree[static_cast<std::size_t>(p[0])]; ++degree[static_cast<std::size_t>(p[1])]; }
