@@ -18,6 +18,8 @@
 #include <thread>
 #include <unistd.h>
 
+#include <tbb/global_control.h>
+
 #include "localizer/flat_forest.hpp"
 #include "localizer/segmentation.hpp"
 #include "temp_dir.hpp"
@@ -281,6 +283,34 @@ TEST_CASE("the flat forest predicts what RTrees::predict does, bit for bit") {
     if (c.trees % 2 == 0) ties += tied_samples(*rtrees, test);
   }
   CHECK(ties > 100);  // the tie rule was exercised
+}
+
+TEST_CASE("the flat forest answers the same on one thread and on several") {
+  const std::vector<int> labels = {0, 1, 2, 3};
+  cv::Mat samples, responses;
+  random_problem(3000, 6, labels, 41, samples, responses);
+  const cv::Ptr<cv::ml::TrainData> data = classification_data(samples, responses);
+  const cv::Ptr<cv::ml::RTrees> rtrees = train_forest(data, 8, 12, 3);
+  const FlatForest flat(*rtrees, FlatForest::inputs_of(*data));
+  cv::Mat many;  // several of predict's 4096-sample chunks, and a short last one
+  for (int k = 0; k < 7; ++k) many.push_back(test_samples(*rtrees, 6, 200 + static_cast<std::uint64_t>(k)));
+  REQUIRE(many.rows > 3 * 4096);
+  std::vector<int> rows;
+  for (int r = many.rows - 1; r >= 0; r -= 3) rows.push_back(r);
+  cv::Mat one;
+  std::vector<float> one_rows(rows.size());
+  {
+    tbb::global_control single(tbb::global_control::max_allowed_parallelism, 1);
+    one = flat.predict(many);
+    flat.predict_rows(many, rows, one_rows.data());
+  }
+  tbb::global_control four(tbb::global_control::max_allowed_parallelism, 4);
+  const cv::Mat several = flat.predict(many);
+  std::vector<float> several_rows(rows.size());
+  flat.predict_rows(many, rows, several_rows.data());
+  CHECK(std::memcmp(one.ptr<float>(), several.ptr<float>(), sizeof(float) * static_cast<std::size_t>(many.rows)) == 0);
+  CHECK(one_rows == several_rows);
+  require_same_as_rtrees(*rtrees, flat, many);
 }
 
 TEST_CASE("the flat forest of a forest read from a file predicts what RTrees::predict does") {

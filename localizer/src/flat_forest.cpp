@@ -1,5 +1,7 @@
 #include "localizer/flat_forest.hpp"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 #include <algorithm>
 #include <array>
 #include <cfloat>
@@ -214,12 +216,22 @@ void FlatForest::predict_block(RowFn row, std::size_t count, float* out) const {
   }
 }
 
+// predict_block over chunks of samples on TBB's threads; each sample's answer is its own, so the
+// result does not depend on the thread count.
+template <typename RowFn>
+void FlatForest::predict_parallel(RowFn row, std::size_t count, float* out) const {
+  constexpr std::size_t kChunk = 4096;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, kChunk), [&](const tbb::blocked_range<std::size_t>& b) {
+    predict_block([&row, &b](std::size_t i) { return row(b.begin() + i); }, b.size(), out + b.begin());
+  });
+}
+
 cv::Mat FlatForest::predict(const cv::Mat& samples) const {
   if (samples.type() != CV_32F || samples.cols != num_vars_)
     throw std::invalid_argument("flat forest: samples must be CV_32F with " + std::to_string(num_vars_) + " columns");
   cv::Mat out(samples.rows, 1, CV_32F);
-  predict_block([&samples](std::size_t i) { return samples.ptr<float>(static_cast<int>(i)); },
-                static_cast<std::size_t>(samples.rows), out.ptr<float>());
+  predict_parallel([&samples](std::size_t i) { return samples.ptr<float>(static_cast<int>(i)); },
+                   static_cast<std::size_t>(samples.rows), out.ptr<float>());
   return out;
 }
 
@@ -228,7 +240,7 @@ void FlatForest::predict_rows(const cv::Mat& samples, const std::vector<int>& ro
     throw std::invalid_argument("flat forest: samples must be CV_32F with " + std::to_string(num_vars_) + " columns");
   for (int r : rows)
     if (r < 0 || r >= samples.rows) throw std::invalid_argument("flat forest: a row outside the samples");
-  predict_block([&samples, &rows](std::size_t i) { return samples.ptr<float>(rows[i]); }, rows.size(), out);
+  predict_parallel([&samples, &rows](std::size_t i) { return samples.ptr<float>(rows[i]); }, rows.size(), out);
 }
 
 }  // namespace localizer

@@ -56,11 +56,14 @@ class FlatForest {
   // The same for the listed rows only: out[i] is the label of row rows[i] (each in [0, rows)).
   void predict_rows(const cv::Mat& samples, const std::vector<int>& rows, float* out) const;
 
-  // const and thread-safe: any number of threads may predict at once.
+  // const and thread-safe: any number of threads may predict at once. Each call spreads its
+  // samples over TBB's threads (the answers do not depend on how many).
 
  private:
   template <typename RowFn>
   void predict_block(RowFn row, std::size_t count, float* out) const;
+  template <typename RowFn>
+  void predict_parallel(RowFn row, std::size_t count, float* out) const;
   int predict_missing(const float* sample) const;  // one sample with a missing value, no substitutes
 
   int num_vars_ = 0;
