@@ -167,6 +167,33 @@ TEST_CASE("organic streets are road on the terrain, the ground covers the site, 
   CHECK(below > 20);  // foundations under the uphill side
 }
 
+TEST_CASE("the grid layout on relief: roads on the terrain, a kerb above it off the road") {
+  sim::SceneGeneratorConfig c;
+  c.seed = 7;
+  c.size_m = 140.0f;
+  c.max_grade = 0.08f;
+  const sim::GeneratedSite site = sim::generate_scene(c);
+  REQUIRE_FALSE(site.scene.terrain.flat());
+  const sim::FlatScene flat = sim::flatten(site.scene);
+  const sim::Raycaster rc(flat);
+  int roads = 0, raised = 0;
+  for (int i = 0; i < 900; ++i) {
+    const Vector2f p(0.7f + 4.6f * static_cast<float>(i % 30), 0.9f + 4.6f * static_cast<float>(i / 30));
+    const auto s = surface(rc, flat, p);
+    REQUIRE(s);
+    const float h = site.scene.terrain.height(p);
+    if (s->second == sim::SemanticClass::kRoad) {
+      ++roads;
+      CHECK(s->first == Approx(h).margin(0.01));
+    } else if (s->second == sim::SemanticClass::kSidewalk || s->second == sim::SemanticClass::kGrass) {
+      ++raised;
+      CHECK(s->first == Approx(h + c.kerb_height_m).margin(0.01));
+    }
+  }
+  CHECK(roads > 50);
+  CHECK(raised > 200);
+}
+
 TEST_CASE("the base's pitch and roll are the terrain's gradient along and across the heading") {
   sim::Terrain t;
   t.waves.push_back({2.0, Vector2d(2.0 * M_PI / 150.0, 0.0), 0.3});
