@@ -3,6 +3,9 @@
 // triangles: the procedural urban site of sim::generate_scene (default config, 200 m; also
 // with watertight traversal) and a fixed synthetic one built here (ground grid, box
 // buildings, tessellated tree canopies, box vehicles) that does not change when the generator does.
+// Also: the beam model (sub-rays, dual returns), moving actors (motion-blur scene committed per
+// revolution) and the pcap writer's share of a continuous stream, each against the packet-16
+// single-ray revolution of the same run (docs/BENCHMARKS.md).
 // Run: build-*/bench/bench_lidar --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 // Times are CPU time of the one tracing thread (the machine is shared; wall time is noisier).
 #include <benchmark/benchmark.h>
@@ -13,8 +16,13 @@
 #include <cstdint>
 #include <memory>
 
+#include <filesystem>
+#include <unistd.h>
+
+#include "sim/actors.hpp"
 #include "sim/hdl32e.hpp"
 #include "sim/scene_generator.hpp"
+#include "sim/velodyne_pcap.hpp"
 
 namespace {
 
@@ -105,6 +113,7 @@ FlatScene urban_scene() {
 struct Fixture {
   std::unique_ptr<sim::Raycaster> raycaster;
   Eigen::Vector3f start{0.0f, 0.0f, 1.8f};  // the LiDAR's position at t = 0, on a street
+  sim::StreetNetwork streets;               // generated sites only
 };
 
 const Fixture& synthetic() {
@@ -120,7 +129,7 @@ Fixture make_generated(bool watertight) {
                                       site.streets.nodes_m[static_cast<std::size_t>(edge.second)]);
   sim::RaycasterOptions options;
   options.watertight = watertight;
-  return Fixture{std::make_unique<sim::Raycaster>(sim::flatten(site.scene), options), {mid.x(), mid.y(), 1.8f}};
+  return Fixture{std::make_unique<sim::Raycaster>(sim::flatten(site.scene), options), {mid.x(), mid.y(), 1.8f}, site.streets};
 }
 const Fixture& generated() {
   static const Fixture f = make_generated(false);
@@ -133,9 +142,10 @@ const Fixture& generated_watertight() {
 }
 
 // The robot drives along +x at 1.5 m/s from the fixture's start.
-void run_revolution(benchmark::State& state, const Fixture& f, sim::Hdl32eTracing tracing) {
+void run_revolution(benchmark::State& state, const Fixture& f, sim::Hdl32eTracing tracing,
+                    const sim::Hdl32eConfig& config = {}, const sim::Actors* actors = nullptr) {
   const tbb::global_control one_core(tbb::global_control::max_allowed_parallelism, 1);
-  const sim::Hdl32eConfig config;
+  sim::MovingRaycaster moving;
   const auto pose = [&f](double t) {
     Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
     T.translation() = f.start + Vector3f(1.5f * static_cast<float>(t), 0.0f, 0.0f);
@@ -145,8 +155,13 @@ void run_revolution(benchmark::State& state, const Fixture& f, sim::Hdl32eTracin
   std::size_t points = 0;
   for (auto _ : state) {
     const std::uint64_t k = revolution++ % 10;  // the same 10 revolutions for both tracing modes
+    const double t0 = 0.1 * static_cast<double>(k);
+    if (actors != nullptr) {  // as simulate() does once per revolution
+      moving.commit(actors->moving_triangles(t0, t0 + sim::hdl32e_revolution_duration_s(config.rotation_hz), 5,
+                                             pose(t0).translation().head<2>().cast<double>(), config.max_range_m));
+    }
     const sim::LidarScan scan =
-        sim::simulate_revolution(*f.raycaster, pose, 0.1 * static_cast<double>(k), config, 1, k, tracing);
+        sim::simulate_revolution(*f.raycaster, pose, t0, config, 1, k, tracing, actors != nullptr ? &moving : nullptr);
     points += scan.points.size();
     benchmark::DoNotOptimize(scan.points.data());
   }
@@ -171,6 +186,53 @@ void BM_Hdl32eRevolution_SingleRay_Synthetic(benchmark::State& state) {
   run_revolution(state, synthetic(), sim::Hdl32eTracing::kSingleRay);
 }
 
+// The beam model: Arg(0) sub-rays, dual returns.
+void BM_Hdl32eRevolution_SubRaysDual_Generated(benchmark::State& state) {
+  sim::Hdl32eConfig config;
+  config.sub_rays = static_cast<int>(state.range(0));
+  config.return_mode = sim::Hdl32eReturnMode::kDual;
+  run_revolution(state, generated(), sim::Hdl32eTracing::kPacket16, config);
+}
+void BM_Hdl32eRevolution_SubRays_Generated(benchmark::State& state) {
+  sim::Hdl32eConfig config;
+  config.sub_rays = static_cast<int>(state.range(0));
+  run_revolution(state, generated(), sim::Hdl32eTracing::kPacket16, config);
+}
+
+// Moving actors on the generated site's streets: Arg(0) vehicles, as many cyclists, twice as
+// many pedestrians; the per-revolution commit of their motion-blur scene included.
+void BM_Hdl32eRevolution_Actors_Generated(benchmark::State& state) {
+  const Fixture& f = generated();
+  sim::ActorConfig config;
+  config.vehicles = config.cyclists = static_cast<int>(state.range(0));
+  config.pedestrians = 2 * static_cast<int>(state.range(0));
+  const sim::Actors actors(config, f.streets, 3.0f, 10.0, 1, 1000, {});
+  run_revolution(state, f, sim::Hdl32eTracing::kPacket16, sim::Hdl32eConfig{}, &actors);
+  state.counters["actors"] = static_cast<double>(actors.size());
+}
+
+// What the continuous stream adds to a revolution besides tracing it: its 181 packets written.
+void BM_PcapWriteRevolution_Generated(benchmark::State& state) {
+  const Fixture& f = generated();
+  const sim::Hdl32eConfig config;
+  const auto pose = [&f](double) { return Eigen::Isometry3f(Eigen::Translation3f(f.start)); };
+  const sim::LidarScan scan = sim::simulate_revolution(*f.raycaster, pose, 0.0, config, 1, 0);
+  const std::filesystem::path file = std::filesystem::temp_directory_path() / ("bench_lidar_" + std::to_string(::getpid()) + ".pcap");
+  {
+    sim::VelodynePcapWriter writer(file);
+    double t0 = 0.0;
+    for (auto _ : state) {
+      sim::LidarScan next = scan;
+      next.t_start_s = t0;
+      writer.write(next, config.rotation_hz);  // consecutive: one stream
+      t0 += sim::hdl32e_revolution_duration_s(config.rotation_hz);
+    }
+    writer.close();
+  }
+  std::filesystem::remove(file);
+  state.counters["points"] = static_cast<double>(scan.points.size());
+}
+
 void BM_RaycasterBuild(benchmark::State& state) {
   const FlatScene scene = urban_scene();
   for (auto _ : state) {
@@ -187,5 +249,9 @@ BENCHMARK(BM_Hdl32eRevolution_Packet16Watertight_Generated)->Unit(benchmark::kMi
 BENCHMARK(BM_Hdl32eRevolution_SingleRay_Generated)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hdl32eRevolution_Packet16_Synthetic)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hdl32eRevolution_SingleRay_Synthetic)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hdl32eRevolution_SubRays_Generated)->Arg(4)->Arg(8)->Arg(16)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hdl32eRevolution_SubRaysDual_Generated)->Arg(1)->Arg(8)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hdl32eRevolution_Actors_Generated)->Arg(10)->Arg(50)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PcapWriteRevolution_Generated)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RaycasterBuild)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK_MAIN();

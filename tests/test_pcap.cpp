@@ -614,18 +614,43 @@ TEST_CASE("malformed pcapng captures are rejected with the file, the place and t
   }
 }
 
+namespace {
+
+// A 10 s mission with lidar.continuous and scans_all, and moving actors.
+const fs::path& stream_dataset() {
+  static const fs::path out = [] {
+    sim::SimulationConfig config;
+    config.name = "stream";
+    config.generator.size_m = 80.0f;
+    config.generator.num_vehicles = 2;
+    config.generator.num_containers = 0;
+    config.street_route_length_m = 15.0;
+    config.robot.render_camera = false;
+    config.lidar_continuous = true;
+    config.write_scans_all = true;
+    config.actors.vehicles = 3;
+    config.actors.pedestrians = 4;
+    const fs::path dir = capture().dir / "stream";
+    sim::simulate(config, dir);
+    return dir;
+  }();
+  return out;
+}
+
+std::size_t pcd_points(const fs::path& pcd) {
+  std::ifstream in(pcd);
+  std::string line;
+  while (std::getline(in, line) && line.rfind("DATA", 0) != 0) {
+    if (line.rfind("POINTS ", 0) == 0) return std::stoul(line.substr(7));
+  }
+  return 0;
+}
+
+}  // namespace
+
 TEST_CASE("the continuous stream of a simulated mission decodes to one revolution per 0.1 s with no gap") {
-  // A 10 s mission with lidar.continuous: every revolution in lidar.pcap, the frames among them.
-  sim::SimulationConfig config;
-  config.name = "stream";
-  config.generator.size_m = 80.0f;
-  config.generator.num_vehicles = 2;
-  config.generator.num_containers = 0;
-  config.street_route_length_m = 15.0;
-  config.robot.render_camera = false;
-  config.lidar_continuous = true;
-  const fs::path out = capture().dir / "stream";
-  sim::simulate(config, out);
+  // Every revolution in lidar.pcap, the frames among them.
+  const fs::path& out = stream_dataset();
   const double revolution_s = sim::hdl32e_revolution_duration_s(10.0);
 
   // Frames: revolution starts, one per period.
@@ -650,15 +675,23 @@ TEST_CASE("the continuous stream of a simulated mission decodes to one revolutio
     CHECK(revs[r].num_firings == 2170);
     CHECK(revs[r].t_start_s - sim::kVelodynePcapEpochUnix_s == Approx(static_cast<double>(r) * revolution_s).margin(1.5e-6));
   }
-  // Each frame's PCD is its revolution of the stream.
+  // Each frame's PCD is its revolution of the stream; scans_all/ holds every revolution.
   for (std::size_t k = 0; k < frame_t.size(); ++k) {
-    std::ifstream pcd(out / "sensor" / frame_scan[k]);
-    std::size_t points = 0;
-    while (std::getline(pcd, line) && line.rfind("DATA", 0) != 0) {
-      if (line.rfind("POINTS ", 0) == 0) points = std::stoul(line.substr(7));
-    }
-    CHECK(points == revs[static_cast<std::size_t>(std::lround(frame_t[k] / revolution_s))].cloud.points.size());
+    CHECK(pcd_points(out / "sensor" / frame_scan[k]) == revs[static_cast<std::size_t>(std::lround(frame_t[k] / revolution_s))].cloud.points.size());
   }
+  std::ifstream all(out / "sensor/scans_all.csv");
+  std::getline(all, line);
+  CHECK(line == "index,t_s,scan");
+  std::size_t rows = 0;
+  while (std::getline(all, line)) {
+    const std::size_t a = line.find(','), b = line.find(',', a + 1);
+    const std::size_t r = std::stoul(line.substr(0, a));
+    REQUIRE(r == rows);
+    CHECK(std::stod(line.substr(a + 1, b - a - 1)) == Approx(static_cast<double>(r) * revolution_s).margin(1e-6));
+    CHECK(pcd_points(out / "sensor" / line.substr(b + 1)) == revs[r].cloud.points.size());
+    ++rows;
+  }
+  CHECK(rows == revs.size());
   // The packets: ceil(revolutions * 2170 / 12), every record 552.96 us after the previous.
   const std::vector<unsigned char> b = read_bytes(out / "sensor/lidar.pcap");
   std::vector<std::int64_t> t;  // record times, us
@@ -772,14 +805,53 @@ TEST_CASE("dual-return packets decode with the project's reader to the simulator
   std::size_t strongest = 0;
   for (const sim::LidarPoint& p : scan.points) strongest += (p.returns & sim::LidarPoint::kReturnStrongest) != 0 ? 1 : 0;
   CHECK(strongest < scan.points.size());
-  auto pcd_points = [](const fs::path& pcd) {
-    std::ifstream in(pcd);
-    std::string line;
-    while (std::getline(in, line) && line.rfind("DATA", 0) != 0) {
-      if (line.rfind("POINTS ", 0) == 0) return std::stoul(line.substr(7));
-    }
-    return 0ul;
-  };
   CHECK(pcd_points(capture().dir / "dual.pcd") == strongest);
   CHECK(pcd_points(capture().dir / "dual_read.pcd") == strongest);  // one per beam
+}
+
+TEST_CASE("a simulated mission's moving actors are labelled in truth with SemanticKITTI's moving ids and their instances") {
+  const fs::path& out = stream_dataset();
+  // truth/actors.csv: every actor at every frame.
+  std::ifstream csv(out / "truth/actors.csv");
+  std::string line;
+  std::getline(csv, line);
+  CHECK(line == "frame,t_s,instance,kind,kitti_id,x_m,y_m,z_m,yaw_rad,speed_mps");
+  std::map<std::uint32_t, std::uint32_t> kitti_of_instance;
+  std::size_t rows = 0;
+  while (std::getline(csv, line)) {
+    std::vector<std::string> cell;
+    for (std::size_t a = 0, b; a <= line.size(); a = b + 1) {
+      b = line.find(',', a);
+      if (b == std::string::npos) b = line.size();
+      cell.push_back(line.substr(a, b - a));
+    }
+    REQUIRE(cell.size() == 10);
+    kitti_of_instance[static_cast<std::uint32_t>(std::stoul(cell[2]))] = static_cast<std::uint32_t>(std::stoul(cell[4]));
+    CHECK((cell[3] == "vehicle" ? cell[4] == "252" : cell[3] == "pedestrian" && cell[4] == "254"));
+    ++rows;
+  }
+  CHECK(kitti_of_instance.size() == 7);
+  CHECK(rows % 7 == 0);
+  CHECK(rows >= 7 * 8);  // 7 actors at each of the mission's frames
+  // The .label files: actors' points carry their moving id and their own instance.
+  std::size_t actor_points = 0;
+  for (const auto& entry : fs::directory_iterator(out / "truth/labels")) {
+    const std::vector<unsigned char> b = read_bytes(entry.path());
+    for (std::size_t i = 0; i + 4 <= b.size(); i += 4) {
+      const std::uint32_t v = le32(&b[i]);
+      const auto it = kitti_of_instance.find(v >> 16);
+      if ((v & 0xFFFFu) >= 252) {
+        REQUIRE(it != kitti_of_instance.end());
+        REQUIRE((v & 0xFFFFu) == it->second);
+        ++actor_points;
+      } else {
+        REQUIRE(it == kitti_of_instance.end());  // no actor instance with a static class
+      }
+    }
+  }
+  CHECK(actor_points > 100);
+  std::ifstream yaml(out / "truth/labels.yaml");
+  const std::string text((std::istreambuf_iterator<char>(yaml)), {});
+  CHECK(text.find("252: moving-car") != std::string::npos);
+  CHECK(text.find("254: moving-person") != std::string::npos);
 }

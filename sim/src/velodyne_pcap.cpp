@@ -86,8 +86,9 @@ void write_headers(std::uint8_t* frame, std::uint16_t ip_id) {
 }
 
 std::uint8_t encode_intensity(float intensity) {
-  const long v = std::lround(static_cast<double>(intensity));
-  return static_cast<std::uint8_t>(v < 0 ? 0 : v > 255 ? 255 : v);
+  // Round half up (= lround for the non-negative values kept), without a libm call per point.
+  const double v = static_cast<double>(intensity);
+  return static_cast<std::uint8_t>(!(v > 0.0) ? 0 : v >= 254.5 ? 255 : static_cast<int>(v + 0.5));
 }
 
 }  // namespace
@@ -147,7 +148,7 @@ void VelodynePcapWriter::write(const LidarScan& scan, double rotation_hz) {
     if (p.ring >= kHdl32eNumLasers) throw std::invalid_argument(where() + "ring out of 0..31");
     const int laser = laser_of_ring[p.ring];
     const double b_real = (static_cast<double>(p.time_s) - hdl32e_laser_time_s(0, laser)) / kHdl32eFiringCycle_s;
-    const long b = std::lround(b_real);
+    const long b = std::abs(b_real) < 1e9 ? static_cast<long>(std::floor(b_real + 0.5)) : -1;  // NaN: -1
     if (!std::isfinite(b_real) || b < 0 || b >= num_firings || std::abs(b_real - static_cast<double>(b)) > 0.25)
       throw std::invalid_argument(where() + "time_s is not on the firing grid of " + std::to_string(rotation_hz) + " Hz");
     Firing& f = grid[static_cast<std::size_t>(b)];
@@ -156,7 +157,7 @@ void VelodynePcapWriter::write(const LidarScan& scan, double rotation_hz) {
     const double units = static_cast<double>(p.range_m) / kVelodyneDistanceUnit_m;
     if (!(units >= 0.5 && units < 65535.5)) throw std::invalid_argument(where() + "range not encodable in 2 mm units");
     const auto l = static_cast<std::size_t>(laser);
-    const auto d = static_cast<std::uint16_t>(std::lround(units));
+    const auto d = static_cast<std::uint16_t>(units + 0.5);  // in [0.5, 65535.5): round half up
     if (!dual) {
       if (f.distance[l] != 0) throw std::invalid_argument(where() + "duplicate (firing, laser)");
       f.distance[l] = d;
