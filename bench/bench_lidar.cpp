@@ -117,7 +117,7 @@ struct Fixture {
 };
 
 const Fixture& synthetic() {
-  static const Fixture f{std::make_unique<sim::Raycaster>(urban_scene()), {-60.0f, -114.0f, 1.8f}};
+  static const Fixture f{std::make_unique<sim::Raycaster>(urban_scene()), {-60.0f, -114.0f, 1.8f}, {}};
   return f;
 }
 
