@@ -72,11 +72,14 @@ TEST_CASE("the streaming Localizer gives what observe() + track() give, for both
     const Observations obs = observe(dataset, config, nullptr);
     const LocalizationResult batch = track(obs, dataset.slam(), config, 7);
     Localizer loc(dataset.aerial(), dataset.calibration(), config, nullptr, 7);
+    Localizer everywhere(dataset.aerial(), dataset.calibration(), config, nullptr, 7);  // S on every pixel
     int partial_frames = 0;
     for (std::size_t k = 0; k < dataset.frames().size(); ++k) {
       const FrameResult r = loc.process(dataset.load_frame(k));
       INFO("tracker " << (tracker == TrackerKind::kGrid ? "grid" : "paper") << ", frame " << k);
       CHECK(same(r.estimate, batch.frames[k].estimate));
+      CHECK(same(everywhere.process(dataset.load_frame(k), true).estimate, batch.frames[k].estimate));
+      CHECK(everywhere.last_observation().scores == obs.frames[k].scores);
       // The Localizer scores only the pixels its tracker asks for (the grid tracker: its window
       // and a coarse lattice once it tracks surely); those equal the batch's scores.
       const std::vector<float>& scores = loc.last_observation().scores;

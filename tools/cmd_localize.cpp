@@ -122,11 +122,12 @@ int cmd_localize(const LocalizeArgs& a) {
   for (std::size_t k = 0; k < n; ++k) {
     const auto t0 = Clock::now();
     const localizer::SensorFrame frame = dataset.load_frame(k, loc.needs_images());
-    results.push_back(loc.process(frame));
+    const bool heatmap = std::find(a.heatmaps.begin(), a.heatmaps.end(), static_cast<int>(k)) != a.heatmaps.end();
+    results.push_back(loc.process(frame, heatmap));
     ms_frame.push_back(1e3 * std::chrono::duration<double>(Clock::now() - t0).count());
     observations.push_back(loc.last_observation());
     const localizer::Estimate& e = results.back().estimate;
-    if (std::find(a.heatmaps.begin(), a.heatmaps.end(), static_cast<int>(k)) != a.heatmaps.end()) {
+    if (heatmap) {
       char name[64];
       std::snprintf(name, sizeof name, "heatmap_%06zu.png", k);
       write_heatmap(out.path(name), dataset, loc.map(), observations.back(), e.position_map);

@@ -12,10 +12,10 @@ Localizer::Localizer(const AerialMap& map, const Calibration& calibration, const
       map_(std::make_unique<MapModel>(build_map_model(map, calibration, config, semantics))),
       tracker_(make_tracker(*map_, config, seed)) {}
 
-FrameResult Localizer::process(const SensorFrame& frame) {
+FrameResult Localizer::process(const SensorFrame& frame, bool score_everywhere) {
   if (!slam_.empty() && !(frame.t_s > last_.t_s))
     throw std::invalid_argument("Localizer::process: frame " + std::to_string(frame.index) + " is not after the previous one");
-  last_ = observe_frame(*map_, calibration_, frame, config_, semantics_, tracker_->wanted_pixels());
+  last_ = observe_frame(*map_, calibration_, frame, config_, semantics_, score_everywhere ? nullptr : tracker_->wanted_pixels());
   slam_.push_back(frame.slam);
   return tracker_->step(last_, frame.slam);
 }

@@ -25,8 +25,10 @@ class Localizer {
   Localizer(const Localizer&) = delete;
   Localizer& operator=(const Localizer&) = delete;
 
-  // One frame. Frames must come in time order (std::invalid_argument otherwise).
-  FrameResult process(const SensorFrame& frame);
+  // One frame. Frames must come in time order (std::invalid_argument otherwise). S is computed
+  // where the tracker reads it (Tracker::wanted_pixels), or everywhere with score_everywhere (a
+  // heat map of the frame; the estimate is the same either way).
+  FrameResult process(const SensorFrame& frame, bool score_everywhere = false);
   // The observation of the last processed frame (S, x̂_t, timings).
   const FrameObservation& last_observation() const { return last_; }
 
