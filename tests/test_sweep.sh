@@ -88,4 +88,8 @@ cmp "$w/seq/aggregate/metrics.json" "$w/kill/aggregate/metrics.json" || fail "th
 # stderr, n, and the per-run values; and the sweep page has one row per scenario x point.
 grep -q '"p95_truth_m"' "$w/seq/aggregate/metrics.json" || fail "no p95 in metrics.json"
 [ "$(grep -c '<tr><td class="l">' "$w/seq/aggregate/index.html")" -eq 6 ] || fail "the sweep page does not have 6 rows"
+for link in $(grep -o 'href="[^"]*"' "$w/seq/aggregate/index.html" | sed 's/^href="//; s/"$//'); do
+  [ -f "$w/seq/aggregate/$link" ] || fail "the sweep page links to a missing $link"
+done
+[ "$(grep -o 'href="reports/' "$w/seq/aggregate/index.html" | wc -l)" -eq 6 ] || fail "the sweep page does not link the 6 reports"
 echo "PASS"

@@ -256,7 +256,8 @@ Plan write_plan(const Sweep& sweep, const fs::path& sweep_file, const fs::path& 
     if (a == b) return read_plan(dir);
     if (!o.overwrite)
       throw OutputError("--out '" + dir.string() + "': holds the plan of another sweep (or other settings); pass --overwrite to replace it and its results");
-    for (const char* sub : {"shards", "aggregate", "scenarios"}) fs::remove_all(dir / sub);
+    // The new plan's prerequisites are prepared again (prepare skips the datasets that exist).
+    for (const char* sub : {"shards", "aggregate", "scenarios", "segmentation", "prepared.json"}) fs::remove_all(dir / sub);
   }
   fs::create_directories(dir / "scenarios");
   for (const auto& [rel, text] : files) {

@@ -165,12 +165,13 @@ std::string sweep_page(const json& m, const json& comparison, const json& gate) 
        ", commit " + html_escape(m["provenance"].value("git_commit", "")) +
        ". Per cell: mean over runs of a run's mean error vs truth (m) &plusmn; standard error";
   if (!comparison.is_null()) h += "; below it the difference to the earlier sweep &plusmn; its standard error (coloured beyond 3 standard errors)";
-  h += ". Click a column header to sort.</p><table id=\"t\"><thead><tr><th>scenario</th><th>grid point</th><th>runs</th>";
+  h += ". A scenario's name links to its report. Click a column header to sort.</p><table id=\"t\"><thead><tr><th>scenario</th><th>grid point</th><th>runs</th>";
   for (const char* v : kVariants) h += std::string("<th>") + v + "</th>";
   if (!gate.is_null()) h += "<th>gate</th>";
   h += "</tr></thead><tbody>\n";
   for (const auto& [key, r] : m.at("results").items()) {
-    h += "<tr><td class=\"l\">" + html_escape(r.at("scenario").get<std::string>()) + "</td><td class=\"l\">" +
+    h += "<tr><td class=\"l\"><a href=\"reports/" + html_escape(key) + "/index.html\">" + html_escape(r.at("scenario").get<std::string>()) +
+         "</a></td><td class=\"l\">" +
          html_escape(r.value("label", "")) + "</td><td>" + std::to_string(r.at("runs").get<int>()) + "</td>";
     for (const char* v : kVariants) {
       if (!r.at("variants").contains(v)) {

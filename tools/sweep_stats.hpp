@@ -31,7 +31,8 @@ nlohmann::json merge_result(std::vector<nlohmann::json> shards, const nlohmann::
 nlohmann::json compare_metrics(const nlohmann::json& older, const nlohmann::json& newer);
 
 // A self-contained HTML page (inline CSS and JS, no network): one row per result, the mean error
-// vs truth ± standard error of each variant; click a header to sort. With `comparison`, each cell
+// vs truth ± standard error of each variant, the scenario linking to reports/<result>/index.html;
+// click a header to sort. With `comparison`, each cell
 // also shows its difference to the earlier sweep, marked beyond 3 standard errors; with `gate`
 // (result → {"pass", "worse", "better"}), a gate column.
 std::string sweep_page(const nlohmann::json& sweep_metrics, const nlohmann::json& comparison, const nlohmann::json& gate);
