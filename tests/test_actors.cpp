@@ -2,9 +2,12 @@
 // at each firing's own time (motion blur over a revolution), and the camera at the image's time.
 #include <catch2/catch.hpp>
 
+#include <tbb/global_control.h>
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <vector>
 
 #include "sim/actors.hpp"
@@ -197,6 +200,19 @@ TEST_CASE("a moving actor's points in one scan lie on it at their own firing tim
   CHECK(on_car > 150);
   REQUIRE(late > 50);
   CHECK(late_off_frozen > late * 9 / 10);
+
+  // One thread gives the same scan, with the beam model's sub-rays too.
+  lidar.sub_rays = 8;
+  const sim::LidarScan beam = sim::simulate_revolution(raycaster, [&](double) { return T_world_lidar; }, t0, lidar, 1, 0,
+                                                       sim::Hdl32eTracing::kPacket16, &moving);
+  {
+    const tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+    const sim::LidarScan serial = sim::simulate_revolution(raycaster, [&](double) { return T_world_lidar; }, t0, lidar, 1, 0,
+                                                           sim::Hdl32eTracing::kPacket16, &moving);
+    REQUIRE(serial.points.size() == beam.points.size());
+    for (std::size_t i = 0; i < beam.points.size(); ++i) REQUIRE(std::memcmp(&serial.points[i], &beam.points[i], sizeof(sim::LidarPoint)) == 0);
+  }
+  lidar.sub_rays = 1;
 
   // The reference tracing (one ray at a time) gives the same scan bit for bit.
   const sim::LidarScan reference = sim::simulate_revolution(raycaster, [&](double) { return T_world_lidar; }, t0, lidar, 1, 0,
