@@ -158,3 +158,44 @@ TEST_CASE("DEM region growing: NoData (NaN) is never ground, neither a large blo
   // A DEM that is all NoData has no ground at all.
   CHECK(cv::countNonZero(localizer::dem_ground_region(cv::Mat(20, 20, CV_32F, cv::Scalar(nan)))) == 0);
 }
+
+// An HDL-32E's 32 rings (-30.67 to +10.67 deg, 1.33 deg apart, 0.85 m above the ground) over a
+// plane rising at `grade` along +x in the LiDAR's frame (a change of grade ahead of the robot),
+// 2160 azimuths, up to 100 m; the ring gap at 30 m is over 10 m, so the Delaunay edges between
+// far rings are long.
+static std::vector<Eigen::Vector3f> ring_scan_of_slope(double grade) {
+  std::vector<Eigen::Vector3f> pts;
+  for (int ring = 0; ring < 32; ++ring) {
+    const double el = (-30.67 + 1.33 * ring) * M_PI / 180.0;
+    for (int a = 0; a < 2160; ++a) {
+      const double az = 2.0 * M_PI * a / 2160.0;
+      const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+      const double den = grade * d.x() - d.z();  // -0.85 + grade x = z along the ray
+      if (den <= 0.0 || 0.85 / den > 100.0) continue;
+      pts.push_back((d * (0.85 / den)).cast<float>());
+    }
+  }
+  return pts;
+}
+
+TEST_CASE("the Delaunay rule on slopes: ground rising up to 10 percent is no obstacle, a car on it is") {
+  for (const double grade : {0.0, 0.05, 0.1}) {
+    CAPTURE(grade);
+    const std::vector<Eigen::Vector3f> ground = ring_scan_of_slope(grade);
+    REQUIRE(ground.size() > 40000);
+    CHECK(localizer::scan_obstacles(ground).empty());
+    // Without the grade allowance the long edges between far rings step: the rule's reason.
+    localizer::ScanObstacleConfig level;
+    level.max_grade = 0.0;
+    if (grade > 0.0) CHECK(localizer::scan_obstacles(ground, level).size() > 500);
+    // A 1.5 m high car-sized box standing on the slope 25 m ahead, sampled on its faces.
+    std::vector<Eigen::Vector3f> pts = ground;
+    const std::size_t first_car = pts.size();
+    const float base = static_cast<float>(-0.85 + grade * 25.0);
+    for (float y = -0.9f; y <= 0.9f; y += 0.05f) {
+      for (float z = 0.1f; z <= 1.5f; z += 0.1f) pts.emplace_back(25.0f, y, base + z);  // its face to the LiDAR
+    }
+    const std::vector<int> obstacles = localizer::scan_obstacles(pts);
+    CHECK(std::count_if(obstacles.begin(), obstacles.end(), [&](int i) { return static_cast<std::size_t>(i) >= first_car; }) > 0);
+  }
+}
