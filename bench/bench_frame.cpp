@@ -1,10 +1,14 @@
 // The whole per-frame path of the localizer, stage by stage, on a generated dataset (issue 15):
 // read scan and image, obstacle points, camera labels, descriptor (rasterise, crowns,
-// lines), scoring (S over every traversable pixel, surface gating), tracker update. Beside it,
-// in the same run, the reference: the path as it was before the fast paths (the camera image
-// segmented whole by OpenCV's RTrees, every point projected; the paper's particle filter), so
-// the ratio holds on any machine. Start-up (map side) is timed once, warm (descriptors from the
-// cache) and cold.
+// lines), scoring (S where the grid tracker asks for it, surface gating), tracker update: what
+// Localizer::process runs. Beside it, in the same run, the reference: the path as it was before
+// the fast paths (both files read, the obstacle rule on OpenCV's Subdiv2D, the camera image
+// segmented whole by OpenCV's RTrees, every point projected, S over every traversable pixel; the
+// paper's particle filter), so the ratio holds on any machine. One thread: stages in process CPU
+// time (a shared machine's other programs do not count); more: wall time. Start-up (map side)
+// is timed once, warm (descriptors from the cache) and cold. It also prints how far the two
+// obstacle rules disagree, and checks that the fast path's S equals, wherever it scored, the
+// same frame's S scored everywhere (exit 1 otherwise).
 //
 //   build/bench/bench_frame --dataset D [--models M] [--method range|range-semantic]
 //                           [--frames 40] [--threads 1]
@@ -225,7 +229,7 @@ int main(int argc, char** argv) {
   Stages fast, ref;
   const std::size_t n = dataset.frames().size();
   const std::size_t first = std::min<std::size_t>(n - 1, 5);  // past the first fix
-  int mismatches = 0, measured = 0, partial_frames = 0, comparable = 0, best_moved = 0;
+  int mismatches = 0, measured = 0, partial_frames = 0, best_moved = 0;
   std::size_t obstacle_points = 0, obstacle_disagreements = 0;
   for (std::size_t k = 0; k < n && measured < frames; ++k) {
     // Both trackers see every frame (their state depends on it); frames from `first` on are timed.
@@ -337,17 +341,14 @@ int main(int argc, char** argv) {
       ref.add("total", ref_read_ms + ms_since(t_ref) - whole_ms);
       ++measured;
     }
-    // Where the two obstacle rules agree, so must the observations (where the fast one scored).
-    if (obstacles == ref_obstacles) {
-      ++comparable;
-      for (std::size_t i = 0; i < f.scores.size(); ++i)
-        if (f.scores[i] != kNotScored && (f.scores[i] != r.scores[i] || f.shifts[i] != r.shifts[i])) {
-          ++mismatches;
-          break;
-        }
-    } else if (timed) {
-      best_moved += f.best != r.best && wanted == nullptr;
-    }
+    // The fast observation scored everywhere (untimed): where the fast path scored, the same S.
+    const FrameObservation everywhere = observe_frame(map, dataset.calibration(), frame, config, learned.get(), nullptr);
+    for (std::size_t i = 0; i < f.scores.size(); ++i)
+      if (f.scores[i] != kNotScored && (f.scores[i] != everywhere.scores[i] || f.shifts[i] != everywhere.shifts[i])) {
+        ++mismatches;
+        break;
+      }
+    if (timed) best_moved += everywhere.best != r.best;
   }
 
   std::printf("bench_frame: %s, %d frames (from frame %zu) of %s, %d thread(s), %zu traversable pixels, %s time\n", method.c_str(),
@@ -361,8 +362,8 @@ int main(int argc, char** argv) {
   std::printf("frames scoring only the tracker's window and the coarse lattice: %d of %d\n", partial_frames, measured);
   std::printf("obstacle points of one rule only (Delaunay graph vs Subdiv2D): %zu of %zu (%.3f %%)\n", obstacle_disagreements,
               obstacle_points, obstacle_points > 0 ? 100.0 * static_cast<double>(obstacle_disagreements) / static_cast<double>(obstacle_points) : 0.0);
-  std::printf("frames with the same obstacles in both: %d; of those, scores differing where the fast path scored: %d\n", comparable,
-              mismatches);
-  std::printf("frames with other obstacles whose best pixel moved (fully scored frames): %d\n", best_moved);
+  std::printf("frames whose best pixel moved with the obstacle rule (fast path scored everywhere vs reference): %d of %d\n",
+              best_moved, measured);
+  std::printf("frames whose fast S differs from S scored everywhere where the fast path scored: %d\n", mismatches);
   return mismatches == 0 ? 0 : 1;
 }
