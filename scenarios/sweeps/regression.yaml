@@ -4,5 +4,6 @@
 format: ugvreg-sweep-1
 name: regression
 scenarios: [../default.yaml, ../winter.yaml, ../paper-site.yaml, ../moved-vehicles.yaml, ../new-obstacles.yaml,
-            ../heavy-drift.yaml, ../dropout.yaml, ../second-site.yaml, ../kidnap.yaml, ../slam-reset.yaml, ../blackout.yaml]
+            ../heavy-drift.yaml, ../dropout.yaml, ../second-site.yaml, ../kidnap.yaml, ../slam-reset.yaml, ../blackout.yaml,
+            ../campus.yaml]
 seeds: 3
