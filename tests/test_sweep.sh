@@ -32,7 +32,9 @@ cmp <(grep -v git_ "$w/base/plan.json") <(grep -v git_ "$w/again/plan.json") || 
 "$u" sweep prepare --plan "$w/base"
 [ "$(ls -d "$w"/base/datasets/*/ | wc -l)" -eq 3 ] || fail "3 scenarios with localizer-only grid points need 3 datasets"
 grep -q '^  git_commit: ' "$w"/base/datasets/default-*/dataset.yaml || fail "dataset.yaml does not record the build's commit"
-for e in seq par slurm kill; do cp -a "$w/base" "$w/$e"; done
+# Four copies of the prepared plan, hard-linked (shards only add files; every file they replace is
+# replaced by a rename, never rewritten in place).
+for e in seq par slurm kill; do cp -al "$w/base" "$w/$e"; done
 
 echo "== sequential"
 "$u" sweep run --plan "$w/seq" | tee "$w/seq.log"
@@ -50,13 +52,17 @@ eval "$(bash "$src/scripts/slurm/local-cluster.sh" start "$cluster")"
 read -r prepare array aggregate < <(UGVREG=$u bash "$src/scripts/slurm/submit.sh" "$w/slurm")
 echo "jobs: prepare $prepare, array $array, aggregate $aggregate"
 scontrol show job "$array" | grep -q "Dependency=afterok:$prepare" || fail "the array does not wait for the prepare job"
+# Job states, one per job or array task, sorted and unique ("COMPLETED", "PENDING RUNNING", ...).
+states() { scontrol -o show job "$1" 2>/dev/null | grep -o 'JobState=[A-Z_]*' | cut -d= -f2 | sort -u | tr '\n' ' '; }
 for _ in $(seq 600); do
-  [ -z "$(squeue -h -j "$prepare,$array,$aggregate" 2>/dev/null)" ] && break
+  [ "$(states "$aggregate")" = "COMPLETED " ] && break
+  case "$(states "$prepare")$(states "$array")$(states "$aggregate")" in
+    *FAILED*|*CANCELLED*|*TIMEOUT*|*NODE_FAIL*|*OUT_OF_MEMORY*) break ;;
+  esac
   sleep 0.5
 done
-[ -z "$(squeue -h -j "$prepare,$array,$aggregate" 2>/dev/null)" ] || fail "the Slurm jobs did not finish in 300 s"
 for j in $prepare $array $aggregate; do
-  scontrol show job "$j" | grep -q "JobState=COMPLETED" || { cat "$w"/slurm/slurm-*.out >&2; fail "Slurm job $j did not complete"; }
+  [ "$(states "$j")" = "COMPLETED " ] || { cat "$w"/slurm/slurm-*.out >&2; fail "Slurm job $j: states '$(states "$j")', not all COMPLETED"; }
 done
 [ "$(ls "$w"/slurm/slurm-shard-"${array}"_*.out | wc -l)" -eq 6 ] || fail "the job array did not run 6 tasks"
 [ "$(cat "$w"/slurm/slurm-shard-*.out | grep -c ': ran in')" -eq 6 ] || fail "the array tasks did not run the 6 shards"
