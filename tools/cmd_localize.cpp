@@ -15,6 +15,7 @@
 #include "localizer/localizer.hpp"
 #include "output.hpp"
 #include "pictures.hpp"
+#include "provenance.hpp"
 #include "scenario_yaml.hpp"
 #include "sim/dataset_writer.hpp"
 
@@ -67,7 +68,8 @@ json summary_of(const LocalizeArgs& a, bool semantic, const localizer::Localizer
           {"ms_per_frame_median", error_stats(ms_frame).median_m},
           {"ms_per_frame_p95", error_stats(ms_frame).p95_m},
           {"full_converged", !full.empty()},
-          {"full_inliers", full_inliers}};
+          {"full_inliers", full_inliers},
+          {"provenance", provenance_json()}};
 }
 
 localizer::LocalizerConfig localizer_config(const LocalizeArgs& a) {
