@@ -127,8 +127,7 @@ std::vector<int> subdiv2d_obstacles(const std::vector<Eigen::Vector3f>& points_l
     if (vertex >= static_cast<int>(vertex_to_cell.size())) vertex_to_cell.resize(static_cast<std::size_t>(vertex) + 1, -1);
     vertex_to_cell[static_cast<std::size_t>(vertex)] = static_cast<int>(k);
   }
-  // 3. An edge (i, j) makes the higher end an obstacle when the step exceeds step_m plus
-  //    max_grade times the edge's length (the localizer's rule, obstacles.hpp).
+  // 3. An edge (i, j) makes the higher end an obstacle when the step exceeds step_m.
   std::vector<char> is_obstacle(cells.size(), 0);
   std::vector<int> edge_ids;
   std::vector<cv::Vec4f> edge_list;
@@ -142,9 +141,8 @@ std::vector<int> subdiv2d_obstacles(const std::vector<Eigen::Vector3f>& points_l
     const int ca = vertex_to_cell[static_cast<std::size_t>(va)], cb = vertex_to_cell[static_cast<std::size_t>(vb)];
     if (ca < 0 || cb < 0) continue;
     const float ha = cells[static_cast<std::size_t>(ca)].h, hb = cells[static_cast<std::size_t>(cb)].h;
-    const double step_m = config.step_m + config.max_grade * static_cast<double>(cv::norm(a - b));
-    if (ha - hb > step_m) is_obstacle[static_cast<std::size_t>(ca)] = 1;
-    if (hb - ha > step_m) is_obstacle[static_cast<std::size_t>(cb)] = 1;
+    if (ha - hb > config.step_m) is_obstacle[static_cast<std::size_t>(ca)] = 1;
+    if (hb - ha > config.step_m) is_obstacle[static_cast<std::size_t>(cb)] = 1;
   }
   std::vector<int> obstacles;
   for (std::size_t k = 0; k < cells.size(); ++k) {

@@ -142,16 +142,12 @@ std::vector<int> scan_obstacles(const std::vector<Eigen::Vector3f>& points_lidar
   }
   for (std::size_t slot : used_slots) dense_index[slot] = -1;
   // 2. A Delaunay neighbour (delaunay.hpp: the graph, unique whatever the cells' order) lower
-  //    by more than step_m plus max_grade times the edge's length makes a cell an obstacle.
+  //    by more than step_m makes a cell an obstacle.
   std::vector<char> is_obstacle(cells.size(), 0);
   for (const auto& [a, b] : delaunay_graph(cells)) {
-    const LatticePoint& pa = cells[static_cast<std::size_t>(a)];
-    const LatticePoint& pb = cells[static_cast<std::size_t>(b)];
-    const double length_m = config.cell_m * std::hypot(double(pa.x) - pb.x, double(pa.y) - pb.y);
-    const double step_m = config.step_m + config.max_grade * length_m;
     const float ha = height[static_cast<std::size_t>(a)], hb = height[static_cast<std::size_t>(b)];
-    if (ha - hb > step_m) is_obstacle[static_cast<std::size_t>(a)] = 1;
-    if (hb - ha > step_m) is_obstacle[static_cast<std::size_t>(b)] = 1;
+    if (ha - hb > config.step_m) is_obstacle[static_cast<std::size_t>(a)] = 1;
+    if (hb - ha > config.step_m) is_obstacle[static_cast<std::size_t>(b)] = 1;
   }
   std::vector<int> obstacles;
   for (std::size_t i = 0; i < points_lidar.size(); ++i)

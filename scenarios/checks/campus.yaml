@@ -1,7 +1,7 @@
 # Bounds for `ugvreg run --runs 3 --check` (docs/SCENARIOS.md); measured values (20 runs) in
-# docs/RESULTS.md, "The campus scenario": RANGE 13.80, RANGE-FULL 0.49, RANGE-SEMANTIC 3.88,
-# RANGE-SEMANTIC-FULL 0.50 m; the grid tracker RANGE 13.07, RANGE-SEMANTIC 0.45 m (over tracking
-# frames 0.45 m, p95 0.91 m, max 1.28 m, first fix at frame 2, calibration 1.000). RANGE's online
+# docs/RESULTS.md, "The campus scenario": RANGE 13.86, RANGE-FULL 0.51, RANGE-SEMANTIC 3.84,
+# RANGE-SEMANTIC-FULL 0.46 m; the grid tracker RANGE 16.18, RANGE-SEMANTIC 0.48 m (over tracking
+# frames 0.48 m, p95 0.92 m, max 1.31 m, first fix at frame 2, calibration 1.000). RANGE's online
 # error is a wrong first fix (frame 27-29, 78 m off until it recovers): its bounds leave that
 # room, the semantic variants' do not. Not bounded: the grid tracker's calibration_max (1.000
 # here, over-cautious as RANGE on paper-site) and RANGE-GRID's tracking figures.

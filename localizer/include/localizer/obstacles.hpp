@@ -30,7 +30,6 @@ cv::Mat dem_ground_region(const cv::Mat& dem_m, const DemGroundConfig& config = 
 struct ScanObstacleConfig {
   double cell_m = 0.1;          // xy rounding before the triangulation
   double step_m = 0.2;          // obstacle if higher than a Delaunay neighbour by more than this
-  double max_grade = 0.1;       // ... plus this times the edge's length: ground may slope this much
   double max_range_m = 40.0;    // points farther away (in xy) are ignored
   double min_range_m = 1.0;     // the robot's own body
 };
@@ -38,10 +37,7 @@ struct ScanObstacleConfig {
 // Indices into `points_lidar` of obstacle points, ascending. Points are rounded to cell_m in
 // xy; of the points sharing a cell the highest is kept and stands for the cell (all of them
 // share its verdict). A cell is an obstacle if its height exceeds a neighbour's in the cells'
-// Delaunay graph (delaunay.hpp: unique, unlike a triangulation of lattice points) by more than
-// step_m + max_grade × the edge's horizontal length: between far rings the edges are metres
-// long, and ground that slopes in the LiDAR's frame (a change of grade ahead) would otherwise
-// step by grade × length across them (docs/METHOD.md, "Obstacles on slopes").
+// Delaunay graph (delaunay.hpp: unique, unlike a triangulation of lattice points) by > step_m.
 // Throws std::invalid_argument unless cell_m > 0 and max_range_m / cell_m < 2^22.
 std::vector<int> scan_obstacles(const std::vector<Eigen::Vector3f>& points_lidar,
                                 const ScanObstacleConfig& config = {});
