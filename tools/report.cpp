@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <opencv2/imgcodecs.hpp>
 
+#include "html.hpp"
 #include "sim/dataset_writer.hpp"
 
 namespace ugvreg {
@@ -22,18 +23,6 @@ const char* const kStyle =
 // Paper tracker (seeded, K runs) and grid tracker (deterministic, one run), the paper's order.
 const char* const kPaperVariants[] = {"RANGE", "RANGE-FULL", "RANGE-SEMANTIC", "RANGE-SEMANTIC-FULL"};
 const char* const kGridVariants[] = {"RANGE-GRID", "RANGE-GRID-FULL", "RANGE-SEMANTIC-GRID", "RANGE-SEMANTIC-GRID-FULL"};
-
-std::string escape(const std::string& text) {
-  std::string out;
-  for (char c : text) {
-    if (c == '<') out += "&lt;";
-    else if (c == '>') out += "&gt;";
-    else if (c == '&') out += "&amp;";
-    else if (c == '"') out += "&quot;";
-    else out += c;
-  }
-  return out;
-}
 
 std::string number(double value, int decimals = 3) {
   char text[64];
@@ -106,7 +95,7 @@ std::string tracking_table(const json& variants) {
   for (auto it = variants.begin(); it != variants.end(); ++it) {
     if (!it->contains("online")) continue;
     const json& o = (*it)["online"];
-    h += "<tr><th class=\"row\">" + escape(it.key()) + "</th><td>" + std::to_string(o["frames_tracking"].get<int>()) + " / " +
+    h += "<tr><th class=\"row\">" + html_escape(it.key()) + "</th><td>" + std::to_string(o["frames_tracking"].get<int>()) + " / " +
          std::to_string(o["frames_localizing"].get<int>()) + " / " + std::to_string(o["frames_lost"].get<int>()) + "</td>";
     for (const char* k : {"mean_tracking_m", "median_tracking_m", "p95_tracking_m", "max_tracking_m"})
       h += "<td>" + number(o[k].get<double>(), 2) + "</td>";
@@ -123,7 +112,7 @@ std::string faults_table(const json& variants) {
   const auto frames = [](const json& n) { return n.is_null() ? std::string("&ndash;") : n.get<int>() < 0 ? "never" : std::to_string(n.get<int>()); };
   for (auto it = variants.begin(); it != variants.end(); ++it)
     for (const json& f : it->contains("online") ? (*it)["online"].value("faults", json::array()) : json::array())
-      h += "<tr><th class=\"row\">" + escape(it.key()) + "</th><td>" + escape(f["type"].get<std::string>()) + "</td><td>" +
+      h += "<tr><th class=\"row\">" + html_escape(it.key()) + "</th><td>" + html_escape(f["type"].get<std::string>()) + "</td><td>" +
            std::to_string(f["first_frame"].get<int>()) + "&ndash;" + std::to_string(f["last_frame"].get<int>()) + "</td><td>" +
            frames(f["lost_after_frames"]) + "</td><td>" + frames(f["recovered_after_frames"]) + "</td></tr>";
   return h + "</table>";
@@ -132,7 +121,7 @@ std::string faults_table(const json& variants) {
 std::string predictions_table(const json& predictions) {
   std::string h = "<table><tr><th>descriptor</th><th>x&#770;<sub>t</sub> within 2 m</th><th>within 5 m</th><th>median error (m)</th></tr>";
   for (auto it = predictions.begin(); it != predictions.end(); ++it)
-    h += "<tr><th class=\"row\">" + escape(it.key()) + "</th><td>" + number(100.0 * (*it)["share_within_2m"].get<double>(), 1) +
+    h += "<tr><th class=\"row\">" + html_escape(it.key()) + "</th><td>" + number(100.0 * (*it)["share_within_2m"].get<double>(), 1) +
          " %</td><td>" + number(100.0 * (*it)["share_within_5m"].get<double>(), 1) + " %</td><td>" +
          number((*it)["median_m"].get<double>(), 2) + "</td></tr>";
   return h + "</table>";
@@ -146,11 +135,11 @@ std::string segmentation_table(const json& segmentation) {
       for (auto c = (*it)["iou"].begin(); c != (*it)["iou"].end(); ++c)
         if (std::find(classes.begin(), classes.end(), c.key()) == classes.end()) classes.push_back(c.key());
   std::string h = "<table><tr><th>evaluation</th><th>mIoU</th><th>pixel accuracy</th>";
-  for (const std::string& c : classes) h += "<th>IoU " + escape(c) + "</th>";
+  for (const std::string& c : classes) h += "<th>IoU " + html_escape(c) + "</th>";
   h += "</tr>";
   for (auto it = segmentation.begin(); it != segmentation.end(); ++it) {
     if (!it->is_object() || !it->contains("iou")) continue;
-    h += "<tr><th class=\"row\">" + escape(it.key()) + "</th><td>" + number(it->value("miou", 0.0)) + "</td><td>" +
+    h += "<tr><th class=\"row\">" + html_escape(it.key()) + "</th><td>" + number(it->value("miou", 0.0)) + "</td><td>" +
          number(it->value("pixel_accuracy", 0.0)) + "</td>";
     for (const std::string& c : classes)
       h += "<td>" + ((*it)["iou"].contains(c) ? number((*it)["iou"][c].get<double>()) : std::string("&ndash;")) + "</td>";
@@ -161,7 +150,7 @@ std::string segmentation_table(const json& segmentation) {
 
 std::string file_links(const std::vector<std::string>& files) {
   std::string h;
-  for (const std::string& n : files) h += std::string(h.empty() ? "" : ", ") + "<a href=\"../" + escape(n) + "\">" + escape(n) + "</a>";
+  for (const std::string& n : files) h += std::string(h.empty() ? "" : ", ") + "<a href=\"../" + html_escape(n) + "\">" + html_escape(n) + "</a>";
   return h;
 }
 
@@ -203,11 +192,11 @@ std::string report_html(const json& m, const std::vector<PageFigure>& figures, c
   const int runs = m["runs"].get<int>();
   const json faults = m.value("faults", json::array());
   std::string h = std::string("<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>ugvreg: ") +
-                  escape(m["scenario"].get<std::string>()) + "</title><style>" + kStyle + "</style></head><body>";
-  h += "<h1>ugvreg run: " + escape(m["scenario"].get<std::string>()) + "</h1>";
+                  html_escape(m["scenario"].get<std::string>()) + "</title><style>" + kStyle + "</style></head><body>";
+  h += "<h1>ugvreg run: " + html_escape(m["scenario"].get<std::string>()) + "</h1>";
   h += "<p>" + std::to_string(runs) + (runs == 1 ? " run (seed 1), " : " runs (seeds 1.." + std::to_string(runs) + "), ") +
        std::to_string(m["frames"].get<int>()) + " frames, semantics of the RANGE-SEMANTIC variants: " +
-       escape(m["semantics"].get<std::string>()) + ". Files: " + file_links(files) + ".</p>";
+       html_escape(m["semantics"].get<std::string>()) + ". Files: " + file_links(files) + ".</p>";
   h += "<h2>Table I</h2>" + table_one_notes(m);
   h += "<h2>Online estimate (first run)</h2>" + tracking_table(m["variants"]);
   if (!faults.empty()) h += "<h2>Faults</h2>" + faults_table(m["variants"]);
@@ -219,8 +208,8 @@ std::string report_html(const json& m, const std::vector<PageFigure>& figures, c
   for (std::size_t n = 0; n < figures.size(); ++n) {
     const PageFigure& f = figures[n];
     const std::string number = std::to_string(n + 1);
-    h += "<figure><img src=\"" + escape(f.file) + "\" width=\"" + std::to_string(f.size.width) + "\" height=\"" +
-         std::to_string(f.size.height) + "\" alt=\"Figure " + number + "\"><figcaption>Figure " + number + ". " + escape(f.caption) +
+    h += "<figure><img src=\"" + html_escape(f.file) + "\" width=\"" + std::to_string(f.size.width) + "\" height=\"" +
+         std::to_string(f.size.height) + "\" alt=\"Figure " + number + "\"><figcaption>Figure " + number + ". " + html_escape(f.caption) +
          "</figcaption></figure>";
   }
   return h + "</body></html>\n";

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "evaluate.hpp"
+#include "html.hpp"
 
 namespace ugvreg {
 using json = nlohmann::json;
@@ -31,18 +32,6 @@ json summary_json(const std::vector<double>& runs, std::size_t never) {
   const Summary s = summarize(runs);
   json out{{"mean", s.mean}, {"median", s.median}, {"p95", s.p95}, {"max", s.max}, {"stderr", s.stderr_mean}, {"n", s.n}, {"runs", runs}};
   if (never > 0) out["never"] = never;  // first fix: runs without one (left out of the figures)
-  return out;
-}
-
-std::string html_escape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    if (c == '<') out += "&lt;";
-    else if (c == '>') out += "&gt;";
-    else if (c == '&') out += "&amp;";
-    else if (c == '"') out += "&quot;";
-    else out += c;
-  }
   return out;
 }
 

@@ -16,6 +16,30 @@
 #include <vector>
 
 namespace sim {
+namespace {
+
+// An Embree device's errors: record() is its error callback (any thread; the first error wins),
+// check() throws that error after the call that caused it, naming the call.
+struct EmbreeErrors {
+  std::atomic<int> code{RTC_ERROR_NONE};
+  std::mutex mutex;
+  std::string message;
+
+  static void record(void* user, RTCError error, const char* text) {
+    auto* self = static_cast<EmbreeErrors*>(user);
+    std::lock_guard<std::mutex> lock(self->mutex);
+    if (self->code.load() != RTC_ERROR_NONE) return;
+    self->message = "code " + std::to_string(static_cast<int>(error)) + " (" + (text != nullptr ? text : "no message") + ")";
+    self->code.store(static_cast<int>(error));
+  }
+  void check(const char* call) {
+    if (code.load(std::memory_order_relaxed) == RTC_ERROR_NONE) return;
+    std::lock_guard<std::mutex> lock(mutex);
+    throw std::runtime_error(std::string("Embree error after ") + call + ": " + message);
+  }
+};
+
+}  // namespace
 
 struct Raycaster::Impl {
   RTCDevice device = nullptr;
@@ -27,22 +51,13 @@ struct Raycaster::Impl {
   std::vector<Eigen::Vector3f> triangle_normal;  // unit, from the vertex winding
   std::vector<TriangleSurface> triangle_surface;  // normal, class and instance, packed
 
-  // Set by the device error callback (any thread); the first error wins.
-  std::atomic<int> error_code{RTC_ERROR_NONE};
-  std::mutex error_mutex;
-  std::string error_message;
+  EmbreeErrors errors;  // the device's; check() after each Embree call that can fail
 
   ~Impl() {
     if (scene != nullptr) rtcReleaseScene(scene);
     if (device != nullptr) rtcReleaseDevice(device);
   }
-
-  // Throws if Embree reported an error since construction; `call` names the failing step.
-  void check(const char* call) {
-    if (error_code.load(std::memory_order_relaxed) == RTC_ERROR_NONE) return;
-    std::lock_guard<std::mutex> lock(error_mutex);
-    throw std::runtime_error(std::string("Embree error after ") + call + ": " + error_message);
-  }
+  void check(const char* call) { errors.check(call); }
 };
 
 namespace {
@@ -110,16 +125,7 @@ Raycaster::Raycaster(const FlatScene& scene, const RaycasterOptions& options) : 
     throw std::runtime_error(std::string("Embree: rtcNewDevice(isa=") + im.isa + ") failed, error " +
                              std::to_string(static_cast<int>(rtcGetDeviceError(nullptr))));
   }
-  // The one error callback: records the first error; check() throws it after the failing call.
-  auto on_error = [](void* user, RTCError code, const char* message) {
-    auto* impl = static_cast<Impl*>(user);
-    std::lock_guard<std::mutex> lock(impl->error_mutex);
-    if (impl->error_code.load() != RTC_ERROR_NONE) return;
-    impl->error_message = "code " + std::to_string(static_cast<int>(code)) + " (" +
-                          (message != nullptr ? message : "no message") + ")";
-    impl->error_code.store(static_cast<int>(code));
-  };
-  rtcSetDeviceErrorFunction(im.device, on_error, &im);
+  rtcSetDeviceErrorFunction(im.device, &EmbreeErrors::record, &im.errors);
   im.scene = rtcNewScene(im.device);
   im.check("rtcNewScene");
   if (options.watertight) rtcSetSceneFlags(im.scene, RTC_SCENE_FLAG_ROBUST);
@@ -269,36 +275,20 @@ struct MovingRaycaster::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
   std::vector<TriangleSurface> surface;  // class and instance per triangle (normals from the hit)
-  std::atomic<int> error_code{RTC_ERROR_NONE};
-  std::mutex error_mutex;
-  std::string error_message;
+  EmbreeErrors errors;
 
   ~Impl() {
     if (scene != nullptr) rtcReleaseScene(scene);
     if (device != nullptr) rtcReleaseDevice(device);
   }
-  void check(const char* call) {
-    if (error_code.load(std::memory_order_relaxed) == RTC_ERROR_NONE) return;
-    std::lock_guard<std::mutex> lock(error_mutex);
-    throw std::runtime_error(std::string("Embree error after ") + call + ": " + error_message);
-  }
+  void check(const char* call) { errors.check(call); }
 };
 
 MovingRaycaster::MovingRaycaster() : impl_(std::make_unique<Impl>()) {
   Impl& im = *impl_;
   im.device = rtcNewDevice((std::string("isa=") + pinned_isa()).c_str());
   if (im.device == nullptr) throw std::runtime_error("Embree: rtcNewDevice failed for the moving geometry");
-  rtcSetDeviceErrorFunction(
-      im.device,
-      [](void* user, RTCError code, const char* message) {
-        auto* impl = static_cast<Impl*>(user);
-        std::lock_guard<std::mutex> lock(impl->error_mutex);
-        if (impl->error_code.load() != RTC_ERROR_NONE) return;
-        impl->error_message = "code " + std::to_string(static_cast<int>(code)) + " (" +
-                              (message != nullptr ? message : "no message") + ")";
-        impl->error_code.store(static_cast<int>(code));
-      },
-      &im);
+  rtcSetDeviceErrorFunction(im.device, &EmbreeErrors::record, &im.errors);
 }
 
 MovingRaycaster::~MovingRaycaster() = default;
