@@ -48,6 +48,7 @@ if(UGVREG_FUZZ)
   endif()
 endif()
 
+add_subdirectory(common)
 add_subdirectory(localizer)
 add_subdirectory(sim)
 add_subdirectory(tools)

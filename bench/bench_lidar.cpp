@@ -10,14 +10,13 @@
 // Times are CPU time of the one tracing thread (the machine is shared; wall time is noisier).
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
+#include <unistd.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstdint>
-#include <memory>
-
 #include <filesystem>
-#include <unistd.h>
+#include <memory>
 
 #include "sim/actors.hpp"
 #include "sim/hdl32e.hpp"
@@ -26,9 +25,9 @@
 
 namespace {
 
+using Eigen::Vector3f;
 using sim::FlatScene;
 using sim::SemanticClass;
-using Eigen::Vector3f;
 
 void add_triangle(FlatScene& s, int a, int b, int c, SemanticClass cls, std::uint16_t instance) {
   s.triangles.emplace_back(a, b, c);
@@ -37,12 +36,15 @@ void add_triangle(FlatScene& s, int a, int b, int c, SemanticClass cls, std::uin
   s.triangle_albedo.emplace_back(0.5f, 0.5f, 0.5f);
 }
 
-void add_box(FlatScene& s, const Vector3f& lo, const Vector3f& hi, SemanticClass cls, std::uint16_t instance) {
+void add_box(FlatScene& s, const Vector3f& lo, const Vector3f& hi, SemanticClass cls,
+             std::uint16_t instance) {
   const int base = static_cast<int>(s.vertices.size());
   for (int i = 0; i < 8; ++i) {
-    s.vertices.emplace_back(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(), i & 4 ? hi.z() : lo.z());
+    s.vertices.emplace_back(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(),
+                            i & 4 ? hi.z() : lo.z());
   }
-  const int faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  const int faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                           {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
   for (const auto& f : faces) {
     add_triangle(s, base + f[0], base + f[1], base + f[2], cls, instance);
     add_triangle(s, base + f[0], base + f[2], base + f[3], cls, instance);
@@ -50,14 +52,16 @@ void add_box(FlatScene& s, const Vector3f& lo, const Vector3f& hi, SemanticClass
 }
 
 // A UV ellipsoid of segments x rings quads (2 * segments * (rings - 1) triangles).
-void add_ellipsoid(FlatScene& s, const Vector3f& centre, const Vector3f& radii, int segments, int rings) {
+void add_ellipsoid(FlatScene& s, const Vector3f& centre, const Vector3f& radii, int segments,
+                   int rings) {
   const int base = static_cast<int>(s.vertices.size());
   for (int r = 0; r <= rings; ++r) {
     const float phi = 3.14159265f * static_cast<float>(r) / static_cast<float>(rings);
     for (int k = 0; k < segments; ++k) {
       const float theta = 6.28318531f * static_cast<float>(k) / static_cast<float>(segments);
-      s.vertices.push_back(centre + radii.cwiseProduct(Vector3f(std::sin(phi) * std::cos(theta),
-                                                                std::sin(phi) * std::sin(theta), std::cos(phi))));
+      s.vertices.push_back(
+          centre + radii.cwiseProduct(Vector3f(std::sin(phi) * std::cos(theta),
+                                               std::sin(phi) * std::sin(theta), std::cos(phi))));
     }
   }
   for (int r = 0; r < rings; ++r) {
@@ -76,7 +80,8 @@ FlatScene urban_scene() {
   FlatScene s;
   const int n = 240;
   for (int j = 0; j <= n; ++j) {
-    for (int i = 0; i <= n; ++i) s.vertices.emplace_back(static_cast<float>(i - 120), static_cast<float>(j - 120), 0.0f);
+    for (int i = 0; i <= n; ++i)
+      s.vertices.emplace_back(static_cast<float>(i - 120), static_cast<float>(j - 120), 0.0f);
   }
   for (int j = 0; j < n; ++j) {
     for (int i = 0; i < n; ++i) {
@@ -90,15 +95,18 @@ FlatScene urban_scene() {
   std::uint16_t instance = 1;
   for (int bx = 0; bx < 4; ++bx) {
     for (int by = 0; by < 4; ++by) {
-      const float x0 = -120.0f + 60.0f * static_cast<float>(bx) + 14.0f, y0 = -120.0f + 60.0f * static_cast<float>(by) + 14.0f;
+      const float x0 = -120.0f + 60.0f * static_cast<float>(bx) + 14.0f,
+                  y0 = -120.0f + 60.0f * static_cast<float>(by) + 14.0f;
       for (int k = 0; k < 4; ++k) {  // four buildings per block
         const float dx = static_cast<float>(k % 2) * 22.0f, dy = static_cast<float>(k / 2) * 22.0f;
         const float h = 6.0f + static_cast<float>((bx * 7 + by * 3 + k * 5) % 20);
-        add_box(s, {x0 + dx, y0 + dy, 0.0f}, {x0 + dx + 20.0f, y0 + dy + 20.0f, h}, SemanticClass::kBuilding, 0);
+        add_box(s, {x0 + dx, y0 + dy, 0.0f}, {x0 + dx + 20.0f, y0 + dy + 20.0f, h},
+                SemanticClass::kBuilding, 0);
       }
       for (int t = 0; t < 5; ++t) {  // street trees along the block's south edge
         const Vector3f base(x0 + 4.0f + 10.0f * static_cast<float>(t), y0 - 1.5f, 0.0f);
-        add_box(s, base + Vector3f(-0.15f, -0.15f, 0.0f), base + Vector3f(0.15f, 0.15f, 2.5f), SemanticClass::kTreeTrunk, 0);
+        add_box(s, base + Vector3f(-0.15f, -0.15f, 0.0f), base + Vector3f(0.15f, 0.15f, 2.5f),
+                SemanticClass::kTreeTrunk, 0);
         add_ellipsoid(s, base + Vector3f(0, 0, 5.0f), {2.5f, 2.5f, 3.0f}, 48, 32);
       }
       for (int v = 0; v < 3; ++v) {  // parked vehicles at the road edge
@@ -117,7 +125,8 @@ struct Fixture {
 };
 
 const Fixture& synthetic() {
-  static const Fixture f{std::make_unique<sim::Raycaster>(urban_scene()), {-60.0f, -114.0f, 1.8f}, {}};
+  static const Fixture f{
+      std::make_unique<sim::Raycaster>(urban_scene()), {-60.0f, -114.0f, 1.8f}, {}};
   return f;
 }
 
@@ -129,7 +138,9 @@ Fixture make_generated(bool watertight) {
                                       site.streets.nodes_m[static_cast<std::size_t>(edge.second)]);
   sim::RaycasterOptions options;
   options.watertight = watertight;
-  return Fixture{std::make_unique<sim::Raycaster>(sim::flatten(site.scene), options), {mid.x(), mid.y(), 1.8f}, site.streets};
+  return Fixture{std::make_unique<sim::Raycaster>(sim::flatten(site.scene), options),
+                 {mid.x(), mid.y(), 1.8f},
+                 site.streets};
 }
 const Fixture& generated() {
   static const Fixture f = make_generated(false);
@@ -157,17 +168,20 @@ void run_revolution(benchmark::State& state, const Fixture& f, sim::Hdl32eTracin
     const std::uint64_t k = revolution++ % 10;  // the same 10 revolutions for both tracing modes
     const double t0 = 0.1 * static_cast<double>(k);
     if (actors != nullptr) {  // as simulate() does once per revolution
-      moving.commit(actors->moving_triangles(t0, t0 + sim::hdl32e_revolution_duration_s(config.rotation_hz), 5,
-                                             pose(t0).translation().head<2>().cast<double>(), config.max_range_m));
+      moving.commit(actors->moving_triangles(
+          t0, t0 + sim::hdl32e_revolution_duration_s(config.rotation_hz), 5,
+          pose(t0).translation().head<2>().cast<double>(), config.max_range_m));
     }
-    const sim::LidarScan scan =
-        sim::simulate_revolution(*f.raycaster, pose, t0, config, 1, k, tracing, actors != nullptr ? &moving : nullptr);
+    const sim::LidarScan scan = sim::simulate_revolution(
+        *f.raycaster, pose, t0, config, 1, k, tracing, actors != nullptr ? &moving : nullptr);
     points += scan.points.size();
     benchmark::DoNotOptimize(scan.points.data());
   }
   state.counters["triangles"] = static_cast<double>(f.raycaster->num_triangles());
-  state.counters["points"] = benchmark::Counter(static_cast<double>(points), benchmark::Counter::kAvgIterations);
-  state.counters["rays_per_s"] = benchmark::Counter(69440.0, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["points"] =
+      benchmark::Counter(static_cast<double>(points), benchmark::Counter::kAvgIterations);
+  state.counters["rays_per_s"] =
+      benchmark::Counter(69440.0, benchmark::Counter::kIsIterationInvariantRate);
 }
 
 void BM_Hdl32eRevolution_Packet16_Generated(benchmark::State& state) {
@@ -217,7 +231,8 @@ void BM_PcapWriteRevolution_Generated(benchmark::State& state) {
   const sim::Hdl32eConfig config;
   const auto pose = [&f](double) { return Eigen::Isometry3f(Eigen::Translation3f(f.start)); };
   const sim::LidarScan scan = sim::simulate_revolution(*f.raycaster, pose, 0.0, config, 1, 0);
-  const std::filesystem::path file = std::filesystem::temp_directory_path() / ("bench_lidar_" + std::to_string(::getpid()) + ".pcap");
+  const std::filesystem::path file = std::filesystem::temp_directory_path() /
+                                     ("bench_lidar_" + std::to_string(::getpid()) + ".pcap");
   {
     sim::VelodynePcapWriter writer(file);
     double t0 = 0.0;
@@ -249,7 +264,11 @@ BENCHMARK(BM_Hdl32eRevolution_Packet16Watertight_Generated)->Unit(benchmark::kMi
 BENCHMARK(BM_Hdl32eRevolution_SingleRay_Generated)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hdl32eRevolution_Packet16_Synthetic)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hdl32eRevolution_SingleRay_Synthetic)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Hdl32eRevolution_SubRays_Generated)->Arg(4)->Arg(8)->Arg(16)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Hdl32eRevolution_SubRays_Generated)
+    ->Arg(4)
+    ->Arg(8)
+    ->Arg(16)
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hdl32eRevolution_SubRaysDual_Generated)->Arg(1)->Arg(8)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Hdl32eRevolution_Actors_Generated)->Arg(10)->Arg(50)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PcapWriteRevolution_Generated)->Unit(benchmark::kMillisecond);

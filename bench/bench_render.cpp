@@ -9,8 +9,8 @@
 
 #include <cstdio>
 #include <fstream>
-#include <string>
 #include <opencv2/imgcodecs.hpp>
+#include <string>
 
 #include "sim/aerial.hpp"
 #include "sim/renderer.hpp"
@@ -38,7 +38,8 @@ Eigen::Isometry3d street_camera() {
       longest = e;
     }
   }
-  const Eigen::Vector2d a = streets.nodes_m[longest.first].cast<double>(), b = streets.nodes_m[longest.second].cast<double>();
+  const Eigen::Vector2d a = streets.nodes_m[longest.first].cast<double>(),
+                        b = streets.nodes_m[longest.second].cast<double>();
   const Eigen::Vector2d forward = (b - a).normalized(), right(forward.y(), -forward.x());
   const Eigen::Vector2d p = a + 0.25 * (b - a) + 1.5 * right;  // in the right-hand lane
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
@@ -86,11 +87,13 @@ void write_camera(const std::string& stem, const sim::CameraImage& img) {
   cv::imwrite(stem + ".png", img.rgb);
   cv::imwrite(stem + "_labels.png", img.labels);
   std::ofstream depth(stem + "_depth.f32", std::ios::binary);
-  depth.write(reinterpret_cast<const char*>(img.depth_m.data), static_cast<std::streamsize>(img.depth_m.total() * sizeof(float)));
+  depth.write(reinterpret_cast<const char*>(img.depth_m.data),
+              static_cast<std::streamsize>(img.depth_m.total() * sizeof(float)));
 }
 
 void write_images() {
-  cv::imwrite("/tmp/aerial_overview.png", sim::aerial_overview(sim::render_aerial(town(), {}, 0.34, {}, 1)));
+  cv::imwrite("/tmp/aerial_overview.png",
+              sim::aerial_overview(sim::render_aerial(town(), {}, 0.34, {}, 1)));
   const sim::PinholeCamera cam = sim::PinholeCamera::from_hfov(688, 550, 90.0);
   sim::Renderer summer(town(), {});
   write_camera("/tmp/camera", summer.render_camera(street_camera(), cam));

@@ -4,7 +4,6 @@
 // are crowns seen only from 16.8 m (the RANGE-SEMANTIC map, with passed ranges).
 // Run: build-*/bench/bench_scorer   (results: docs/BENCHMARKS.md)
 #include <benchmark/benchmark.h>
-
 #include <tbb/global_control.h>
 
 #include "localizer/descriptor.hpp"
@@ -21,11 +20,14 @@ struct Fixture {
   MapDescriptors map, crowned;
   Descriptor ugv;
 
-  Fixture() : obstacles(700, 700, CV_8U, cv::Scalar(0)), labels(700, 700, CV_8U, cv::Scalar(kInvalidLabel)) {
+  Fixture()
+      : obstacles(700, 700, CV_8U, cv::Scalar(0)),
+        labels(700, 700, CV_8U, cv::Scalar(kInvalidLabel)) {
     Rng rng(1);
     while (cv::countNonZero(obstacles) < 700 * 700 - 320000) {  // random rectangles, 7 classes
       const int w = 3 + static_cast<int>(rng.below(30)), h = 3 + static_cast<int>(rng.below(30));
-      const cv::Rect r(static_cast<int>(rng.below(700 - w)), static_cast<int>(rng.below(700 - h)), w, h);
+      const cv::Rect r(static_cast<int>(rng.below(700 - w)), static_cast<int>(rng.below(700 - h)),
+                       w, h);
       obstacles(r).setTo(1);
       labels(r).setTo(static_cast<int>(rng.below(7)));
     }
@@ -40,7 +42,8 @@ struct Fixture {
     ugv = seen;
     for (int i = 0; i < config.num_lines; ++i) {
       ugv.range[i] = seen.range[(i + 17) % config.num_lines];
-      ugv.label[i] = i < config.num_lines / 3 ? seen.label[(i + 17) % config.num_lines] : kInvalidLabel;
+      ugv.label[i] =
+          i < config.num_lines / 3 ? seen.label[(i + 17) % config.num_lines] : kInvalidLabel;
     }
   }
 };
@@ -69,7 +72,8 @@ void set_counters(benchmark::State& state) {
 void BM_ScoreMap(benchmark::State& state) {
   const Fixture& f = fixture();
   tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
-  for (auto _ : state) benchmark::DoNotOptimize(score_map(map_for(state), f.ugv, score_config(state)));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(score_map(map_for(state), f.ugv, score_config(state)));
   set_counters(state);
 }
 
@@ -77,35 +81,65 @@ void BM_ScoreMapPortable(benchmark::State& state) {
   const Fixture& f = fixture();
   tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
   for (auto _ : state)
-    benchmark::DoNotOptimize(detail::score_map_with(map_for(state), f.ugv, score_config(state), detail::ScoreKernel::kPortable));
+    benchmark::DoNotOptimize(detail::score_map_with(map_for(state), f.ugv, score_config(state),
+                                                    detail::ScoreKernel::kPortable));
   set_counters(state);
 }
 
 void BM_ScoreReference(benchmark::State& state) {
   const Fixture& f = fixture();
-  for (auto _ : state) benchmark::DoNotOptimize(score_reference(map_for(state), f.ugv, score_config(state)));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(score_reference(map_for(state), f.ugv, score_config(state)));
   set_counters(state);
 }
 
 void BM_BestScore(benchmark::State& state) {
   const Fixture& f = fixture();
   tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
-  for (auto _ : state) benchmark::DoNotOptimize(best_score(map_for(state), f.ugv, score_config(state)));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(best_score(map_for(state), f.ugv, score_config(state)));
   set_counters(state);
 }
 
 void BM_MapDescriptors2Threads(benchmark::State& state) {
   const Fixture& f = fixture();
   tbb::global_control two(tbb::global_control::max_allowed_parallelism, 2);
-  for (auto _ : state) benchmark::DoNotOptimize(compute_map_descriptors(f.obstacles, f.labels, f.traversable, f.config));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(
+        compute_map_descriptors(f.obstacles, f.labels, f.traversable, f.config));
   set_counters(state);
 }
 
 }  // namespace
 
-BENCHMARK(BM_ScoreMap)->ArgName("sem")->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_ScoreMapPortable)->ArgName("sem")->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_ScoreReference)->ArgName("sem")->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
-BENCHMARK(BM_BestScore)->ArgName("sem")->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ScoreMap)
+    ->ArgName("sem")
+    ->Arg(0)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_ScoreMapPortable)
+    ->ArgName("sem")
+    ->Arg(0)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_ScoreReference)
+    ->ArgName("sem")
+    ->Arg(0)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(1);
+BENCHMARK(BM_BestScore)
+    ->ArgName("sem")
+    ->Arg(0)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(BM_MapDescriptors2Threads)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_MAIN();

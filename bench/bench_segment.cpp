@@ -10,6 +10,7 @@
 // trained on synthetic 688x550 images first, and segments another one.
 // Run: taskset -c 0 build/bench/bench_segment   (results: docs/BENCHMARKS.md)
 #include <benchmark/benchmark.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -21,7 +22,6 @@
 #include <opencv2/ml.hpp>
 #include <stdexcept>
 #include <string>
-#include <unistd.h>
 
 #include "localizer/flat_forest.hpp"
 #include "localizer/segmentation.hpp"
@@ -42,7 +42,8 @@ LabelledImage synthetic_image(std::uint64_t seed) {
   const std::uint8_t classes[] = {3, 2, 4, 5};
   for (int k = 0; k < 40; ++k) {
     const int i = k % 4;
-    const cv::Rect r(rng.uniform(-20, size.width), rng.uniform(size.height / 5, size.height), rng.uniform(10, 200), rng.uniform(10, 150));
+    const cv::Rect r(rng.uniform(-20, size.width), rng.uniform(size.height / 5, size.height),
+                     rng.uniform(10, 200), rng.uniform(10, 150));
     cv::rectangle(im.bgr, r, colours[i], -1);
     cv::rectangle(im.labels, r, cv::Scalar(classes[i]), -1);
   }
@@ -60,14 +61,17 @@ LabelledImage synthetic_image(std::uint64_t seed) {
 // 90 degree 688x550 camera beside it (parallax ignored), then every pixel of the bottom quarter.
 std::vector<cv::Point> lidar_pixels(cv::Size size) {
   std::vector<cv::Point> out;
-  const double f = size.width / 2.0, cx = size.width / 2.0, cy = size.height / 2.0, pi = std::acos(-1.0);
+  const double f = size.width / 2.0, cx = size.width / 2.0, cy = size.height / 2.0,
+               pi = std::acos(-1.0);
   for (int ring = 0; ring < 32; ++ring) {
     const double elevation = (10.67 - 1.33 * ring) * pi / 180.0;
     for (int k = 0; k < 2170; ++k) {
       const double azimuth = (k * 360.0 / 2170.0 - 180.0) * pi / 180.0;
       if (std::abs(azimuth) >= pi / 4) continue;
-      const double u = cx + f * std::tan(azimuth), v = cy - f * std::tan(elevation) / std::cos(azimuth);
-      if (u >= 0 && v >= 0 && u < size.width && v < size.height) out.push_back({static_cast<int>(u), static_cast<int>(v)});
+      const double u = cx + f * std::tan(azimuth),
+                   v = cy - f * std::tan(elevation) / std::cos(azimuth);
+      if (u >= 0 && v >= 0 && u < size.width && v < size.height)
+        out.push_back({static_cast<int>(u), static_cast<int>(v)});
     }
   }
   return out;
@@ -97,7 +101,8 @@ struct Fixture {
     std::vector<LabelledImage> training;
     for (std::uint64_t seed = 1; seed <= 6; ++seed) training.push_back(synthetic_image(seed));
     SegmenterModel trained = SegmenterModel::train(training, SegmentationDomain::kGround);
-    file = fs::temp_directory_path() / ("ugvreg_bench_segment_" + std::to_string(::getpid()) + ".yml");
+    file =
+        fs::temp_directory_path() / ("ugvreg_bench_segment_" + std::to_string(::getpid()) + ".yml");
     trained.save(file);
     return trained;
   }
@@ -124,8 +129,10 @@ struct Fixture {
 
   cv::Mat downscaled(const cv::Mat& bgr) const {
     cv::Mat out;
-    cv::resize(bgr, out, cv::Size(static_cast<int>(std::lround(bgr.cols * scale)), static_cast<int>(std::lround(bgr.rows * scale))), 0, 0,
-               cv::INTER_AREA);
+    cv::resize(bgr, out,
+               cv::Size(static_cast<int>(std::lround(bgr.cols * scale)),
+                        static_cast<int>(std::lround(bgr.rows * scale))),
+               0, 0, cv::INTER_AREA);
     return out;
   }
 
@@ -134,7 +141,8 @@ struct Fixture {
     cv::Mat predicted, labels, out;
     rtrees->predict(pixel_features(s, SegmentationDomain::kGround), predicted);
     predicted.convertTo(labels, CV_8U);
-    cv::resize(mode_filter(labels.reshape(1, s.rows), window), out, bgr.size(), 0, 0, cv::INTER_NEAREST);
+    cv::resize(mode_filter(labels.reshape(1, s.rows), window), out, bgr.size(), 0, 0,
+               cv::INTER_NEAREST);
     return out;
   }
 };
@@ -175,7 +183,8 @@ void BM_SegmentAt(benchmark::State& state) {
 
 void BM_Features(benchmark::State& state) {
   const Fixture& f = fixture();
-  for (auto _ : state) benchmark::DoNotOptimize(pixel_features(f.downscaled(f.image), SegmentationDomain::kGround));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(pixel_features(f.downscaled(f.image), SegmentationDomain::kGround));
 }
 
 void BM_ForestRTrees(benchmark::State& state) {
@@ -200,9 +209,16 @@ double least(const std::vector<double>& v) { return *std::min_element(v.begin(),
 
 }  // namespace
 
-BENCHMARK(BM_SegmentRTreesReference)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", least);
+BENCHMARK(BM_SegmentRTreesReference)
+    ->Unit(benchmark::kMillisecond)
+    ->ComputeStatistics("min", least);
 BENCHMARK(BM_Segment)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", least);
-BENCHMARK(BM_SegmentAt)->ArgName("bottom")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", least);
+BENCHMARK(BM_SegmentAt)
+    ->ArgName("bottom")
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->ComputeStatistics("min", least);
 BENCHMARK(BM_Features)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", least);
 BENCHMARK(BM_ForestRTrees)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", least);
 BENCHMARK(BM_ForestFlat)->Unit(benchmark::kMillisecond)->ComputeStatistics("min", least);

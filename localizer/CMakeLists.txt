@@ -21,7 +21,7 @@ target_include_directories(localizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # link the localizer can write such PCDs with lzf_compress, as PCL does.
 find_package(liblzf REQUIRED)
 target_link_libraries(localizer
-  PUBLIC Eigen3::Eigen opencv_core liblzf::liblzf
+  PUBLIC ugvreg_common Eigen3::Eigen opencv_core liblzf::liblzf
   PRIVATE TBB::tbb yaml-cpp opencv_imgproc opencv_imgcodecs opencv_ml)
 ugvreg_set_warnings(localizer)
 ugvreg_forbid_link(localizer "sim|embree|tinyobjloader::.*|PkgConfig::OSMESA")

@@ -8,6 +8,7 @@ build_dir=${1:-build}
 
 packages=(
   g++ cmake ninja-build pkg-config
+  clang-format  # the meta:format test (scripts/format.sh)
   libembree-dev libeigen3-dev libopencv-dev libosmesa6-dev libtinyobjloader-dev catch2
   libyaml-cpp-dev libcli11-dev nlohmann-json3-dev libtbb-dev libbenchmark-dev
   liblzf-dev  # PCL's binary_compressed PCDs

@@ -22,6 +22,6 @@ add_library(sim
 )
 target_include_directories(sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(sim
-  PUBLIC Eigen3::Eigen opencv_core
+  PUBLIC ugvreg_common Eigen3::Eigen opencv_core
   PRIVATE PkgConfig::OSMESA embree tinyobjloader::tinyobjloader TBB::tbb yaml-cpp opencv_core opencv_imgproc opencv_imgcodecs)
 ugvreg_set_warnings(sim)

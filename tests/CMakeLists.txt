@@ -94,6 +94,9 @@ endforeach()
 add_test(NAME meta:discovery
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_discovery.sh ${CMAKE_BINARY_DIR} ${UGVREG_UNIT_TEST_FILES})
 
+# Every C++ file is as clang-format writes it (tests/check_format.sh; fix: scripts/format.sh).
+add_test(NAME meta:format COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_format.sh ${CMAKE_SOURCE_DIR})
+
 # Scenario regression suite (ctest -L scenario): short runs of the bundled scenarios, checked
 # against the bounds in scenarios/checks/ (docs/SCENARIOS.md) and gated against the baselines in
 # scenarios/baselines/ (docs/SWEEPS.md; refresh: scripts/sweep-refresh-baselines.sh). The

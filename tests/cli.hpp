@@ -38,7 +38,8 @@ inline fs::path write(const fs::path& file, const std::string& text) {
 
 // A shell command line, stdout and stderr apart.
 inline Streams run_command(const std::string& line) {
-  const fs::path err_file = fs::temp_directory_path() / ("ugvreg_cli_stderr_" + std::to_string(::getpid()) + ".txt");
+  const fs::path err_file =
+      fs::temp_directory_path() / ("ugvreg_cli_stderr_" + std::to_string(::getpid()) + ".txt");
   const std::string command = "{ " + line + "; } 2>" + err_file.string();
   Streams r;
   FILE* pipe = popen(command.c_str(), "r");
@@ -53,7 +54,9 @@ inline Streams run_command(const std::string& line) {
 }
 
 // `ugvreg ARGS` (ARGS is shell text: quote paths).
-inline Streams run(const std::string& args) { return run_command(std::string(UGVREG_EXE) + " " + args); }
+inline Streams run(const std::string& args) {
+  return run_command(std::string(UGVREG_EXE) + " " + args);
+}
 
 // The same with `dir` as the current folder.
 inline Streams run_in(const fs::path& dir, const std::string& args) {
@@ -70,8 +73,11 @@ inline Snapshot snapshot(const fs::path& dir) {
     struct stat st {};
     ::lstat(e.path().c_str(), &st);
     std::ostringstream v;
-    if (S_ISDIR(st.st_mode)) v << "dir";  // a folder's time changes when a staging folder comes and goes
-    else v << (S_ISREG(st.st_mode) ? "file " : "other ") << st.st_size << ' ' << st.st_ino << ' ' << st.st_mtim.tv_sec << '.' << st.st_mtim.tv_nsec;
+    if (S_ISDIR(st.st_mode))
+      v << "dir";  // a folder's time changes when a staging folder comes and goes
+    else
+      v << (S_ISREG(st.st_mode) ? "file " : "other ") << st.st_size << ' ' << st.st_ino << ' '
+        << st.st_mtim.tv_sec << '.' << st.st_mtim.tv_nsec;
     s[fs::relative(e.path(), dir).string()] = v.str();
   }
   return s;
@@ -82,8 +88,10 @@ inline std::string difference(const Snapshot& before, const Snapshot& after) {
   std::string d;
   for (const auto& [path, v] : before) {
     const auto it = after.find(path);
-    if (it == after.end()) d += "removed " + path + "\n";
-    else if (it->second != v) d += "changed " + path + "\n";
+    if (it == after.end())
+      d += "removed " + path + "\n";
+    else if (it->second != v)
+      d += "changed " + path + "\n";
   }
   for (const auto& [path, v] : after)
     if (!before.count(path)) d += "added " + path + "\n";

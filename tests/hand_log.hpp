@@ -2,16 +2,16 @@
 // A hand-assembled robot log without the simulator (tests/test_real_log.cpp, test_localizer.cpp):
 // two box buildings on flat ground, an L-shaped drive, HDL-32E-like scans raycast analytically,
 // the DEM and orthophoto of the boxes, and a SLAM trajectory in a frame rotated by 30 deg.
-#include <catch2/catch.hpp>
+#include <unistd.h>
 
 #include <Eigen/Geometry>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <string>
-#include <unistd.h>
 #include <vector>
 
 namespace hand_log {
@@ -19,7 +19,7 @@ namespace fs = std::filesystem;
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kRes_m = 0.34;
-constexpr int kSize_px = 150;                 // 51 m square; map x east [0, 51], y north [0, 51]
+constexpr int kSize_px = 150;  // 51 m square; map x east [0, 51], y north [0, 51]
 constexpr double kLidarHeight_m = 0.85;
 
 struct Box {
@@ -64,13 +64,15 @@ inline double cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
 // One HDL-32E-like revolution (32 beams, -30.67..10.67 deg; 0.5 deg azimuth), LiDAR frame.
 inline void write_scan(const fs::path& pcd, const TruePose& p) {
   const Eigen::Vector3d origin(p.x, p.y, kLidarHeight_m);
-  const Eigen::Matrix3d R_map_lidar = Eigen::AngleAxisd(p.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d R_map_lidar =
+      Eigen::AngleAxisd(p.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   std::vector<Eigen::Vector3d> points;
   for (int ring = 0; ring < 32; ++ring) {
     const double el = (-30.67 + ring * (41.34 / 31.0)) * kPi / 180.0;
     for (int i = 0; i < 720; ++i) {
       const double az = i * 0.5 * kPi / 180.0;
-      const Eigen::Vector3d d_lidar(std::cos(el) * std::cos(az), -std::cos(el) * std::sin(az), std::sin(el));
+      const Eigen::Vector3d d_lidar(std::cos(el) * std::cos(az), -std::cos(el) * std::sin(az),
+                                    std::sin(el));
       const double t = cast(origin, R_map_lidar * d_lidar);
       if (t > 0.5 && t < 60.0) points.push_back(t * d_lidar);
     }
@@ -114,8 +116,8 @@ inline fs::path assemble(const fs::path& dir) {
   REQUIRE(cv::imwrite((sensor / "aerial" / "dem.tiff").string(), dem));
   REQUIRE(cv::imwrite((sensor / "aerial" / "orthophoto.png").string(), ortho));
   std::ofstream(sensor / "aerial" / "map.yaml")
-      << "format: ugvreg-map-1\nresolution_m: 0.34\norigin_x_m: 0.0\norigin_y_m: " << kSize_px * kRes_m
-      << "\nwidth_px: " << kSize_px << "\nheight_px: " << kSize_px << "\n";
+      << "format: ugvreg-map-1\nresolution_m: 0.34\norigin_x_m: 0.0\norigin_y_m: "
+      << kSize_px * kRes_m << "\nwidth_px: " << kSize_px << "\nheight_px: " << kSize_px << "\n";
   std::ofstream(sensor / "calibration.yaml")
       << "format: ugvreg-calibration-1\n"
          "T_base_lidar: {translation_m: [0.0, 0.0, 0.85], rotation_xyzw: [0.0, 0.0, 0.0, 1.0]}\n"
@@ -133,8 +135,8 @@ inline fs::path assemble(const fs::path& dir) {
     const Eigen::Vector2d p_slam = T_slam_map() * Eigen::Vector2d(poses[k].x, poses[k].y);
     const double yaw = poses[k].yaw_rad + 30.0 * kPi / 180.0;
     char row[160];
-    std::snprintf(row, sizeof row, "%zu.0 %.6f %.6f 0.0 0.0 0.0 %.9f %.9f\n", k, p_slam.x(), p_slam.y(),
-                  std::sin(yaw / 2), std::cos(yaw / 2));
+    std::snprintf(row, sizeof row, "%zu.0 %.6f %.6f 0.0 0.0 0.0 %.9f %.9f\n", k, p_slam.x(),
+                  p_slam.y(), std::sin(yaw / 2), std::cos(yaw / 2));
     slam << row;
   }
   return dir;
@@ -144,7 +146,8 @@ inline fs::path assemble(const fs::path& dir) {
 struct Scratch {
   fs::path dir;
   Scratch(const std::string& test, const std::string& name)
-      : dir(fs::temp_directory_path() / ("ugvreg_" + test + "_" + name + "_" + std::to_string(::getpid()))) {
+      : dir(fs::temp_directory_path() /
+            ("ugvreg_" + test + "_" + name + "_" + std::to_string(::getpid()))) {
     fs::remove_all(dir);
     assemble(dir);
   }

@@ -1,11 +1,10 @@
 // Tests of the moving actors: their layout on the streets, the LiDAR seeing each at its position
 // at each firing's own time (motion blur over a revolution), and the camera at the image's time.
-#include <catch2/catch.hpp>
-
 #include <tbb/global_control.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstring>
 #include <vector>
@@ -26,7 +25,8 @@ using sim::Actors;
 using sim::FlatScene;
 using sim::SemanticClass;
 
-void add_quad(FlatScene& s, const Vector3f& a, const Vector3f& b, const Vector3f& c, const Vector3f& d, SemanticClass cls) {
+void add_quad(FlatScene& s, const Vector3f& a, const Vector3f& b, const Vector3f& c,
+              const Vector3f& d, SemanticClass cls) {
   const int base = static_cast<int>(s.vertices.size());
   s.vertices.insert(s.vertices.end(), {a, b, c, d});
   s.triangles.emplace_back(base, base + 1, base + 2);
@@ -66,7 +66,8 @@ sim::StreetNetwork block_with_spur() {
 
 }  // namespace
 
-TEST_CASE("actors move continuously along their lane, sidewalk or kerb, through corners and dead ends") {
+TEST_CASE(
+    "actors move continuously along their lane, sidewalk or kerb, through corners and dead ends") {
   ActorConfig config;
   config.vehicles = 4;
   config.cyclists = 3;
@@ -86,7 +87,8 @@ TEST_CASE("actors move continuously along their lane, sidewalk or kerb, through 
       if (actors.kind(a) == sim::ActorKind::kPedestrian) {
         // On the sidewalk, except where crossing a street at a corner or a dead end.
         // (round a block's corner the nearest centre line is farther: up to the corner's diagonal).
-        if (!sim::is_drivable(streets, p.position_m.cast<float>(), -1.0f)) REQUIRE(d <= (4.0f + 3.0f) * 1.415f);
+        if (!sim::is_drivable(streets, p.position_m.cast<float>(), -1.0f))
+          REQUIRE(d <= (4.0f + 3.0f) * 1.415f);
       } else {
         REQUIRE(d <= 4.0f);  // on the road
       }
@@ -100,7 +102,8 @@ TEST_CASE("actors move continuously along their lane, sidewalk or kerb, through 
   const Actors other(config, streets, 3.0f, 300.0, 12, 7, {});
   CHECK(again.pose(3, 42.0).position_m == actors.pose(3, 42.0).position_m);
   CHECK(other.pose(3, 42.0).position_m != actors.pose(3, 42.0).position_m);
-  CHECK_THROWS_AS(Actors(config, sim::StreetNetwork{}, 3.0f, 10.0, 1, 1, {}), std::invalid_argument);
+  CHECK_THROWS_AS(Actors(config, sim::StreetNetwork{}, 3.0f, 10.0, 1, 1, {}),
+                  std::invalid_argument);
 }
 
 TEST_CASE("a moving triangle is hit where it is at the ray's time") {
@@ -109,10 +112,12 @@ TEST_CASE("a moving triangle is hit where it is at the ray's time") {
   m.time_steps = 2;
   m.num_vertices = 4;
   for (const float x : {10.0f, 12.0f}) {
-    m.vertices.insert(m.vertices.end(), {Vector3f(x, -5, -5), Vector3f(x, 5, -5), Vector3f(x, 5, 5), Vector3f(x, -5, 5)});
+    m.vertices.insert(m.vertices.end(), {Vector3f(x, -5, -5), Vector3f(x, 5, -5), Vector3f(x, 5, 5),
+                                         Vector3f(x, -5, 5)});
   }
   m.triangles = {{0, 1, 2}, {0, 2, 3}};
-  m.semantic_class = {static_cast<std::uint16_t>(SemanticClass::kVehicle), static_cast<std::uint16_t>(SemanticClass::kVehicle)};
+  m.semantic_class = {static_cast<std::uint16_t>(SemanticClass::kVehicle),
+                      static_cast<std::uint16_t>(SemanticClass::kVehicle)};
   m.instance = {9, 9};
   sim::MovingRaycaster tracer;
   CHECK(tracer.empty());
@@ -124,7 +129,8 @@ TEST_CASE("a moving triangle is hit where it is at the ray's time") {
     CHECK(std::abs(hit.surface.normal_x) == Approx(1.0f));
     CHECK(hit.surface.instance == 9);
   }
-  CHECK(tracer.intersect(Vector3f::Zero(), Vector3f::UnitX(), 10.5f, 0.5f).range_m < 0.0f);  // beyond tmax
+  CHECK(tracer.intersect(Vector3f::Zero(), Vector3f::UnitX(), 10.5f, 0.5f).range_m <
+        0.0f);  // beyond tmax
   m.instance.pop_back();
   CHECK_THROWS_AS(tracer.commit(m), std::runtime_error);
 }
@@ -151,14 +157,17 @@ TEST_CASE("a moving actor's points in one scan lie on it at their own firing tim
   const Eigen::Vector2d heading(std::cos(car.yaw_rad), std::sin(car.yaw_rad));
   const Eigen::Vector2d at = car.position_m + 15.0 * heading;
   Eigen::Isometry3f T_world_lidar = Eigen::Isometry3f::Identity();
-  T_world_lidar.linear() = Eigen::AngleAxisf(static_cast<float>(car.yaw_rad + M_PI), Vector3f::UnitZ()).toRotationMatrix();
+  T_world_lidar.linear() =
+      Eigen::AngleAxisf(static_cast<float>(car.yaw_rad + M_PI), Vector3f::UnitZ())
+          .toRotationMatrix();
   T_world_lidar.translation() << static_cast<float>(at.x()), static_cast<float>(at.y()), 0.85f;
   sim::MovingRaycaster moving;
   moving.commit(actors.moving_triangles(t0, t0 + revolution_s, 5, at, 100.0));
   sim::Hdl32eConfig lidar;
   lidar.range_noise_sigma_m = 0.0f;
-  const sim::LidarScan scan = sim::simulate_revolution(raycaster, [&](double) { return T_world_lidar; }, t0, lidar, 1, 0,
-                                                       sim::Hdl32eTracing::kPacket16, &moving);
+  const sim::LidarScan scan = sim::simulate_revolution(
+      raycaster, [&](double) { return T_world_lidar; }, t0, lidar, 1, 0,
+      sim::Hdl32eTracing::kPacket16, &moving);
 
   // Brute-force reference: the point's beam against the car's triangles placed at the car's exact
   // pose at the point's own time (Moller-Trumbore over every triangle).
@@ -167,7 +176,8 @@ TEST_CASE("a moving actor's points in one scan lie on it at their own firing tim
     const Eigen::Isometry3f T = actors.T_world_actor(0, t);
     float best = -1.0f;
     for (const Eigen::Vector3i& tri : mesh.triangles) {
-      const Vector3f a = T * mesh.vertices[tri[0]], b = T * mesh.vertices[tri[1]], c = T * mesh.vertices[tri[2]];
+      const Vector3f a = T * mesh.vertices[tri[0]], b = T * mesh.vertices[tri[1]],
+                     c = T * mesh.vertices[tri[2]];
       const Vector3f e1 = b - a, e2 = c - a, pv = dir.cross(e2);
       const float det = e1.dot(pv);
       if (std::abs(det) < 1e-9f) continue;
@@ -176,7 +186,8 @@ TEST_CASE("a moving actor's points in one scan lie on it at their own firing tim
       const Vector3f qv = tv.cross(e1);
       const float v = dir.dot(qv) / det;
       const float r = e2.dot(qv) / det;
-      if (u >= 0.0f && v >= 0.0f && u + v <= 1.0f && r > 0.0f && (best < 0.0f || r < best)) best = r;
+      if (u >= 0.0f && v >= 0.0f && u + v <= 1.0f && r > 0.0f && (best < 0.0f || r < best))
+        best = r;
     }
     return best;
   };
@@ -188,7 +199,8 @@ TEST_CASE("a moving actor's points in one scan lie on it at their own firing tim
     const Vector3f dir = T_world_lidar.linear() * Vector3f(p.x, p.y, p.z).normalized();
     const float r = reference_range(T_world_lidar.translation(), dir, t0 + p.time_s);
     REQUIRE(r > 0.0f);
-    REQUIRE(std::abs(r - p.range_m) < 0.005f);  // 2 mm quantisation + the motion blur's interpolation
+    REQUIRE(std::abs(r - p.range_m) <
+            0.005f);  // 2 mm quantisation + the motion blur's interpolation
     // The car frozen where it was at the scan's start would be hit farther away by the beams of
     // the revolution's second half (it has come 0.4-0.6 m nearer by then).
     if (p.time_s > 0.05f) {
@@ -203,20 +215,24 @@ TEST_CASE("a moving actor's points in one scan lie on it at their own firing tim
 
   // One thread gives the same scan, with the beam model's sub-rays too.
   lidar.sub_rays = 8;
-  const sim::LidarScan beam = sim::simulate_revolution(raycaster, [&](double) { return T_world_lidar; }, t0, lidar, 1, 0,
-                                                       sim::Hdl32eTracing::kPacket16, &moving);
+  const sim::LidarScan beam = sim::simulate_revolution(
+      raycaster, [&](double) { return T_world_lidar; }, t0, lidar, 1, 0,
+      sim::Hdl32eTracing::kPacket16, &moving);
   {
     const tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
-    const sim::LidarScan serial = sim::simulate_revolution(raycaster, [&](double) { return T_world_lidar; }, t0, lidar, 1, 0,
-                                                           sim::Hdl32eTracing::kPacket16, &moving);
+    const sim::LidarScan serial = sim::simulate_revolution(
+        raycaster, [&](double) { return T_world_lidar; }, t0, lidar, 1, 0,
+        sim::Hdl32eTracing::kPacket16, &moving);
     REQUIRE(serial.points.size() == beam.points.size());
-    for (std::size_t i = 0; i < beam.points.size(); ++i) REQUIRE(std::memcmp(&serial.points[i], &beam.points[i], sizeof(sim::LidarPoint)) == 0);
+    for (std::size_t i = 0; i < beam.points.size(); ++i)
+      REQUIRE(std::memcmp(&serial.points[i], &beam.points[i], sizeof(sim::LidarPoint)) == 0);
   }
   lidar.sub_rays = 1;
 
   // The reference tracing (one ray at a time) gives the same scan bit for bit.
-  const sim::LidarScan reference = sim::simulate_revolution(raycaster, [&](double) { return T_world_lidar; }, t0, lidar, 1, 0,
-                                                            sim::Hdl32eTracing::kSingleRay, &moving);
+  const sim::LidarScan reference = sim::simulate_revolution(
+      raycaster, [&](double) { return T_world_lidar; }, t0, lidar, 1, 0,
+      sim::Hdl32eTracing::kSingleRay, &moving);
   REQUIRE(reference.points.size() == scan.points.size());
   for (std::size_t i = 0; i < scan.points.size(); ++i) {
     REQUIRE(reference.points[i].range_m == scan.points[i].range_m);
@@ -245,5 +261,6 @@ TEST_CASE("the camera sees the actors at the image's time, labelled by class") {
   CHECK(obstacle_pixels(10.0) > 40);
   CHECK(obstacle_pixels(40.0) == 0);  // 30 m further along the street: out of view
   renderer.set_moving(FlatScene{});
-  CHECK(cv::countNonZero(renderer.render_camera(T, camera).labels == static_cast<int>(SemanticClass::kObstacle)) == 0);
+  CHECK(cv::countNonZero(renderer.render_camera(T, camera).labels ==
+                         static_cast<int>(SemanticClass::kObstacle)) == 0);
 }

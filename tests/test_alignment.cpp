@@ -1,7 +1,6 @@
 // Odometry prior (§III-B): Umeyama and RANSAC recover known transforms.
-#include <catch2/catch.hpp>
-
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 
 #include "localizer/alignment.hpp"
@@ -25,7 +24,8 @@ std::vector<Eigen::Vector2d> trajectory(int n, std::uint64_t seed) {
   Rng rng(seed);
   for (int i = 0; i < n; ++i) {
     const double s = 2.0 * i;
-    pts.emplace_back(s + rng.uniform(-1.0, 1.0), 20.0 * std::sin(s / 30.0) + rng.uniform(-1.0, 1.0));
+    pts.emplace_back(s + rng.uniform(-1.0, 1.0),
+                     20.0 * std::sin(s / 30.0) + rng.uniform(-1.0, 1.0));
   }
   return pts;
 }
@@ -77,7 +77,8 @@ TEST_CASE("umeyama_2d: degenerate inputs give nullopt", "[alignment]") {
   CHECK_FALSE(umeyama_2d(nan, spread, false));
 }
 
-TEST_CASE("ransac_align recovers the transform with 40 % outliers, deterministically", "[alignment]") {
+TEST_CASE("ransac_align recovers the transform with 40 % outliers, deterministically",
+          "[alignment]") {
   const auto src = trajectory(100, 3);
   for (bool with_scale : {false, true}) {
     const Similarity2 T = make_transform(0.9, {-220.0, 515.0}, with_scale ? 0.6 : 1.0);
@@ -102,13 +103,15 @@ TEST_CASE("ransac_align recovers the transform with 40 % outliers, deterministic
     for (int i : r.inliers) {
       if (outlier[static_cast<std::size_t>(i)]) {
         // An outlier may land within the threshold by chance; it must then be close.
-        CHECK((r.T_dst_src(src[static_cast<std::size_t>(i)]) - dst[static_cast<std::size_t>(i)]).norm() < 6.0);
+        CHECK((r.T_dst_src(src[static_cast<std::size_t>(i)]) - dst[static_cast<std::size_t>(i)])
+                  .norm() < 6.0);
         ++outliers_accepted;
       } else {
         ++true_inliers_found;
       }
     }
-    CHECK(true_inliers_found == static_cast<int>(std::count(outlier.begin(), outlier.end(), false)));
+    CHECK(true_inliers_found ==
+          static_cast<int>(std::count(outlier.begin(), outlier.end(), false)));
     CHECK(outliers_accepted <= 2);
     // Residual covariance: noise variance (1/12 per axis) + the 1 m floor.
     CHECK(r.residual_covariance(0, 0) > 1.0);
@@ -126,7 +129,8 @@ TEST_CASE("ransac_align: degenerate inputs do not converge", "[alignment]") {
   const std::vector<Eigen::Vector2d> one{{1.0, 2.0}};
   CHECK_FALSE(ransac_align(one, one, config, 1).converged);
   // All sources within the minimum sample separation.
-  const std::vector<Eigen::Vector2d> clustered{{0, 0}, {1, 0}, {0, 1}, {1, 1}, {0.5, 0.5}, {0.2, 0.7}};
+  const std::vector<Eigen::Vector2d> clustered{{0, 0}, {1, 0},     {0, 1},
+                                               {1, 1}, {0.5, 0.5}, {0.2, 0.7}};
   CHECK_FALSE(ransac_align(clustered, clustered, config, 1).converged);
   // Too few inliers: 4 points, 5 required.
   RansacConfig five = config;

@@ -1,8 +1,7 @@
 // Structural changes between the flight (T0) and the mission (T1): what changed is recorded,
 // appears in the mission's LiDAR and not in the flight's DEM.
-#include <catch2/catch.hpp>
-
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 
 #include "sim/aerial.hpp"
@@ -63,7 +62,8 @@ TEST_CASE("random moves, removals and additions are recorded and seeded") {
       case sim::SceneChange::Kind::kAdded:
         ++added;
         REQUIRE(find(a.scene, ch.id));
-        CHECK_FALSE(sim::is_drivable(site.streets, ch.to_m, -1.0f));  // new obstacles stay off the road
+        CHECK_FALSE(
+            sim::is_drivable(site.streets, ch.to_m, -1.0f));  // new obstacles stay off the road
         break;
     }
   }
@@ -78,10 +78,12 @@ TEST_CASE("random moves, removals and additions are recorded and seeded") {
   std::sort(ids.begin(), ids.end());
   CHECK(std::adjacent_find(ids.begin(), ids.end()) == ids.end());
   c.move_count += 1;
-  CHECK_THROWS_AS(sim::apply_structural_changes(site.scene, c, &site.streets), std::invalid_argument);
+  CHECK_THROWS_AS(sim::apply_structural_changes(site.scene, c, &site.streets),
+                  std::invalid_argument);
   c.move_count = 3;
   c.seed = 10;
-  CHECK(sim::apply_structural_changes(site.scene, c, &site.streets).changes[0].id != a.changes[0].id);
+  CHECK(sim::apply_structural_changes(site.scene, c, &site.streets).changes[0].id !=
+        a.changes[0].id);
   const std::string yaml = sim::changes_to_yaml(a.changes, "");
   CHECK(yaml.find("kind: removed") != std::string::npos);
   CHECK(yaml.find("new_obstacle_0") != std::string::npos);
@@ -91,7 +93,8 @@ TEST_CASE("bad change requests are rejected with the offending id") {
   const sim::GeneratedSite site = small_site();
   sim::StructuralChangeConfig c;
   c.remove_ids = {"no_such_car"};
-  CHECK_THROWS_WITH(sim::apply_structural_changes(site.scene, c, &site.streets), Catch::Contains("no_such_car"));
+  CHECK_THROWS_WITH(sim::apply_structural_changes(site.scene, c, &site.streets),
+                    Catch::Contains("no_such_car"));
   c = {};
   c.remove_count = 1000;
   CHECK_THROWS(sim::apply_structural_changes(site.scene, c, &site.streets));
@@ -103,8 +106,10 @@ TEST_CASE("bad change requests are rejected with the offending id") {
 TEST_CASE("an added obstacle appears in the mission's LiDAR geometry and not in the flight's DEM") {
   const sim::GeneratedSite site = small_site();
   // A container on the sidewalk, 6 m from a street node's centre line (roads are 8 m wide).
-  const Eigen::Vector2f node = site.streets.nodes_m[static_cast<std::size_t>(site.streets.edges[0].first)];
-  const Eigen::Vector2f other = site.streets.nodes_m[static_cast<std::size_t>(site.streets.edges[0].second)];
+  const Eigen::Vector2f node =
+      site.streets.nodes_m[static_cast<std::size_t>(site.streets.edges[0].first)];
+  const Eigen::Vector2f other =
+      site.streets.nodes_m[static_cast<std::size_t>(site.streets.edges[0].second)];
   const Eigen::Vector2f along = (other - node).normalized();
   const Eigen::Vector2f side(-along.y(), along.x());
   const Eigen::Vector2f street_point = node + 12.0f * along;
@@ -122,10 +127,12 @@ TEST_CASE("an added obstacle appears in the mission's LiDAR geometry and not in 
   const sim::FlatScene mission_flat = sim::flatten(mission.scene);
   const sim::Raycaster mission_rays(mission_flat);
   const sim::Raycaster flight_rays(sim::flatten(site.scene));
-  const Eigen::Vector3f above(box.position_m.x(), box.position_m.y(), 3.0f), down(0.0f, 0.0f, -1.0f);
+  const Eigen::Vector3f above(box.position_m.x(), box.position_m.y(), 3.0f),
+      down(0.0f, 0.0f, -1.0f);
   const auto hit = mission_rays.intersect(above, down, 10.0f);
   REQUIRE(hit);
-  CHECK(mission_rays.triangle_instance(hit->triangle) == mission.scene.objects.size());  // the added, last object
+  CHECK(mission_rays.triangle_instance(hit->triangle) ==
+        mission.scene.objects.size());  // the added, last object
   CHECK(mission_rays.triangle_class(hit->triangle) == sim::SemanticClass::kObstacle);
   const auto flight_hit = flight_rays.intersect(above, down, 10.0f);
   REQUIRE(flight_hit);
@@ -140,5 +147,6 @@ TEST_CASE("an added obstacle appears in the mission's LiDAR geometry and not in 
   const int row = static_cast<int>((flight.grid.origin_y_m - box.position_m.y()) / 0.5);
   CHECK(flight.dem_m.at<float>(row, col) < 0.5f);
   CHECK(after.dem_m.at<float>(row, col) > 1.5f);
-  CHECK(after.labels.at<std::uint8_t>(row, col) == static_cast<std::uint8_t>(sim::SemanticClass::kObstacle));
+  CHECK(after.labels.at<std::uint8_t>(row, col) ==
+        static_cast<std::uint8_t>(sim::SemanticClass::kObstacle));
 }

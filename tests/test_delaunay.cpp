@@ -1,7 +1,6 @@
 // The Delaunay graph of lattice points (localizer/delaunay.hpp) against its definition.
-#include <catch2/catch.hpp>
-
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cstdint>
 #include <random>
 #include <set>
@@ -24,7 +23,8 @@ Edges graph(const std::vector<LatticePoint>& points) {
 
 // n distinct points drawn from a side x side lattice window (side small: many cocircular
 // quadruples, collinear runs and lattice rectangles).
-std::vector<LatticePoint> random_points(std::mt19937& rng, int n, int side, int offset_x = 0, int offset_y = 0) {
+std::vector<LatticePoint> random_points(std::mt19937& rng, int n, int side, int offset_x = 0,
+                                        int offset_y = 0) {
   std::set<std::pair<int, int>> seen;
   std::vector<LatticePoint> points;
   std::uniform_int_distribution<int> coord(0, side - 1);
@@ -62,7 +62,8 @@ TEST_CASE("Delaunay graph: collinear points give the chain along their line") {
 
 TEST_CASE("Delaunay graph: collinear points first, then one off the line") {
   // The points nearest the centre are collinear; the first point off their line comes late.
-  const std::vector<LatticePoint> points{{0, 0}, {1, 0}, {-1, 0}, {2, 0}, {-2, 0}, {0, 9}, {0, -9}, {3, 0}};
+  const std::vector<LatticePoint> points{{0, 0},  {1, 0}, {-1, 0}, {2, 0},
+                                         {-2, 0}, {0, 9}, {0, -9}, {3, 0}};
   CHECK(graph(points) == localizer::delaunay_graph_reference(points));
 }
 
@@ -112,5 +113,6 @@ TEST_CASE("Delaunay graph: a full lattice block keeps exactly its 4-neighbour ed
 
 TEST_CASE("Delaunay graph: repeated points and coordinates out of range are refused") {
   CHECK_THROWS_AS(localizer::delaunay_graph({{1, 1}, {2, 2}, {1, 1}}), std::invalid_argument);
-  CHECK_THROWS_AS(localizer::delaunay_graph({{0, 0}, {localizer::kMaxLatticeCoordinate + 1, 0}}), std::invalid_argument);
+  CHECK_THROWS_AS(localizer::delaunay_graph({{0, 0}, {localizer::kMaxLatticeCoordinate + 1, 0}}),
+                  std::invalid_argument);
 }

@@ -1,14 +1,14 @@
 // Scan-line descriptors (§III-A) on analytic grids with exact answers.
-#include <catch2/catch.hpp>
+#include <tbb/global_control.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <string>
-#include <tbb/global_control.h>
-#include <unistd.h>
 
 #include "localizer/descriptor.hpp"
 #include "localizer/rng.hpp"
@@ -62,7 +62,8 @@ void check_room(cv::Point2d center) {
     }
     REQUIRE(d.range[i] != kInvalidRange);
     // Entry into the wall cell is the analytic distance: only the quantum's rounding remains.
-    CHECK(std::abs(d.range[i] * config.range_quantum_m - expected_m) <= 0.5 * config.range_quantum_m + 1e-9);
+    CHECK(std::abs(d.range[i] * config.range_quantum_m - expected_m) <=
+          0.5 * config.range_quantum_m + 1e-9);
     CHECK(d.label[i] == 3);
   }
   for (int i = 60; i < kDescriptorStride; ++i) CHECK(d.label[i] == kInvalidLabel);
@@ -75,7 +76,8 @@ TEST_CASE("descriptor of a square room, centred", "[descriptor]") { check_room({
 TEST_CASE("descriptor of a square room, off centre", "[descriptor]") { check_room({60.3, 130.7}); }
 
 TEST_CASE("descriptor facing a single wall", "[descriptor]") {
-  cv::Mat obstacles(501, 501, CV_8U, cv::Scalar(0)), labels(501, 501, CV_8U, cv::Scalar(kInvalidLabel));
+  cv::Mat obstacles(501, 501, CV_8U, cv::Scalar(0)),
+      labels(501, 501, CV_8U, cv::Scalar(kInvalidLabel));
   obstacles.colRange(300, 302).setTo(1);
   labels.colRange(300, 302).setTo(7);
   DescriptorConfig config = room_config();  // 40 m = 200 px
@@ -118,17 +120,20 @@ struct CrownAndWall {
 
 }  // namespace
 
-TEST_CASE("an obstacle not visible from near lets lines pass until they are far enough", "[descriptor]") {
+TEST_CASE("an obstacle not visible from near lets lines pass until they are far enough",
+          "[descriptor]") {
   // From the centre (50.5, 50.5) at 0.2 m/px the crown is entered at 9.5 px = 1.9 m, the wall
   // at 5.9 m.
   const CrownAndWall scene;
-  const cv::Mat &obstacles = scene.obstacles, &labels = scene.labels, &visible_from = scene.visible_from;
+  const cv::Mat &obstacles = scene.obstacles, &labels = scene.labels,
+                &visible_from = scene.visible_from;
   DescriptorConfig config = room_config();
   config.range_quantum_m = 0.1;
-  const Descriptor through = compute_descriptor(obstacles, labels, {50.5, 50.5}, config, visible_from);
+  const Descriptor through =
+      compute_descriptor(obstacles, labels, {50.5, 50.5}, config, visible_from);
   CHECK(through.range[0] == 59);  // passed under the crown, stopped at the wall
   CHECK(through.label[0] == 4);
-  CHECK(through.passed[0] == 19);  // where it passed into the crown
+  CHECK(through.passed[0] == 19);              // where it passed into the crown
   CHECK(through.passed[30] == kInvalidRange);  // line 30 (west) passes nothing
   // Without the visibility grid the crown stops the line.
   const Descriptor plain = compute_descriptor(obstacles, labels, {50.5, 50.5}, config);
@@ -141,10 +146,12 @@ TEST_CASE("an obstacle not visible from near lets lines pass until they are far 
   CHECK(far.label[0] == 5);
   CHECK(far.passed[0] == kInvalidRange);
   // The map path agrees with compute_descriptor at every pixel centre.
-  const MapDescriptors map = compute_map_descriptors(obstacles, labels, obstacles == 0, config, visible_from);
+  const MapDescriptors map =
+      compute_map_descriptors(obstacles, labels, obstacles == 0, config, visible_from);
   for (std::size_t p = 0; p < map.size(); p += 13) {
     const cv::Point px = map.pixels[p];
-    const Descriptor d = compute_descriptor(obstacles, labels, {px.x + 0.5, px.y + 0.5}, config, visible_from);
+    const Descriptor d =
+        compute_descriptor(obstacles, labels, {px.x + 0.5, px.y + 0.5}, config, visible_from);
     for (int i = 0; i < config.num_lines; ++i) {
       REQUIRE(d.range[i] == map.range_of(p)[i]);
       REQUIRE(d.label[i] == map.label_of(p)[i]);
@@ -155,11 +162,14 @@ TEST_CASE("an obstacle not visible from near lets lines pass until they are far 
   // Bad visibility grids are rejected.
   cv::Mat bad = visible_from.clone();
   bad.at<float>(3, 3) = std::nanf("");
-  CHECK_THROWS_AS(compute_descriptor(obstacles, labels, {50.5, 50.5}, config, bad), std::runtime_error);
-  bad.at<float>(3, 3) = -1.0f;
-  CHECK_THROWS_AS(compute_descriptor(obstacles, labels, {50.5, 50.5}, config, bad), std::runtime_error);
-  CHECK_THROWS_AS(compute_descriptor(obstacles, labels, {50.5, 50.5}, config, cv::Mat(10, 10, CV_32F, 0.0f)),
+  CHECK_THROWS_AS(compute_descriptor(obstacles, labels, {50.5, 50.5}, config, bad),
                   std::runtime_error);
+  bad.at<float>(3, 3) = -1.0f;
+  CHECK_THROWS_AS(compute_descriptor(obstacles, labels, {50.5, 50.5}, config, bad),
+                  std::runtime_error);
+  CHECK_THROWS_AS(
+      compute_descriptor(obstacles, labels, {50.5, 50.5}, config, cv::Mat(10, 10, CV_32F, 0.0f)),
+      std::runtime_error);
 }
 
 TEST_CASE("line 15 points north (row decreases), line 0 east", "[descriptor]") {
@@ -175,7 +185,8 @@ TEST_CASE("line 15 points north (row decreases), line 0 east", "[descriptor]") {
   CHECK(d.range[45] == kInvalidRange);
 }
 
-TEST_CASE("lines leaving the grid are invalid, and config and inputs are validated", "[descriptor]") {
+TEST_CASE("lines leaving the grid are invalid, and config and inputs are validated",
+          "[descriptor]") {
   const cv::Mat empty_grid(50, 50, CV_8U, cv::Scalar(0));
   const Descriptor d = compute_descriptor(empty_grid, cv::Mat(), {25.0, 25.0}, room_config());
   for (int i = 0; i < 60; ++i) CHECK(d.range[i] == kInvalidRange);
@@ -184,12 +195,16 @@ TEST_CASE("lines leaving the grid are invalid, and config and inputs are validat
   std::string why;
   CHECK_FALSE(bad.IsValid(&why));
   CHECK_THROWS_AS(compute_descriptor(empty_grid, cv::Mat(), {25.0, 25.0}, bad), std::runtime_error);
-  CHECK_THROWS_AS(compute_descriptor(empty_grid, cv::Mat(), {50.0, 25.0}, room_config()), std::runtime_error);
-  CHECK_THROWS_AS(compute_descriptor(empty_grid, cv::Mat(), {NAN, 25.0}, room_config()), std::runtime_error);
-  CHECK_THROWS_AS(compute_descriptor(cv::Mat(50, 50, CV_32F), cv::Mat(), {25.0, 25.0}, room_config()),
+  CHECK_THROWS_AS(compute_descriptor(empty_grid, cv::Mat(), {50.0, 25.0}, room_config()),
                   std::runtime_error);
-  CHECK_THROWS_AS(compute_descriptor(empty_grid, cv::Mat(40, 50, CV_8U), {25.0, 25.0}, room_config()),
+  CHECK_THROWS_AS(compute_descriptor(empty_grid, cv::Mat(), {NAN, 25.0}, room_config()),
                   std::runtime_error);
+  CHECK_THROWS_AS(
+      compute_descriptor(cv::Mat(50, 50, CV_32F), cv::Mat(), {25.0, 25.0}, room_config()),
+      std::runtime_error);
+  CHECK_THROWS_AS(
+      compute_descriptor(empty_grid, cv::Mat(40, 50, CV_8U), {25.0, 25.0}, room_config()),
+      std::runtime_error);
 }
 
 namespace {
@@ -213,7 +228,8 @@ struct RandomMap {
 
 }  // namespace
 
-TEST_CASE("map descriptors equal compute_descriptor at pixel centres, for any thread count", "[descriptor]") {
+TEST_CASE("map descriptors equal compute_descriptor at pixel centres, for any thread count",
+          "[descriptor]") {
   const RandomMap m(90, 110, 40, 7);
   DescriptorConfig config;  // 0.34 m/px, 40 m: lines leave this small grid, too
   const cv::Mat traversable = m.obstacles == 0;
@@ -230,13 +246,15 @@ TEST_CASE("map descriptors equal compute_descriptor at pixel centres, for any th
   int hits = 0;
   for (std::size_t p = 0; p < one.size(); p += 7) {
     const cv::Point px = one.pixels[p];
-    const Descriptor d = compute_descriptor(m.obstacles, m.labels, {px.x + 0.5, px.y + 0.5}, config);
+    const Descriptor d =
+        compute_descriptor(m.obstacles, m.labels, {px.x + 0.5, px.y + 0.5}, config);
     for (int i = 0; i < config.num_lines; ++i) {
       REQUIRE(d.range[i] == one.range_of(p)[i]);
       REQUIRE(d.label[i] == one.label_of(p)[i]);
       hits += d.range[i] != kInvalidRange ? 1 : 0;
     }
-    for (int i = config.num_lines; i < kDescriptorStride; ++i) CHECK(one.range_of(p)[i] == kInvalidRange);
+    for (int i = config.num_lines; i < kDescriptorStride; ++i)
+      CHECK(one.range_of(p)[i] == kInvalidRange);
   }
   CHECK(hits > 1000);  // the scene is not trivially empty
 }
@@ -254,14 +272,17 @@ std::vector<LabeledPoint> random_outlines(std::uint64_t seed, double size_px) {
   Rng rng(seed);
   for (int k = 0; k < 14; ++k) {
     const Eigen::Vector2d c(rng.uniform(0.1, 0.9) * size_px, rng.uniform(0.1, 0.9) * size_px);
-    const double a = rng.uniform(3.0, 15.0), b = rng.uniform(3.0, 25.0), phi = rng.uniform(0.0, kPi);
+    const double a = rng.uniform(3.0, 15.0), b = rng.uniform(3.0, 25.0),
+                 phi = rng.uniform(0.0, kPi);
     const Eigen::Vector2d u(std::cos(phi), std::sin(phi)), v(-std::sin(phi), std::cos(phi));
     const int label = static_cast<int>(rng.below(4));
-    const Eigen::Vector2d corners[4] = {c - a * u - b * v, c + a * u - b * v, c + a * u + b * v, c - a * u + b * v};
+    const Eigen::Vector2d corners[4] = {c - a * u - b * v, c + a * u - b * v, c + a * u + b * v,
+                                        c - a * u + b * v};
     for (int e = 0; e < 4; ++e) {
       const Eigen::Vector2d p0 = corners[e], p1 = corners[(e + 1) % 4];
       const int steps = static_cast<int>((p1 - p0).norm() / 0.1) + 1;
-      for (int s = 0; s <= steps; ++s) pts.push_back({p0 + (p1 - p0) * (s / static_cast<double>(steps)), label});
+      for (int s = 0; s <= steps; ++s)
+        pts.push_back({p0 + (p1 - p0) * (s / static_cast<double>(steps)), label});
     }
   }
   return pts;
@@ -269,7 +290,8 @@ std::vector<LabeledPoint> random_outlines(std::uint64_t seed, double size_px) {
 
 void rasterise(const std::vector<LabeledPoint>& pts, cv::Mat* obstacles, cv::Mat* labels) {
   for (const auto& lp : pts) {
-    const int c = static_cast<int>(std::floor(lp.p.x())), r = static_cast<int>(std::floor(lp.p.y()));
+    const int c = static_cast<int>(std::floor(lp.p.x())),
+              r = static_cast<int>(std::floor(lp.p.y()));
     if (c < 0 || r < 0 || c >= obstacles->cols || r >= obstacles->rows) continue;
     obstacles->at<std::uint8_t>(r, c) = 1;
     labels->at<std::uint8_t>(r, c) = static_cast<std::uint8_t>(lp.label);
@@ -281,7 +303,8 @@ void rasterise(const std::vector<LabeledPoint>& pts, cv::Mat* obstacles, cv::Mat
 TEST_CASE("UGV grid of the scene rotated by k*6 deg: the best shift is k", "[descriptor][scorer]") {
   const double size_px = 180.0;
   const auto scene = random_outlines(11, size_px);
-  cv::Mat obstacles(180, 180, CV_8U, cv::Scalar(0)), labels(180, 180, CV_8U, cv::Scalar(kInvalidLabel));
+  cv::Mat obstacles(180, 180, CV_8U, cv::Scalar(0)),
+      labels(180, 180, CV_8U, cv::Scalar(kInvalidLabel));
   rasterise(scene, &obstacles, &labels);
   const DescriptorConfig config;
   const MapDescriptors map = compute_map_descriptors(obstacles, labels, obstacles == 0, config);
@@ -302,9 +325,11 @@ TEST_CASE("UGV grid of the scene rotated by k*6 deg: the best shift is k", "[des
     for (const auto& lp : scene) {
       const Eigen::Vector2d d = lp.p - center;
       const double r = d.norm(), theta = std::atan2(-d.y(), d.x()) - psi;
-      local.push_back({ugv_center + r * Eigen::Vector2d(std::cos(theta), -std::sin(theta)), lp.label});
+      local.push_back(
+          {ugv_center + r * Eigen::Vector2d(std::cos(theta), -std::sin(theta)), lp.label});
     }
-    cv::Mat ugv_obstacles(241, 241, CV_8U, cv::Scalar(0)), ugv_labels(241, 241, CV_8U, cv::Scalar(kInvalidLabel));
+    cv::Mat ugv_obstacles(241, 241, CV_8U, cv::Scalar(0)),
+        ugv_labels(241, 241, CV_8U, cv::Scalar(kInvalidLabel));
     rasterise(local, &ugv_obstacles, &ugv_labels);
     const Descriptor ugv = compute_descriptor(ugv_obstacles, ugv_labels, {120.5, 120.5}, config);
     for (bool sem : {false, true}) {
@@ -321,17 +346,22 @@ TEST_CASE("UGV grid of the scene rotated by k*6 deg: the best shift is k", "[des
   }
 }
 
-TEST_CASE("map descriptors survive their file with passed ranges, and bad files read as absent", "[descriptor]") {
+TEST_CASE("map descriptors survive their file with passed ranges, and bad files read as absent",
+          "[descriptor]") {
   const CrownAndWall scene;
-  const cv::Mat &obstacles = scene.obstacles, &labels = scene.labels, &visible_from = scene.visible_from;
+  const cv::Mat &obstacles = scene.obstacles, &labels = scene.labels,
+                &visible_from = scene.visible_from;
   const DescriptorConfig config = room_config();
-  const fs::path dir = fs::temp_directory_path() / ("ugvreg_test_descriptor_file_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("ugvreg_test_descriptor_file_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   for (bool crowns : {false, true}) {
-    const MapDescriptors map =
-        compute_map_descriptors(obstacles, labels, obstacles == 0, config, crowns ? visible_from : cv::Mat());
+    const MapDescriptors map = compute_map_descriptors(obstacles, labels, obstacles == 0, config,
+                                                       crowns ? visible_from : cv::Mat());
     REQUIRE(map.passed.empty() == !crowns);
-    if (crowns) REQUIRE(std::count_if(map.passed.begin(), map.passed.end(), [](std::uint8_t v) { return v != kInvalidRange; }) > 0);
+    if (crowns)
+      REQUIRE(std::count_if(map.passed.begin(), map.passed.end(),
+                            [](std::uint8_t v) { return v != kInvalidRange; }) > 0);
     const fs::path file = dir / "sub" / (crowns ? "crowns.bin" : "plain.bin");
     REQUIRE(write_map_descriptors(file, map));
     const auto back = read_map_descriptors(file);

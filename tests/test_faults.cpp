@@ -2,12 +2,11 @@
 // small analytic trajectory gives exactly the poses and frames it should; the time-line rules
 // are errors naming the fault; a simulated dataset with every fault reads back through the
 // localizer's reader, and is the same whatever the thread count.
-#include <catch2/catch.hpp>
-
 #include <tbb/global_control.h>
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -34,7 +33,9 @@ constexpr double kPi = 3.14159265358979323846;
 double deg(double d) { return d * kPi / 180.0; }
 double wrap(double a) { return std::atan2(std::sin(a), std::cos(a)); }
 
-std::vector<double> every_second(double duration_s) { return sim::mission_frame_times(duration_s, 1.0, 100000); }
+std::vector<double> every_second(double duration_s) {
+  return sim::mission_frame_times(duration_s, 1.0, 100000);
+}
 
 sim::Fault kidnap(double t, std::vector<Vector2d> waypoints) {
   sim::Fault f;
@@ -99,7 +100,8 @@ sim::Pose2 compose(const sim::Pose2& a, const sim::Pose2& b) {
 }
 
 fs::path temp_dir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("ugvreg_test_faults_" + name + "_" + std::to_string(::getpid()));
+  const fs::path p =
+      fs::temp_directory_path() / ("ugvreg_test_faults_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(p);
   static std::list<RemoveAtExit> cleanup;
   cleanup.push_back(RemoveAtExit{p});
@@ -144,7 +146,9 @@ std::vector<std::vector<double>> tum(const fs::path& file) {
   return out;
 }
 double tum_yaw(const std::vector<double>& v) { return 2.0 * std::atan2(v[6], v[7]); }
-double planar_distance(const std::vector<double>& a, const std::vector<double>& b) { return std::hypot(a[1] - b[1], a[2] - b[2]); }
+double planar_distance(const std::vector<double>& a, const std::vector<double>& b) {
+  return std::hypot(a[1] - b[1], a[2] - b[2]);
+}
 
 }  // namespace
 
@@ -166,7 +170,8 @@ TEST_CASE("kidnap: the true pose jumps to the new street, SLAM sees only the rob
   const std::vector<double> times = every_second(motion.duration_s());
   REQUIRE(times.size() == 61);
   std::vector<sim::FaultRecord> records(1);
-  const std::vector<sim::Pose2> slam = sim::simulate_slam(motion, times, faults, no_drift(), 1, &records);
+  const std::vector<sim::Pose2> slam =
+      sim::simulate_slam(motion, times, faults, no_drift(), 1, &records);
   REQUIRE(slam.size() == 61);
   // SLAM never notices: a straight drive forward all along, 1 m per frame.
   for (std::size_t k = 0; k < slam.size(); ++k) {
@@ -176,14 +181,16 @@ TEST_CASE("kidnap: the true pose jumps to the new street, SLAM sees only the rob
   // The route after the kidnap turns left: so does SLAM, in its own frame.
   const std::vector<sim::Fault> turning{kidnap(10.0, {{50, 50}, {50, 60}, {40, 60}})};
   const sim::MissionMotion m2(route, turning, 1.0, 0.0);
-  const std::vector<sim::Pose2> s2 = sim::simulate_slam(m2, every_second(m2.duration_s()), turning, no_drift(), 1);
+  const std::vector<sim::Pose2> s2 =
+      sim::simulate_slam(m2, every_second(m2.duration_s()), turning, no_drift(), 1);
   REQUIRE(s2.size() == 31);
   check_pose(m2.at_time(25.0), 45, 60, 180);
   check_pose(s2[25], 20, 5, 90);
   check_pose(s2[30], 20, 10, 90);
 }
 
-TEST_CASE("kidnap between two frames: the frame after it is on the new route, SLAM adds both parts") {
+TEST_CASE(
+    "kidnap between two frames: the frame after it is on the new route, SLAM adds both parts") {
   // Picked up at the very end of the first route, half-way between frames 10 and 11.
   const sim::Route route({{0, 0}, {10.5, 0}}, 1.0, 0.0);
   const std::vector<sim::Fault> faults{kidnap(10.5, {{50, 50}, {50, 100}})};
@@ -203,9 +210,11 @@ TEST_CASE("kidnap between two frames: the frame after it is on the new route, SL
   CHECK(last == 11);
 }
 
-TEST_CASE("two kidnaps chain three routes, and SLAM with drift is that of the motion without the jumps") {
+TEST_CASE(
+    "two kidnaps chain three routes, and SLAM with drift is that of the motion without the jumps") {
   const sim::Route route({{0, 0}, {100, 0}}, 2.0, 0.0);
-  const std::vector<sim::Fault> faults{kidnap(20.0, {{0, 50}, {0, 100}}), kidnap(10.0, {{50, 50}, {100, 50}})};
+  const std::vector<sim::Fault> faults{kidnap(20.0, {{0, 50}, {0, 100}}),
+                                       kidnap(10.0, {{50, 50}, {100, 50}})};
   const sim::MissionMotion motion(route, faults, 2.0, 0.0);
   REQUIRE(motion.legs().size() == 3);
   check_pose(motion.at_time(15.0), 60, 50, 0);
@@ -222,7 +231,8 @@ TEST_CASE("two kidnaps chain three routes, and SLAM with drift is that of the mo
   }
 }
 
-// ---- slam_reset, slam_jump -----------------------------------------------------------------------
+// ---- slam_reset, slam_jump
+// -----------------------------------------------------------------------
 
 TEST_CASE("slam_reset: from t_s on SLAM is relative to the base pose at t_s") {
   const sim::Route route({{0, 0}, {30, 0}, {30, 30}}, 1.0, 0.0);
@@ -230,10 +240,11 @@ TEST_CASE("slam_reset: from t_s on SLAM is relative to the base pose at t_s") {
   const sim::MissionMotion motion(route);
   const std::vector<sim::Fault> faults{instant(sim::FaultType::kSlamReset, 20.0)};
   std::vector<sim::FaultRecord> records(1);
-  const std::vector<sim::Pose2> slam = sim::simulate_slam(motion, times, faults, no_drift(), 1, &records);
+  const std::vector<sim::Pose2> slam =
+      sim::simulate_slam(motion, times, faults, no_drift(), 1, &records);
   REQUIRE(slam.size() == 61);
   check_pose(slam[19], 19, 0, 0);
-  check_pose(slam[20], 0, 0, 0);     // the identity, exactly at the reset
+  check_pose(slam[20], 0, 0, 0);  // the identity, exactly at the reset
   check_pose(slam[25], 5, 0, 0);
   check_pose(slam[40], 10, 10, 90);  // truth (30, 10) seen from (20, 0)
   check_pose(records[0].before, 20, 0, 0);
@@ -245,15 +256,17 @@ TEST_CASE("slam_reset: from t_s on SLAM is relative to the base pose at t_s") {
   check_pose(s2[21], 0.5, 0, 0);
 }
 
-TEST_CASE("slam_reset with drift: the drift model goes on, the poses after are the same relative motion") {
+TEST_CASE(
+    "slam_reset with drift: the drift model goes on, the poses after are the same relative "
+    "motion") {
   const sim::Route route({{0, 0}, {40, 0}, {40, 40}}, 1.5, 4.0);
   const std::vector<double> times = every_second(route.duration_s());
   const sim::MissionMotion motion(route);
   const std::vector<sim::Pose2> plain = sim::simulate_slam(motion, times, {}, drift(), 9);
   CHECK(sim::simulate_slam(route, times, drift(), 9).back().position_m == plain.back().position_m);
   const std::size_t r = 30;
-  const std::vector<sim::Pose2> reset =
-      sim::simulate_slam(motion, times, {instant(sim::FaultType::kSlamReset, times[r])}, drift(), 9);
+  const std::vector<sim::Pose2> reset = sim::simulate_slam(
+      motion, times, {instant(sim::FaultType::kSlamReset, times[r])}, drift(), 9);
   for (std::size_t k = 0; k < r; ++k) {
     CHECK(reset[k].position_m == plain[k].position_m);  // bit for bit before the reset
     CHECK(reset[k].yaw_rad == plain[k].yaw_rad);
@@ -265,8 +278,8 @@ TEST_CASE("slam_reset with drift: the drift model goes on, the poses after are t
     CHECK(wrap(reset[k].yaw_rad - expected.yaw_rad) == Approx(0.0).margin(1e-9));
   }
   // A different seed drifts differently after the reset too.
-  const std::vector<sim::Pose2> other =
-      sim::simulate_slam(motion, times, {instant(sim::FaultType::kSlamReset, times[r])}, drift(), 10);
+  const std::vector<sim::Pose2> other = sim::simulate_slam(
+      motion, times, {instant(sim::FaultType::kSlamReset, times[r])}, drift(), 10);
   CHECK((other.back().position_m - reset.back().position_m).norm() > 1e-3);
 }
 
@@ -277,43 +290,53 @@ TEST_CASE("slam_jump: every SLAM pose from t_s on carries the step, in the robot
   // 3 m to the left and 10 degrees counter-clockwise at t = 20.
   const std::vector<sim::Fault> faults{jump(20.0, 3.0, 90.0, 10.0)};
   std::vector<sim::FaultRecord> records(1);
-  const std::vector<sim::Pose2> slam = sim::simulate_slam(motion, times, faults, no_drift(), 1, &records);
+  const std::vector<sim::Pose2> slam =
+      sim::simulate_slam(motion, times, faults, no_drift(), 1, &records);
   check_pose(slam[19], 19, 0, 0);
   check_pose(slam[20], 20, 3, 10);
   check_pose(slam[30], 20 + 10 * std::cos(deg(10)), 3 + 10 * std::sin(deg(10)), 10);
   check_pose(records[0].before, 20, 0, 0);
   check_pose(records[0].after, 20, 3, 10);
   // A step straight ahead, no turn.
-  const std::vector<sim::Pose2> ahead = sim::simulate_slam(motion, times, {jump(20.0, 2.0, 0.0, 0.0)}, no_drift(), 1);
+  const std::vector<sim::Pose2> ahead =
+      sim::simulate_slam(motion, times, {jump(20.0, 2.0, 0.0, 0.0)}, no_drift(), 1);
   check_pose(ahead[20], 22, 0, 0);
   check_pose(ahead[50], 52, 0, 0);
 
   // With drift: the poses after are the un-jumped ones moved rigidly, J = T(t) step T(t)^-1.
   const std::vector<sim::Pose2> plain = sim::simulate_slam(motion, times, {}, drift(), 4);
-  const std::vector<sim::Pose2> jumped = sim::simulate_slam(motion, times, {jump(times[20], 1.5, -30.0, -5.0)}, drift(), 4);
+  const std::vector<sim::Pose2> jumped =
+      sim::simulate_slam(motion, times, {jump(times[20], 1.5, -30.0, -5.0)}, drift(), 4);
   sim::Pose2 step;
   step.position_m = 1.5 * Vector2d(std::cos(deg(-30)), std::sin(deg(-30)));
   step.yaw_rad = deg(-5);
   for (std::size_t k = 0; k < times.size(); ++k) {
     INFO("frame " << k);
-    const sim::Pose2 expected = k < 20 ? plain[k] : compose(compose(plain[20], step), relative(plain[20], plain[k]));
+    const sim::Pose2 expected =
+        k < 20 ? plain[k] : compose(compose(plain[20], step), relative(plain[20], plain[k]));
     CHECK((jumped[k].position_m - expected.position_m).norm() == Approx(0.0).margin(1e-9));
     CHECK(wrap(jumped[k].yaw_rad - expected.yaw_rad) == Approx(0.0).margin(1e-9));
   }
 }
 
-// ---- blackouts: which frames ----------------------------------------------------------------------
+// ---- blackouts: which frames
+// ----------------------------------------------------------------------
 
-TEST_CASE("interval faults hit the frames from t_s up to t_s + duration_s (excluded), instant ones the first at or after t_s") {
+TEST_CASE(
+    "interval faults hit the frames from t_s up to t_s + duration_s (excluded), instant ones the "
+    "first at or after t_s") {
   const std::vector<double> times = every_second(20.0);
   std::size_t first = 0, last = 0;
-  REQUIRE(sim::fault_frames(lasting(sim::FaultType::kLidarBlackout, 5.0, 3.0), times, &first, &last));
+  REQUIRE(
+      sim::fault_frames(lasting(sim::FaultType::kLidarBlackout, 5.0, 3.0), times, &first, &last));
   CHECK(first == 5);
   CHECK(last == 7);  // 8 is not hit: the interval is open at its end
-  REQUIRE(sim::fault_frames(lasting(sim::FaultType::kCameraBlackout, 4.5, 1.0), times, &first, &last));
+  REQUIRE(
+      sim::fault_frames(lasting(sim::FaultType::kCameraBlackout, 4.5, 1.0), times, &first, &last));
   CHECK(first == 5);
   CHECK(last == 5);
-  CHECK_FALSE(sim::fault_frames(lasting(sim::FaultType::kCameraBlackout, 4.2, 0.5), times, &first, &last));
+  CHECK_FALSE(
+      sim::fault_frames(lasting(sim::FaultType::kCameraBlackout, 4.2, 0.5), times, &first, &last));
   REQUIRE(sim::fault_frames(instant(sim::FaultType::kSlamReset, 7.25), times, &first, &last));
   CHECK(first == 8);
   CHECK_FALSE(sim::fault_frames(instant(sim::FaultType::kSlamReset, 20.5), times, &first, &last));
@@ -321,7 +344,8 @@ TEST_CASE("interval faults hit the frames from t_s up to t_s + duration_s (exclu
   // fault at 6 s hits it (kFaultTimeTolerance_s), as it hits the frame "at 0.3 s".
   const std::vector<double> fine = sim::mission_frame_times(10.0, 0.1, 1000);
   REQUIRE(fine[60] < 6.0);
-  REQUIRE(sim::fault_frames(lasting(sim::FaultType::kLidarBlackout, 6.0, 0.2), fine, &first, &last));
+  REQUIRE(
+      sim::fault_frames(lasting(sim::FaultType::kLidarBlackout, 6.0, 0.2), fine, &first, &last));
   CHECK(first == 60);
   CHECK(last == 61);
   REQUIRE(sim::fault_frames(instant(sim::FaultType::kSlamJump, 0.3), fine, &first, &last));
@@ -339,7 +363,8 @@ namespace {
 // LiDAR (x in [-0.3, 0.3], z in [0.5, 1.5] m, obstacle): nearer than the truck's side.
 sim::FlatScene ground_and_box() {
   sim::FlatScene s;
-  auto quad = [&s](Eigen::Vector3f a, Eigen::Vector3f b, Eigen::Vector3f c, Eigen::Vector3f d, sim::SemanticClass cls) {
+  auto quad = [&s](Eigen::Vector3f a, Eigen::Vector3f b, Eigen::Vector3f c, Eigen::Vector3f d,
+                   sim::SemanticClass cls) {
     const int base = static_cast<int>(s.vertices.size());
     for (const auto& v : {a, b, c, d}) s.vertices.push_back(v);
     s.triangles.emplace_back(base, base + 1, base + 2);
@@ -351,28 +376,34 @@ sim::FlatScene ground_and_box() {
     }
   };
   quad({-60, -60, 0}, {60, -60, 0}, {60, 60, 0}, {-60, 60, 0}, sim::SemanticClass::kRoad);
-  quad({-0.3f, 1.5f, 0.5f}, {0.3f, 1.5f, 0.5f}, {0.3f, 1.5f, 1.5f}, {-0.3f, 1.5f, 1.5f}, sim::SemanticClass::kObstacle);
+  quad({-0.3f, 1.5f, 0.5f}, {0.3f, 1.5f, 0.5f}, {0.3f, 1.5f, 1.5f}, {-0.3f, 1.5f, 1.5f},
+       sim::SemanticClass::kObstacle);
   s.bounds_m = Eigen::AlignedBox2f(Eigen::Vector2f(-60, -60), Eigen::Vector2f(60, 60));
   return s;
 }
 
-std::uint32_t key_of(const sim::LidarPoint& p) { return (static_cast<std::uint32_t>(p.azimuth_centideg) << 8) | p.ring; }
+std::uint32_t key_of(const sim::LidarPoint& p) {
+  return (static_cast<std::uint32_t>(p.azimuth_centideg) << 8) | p.ring;
+}
 
 bool same_point(const sim::LidarPoint& a, const sim::LidarPoint& b) {
-  return a.x == b.x && a.y == b.y && a.z == b.z && a.intensity == b.intensity && a.ring == b.ring && a.time_s == b.time_s &&
-         a.azimuth_centideg == b.azimuth_centideg && a.range_m == b.range_m && a.label == b.label;
+  return a.x == b.x && a.y == b.y && a.z == b.z && a.intensity == b.intensity && a.ring == b.ring &&
+         a.time_s == b.time_s && a.azimuth_centideg == b.azimuth_centideg &&
+         a.range_m == b.range_m && a.label == b.label;
 }
 
 }  // namespace
 
-TEST_CASE("lidar_occlusion: the sector's beams return from the truck's side, the rest is untouched") {
+TEST_CASE(
+    "lidar_occlusion: the sector's beams return from the truck's side, the rest is untouched") {
   const sim::Raycaster raycaster(ground_and_box());
   sim::Hdl32eConfig config;
   config.range_noise_sigma_m = 0.0f;
   const double h = 0.85;
   Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
   T.translation() << 0.0f, 0.0f, static_cast<float>(h);
-  const sim::LidarScan original = sim::simulate_revolution(raycaster, [&](double) { return T; }, 0.0, config, 7, 3);
+  const sim::LidarScan original = sim::simulate_revolution(
+      raycaster, [&](double) { return T; }, 0.0, config, 7, 3);
   // The truck on the left: 3 m away, 40 degrees of azimuth, 2.5 m high.
   sim::Fault truck = lasting(sim::FaultType::kLidarOcclusion, 1.0, 5.0);
   truck.centre_deg = 90.0;
@@ -383,9 +414,12 @@ TEST_CASE("lidar_occlusion: the sector's beams return from the truck's side, the
   const std::size_t added = sim::occlude_scan(scan, truck, h, config, 7, 3);
   REQUIRE(added > 500);
 
-  const std::uint32_t truck_label = static_cast<std::uint32_t>(sim::SemanticClass::kVehicle) | (0xFFFFu << 16);
+  const std::uint32_t truck_label =
+      static_cast<std::uint32_t>(sim::SemanticClass::kVehicle) | (0xFFFFu << 16);
   const int firings = sim::hdl32e_firings_per_revolution(config.rotation_hz);
-  auto offset_of = [&](std::uint16_t azimuth) { return wrap(-(azimuth * (kPi / 18000.0)) - deg(90.0)); };
+  auto offset_of = [&](std::uint16_t azimuth) {
+    return wrap(-(azimuth * (kPi / 18000.0)) - deg(90.0));
+  };
   std::map<std::uint32_t, sim::LidarPoint> before, after;
   for (const sim::LidarPoint& p : original.points) before[key_of(p)] = p;
   std::size_t truck_points = 0;
@@ -439,7 +473,8 @@ TEST_CASE("lidar_occlusion: the sector's beams return from the truck's side, the
   for (int b = 0; b < firings; ++b) {
     const double offset = offset_of(sim::hdl32e_azimuth_centideg(b, firings));
     for (int l = 0; l < sim::kHdl32eNumLasers; ++l) {
-      const double plane_z = 3.0 * std::tan(deg(elevations[static_cast<std::size_t>(l)])) / std::cos(offset);
+      const double plane_z =
+          3.0 * std::tan(deg(elevations[static_cast<std::size_t>(l)])) / std::cos(offset);
       expected_alone += std::abs(offset) <= deg(20.0) && plane_z >= -h && plane_z <= 2.5 - h;
     }
   }
@@ -454,7 +489,8 @@ TEST_CASE("lidar_occlusion: the sector's beams return from the truck's side, the
   for (const sim::LidarPoint& p : scan.points) {
     if ((p.label & 0xFFFF) == static_cast<std::uint32_t>(sim::SemanticClass::kObstacle)) ++box;
     if ((p.label & 0xFFFF) == static_cast<std::uint32_t>(sim::SemanticClass::kRoad) &&
-        std::abs(offset_of(p.azimuth_centideg)) <= deg(20.0)) ++ground_in_sector;
+        std::abs(offset_of(p.azimuth_centideg)) <= deg(20.0))
+      ++ground_in_sector;
   }
   CHECK(box > 20);
   CHECK(ground_in_sector > 100);
@@ -467,7 +503,8 @@ TEST_CASE("lidar_occlusion: the sector's beams return from the truck's side, the
   sim::LidarScan again = original;
   sim::occlude_scan(again, truck, h, config, 7, 3);
   REQUIRE(again.points.size() == scan.points.size());
-  for (std::size_t i = 0; i < scan.points.size(); ++i) REQUIRE(same_point(again.points[i], scan.points[i]));
+  for (std::size_t i = 0; i < scan.points.size(); ++i)
+    REQUIRE(same_point(again.points[i], scan.points[i]));
   config.range_noise_sigma_m = 0.05f;
   sim::LidarScan noisy_a = original, noisy_b = original;
   sim::occlude_scan(noisy_a, truck, h, config, 7, 3);
@@ -478,7 +515,8 @@ TEST_CASE("lidar_occlusion: the sector's beams return from the truck's side, the
   CHECK(differ > 100);
 }
 
-// ---- the time-line rules ---------------------------------------------------------------------------
+// ---- the time-line rules
+// ---------------------------------------------------------------------------
 
 TEST_CASE("faults outside the mission, overlapping or out of range are errors naming the fault") {
   // A 100 s route at 1 m/s, frames every second.
@@ -497,27 +535,41 @@ TEST_CASE("faults outside the mission, overlapping or out of range are errors na
       {{lasting(sim::FaultType::kLidarBlackout, 10.0, -2.0)}, "faults[0].duration_s must be > 0 s"},
       {{lasting(sim::FaultType::kCameraBlackout, 10.0, 0.0)}, "faults[0].duration_s must be > 0 s"},
       {{instant(sim::FaultType::kSlamReset, -1.0)}, "faults[0].t_s must be a time >= 0 s"},
-      {{instant(sim::FaultType::kSlamReset, 0.0)}, "faults[0].t_s: the slam_reset at 0 s must come after the mission's start"},
-      {{instant(sim::FaultType::kSlamReset, 100.5)}, "faults[0].t_s: the slam_reset at 100.5 s comes after the last frame (100 s"},
-      {{lasting(sim::FaultType::kLidarBlackout, 98.0, 5.0)}, "faults[0].t_s: the lidar_blackout at 98 s ends at 103 s, after the end of the mission (100 s)"},
+      {{instant(sim::FaultType::kSlamReset, 0.0)},
+       "faults[0].t_s: the slam_reset at 0 s must come after the mission's start"},
+      {{instant(sim::FaultType::kSlamReset, 100.5)},
+       "faults[0].t_s: the slam_reset at 100.5 s comes after the last frame (100 s"},
+      {{lasting(sim::FaultType::kLidarBlackout, 98.0, 5.0)},
+       "faults[0].t_s: the lidar_blackout at 98 s ends at 103 s, after the end of the mission (100 "
+       "s)"},
       {{lasting(sim::FaultType::kLidarBlackout, 10.2, 0.5)}, "covers no frame (frames every 1 s)"},
-      {{instant(sim::FaultType::kSlamReset, 5.0), lasting(sim::FaultType::kLidarBlackout, 10.0, 5.0), truck,
+      {{instant(sim::FaultType::kSlamReset, 5.0),
+        lasting(sim::FaultType::kLidarBlackout, 10.0, 5.0), truck,
         lasting(sim::FaultType::kLidarBlackout, 33.0, 2.0)},
-       "faults[2] (lidar_occlusion at 30 s) and faults[3] (lidar_blackout at 33 s) overlap in time"},
-      {{lasting(sim::FaultType::kCameraBlackout, 10.0, 5.0), lasting(sim::FaultType::kCameraBlackout, 14.0, 5.0)},
+       "faults[2] (lidar_occlusion at 30 s) and faults[3] (lidar_blackout at 33 s) overlap in "
+       "time"},
+      {{lasting(sim::FaultType::kCameraBlackout, 10.0, 5.0),
+        lasting(sim::FaultType::kCameraBlackout, 14.0, 5.0)},
        "one camera fault at a time"},
-      {{instant(sim::FaultType::kSlamReset, 20.0), jump(20.0, 1.0, 0.0, 0.0)}, "are two SLAM faults at the same time"},
-      {{kidnap(0.0, {{1, 1}, {5, 1}})}, "faults[0].t_s: the kidnap at 0 s must come after the start of the route being driven (the mission's start"},
-      {{kidnap(101.0, {{1, 1}, {5, 1}})}, "faults[0].t_s: the kidnap at 101 s comes after the end of the route being driven (100 s)"},
-      {{kidnap(50.0, {{1, 1}, {11, 1}}), kidnap(70.0, {{1, 1}, {5, 1}})}, "faults[1].t_s: the kidnap at 70 s comes after the end of the route being driven (60 s)"},
-      {{kidnap(50.0, {{1, 1}, {1, 1}})}, "faults[0].waypoints_m: a route needs at least two distinct waypoints"},
+      {{instant(sim::FaultType::kSlamReset, 20.0), jump(20.0, 1.0, 0.0, 0.0)},
+       "are two SLAM faults at the same time"},
+      {{kidnap(0.0, {{1, 1}, {5, 1}})},
+       "faults[0].t_s: the kidnap at 0 s must come after the start of the route being driven (the "
+       "mission's start"},
+      {{kidnap(101.0, {{1, 1}, {5, 1}})},
+       "faults[0].t_s: the kidnap at 101 s comes after the end of the route being driven (100 s)"},
+      {{kidnap(50.0, {{1, 1}, {11, 1}}), kidnap(70.0, {{1, 1}, {5, 1}})},
+       "faults[1].t_s: the kidnap at 70 s comes after the end of the route being driven (60 s)"},
+      {{kidnap(50.0, {{1, 1}, {1, 1}})},
+       "faults[0].waypoints_m: a route needs at least two distinct waypoints"},
       {{kidnap(50.0, {{1, 1}})}, "faults[0].waypoints_m needs at least 2 waypoints"},
       {{kidnap(50.0, {{1, 1}, {NAN, 1}})}, "faults[0].waypoints_m[1] is not finite"},
       {{wide}, "faults[0].width_deg must be in (0, 170] degrees"},
       {{near}, "faults[0].distance_m must be in [0.5, 50] m"},
       {{trivial_jump}, "faults[0].step_m and yaw_deg are both 0"},
       {{jump(10.0, 2000.0, 0.0, 0.0)}, "faults[0].step_m must be in [0, 1000] m"},
-      {std::vector<sim::Fault>(1001, instant(sim::FaultType::kSlamReset, 3.0)), "faults: 1001 faults, more than the limit of 1000"},
+      {std::vector<sim::Fault>(1001, instant(sim::FaultType::kSlamReset, 3.0)),
+       "faults: 1001 faults, more than the limit of 1000"},
   };
   for (const auto& [faults, what] : cases) {
     INFO(what);
@@ -525,16 +577,19 @@ TEST_CASE("faults outside the mission, overlapping or out of range are errors na
   }
   // What the rules allow: a camera blackout during a LiDAR one, back-to-back LiDAR faults, a
   // kidnap at a SLAM fault's time, a mission lengthened by a kidnap.
-  CHECK(why_of({lasting(sim::FaultType::kCameraBlackout, 10.0, 5.0), lasting(sim::FaultType::kLidarBlackout, 12.0, 5.0),
+  CHECK(why_of({lasting(sim::FaultType::kCameraBlackout, 10.0, 5.0),
+                lasting(sim::FaultType::kLidarBlackout, 12.0, 5.0),
                 lasting(sim::FaultType::kLidarBlackout, 17.0, 2.0), truck}) == "");
   CHECK(why_of({kidnap(50.0, {{0, 0}, {0, 80}}), instant(sim::FaultType::kSlamReset, 50.0),
                 lasting(sim::FaultType::kLidarBlackout, 120.0, 5.0)}) == "");
   // MissionMotion refuses the same kidnaps.
-  CHECK_THROWS_WITH(sim::MissionMotion(sim::Route({{0, 0}, {100, 0}}, 1.0), {kidnap(101.0, {{1, 1}, {5, 1}})}, 1.0, 0.0),
+  CHECK_THROWS_WITH(sim::MissionMotion(sim::Route({{0, 0}, {100, 0}}, 1.0),
+                                       {kidnap(101.0, {{1, 1}, {5, 1}})}, 1.0, 0.0),
                     Catch::Contains("faults[0].t_s: the kidnap at 101 s comes after the end"));
 }
 
-// ---- through a dataset on disk ---------------------------------------------------------------------
+// ---- through a dataset on disk
+// ---------------------------------------------------------------------
 
 namespace {
 
@@ -549,12 +604,12 @@ sim::SimulationConfig courtyard_with_faults() {
   c.aerial_resolution_m = 0.5;
   c.robot.camera = sim::PinholeCamera::from_hfov(32, 24, 90.0);
   c.seed = 4;
-  c.faults = {lasting(sim::FaultType::kLidarBlackout, 2.0, 2.0),  // frames 2, 3
-              lasting(sim::FaultType::kCameraBlackout, 4.0, 1.0), // frame 4
-              kidnap(6.0, {{20.0, 3.5}, {4.0, 3.5}}),             // frame 6 on: at (20, 3.5) facing west
-              lasting(sim::FaultType::kLidarOcclusion, 8.0, 2.0), // frames 8, 9
-              instant(sim::FaultType::kSlamReset, 11.0),          // frame 11: identity
-              jump(13.5, 2.0, 90.0, 10.0)};                       // frame 14 on
+  c.faults = {lasting(sim::FaultType::kLidarBlackout, 2.0, 2.0),   // frames 2, 3
+              lasting(sim::FaultType::kCameraBlackout, 4.0, 1.0),  // frame 4
+              kidnap(6.0, {{20.0, 3.5}, {4.0, 3.5}}),  // frame 6 on: at (20, 3.5) facing west
+              lasting(sim::FaultType::kLidarOcclusion, 8.0, 2.0),  // frames 8, 9
+              instant(sim::FaultType::kSlamReset, 11.0),           // frame 11: identity
+              jump(13.5, 2.0, 90.0, 10.0)};                        // frame 14 on
   c.faults[3].centre_deg = -90.0;
   c.faults[3].width_deg = 50.0;
   c.faults[3].distance_m = 2.5;
@@ -600,16 +655,19 @@ TEST_CASE("a dataset with every fault: frames.csv, scans, pcap, poses and truth/
   CHECK(d.load_scan(5).points.size() > 1000);
 
   // The pcap holds the revolutions of the frames with a scan, and only those.
-  const std::vector<localizer::VelodyneRevolution> revolutions = localizer::read_velodyne_pcap(dir / "sensor/lidar.pcap");
+  const std::vector<localizer::VelodyneRevolution> revolutions =
+      localizer::read_velodyne_pcap(dir / "sensor/lidar.pcap");
   REQUIRE(revolutions.size() == 15);
   std::vector<double> starts;
-  for (const auto& r : revolutions) starts.push_back(r.t_start_s - static_cast<double>(sim::kVelodynePcapEpochUnix_s));
+  for (const auto& r : revolutions)
+    starts.push_back(r.t_start_s - static_cast<double>(sim::kVelodynePcapEpochUnix_s));
   for (std::size_t k = 0, r = 0; k < 17; ++k) {
     if (k == 2 || k == 3) continue;
     CHECK(starts[r++] == Approx(static_cast<double>(k)).margin(1e-3));
   }
 
-  // The truck: its returns are instance 65535 in truth/labels (no scene object's), only in frames 8 and 9.
+  // The truck: its returns are instance 65535 in truth/labels (no scene object's), only in frames 8
+  // and 9.
   auto truck_returns = [&](std::size_t k) {
     char name[32];
     std::snprintf(name, sizeof name, "%06zu", k);
@@ -628,7 +686,8 @@ TEST_CASE("a dataset with every fault: frames.csv, scans, pcap, poses and truth/
   CHECK(truck_returns(7) == 0);
   CHECK(truck_returns(10) == 0);
 
-  // Truth jumps at the kidnap, SLAM does not; SLAM is the identity at the reset and steps at the jump.
+  // Truth jumps at the kidnap, SLAM does not; SLAM is the identity at the reset and steps at the
+  // jump.
   const auto truth = tum(dir / "truth/poses.txt"), slam = tum(dir / "sensor/slam.txt");
   REQUIRE(truth.size() == 17);
   REQUIRE(slam.size() == 17);
@@ -639,12 +698,16 @@ TEST_CASE("a dataset with every fault: frames.csv, scans, pcap, poses and truth/
   CHECK(truth[7][1] == Approx(18.5).margin(1e-3));
   CHECK(planar_distance(truth[5], truth[6]) > 9.0);
   CHECK(planar_distance(slam[5], slam[6]) == Approx(1.5).margin(0.05));
-  for (std::size_t i = 1; i < 8; ++i) CHECK(slam[11][i] == (i == 7 ? 1.0 : 0.0));  // "0.0000 ... 1.0000000"
+  for (std::size_t i = 1; i < 8; ++i)
+    CHECK(slam[11][i] == (i == 7 ? 1.0 : 0.0));  // "0.0000 ... 1.0000000"
   CHECK(planar_distance(slam[10], slam[11]) > 5.0);
   CHECK(planar_distance(slam[11], slam[12]) == Approx(1.5).margin(0.05));
   // 0.75 m ahead, the step 2 m to the left and 10 degrees, 0.75 m ahead in the new heading.
-  CHECK(planar_distance(slam[13], slam[14]) == Approx(std::hypot(0.75 + 0.75 * std::cos(deg(10)), 2.0 + 0.75 * std::sin(deg(10)))).margin(0.05));
-  CHECK(std::abs(wrap(tum_yaw(slam[14]) - tum_yaw(slam[13]))) == Approx(deg(10.0)).margin(deg(1.0)));
+  CHECK(planar_distance(slam[13], slam[14]) ==
+        Approx(std::hypot(0.75 + 0.75 * std::cos(deg(10)), 2.0 + 0.75 * std::sin(deg(10))))
+            .margin(0.05));
+  CHECK(std::abs(wrap(tum_yaw(slam[14]) - tum_yaw(slam[13]))) ==
+        Approx(deg(10.0)).margin(deg(1.0)));
 
   // truth/faults.yaml: what happened, in the scenario's order.
   const YAML::Node yaml = YAML::LoadFile((dir / "truth/faults.yaml").string());
@@ -674,8 +737,10 @@ TEST_CASE("a dataset with every fault: frames.csv, scans, pcap, poses and truth/
   CHECK(f[4]["slam_before"]["position_m"][0].as<double>() == Approx(slam[10][1]).margin(2.0));
   CHECK(f[5]["type"].as<std::string>() == "slam_jump");
   CHECK(f[5]["first_frame"].as<int>() == 14);
-  const double jumped = std::hypot(f[5]["slam_after"]["position_m"][0].as<double>() - f[5]["slam_before"]["position_m"][0].as<double>(),
-                                   f[5]["slam_after"]["position_m"][1].as<double>() - f[5]["slam_before"]["position_m"][1].as<double>());
+  const double jumped = std::hypot(f[5]["slam_after"]["position_m"][0].as<double>() -
+                                       f[5]["slam_before"]["position_m"][0].as<double>(),
+                                   f[5]["slam_after"]["position_m"][1].as<double>() -
+                                       f[5]["slam_before"]["position_m"][1].as<double>());
   CHECK(jumped == Approx(2.0).margin(1e-3));
 
   // A dataset without faults says so.
@@ -720,12 +785,18 @@ TEST_CASE("simulate refuses a fault beyond the driven route before writing anyth
   config.faults = {lasting(sim::FaultType::kLidarBlackout, 10.0, 5.0)};  // the route lasts 11.3 s
   std::string why;
   CHECK_FALSE(config.IsValid(&why));
-  CHECK_THAT(why, Catch::Contains("faults[0].t_s: the lidar_blackout at 10 s ends at 15 s, after the end of the mission"));
+  CHECK_THAT(
+      why,
+      Catch::Contains(
+          "faults[0].t_s: the lidar_blackout at 10 s ends at 15 s, after the end of the mission"));
   const fs::path dir = temp_dir("refused");
   CHECK_THROWS_WITH(sim::simulate(config, dir), Catch::Contains("faults[0].t_s"));
   CHECK_FALSE(fs::exists(dir));
   // A kidnap waypoint outside the site is named like the route's.
   config.faults = {kidnap(5.0, {{20.0, 3.5}, {40.0, 3.5}})};
-  CHECK_THROWS_WITH(sim::simulate(config, dir), Catch::Contains("faults[0].waypoints_m[1] (40, 3.5) lies outside the site [0, 24] x [0, 24]"));
+  CHECK_THROWS_WITH(
+      sim::simulate(config, dir),
+      Catch::Contains(
+          "faults[0].waypoints_m[1] (40, 3.5) lies outside the site [0, 24] x [0, 24]"));
   CHECK_FALSE(fs::exists(dir));
 }

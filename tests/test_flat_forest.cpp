@@ -5,6 +5,9 @@
 // computed here from the model file); segment_at() gives exactly segment() at any pixel set, at
 // borders and corners, for odd image sizes, mode windows 1, 3, 5 and both domains.
 
+#include <tbb/global_control.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <catch2/catch.hpp>
 #include <cfloat>
@@ -16,9 +19,6 @@
 #include <opencv2/ml.hpp>
 #include <string>
 #include <thread>
-#include <unistd.h>
-
-#include <tbb/global_control.h>
 
 #include "localizer/flat_forest.hpp"
 #include "localizer/segmentation.hpp"
@@ -30,7 +30,8 @@ using namespace localizer;
 namespace {
 
 const fs::path& scratch() {
-  static const fs::path dir = fs::temp_directory_path() / ("ugvreg_test_flat_forest_" + std::to_string(::getpid()));
+  static const fs::path dir =
+      fs::temp_directory_path() / ("ugvreg_test_flat_forest_" + std::to_string(::getpid()));
   static const RemoveAtExit remove{dir};
   fs::create_directories(dir);
   return dir;
@@ -40,7 +41,8 @@ const fs::path& scratch() {
 
 // Samples whose class depends on the features through a few overlapping rules plus noise, so that
 // the trees grow deep and every class shows up.
-void random_problem(int n, int nv, const std::vector<int>& labels, std::uint64_t seed, cv::Mat& samples, cv::Mat& responses) {
+void random_problem(int n, int nv, const std::vector<int>& labels, std::uint64_t seed,
+                    cv::Mat& samples, cv::Mat& responses) {
   cv::RNG rng(seed);
   samples.create(n, nv, CV_32F);
   responses.create(n, 1, CV_32S);
@@ -56,10 +58,12 @@ void random_problem(int n, int nv, const std::vector<int>& labels, std::uint64_t
 cv::Ptr<cv::ml::TrainData> classification_data(const cv::Mat& samples, const cv::Mat& responses) {
   cv::Mat var_type(1, samples.cols + 1, CV_8U, cv::Scalar(cv::ml::VAR_ORDERED));
   var_type.at<std::uint8_t>(samples.cols) = cv::ml::VAR_CATEGORICAL;
-  return cv::ml::TrainData::create(samples, cv::ml::ROW_SAMPLE, responses, cv::noArray(), cv::noArray(), cv::noArray(), var_type);
+  return cv::ml::TrainData::create(samples, cv::ml::ROW_SAMPLE, responses, cv::noArray(),
+                                   cv::noArray(), cv::noArray(), var_type);
 }
 
-cv::Ptr<cv::ml::RTrees> train_forest(const cv::Ptr<cv::ml::TrainData>& data, int trees, int depth, std::uint64_t seed) {
+cv::Ptr<cv::ml::RTrees> train_forest(const cv::Ptr<cv::ml::TrainData>& data, int trees, int depth,
+                                     std::uint64_t seed) {
   cv::Ptr<cv::ml::RTrees> forest = cv::ml::RTrees::create();
   forest->setMaxDepth(depth);
   forest->setMinSampleCount(2);
@@ -92,8 +96,13 @@ cv::Mat test_samples(const cv::ml::DTrees& forest, int nv, std::uint64_t seed) {
       out.push_back(row);
     }
   }
-  const float specials[] = {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
-                            -std::numeric_limits<float>::infinity(), FLT_MAX, -FLT_MAX, 0.0f, -0.0f,
+  const float specials[] = {std::numeric_limits<float>::quiet_NaN(),
+                            std::numeric_limits<float>::infinity(),
+                            -std::numeric_limits<float>::infinity(),
+                            FLT_MAX,
+                            -FLT_MAX,
+                            0.0f,
+                            -0.0f,
                             std::numeric_limits<float>::denorm_min()};
   for (float special : specials)
     for (int i = 0; i < 60; ++i) {
@@ -106,7 +115,8 @@ cv::Mat test_samples(const cv::ml::DTrees& forest, int nv, std::uint64_t seed) {
 }
 
 // RTrees::predict's answers, bit for bit.
-void require_same_as_rtrees(const cv::ml::RTrees& rtrees, const FlatForest& flat, const cv::Mat& samples) {
+void require_same_as_rtrees(const cv::ml::RTrees& rtrees, const FlatForest& flat,
+                            const cv::Mat& samples) {
   cv::Mat expected;
   rtrees.predict(samples, expected);
   REQUIRE(expected.type() == CV_32F);
@@ -145,8 +155,10 @@ int tied_samples(const cv::ml::RTrees& rtrees, const cv::Mat& samples) {
 }
 
 std::string forest_text(const cv::ml::RTrees& forest) {
-  cv::FileStorage out(".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
-  out << "forest" << "{";
+  cv::FileStorage out(
+      ".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+  out << "forest"
+      << "{";
   forest.write(out);
   out << "}";
   return out.releaseAndGetString();
@@ -165,8 +177,8 @@ LabelledImage synthetic_image(cv::Size size, std::uint64_t seed, bool sky) {
   const std::uint8_t classes[] = {3, 2, 4};
   for (int k = 0; k < 9; ++k) {
     const int i = k % 3;
-    const cv::Rect r(rng.uniform(-5, size.width), rng.uniform(-5, size.height), rng.uniform(4, size.width / 2 + 5),
-                     rng.uniform(4, size.height / 2 + 5));
+    const cv::Rect r(rng.uniform(-5, size.width), rng.uniform(-5, size.height),
+                     rng.uniform(4, size.width / 2 + 5), rng.uniform(4, size.height / 2 + 5));
     cv::rectangle(im.bgr, r, colours[i], -1);
     cv::rectangle(im.labels, r, cv::Scalar(classes[i]), -1);
   }
@@ -193,7 +205,8 @@ SegmenterConfig config(int window, double scale) {
 }
 
 std::vector<LabelledImage> training_set(bool sky) {
-  return {synthetic_image({90, 70}, 1, sky), synthetic_image({90, 70}, 2, sky), synthetic_image({70, 90}, 3, sky)};
+  return {synthetic_image({90, 70}, 1, sky), synthetic_image({90, 70}, 2, sky),
+          synthetic_image({70, 90}, 3, sky)};
 }
 
 // The RTrees-based segmentation, from the model file: what SegmenterModel::segment() computed
@@ -209,7 +222,8 @@ struct Reference {
     REQUIRE(in.isOpened());
     forest = cv::ml::RTrees::create();
     forest->read(in["forest"]);
-    domain = static_cast<std::string>(in["domain"]) == "ground" ? SegmentationDomain::kGround : SegmentationDomain::kAerial;
+    domain = static_cast<std::string>(in["domain"]) == "ground" ? SegmentationDomain::kGround
+                                                                : SegmentationDomain::kAerial;
     in["mode_window_px"] >> window;
     in["ground_scale"] >> scale;
   }
@@ -223,8 +237,10 @@ struct Reference {
   cv::Mat downscaled(const cv::Mat& bgr) const {
     if (domain == SegmentationDomain::kAerial || scale == 1.0) return bgr;
     cv::Mat small;
-    cv::resize(bgr, small, cv::Size(std::max(1, static_cast<int>(std::lround(bgr.cols * scale))),
-                                    std::max(1, static_cast<int>(std::lround(bgr.rows * scale)))), 0, 0, cv::INTER_AREA);
+    cv::resize(bgr, small,
+               cv::Size(std::max(1, static_cast<int>(std::lround(bgr.cols * scale))),
+                        std::max(1, static_cast<int>(std::lround(bgr.rows * scale)))),
+               0, 0, cv::INTER_AREA);
     return small;
   }
   cv::Mat segment(const cv::Mat& bgr) const {
@@ -246,7 +262,8 @@ struct Trained {
 Trained trained(SegmentationDomain domain, int window, double scale) {
   const bool ground = domain == SegmentationDomain::kGround;
   Trained t{SegmenterModel::train(training_set(ground), domain, config(window, scale)), {}};
-  t.file = scratch() / ((ground ? "ground_" : "aerial_") + std::to_string(window) + "_" + std::to_string(scale) + ".yml");
+  t.file = scratch() / ((ground ? "ground_" : "aerial_") + std::to_string(window) + "_" +
+                        std::to_string(scale) + ".yml");
   t.model.save(t.file);
   return t;
 }
@@ -265,13 +282,15 @@ TEST_CASE("the flat forest predicts what RTrees::predict does, bit for bit") {
   };
   // One tree (its leaf decides), even counts (ties), 2 to 5 classes, shallow and deep trees.
   const Case cases[] = {{1, 6, 3}, {2, 8, 5}, {4, 12, 4}, {6, 3, 5}, {11, 16, 2}, {40, 16, 5}};
-  const std::vector<int> all_labels = {2, 3, 7, 11, 200};  // not 0..n-1: labels map through class indices
+  const std::vector<int> all_labels = {2, 3, 7, 11,
+                                       200};  // not 0..n-1: labels map through class indices
   int ties = 0;
   for (const Case& c : cases) {
     CAPTURE(c.trees, c.depth, c.classes);
     const std::vector<int> labels(all_labels.begin(), all_labels.begin() + c.classes);
     cv::Mat samples, responses;
-    random_problem(2000, 6, labels, static_cast<std::uint64_t>(c.trees * 100 + c.depth), samples, responses);
+    random_problem(2000, 6, labels, static_cast<std::uint64_t>(c.trees * 100 + c.depth), samples,
+                   responses);
     const cv::Ptr<cv::ml::TrainData> data = classification_data(samples, responses);
     const cv::Ptr<cv::ml::RTrees> rtrees = train_forest(data, c.trees, c.depth, 7);
     const FlatForest flat(*rtrees, FlatForest::inputs_of(*data));
@@ -293,7 +312,8 @@ TEST_CASE("the flat forest answers the same on one thread and on several") {
   const cv::Ptr<cv::ml::RTrees> rtrees = train_forest(data, 8, 12, 3);
   const FlatForest flat(*rtrees, FlatForest::inputs_of(*data));
   cv::Mat many;  // several of predict's 4096-sample chunks, and a short last one
-  for (int k = 0; k < 7; ++k) many.push_back(test_samples(*rtrees, 6, 200 + static_cast<std::uint64_t>(k)));
+  for (int k = 0; k < 7; ++k)
+    many.push_back(test_samples(*rtrees, 6, 200 + static_cast<std::uint64_t>(k)));
   REQUIRE(many.rows > 3 * 4096);
   std::vector<int> rows;
   for (int r = many.rows - 1; r >= 0; r -= 3) rows.push_back(r);
@@ -308,7 +328,8 @@ TEST_CASE("the flat forest answers the same on one thread and on several") {
   const cv::Mat several = flat.predict(many);
   std::vector<float> several_rows(rows.size());
   flat.predict_rows(many, rows, several_rows.data());
-  CHECK(std::memcmp(one.ptr<float>(), several.ptr<float>(), sizeof(float) * static_cast<std::size_t>(many.rows)) == 0);
+  CHECK(std::memcmp(one.ptr<float>(), several.ptr<float>(),
+                    sizeof(float) * static_cast<std::size_t>(many.rows)) == 0);
   CHECK(one_rows == several_rows);
   require_same_as_rtrees(*rtrees, flat, many);
 }
@@ -316,7 +337,8 @@ TEST_CASE("the flat forest answers the same on one thread and on several") {
 TEST_CASE("the flat forest of a forest read from a file predicts what RTrees::predict does") {
   cv::Mat samples, responses;
   random_problem(2000, 5, {0, 1, 4, 9}, 5, samples, responses);
-  const cv::Ptr<cv::ml::RTrees> trained = train_forest(classification_data(samples, responses), 8, 12, 3);
+  const cv::Ptr<cv::ml::RTrees> trained =
+      train_forest(classification_data(samples, responses), 8, 12, 3);
   const std::string text = forest_text(*trained);
 
   auto read = [](const std::string& yaml, cv::Ptr<cv::ml::RTrees>& rtrees) {
@@ -334,12 +356,14 @@ TEST_CASE("the flat forest of a forest read from a file predicts what RTrees::pr
   }
   SECTION("with inversed ('gt') splits, which RTrees::predict still takes as <=") {
     std::string edited = text;
-    for (std::size_t at = edited.find("le:"), k = 0; at != std::string::npos; at = edited.find("le:", at + 3), ++k)
+    for (std::size_t at = edited.find("le:"), k = 0; at != std::string::npos;
+         at = edited.find("le:", at + 3), ++k)
       if (k % 2 == 0) edited.replace(at, 3, "gt:");
     cv::Ptr<cv::ml::RTrees> rtrees;
     const FlatForest flat = read(edited, rtrees);
     const auto& splits = rtrees->getSplits();
-    REQUIRE(std::count_if(splits.begin(), splits.end(), [](const cv::ml::DTrees::Split& s) { return s.inversed; }) > 10);
+    REQUIRE(std::count_if(splits.begin(), splits.end(),
+                          [](const cv::ml::DTrees::Split& s) { return s.inversed; }) > 10);
     require_same_as_rtrees(*rtrees, flat, test);
   }
   SECTION("without missing-value substitutes: a missing value follows the default direction") {
@@ -367,11 +391,12 @@ TEST_CASE("the flat forest rejects what it does not handle") {
     for (int i = 0; i < cat.rows; ++i) cat.at<float>(i, 0) = static_cast<float>(i % 3);
     cv::Mat var_type(1, 5, CV_8U, cv::Scalar(cv::ml::VAR_ORDERED));
     var_type.at<std::uint8_t>(0) = var_type.at<std::uint8_t>(4) = cv::ml::VAR_CATEGORICAL;
-    const cv::Ptr<cv::ml::TrainData> data =
-        cv::ml::TrainData::create(cat, cv::ml::ROW_SAMPLE, responses, cv::noArray(), cv::noArray(), cv::noArray(), var_type);
+    const cv::Ptr<cv::ml::TrainData> data = cv::ml::TrainData::create(
+        cat, cv::ml::ROW_SAMPLE, responses, cv::noArray(), cv::noArray(), cv::noArray(), var_type);
     CHECK_THROWS_AS(FlatForest::inputs_of(*data), std::invalid_argument);
     // (OpenCV 4.6 cannot train RTrees on these reliably: a file says variable 0 is categorical.)
-    const cv::Ptr<cv::ml::RTrees> rtrees = train_forest(classification_data(samples, responses), 3, 5, 1);
+    const cv::Ptr<cv::ml::RTrees> rtrees =
+        train_forest(classification_data(samples, responses), 3, 5, 1);
     std::string text = forest_text(*rtrees);
     const std::size_t at = text.find("var_type: [ 0,");
     REQUIRE(at != std::string::npos);
@@ -382,16 +407,19 @@ TEST_CASE("the flat forest rejects what it does not handle") {
   SECTION("regression and untrained forests, class indices without labels, wrong samples") {
     cv::Mat value;
     responses.convertTo(value, CV_32F);
-    const cv::Ptr<cv::ml::TrainData> regression = cv::ml::TrainData::create(samples, cv::ml::ROW_SAMPLE, value);
+    const cv::Ptr<cv::ml::TrainData> regression =
+        cv::ml::TrainData::create(samples, cv::ml::ROW_SAMPLE, value);
     CHECK_THROWS_AS(FlatForest::inputs_of(*regression), std::invalid_argument);
     const cv::Ptr<cv::ml::RTrees> rtrees = train_forest(regression, 3, 5, 1);
     CHECK_THROWS_AS(FlatForest(*rtrees, FlatForest::Inputs{{1, 2, 3}, {}}), std::invalid_argument);
-    CHECK_THROWS_AS(FlatForest(*cv::ml::RTrees::create(), FlatForest::Inputs{{1, 2, 3}, {}}), std::invalid_argument);
+    CHECK_THROWS_AS(FlatForest(*cv::ml::RTrees::create(), FlatForest::Inputs{{1, 2, 3}, {}}),
+                    std::invalid_argument);
 
     const cv::Ptr<cv::ml::TrainData> data = classification_data(samples, responses);
     const cv::Ptr<cv::ml::RTrees> classifier = train_forest(data, 3, 5, 1);
     CHECK_THROWS_AS(FlatForest(*classifier, FlatForest::Inputs{{1, 2}, {}}), std::invalid_argument);
-    CHECK_THROWS_AS(FlatForest(*classifier, FlatForest::Inputs{{1, 2, 3}, {0.0f}}), std::invalid_argument);
+    CHECK_THROWS_AS(FlatForest(*classifier, FlatForest::Inputs{{1, 2, 3}, {0.0f}}),
+                    std::invalid_argument);
     const FlatForest flat(*classifier, FlatForest::inputs_of(*data));
     CHECK_THROWS_AS(flat.predict(cv::Mat(3, 5, CV_32F, cv::Scalar(0))), std::invalid_argument);
     CHECK_THROWS_AS(flat.predict(cv::Mat(3, 4, CV_64F, cv::Scalar(0))), std::invalid_argument);
@@ -418,17 +446,22 @@ TEST_CASE("segment() gives exactly the RTrees-based segmentation") {
     const SegmenterModel loaded = SegmenterModel::load(t.file);
     for (const cv::Size size : {cv::Size(97, 75), cv::Size(64, 48), cv::Size(5, 3)}) {
       CAPTURE(size);
-      const LabelledImage im = synthetic_image(size, 40 + static_cast<std::uint64_t>(size.width), c.domain == SegmentationDomain::kGround);
+      const LabelledImage im = synthetic_image(size, 40 + static_cast<std::uint64_t>(size.width),
+                                               c.domain == SegmentationDomain::kGround);
       const cv::Mat expected = reference.segment(im.bgr);
       CHECK(differing(t.model.segment(im.bgr), expected) == 0);
       CHECK(differing(loaded.segment(im.bgr), expected) == 0);
-      if (size.width == 97 && c.window > 1) {  // the mode filter changed labels here, borders included
+      if (size.width == 97 &&
+          c.window > 1) {  // the mode filter changed labels here, borders included
         const cv::Mat raw = reference.raw_labels(reference.downscaled(im.bgr));
         const cv::Mat filtered = mode_filter(raw, c.window);
         CHECK(differing(raw, filtered) > 0);
         const int last_row = raw.rows - 1, last_col = raw.cols - 1;
-        CHECK(differing(raw.row(0), filtered.row(0)) + differing(raw.row(last_row), filtered.row(last_row)) +
-                  differing(raw.col(0), filtered.col(0)) + differing(raw.col(last_col), filtered.col(last_col)) > 0);
+        CHECK(differing(raw.row(0), filtered.row(0)) +
+                  differing(raw.row(last_row), filtered.row(last_row)) +
+                  differing(raw.col(0), filtered.col(0)) +
+                  differing(raw.col(last_col), filtered.col(last_col)) >
+              0);
       }
     }
   }
@@ -440,17 +473,20 @@ TEST_CASE("segment_at() gives exactly segment() at the pixels asked for") {
     int window;
     double scale;
   };
-  const Case cases[] = {{SegmentationDomain::kGround, 5, 0.5}, {SegmentationDomain::kGround, 3, 0.5},
-                        {SegmentationDomain::kGround, 1, 0.5}, {SegmentationDomain::kGround, 5, 0.37},
-                        {SegmentationDomain::kGround, 3, 1.0}, {SegmentationDomain::kAerial, 5, 1.0},
-                        {SegmentationDomain::kAerial, 3, 1.0}, {SegmentationDomain::kAerial, 1, 1.0}};
+  const Case cases[] = {
+      {SegmentationDomain::kGround, 5, 0.5}, {SegmentationDomain::kGround, 3, 0.5},
+      {SegmentationDomain::kGround, 1, 0.5}, {SegmentationDomain::kGround, 5, 0.37},
+      {SegmentationDomain::kGround, 3, 1.0}, {SegmentationDomain::kAerial, 5, 1.0},
+      {SegmentationDomain::kAerial, 3, 1.0}, {SegmentationDomain::kAerial, 1, 1.0}};
   for (const Case& c : cases) {
     CAPTURE(c.domain == SegmentationDomain::kGround, c.window, c.scale);
     const Trained t = trained(c.domain, c.window, c.scale);
     // Odd sizes (the downscaled size rounds), an even one, and images smaller than the window.
-    for (const cv::Size size : {cv::Size(61, 47), cv::Size(40, 30), cv::Size(7, 5), cv::Size(3, 2), cv::Size(1, 1)}) {
+    for (const cv::Size size :
+         {cv::Size(61, 47), cv::Size(40, 30), cv::Size(7, 5), cv::Size(3, 2), cv::Size(1, 1)}) {
       CAPTURE(size);
-      const LabelledImage im = synthetic_image(size, 7 + static_cast<std::uint64_t>(size.area()), c.domain == SegmentationDomain::kGround);
+      const LabelledImage im = synthetic_image(size, 7 + static_cast<std::uint64_t>(size.area()),
+                                               c.domain == SegmentationDomain::kGround);
       const cv::Mat full = t.model.segment(im.bgr);
 
       // Every pixel at once.
@@ -468,11 +504,14 @@ TEST_CASE("segment_at() gives exactly segment() at the pixels asked for") {
       CHECK(border_mismatches == 0);
 
       // Random small sets, with repeats, in any order.
-      cv::RNG rng(static_cast<std::uint64_t>(size.area()) * 31 + static_cast<std::uint64_t>(c.window));
+      cv::RNG rng(static_cast<std::uint64_t>(size.area()) * 31 +
+                  static_cast<std::uint64_t>(c.window));
       int set_mismatches = 0;
       for (int k = 0; k < 40; ++k) {
         std::vector<cv::Point> some;
-        for (int i = rng.uniform(1, 12); i > 0; --i) some.push_back(all[static_cast<std::size_t>(rng.uniform(0, static_cast<int>(all.size())))]);
+        for (int i = rng.uniform(1, 12); i > 0; --i)
+          some.push_back(
+              all[static_cast<std::size_t>(rng.uniform(0, static_cast<int>(all.size())))]);
         if (k % 4 == 0) some.push_back(some.front());
         set_mismatches += t.model.segment_at(im.bgr, some) != labels_at(full, some);
       }

@@ -1,10 +1,9 @@
 // Georeferenced rasters: world files, .prj, the GeoTIFF DEM (read back by OpenCV and by
 // gdalinfo when installed), the UTM inverse against GDAL-computed fixtures, and GPS as lat/lon.
-#include <catch2/catch.hpp>
-
 #include <unistd.h>
 
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
@@ -15,13 +14,11 @@
 #include <string>
 
 #include "sim/georeference.hpp"
-
 #include "temp_dir.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
-
 
 std::string run(const std::string& command) {
   std::string out;
@@ -60,9 +57,11 @@ Fixture make_dataset() {
   f.grid.height_px = 30;
   f.dem = cv::Mat(30, 40, CV_32F);
   for (int r = 0; r < 30; ++r)
-    for (int c = 0; c < 40; ++c) f.dem.at<float>(r, c) = 0.25f * static_cast<float>(r) + 0.001f * static_cast<float>(c);
+    for (int c = 0; c < 40; ++c)
+      f.dem.at<float>(r, c) = 0.25f * static_cast<float>(r) + 0.001f * static_cast<float>(c);
   cv::imwrite((f.dir / "sensor/aerial/dem.tiff").string(), f.dem);
-  cv::imwrite((f.dir / "sensor/aerial/orthophoto.png").string(), cv::Mat(30, 40, CV_8UC3, cv::Scalar(40, 80, 120)));
+  cv::imwrite((f.dir / "sensor/aerial/orthophoto.png").string(),
+              cv::Mat(30, 40, CV_8UC3, cv::Scalar(40, 80, 120)));
   cv::imwrite((f.dir / "truth/aerial/labels.png").string(), cv::Mat(30, 40, CV_8U, cv::Scalar(3)));
   sim::write_georeference(f.dir, f.grid, f.geo);
   return f;
@@ -85,7 +84,8 @@ TEST_CASE("world files hold the exact pixel size and upper-left pixel centre") {
   CHECK(w[3] == -0.5);
   CHECK(w[4] == 552000.0 + 10.0 + 0.25);
   CHECK(w[5] == 4120000.0 + 20.0 - 0.25);
-  for (const char* name : {"sensor/aerial/orthophoto.pgw", "sensor/aerial/dem.tfw", "truth/aerial/labels.pgw"}) {
+  for (const char* name :
+       {"sensor/aerial/orthophoto.pgw", "sensor/aerial/dem.tfw", "truth/aerial/labels.pgw"}) {
     std::ifstream in(f.dir / name);
     REQUIRE(in);
     for (double expected : w) {
@@ -94,7 +94,8 @@ TEST_CASE("world files hold the exact pixel size and upper-left pixel centre") {
       CHECK(v == expected);  // shortest round-trip text: exact
     }
   }
-  for (const char* name : {"sensor/aerial/orthophoto.prj", "sensor/aerial/dem.prj", "truth/aerial/labels.prj"}) {
+  for (const char* name :
+       {"sensor/aerial/orthophoto.prj", "sensor/aerial/dem.prj", "truth/aerial/labels.prj"}) {
     const std::string wkt = slurp(f.dir / name);
     CHECK(wkt.find("PROJCS[\"WGS 84 / UTM zone 17N\"") == 0);
     CHECK(wkt.find("PARAMETER[\"central_meridian\",-81]") != std::string::npos);
@@ -104,7 +105,8 @@ TEST_CASE("world files hold the exact pixel size and upper-left pixel centre") {
 
 TEST_CASE("the GeoTIFF DEM keeps its pixels for OpenCV") {
   const Fixture& f = dataset();
-  const cv::Mat back = cv::imread((f.dir / "sensor/aerial/dem.tiff").string(), cv::IMREAD_UNCHANGED);
+  const cv::Mat back =
+      cv::imread((f.dir / "sensor/aerial/dem.tiff").string(), cv::IMREAD_UNCHANGED);
   REQUIRE(back.type() == CV_32F);
   REQUIRE(back.size() == f.dem.size());
   CHECK(cv::norm(back, f.dem, cv::NORM_INF) == 0.0);
@@ -116,11 +118,13 @@ TEST_CASE("gdalinfo reads the CRS, size and origin of every raster") {
     return;
   }
   const Fixture& f = dataset();
-  for (const char* name : {"sensor/aerial/dem.tiff", "sensor/aerial/orthophoto.png", "truth/aerial/labels.png"}) {
+  for (const char* name :
+       {"sensor/aerial/dem.tiff", "sensor/aerial/orthophoto.png", "truth/aerial/labels.png"}) {
     const std::string out = run("gdalinfo '" + (f.dir / name).string() + "' 2>&1");
     INFO(name << ":\n" << out);
     CHECK(out.find("Size is 40, 30") != std::string::npos);
-    CHECK(out.find("Origin = (552010.000000000000000,4120020.000000000000000)") != std::string::npos);
+    CHECK(out.find("Origin = (552010.000000000000000,4120020.000000000000000)") !=
+          std::string::npos);
     CHECK(out.find("Pixel Size = (0.500000000000000,-0.500000000000000)") != std::string::npos);
     CHECK(out.find("ID[\"EPSG\",32617]") != std::string::npos);
   }
@@ -189,13 +193,15 @@ TEST_CASE("GPS fixes are written as latitude and longitude") {
 }
 
 TEST_CASE("write_georeference names a missing raster or a wrong DEM") {
-  const fs::path dir = fs::temp_directory_path() / ("ugvreg_test_geo_bad_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("ugvreg_test_geo_bad_" + std::to_string(::getpid()));
   fs::create_directories(dir / "sensor" / "aerial");
   fs::create_directories(dir / "truth" / "aerial");
   sim::AerialGrid grid;
   grid.width_px = 8;
   grid.height_px = 8;
-  cv::imwrite((dir / "sensor/aerial/orthophoto.png").string(), cv::Mat(8, 8, CV_8UC3, cv::Scalar(0)));
+  cv::imwrite((dir / "sensor/aerial/orthophoto.png").string(),
+              cv::Mat(8, 8, CV_8UC3, cv::Scalar(0)));
   try {
     sim::write_georeference(dir, grid, {});
     FAIL("no error");
@@ -214,12 +220,15 @@ TEST_CASE("the .prj WKT is GDAL's own for the EPSG code") {
     return;
   }
   auto strip = [](std::string s) {
-    s.erase(std::remove_if(s.begin(), s.end(), [](char c) { return std::isspace(static_cast<unsigned char>(c)); }), s.end());
+    s.erase(std::remove_if(s.begin(), s.end(),
+                           [](char c) { return std::isspace(static_cast<unsigned char>(c)); }),
+            s.end());
     return s;
   };
   for (int epsg : {32617, 32733}) {
     sim::GeoReference geo;
     geo.epsg = epsg;
-    CHECK(strip(sim::crs_wkt(geo)) == strip(run("gdalsrsinfo -o wkt1 EPSG:" + std::to_string(epsg))));
+    CHECK(strip(sim::crs_wkt(geo)) ==
+          strip(run("gdalsrsinfo -o wkt1 EPSG:" + std::to_string(epsg))));
   }
 }

@@ -1,11 +1,10 @@
 // Tests of the HDL-32E simulator on analytic scenes: beam table, timing, ranges, conventions,
 // motion distortion, determinism, intensity and labels.
-#include <catch2/catch.hpp>
-
 #include <tbb/global_control.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -19,17 +18,17 @@
 
 namespace {
 
+using Eigen::Vector3f;
 using sim::FlatScene;
 using sim::Hdl32eConfig;
 using sim::LidarPoint;
 using sim::LidarScan;
 using sim::SemanticClass;
-using Eigen::Vector3f;
 
 constexpr double kPi = 3.14159265358979323846;
 
-void add_quad(FlatScene& s, const Vector3f& a, const Vector3f& b, const Vector3f& c, const Vector3f& d,
-              SemanticClass cls, std::uint16_t instance) {
+void add_quad(FlatScene& s, const Vector3f& a, const Vector3f& b, const Vector3f& c,
+              const Vector3f& d, SemanticClass cls, std::uint16_t instance) {
   const int base = static_cast<int>(s.vertices.size());
   s.vertices.insert(s.vertices.end(), {a, b, c, d});
   s.triangles.emplace_back(base, base + 1, base + 2);
@@ -44,18 +43,20 @@ void add_quad(FlatScene& s, const Vector3f& a, const Vector3f& b, const Vector3f
 // A wall x = x_m facing the origin, spanning y in [-half_y, half_y], z in [-half_z, half_z].
 void add_wall_x(FlatScene& s, float x_m, float half_y, float half_z,
                 SemanticClass cls = SemanticClass::kBuilding, std::uint16_t instance = 0) {
-  add_quad(s, {x_m, -half_y, -half_z}, {x_m, half_y, -half_z}, {x_m, half_y, half_z}, {x_m, -half_y, half_z},
-           cls, instance);
+  add_quad(s, {x_m, -half_y, -half_z}, {x_m, half_y, -half_z}, {x_m, half_y, half_z},
+           {x_m, -half_y, half_z}, cls, instance);
 }
 
 // The closed box room [lo, hi]; face k (0..5 = -x, +x, -y, +y, floor, ceiling) has class
 // kClasses[k] and instance k + 1.
 const SemanticClass kFaceClasses[6] = {SemanticClass::kBuilding, SemanticClass::kVehicle,
                                        SemanticClass::kObstacle, SemanticClass::kTreeTrunk,
-                                       SemanticClass::kSidewalk,  SemanticClass::kGrass};
+                                       SemanticClass::kSidewalk, SemanticClass::kGrass};
 FlatScene box_room(const Vector3f& lo, const Vector3f& hi) {
   FlatScene s;
-  auto c = [&](int i) { return Vector3f(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(), i & 4 ? hi.z() : lo.z()); };
+  auto c = [&](int i) {
+    return Vector3f(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(), i & 4 ? hi.z() : lo.z());
+  };
   add_quad(s, c(0), c(2), c(6), c(4), kFaceClasses[0], 1);
   add_quad(s, c(1), c(3), c(7), c(5), kFaceClasses[1], 2);
   add_quad(s, c(0), c(1), c(5), c(4), kFaceClasses[2], 3);
@@ -67,13 +68,17 @@ FlatScene box_room(const Vector3f& lo, const Vector3f& hi) {
 
 // The unit direction of a point from its ring and packet azimuth (the documented convention).
 Vector3f beam_direction(const LidarPoint& p) {
-  const double el = sim::hdl32e_elevations_deg()[static_cast<std::size_t>(sim::hdl32e_laser(p.ring))] * kPi / 180.0;
+  const double el =
+      sim::hdl32e_elevations_deg()[static_cast<std::size_t>(sim::hdl32e_laser(p.ring))] * kPi /
+      180.0;
   const double az = p.azimuth_centideg * kPi / 18000.0;
-  return Vector3f(static_cast<float>(std::cos(el) * std::cos(az)), static_cast<float>(-std::cos(el) * std::sin(az)),
+  return Vector3f(static_cast<float>(std::cos(el) * std::cos(az)),
+                  static_cast<float>(-std::cos(el) * std::sin(az)),
                   static_cast<float>(std::sin(el)));
 }
 
-std::function<Eigen::Isometry3f(double)> static_pose(const Eigen::Isometry3f& T = Eigen::Isometry3f::Identity()) {
+std::function<Eigen::Isometry3f(double)> static_pose(
+    const Eigen::Isometry3f& T = Eigen::Isometry3f::Identity()) {
   return [T](double) { return T; };
 }
 
@@ -84,10 +89,11 @@ Hdl32eConfig all_returns_config() {
 }
 
 bool same_point(const LidarPoint& a, const LidarPoint& b) {
-  return std::memcmp(&a.x, &b.x, sizeof(float)) == 0 && std::memcmp(&a.y, &b.y, sizeof(float)) == 0 &&
-         std::memcmp(&a.z, &b.z, sizeof(float)) == 0 && a.intensity == b.intensity && a.ring == b.ring &&
-         a.time_s == b.time_s && a.azimuth_centideg == b.azimuth_centideg && a.range_m == b.range_m &&
-         a.label == b.label;
+  return std::memcmp(&a.x, &b.x, sizeof(float)) == 0 &&
+         std::memcmp(&a.y, &b.y, sizeof(float)) == 0 &&
+         std::memcmp(&a.z, &b.z, sizeof(float)) == 0 && a.intensity == b.intensity &&
+         a.ring == b.ring && a.time_s == b.time_s && a.azimuth_centideg == b.azimuth_centideg &&
+         a.range_m == b.range_m && a.label == b.label;
 }
 
 bool same_scan(const LidarScan& a, const LidarScan& b) {
@@ -110,13 +116,14 @@ TEST_CASE("the beam table is the real HDL-32E's, in firing order, and rings rank
   // Rings: 0 = lowest; consecutive rings are 4/3 deg apart; laser <-> ring is a bijection.
   CHECK(sim::hdl32e_ring(0) == 0);
   CHECK(sim::hdl32e_ring(31) == 31);
-  CHECK(sim::hdl32e_ring(1) == 16);  // -9.33
+  CHECK(sim::hdl32e_ring(1) == 16);   // -9.33
   CHECK(sim::hdl32e_ring(15) == 23);  // 0.00
   for (std::uint16_t r = 0; r < 32; ++r) {
     CHECK(sim::hdl32e_ring(sim::hdl32e_laser(r)) == r);
     if (r > 0) {
-      const float step = table[static_cast<std::size_t>(sim::hdl32e_laser(r))] -
-                         table[static_cast<std::size_t>(sim::hdl32e_laser(static_cast<std::uint16_t>(r - 1)))];
+      const float step =
+          table[static_cast<std::size_t>(sim::hdl32e_laser(r))] -
+          table[static_cast<std::size_t>(sim::hdl32e_laser(static_cast<std::uint16_t>(r - 1)))];
       CHECK(step == Approx(4.0f / 3.0f).margin(0.011));
     }
   }
@@ -197,17 +204,18 @@ TEST_CASE("closed box room: every range is the analytic distance, labels name th
     REQUIRE((Vector3f(p.x, p.y, p.z) - p.range_m * d).norm() < 1e-4f);
     // Range quantised to 2 mm.
     REQUIRE(std::abs(p.range_m / 0.002f - std::round(p.range_m / 0.002f)) < 1e-3f);
-    // Away from edges (where either face may be nearest within float error), the label is the face's.
+    // Away from edges (where either face may be nearest within float error), the label is the
+    // face's.
     const std::uint32_t expected_label = static_cast<std::uint32_t>(kFaceClasses[face]) |
                                          (static_cast<std::uint32_t>(face + 1) << 16);
     if (p.label != expected_label) ++worst_face_mismatch;
   }
-  CHECK(beyond_4_sigma <= 7);  // 0.01 %
+  CHECK(beyond_4_sigma <= 7);        // 0.01 %
   CHECK(worst_face_mismatch <= 40);  // only rays within float error of an edge
   const double n = static_cast<double>(scan.points.size());
   const double mean = residual_sum / n;
   const double sd = std::sqrt(residual_sq / n - mean * mean);
-  CHECK(std::abs(mean) < 2e-4);  // Gaussian noise is unbiased ...
+  CHECK(std::abs(mean) < 2e-4);             // Gaussian noise is unbiased ...
   CHECK(sd == Approx(0.01).epsilon(0.03));  // ... with sigma 1 cm (plus 2 mm quantisation)
 }
 
@@ -239,13 +247,18 @@ TEST_CASE("range noise is Gaussian with the configured sigma: mean, spread, quan
     worst = std::max(worst, std::abs(v));
   }
   const double mean = sum / n;
-  CHECK(std::abs(mean) < 5.0 / std::sqrt(n));                  // 5 standard errors: 0.011
+  CHECK(std::abs(mean) < 5.0 / std::sqrt(n));                           // 5 standard errors: 0.011
   CHECK(std::sqrt(sq / n - mean * mean) == Approx(1.0).epsilon(0.01));  // 6 standard errors
   CHECK(worst < 6.5);  // P(|z| > 6.5) = 8e-11 per draw
   // Two-sided fractions against the normal distribution, each within 5 binomial standard errors;
   // |z| > 2 and beyond come from the tail branch of the quantile function (|u - 0.5| > 0.47575).
-  auto fraction = [&z](auto pred) { return static_cast<double>(std::count_if(z.begin(), z.end(), pred)) / static_cast<double>(z.size()); };
-  auto near = [n](double measured, double p) { return std::abs(measured - p) <= 5.0 * std::sqrt(p * (1.0 - p) / n); };
+  auto fraction = [&z](auto pred) {
+    return static_cast<double>(std::count_if(z.begin(), z.end(), pred)) /
+           static_cast<double>(z.size());
+  };
+  auto near = [n](double measured, double p) {
+    return std::abs(measured - p) <= 5.0 * std::sqrt(p * (1.0 - p) / n);
+  };
   CHECK(near(fraction([](double v) { return std::abs(v) < 0.5; }), 0.382925));
   CHECK(near(fraction([](double v) { return std::abs(v) > 1.0; }), 0.317311));
   CHECK(near(fraction([](double v) { return v > 2.0; }), 0.022750));
@@ -254,7 +267,8 @@ TEST_CASE("range noise is Gaussian with the configured sigma: mean, spread, quan
   CHECK(near(fraction([](double v) { return std::abs(v) > 4.0; }), 6.334e-5));
 }
 
-TEST_CASE("a single wall: exact ranges, points only within the wall's azimuth span, sky elsewhere") {
+TEST_CASE(
+    "a single wall: exact ranges, points only within the wall's azimuth span, sky elsewhere") {
   FlatScene s;
   add_wall_x(s, 10.0f, 5.0f, 20.0f);
   const sim::Raycaster rc(s);
@@ -278,19 +292,22 @@ TEST_CASE("a single wall: exact ranges, points only within the wall's azimuth sp
     REQUIRE((p.azimuth_centideg <= 2657 || p.azimuth_centideg >= 33343));
   }
   // Azimuth grows clockwise seen from above: a little past 0 looks right (y < 0).
-  const auto right = std::find_if(scan.points.begin(), scan.points.end(),
-                                  [](const LidarPoint& p) { return p.azimuth_centideg > 1000 && p.azimuth_centideg < 2000; });
+  const auto right = std::find_if(scan.points.begin(), scan.points.end(), [](const LidarPoint& p) {
+    return p.azimuth_centideg > 1000 && p.azimuth_centideg < 2000;
+  });
   REQUIRE(right != scan.points.end());
   CHECK(right->y < 0.0f);
 }
 
 TEST_CASE("no returns toward open sky, and a ground-only scene returns only downward beams") {
   FlatScene s;
-  add_quad(s, {-500, -500, 0}, {500, -500, 0}, {500, 500, 0}, {-500, 500, 0}, SemanticClass::kGrass, 0);
+  add_quad(s, {-500, -500, 0}, {500, -500, 0}, {500, 500, 0}, {-500, 500, 0}, SemanticClass::kGrass,
+           0);
   const sim::Raycaster rc(s);
   Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
   T.translation() = Vector3f(3, 4, 1.8f);
-  const LidarScan scan = sim::simulate_revolution(rc, static_pose(T), 0.0, all_returns_config(), 5, 0);
+  const LidarScan scan =
+      sim::simulate_revolution(rc, static_pose(T), 0.0, all_returns_config(), 5, 0);
   std::set<std::uint16_t> rings;
   for (const LidarPoint& p : scan.points) {
     rings.insert(p.ring);
@@ -309,7 +326,8 @@ TEST_CASE("range limits and drop-out probability") {
   // Every beam hits the room at 1.5 .. 6.9 m. The noise of a ray depends only on its index, so a
   // range limit keeps exactly the points of the unlimited scan that lie within it.
   const sim::Raycaster rc(box_room({-5, -4, -1.5f}, {5, 4, 2.5f}));
-  const LidarScan all = sim::simulate_revolution(rc, static_pose(), 0.0, all_returns_config(), 1, 0);
+  const LidarScan all =
+      sim::simulate_revolution(rc, static_pose(), 0.0, all_returns_config(), 1, 0);
   REQUIRE(all.points.size() == 69440u);
   const auto count_all = [&all](auto keep) {
     return static_cast<std::size_t>(std::count_if(all.points.begin(), all.points.end(), keep));
@@ -319,7 +337,8 @@ TEST_CASE("range limits and drop-out probability") {
   const LidarScan near_only = sim::simulate_revolution(rc, static_pose(), 0.0, config, 1, 0);
   CHECK_FALSE(near_only.points.empty());
   for (const LidarPoint& p : near_only.points) REQUIRE(p.range_m <= 3.0f);
-  CHECK(near_only.points.size() == count_all([](const LidarPoint& p) { return p.range_m <= 3.0f; }));
+  CHECK(near_only.points.size() ==
+        count_all([](const LidarPoint& p) { return p.range_m <= 3.0f; }));
 
   config = all_returns_config();
   config.min_range_m = 4.5f;
@@ -339,7 +358,8 @@ TEST_CASE("range limits and drop-out probability") {
 
   config = all_returns_config();
   config.dropout_probability = 0.3f;
-  const std::size_t kept = sim::simulate_revolution(rc, static_pose(), 0.0, config, 1, 0).points.size();
+  const std::size_t kept =
+      sim::simulate_revolution(rc, static_pose(), 0.0, config, 1, 0).points.size();
   CHECK(static_cast<double>(kept) / 69440.0 == Approx(0.7).margin(0.01));
 }
 
@@ -360,7 +380,8 @@ TEST_CASE("motion distortion: a moving sensor sees a wall move, a static one doe
   const float tolerance = 4.0f * config.range_noise_sigma_m + 0.001f + speed_mps * 17.3e-6f;
   float first_x = 0.0f, last_x = 0.0f;
   for (const LidarPoint& p : scan.points) {
-    REQUIRE(std::abs(p.x - (20.0f - speed_mps * p.time_s)) <= tolerance);  // each point at its own time
+    REQUIRE(std::abs(p.x - (20.0f - speed_mps * p.time_s)) <=
+            tolerance);  // each point at its own time
     if (p.ring == 23 && p.azimuth_centideg == 0) first_x = p.x;
     if (p.ring == 23) last_x = p.x;  // the last firing that sees the wall, azimuth just below 360
   }
@@ -374,7 +395,8 @@ TEST_CASE("the poses of a rotating sensor are applied per firing, points stay in
   const double yaw_rate = 2.0;  // rad/s
   const auto pose = [yaw_rate](double t) {
     Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
-    T.linear() = Eigen::AngleAxisf(static_cast<float>(yaw_rate * t), Vector3f::UnitZ()).toRotationMatrix();
+    T.linear() =
+        Eigen::AngleAxisf(static_cast<float>(yaw_rate * t), Vector3f::UnitZ()).toRotationMatrix();
     T.translation() = Vector3f(0.5f, 0.25f, 0.0f);
     return T;
   };
@@ -397,18 +419,22 @@ TEST_CASE("packet tracing and single-ray tracing give the same scan, bit for bit
   const sim::Raycaster rc(s);
   const auto pose = [](double t) {
     Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
-    T.linear() = Eigen::AngleAxisf(static_cast<float>(0.7 * t), Vector3f::UnitZ()).toRotationMatrix();
+    T.linear() =
+        Eigen::AngleAxisf(static_cast<float>(0.7 * t), Vector3f::UnitZ()).toRotationMatrix();
     T.translation() = Vector3f(static_cast<float>(3.0 * t), 0.5f, 0.2f);
     return T;
   };
   const Hdl32eConfig config;
-  const LidarScan packets = sim::simulate_revolution(rc, pose, 0.1, config, 11, 2, sim::Hdl32eTracing::kPacket16);
-  const LidarScan single = sim::simulate_revolution(rc, pose, 0.1, config, 11, 2, sim::Hdl32eTracing::kSingleRay);
+  const LidarScan packets =
+      sim::simulate_revolution(rc, pose, 0.1, config, 11, 2, sim::Hdl32eTracing::kPacket16);
+  const LidarScan single =
+      sim::simulate_revolution(rc, pose, 0.1, config, 11, 2, sim::Hdl32eTracing::kSingleRay);
   CHECK(packets.points.size() > 60000u);
   CHECK(same_scan(packets, single));
 }
 
-TEST_CASE("same seed gives the same scan for 1 and 2 threads, and another seed or revolution differs") {
+TEST_CASE(
+    "same seed gives the same scan for 1 and 2 threads, and another seed or revolution differs") {
   const sim::Raycaster rc(box_room({-5, -4, -1.5f}, {5, 4, 2.5f}));
   Hdl32eConfig config;
   config.dropout_probability = 0.1f;
@@ -433,28 +459,33 @@ TEST_CASE("intensity: Lambertian in the incidence angle, scaled by class reflect
   const Eigen::AngleAxisf tilt(static_cast<float>(kPi / 3.0), Vector3f::UnitZ());  // 60 deg
   const Vector3f u = tilt * Vector3f::UnitY(), c(10, 0, 0);
   add_quad(tilted_wall, c - 5 * u - 20 * Vector3f::UnitZ(), c + 5 * u - 20 * Vector3f::UnitZ(),
-           c + 5 * u + 20 * Vector3f::UnitZ(), c - 5 * u + 20 * Vector3f::UnitZ(), SemanticClass::kBuilding, 0);
+           c + 5 * u + 20 * Vector3f::UnitZ(), c - 5 * u + 20 * Vector3f::UnitZ(),
+           SemanticClass::kBuilding, 0);
   Hdl32eConfig config = all_returns_config();
   config.range_noise_sigma_m = 0.0f;
   auto ahead = [&](const FlatScene& s) {
     const sim::Raycaster rc(s);
-    for (const LidarPoint& p : sim::simulate_revolution(rc, static_pose(), 0.0, config, 1, 0).points) {
+    for (const LidarPoint& p :
+         sim::simulate_revolution(rc, static_pose(), 0.0, config, 1, 0).points) {
       if (p.ring == 23 && p.azimuth_centideg == 0) return p;
     }
     FAIL("no point straight ahead");
     return LidarPoint{};
   };
   const LidarPoint head_on = ahead(normal_wall), grazing = ahead(tilted_wall);
-  const float expected_head_on = config.intensity_gain * sim::class_info(SemanticClass::kBuilding).reflectance /
+  const float expected_head_on = config.intensity_gain *
+                                 sim::class_info(SemanticClass::kBuilding).reflectance /
                                  (1.0f + 10.0f / config.intensity_falloff_m);
   CHECK(head_on.intensity == std::round(expected_head_on));
   CHECK(grazing.intensity < head_on.intensity);
-  CHECK(grazing.intensity == Approx(std::round(expected_head_on * 0.5f)).margin(1.0));  // cos 60 deg
+  CHECK(grazing.intensity ==
+        Approx(std::round(expected_head_on * 0.5f)).margin(1.0));  // cos 60 deg
 
   // A threshold above what this dark surface gives at grazing incidence drops it.
   config.min_intensity = expected_head_on * 0.75f;
   const sim::Raycaster tilted(tilted_wall);
-  for (const LidarPoint& p : sim::simulate_revolution(tilted, static_pose(), 0.0, config, 1, 0).points) {
+  for (const LidarPoint& p :
+       sim::simulate_revolution(tilted, static_pose(), 0.0, config, 1, 0).points) {
     REQUIRE(p.intensity >= config.min_intensity - 0.5f);
     REQUIRE(!(p.ring == 23 && p.azimuth_centideg == 0));
   }
@@ -484,10 +515,13 @@ TEST_CASE("invalid configurations are rejected with a reason") {
   Hdl32eConfig c;
   c.rotation_hz = 25.0;
   const sim::Raycaster rc(FlatScene{});
-  CHECK_THROWS_WITH(sim::simulate_revolution(rc, static_pose(), 0.0, c, 1, 0), Catch::Contains("rotation_hz"));
+  CHECK_THROWS_WITH(sim::simulate_revolution(rc, static_pose(), 0.0, c, 1, 0),
+                    Catch::Contains("rotation_hz"));
 }
 
-TEST_CASE("on a generated site, non-watertight tracing (the default) returns what watertight tracing does") {
+TEST_CASE(
+    "on a generated site, non-watertight tracing (the default) returns what watertight tracing "
+    "does") {
   // The ROBUST flag guards against rays slipping through shared edges; docs/BENCHMARKS.md turns it
   // off for speed. The evidence that on generated scenes no ray slips through: the same returns
   // with the same labels, ranges equal but for the odd one a 2 mm quantum away (the two triangle
@@ -501,8 +535,10 @@ TEST_CASE("on a generated site, non-watertight tracing (the default) returns wha
   const sim::Raycaster fast(scene), watertight(scene, sim::RaycasterOptions{true});
   Hdl32eConfig config;
   config.range_noise_sigma_m = 0.0f;
-  const Eigen::Vector2f a = g.streets.nodes_m[static_cast<std::size_t>(g.streets.edges.front().first)];
-  const Eigen::Vector2f b = g.streets.nodes_m[static_cast<std::size_t>(g.streets.edges.front().second)];
+  const Eigen::Vector2f a =
+      g.streets.nodes_m[static_cast<std::size_t>(g.streets.edges.front().first)];
+  const Eigen::Vector2f b =
+      g.streets.nodes_m[static_cast<std::size_t>(g.streets.edges.front().second)];
   std::size_t points = 0, ranges_differ = 0;
   for (int k = 0; k < 4; ++k) {  // four places along the first street, 0.8 m above the road
     const Eigen::Vector2f p = a + (b - a) * (0.2f * static_cast<float>(k + 1));
@@ -528,7 +564,9 @@ TEST_CASE("on a generated site, non-watertight tracing (the default) returns wha
   CHECK(ranges_differ * 1000 < points);
 }
 
-TEST_CASE("with sub-rays a beam grazing a crown's edge in front of a wall returns both, the crown and the wall") {
+TEST_CASE(
+    "with sub-rays a beam grazing a crown's edge in front of a wall returns both, the crown and "
+    "the wall") {
   // A panel of tree canopy at x = 10 over y <= 0 (its edge where the beams of azimuth 0 point)
   // before a wall at x = 20: the beams of firing 0 meet both within their 2 mrad footprint.
   FlatScene s;
@@ -540,12 +578,15 @@ TEST_CASE("with sub-rays a beam grazing a crown's edge in front of a wall return
   auto firing0 = [&](const Hdl32eConfig& c) {
     std::vector<LidarPoint> out;
     for (const LidarPoint& p : sim::simulate_revolution(rc, static_pose(), 0.0, c, 1, 0).points) {
-      if (p.azimuth_centideg == 0 && std::abs(p.z) < 0.5f * p.range_m * std::sin(10.0 * kPi / 180.0)) out.push_back(p);
+      if (p.azimuth_centideg == 0 &&
+          std::abs(p.z) < 0.5f * p.range_m * std::sin(10.0 * kPi / 180.0))
+        out.push_back(p);
     }
     return out;
   };
   // One ray per beam: exactly on the edge it meets one surface or the other, never both.
-  for (const sim::Hdl32eReturnMode mode : {sim::Hdl32eReturnMode::kStrongest, sim::Hdl32eReturnMode::kDual}) {
+  for (const sim::Hdl32eReturnMode mode :
+       {sim::Hdl32eReturnMode::kStrongest, sim::Hdl32eReturnMode::kDual}) {
     config.return_mode = mode;
     const std::vector<LidarPoint> single = firing0(config);
     std::set<std::uint16_t> rings;
@@ -565,7 +606,9 @@ TEST_CASE("with sub-rays a beam grazing a crown's edge in front of a wall return
     }
     if (crown == nullptr || wall == nullptr) continue;
     ++both;
-    const float cos_el = std::cos(static_cast<float>(sim::hdl32e_elevations_deg()[static_cast<std::size_t>(sim::hdl32e_laser(ring))] * kPi / 180.0));
+    const float cos_el = std::cos(static_cast<float>(
+        sim::hdl32e_elevations_deg()[static_cast<std::size_t>(sim::hdl32e_laser(ring))] * kPi /
+        180.0));
     CHECK(crown->range_m * cos_el == Approx(10.0f).margin(0.01f));
     CHECK(wall->range_m * cos_el == Approx(20.0f).margin(0.01f));
     // The farther one is the last return; the crown (more reflective, nearer, about half the
@@ -578,30 +621,41 @@ TEST_CASE("with sub-rays a beam grazing a crown's edge in front of a wall return
   // Last mode reports the wall for those beams; strongest mode the crown.
   config.return_mode = sim::Hdl32eReturnMode::kLast;
   std::size_t last_wall = 0;
-  for (const LidarPoint& p : firing0(config)) last_wall += (p.label & 0xFFFFu) == static_cast<std::uint32_t>(SemanticClass::kBuilding) ? 1 : 0;
+  for (const LidarPoint& p : firing0(config))
+    last_wall +=
+        (p.label & 0xFFFFu) == static_cast<std::uint32_t>(SemanticClass::kBuilding) ? 1 : 0;
   CHECK(last_wall >= 7);
   // The reference tracing agrees bit for bit with the packets.
-  const LidarScan fast = sim::simulate_revolution(rc, static_pose(), 0.0, config, 1, 0, sim::Hdl32eTracing::kPacket16);
-  const LidarScan slow = sim::simulate_revolution(rc, static_pose(), 0.0, config, 1, 0, sim::Hdl32eTracing::kSingleRay);
+  const LidarScan fast =
+      sim::simulate_revolution(rc, static_pose(), 0.0, config, 1, 0, sim::Hdl32eTracing::kPacket16);
+  const LidarScan slow = sim::simulate_revolution(rc, static_pose(), 0.0, config, 1, 0,
+                                                  sim::Hdl32eTracing::kSingleRay);
   REQUIRE(fast.points.size() == slow.points.size());
-  for (std::size_t i = 0; i < fast.points.size(); ++i) REQUIRE(std::memcmp(&fast.points[i], &slow.points[i], sizeof(LidarPoint)) == 0);
+  for (std::size_t i = 0; i < fast.points.size(); ++i)
+    REQUIRE(std::memcmp(&fast.points[i], &slow.points[i], sizeof(LidarPoint)) == 0);
 }
 
-TEST_CASE("one sub-ray in strongest mode is the single-ray model bit for bit, and the beam model is deterministic") {
+TEST_CASE(
+    "one sub-ray in strongest mode is the single-ray model bit for bit, and the beam model is "
+    "deterministic") {
   const FlatScene s = box_room({-7, -4, -1.5f}, {12, 9, 3.5f});
   const sim::Raycaster rc(s);
   Hdl32eConfig config;
   config.dropout_probability = 0.1f;
   const LidarScan a = sim::simulate_revolution(rc, static_pose(), 2.0, config, 5, 3);
-  config.return_mode = sim::Hdl32eReturnMode::kDual;  // one ray: one return, in the beam model's code
+  config.return_mode =
+      sim::Hdl32eReturnMode::kDual;  // one ray: one return, in the beam model's code
   const LidarScan b = sim::simulate_revolution(rc, static_pose(), 2.0, config, 5, 3);
   REQUIRE(a.points.size() == b.points.size());
-  for (std::size_t i = 0; i < a.points.size(); ++i) REQUIRE(std::memcmp(&a.points[i], &b.points[i], sizeof(LidarPoint)) == 0);
+  for (std::size_t i = 0; i < a.points.size(); ++i)
+    REQUIRE(std::memcmp(&a.points[i], &b.points[i], sizeof(LidarPoint)) == 0);
   config.sub_rays = 8;
   const LidarScan c1 = sim::simulate_revolution(rc, static_pose(), 2.0, config, 5, 3);
   const LidarScan c2 = sim::simulate_revolution(rc, static_pose(), 2.0, config, 5, 3);
   REQUIRE(c1.points.size() == c2.points.size());
-  for (std::size_t i = 0; i < c1.points.size(); ++i) REQUIRE(std::memcmp(&c1.points[i], &c2.points[i], sizeof(LidarPoint)) == 0);
+  for (std::size_t i = 0; i < c1.points.size(); ++i)
+    REQUIRE(std::memcmp(&c1.points[i], &c2.points[i], sizeof(LidarPoint)) == 0);
   config.sub_rays = 65;
-  CHECK_THROWS_AS(sim::simulate_revolution(rc, static_pose(), 2.0, config, 5, 3), std::runtime_error);
+  CHECK_THROWS_AS(sim::simulate_revolution(rc, static_pose(), 2.0, config, 5, 3),
+                  std::runtime_error);
 }

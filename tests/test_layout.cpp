@@ -1,15 +1,15 @@
 // The organic layout and the terrain (sim/scene_generator.hpp, sim/terrain.hpp): measured
 // properties of generated sites, the robot's attitude on an analytic slope, the DEM's relief,
 // and the grid layout unchanged.
-#include <catch2/catch.hpp>
+#include <unistd.h>
 
 #include <Eigen/Geometry>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <map>
 #include <set>
-#include <unistd.h>
 
 #include "sim/aerial.hpp"
 #include "sim/raycaster.hpp"
@@ -38,7 +38,8 @@ sim::SceneGeneratorConfig organic(std::uint64_t seed, float max_grade) {
 double axis_aligned_share(const sim::StreetNetwork& s) {
   double aligned = 0.0, total = 0.0;
   for (const auto& [a, b] : s.edges) {
-    const Vector2f d = s.nodes_m[static_cast<std::size_t>(b)] - s.nodes_m[static_cast<std::size_t>(a)];
+    const Vector2f d =
+        s.nodes_m[static_cast<std::size_t>(b)] - s.nodes_m[static_cast<std::size_t>(a)];
     const double bearing = std::fmod(std::atan2(d.y(), d.x()) * 180.0 / M_PI + 360.0, 90.0);
     total += d.norm();
     if (bearing < 5.0 || bearing > 85.0) aligned += d.norm();
@@ -47,8 +48,11 @@ double axis_aligned_share(const sim::StreetNetwork& s) {
 }
 
 // The first surface under (x, y) from 100 m above.
-std::optional<std::pair<float, sim::SemanticClass>> surface(const sim::Raycaster& rc, const sim::FlatScene& f, const Vector2f& p) {
-  const auto hit = rc.intersect(Vector3f(p.x(), p.y(), 100.0f), Vector3f(0.0f, 0.0f, -1.0f), 300.0f);
+std::optional<std::pair<float, sim::SemanticClass>> surface(const sim::Raycaster& rc,
+                                                            const sim::FlatScene& f,
+                                                            const Vector2f& p) {
+  const auto hit =
+      rc.intersect(Vector3f(p.x(), p.y(), 100.0f), Vector3f(0.0f, 0.0f, -1.0f), 300.0f);
   if (!hit) return std::nullopt;
   return std::make_pair(100.0f - hit->range_m, f.triangle_class[hit->triangle]);
 }
@@ -78,7 +82,8 @@ TEST_CASE("an organic site has non-axis-aligned streets and irregular blocks") {
     for (std::size_t i = 0; i < n; ++i) {
       const Vector2f u = (b.polygon_m[(i + 1) % n] - b.polygon_m[i]).normalized();
       const Vector2f v = (b.polygon_m[(i + n - 1) % n] - b.polygon_m[i]).normalized();
-      const double angle = std::acos(std::clamp(static_cast<double>(u.dot(v)), -1.0, 1.0)) * 180.0 / M_PI;
+      const double angle =
+          std::acos(std::clamp(static_cast<double>(u.dot(v)), -1.0, 1.0)) * 180.0 / M_PI;
       odd_angle |= std::abs(angle - 90.0) > 10.0 && std::abs(angle - 180.0) > 10.0;
     }
     if (odd_angle || n > 4) ++irregular;
@@ -100,19 +105,24 @@ TEST_CASE("an organic site has non-axis-aligned streets and irregular blocks") {
   CHECK(threes >= 3);
   CHECK(inner_dead_ends >= 1);
   std::set<int> widths;
-  for (std::size_t k = 0; k < site.streets.edges.size(); ++k) widths.insert(static_cast<int>(std::lround(10.0f * site.streets.width_of(k))));
+  for (std::size_t k = 0; k < site.streets.edges.size(); ++k)
+    widths.insert(static_cast<int>(std::lround(10.0f * site.streets.width_of(k))));
   CHECK(widths.size() >= 3);
   // Parking lots have painted bays and cars standing in them (off the streets).
   const auto& mats = site.scene.static_mesh.materials;
-  CHECK(std::any_of(mats.begin(), mats.end(), [](const sim::Material& m) { return m.name == "road_marking_white"; }));
+  CHECK(std::any_of(mats.begin(), mats.end(),
+                    [](const sim::Material& m) { return m.name == "road_marking_white"; }));
   int off_street_cars = 0;
   for (const sim::SceneObject& o : site.scene.objects) {
-    off_street_cars += o.id.rfind("car_", 0) == 0 && sim::distance_to_centre_line(site.streets, o.position_m) > 12.0f;
+    off_street_cars += o.id.rfind("car_", 0) == 0 &&
+                       sim::distance_to_centre_line(site.streets, o.position_m) > 12.0f;
   }
   CHECK(off_street_cars >= 4);
 }
 
-TEST_CASE("organic streets are road on the terrain, the ground covers the site, routes stay on the streets") {
+TEST_CASE(
+    "organic streets are road on the terrain, the ground covers the site, routes stay on the "
+    "streets") {
   const sim::GeneratedSite site = sim::generate_scene(organic(21, 0.08f));
   REQUIRE_FALSE(site.scene.terrain.flat());
   const sim::FlatScene flat = sim::flatten(site.scene);
@@ -122,20 +132,23 @@ TEST_CASE("organic streets are road on the terrain, the ground covers the site, 
     const Vector2f p = site.streets.nodes_m[v];
     const auto s = surface(rc, flat, p);
     REQUIRE(s);
-    if (s->second == sim::SemanticClass::kTreeCanopy || s->second == sim::SemanticClass::kVehicle) continue;  // seen from above
+    if (s->second == sim::SemanticClass::kTreeCanopy || s->second == sim::SemanticClass::kVehicle)
+      continue;  // seen from above
     CHECK(s->second == sim::SemanticClass::kRoad);
     CHECK(s->first == Approx(site.scene.terrain.height(p)).margin(0.01));
   }
   // The ground: a vertical ray anywhere hits something, and an upward ray from below the
   // terrain meets the ground first (no holes).
   for (int i = 0; i < 400; ++i) {
-    const Vector2f p(0.3f + 10.9f * static_cast<float>(i % 20), 0.4f + 10.9f * static_cast<float>(i / 20));
+    const Vector2f p(0.3f + 10.9f * static_cast<float>(i % 20),
+                     0.4f + 10.9f * static_cast<float>(i / 20));
     const float h = site.scene.terrain.height(p);
-    const auto up = rc.intersect(Vector3f(p.x(), p.y(), h - 0.5f), Vector3f(0.0f, 0.0f, 1.0f), 1.0f);
+    const auto up =
+        rc.intersect(Vector3f(p.x(), p.y(), h - 0.5f), Vector3f(0.0f, 0.0f, 1.0f), 1.0f);
     REQUIRE(up);
     const sim::SemanticClass c = flat.triangle_class[up->triangle];
-    CHECK((c == sim::SemanticClass::kRoad || c == sim::SemanticClass::kSidewalk || c == sim::SemanticClass::kGrass ||
-           c == sim::SemanticClass::kBuilding));
+    CHECK((c == sim::SemanticClass::kRoad || c == sim::SemanticClass::kSidewalk ||
+           c == sim::SemanticClass::kGrass || c == sim::SemanticClass::kBuilding));
   }
   // A random walk over the graph is drivable all along.
   const auto route = sim::random_street_route(site.streets.nodes_m, site.streets.edges, 400.0, 5);
@@ -159,7 +172,8 @@ TEST_CASE("organic streets are road on the terrain, the ground covers the site, 
   }
   int below = 0;
   for (const auto& [key, z] : bottom) {
-    const float ground = site.scene.terrain.height(Vector2f(0.01f * static_cast<float>(key.first), 0.01f * static_cast<float>(key.second)));
+    const float ground = site.scene.terrain.height(
+        Vector2f(0.01f * static_cast<float>(key.first), 0.01f * static_cast<float>(key.second)));
     CHECK(z <= ground + 0.12f + 0.01f);
     below += z < ground - 0.05f;
   }
@@ -178,14 +192,16 @@ TEST_CASE("the grid layout on relief: roads on the terrain, a kerb above it off 
   const sim::Raycaster rc(flat);
   int roads = 0, raised = 0;
   for (int i = 0; i < 900; ++i) {
-    const Vector2f p(0.7f + 4.6f * static_cast<float>(i % 30), 0.9f + 4.6f * static_cast<float>(i / 30));
+    const Vector2f p(0.7f + 4.6f * static_cast<float>(i % 30),
+                     0.9f + 4.6f * static_cast<float>(i / 30));
     const auto s = surface(rc, flat, p);
     REQUIRE(s);
     const float h = site.scene.terrain.height(p);
     if (s->second == sim::SemanticClass::kRoad) {
       ++roads;
       CHECK(s->first == Approx(h).margin(0.01));
-    } else if (s->second == sim::SemanticClass::kSidewalk || s->second == sim::SemanticClass::kGrass) {
+    } else if (s->second == sim::SemanticClass::kSidewalk ||
+               s->second == sim::SemanticClass::kGrass) {
       ++raised;
       CHECK(s->first == Approx(h + c.kerb_height_m).margin(0.01));
     }
@@ -202,15 +218,25 @@ TEST_CASE("the base's pitch and roll are the terrain's gradient along and across
     // The gradient is the height's derivative.
     const double e = 1e-4;
     const Vector2d g = t.gradient(p);
-    CHECK(g.x() == Approx((t.height(Vector2d(p + Vector2d(e, 0))) - t.height(Vector2d(p - Vector2d(e, 0)))) / (2 * e)).margin(1e-7));
-    CHECK(g.y() == Approx((t.height(Vector2d(p + Vector2d(0, e))) - t.height(Vector2d(p - Vector2d(0, e)))) / (2 * e)).margin(1e-7));
+    CHECK(g.x() ==
+          Approx((t.height(Vector2d(p + Vector2d(e, 0))) - t.height(Vector2d(p - Vector2d(e, 0)))) /
+                 (2 * e))
+              .margin(1e-7));
+    CHECK(g.y() ==
+          Approx((t.height(Vector2d(p + Vector2d(0, e))) - t.height(Vector2d(p - Vector2d(0, e)))) /
+                 (2 * e))
+              .margin(1e-7));
     for (const double yaw : {0.0, 0.7, 2.5, -1.9}) {
       const Eigen::Isometry3d T = sim::to_isometry3(sim::Pose2{p, yaw}, t.height(p), g);
       const Eigen::Vector2d u(std::cos(yaw), std::sin(yaw)), v(-u.y(), u.x());
-      const Eigen::Vector3d zyx = T.linear().eulerAngles(2, 1, 0);  // yaw, pitch, roll (up to the equivalent branch)
-      const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
-                                Eigen::AngleAxisd(-std::atan(g.dot(u)), Eigen::Vector3d::UnitY()).toRotationMatrix() *
-                                Eigen::AngleAxisd(std::atan(g.dot(v) * std::cos(std::atan(g.dot(u)))), Eigen::Vector3d::UnitX()).toRotationMatrix();
+      const Eigen::Vector3d zyx =
+          T.linear().eulerAngles(2, 1, 0);  // yaw, pitch, roll (up to the equivalent branch)
+      const Eigen::Matrix3d R =
+          Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+          Eigen::AngleAxisd(-std::atan(g.dot(u)), Eigen::Vector3d::UnitY()).toRotationMatrix() *
+          Eigen::AngleAxisd(std::atan(g.dot(v) * std::cos(std::atan(g.dot(u)))),
+                            Eigen::Vector3d::UnitX())
+              .toRotationMatrix();
       CHECK((T.linear() - R).norm() < 1e-9);
       (void)zyx;
       // Forward climbs the slope along the heading; the up axis is the surface normal.
@@ -223,13 +249,15 @@ TEST_CASE("the base's pitch and roll are the terrain's gradient along and across
   }
   // Level ground: exactly the planar pose.
   const sim::Pose2 level{Vector2d(3.0, 4.0), 0.4};
-  CHECK(sim::to_isometry3(level, 0.2, Vector2d::Zero()).matrix() == sim::to_isometry3(level, 0.2).matrix());
+  CHECK(sim::to_isometry3(level, 0.2, Vector2d::Zero()).matrix() ==
+        sim::to_isometry3(level, 0.2).matrix());
   // make_terrain keeps its grade bound and is seeded.
   const sim::Terrain made = sim::make_terrain(3, 0.1, 200.0);
   CHECK(made.max_grade() == Approx(0.1));
   double steepest = 0.0;
   for (double x = 0.0; x <= 200.0; x += 5.0) {
-    for (double y = 0.0; y <= 200.0; y += 5.0) steepest = std::max(steepest, made.gradient(Vector2d(x, y)).norm());
+    for (double y = 0.0; y <= 200.0; y += 5.0)
+      steepest = std::max(steepest, made.gradient(Vector2d(x, y)).norm());
   }
   CHECK(steepest <= 0.1 + 1e-12);
   CHECK(steepest > 0.03);
@@ -243,7 +271,8 @@ TEST_CASE("the DEM shows the relief between two road points") {
   const sim::GeneratedSite site = sim::generate_scene(c);
   sim::DemConfig exact;
   exact.photogrammetric = false;
-  const sim::AerialProducts aerial = sim::render_aerial(sim::flatten(site.scene), sim::Appearance{}, 0.5, exact, 1);
+  const sim::AerialProducts aerial =
+      sim::render_aerial(sim::flatten(site.scene), sim::Appearance{}, 0.5, exact, 1);
   auto dem_at = [&](const Vector2f& p) {
     const int col = static_cast<int>((p.x() - aerial.grid.origin_x_m) / aerial.grid.resolution_m);
     const int row = static_cast<int>((aerial.grid.origin_y_m - p.y()) / aerial.grid.resolution_m);
@@ -255,12 +284,17 @@ TEST_CASE("the DEM shows the relief between two road points") {
   const auto& nodes = site.streets.nodes_m;
   for (std::size_t i = 0; i < nodes.size(); i += 5) {
     for (std::size_t j = i + 7; j < nodes.size(); j += 11) {
-      const int ci = static_cast<int>(aerial.labels.at<std::uint8_t>(static_cast<int>((aerial.grid.origin_y_m - nodes[i].y()) / 0.5),
-                                                                     static_cast<int>(nodes[i].x() / 0.5)));
-      const int cj = static_cast<int>(aerial.labels.at<std::uint8_t>(static_cast<int>((aerial.grid.origin_y_m - nodes[j].y()) / 0.5),
-                                                                     static_cast<int>(nodes[j].x() / 0.5)));
-      if (ci != static_cast<int>(sim::SemanticClass::kRoad) || cj != static_cast<int>(sim::SemanticClass::kRoad)) continue;
-      const double terrain = site.scene.terrain.height(nodes[i]) - site.scene.terrain.height(nodes[j]);
+      const int ci = static_cast<int>(aerial.labels.at<std::uint8_t>(
+          static_cast<int>((aerial.grid.origin_y_m - nodes[i].y()) / 0.5),
+          static_cast<int>(nodes[i].x() / 0.5)));
+      const int cj = static_cast<int>(aerial.labels.at<std::uint8_t>(
+          static_cast<int>((aerial.grid.origin_y_m - nodes[j].y()) / 0.5),
+          static_cast<int>(nodes[j].x() / 0.5)));
+      if (ci != static_cast<int>(sim::SemanticClass::kRoad) ||
+          cj != static_cast<int>(sim::SemanticClass::kRoad))
+        continue;
+      const double terrain =
+          site.scene.terrain.height(nodes[i]) - site.scene.terrain.height(nodes[j]);
       CHECK(dem_at(nodes[i]) - dem_at(nodes[j]) == Approx(terrain).margin(0.06));
       largest = std::max(largest, std::abs(terrain));
       ++compared;
@@ -270,7 +304,9 @@ TEST_CASE("the DEM shows the relief between two road points") {
   CHECK(largest > 1.0);  // the relief is there to see
 }
 
-TEST_CASE("the grid layout is unchanged: the same scene for the same seed as before terrain and layouts") {
+TEST_CASE(
+    "the grid layout is unchanged: the same scene for the same seed as before terrain and "
+    "layouts") {
   // The hash of the scenarios' default site (seed 7, 140 m) as generated before the organic
   // layout existed (commit d1247ba; the datasets of scenarios/default.yaml are byte-identical).
   sim::SceneGeneratorConfig c;
@@ -309,11 +345,13 @@ TEST_CASE("a scene file keeps the terrain and the street widths") {
   }
   REQUIRE(streets);
   REQUIRE(streets->edge_width_m.size() == site.streets.edges.size());
-  for (std::size_t k = 0; k < site.streets.edges.size(); ++k) CHECK(streets->width_of(k) == Approx(site.streets.width_of(k)).margin(1e-4));
+  for (std::size_t k = 0; k < site.streets.edges.size(); ++k)
+    CHECK(streets->width_of(k) == Approx(site.streets.width_of(k)).margin(1e-4));
   // Objects stand on the terrain in the flattened scene, loaded or generated.
   const sim::FlatScene a = sim::flatten(site.scene), b = sim::flatten(back);
   REQUIRE(a.vertices.size() == b.vertices.size());
   double worst = 0.0;
-  for (std::size_t v = site.scene.static_mesh.vertices.size(); v < a.vertices.size(); ++v) worst = std::max(worst, static_cast<double>((a.vertices[v] - b.vertices[v]).norm()));
+  for (std::size_t v = site.scene.static_mesh.vertices.size(); v < a.vertices.size(); ++v)
+    worst = std::max(worst, static_cast<double>((a.vertices[v] - b.vertices[v]).norm()));
   CHECK(worst < 2e-3);
 }

@@ -3,14 +3,13 @@
 // `ugvreg replay` into a folder while `ugvreg localize --follow` reads it gives the batch
 // command's estimates; SIGTERM to either leaves complete files; a consumer that is behind skips
 // to the newest frame and says so. Nothing here asserts how fast anything is.
-#include <catch2/catch.hpp>
-
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <catch2/catch.hpp>
 #include <chrono>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -35,7 +34,8 @@ using json = nlohmann::json;
 
 namespace {
 
-const fs::path kRoot = fs::temp_directory_path() / ("ugvreg_test_live_" + std::to_string(::getpid()));
+const fs::path kRoot =
+    fs::temp_directory_path() / ("ugvreg_test_live_" + std::to_string(::getpid()));
 const RemoveAtExit kCleanup{kRoot};
 
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
@@ -55,10 +55,13 @@ void append(const fs::path& file, const std::string& text) {
 // The map side of a hand-made dataset (flat DEM); frames.csv and slam.txt are left to the test.
 fs::path map_side(const fs::path& d) {
   write(d / "sensor/aerial/map.yaml",
-        "format: ugvreg-map-1\nresolution_m: 0.5\norigin_x_m: 0\norigin_y_m: 20\nwidth_px: 40\nheight_px: 40\n");
+        "format: ugvreg-map-1\nresolution_m: 0.5\norigin_x_m: 0\norigin_y_m: 20\nwidth_px: "
+        "40\nheight_px: 40\n");
   write(d / "sensor/calibration.yaml",
-        "format: ugvreg-calibration-1\nT_base_lidar: {translation_m: [0, 0, 0.8], rotation_xyzw: [0, 0, 0, 1]}\n");
-  cv::imwrite((d / "sensor/aerial/orthophoto.png").string(), cv::Mat(40, 40, CV_8UC3, cv::Scalar(90, 90, 90)));
+        "format: ugvreg-calibration-1\nT_base_lidar: {translation_m: [0, 0, 0.8], rotation_xyzw: "
+        "[0, 0, 0, 1]}\n");
+  cv::imwrite((d / "sensor/aerial/orthophoto.png").string(),
+              cv::Mat(40, 40, CV_8UC3, cv::Scalar(90, 90, 90)));
   cv::imwrite((d / "sensor/aerial/dem.tiff").string(), cv::Mat(40, 40, CV_32F, cv::Scalar(0.0f)));
   return d;
 }
@@ -68,7 +71,8 @@ fs::path map_side(const fs::path& d) {
 // if it is still running (a failed check never leaves a process behind).
 class Child {
  public:
-  Child(const std::vector<std::string>& args, const fs::path& log_stem) : out_(log_stem.string() + ".out"), err_(log_stem.string() + ".err") {
+  Child(const std::vector<std::string>& args, const fs::path& log_stem)
+      : out_(log_stem.string() + ".out"), err_(log_stem.string() + ".err") {
     std::vector<std::string> copy = args;
     std::string exe = UGVREG_EXE;
     std::vector<char*> argv{exe.data()};
@@ -129,7 +133,8 @@ std::vector<std::string> complete_lines(const fs::path& file) {
   std::vector<std::string> lines;
   const std::string text = read_text(file);
   std::size_t start = 0;
-  for (std::size_t end; (end = text.find('\n', start)) != std::string::npos; start = end + 1) lines.push_back(text.substr(start, end - start));
+  for (std::size_t end; (end = text.find('\n', start)) != std::string::npos; start = end + 1)
+    lines.push_back(text.substr(start, end - start));
   return lines;
 }
 
@@ -142,7 +147,8 @@ std::size_t rows(const fs::path& csv) {
 std::vector<std::string> hidden_files(const fs::path& dir) {
   std::vector<std::string> found;
   for (const auto& e : fs::recursive_directory_iterator(dir))
-    if (e.path().filename().string().front() == '.') found.push_back(fs::relative(e.path(), dir).string());
+    if (e.path().filename().string().front() == '.')
+      found.push_back(fs::relative(e.path(), dir).string());
   return found;
 }
 
@@ -156,18 +162,21 @@ const Fixture& fixture() {
   static const Fixture f = [] {
     Fixture x;
     const fs::path dir = scratch("fixture");
-    const fs::path scenario = write(dir / "tiny.yaml",
-                                    "format: ugvreg-scenario-1\nname: tiny\nseed: 1\n"
-                                    "scene:\n  generate: {seed: 7, size_m: 60, num_vehicles: 4, num_containers: 1}\n"
-                                    "route:\n  waypoints_m: [[14, 30], [30, 30], [30, 42]]\n  speed_mps: 2.0\n"
-                                    "frames: {period_s: 1.0}\ncamera: {width_px: 160, height_px: 120, hfov_deg: 90}\n");
+    const fs::path scenario =
+        write(dir / "tiny.yaml",
+              "format: ugvreg-scenario-1\nname: tiny\nseed: 1\n"
+              "scene:\n  generate: {seed: 7, size_m: 60, num_vehicles: 4, num_containers: 1}\n"
+              "route:\n  waypoints_m: [[14, 30], [30, 30], [30, 42]]\n  speed_mps: 2.0\n"
+              "frames: {period_s: 1.0}\ncamera: {width_px: 160, height_px: 120, hfov_deg: 90}\n");
     x.dataset = dir / "ds";
     x.batch = dir / "batch";
     x.cache = dir / "cache";
-    const cli::Streams s = cli::run("simulate --scenario " + q(scenario) + " --out " + q(x.dataset));
+    const cli::Streams s =
+        cli::run("simulate --scenario " + q(scenario) + " --out " + q(x.dataset));
     INFO(s.err);
     REQUIRE(s.exit_code == 0);
-    const cli::Streams l = cli::run("localize --method range --cache " + q(x.cache) + " --dataset " + q(x.dataset) + " --out " + q(x.batch));
+    const cli::Streams l = cli::run("localize --method range --cache " + q(x.cache) +
+                                    " --dataset " + q(x.dataset) + " --out " + q(x.batch));
     INFO(l.err);
     REQUIRE(l.exit_code == 0);
     x.frames = localizer::Dataset::open(x.dataset).frames().size();
@@ -177,9 +186,11 @@ const Fixture& fixture() {
   return f;
 }
 
-std::vector<std::string> follow_args(const fs::path& dataset, const fs::path& out, const std::vector<std::string>& more) {
-  std::vector<std::string> args{"localize", "--follow", "--method", "range", "--cache", fixture().cache.string(),
-                                "--dataset", dataset.string(), "--out", out.string()};
+std::vector<std::string> follow_args(const fs::path& dataset, const fs::path& out,
+                                     const std::vector<std::string>& more) {
+  std::vector<std::string> args{
+      "localize",  "--follow",       "--method", "range",     "--cache", fixture().cache.string(),
+      "--dataset", dataset.string(), "--out",    out.string()};
   args.insert(args.end(), more.begin(), more.end());
   return args;
 }
@@ -189,7 +200,8 @@ json summary(const fs::path& out) { return json::parse(read_text(out / "summary.
 // The output of localize --follow is complete: every file is there and reads back, and they agree
 // on the number of frames.
 void check_complete_output(const fs::path& out, std::size_t frames) {
-  for (const char* name : {"estimates.csv", "online.txt", "full.txt", "frames.csv", "summary.json", "ugvreg-output.json"}) {
+  for (const char* name : {"estimates.csv", "online.txt", "full.txt", "frames.csv", "summary.json",
+                           "ugvreg-output.json"}) {
     INFO(name);
     CHECK(fs::exists(out / name));
   }
@@ -206,7 +218,8 @@ void check_complete_output(const fs::path& out, std::size_t frames) {
 
 // --- Unit level ----------------------------------------------------------------------------
 
-TEST_CASE("next_frame: one waiting is processed, more than one skips to the newest unless told not to") {
+TEST_CASE(
+    "next_frame: one waiting is processed, more than one skips to the newest unless told not to") {
   using ugvreg::next_frame;
   CHECK_FALSE(next_frame(0, 0, true));
   CHECK_FALSE(next_frame(5, 5, true));
@@ -271,21 +284,29 @@ TEST_CASE("Dataset::refresh: a frame counts once its row and its pose are writte
       ds.refresh();
       FAIL("no error");
     } catch (const localizer::DatasetError& e) {
-      CHECK(std::string(e.what()).find("frames.csv: line 5: index 2 does not increase") != std::string::npos);
+      CHECK(std::string(e.what()).find("frames.csv: line 5: index 2 does not increase") !=
+            std::string::npos);
     }
     CHECK(ds.frames().size() == 3);
   }
   SECTION("a pose at another time than its row is an error naming slam.txt") {
     append(slam, "3.5 2 2 0 0 0 0 1\n");
     append(csv, "3,3.0,scans/000003.pcd,\n");
-    CHECK_THROWS_WITH(ds.refresh(), Catch::Contains("slam.txt") && Catch::Contains("pose 3 is not at its frame's time"));
+    CHECK_THROWS_WITH(ds.refresh(), Catch::Contains("slam.txt") &&
+                                        Catch::Contains("pose 3 is not at its frame's time"));
   }
-  SECTION("a frames.csv rewritten at its end, shortened or replaced is an error, not other frames") {
-    write(csv, "index,t_s,scan,image\n0,0.0,scans/000000.pcd,\n1,1.0,scans/000001.pcd,\n2,2.5,,\n3,3.0,,\n");
-    CHECK_THROWS_WITH(ds.refresh(), Catch::Contains("frames.csv: line 4 changed after it was read"));
+  SECTION(
+      "a frames.csv rewritten at its end, shortened or replaced is an error, not other frames") {
+    write(csv,
+          "index,t_s,scan,image\n0,0.0,scans/000000.pcd,\n1,1.0,scans/"
+          "000001.pcd,\n2,2.5,,\n3,3.0,,\n");
+    CHECK_THROWS_WITH(ds.refresh(),
+                      Catch::Contains("frames.csv: line 4 changed after it was read"));
     write(csv, "index,t_s,scan,image\n0,0.0,scans/000000.pcd,\n");
-    CHECK_THROWS_WITH(ds.refresh(), Catch::Contains("frames.csv: is 45 bytes, shorter than the 77 read before"));
-    const fs::path other = write(d / "other.csv", read_text(csv) + "1,1.0,scans/000001.pcd,\n2,2.0,,\n3,3.0,,\n");
+    CHECK_THROWS_WITH(ds.refresh(),
+                      Catch::Contains("frames.csv: is 45 bytes, shorter than the 77 read before"));
+    const fs::path other =
+        write(d / "other.csv", read_text(csv) + "1,1.0,scans/000001.pcd,\n2,2.0,,\n3,3.0,,\n");
     fs::rename(other, csv);
     CHECK_THROWS_WITH(ds.refresh(), Catch::Contains("frames.csv: was replaced by another file"));
     CHECK(ds.frames().size() == 3);
@@ -305,7 +326,8 @@ TEST_CASE("Dataset::refresh: a frame counts once its row and its pose are writte
   SECTION("a header that is not frames.csv's is an error") {
     const fs::path e = map_side(scratch("growing_bad_header"));
     write(e / "sensor/frames.csv", "idx,t\n");
-    CHECK_THROWS_WITH(localizer::Dataset::open_growing(e), Catch::Contains("frames.csv") && Catch::Contains("header"));
+    CHECK_THROWS_WITH(localizer::Dataset::open_growing(e),
+                      Catch::Contains("frames.csv") && Catch::Contains("header"));
   }
 }
 
@@ -313,16 +335,20 @@ TEST_CASE("Dataset::open is unchanged: a frames.csv without frames is still an e
   const fs::path d = map_side(scratch("batch_no_frames"));
   write(d / "sensor/frames.csv", "index,t_s,scan,image\n");
   write(d / "sensor/slam.txt", "");
-  CHECK_THROWS_WITH(localizer::Dataset::open(d), Catch::Contains("frames.csv") && Catch::Contains("no frames"));
+  CHECK_THROWS_WITH(localizer::Dataset::open(d),
+                    Catch::Contains("frames.csv") && Catch::Contains("no frames"));
   CHECK(localizer::Dataset::open_growing(d).frames().empty());
-  // A last line without its newline is a frame for open() (a finished file), not for open_growing().
+  // A last line without its newline is a frame for open() (a finished file), not for
+  // open_growing().
   write(d / "sensor/frames.csv", "index,t_s,scan,image\n0,0.0,scans/000000.pcd,");
   write(d / "sensor/slam.txt", "0 0 0 0 0 0 0 1");
   CHECK(localizer::Dataset::open(d).frames().size() == 1);
   CHECK(localizer::Dataset::open_growing(d).frames().empty());
 }
 
-TEST_CASE("StopOnSignal: SIGTERM and SIGINT set the flag, cut a sleep short, and the old handler comes back") {
+TEST_CASE(
+    "StopOnSignal: SIGTERM and SIGINT set the flag, cut a sleep short, and the old handler comes "
+    "back") {
   struct sigaction before {};
   ::sigaction(SIGTERM, nullptr, &before);
   {
@@ -365,7 +391,8 @@ TEST_CASE("replay while localize --follow runs: the same estimates as the batch 
   const Fixture& f = fixture();
   const fs::path d = scratch("concurrent");
   const fs::path live = d / "live", out = d / "follow";
-  Child replay({"replay", "--dataset", f.dataset.string(), "--out", live.string(), "--rate", "4"}, d / "replay");
+  Child replay({"replay", "--dataset", f.dataset.string(), "--out", live.string(), "--rate", "4"},
+               d / "replay");
   wait_for([&] { return fs::exists(live / "ugvreg-output.json"); }, "the live folder");
   // From the moment it exists, the live folder is a valid dataset.
   CHECK(localizer::Dataset::open(live).frames().size() >= 1);
@@ -374,9 +401,11 @@ TEST_CASE("replay while localize --follow runs: the same estimates as the batch 
   INFO("replay: " << replay.out() << replay.err() << "\nfollow: " << follow.out() << follow.err());
   REQUIRE(replay_rc == 0);
   REQUIRE(follow_rc == 0);
-  CHECK(replay.out().find(std::to_string(f.frames) + " of " + std::to_string(f.frames) + " frames") != std::string::npos);
+  CHECK(replay.out().find(std::to_string(f.frames) + " of " + std::to_string(f.frames) +
+                          " frames") != std::string::npos);
   // What replay wrote is the dataset's sensor side, file for file (truth/ is not replayed).
-  const localizer::Dataset a = localizer::Dataset::open(f.dataset), b = localizer::Dataset::open(live);
+  const localizer::Dataset a = localizer::Dataset::open(f.dataset),
+                           b = localizer::Dataset::open(live);
   REQUIRE(b.frames().size() == f.frames);
   for (std::size_t k = 0; k < f.frames; ++k) {
     CHECK(read_text(b.frames()[k].scan) == read_text(a.frames()[k].scan));
@@ -398,14 +427,17 @@ TEST_CASE("replay while localize --follow runs: the same estimates as the batch 
   CHECK(s.at("latency_ms_p95").get<double>() >= s.at("latency_ms_median").get<double>());
 }
 
-TEST_CASE("replay while localize --follow skips when behind: what it processed before a skip is the batch's, the rest adds up") {
+TEST_CASE(
+    "replay while localize --follow skips when behind: what it processed before a skip is the "
+    "batch's, the rest adds up") {
   // Whether this consumer falls behind depends on the machine; what must hold either way: every
   // frame is processed or reported skipped, never both, in order, and the estimates up to the
   // first skip are the batch command's (the localizer is causal).
   const Fixture& f = fixture();
   const fs::path d = scratch("concurrent_skip");
   const fs::path live = d / "live", out = d / "follow";
-  Child replay({"replay", "--dataset", f.dataset.string(), "--out", live.string(), "--rate", "8"}, d / "replay");
+  Child replay({"replay", "--dataset", f.dataset.string(), "--out", live.string(), "--rate", "8"},
+               d / "replay");
   wait_for([&] { return fs::exists(live / "ugvreg-output.json"); }, "the live folder");
   Child follow(follow_args(live, out, {"--idle-timeout", "3"}), d / "follow");
   const int follow_rc = follow.finish(), replay_rc = replay.finish();
@@ -415,7 +447,8 @@ TEST_CASE("replay while localize --follow skips when behind: what it processed b
   const json s = summary(out);
   const std::vector<int> skipped = s.at("skipped").get<std::vector<int>>();
   CHECK(s.at("frames_skipped").get<std::size_t>() == skipped.size());
-  const std::vector<std::string> batch = complete_lines(f.batch / "estimates.csv"), mine = complete_lines(out / "estimates.csv");
+  const std::vector<std::string> batch = complete_lines(f.batch / "estimates.csv"),
+                                 mine = complete_lines(out / "estimates.csv");
   REQUIRE(mine.size() >= 2);
   CHECK(mine.size() - 1 + skipped.size() == f.frames);
   check_complete_output(out, mine.size() - 1);
@@ -427,12 +460,17 @@ TEST_CASE("replay while localize --follow skips when behind: what it processed b
   for (std::size_t k = 0; k < all.size(); ++k) CHECK(all[k] == static_cast<int>(k));
   CHECK(std::is_sorted(processed.begin(), processed.end()));
   const int first_skip = skipped.empty() ? static_cast<int>(f.frames) : skipped.front();
-  for (std::size_t k = 1; k < mine.size() && processed[k - 1] < first_skip; ++k) CHECK(mine[k] == batch[k]);
-  if (skipped.empty()) CHECK(read_text(out / "estimates.csv") == read_text(f.batch / "estimates.csv"));
-  else CHECK(follow.err().find("skipped") != std::string::npos);
+  for (std::size_t k = 1; k < mine.size() && processed[k - 1] < first_skip; ++k)
+    CHECK(mine[k] == batch[k]);
+  if (skipped.empty())
+    CHECK(read_text(out / "estimates.csv") == read_text(f.batch / "estimates.csv"));
+  else
+    CHECK(follow.err().find("skipped") != std::string::npos);
 }
 
-TEST_CASE("localize --follow on a complete dataset: all frames wait at once, so it skips to the newest and says so") {
+TEST_CASE(
+    "localize --follow on a complete dataset: all frames wait at once, so it skips to the newest "
+    "and says so") {
   const Fixture& f = fixture();
   const fs::path d = scratch("complete_skip");
   const fs::path out = d / "follow";
@@ -440,7 +478,8 @@ TEST_CASE("localize --follow on a complete dataset: all frames wait at once, so 
   REQUIRE(follow.finish() == 0);
   INFO(follow.out() << follow.err());
   const int last = static_cast<int>(f.frames) - 1;
-  CHECK(follow.err().find("skipped " + std::to_string(last) + " (frame 0.." + std::to_string(last - 1) + "), processing frame " +
+  CHECK(follow.err().find("skipped " + std::to_string(last) + " (frame 0.." +
+                          std::to_string(last - 1) + "), processing frame " +
                           std::to_string(last)) != std::string::npos);
   check_complete_output(out, 1);
   const json s = summary(out);
@@ -466,8 +505,13 @@ TEST_CASE("SIGTERM to replay mid-way leaves a valid dataset of the frames writte
   const fs::path d = scratch("replay_sigterm");
   const fs::path live = d / "live";
   // Half real time: a frame every 2 s, so the signal comes long before the end.
-  Child replay({"replay", "--dataset", f.dataset.string(), "--out", live.string(), "--rate", "0.5"}, d / "replay");
-  wait_for([&] { return fs::exists(live / "sensor/frames.csv") && rows(live / "sensor/frames.csv") >= 2; }, "two frames");
+  Child replay({"replay", "--dataset", f.dataset.string(), "--out", live.string(), "--rate", "0.5"},
+               d / "replay");
+  wait_for(
+      [&] {
+        return fs::exists(live / "sensor/frames.csv") && rows(live / "sensor/frames.csv") >= 2;
+      },
+      "two frames");
   replay.signal(SIGTERM);
   REQUIRE(replay.finish() == 0);
   INFO(replay.out() << replay.err());
@@ -478,7 +522,8 @@ TEST_CASE("SIGTERM to replay mid-way leaves a valid dataset of the frames writte
   const std::size_t n = ds.frames().size();
   CHECK(n >= 2);
   CHECK(n < f.frames);
-  CHECK(replay.out().find(std::to_string(n) + " of " + std::to_string(f.frames) + " frames") != std::string::npos);
+  CHECK(replay.out().find(std::to_string(n) + " of " + std::to_string(f.frames) + " frames") !=
+        std::string::npos);
   const localizer::Dataset source = localizer::Dataset::open(f.dataset);
   for (std::size_t k = 0; k < n; ++k) {
     CHECK(read_text(ds.frames()[k].scan) == read_text(source.frames()[k].scan));
@@ -486,7 +531,8 @@ TEST_CASE("SIGTERM to replay mid-way leaves a valid dataset of the frames writte
   }
   CHECK(hidden_files(live).empty());
   // It stays an output of replay: replaying into it again needs no --overwrite.
-  const cli::Streams again = cli::run("replay --rate 1000 --dataset " + q(f.dataset) + " --out " + q(live));
+  const cli::Streams again =
+      cli::run("replay --rate 1000 --dataset " + q(f.dataset) + " --out " + q(live));
   INFO(again.err);
   CHECK(again.exit_code == 0);
   CHECK(localizer::Dataset::open(live).frames().size() == f.frames);
@@ -496,10 +542,12 @@ TEST_CASE("SIGTERM to localize --follow mid-way leaves complete output files") {
   const Fixture& f = fixture();
   const fs::path d = scratch("follow_sigterm");
   const fs::path live = d / "live", out = d / "follow";
-  Child replay({"replay", "--dataset", f.dataset.string(), "--out", live.string(), "--rate", "0.5"}, d / "replay");
+  Child replay({"replay", "--dataset", f.dataset.string(), "--out", live.string(), "--rate", "0.5"},
+               d / "replay");
   wait_for([&] { return fs::exists(live / "ugvreg-output.json"); }, "the live folder");
   Child follow(follow_args(live, out, {"--no-skip", "--idle-timeout", "0"}), d / "follow");
-  wait_for([&] { return fs::exists(out / "estimates.csv") && rows(out / "estimates.csv") >= 2; }, "two estimates");
+  wait_for([&] { return fs::exists(out / "estimates.csv") && rows(out / "estimates.csv") >= 2; },
+           "two estimates");
   CHECK_FALSE(fs::exists(out / "summary.json"));  // still running: summary.json comes last
   follow.signal(SIGTERM);
   REQUIRE(follow.finish() == 0);
@@ -511,23 +559,29 @@ TEST_CASE("SIGTERM to localize --follow mid-way leaves complete output files") {
   CHECK(n < f.frames);
   check_complete_output(out, n);
   // The estimates so far are the batch command's first n.
-  const std::vector<std::string> batch = complete_lines(f.batch / "estimates.csv"), mine = complete_lines(out / "estimates.csv");
+  const std::vector<std::string> batch = complete_lines(f.batch / "estimates.csv"),
+                                 mine = complete_lines(out / "estimates.csv");
   REQUIRE(mine.size() == n + 1);
   for (std::size_t k = 0; k <= n; ++k) CHECK(mine[k] == batch[k]);
   replay.signal(SIGTERM);
   CHECK(replay.finish() == 0);
 }
 
-TEST_CASE("localize --follow: a bad row mid-way ends it with the error, and complete files for the frames before") {
+TEST_CASE(
+    "localize --follow: a bad row mid-way ends it with the error, and complete files for the "
+    "frames before") {
   const Fixture& f = fixture();
   const fs::path d = scratch("follow_bad_row");
   const fs::path live = d / "live", out = d / "follow";
-  REQUIRE(cli::run("replay --rate 1000 --dataset " + q(f.dataset) + " --out " + q(live)).exit_code == 0);
+  REQUIRE(
+      cli::run("replay --rate 1000 --dataset " + q(f.dataset) + " --out " + q(live)).exit_code ==
+      0);
   // Keep the first three frames, then append a row whose index does not increase.
   const std::vector<std::string> csv = complete_lines(live / "sensor/frames.csv");
   write(live / "sensor/frames.csv", csv[0] + "\n" + csv[1] + "\n" + csv[2] + "\n" + csv[3] + "\n");
   Child follow(follow_args(live, out, {"--no-skip", "--idle-timeout", "0"}), d / "follow");
-  wait_for([&] { return fs::exists(out / "estimates.csv") && rows(out / "estimates.csv") == 3; }, "three estimates");
+  wait_for([&] { return fs::exists(out / "estimates.csv") && rows(out / "estimates.csv") == 3; },
+           "three estimates");
   append(live / "sensor/frames.csv", "1,3.5,scans/000003.pcd,\n");
   const int rc = follow.finish();
   INFO(follow.out() << follow.err());
@@ -576,14 +630,17 @@ TEST_CASE("replay and localize --follow refuse bad input up front and write noth
   // --follow where no frame ever comes: an error after the idle time, and no output.
   const fs::path empty = map_side(d / "empty");
   write(empty / "sensor/frames.csv", "index,t_s,scan,image\n");
-  r = cli::run("localize --follow --method range --cache '' --idle-timeout 0.5 --dataset " + q(empty) + " --out " + q(d / "est"));
+  r = cli::run("localize --follow --method range --cache '' --idle-timeout 0.5 --dataset " +
+               q(empty) + " --out " + q(d / "est"));
   CHECK(r.exit_code == 1);
   CHECK(r.err.find("frames.csv: no frame arrived within --idle-timeout") != std::string::npos);
   CHECK_FALSE(fs::exists(d / "est"));
   // Options that belong to --follow, or do not go with it.
-  r = cli::run("localize --method range --no-skip --dataset " + q(f.dataset) + " --out " + q(d / "est"));
+  r = cli::run("localize --method range --no-skip --dataset " + q(f.dataset) + " --out " +
+               q(d / "est"));
   CHECK(r.exit_code == 2);
-  r = cli::run("localize --follow --heatmaps 1 --method range --dataset " + q(f.dataset) + " --out " + q(d / "est"));
+  r = cli::run("localize --follow --heatmaps 1 --method range --dataset " + q(f.dataset) +
+               " --out " + q(d / "est"));
   CHECK(r.exit_code == 2);
   CHECK_FALSE(fs::exists(d / "est"));
   CHECK(hidden_files(d).empty());

@@ -7,11 +7,10 @@
 //    with the right heading and a covariance whose 95 % ellipse holds the truth; it reports
 //    `lost` after a kidnapping and a SLAM reset and finds the robot again; it dead-reckons
 //    through frames without a scan with growing uncertainty.
-#include <catch2/catch.hpp>
-
 #include <unistd.h>
 
 #include <Eigen/Geometry>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -41,7 +40,8 @@ LocalizerConfig log_config(TrackerKind tracker) {
 
 bool same(const Estimate& a, const Estimate& b) {
   return a.status == b.status && a.position_map == b.position_map && a.yaw_rad == b.yaw_rad &&
-         a.covariance_m2 == b.covariance_m2 && a.yaw_sigma_rad == b.yaw_sigma_rad && a.mode_mass == b.mode_mass;
+         a.covariance_m2 == b.covariance_m2 && a.yaw_sigma_rad == b.yaw_sigma_rad &&
+         a.mode_mass == b.mode_mass;
 }
 
 // Keeps the first `n` lines after the header of a CSV / the first n poses of a TUM file.
@@ -64,7 +64,8 @@ void truncate_lines(const fs::path& file, std::size_t keep_after_header, bool ha
 
 }  // namespace
 
-TEST_CASE("the streaming Localizer gives what observe() + track() give, for both trackers", "[localizer]") {
+TEST_CASE("the streaming Localizer gives what observe() + track() give, for both trackers",
+          "[localizer]") {
   const Scratch scratch("stream");
   const Dataset dataset = Dataset::open(scratch.dir);
   for (const TrackerKind tracker : {TrackerKind::kGrid, TrackerKind::kPaper}) {
@@ -72,13 +73,15 @@ TEST_CASE("the streaming Localizer gives what observe() + track() give, for both
     const Observations obs = observe(dataset, config, nullptr);
     const LocalizationResult batch = track(obs, dataset.slam(), config, 7);
     Localizer loc(dataset.aerial(), dataset.calibration(), config, nullptr, 7);
-    Localizer everywhere(dataset.aerial(), dataset.calibration(), config, nullptr, 7);  // S on every pixel
+    Localizer everywhere(dataset.aerial(), dataset.calibration(), config, nullptr,
+                         7);  // S on every pixel
     int partial_frames = 0;
     for (std::size_t k = 0; k < dataset.frames().size(); ++k) {
       const FrameResult r = loc.process(dataset.load_frame(k));
       INFO("tracker " << (tracker == TrackerKind::kGrid ? "grid" : "paper") << ", frame " << k);
       CHECK(same(r.estimate, batch.frames[k].estimate));
-      CHECK(same(everywhere.process(dataset.load_frame(k), true).estimate, batch.frames[k].estimate));
+      CHECK(
+          same(everywhere.process(dataset.load_frame(k), true).estimate, batch.frames[k].estimate));
       CHECK(everywhere.last_observation().scores == obs.frames[k].scores);
       // The Localizer scores only the pixels its tracker asks for (the grid tracker: its window
       // and a coarse lattice once it tracks surely); those equal the batch's scores.
@@ -86,8 +89,10 @@ TEST_CASE("the streaming Localizer gives what observe() + track() give, for both
       REQUIRE(scores.size() == obs.frames[k].scores.size());
       std::size_t unscored = 0, differing = 0;
       for (std::size_t i = 0; i < scores.size(); ++i) {
-        if (scores[i] == kNotScored) ++unscored;
-        else differing += scores[i] != obs.frames[k].scores[i];
+        if (scores[i] == kNotScored)
+          ++unscored;
+        else
+          differing += scores[i] != obs.frames[k].scores[i];
       }
       CHECK(differing == 0);
       CHECK(unscored < scores.size());
@@ -95,8 +100,10 @@ TEST_CASE("the streaming Localizer gives what observe() + track() give, for both
       partial_frames += unscored > 0;
     }
     // The grid tracker's window engages on this log, the paper tracker always scores everything.
-    if (tracker == TrackerKind::kGrid) CHECK(partial_frames >= 3);
-    else CHECK(partial_frames == 0);
+    if (tracker == TrackerKind::kGrid)
+      CHECK(partial_frames >= 3);
+    else
+      CHECK(partial_frames == 0);
     int inliers = -1;
     const std::vector<StampedPose> full = loc.full(&inliers);
     REQUIRE(full.size() == batch.full.size());
@@ -116,18 +123,21 @@ TEST_CASE("the streaming Localizer gives what observe() + track() give, for both
   CHECK_THROWS_AS(loc.process(dataset.load_frame(2)), std::invalid_argument);
 }
 
-TEST_CASE("the estimate at frame k is the same when the frames after k are removed", "[localizer]") {
+TEST_CASE("the estimate at frame k is the same when the frames after k are removed",
+          "[localizer]") {
   const Scratch whole("causal_whole");
   const Dataset full_dataset = Dataset::open(whole.dir);
   const LocalizerConfig config = log_config(TrackerKind::kGrid);
-  const LocalizationResult all = track(observe(full_dataset, config, nullptr), full_dataset.slam(), config, 1);
+  const LocalizationResult all =
+      track(observe(full_dataset, config, nullptr), full_dataset.slam(), config, 1);
   for (const std::size_t k : {std::size_t{2}, std::size_t{8}}) {
     const Scratch cut("causal_cut");
     truncate_lines(cut.dir / "sensor/frames.csv", k + 1, true);
     truncate_lines(cut.dir / "sensor/slam.txt", k + 1, false);
     const Dataset shorter = Dataset::open(cut.dir);
     REQUIRE(shorter.frames().size() == k + 1);
-    const LocalizationResult part = track(observe(shorter, config, nullptr), shorter.slam(), config, 1);
+    const LocalizationResult part =
+        track(observe(shorter, config, nullptr), shorter.slam(), config, 1);
     INFO("frame " << k);
     CHECK(same(part.frames[k].estimate, all.frames[k].estimate));
   }
@@ -151,16 +161,21 @@ std::vector<TruePose> loop_route(int frames) {
   double s = 0.0;
   for (int k = 0; k < frames; ++k, s += 1.5) {
     const double side = 60.0, u = std::fmod(s, 4 * side);
-    if (u < side) poses.push_back({{30.0 + u, 30.0}, 0.0});
-    else if (u < 2 * side) poses.push_back({{90.0, 30.0 + (u - side)}, kPi / 2});
-    else if (u < 3 * side) poses.push_back({{90.0 - (u - 2 * side), 90.0}, kPi});
-    else poses.push_back({{30.0, 90.0 - (u - 3 * side)}, -kPi / 2});
+    if (u < side)
+      poses.push_back({{30.0 + u, 30.0}, 0.0});
+    else if (u < 2 * side)
+      poses.push_back({{90.0, 30.0 + (u - side)}, kPi / 2});
+    else if (u < 3 * side)
+      poses.push_back({{90.0 - (u - 2 * side), 90.0}, kPi});
+    else
+      poses.push_back({{30.0, 90.0 - (u - 3 * side)}, -kPi / 2});
   }
   return poses;
 }
 
 // SLAM sees the true motion from a frame rotated by `rotation_deg` and offset.
-StampedPose slam_pose(double t, const TruePose& p, double rotation_deg, const Eigen::Vector2d& offset) {
+StampedPose slam_pose(double t, const TruePose& p, double rotation_deg,
+                      const Eigen::Vector2d& offset) {
   const double a = rotation_deg * kPi / 180.0;
   StampedPose s;
   s.t_s = t;
@@ -187,10 +202,12 @@ struct Bench {
     FrameObservation f;
     f.index = index;
     f.t_s = t;
-    const int shift = static_cast<int>(std::lround(std::remainder(yaw_rad, 2 * kPi) / (2 * kPi) * 60 + 60)) % 60;
+    const int shift =
+        static_cast<int>(std::lround(std::remainder(yaw_rad, 2 * kPi) / (2 * kPi) * 60 + 60)) % 60;
     for (const cv::Point& px : map.descriptors.pixels) {
       const Eigen::Vector2d m = map.grid.pixel_to_map({px.x + 0.5, px.y + 0.5});
-      f.scores.push_back(static_cast<float>(20.0 + 15.0 * std::exp(-0.5 * (m - peak).squaredNorm())));
+      f.scores.push_back(
+          static_cast<float>(20.0 + 15.0 * std::exp(-0.5 * (m - peak).squaredNorm())));
       f.shifts.push_back(static_cast<std::uint8_t>(shift));
     }
     for (std::size_t i = 1; i < f.scores.size(); ++i)
@@ -219,17 +236,20 @@ double nees(const Estimate& e, const Eigen::Vector2d& truth) {
 
 }  // namespace
 
-TEST_CASE("grid tracker: a fix within three frames, the right heading, an honest covariance", "[localizer][grid]") {
+TEST_CASE("grid tracker: a fix within three frames, the right heading, an honest covariance",
+          "[localizer][grid]") {
   const Bench bench;
   const std::unique_ptr<Tracker> tracker = make_tracker(bench.map, grid_config(), 1);
   const std::vector<TruePose> route = loop_route(80);
   int first_fix = -1, inside = 0, tracking = 0;
   for (std::size_t k = 0; k < route.size(); ++k) {
-    const FrameResult r = tracker->step(bench.observe(static_cast<int>(k), static_cast<double>(k), route[k].p, route[k].yaw_rad),
-                                        slam_pose(static_cast<double>(k), route[k], 30.0, {5.0, -3.0}));
+    const FrameResult r = tracker->step(
+        bench.observe(static_cast<int>(k), static_cast<double>(k), route[k].p, route[k].yaw_rad),
+        slam_pose(static_cast<double>(k), route[k], 30.0, {5.0, -3.0}));
     const Estimate& e = r.estimate;
     const double err = (e.position_map - route[k].p).norm();
-    INFO("frame " << k << " status " << status_name(e.status) << " error " << err << " m, mass " << e.mode_mass);
+    INFO("frame " << k << " status " << status_name(e.status) << " error " << err << " m, mass "
+                  << e.mode_mass);
     if (e.status != TrackStatus::kTracking) {
       CHECK(first_fix < 0);  // once fixed on a clean run, it stays fixed
       continue;
@@ -263,12 +283,17 @@ TEST_CASE("grid tracker: a kidnapped robot is reported lost and found again", "[
   int lost_at = -1, found_at = -1;
   // SLAM integrates the robot's own motion, frame to frame in the robot's frame; the carry
   // (from the last pose before the fault to the first after it) is invisible to it.
-  auto iso = [](const TruePose& p) { return Eigen::Translation2d(p.p) * Eigen::Rotation2Dd(p.yaw_rad); };
-  Eigen::Isometry2d slam_T = Eigen::Translation2d(5.0, -3.0) * Eigen::Rotation2Dd(30.0 * kPi / 180.0) * iso(before.front());
+  auto iso = [](const TruePose& p) {
+    return Eigen::Translation2d(p.p) * Eigen::Rotation2Dd(p.yaw_rad);
+  };
+  Eigen::Isometry2d slam_T = Eigen::Translation2d(5.0, -3.0) *
+                             Eigen::Rotation2Dd(30.0 * kPi / 180.0) * iso(before.front());
   for (int k = 0; k < fault + static_cast<int>(after.size()); ++k) {
-    const TruePose& truth = k < fault ? before[static_cast<std::size_t>(k)] : after[static_cast<std::size_t>(k - fault)];
+    const TruePose& truth = k < fault ? before[static_cast<std::size_t>(k)]
+                                      : after[static_cast<std::size_t>(k - fault)];
     if (k > 0 && k != fault) {
-      const TruePose& prev = k - 1 < fault ? before[static_cast<std::size_t>(k - 1)] : after[static_cast<std::size_t>(k - 1 - fault)];
+      const TruePose& prev = k - 1 < fault ? before[static_cast<std::size_t>(k - 1)]
+                                           : after[static_cast<std::size_t>(k - 1 - fault)];
       slam_T = slam_T * (iso(prev).inverse() * iso(truth));
     }
     StampedPose slam;
@@ -282,7 +307,8 @@ TEST_CASE("grid tracker: a kidnapped robot is reported lost and found again", "[
     if (k >= 10 && k < fault) CHECK(e.status == TrackStatus::kTracking);
     if (e.status == TrackStatus::kTracking) CHECK(err < 10.0);  // never confidently wrong
     if (k >= fault && lost_at < 0 && e.status != TrackStatus::kTracking) lost_at = k;
-    if (lost_at >= 0 && found_at < 0 && e.status == TrackStatus::kTracking && err <= 2.0) found_at = k;
+    if (lost_at >= 0 && found_at < 0 && e.status == TrackStatus::kTracking && err <= 2.0)
+      found_at = k;
   }
   REQUIRE(lost_at >= 0);
   CHECK(lost_at == fault);  // the first frame after the carry disagrees with the estimate
@@ -303,24 +329,29 @@ TEST_CASE("grid tracker: a SLAM reset is a fault, the robot is found again", "[l
       const StampedPose at_reset = slam_pose(reset, route[reset], 30.0, {5.0, -3.0});
       slam.T = at_reset.T.inverse() * slam.T;
     }
-    const FrameResult r = tracker->step(bench.observe(k, k, route[static_cast<std::size_t>(k)].p, route[static_cast<std::size_t>(k)].yaw_rad), slam);
+    const FrameResult r = tracker->step(bench.observe(k, k, route[static_cast<std::size_t>(k)].p,
+                                                      route[static_cast<std::size_t>(k)].yaw_rad),
+                                        slam);
     const double err = (r.estimate.position_map - route[static_cast<std::size_t>(k)].p).norm();
     INFO("frame " << k << " status " << status_name(r.estimate.status) << " error " << err << " m");
     if (k == reset) {
       CHECK(r.estimate.status == TrackStatus::kLost);
-      CHECK(r.estimate.yaw_sigma_rad > 30.0 * kPi / 180.0);  // the SLAM-map rotation is unknown again
-      CHECK(err < 5.0);  // the impossible step was not applied
+      CHECK(r.estimate.yaw_sigma_rad >
+            30.0 * kPi / 180.0);  // the SLAM-map rotation is unknown again
+      CHECK(err < 5.0);           // the impossible step was not applied
     }
     lost = lost || (k >= reset && r.estimate.status == TrackStatus::kLost);
     if (r.estimate.status == TrackStatus::kTracking) CHECK(err < 10.0);
-    if (k > reset && found_at < 0 && r.estimate.status == TrackStatus::kTracking && err <= 2.0) found_at = k;
+    if (k > reset && found_at < 0 && r.estimate.status == TrackStatus::kTracking && err <= 2.0)
+      found_at = k;
   }
   CHECK(lost);
   REQUIRE(found_at > 0);
   CHECK(found_at - reset <= 20);
 }
 
-TEST_CASE("grid tracker: frames without a scan are dead-reckoned with growing uncertainty", "[localizer][grid]") {
+TEST_CASE("grid tracker: frames without a scan are dead-reckoned with growing uncertainty",
+          "[localizer][grid]") {
   const Bench bench;
   const std::unique_ptr<Tracker> tracker = make_tracker(bench.map, grid_config(), 1);
   const std::vector<TruePose> route = loop_route(40);

@@ -5,13 +5,12 @@
 // inputs that must fail with a clear message and leave nothing behind. The independent reader
 // (@mcap/core) is the ctest entry mcap:independent-reader (tests/mcap_check/run.sh).
 #include <catch2/catch.hpp>
-
 #include <cmath>
 #include <cstring>
 #include <map>
-#include <set>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <set>
 
 #include "cli.hpp"
 #include "localizer/dataset.hpp"
@@ -26,7 +25,8 @@ using cli::write;
 
 namespace {
 
-const fs::path kRoot = fs::temp_directory_path() / ("ugvreg_test_mcap_" + std::to_string(::getpid()));
+const fs::path kRoot =
+    fs::temp_directory_path() / ("ugvreg_test_mcap_" + std::to_string(::getpid()));
 const RemoveAtExit kCleanup{kRoot};
 
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
@@ -50,7 +50,8 @@ struct Cdr {
     return *this;
   }
   Cdr& header(std::int64_t ns, const std::string& frame) {
-    v<std::int32_t>(static_cast<std::int32_t>(ns / 1000000000)).v<std::uint32_t>(static_cast<std::uint32_t>(ns % 1000000000));
+    v<std::int32_t>(static_cast<std::int32_t>(ns / 1000000000))
+        .v<std::uint32_t>(static_cast<std::uint32_t>(ns % 1000000000));
     return str(frame);
   }
   Cdr& u8(std::uint8_t x) {
@@ -68,27 +69,36 @@ std::string room_cloud(std::int64_t ns, double dx, std::size_t* points) {
   for (int i = 0; i < 720; ++i) {
     const double a = i * M_PI / 360.0, c = std::cos(a), s = std::sin(a);
     // The robot is at (dx, 0) in the room's frame; the ray hits a wall of the square |x|,|y| = 6.
-    const double tx = c > 0 ? (6 - dx) / c : c < 0 ? (-6 - dx) / c : 1e9, ty = s != 0 ? 6 / std::abs(s) : 1e9;
+    const double tx = c > 0   ? (6 - dx) / c
+                      : c < 0 ? (-6 - dx) / c
+                              : 1e9,
+                 ty = s != 0 ? 6 / std::abs(s) : 1e9;
     const double t = std::min(tx, ty);
-    for (double z : {-0.6, 0.4, 1.4, 2.4}) xyz.push_back({static_cast<float>(t * c), static_cast<float>(t * s), static_cast<float>(z)});
+    for (double z : {-0.6, 0.4, 1.4, 2.4})
+      xyz.push_back({static_cast<float>(t * c), static_cast<float>(t * s), static_cast<float>(z)});
   }
   const std::size_t width = xyz.size();
   std::string data(2 * width * 32, '\0');
   const float nan = std::nanf("");
   for (std::size_t k = 0; k < 2 * width; ++k) {
     char* p = data.data() + 32 * k;
-    const float x = k < width ? xyz[k][0] : nan, y = k < width ? xyz[k][1] : nan, z = k < width ? xyz[k][2] : nan;
-    const float intensity = static_cast<float>(k % 200), time = static_cast<float>(k % width) * 1e-4f;
+    const float x = k < width ? xyz[k][0] : nan, y = k < width ? xyz[k][1] : nan,
+                z = k < width ? xyz[k][2] : nan;
+    const float intensity = static_cast<float>(k % 200),
+                time = static_cast<float>(k % width) * 1e-4f;
     const std::uint16_t ring = static_cast<std::uint16_t>(k % 32);
     std::memcpy(p, &x, 4), std::memcpy(p + 4, &y, 4), std::memcpy(p + 8, &z, 4);
-    std::memcpy(p + 16, &intensity, 4), std::memcpy(p + 20, &ring, 2), std::memcpy(p + 24, &time, 4);
+    std::memcpy(p + 16, &intensity, 4), std::memcpy(p + 20, &ring, 2),
+        std::memcpy(p + 24, &time, 4);
   }
   Cdr c;
   c.header(ns, "velodyne").v<std::uint32_t>(2).v<std::uint32_t>(static_cast<std::uint32_t>(width));
   c.v<std::uint32_t>(6);
   const std::pair<const char*, std::pair<std::uint32_t, std::uint8_t>> fields[] = {
-      {"x", {0, 7}}, {"y", {4, 7}}, {"z", {8, 7}}, {"intensity", {16, 7}}, {"ring", {20, 4}}, {"time", {24, 7}}};
-  for (const auto& [name, f] : fields) c.str(name).v<std::uint32_t>(f.first).u8(f.second).v<std::uint32_t>(1);
+      {"x", {0, 7}},          {"y", {4, 7}},     {"z", {8, 7}},
+      {"intensity", {16, 7}}, {"ring", {20, 4}}, {"time", {24, 7}}};
+  for (const auto& [name, f] : fields)
+    c.str(name).v<std::uint32_t>(f.first).u8(f.second).v<std::uint32_t>(1);
   c.u8(0).v<std::uint32_t>(32).v<std::uint32_t>(static_cast<std::uint32_t>(32 * width));
   c.v<std::uint32_t>(static_cast<std::uint32_t>(data.size()));
   c.b += data;
@@ -105,7 +115,9 @@ std::string odometry(std::int64_t ns, double x) {
   return c.b;
 }
 
-std::string tf_message(std::int64_t ns, const std::vector<std::tuple<std::string, std::string, std::array<double, 7>>>& ts) {
+std::string tf_message(
+    std::int64_t ns,
+    const std::vector<std::tuple<std::string, std::string, std::array<double, 7>>>& ts) {
   Cdr c;
   c.v<std::uint32_t>(static_cast<std::uint32_t>(ts.size()));
   for (const auto& [parent, child, v] : ts) {
@@ -117,7 +129,11 @@ std::string tf_message(std::int64_t ns, const std::vector<std::tuple<std::string
 
 std::string rgb_image(std::int64_t ns, int w, int h) {
   Cdr c;
-  c.header(ns, "cam_optical").v<std::uint32_t>(static_cast<std::uint32_t>(h)).v<std::uint32_t>(static_cast<std::uint32_t>(w)).str("rgb8").u8(0);
+  c.header(ns, "cam_optical")
+      .v<std::uint32_t>(static_cast<std::uint32_t>(h))
+      .v<std::uint32_t>(static_cast<std::uint32_t>(w))
+      .str("rgb8")
+      .u8(0);
   c.v<std::uint32_t>(static_cast<std::uint32_t>(3 * w));
   std::string data(static_cast<std::size_t>(3 * w * h), '\0');
   for (std::size_t i = 0; i < data.size(); ++i) data[i] = static_cast<char>((i * 7) % 251);
@@ -128,7 +144,10 @@ std::string rgb_image(std::int64_t ns, int w, int h) {
 
 std::string camera_info(std::int64_t ns, int w, int h) {
   Cdr c;
-  c.header(ns, "cam_optical").v<std::uint32_t>(static_cast<std::uint32_t>(h)).v<std::uint32_t>(static_cast<std::uint32_t>(w)).str("plumb_bob");
+  c.header(ns, "cam_optical")
+      .v<std::uint32_t>(static_cast<std::uint32_t>(h))
+      .v<std::uint32_t>(static_cast<std::uint32_t>(w))
+      .str("plumb_bob");
   c.v<std::uint32_t>(5);
   for (int i = 0; i < 5; ++i) c.v<double>(0.0);
   for (double v : {40.0, 0.0, 31.5, 0.0, 40.0, 23.5, 0.0, 0.0, 1.0}) c.v<double>(v);
@@ -168,9 +187,10 @@ fs::path driver_bag(const fs::path& file, const DriverBag& o = {}) {
     w.write_message(ch, static_cast<std::uint64_t>(ns), static_cast<std::uint64_t>(ns), data);
   };
   if (o.tf_static)
-    put(ch_static, kT0, tf_message(kT0, {{"base_link", "mount", {0.1, 0, 0.3, 0, 0, 0, 1}},
-                                         {"mount", "velodyne", {0, 0, 0.5, 0, 0, 0, 1}},
-                                         {"base_link", "cam_optical", {0.2, 0, 0.6, 0.5, -0.5, 0.5, -0.5}}}));
+    put(ch_static, kT0,
+        tf_message(kT0, {{"base_link", "mount", {0.1, 0, 0.3, 0, 0, 0, 1}},
+                         {"mount", "velodyne", {0, 0, 0.5, 0, 0, 0, 1}},
+                         {"base_link", "cam_optical", {0.2, 0, 0.6, 0.5, -0.5, 0.5, -0.5}}}));
   for (int k = 0; k <= 80; ++k) {
     const std::int64_t ns = kT0 + k * 50000000LL;
     if (o.odom) put(ch_odom, ns, odometry(ns, 0.005 * k));
@@ -191,12 +211,15 @@ fs::path driver_bag(const fs::path& file, const DriverBag& o = {}) {
 
 // The map of that room: 0.25 m pixels, walls 3 m high at |x - 10|, |y - 10| = 6 around (10, 10).
 fs::path room_aerial(const fs::path& dir) {
-  write(dir / "map.yaml", "format: ugvreg-map-1\nresolution_m: 0.25\norigin_x_m: 0\norigin_y_m: 20\nwidth_px: 80\nheight_px: 80\n");
+  write(dir / "map.yaml",
+        "format: ugvreg-map-1\nresolution_m: 0.25\norigin_x_m: 0\norigin_y_m: 20\nwidth_px: "
+        "80\nheight_px: 80\n");
   cv::Mat dem(80, 80, CV_32F, cv::Scalar(0.0f));
   for (int r = 0; r < 80; ++r)
     for (int c = 0; c < 80; ++c) {
       const double x = (c + 0.5) * 0.25, y = 20 - (r + 0.5) * 0.25;
-      if (std::abs(std::max(std::abs(x - 10), std::abs(y - 10)) - 6.0) < 0.3) dem.at<float>(r, c) = 3.0f;
+      if (std::abs(std::max(std::abs(x - 10), std::abs(y - 10)) - 6.0) < 0.3)
+        dem.at<float>(r, c) = 3.0f;
     }
   cv::imwrite((dir / "dem.tiff").string(), dem);
   cv::imwrite((dir / "orthophoto.png").string(), cv::Mat(80, 80, CV_8UC3, cv::Scalar(90, 90, 90)));
@@ -213,7 +236,8 @@ std::pair<std::string, std::string> pcd_data(const fs::path& file) {
 }
 
 // A failing command: non-zero exit, "ugvreg: error:" and `expected` on stderr, no --out.
-void require_clean_failure(const cli::Streams& s, const std::string& expected, const fs::path& out) {
+void require_clean_failure(const cli::Streams& s, const std::string& expected,
+                           const fs::path& out) {
   INFO("stderr: " << s.err);
   CHECK(s.exit_code != 0);
   CHECK(s.err.find("ugvreg: error:") != std::string::npos);
@@ -232,8 +256,10 @@ TEST_CASE("crc32 is the ISO-HDLC CRC the MCAP spec names") {
   CHECK(mcap::crc32("", 0) == 0u);
 }
 
-TEST_CASE("the MCAP writer's files read back whole: chunks, indexes, attachments, metadata, statistics") {
-  for (const mcap::Compression c : {mcap::Compression::kNone, mcap::Compression::kZstd, mcap::Compression::kLz4}) {
+TEST_CASE(
+    "the MCAP writer's files read back whole: chunks, indexes, attachments, metadata, statistics") {
+  for (const mcap::Compression c :
+       {mcap::Compression::kNone, mcap::Compression::kZstd, mcap::Compression::kLz4}) {
     const fs::path file = kRoot / ("rw_" + std::string(mcap::compression_name(c)) + ".mcap");
     fs::create_directories(kRoot);
     {
@@ -244,7 +270,9 @@ TEST_CASE("the MCAP writer's files read back whole: chunks, indexes, attachments
       const auto s = w.add_schema("std_msgs/msg/String", "ros2msg", "string data\n");
       const auto a = w.add_channel(s, "/a", "cdr", {{"k", "v"}});
       const auto b = w.add_channel(s, "/b", "cdr");
-      for (int i = 0; i < 300; ++i) w.write_message(i % 3 ? a : b, 1000 + i, 2000 + i, ros::encode(ros::String{"message " + std::to_string(i)}), i);
+      for (int i = 0; i < 300; ++i)
+        w.write_message(i % 3 ? a : b, 1000 + i, 2000 + i,
+                        ros::encode(ros::String{"message " + std::to_string(i)}), i);
       w.write_attachment({5, 6, "notes.txt", "text/plain", "attached"});
       w.write_metadata({"meta", {{"x", "1"}}});
       w.close();
@@ -285,7 +313,8 @@ TEST_CASE("the MCAP writer's files read back whole: chunks, indexes, attachments
 
 TEST_CASE("CDR: the bytes of hand-computed messages, big-endian input, and bounds") {
   // std_msgs/String "hi": encapsulation, length 3 (with the NUL), h i NUL.
-  CHECK(ros::encode(ros::String{"hi"}) == std::string("\x00\x01\x00\x00\x03\x00\x00\x00hi\x00", 11));
+  CHECK(ros::encode(ros::String{"hi"}) ==
+        std::string("\x00\x01\x00\x00\x03\x00\x00\x00hi\x00", 11));
   // NavSatFix: stamp (8), frame "gps" (4 + 4), status int8 at 16, service uint16 at 18 (one pad
   // byte), latitude float64 at 24 (aligned to 8 from the end of the encapsulation header).
   ros::NavSatFix f;
@@ -310,9 +339,12 @@ TEST_CASE("CDR: the bytes of hand-computed messages, big-endian input, and bound
   // Big-endian: 00 00 encapsulation, the same String.
   CHECK(ros::decode_string(std::string("\x00\x00\x00\x00\x00\x00\x00\x03hi\x00", 11)).data == "hi");
   // XCDR2 and lies.
-  CHECK_THROWS_WITH(ros::decode_string(std::string("\x00\x07\x00\x00\x03\x00\x00\x00hi\x00", 11)), Catch::Contains("0x0007"));
-  CHECK_THROWS_WITH(ros::decode_string(std::string("\x00\x01\x00\x00\xff\xff\xff\x7fhi\x00", 11)), Catch::Contains("needs 2147483647 bytes"));
-  CHECK_THROWS_WITH(ros::decode_tf_message(std::string("\x00\x01\x00\x00\xff\xff\xff\xff", 8)), Catch::Contains("a sequence of 4294967295"));
+  CHECK_THROWS_WITH(ros::decode_string(std::string("\x00\x07\x00\x00\x03\x00\x00\x00hi\x00", 11)),
+                    Catch::Contains("0x0007"));
+  CHECK_THROWS_WITH(ros::decode_string(std::string("\x00\x01\x00\x00\xff\xff\xff\x7fhi\x00", 11)),
+                    Catch::Contains("needs 2147483647 bytes"));
+  CHECK_THROWS_WITH(ros::decode_tf_message(std::string("\x00\x01\x00\x00\xff\xff\xff\xff", 8)),
+                    Catch::Contains("a sequence of 4294967295"));
   // Every type round-trips through its encoder and decoder.
   ros::PointCloud2 c;
   c.header = {{1, 2}, "velodyne"};
@@ -322,7 +354,8 @@ TEST_CASE("CDR: the bytes of hand-computed messages, big-endian input, and bound
   c.row_step = 8;
   c.data = std::string(8, '\x01');
   const ros::PointCloud2 c2 = ros::decode_point_cloud2(ros::encode(c));
-  CHECK((c2.fields.size() == 1 && c2.fields[0].name == "x" && c2.data == c.data && c2.row_step == 8 && c2.is_dense));
+  CHECK((c2.fields.size() == 1 && c2.fields[0].name == "x" && c2.data == c.data &&
+         c2.row_step == 8 && c2.is_dense));
   ros::Odometry o;
   o.pose.position = {1, 2, 3};
   o.child_frame_id = "base_link";
@@ -339,41 +372,55 @@ TEST_CASE("CDR: the bytes of hand-computed messages, big-endian input, and bound
   // The schema text names every dependency once, after the 80 '=' delimiter.
   const std::string schema = ros::ros2msg_schema(ros::kOdometry);
   CHECK(schema.find("MSG: geometry_msgs/Pose\n") != std::string::npos);
-  CHECK(schema.find("\n" + std::string(80, '=') + "\nMSG: builtin_interfaces/Time\n") != std::string::npos);
+  CHECK(schema.find("\n" + std::string(80, '=') + "\nMSG: builtin_interfaces/Time\n") !=
+        std::string::npos);
   CHECK(schema.find("MSG: std_msgs/Header") == schema.rfind("MSG: std_msgs/Header"));
 }
 
-TEST_CASE("export-mcap then import-mcap gives back the dataset: scans, images, trajectories, localization") {
+TEST_CASE(
+    "export-mcap then import-mcap gives back the dataset: scans, images, trajectories, "
+    "localization") {
   const fs::path dir = kRoot / "roundtrip";
-  const fs::path scenario = write(dir / "tiny.yaml",
-                                  "format: ugvreg-scenario-1\nname: tiny\nseed: 1\n"
-                                  "scene:\n  generate: {seed: 7, size_m: 60, num_vehicles: 4, num_containers: 1}\n"
-                                  "route:\n  waypoints_m: [[14, 30], [30, 30], [30, 42]]\n  speed_mps: 2.0\nframes: {period_s: 1.0}\n"
-                                  "camera: {width_px: 160, height_px: 120, hfov_deg: 90}\nlocalizer: {num_particles: 200}\n");
-  REQUIRE(cli::run("simulate --scenario " + q(scenario) + " --out " + q(dir / "ds")).exit_code == 0);
-  const fs::path estimates = write(dir / "estimates.csv",
-                                   "index,t_s,status,x_m,y_m,yaw_rad,cov_xx_m2,cov_xy_m2,cov_yy_m2,yaw_sigma_rad\n"
-                                   "0,0.0,localizing,,,,,,,\n1,1.0,tracking,15.5,30.2,0.1,0.25,0.01,0.3,0.05\n");
+  const fs::path scenario = write(
+      dir / "tiny.yaml",
+      "format: ugvreg-scenario-1\nname: tiny\nseed: 1\n"
+      "scene:\n  generate: {seed: 7, size_m: 60, num_vehicles: 4, num_containers: 1}\n"
+      "route:\n  waypoints_m: [[14, 30], [30, 30], [30, 42]]\n  speed_mps: 2.0\nframes: {period_s: "
+      "1.0}\n"
+      "camera: {width_px: 160, height_px: 120, hfov_deg: 90}\nlocalizer: {num_particles: 200}\n");
+  REQUIRE(cli::run("simulate --scenario " + q(scenario) + " --out " + q(dir / "ds")).exit_code ==
+          0);
+  const fs::path estimates =
+      write(dir / "estimates.csv",
+            "index,t_s,status,x_m,y_m,yaw_rad,cov_xx_m2,cov_xy_m2,cov_yy_m2,yaw_sigma_rad\n"
+            "0,0.0,localizing,,,,,,,\n1,1.0,tracking,15.5,30.2,0.1,0.25,0.01,0.3,0.05\n");
   for (const char* compression : {"zstd", "lz4", "none"}) {
     DYNAMIC_SECTION("compression " << compression) {
-      const fs::path bag = dir / (std::string("ds_") + compression + ".mcap"), imported = dir / (std::string("imp_") + compression);
-      const cli::Streams e = cli::run("export-mcap --dataset " + q(dir / "ds") + " --out " + q(bag) + " --estimates " + q(estimates) +
-                                      " --compression " + compression);
+      const fs::path bag = dir / (std::string("ds_") + compression + ".mcap"),
+                     imported = dir / (std::string("imp_") + compression);
+      const cli::Streams e =
+          cli::run("export-mcap --dataset " + q(dir / "ds") + " --out " + q(bag) + " --estimates " +
+                   q(estimates) + " --compression " + compression);
       INFO(e.err);
       REQUIRE(e.exit_code == 0);
       const cli::Streams l = cli::run("import-mcap --mcap " + q(bag) + " --list");
-      CHECK(l.out.find("/velodyne_points                     sensor_msgs/msg/PointCloud2                  14") != std::string::npos);
-      CHECK(l.out.find("/ugvreg/estimate                     geometry_msgs/msg/PoseWithCovarianceStamped  1") != std::string::npos);
+      CHECK(l.out.find("/velodyne_points                     sensor_msgs/msg/PointCloud2           "
+                       "       14") != std::string::npos);
+      CHECK(l.out.find("/ugvreg/estimate                     "
+                       "geometry_msgs/msg/PoseWithCovarianceStamped  1") != std::string::npos);
       const cli::Streams i = cli::run("import-mcap --mcap " + q(bag) + " --out " + q(imported));
       INFO(i.err);
       REQUIRE(i.exit_code == 0);
 
-      const localizer::Dataset a = localizer::Dataset::open(dir / "ds"), b = localizer::Dataset::open(imported);
+      const localizer::Dataset a = localizer::Dataset::open(dir / "ds"),
+                               b = localizer::Dataset::open(imported);
       REQUIRE(a.frames().size() == b.frames().size());
       for (std::size_t k = 0; k < a.frames().size(); ++k) {
         CHECK(std::abs(a.frames()[k].t_s - b.frames()[k].t_s) < 1e-9);
-        CHECK(pcd_data(a.frames()[k].scan) == pcd_data(b.frames()[k].scan));  // fields and every byte of every point
-        CHECK(read_text(a.frames()[k].image) == read_text(b.frames()[k].image));  // the PNG files byte for byte
+        CHECK(pcd_data(a.frames()[k].scan) ==
+              pcd_data(b.frames()[k].scan));  // fields and every byte of every point
+        CHECK(read_text(a.frames()[k].image) ==
+              read_text(b.frames()[k].image));                    // the PNG files byte for byte
         CHECK(a.slam()[k].T.matrix() == b.slam()[k].T.matrix());  // bit for bit
       }
       CHECK(a.calibration().T_base_lidar.matrix() == b.calibration().T_base_lidar.matrix());
@@ -385,8 +432,11 @@ TEST_CASE("export-mcap then import-mcap gives back the dataset: scans, images, t
         CHECK(read_text(dir / "ds/sensor/aerial" / f) == read_text(imported / "sensor/aerial" / f));
       if (std::string(compression) == "zstd") {
         for (const fs::path& d : {dir / "ds", imported})
-          REQUIRE(cli::run("localize --method range --cache '' --dataset " + q(d) + " --out " + q(d.string() + "_est")).exit_code == 0);
-        CHECK(read_text(dir / "ds_est/online.txt") == read_text(imported.string() + "_est/online.txt"));
+          REQUIRE(cli::run("localize --method range --cache '' --dataset " + q(d) + " --out " +
+                           q(d.string() + "_est"))
+                      .exit_code == 0);
+        CHECK(read_text(dir / "ds_est/online.txt") ==
+              read_text(imported.string() + "_est/online.txt"));
         CHECK(read_text(dir / "ds_est/full.txt") == read_text(imported.string() + "_est/full.txt"));
         CHECK(!read_text(dir / "ds_est/full.txt").empty());
       }
@@ -398,7 +448,8 @@ TEST_CASE("a bag written as a ROS 2 driver stack records it imports and localize
   const fs::path dir = kRoot / "driver";
   const fs::path bag = driver_bag(dir / "robot.mcap");
   const fs::path aerial = room_aerial(dir / "uav");
-  const cli::Streams i = cli::run("import-mcap --mcap " + q(bag) + " --out " + q(dir / "ds") + " --every 5 --aerial " + q(aerial));
+  const cli::Streams i = cli::run("import-mcap --mcap " + q(bag) + " --out " + q(dir / "ds") +
+                                  " --every 5 --aerial " + q(aerial));
   INFO(i.out << i.err);
   REQUIRE(i.exit_code == 0);
   const localizer::Dataset ds = localizer::Dataset::open(dir / "ds");
@@ -419,7 +470,8 @@ TEST_CASE("a bag written as a ROS 2 driver stack records it imports and localize
   // rgb8 turned into BGR: the first pixel's bytes (0, 7, 14) as B = 14, G = 7, R = 0.
   const cv::Mat image = ds.load_image(1);
   CHECK(image.at<cv::Vec3b>(0, 0) == cv::Vec3b(14, 7, 0));
-  const cli::Streams l = cli::run("localize --method range --cache '' --dataset " + q(dir / "ds") + " --out " + q(dir / "est"));
+  const cli::Streams l = cli::run("localize --method range --cache '' --dataset " + q(dir / "ds") +
+                                  " --out " + q(dir / "est"));
   INFO(l.err);
   REQUIRE(l.exit_code == 0);
   const auto online = localizer::read_tum(dir / "est/online.txt");
@@ -439,21 +491,25 @@ TEST_CASE("malformed bags and inputs: a clear error, non-zero exit, no partial o
   std::uint64_t summary_start = 0;
   std::memcpy(&summary_start, bytes.data() + bytes.size() - 8 - 20, 8);
   int n = 0;
-  auto import = [&](const std::string& content, const std::string& expected, const std::string& extra = "") {
+  auto import = [&](const std::string& content, const std::string& expected,
+                    const std::string& extra = "") {
     const fs::path bag = write(dir / ("case" + std::to_string(++n) + ".mcap"), content);
     const fs::path out = dir / ("out" + std::to_string(n));
     INFO("case " << n << ": expecting '" << expected << "'");
-    require_clean_failure(cli::run("import-mcap --mcap " + q(bag) + " --out " + q(out) + extra), expected, out);
+    require_clean_failure(cli::run("import-mcap --mcap " + q(bag) + " --out " + q(out) + extra),
+                          expected, out);
   };
   auto flipped = [&](std::uint64_t at) {
     std::string b = bytes;
     b[at] = static_cast<char>(b[at] ^ 0x20);
     return b;
   };
-  import(bytes.substr(0, bytes.size() / 2), "no MCAP magic at the end");                                  // truncated
-  import(bytes.substr(0, bytes.size() - 8) + std::string(8, 'x'), "no MCAP magic at the end");           // no trailing magic
+  import(bytes.substr(0, bytes.size() / 2), "no MCAP magic at the end");  // truncated
+  import(bytes.substr(0, bytes.size() - 8) + std::string(8, 'x'),
+         "no MCAP magic at the end");  // no trailing magic
   import("not a bag at all, just text\n", "not an MCAP file");
-  import(flipped(chunk.chunk_start_offset + chunk.chunk_length - 40), "Chunk record");                   // zstd or CRC
+  import(flipped(chunk.chunk_start_offset + chunk.chunk_length - 40),
+         "Chunk record");  // zstd or CRC
   import(flipped(summary_start + 30), "summary CRC mismatch");
   {  // a chunk whose record length runs past the file
     std::string b = bytes;
@@ -462,7 +518,9 @@ TEST_CASE("malformed bags and inputs: a clear error, non-zero exit, no partial o
     import(b, "remain before the Footer");
   }
   {  // an uncompressed chunk with a flipped byte: the chunk CRC
-    const fs::path plain = driver_bag(dir / "plain.mcap", DriverBag{true, true, true, true, "cdr", '\x01', mcap::Compression::kNone});
+    const fs::path plain =
+        driver_bag(dir / "plain.mcap",
+                   DriverBag{true, true, true, true, "cdr", '\x01', mcap::Compression::kNone});
     const std::string p = read_text(plain);
     const mcap::ChunkIndex c = mcap::Reader(plain).read_summary()->chunk_indexes.at(1);
     std::string b = p;
@@ -485,48 +543,63 @@ TEST_CASE("malformed bags and inputs: a clear error, non-zero exit, no partial o
   }
   DriverBag no_lidar;
   no_lidar.lidar = false;
-  import(read_text(driver_bag(dir / "nolidar.mcap", no_lidar)), "no sensor_msgs/msg/PointCloud2 messages on the lidar topic /velodyne_points");
+  import(read_text(driver_bag(dir / "nolidar.mcap", no_lidar)),
+         "no sensor_msgs/msg/PointCloud2 messages on the lidar topic /velodyne_points");
   DriverBag no_odom;
   no_odom.odom = false;
   import(read_text(driver_bag(dir / "noodom.mcap", no_odom)), "no odometry");
   DriverBag no_static;
   no_static.tf_static = false;
-  import(read_text(driver_bag(dir / "nostatic.mcap", no_static)), "no transform from the base frame 'base_link' to the lidar's frame 'velodyne'");
+  import(read_text(driver_bag(dir / "nostatic.mcap", no_static)),
+         "no transform from the base frame 'base_link' to the lidar's frame 'velodyne'");
   DriverBag json;
   json.lidar_encoding = "json";
   import(read_text(driver_bag(dir / "json.mcap", json)), "message encoding 'json' is not cdr");
   DriverBag xcdr2;
   xcdr2.encapsulation = '\x07';
   import(read_text(driver_bag(dir / "xcdr2.mcap", xcdr2)), "CDR encapsulation 0x0007");
-  import(bytes, "no Image or CompressedImage messages on the camera topic /nothing", " --camera-topic /nothing");
+  import(bytes, "no Image or CompressedImage messages on the camera topic /nothing",
+         " --camera-topic /nothing");
   import(bytes, "topic /odom is of type 'nav_msgs/msg/Odometry'", " --lidar-topic /odom");
 
   // export-mcap: bad estimates and --out rules.
   const fs::path ds = dir / "ds";
-  REQUIRE(cli::run("import-mcap --mcap " + q(good) + " --out " + q(ds) + " --every 5 --aerial " + q(room_aerial(dir / "uav"))).exit_code == 0);
-  const std::string header = "index,t_s,status,x_m,y_m,yaw_rad,cov_xx_m2,cov_xy_m2,cov_yy_m2,yaw_sigma_rad\n";
+  REQUIRE(cli::run("import-mcap --mcap " + q(good) + " --out " + q(ds) + " --every 5 --aerial " +
+                   q(room_aerial(dir / "uav")))
+              .exit_code == 0);
+  const std::string header =
+      "index,t_s,status,x_m,y_m,yaw_rad,cov_xx_m2,cov_xy_m2,cov_yy_m2,yaw_sigma_rad\n";
   const std::pair<std::string, std::string> bad_estimates[] = {
       {"index,t_s,x_m\n0,0,1\n", "line 1: the header must be"},
       {header + "0,0.0,happy,1,2,0,1,0,1,0.1\n", "line 2: status 'happy'"},
       {header + "0,0.0,tracking,1,2,,1,0,1,0.1\n", "line 2: the pose columns are partly empty"},
-      {header + "0,0.0,tracking,1,2,0,1,5,1,0.1\n", "line 2: the covariance is not positive semi-definite"},
-      {header + "0,1.0,tracking,1,2,0,1,0,1,0.1\n1,0.5,tracking,1,2,0,1,0,1,0.1\n", "line 3: t_s does not increase"},
+      {header + "0,0.0,tracking,1,2,0,1,5,1,0.1\n",
+       "line 2: the covariance is not positive semi-definite"},
+      {header + "0,1.0,tracking,1,2,0,1,0,1,0.1\n1,0.5,tracking,1,2,0,1,0,1,0.1\n",
+       "line 3: t_s does not increase"},
       {header, "holds no estimates"},
   };
   for (const auto& [text, expected] : bad_estimates) {
     const fs::path est = write(dir / ("est" + std::to_string(++n) + ".csv"), text);
     const fs::path out = dir / ("bag" + std::to_string(n) + ".mcap");
     INFO(text);
-    require_clean_failure(cli::run("export-mcap --dataset " + q(ds) + " --out " + q(out) + " --estimates " + q(est)), expected, out);
-    CHECK(cli::run("export-mcap --dataset " + q(ds) + " --out " + q(out) + " --estimates " + q(est)).err.find(est.string()) != std::string::npos);
+    require_clean_failure(
+        cli::run("export-mcap --dataset " + q(ds) + " --out " + q(out) + " --estimates " + q(est)),
+        expected, out);
+    CHECK(cli::run("export-mcap --dataset " + q(ds) + " --out " + q(out) + " --estimates " + q(est))
+              .err.find(est.string()) != std::string::npos);
   }
   const fs::path existing = write(dir / "existing.mcap", "mine");
   const cli::Streams e = cli::run("export-mcap --dataset " + q(ds) + " --out " + q(existing));
   CHECK(e.exit_code == 1);
   CHECK(e.err.find("exists; pass --overwrite") != std::string::npos);
   CHECK(read_text(existing) == "mine");
-  require_clean_failure(cli::run("export-mcap --dataset " + q(ds) + " --out " + q(ds / "sensor/x.mcap")), "inside the input", ds / "sensor/x.mcap");
-  require_clean_failure(cli::run("export-mcap --dataset " + q(ds) + " --out " + q(dir / "nowhere/x.mcap")), "does not exist", dir / "nowhere/x.mcap");
+  require_clean_failure(
+      cli::run("export-mcap --dataset " + q(ds) + " --out " + q(ds / "sensor/x.mcap")),
+      "inside the input", ds / "sensor/x.mcap");
+  require_clean_failure(
+      cli::run("export-mcap --dataset " + q(ds) + " --out " + q(dir / "nowhere/x.mcap")),
+      "does not exist", dir / "nowhere/x.mcap");
   // import-mcap over a folder it did not write.
   write(dir / "theirs/notes.txt", "keep");
   const cli::Streams t = cli::run("import-mcap --mcap " + q(good) + " --out " + q(dir / "theirs"));
@@ -535,21 +608,28 @@ TEST_CASE("malformed bags and inputs: a clear error, non-zero exit, no partial o
   CHECK(cli::run("import-mcap --mcap " + q(good)).exit_code == 2);  // neither --out nor --list
 }
 
-TEST_CASE("truth/labels/*.label hold SemanticKITTI ids, truth/labels.yaml their table, and the oracle reads them") {
+TEST_CASE(
+    "truth/labels/*.label hold SemanticKITTI ids, truth/labels.yaml their table, and the oracle "
+    "reads them") {
   const fs::path dir = kRoot / "labels";
-  const fs::path scenario = write(dir / "tiny.yaml",
-                                  "format: ugvreg-scenario-1\nname: tiny\nseed: 1\n"
-                                  "scene:\n  generate: {seed: 7, size_m: 60, num_vehicles: 4, num_containers: 1}\n"
-                                  "route:\n  waypoints_m: [[14, 30], [30, 30], [30, 42]]\n  speed_mps: 2.0\nframes: {period_s: 1.0}\n"
-                                  "camera: {width_px: 160, height_px: 120, hfov_deg: 90}\nlocalizer: {num_particles: 200}\n");
-  REQUIRE(cli::run("simulate --scenario " + q(scenario) + " --out " + q(dir / "ds")).exit_code == 0);
-  const std::map<std::uint32_t, std::string> kitti = {{0, "unlabeled"}, {10, "car"}, {40, "road"}, {48, "sidewalk"}, {50, "building"},
-                                                      {70, "vegetation"}, {71, "trunk"}, {72, "terrain"}, {99, "other-object"}};
+  const fs::path scenario = write(
+      dir / "tiny.yaml",
+      "format: ugvreg-scenario-1\nname: tiny\nseed: 1\n"
+      "scene:\n  generate: {seed: 7, size_m: 60, num_vehicles: 4, num_containers: 1}\n"
+      "route:\n  waypoints_m: [[14, 30], [30, 30], [30, 42]]\n  speed_mps: 2.0\nframes: {period_s: "
+      "1.0}\n"
+      "camera: {width_px: 160, height_px: 120, hfov_deg: 90}\nlocalizer: {num_particles: 200}\n");
+  REQUIRE(cli::run("simulate --scenario " + q(scenario) + " --out " + q(dir / "ds")).exit_code ==
+          0);
+  const std::map<std::uint32_t, std::string> kitti = {
+      {0, "unlabeled"},   {10, "car"},   {40, "road"},    {48, "sidewalk"},    {50, "building"},
+      {70, "vegetation"}, {71, "trunk"}, {72, "terrain"}, {99, "other-object"}};
   std::map<std::uint32_t, std::size_t> seen;
   std::set<std::uint32_t> instances;
   for (const auto& e : fs::directory_iterator(dir / "ds/truth/labels")) {
     const std::string b = read_text(e.path());
-    const std::string pcd = read_text(dir / "ds/sensor/scans" / (e.path().stem().string() + ".pcd"));
+    const std::string pcd =
+        read_text(dir / "ds/sensor/scans" / (e.path().stem().string() + ".pcd"));
     const std::size_t points = std::stoul(pcd.substr(pcd.find("\nPOINTS ") + 8));
     REQUIRE(b.size() == 4 * points);
     for (std::size_t i = 0; i < points; ++i) {
@@ -559,24 +639,29 @@ TEST_CASE("truth/labels/*.label hold SemanticKITTI ids, truth/labels.yaml their 
       if (v >> 16) instances.insert(v >> 16);
     }
   }
-  for (const auto& [id, n] : seen) CHECK(kitti.count(id) == 1);  // only SemanticKITTI ids, none of the old 1..9
-  CHECK(seen.count(40));   // road
-  CHECK(seen.count(50));   // building
-  CHECK(seen.count(10));   // the scene's vehicles, with instance ids
+  for (const auto& [id, n] : seen)
+    CHECK(kitti.count(id) == 1);  // only SemanticKITTI ids, none of the old 1..9
+  CHECK(seen.count(40));          // road
+  CHECK(seen.count(50));          // building
+  CHECK(seen.count(10));          // the scene's vehicles, with instance ids
   CHECK(!instances.empty());
   // labels.yaml: semantic-kitti.yaml's keys; learning_map takes each id to the ugvreg class.
   const std::string yaml = read_text(dir / "ds/truth/labels.yaml");
-  for (const char* key : {"\nlabels:\n", "\ncolor_map:\n", "\nlearning_map:\n", "\nlearning_map_inv:\n", "\nlearning_ignore:\n"})
+  for (const char* key : {"\nlabels:\n", "\ncolor_map:\n", "\nlearning_map:\n",
+                          "\nlearning_map_inv:\n", "\nlearning_ignore:\n"})
     CHECK(yaml.find(key) != std::string::npos);
   CHECK(yaml.find("  40: road\n") != std::string::npos);
   CHECK(yaml.find("  72: terrain\n") != std::string::npos);
   CHECK(yaml.find("  99: other-object\n") != std::string::npos);
-  CHECK(yaml.find("  40: [255, 0, 255]\n") != std::string::npos);  // semantic-kitti.yaml's road colour (B G R)
+  CHECK(yaml.find("  40: [255, 0, 255]\n") !=
+        std::string::npos);  // semantic-kitti.yaml's road colour (B G R)
   const std::string learning = yaml.substr(yaml.find("\nlearning_map:\n"));
   CHECK(learning.find("  40: 1\n") != std::string::npos);  // road -> ugvreg road
   CHECK(learning.find("  10: 8\n") != std::string::npos);  // car -> vehicle
   // The oracle ablation reads them through that map: with the map broken it must fail.
-  const std::string oracle = "localize --method range-semantic --semantics oracle --cache '' --dataset " + q(dir / "ds") + " --out ";
+  const std::string oracle =
+      "localize --method range-semantic --semantics oracle --cache '' --dataset " + q(dir / "ds") +
+      " --out ";
   const cli::Streams ok = cli::run(oracle + q(dir / "oracle"));
   INFO(ok.err);
   CHECK(ok.exit_code == 0);

@@ -1,10 +1,8 @@
-#include <catch2/catch.hpp>
-
-#include <limits>
-
 #include <algorithm>
 #include <array>
+#include <catch2/catch.hpp>
 #include <cstdlib>
+#include <limits>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -42,16 +40,22 @@ TEST_CASE("DEM region growing puts the wall of a blurred building at its true fo
     REQUIRE(cv::countNonZero(rim) > 0);  // what the band must return to the ground
     const cv::Mat ground = localizer::dem_ground_region(dem);
     // Exact but next to the four corners, which the blur rounds off.
-    const std::array<cv::Point, 4> corners{{box.tl(), {box.x + box.width - 1, box.y}, {box.x, box.y + box.height - 1},
+    const std::array<cv::Point, 4> corners{{box.tl(),
+                                            {box.x + box.width - 1, box.y},
+                                            {box.x, box.y + box.height - 1},
                                             box.br() - cv::Point(1, 1)}};
     const auto near_corner = [&corners](int c, int r) {
-      return std::any_of(corners.begin(), corners.end(), [&](const cv::Point& k) { return std::abs(k.x - c) <= 1 && std::abs(k.y - r) <= 1; });
+      return std::any_of(corners.begin(), corners.end(), [&](const cv::Point& k) {
+        return std::abs(k.x - c) <= 1 && std::abs(k.y - r) <= 1;
+      });
     };
     for (int r = 0; r < dem.rows; ++r)
       for (int c = 0; c < dem.cols; ++c) {
         if (near_corner(c, r)) continue;
         // A ridge narrower than the blur is concave across: its outline comes out a pixel wider.
-        if (height < 5.0f && !box.contains({c, r}) && (box + cv::Size(2, 2) - cv::Point(1, 1)).contains({c, r})) continue;
+        if (height < 5.0f && !box.contains({c, r}) &&
+            (box + cv::Size(2, 2) - cv::Point(1, 1)).contains({c, r}))
+          continue;
         INFO("pixel " << c << "," << r);
         REQUIRE((ground.at<std::uint8_t>(r, c) == 0) == box.contains({c, r}));
       }
@@ -98,10 +102,12 @@ TEST_CASE("the Delaunay rule flags exactly the points of a wall") {
     for (int k = 0; k < 10; ++k) pts.emplace_back(5.0f, 0.1f * j, -1.0f + 0.2f * k);
   const std::vector<int> obstacles = localizer::scan_obstacles(pts);
   REQUIRE(obstacles.size() == pts.size() - static_cast<std::size_t>(first_wall));
-  for (std::size_t k = 0; k < obstacles.size(); ++k) CHECK(obstacles[k] == first_wall + static_cast<int>(k));
+  for (std::size_t k = 0; k < obstacles.size(); ++k)
+    CHECK(obstacles[k] == first_wall + static_cast<int>(k));
 }
 
-TEST_CASE("the Delaunay rule: a 15 cm kerb is not an obstacle, a 30 cm step is, on its upper edge") {
+TEST_CASE(
+    "the Delaunay rule: a 15 cm kerb is not an obstacle, a 30 cm step is, on its upper edge") {
   for (const float step : {0.15f, 0.30f}) {
     std::vector<Eigen::Vector3f> pts = ground_grid();
     for (Eigen::Vector3f& p : pts)
@@ -119,15 +125,16 @@ TEST_CASE("the Delaunay rule: a 15 cm kerb is not an obstacle, a 30 cm step is, 
 
 TEST_CASE("the Delaunay rule ignores the robot's body and points beyond range") {
   std::vector<Eigen::Vector3f> pts = ground_grid();
-  pts.emplace_back(0.3f, 0.0f, 0.5f);    // on the robot
-  pts.emplace_back(60.0f, 0.0f, 5.0f);   // too far
+  pts.emplace_back(0.3f, 0.0f, 0.5f);   // on the robot
+  pts.emplace_back(60.0f, 0.0f, 5.0f);  // too far
   localizer::ScanObstacleConfig cfg;
   cfg.max_range_m = 40.0;
   CHECK(localizer::scan_obstacles(pts, cfg).empty());
 }
 
 TEST_CASE("scan rasterisation puts points in north-up cells with majority labels") {
-  const std::vector<Eigen::Vector3f> pts{{1.0f, 0.0f, 0.0f}, {1.05f, 0.05f, 1.0f}, {1.02f, 0.02f, 2.0f}, {0.0f, -2.0f, 0.0f}};
+  const std::vector<Eigen::Vector3f> pts{
+      {1.0f, 0.0f, 0.0f}, {1.05f, 0.05f, 1.0f}, {1.02f, 0.02f, 2.0f}, {0.0f, -2.0f, 0.0f}};
   const std::vector<int> idx{0, 1, 2, 3};
   const std::vector<std::uint8_t> labels{4, 5, 5, 255};
   const localizer::ScanGrid g = localizer::rasterize_scan(pts, idx, labels, 0.5, 10);
@@ -145,7 +152,8 @@ TEST_CASE("scan rasterisation puts points in north-up cells with majority labels
   CHECK(std::isinf(g.lowest_z_m.at<float>(0, 0)));
 }
 
-TEST_CASE("DEM region growing: NoData (NaN) is never ground, neither a large block nor a small hole") {
+TEST_CASE(
+    "DEM region growing: NoData (NaN) is never ground, neither a large block nor a small hole") {
   const float nan = std::numeric_limits<float>::quiet_NaN();
   // Flat ground with a large NoData block (larger than the ground) and two small NoData holes.
   cv::Mat dem(60, 80, CV_32F, cv::Scalar(0.0f));
@@ -154,7 +162,9 @@ TEST_CASE("DEM region growing: NoData (NaN) is never ground, neither a large blo
   dem(cv::Rect(15, 40, 2, 2)).setTo(nan);
   const cv::Mat ground = localizer::dem_ground_region(dem);
   CHECK(cv::countNonZero(ground & (dem != dem)) == 0);
-  CHECK(cv::countNonZero(ground) >= 30 * 60 - 5 - 60 * 2);  // the rest (less the edge pixels) is ground
+  CHECK(cv::countNonZero(ground) >=
+        30 * 60 - 5 - 60 * 2);  // the rest (less the edge pixels) is ground
   // A DEM that is all NoData has no ground at all.
-  CHECK(cv::countNonZero(localizer::dem_ground_region(cv::Mat(20, 20, CV_32F, cv::Scalar(nan)))) == 0);
+  CHECK(cv::countNonZero(localizer::dem_ground_region(cv::Mat(20, 20, CV_32F, cv::Scalar(nan)))) ==
+        0);
 }

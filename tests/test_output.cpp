@@ -1,11 +1,10 @@
 // The output policy (tools/output.hpp): nothing a user had is deleted or replaced, outputs
 // appear whole or not at all, and what a killed process left behind is cleaned up or put back.
-#include <catch2/catch.hpp>
-
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -20,7 +19,8 @@ using ugvreg::OutputFolder;
 
 namespace {
 
-const fs::path kRoot = fs::temp_directory_path() / ("ugvreg_test_output_" + std::to_string(::getpid()));
+const fs::path kRoot =
+    fs::temp_directory_path() / ("ugvreg_test_output_" + std::to_string(::getpid()));
 const RemoveAtExit kCleanup{kRoot};
 
 fs::path fresh(const std::string& name) {
@@ -42,8 +42,8 @@ std::string read(const fs::path& file) {
   return s.str();
 }
 
-std::string refusal(const fs::path& out, const std::string& command, const std::vector<fs::path>& inputs,
-                    bool overwrite = false) {
+std::string refusal(const fs::path& out, const std::string& command,
+                    const std::vector<fs::path>& inputs, bool overwrite = false) {
   try {
     ugvreg::check_output(out, command, inputs, overwrite);
   } catch (const OutputError& e) {
@@ -85,14 +85,18 @@ TEST_CASE("--out must name a folder ugvreg may write", "[output]") {
 
   CHECK_THAT(refusal("", "localize", {}), Catch::Contains("--out is empty"));
   CHECK_THAT(refusal(".", "localize", {}), Catch::Contains("current folder"));
-  CHECK_THAT(refusal(fs::current_path().parent_path(), "localize", {}), Catch::Contains("current folder"));
+  CHECK_THAT(refusal(fs::current_path().parent_path(), "localize", {}),
+             Catch::Contains("current folder"));
   CHECK_THAT(refusal(root / "notes.txt", "localize", {}), Catch::Contains("not a folder"));
-  CHECK_THAT(refusal(root / "theirs", "localize", {}), Catch::Contains("was not written by ugvreg"));
+  CHECK_THAT(refusal(root / "theirs", "localize", {}),
+             Catch::Contains("was not written by ugvreg"));
   CHECK_THAT(refusal(root / "theirs", "localize", {}), Catch::Contains("theirs"));
   CHECK_THAT(refusal(dataset, "localize", {dataset}), Catch::Contains("is the input"));
-  CHECK_THAT(refusal(dataset / "sensor" / "est", "localize", {dataset}), Catch::Contains("inside the input"));
+  CHECK_THAT(refusal(dataset / "sensor" / "est", "localize", {dataset}),
+             Catch::Contains("inside the input"));
   CHECK_THAT(refusal(root, "localize", {dataset}), Catch::Contains("contains the input"));
-  CHECK_THAT(refusal(root / "x" / ".." / "dataset", "localize", {dataset}), Catch::Contains("is the input"));
+  CHECK_THAT(refusal(root / "x" / ".." / "dataset", "localize", {dataset}),
+             Catch::Contains("is the input"));
   // --overwrite replaces an unrelated folder, but never an input, a file or the current folder.
   CHECK(refusal(root / "theirs", "localize", {}, true).empty());
   CHECK_THAT(refusal(dataset, "localize", {dataset}, true), Catch::Contains("is the input"));
@@ -140,7 +144,8 @@ TEST_CASE("an output replaces only an earlier output of the same command, whole"
   for (const auto& e : fs::directory_iterator(root)) CHECK(e.path().filename() == "estimates");
 }
 
-TEST_CASE("what a killed command left is cleaned up by the next one, earlier outputs intact", "[output]") {
+TEST_CASE("what a killed command left is cleaned up by the next one, earlier outputs intact",
+          "[output]") {
   const fs::path root = fresh("killed");
   const fs::path out = root / "estimates";
   {
@@ -179,6 +184,8 @@ TEST_CASE("a file written atomically is its old self or complete", "[output]") {
   ugvreg::write_file_atomically(file, "one");
   ugvreg::write_file_atomically(file, "two");
   CHECK(read(file) == "two");
-  for (const auto& e : fs::directory_iterator(root)) CHECK(e.path().filename() == "evaluation.json");
-  CHECK_THROWS_WITH(ugvreg::write_file_atomically(root / "missing" / "x.json", "x"), Catch::Contains("missing"));
+  for (const auto& e : fs::directory_iterator(root))
+    CHECK(e.path().filename() == "evaluation.json");
+  CHECK_THROWS_WITH(ugvreg::write_file_atomically(root / "missing" / "x.json", "x"),
+                    Catch::Contains("missing"));
 }

@@ -1,6 +1,5 @@
 // Particle filter (§III-C) on a synthetic likelihood.
 #include <catch2/catch.hpp>
-
 #include <cmath>
 #include <map>
 #include <utility>
@@ -67,8 +66,9 @@ TEST_CASE("particle filter is deterministic for a seed", "[particle_filter]") {
   CHECK(a.particles() != c.particles());
 }
 
-TEST_CASE("predict: mean displacement is the prior displacement, noise fills a disc of radius lambda",
-          "[particle_filter]") {
+TEST_CASE(
+    "predict: mean displacement is the prior displacement, noise fills a disc of radius lambda",
+    "[particle_filter]") {
   ParticleFilterConfig config;
   config.num_particles = 20000;
   ParticleFilter pf(config, 11);
@@ -93,15 +93,16 @@ TEST_CASE("predict: mean displacement is the prior displacement, noise fills a d
   CHECK(max_r > 14.9);
 }
 
-TEST_CASE("all-zero likelihood: prior-only weights, or uniform reinitialisation", "[particle_filter]") {
+TEST_CASE("all-zero likelihood: prior-only weights, or uniform reinitialisation",
+          "[particle_filter]") {
   const auto zero = [](const Eigen::Vector2d&) { return 0.0; };
   ParticleFilter pf(ParticleFilterConfig{}, 5);
   pf.init_uniform(grid_pixels(300));
   const Eigen::Vector2d mean(40.0, 250.0);
   pf.update(zero, Gaussian2{mean, 100.0 * Eigen::Matrix2d::Identity()});
   CHECK((pf.estimate() - mean).norm() < 5.0);  // weights = the prior alone
-  pf.predict({0.0, 0.0});  // resamples around the prior
-  pf.update(zero, std::nullopt);  // no information at all: global localisation again
+  pf.predict({0.0, 0.0});                      // resamples around the prior
+  pf.update(zero, std::nullopt);               // no information at all: global localisation again
   CHECK((pf.estimate() - Eigen::Vector2d(150.0, 150.0)).norm() < 10.0);
   CHECK(pf.spread_px() > 100.0);
 }
@@ -113,9 +114,12 @@ TEST_CASE("particle filter rejects bad input", "[particle_filter]") {
   ParticleFilter pf(ParticleFilterConfig{}, 1);
   CHECK_THROWS_AS(pf.init_uniform({}), std::runtime_error);
   pf.init_uniform(grid_pixels(10));
-  CHECK_THROWS_AS(pf.update([](const Eigen::Vector2d&) { return -1.0; }, std::nullopt), std::runtime_error);
-  CHECK_THROWS_AS(pf.update([](const Eigen::Vector2d&) { return NAN; }, std::nullopt), std::runtime_error);
-  CHECK_THROWS_AS(pf.update([](const Eigen::Vector2d&) { return 1.0; }, Gaussian2{{0, 0}, Eigen::Matrix2d::Zero()}),
+  CHECK_THROWS_AS(pf.update([](const Eigen::Vector2d&) { return -1.0; }, std::nullopt),
+                  std::runtime_error);
+  CHECK_THROWS_AS(pf.update([](const Eigen::Vector2d&) { return NAN; }, std::nullopt),
+                  std::runtime_error);
+  CHECK_THROWS_AS(pf.update([](const Eigen::Vector2d&) { return 1.0; },
+                            Gaussian2{{0, 0}, Eigen::Matrix2d::Zero()}),
                   std::runtime_error);
   CHECK_THROWS_AS(pf.predict({NAN, 0.0}), std::runtime_error);
 }
@@ -156,7 +160,8 @@ TEST_CASE("systematic resampling: particle i gets floor or ceil of n w_i copies,
   for (const auto& [p, c] : copies) total += c;
   CHECK(total == 1000);
   CHECK(copies.size() == survivors);  // every particle is a copy of one before
-  REQUIRE(max_weight > 2.0 / 1000.0);  // the test means something: some particles get several copies
+  REQUIRE(max_weight >
+          2.0 / 1000.0);  // the test means something: some particles get several copies
   // Equal weights afterwards, and the mean is kept to within the resampling error.
   for (double x : pf.weights()) CHECK(x == 1.0 / 1000.0);
   CHECK((pf.estimate() - mean_before).norm() < 2.0);

@@ -3,9 +3,8 @@
 // rotated, offset frame. No dataset and no descriptors: what is checked is the online part of
 // the method, the RANSAC + Procrustes prior, the particle filter that follows it, the
 // re-localization when the two disagree, and the FULL fit.
-#include <catch2/catch.hpp>
-
 #include <Eigen/Geometry>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <vector>
 
@@ -45,7 +44,9 @@ std::vector<StampedPose> slam_of(const std::vector<TruePose>& poses) {
   for (std::size_t k = 0; k < poses.size(); ++k) {
     StampedPose s;
     s.t_s = static_cast<double>(k);
-    s.T.linear() = Eigen::AngleAxisd(poses[k].yaw_rad + 30.0 * kPi / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    s.T.linear() =
+        Eigen::AngleAxisd(poses[k].yaw_rad + 30.0 * kPi / 180.0, Eigen::Vector3d::UnitZ())
+            .toRotationMatrix();
     s.T.translation().head<2>() = T_slam_map() * poses[k].p;
     slam.push_back(s);
   }
@@ -53,7 +54,8 @@ std::vector<StampedPose> slam_of(const std::vector<TruePose>& poses) {
 }
 
 // Every pixel of the grid is traversable; frame k's S is a Gaussian bump (sigma 1 m) at peaks[k].
-Observations observations(const std::vector<Eigen::Vector2d>& peaks, const std::vector<TruePose>& poses) {
+Observations observations(const std::vector<Eigen::Vector2d>& peaks,
+                          const std::vector<TruePose>& poses) {
   Observations obs;
   obs.method = Method::kRange;
   obs.grid = MapGrid{kRes_m, 0.0, kSize_px * kRes_m, kSize_px, kSize_px};
@@ -95,11 +97,14 @@ LocalizerConfig config() {
 double yaw_error_deg(const Eigen::Isometry3d& T, double truth_rad) {
   return std::abs(std::remainder(yaw_of(T) - truth_rad, 2 * kPi)) * 180.0 / kPi;
 }
-double error_m(const Eigen::Vector2d& estimate, const TruePose& truth) { return (estimate - truth.p).norm(); }
+double error_m(const Eigen::Vector2d& estimate, const TruePose& truth) {
+  return (estimate - truth.p).norm();
+}
 
 }  // namespace
 
-TEST_CASE("track: the prior and the particle filter follow a known trajectory, FULL recovers it", "[pipeline]") {
+TEST_CASE("track: the prior and the particle filter follow a known trajectory, FULL recovers it",
+          "[pipeline]") {
   const std::vector<TruePose> poses = route();
   std::vector<Eigen::Vector2d> peaks;
   for (const TruePose& p : poses) peaks.push_back(p.p);
@@ -120,10 +125,12 @@ TEST_CASE("track: the prior and the particle filter follow a known trajectory, F
       CHECK(f.prior_inliers == static_cast<int>(k));
       CHECK(yaw_error_deg(r.online[k].T, poses[k].yaw_rad) < 1.0);
     } else {
-      CHECK(yaw_of(r.online[k].T) == Approx(poses[k].yaw_rad).margin(1e-12));  // the best shift's heading
+      CHECK(yaw_of(r.online[k].T) ==
+            Approx(poses[k].yaw_rad).margin(1e-12));  // the best shift's heading
     }
     CHECK(error_m(f.estimate_map, poses[k]) < (f.has_prior ? 0.5 : 1.5));
-    CHECK((r.online[k].T.translation().head<2>() - f.estimate_map).norm() == Approx(0.0).margin(1e-12));
+    CHECK((r.online[k].T.translation().head<2>() - f.estimate_map).norm() ==
+          Approx(0.0).margin(1e-12));
     CHECK(r.online[k].t_s == obs.frames[k].t_s);
   }
   REQUIRE(r.full.size() == poses.size());
@@ -145,14 +152,16 @@ TEST_CASE("track: the prior and the particle filter follow a known trajectory, F
   CHECK(any_difference);
 }
 
-TEST_CASE("track: particles that followed an early wrong fit are redrawn from the right prior", "[pipeline]") {
+TEST_CASE("track: particles that followed an early wrong fit are redrawn from the right prior",
+          "[pipeline]") {
   // The first four frames' S peaks 25 m north of the truth, on a parallel street, consistently:
   // the first prior is wrong and the particles follow it. From frame 9 on the right
   // predictions outnumber the wrong ones, RANSAC's prior moves to the truth, the particles lie
   // far outside its covariance and are redrawn from it.
   const std::vector<TruePose> poses = route();
   std::vector<Eigen::Vector2d> peaks;
-  for (std::size_t k = 0; k < poses.size(); ++k) peaks.push_back(poses[k].p + Eigen::Vector2d(0.0, k < 4 ? 25.0 : 0.0));
+  for (std::size_t k = 0; k < poses.size(); ++k)
+    peaks.push_back(poses[k].p + Eigen::Vector2d(0.0, k < 4 ? 25.0 : 0.0));
   const LocalizationResult r = track(observations(peaks, poses), slam_of(poses), config(), 1);
   std::size_t relocalized_at = 0;
   int relocalizations = 0;
@@ -167,7 +176,8 @@ TEST_CASE("track: particles that followed an early wrong fit are redrawn from th
   for (std::size_t k = 0; k < poses.size(); ++k) {
     INFO("frame " << k);
     const FrameResult& f = r.frames[k];
-    if (k >= 3 && k < relocalized_at) CHECK(error_m(f.prior_map, poses[k]) == Approx(25.0).margin(1.0));
+    if (k >= 3 && k < relocalized_at)
+      CHECK(error_m(f.prior_map, poses[k]) == Approx(25.0).margin(1.0));
     if (k < relocalized_at) CHECK(error_m(f.estimate_map, poses[k]) > 20.0);
     if (k >= relocalized_at) {
       CHECK(error_m(f.prior_map, poses[k]) < 0.4);

@@ -1,7 +1,6 @@
 // Tests of sim::Raycaster (the Embree wrapper) on tiny analytic scenes built in code.
-#include <catch2/catch.hpp>
-
 #include <Eigen/Geometry>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -10,9 +9,9 @@
 
 namespace {
 
+using Eigen::Vector3f;
 using sim::FlatScene;
 using sim::SemanticClass;
-using Eigen::Vector3f;
 
 void add_triangle(FlatScene& s, const Vector3f& a, const Vector3f& b, const Vector3f& c,
                   SemanticClass cls = SemanticClass::kBuilding, std::uint16_t instance = 0,
@@ -26,8 +25,9 @@ void add_triangle(FlatScene& s, const Vector3f& a, const Vector3f& b, const Vect
 }
 
 // Two triangles sharing the diagonal a-c.
-void add_quad(FlatScene& s, const Vector3f& a, const Vector3f& b, const Vector3f& c, const Vector3f& d,
-              SemanticClass cls = SemanticClass::kBuilding, std::uint16_t instance = 0) {
+void add_quad(FlatScene& s, const Vector3f& a, const Vector3f& b, const Vector3f& c,
+              const Vector3f& d, SemanticClass cls = SemanticClass::kBuilding,
+              std::uint16_t instance = 0) {
   add_triangle(s, a, b, c, cls, instance);
   add_triangle(s, a, c, d, cls, instance);
 }
@@ -35,7 +35,9 @@ void add_quad(FlatScene& s, const Vector3f& a, const Vector3f& b, const Vector3f
 // An axis-aligned box [lo, hi] of 12 triangles.
 FlatScene box_scene(const Vector3f& lo, const Vector3f& hi) {
   FlatScene s;
-  auto corner = [&](int i) { return Vector3f(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(), i & 4 ? hi.z() : lo.z()); };
+  auto corner = [&](int i) {
+    return Vector3f(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(), i & 4 ? hi.z() : lo.z());
+  };
   add_quad(s, corner(0), corner(1), corner(3), corner(2));  // z = lo
   add_quad(s, corner(4), corner(5), corner(7), corner(6));  // z = hi
   add_quad(s, corner(0), corner(1), corner(5), corner(4));  // y = lo
@@ -54,7 +56,8 @@ Vector3f unit_vector(std::uint64_t i) {
     return static_cast<float>(static_cast<double>((x ^ (x >> 31)) >> 11) * 0x1.0p-53) * 2.0f - 1.0f;
   };
   Vector3f v;
-  do v = Vector3f(next(), next(), next()); while (v.squaredNorm() < 0.01f || v.squaredNorm() > 1.0f);
+  do v = Vector3f(next(), next(), next());
+  while (v.squaredNorm() < 0.01f || v.squaredNorm() > 1.0f);
   return v.normalized();
 }
 
@@ -62,7 +65,8 @@ Vector3f unit_vector(std::uint64_t i) {
 
 TEST_CASE("a ray hits a triangle at the analytic range with an oriented unit normal") {
   FlatScene s;
-  add_triangle(s, {5, -1, -1}, {5, 1, -1}, {5, 0, 2}, SemanticClass::kVehicle, 7, {0.1f, 0.2f, 0.3f});
+  add_triangle(s, {5, -1, -1}, {5, 1, -1}, {5, 0, 2}, SemanticClass::kVehicle, 7,
+               {0.1f, 0.2f, 0.3f});
   const sim::Raycaster rc(s);
   REQUIRE(rc.num_triangles() == 1);
 
@@ -160,7 +164,8 @@ TEST_CASE("every ray from inside a closed box hits it at the analytic range") {
   }
 }
 
-TEST_CASE("packet tracing equals single-ray tracing bit for bit, and inactive lanes report no hit") {
+TEST_CASE(
+    "packet tracing equals single-ray tracing bit for bit, and inactive lanes report no hit") {
   FlatScene s = box_scene({-20, -20, -3}, {20, 20, 10});
   for (int k = 0; k < 40; ++k) {  // clutter: small slanted triangles
     const Vector3f c = 8.0f * unit_vector(1000u + static_cast<std::uint64_t>(k));

@@ -2,24 +2,22 @@
 // (docs/DATASET.md "Converting real logs"), without the simulator: a DEM and orthophoto written
 // with OpenCV, YAML and CSV written as text, ASCII PCD scans computed analytically, and a SLAM
 // trajectory in its own frame. The localizer (RANGE) must recover the whole trajectory.
-#include <catch2/catch.hpp>
-
-#include "hand_log.hpp"
-
 #include <unistd.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
-#include <optional>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "hand_log.hpp"
 #include "localizer/dataset.hpp"
 #include "localizer/pipeline.hpp"
 #include "temp_dir.hpp"
@@ -31,7 +29,8 @@ using namespace hand_log;
 }  // namespace
 
 TEST_CASE("a hand-assembled log (no simulator) is localized to within half a metre") {
-  const fs::path dir = fs::temp_directory_path() / ("ugvreg_test_real_log_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("ugvreg_test_real_log_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   assemble(dir);
   const localizer::Dataset dataset = localizer::Dataset::open(dir);
@@ -44,15 +43,18 @@ TEST_CASE("a hand-assembled log (no simulator) is localized to within half a met
   // default, whose wide plateaus of equal S let the lowest-index tie-break pull x^_t north-west.
   config.score.range_threshold_m = 1.0;
   const localizer::Observations observations = localizer::observe(dataset, config, nullptr);
-  const localizer::LocalizationResult result = localizer::track(observations, dataset.slam(), config, 1);
+  const localizer::LocalizationResult result =
+      localizer::track(observations, dataset.slam(), config, 1);
 
   const std::vector<TruePose> poses = truth();
   REQUIRE(result.full.size() == poses.size());
   double worst_m = 0.0;
   for (std::size_t k = 0; k < poses.size(); ++k) {
     const Eigen::Vector2d est = result.full[k].T.translation().head<2>();
-    UNSCOPED_INFO(k << " full err " << (est - Eigen::Vector2d(poses[k].x, poses[k].y)).norm() << " pred err "
-                    << (observations.frames[k].prediction_map - Eigen::Vector2d(poses[k].x, poses[k].y)).norm());
+    UNSCOPED_INFO(
+        k << " full err " << (est - Eigen::Vector2d(poses[k].x, poses[k].y)).norm() << " pred err "
+          << (observations.frames[k].prediction_map - Eigen::Vector2d(poses[k].x, poses[k].y))
+                 .norm());
     worst_m = std::max(worst_m, (est - Eigen::Vector2d(poses[k].x, poses[k].y)).norm());
     const Eigen::Matrix3d R = result.full[k].T.linear();
     const double yaw_err = std::remainder(std::atan2(R(1, 0), R(0, 0)) - poses[k].yaw_rad, 2 * kPi);
@@ -65,8 +67,6 @@ TEST_CASE("a hand-assembled log (no simulator) is localized to within half a met
 }
 
 namespace {
-
-
 
 bool same_descriptors(const localizer::MapDescriptors& a, const localizer::MapDescriptors& b) {
   return a.pixels == b.pixels && a.range == b.range && a.label == b.label && a.passed == b.passed &&
@@ -86,12 +86,15 @@ class CraftedSemantics final : public localizer::SemanticSource {
       for (int c = 0; c < dem.cols; ++c)
         labels.at<std::uint8_t>(r, c) = static_cast<std::uint8_t>(
             dem.at<float>(r, c) > 1.0f ? localizer::MatchClass::kBuilding
-                                       : (c < dem.cols / 2 ? localizer::MatchClass::kGrass : localizer::MatchClass::kRoad));
+                                       : (c < dem.cols / 2 ? localizer::MatchClass::kGrass
+                                                           : localizer::MatchClass::kRoad));
     return labels;
   }
   localizer::FrameLabels frame_labels(const localizer::SensorFrame&, const localizer::Calibration&,
                                       const std::vector<int>& wanted) const override {
-    return {std::vector<std::uint8_t>(wanted.size(), static_cast<std::uint8_t>(localizer::MatchClass::kBuilding)), under_robot};
+    return {std::vector<std::uint8_t>(wanted.size(),
+                                      static_cast<std::uint8_t>(localizer::MatchClass::kBuilding)),
+            under_robot};
   }
 };
 
@@ -180,13 +183,16 @@ TEST_CASE("the descriptor cache is reused for the same inputs and recomputed whe
   CHECK(same_descriptors(no_band.map.descriptors, observe(band_fresh).map.descriptors));
 }
 
-TEST_CASE("surface gating: on grass the road pixels score 0, on road the grass pixels, unknown gates nothing") {
+TEST_CASE(
+    "surface gating: on grass the road pixels score 0, on road the grass pixels, unknown gates "
+    "nothing") {
   const hand_log::Scratch scratch("test_real_log", "gating");
   const localizer::Dataset dataset = localizer::Dataset::open(scratch.dir);
   localizer::LocalizerConfig config;
   config.method = localizer::Method::kRangeSemantic;
   CraftedSemantics semantics;
-  const localizer::Observations ungated = localizer::observe(dataset, config, &semantics);  // surface unknown
+  const localizer::Observations ungated =
+      localizer::observe(dataset, config, &semantics);  // surface unknown
   semantics.under_robot = localizer::Surface::kGrass;
   const localizer::Observations on_grass = localizer::observe(dataset, config, &semantics);
   semantics.under_robot = localizer::Surface::kRoad;
@@ -224,6 +230,7 @@ TEST_CASE("surface gating: on grass the road pixels score 0, on road the grass p
   // The prediction moves to the lawn when the robot is on grass.
   for (const localizer::FrameObservation& f : on_grass.frames) {
     const Eigen::Vector2d px = on_grass.grid.map_to_pixel(f.prediction_map);
-    CHECK(map.labels.at<std::uint8_t>(static_cast<int>(px.y()), static_cast<int>(px.x())) == kGrass);
+    CHECK(map.labels.at<std::uint8_t>(static_cast<int>(px.y()), static_cast<int>(px.x())) ==
+          kGrass);
   }
 }

@@ -1,7 +1,6 @@
 // sim::Renderer and the aerial products on analytic scenes with exact answers.
-#include <catch2/catch.hpp>
-
 #include <array>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -22,7 +21,8 @@ sim::Material material(SemanticClass c, const Eigen::Vector3f& albedo) {
   return {std::string(sim::class_info(c).name), c, albedo};
 }
 
-void add_quad(sim::Mesh& mesh, const std::array<Eigen::Vector3f, 4>& corners, const sim::Material& m) {
+void add_quad(sim::Mesh& mesh, const std::array<Eigen::Vector3f, 4>& corners,
+              const sim::Material& m) {
   const int base = static_cast<int>(mesh.vertices.size());
   for (const Eigen::Vector3f& p : corners) mesh.vertices.push_back(p);
   const std::uint16_t mi = mesh.material_index(m);
@@ -32,7 +32,8 @@ void add_quad(sim::Mesh& mesh, const std::array<Eigen::Vector3f, 4>& corners, co
 }
 
 // An axis-aligned box (all six faces).
-void add_box(sim::Mesh& mesh, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, const sim::Material& m) {
+void add_box(sim::Mesh& mesh, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi,
+             const sim::Material& m) {
   auto p = [&](int x, int y, int z) {
     return Eigen::Vector3f(x ? hi.x() : lo.x(), y ? hi.y() : lo.y(), z ? hi.z() : lo.z());
   };
@@ -45,8 +46,9 @@ void add_box(sim::Mesh& mesh, const Eigen::Vector3f& lo, const Eigen::Vector3f& 
 }
 
 void add_ground(sim::Mesh& mesh, float x0, float y0, float x1, float y1, const sim::Material& m) {
-  add_quad(mesh, {Eigen::Vector3f(x0, y0, 0), Eigen::Vector3f(x1, y0, 0), Eigen::Vector3f(x1, y1, 0),
-                  Eigen::Vector3f(x0, y1, 0)},
+  add_quad(mesh,
+           {Eigen::Vector3f(x0, y0, 0), Eigen::Vector3f(x1, y0, 0), Eigen::Vector3f(x1, y1, 0),
+            Eigen::Vector3f(x0, y1, 0)},
            m);
 }
 
@@ -58,7 +60,8 @@ const sim::Material kTrunk = material(SemanticClass::kTreeTrunk, {0.20f, 0.13f, 
 const sim::Material kCar = material(SemanticClass::kVehicle, {0.50f, 0.05f, 0.05f});
 
 sim::FlatScene finish(sim::Scene scene, float half_extent_m) {
-  scene.bounds_m = Eigen::AlignedBox2f(Eigen::Vector2f::Constant(-half_extent_m), Eigen::Vector2f::Constant(half_extent_m));
+  scene.bounds_m = Eigen::AlignedBox2f(Eigen::Vector2f::Constant(-half_extent_m),
+                                       Eigen::Vector2f::Constant(half_extent_m));
   return sim::flatten(scene);
 }
 
@@ -132,13 +135,16 @@ TEST_CASE("Orthophoto footprint and exact DEM of a box building", "[renderer]") 
   CHECK(cv::countNonZero(a.labels == static_cast<int>(SemanticClass::kGrass)) == 120 * 120 - 800);
   for (int r = 0; r < 120; r += 3) {
     for (int c = 0; c < 120; c += 3) {
-      const bool on_roof = a.labels.at<std::uint8_t>(r, c) == static_cast<int>(SemanticClass::kBuilding);
+      const bool on_roof =
+          a.labels.at<std::uint8_t>(r, c) == static_cast<int>(SemanticClass::kBuilding);
       REQUIRE(a.dem_m.at<float>(r, c) == Approx(on_roof ? 8.0f : 0.0f).margin(1e-3));
     }
   }
   // The orthophoto shows the roof apart from the grass.
-  const cv::Scalar roof_bgr = cv::mean(a.orthophoto, a.labels == static_cast<int>(SemanticClass::kBuilding));
-  const cv::Scalar grass_bgr = cv::mean(a.orthophoto, a.labels == static_cast<int>(SemanticClass::kGrass));
+  const cv::Scalar roof_bgr =
+      cv::mean(a.orthophoto, a.labels == static_cast<int>(SemanticClass::kBuilding));
+  const cv::Scalar grass_bgr =
+      cv::mean(a.orthophoto, a.labels == static_cast<int>(SemanticClass::kGrass));
   CHECK(roof_bgr[2] > grass_bgr[2] + 20);  // red-brown roof vs green grass
 }
 
@@ -148,7 +154,8 @@ TEST_CASE("Every class is drawn with its material program, in every season", "[r
   sim::Scene s;
   for (int k = 1; k <= 9; ++k) {
     const float x0 = -18.0f + 4.0f * static_cast<float>(k - 1);
-    add_ground(s.static_mesh, x0, -2, x0 + 4, 2, material(static_cast<SemanticClass>(k), {0.4f, 0.4f, 0.4f}));
+    add_ground(s.static_mesh, x0, -2, x0 + 4, 2,
+               material(static_cast<SemanticClass>(k), {0.4f, 0.4f, 0.4f}));
   }
   const sim::FlatScene scene = finish(s, 20);
   const sim::AerialGrid grid = sim::AerialGrid::covering(scene.bounds_m, 0.5);
@@ -158,19 +165,22 @@ TEST_CASE("Every class is drawn with its material program, in every season", "[r
     sim::Renderer r(scene, appearance);
     const sim::Renderer::Ortho o = r.render_ortho(grid);
     for (int k = 1; k <= 9; ++k) {
-      const cv::Rect inner(4 + 8 * (k - 1) + 2, 37, 4, 6);  // strip k: columns 4+8(k-1) .. +8, rows 36..43
+      const cv::Rect inner(4 + 8 * (k - 1) + 2, 37, 4,
+                           6);  // strip k: columns 4+8(k-1) .. +8, rows 36..43
       const cv::Mat labels = o.labels(inner), rgb = o.rgb(inner);
       CAPTURE(k, static_cast<int>(season));
       CHECK(cv::countNonZero(labels != k) == 0);
       cv::Mat grey;
       cv::cvtColor(rgb, grey, cv::COLOR_BGR2GRAY);
-      const bool see_through = season == sim::Season::kWinter && k == static_cast<int>(SemanticClass::kTreeCanopy);
+      const bool see_through =
+          season == sim::Season::kWinter && k == static_cast<int>(SemanticClass::kTreeCanopy);
       CHECK(cv::countNonZero(grey > 10) >= (see_through ? 1 : static_cast<int>(inner.area())));
     }
   }
 }
 
-TEST_CASE("Photogrammetric DEM keeps the roof and the ground, with noise and filled holes", "[renderer]") {
+TEST_CASE("Photogrammetric DEM keeps the roof and the ground, with noise and filled holes",
+          "[renderer]") {
   sim::DemConfig photo;
   photo.hole_fraction = 0.01f;
   const sim::AerialProducts a = sim::render_aerial(box_building_scene(), {}, 0.5, photo, 7);
@@ -203,8 +213,12 @@ TEST_CASE("Photogrammetric DEM keeps the roof and the ground, with noise and fil
 struct Agreement {
   double labels = 0.0, heights = 0.0;  // fractions of all pixels
   std::array<int, sim::kNumSemanticClasses> reference{}, rendered{}, both{};
-  double recall(int c) const { return reference[c] > 0 ? double(both[c]) / double(reference[c]) : 0.0; }
-  double precision(int c) const { return rendered[c] > 0 ? double(both[c]) / double(rendered[c]) : 0.0; }
+  double recall(int c) const {
+    return reference[c] > 0 ? double(both[c]) / double(reference[c]) : 0.0;
+  }
+  double precision(int c) const {
+    return rendered[c] > 0 ? double(both[c]) / double(rendered[c]) : 0.0;
+  }
 };
 
 static Agreement raycast_agreement(const sim::FlatScene& scene, const sim::AerialProducts& a) {
@@ -214,7 +228,8 @@ static Agreement raycast_agreement(const sim::FlatScene& scene, const sim::Aeria
   for (int r = 0; r < a.grid.height_px; ++r) {
     for (int c = 0; c < a.grid.width_px; ++c) {
       const Eigen::Vector2d xy = a.grid.pixel_centre(c, r);
-      const auto hit = raycaster.intersect(Eigen::Vector3f(float(xy.x()), float(xy.y()), 100.0f), -Eigen::Vector3f::UnitZ(), 200.0f);
+      const auto hit = raycaster.intersect(Eigen::Vector3f(float(xy.x()), float(xy.y()), 100.0f),
+                                           -Eigen::Vector3f::UnitZ(), 200.0f);
       const int expected = hit ? static_cast<int>(raycaster.triangle_class(hit->triangle)) : 0;
       const int label = a.labels.at<std::uint8_t>(r, c);
       agree += label == expected;
@@ -235,7 +250,8 @@ static Agreement raycast_agreement(const sim::FlatScene& scene, const sim::Aeria
 // least `min_fraction` agree; for every class of at least `min_pixels` reference pixels.
 static void check_classes_agree(const Agreement& g, double min_fraction, int min_pixels) {
   for (int c = 0; c < sim::kNumSemanticClasses; ++c) {
-    CAPTURE(sim::class_info(static_cast<SemanticClass>(c)).name, g.reference[c], g.rendered[c], g.both[c]);
+    CAPTURE(sim::class_info(static_cast<SemanticClass>(c)).name, g.reference[c], g.rendered[c],
+            g.both[c]);
     if (g.reference[c] < min_pixels) {
       CHECK(g.rendered[c] < 2 * min_pixels);  // a class the ray barely sees is barely drawn
       continue;
@@ -269,12 +285,14 @@ TEST_CASE("Aerial labels agree with an Embree top-down raycast (generated site)"
   const Agreement g = raycast_agreement(scene, a);
   CHECK(g.labels >= 0.99);
   CHECK(g.heights >= 0.99);
-  for (const SemanticClass c : {SemanticClass::kRoad, SemanticClass::kBuilding, SemanticClass::kTreeCanopy}) {
+  for (const SemanticClass c :
+       {SemanticClass::kRoad, SemanticClass::kBuilding, SemanticClass::kTreeCanopy}) {
     CHECK(cv::countNonZero(a.labels == static_cast<int>(c)) > 500);
   }
   // Per class, so that a small class drawn wrong (containers, cars: under 1 % of the pixels)
   // cannot hide in the overall fraction.
-  for (const SemanticClass c : {SemanticClass::kVehicle, SemanticClass::kObstacle, SemanticClass::kShrub}) {
+  for (const SemanticClass c :
+       {SemanticClass::kVehicle, SemanticClass::kObstacle, SemanticClass::kShrub}) {
     CHECK(g.reference[static_cast<std::size_t>(c)] > 60);
   }
   check_classes_agree(g, 0.98, 50);
@@ -298,7 +316,8 @@ TEST_CASE("Ortho of a sub-grid equals the crop of the full grid", "[renderer]") 
 
 TEST_CASE("Ortho wider than one tile is rendered in tiles without seams", "[renderer]") {
   sim::Renderer renderer(box_building_scene(), {});
-  sim::AerialGrid strip;  // 4800 px across 60 m (tiles are at most 4096 px), 2 rows through the roof
+  sim::AerialGrid
+      strip;  // 4800 px across 60 m (tiles are at most 4096 px), 2 rows through the roof
   strip.resolution_m = 0.0125;
   strip.origin_x_m = -30.0;
   strip.origin_y_m = 0.0125;
@@ -310,13 +329,15 @@ TEST_CASE("Ortho wider than one tile is rendered in tiles without seams", "[rend
     for (int c = 0; c < strip.width_px; ++c) {
       const double x = strip.pixel_centre(c, r).x();
       const bool roof = x > -10.0 && x < 10.0;
-      const int expected = static_cast<int>(roof ? SemanticClass::kBuilding : SemanticClass::kGrass);
+      const int expected =
+          static_cast<int>(roof ? SemanticClass::kBuilding : SemanticClass::kGrass);
       wrong += o.labels.at<std::uint8_t>(r, c) != expected;
       wrong += std::abs(o.height_m.at<float>(r, c) - (roof ? 8.0f : 0.0f)) > 1e-3f;
     }
   }
   CHECK(wrong == 0);
-  const cv::Scalar left = cv::mean(o.rgb(cv::Rect(3800, 0, 296, 2))), right = cv::mean(o.rgb(cv::Rect(4096, 0, 296, 2)));
+  const cv::Scalar left = cv::mean(o.rgb(cv::Rect(3800, 0, 296, 2))),
+                   right = cv::mean(o.rgb(cv::Rect(4096, 0, 296, 2)));
   CHECK(std::abs(left[1] - right[1]) < 25.0);  // grass on both sides of the tile seam
 }
 
@@ -373,7 +394,8 @@ TEST_CASE("A projected 3D point lands on the pixel that sees it", "[renderer]") 
   REQUIRE(r >= 0);
   CHECK(img.labels.at<std::uint8_t>(r, c) == static_cast<int>(SemanticClass::kVehicle));
   CHECK(img.depth_m.at<float>(r, c) == Approx(p_cam.z()).epsilon(0.01));
-  // Points 0.2 m (1.5 px) inside the south face's corners see the box; points 0.2 m beside it see the wall.
+  // Points 0.2 m (1.5 px) inside the south face's corners see the box; points 0.2 m beside it see
+  // the wall.
   auto label_at = [&](const Eigen::Vector3d& q_world) {
     const Eigen::Vector3d q = T_world_camera.inverse() * q_world;
     const int qc = static_cast<int>(std::lround(cam.fx_px * q.x() / q.z() + cam.cx_px));
@@ -389,15 +411,17 @@ TEST_CASE("A projected 3D point lands on the pixel that sees it", "[renderer]") 
 
 // A crown like the scene generator's: a UV ellipsoid of `segments` × `rings`, counter-clockwise
 // seen from outside.
-static void add_crown(sim::Mesh& mesh, const Eigen::Vector3f& centre, const Eigen::Vector3f& radii, int segments, int rings,
-               const sim::Material& m) {
+static void add_crown(sim::Mesh& mesh, const Eigen::Vector3f& centre, const Eigen::Vector3f& radii,
+                      int segments, int rings, const sim::Material& m) {
   const int base = static_cast<int>(mesh.vertices.size());
   const float pi = 3.14159265f;
   mesh.vertices.push_back(centre + Eigen::Vector3f(0, 0, radii.z()));
   for (int r = 1; r < rings; ++r) {
     for (int k = 0; k < segments; ++k) {
-      const float polar = pi * float(r) / float(rings), azimuth = 2.0f * pi * float(k) / float(segments);
-      const Eigen::Vector3f unit(std::sin(polar) * std::cos(azimuth), std::sin(polar) * std::sin(azimuth), std::cos(polar));
+      const float polar = pi * float(r) / float(rings),
+                  azimuth = 2.0f * pi * float(k) / float(segments);
+      const Eigen::Vector3f unit(std::sin(polar) * std::cos(azimuth),
+                                 std::sin(polar) * std::sin(azimuth), std::cos(polar));
       mesh.vertices.push_back(centre + radii.cwiseProduct(unit));
     }
   }
@@ -418,7 +442,8 @@ static void add_crown(sim::Mesh& mesh, const Eigen::Vector3f& centre, const Eige
 
 // A horizontal camera at `eye` looking towards `target` (x_cam right, y_cam down).
 static Eigen::Isometry3d camera_towards(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
-  const Eigen::Vector3d forward = Eigen::Vector3d(target.x() - eye.x(), target.y() - eye.y(), 0.0).normalized();
+  const Eigen::Vector3d forward =
+      Eigen::Vector3d(target.x() - eye.x(), target.y() - eye.y(), 0.0).normalized();
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear().col(0) << forward.y(), -forward.x(), 0.0;
   T.linear().col(1) << 0.0, 0.0, -1.0;
@@ -428,21 +453,25 @@ static Eigen::Isometry3d camera_towards(const Eigen::Vector3d& eye, const Eigen:
 }
 
 // The class an Embree ray through each pixel centre hits (0 = nothing): the full geometry.
-static cv::Mat raycast_labels(const sim::FlatScene& scene, const Eigen::Isometry3d& T_world_camera, const sim::PinholeCamera& cam) {
+static cv::Mat raycast_labels(const sim::FlatScene& scene, const Eigen::Isometry3d& T_world_camera,
+                              const sim::PinholeCamera& cam) {
   const sim::Raycaster raycaster(scene);
   cv::Mat labels(cam.height_px, cam.width_px, CV_8U);
   for (int v = 0; v < cam.height_px; ++v) {
     for (int u = 0; u < cam.width_px; ++u) {
       const Eigen::Vector3d ray_cam((u - cam.cx_px) / cam.fx_px, (v - cam.cy_px) / cam.fy_px, 1.0);
       const Eigen::Vector3f dir = (T_world_camera.linear() * ray_cam.normalized()).cast<float>();
-      const auto hit = raycaster.intersect(T_world_camera.translation().cast<float>(), dir, 1000.0f);
-      labels.at<std::uint8_t>(v, u) = hit ? static_cast<std::uint8_t>(raycaster.triangle_class(hit->triangle)) : 0;
+      const auto hit =
+          raycaster.intersect(T_world_camera.translation().cast<float>(), dir, 1000.0f);
+      labels.at<std::uint8_t>(v, u) =
+          hit ? static_cast<std::uint8_t>(raycaster.triangle_class(hit->triangle)) : 0;
     }
   }
   return labels;
 }
 
-TEST_CASE("Far crowns keep the full mesh's footprint, and near crowns are drawn exactly", "[renderer]") {
+TEST_CASE("Far crowns keep the full mesh's footprint, and near crowns are drawn exactly",
+          "[renderer]") {
   // A generator-sized crown (24 × 16 UV ellipsoid, 3 m × 3 m × 2.4 m): beyond 35 m the camera draws
   // it vertex-clustered, so its label footprint is compared with Embree rays through the full mesh.
   sim::Scene s;
@@ -451,24 +480,30 @@ TEST_CASE("Far crowns keep the full mesh's footprint, and near crowns are drawn 
   add_box(s.static_mesh, {-0.2f, -0.2f, 0}, {0.2f, 0.2f, 2.8f}, kTrunk);
   const sim::FlatScene scene = finish(s, 100);
   sim::Renderer renderer(scene, {});
-  const auto canopy = [](const cv::Mat& labels) { return labels == static_cast<int>(SemanticClass::kTreeCanopy); };
+  const auto canopy = [](const cv::Mat& labels) {
+    return labels == static_cast<int>(SemanticClass::kTreeCanopy);
+  };
   struct View {
     double distance_m, hfov_deg, min_iou;
   };
   for (const View view : {View{10.0, 90.0, 0.99}, View{60.0, 20.0, 0.95}}) {
     const sim::PinholeCamera cam = sim::PinholeCamera::from_hfov(160, 120, view.hfov_deg);
-    const Eigen::Isometry3d T = camera_towards({view.distance_m * 0.6, -view.distance_m * 0.8, 5.0}, {0, 0, 5});
-    const cv::Mat rendered = canopy(renderer.render_camera(T, cam).labels), traced = canopy(raycast_labels(scene, T, cam));
+    const Eigen::Isometry3d T =
+        camera_towards({view.distance_m * 0.6, -view.distance_m * 0.8, 5.0}, {0, 0, 5});
+    const cv::Mat rendered = canopy(renderer.render_camera(T, cam).labels),
+                  traced = canopy(raycast_labels(scene, T, cam));
     CAPTURE(view.distance_m);
     REQUIRE(cv::countNonZero(traced) > 1000);  // ~45 px across
-    const double iou = double(cv::countNonZero(rendered & traced)) / double(cv::countNonZero(rendered | traced));
+    const double iou =
+        double(cv::countNonZero(rendered & traced)) / double(cv::countNonZero(rendered | traced));
     CHECK(iou >= view.min_iou);
     const cv::Rect a = cv::boundingRect(rendered), b = cv::boundingRect(traced);
     CHECK(std::abs(a.x - b.x) <= 1);
     CHECK(std::abs(a.y - b.y) <= 1);
     CHECK(std::abs(a.br().x - b.br().x) <= 1);
     CHECK(std::abs(a.br().y - b.br().y) <= 1);
-    CHECK(std::abs(cv::countNonZero(rendered) - cv::countNonZero(traced)) <= 0.02 * cv::countNonZero(traced));
+    CHECK(std::abs(cv::countNonZero(rendered) - cv::countNonZero(traced)) <=
+          0.02 * cv::countNonZero(traced));
   }
 }
 
@@ -545,7 +580,8 @@ TEST_CASE("Autumn turns the canopy orange, grass stays green", "[renderer]") {
   autumn.season = sim::Season::kAutumn;
   sim::Renderer r(scene, autumn);
   const sim::Renderer::Ortho o = r.render_ortho(sim::AerialGrid::covering(scene.bounds_m, 0.5));
-  const cv::Scalar canopy = cv::mean(o.rgb, o.labels == static_cast<int>(SemanticClass::kTreeCanopy));
+  const cv::Scalar canopy =
+      cv::mean(o.rgb, o.labels == static_cast<int>(SemanticClass::kTreeCanopy));
   const cv::Scalar grass = cv::mean(o.rgb, o.labels == static_cast<int>(SemanticClass::kGrass));
   CHECK(canopy[2] > canopy[1]);  // red > green (BGR)
   CHECK(grass[1] > grass[2]);

@@ -1,14 +1,14 @@
 // The report's figure parts and page (tools/figure.hpp, pictures.hpp, report.hpp): what can be
 // checked without a browser. tests/report_check/run.sh loads a whole report in Chromium.
-#include <catch2/catch.hpp>
+#include <unistd.h>
 
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <limits>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgproc.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <string>
-#include <unistd.h>
 
 #include "figure.hpp"
 #include "pictures.hpp"
@@ -30,7 +30,9 @@ bool is_nice_step(double step) {
 
 std::size_t count(const std::string& text, const std::string& what) {
   std::size_t n = 0;
-  for (std::size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + what.size())) ++n;
+  for (std::size_t at = text.find(what); at != std::string::npos;
+       at = text.find(what, at + what.size()))
+    ++n;
   return n;
 }
 
@@ -43,7 +45,8 @@ cv::Vec3b colormap_colour(int index, int colormap) {
 }  // namespace
 
 TEST_CASE("nice ticks: evenly spaced at 1, 2 or 5 times a power of ten, covering the range") {
-  for (const auto& [lo, hi] : std::vector<std::pair<double, double>>{{0, 40}, {-3.7, 12.2}, {1.37, 23.81}, {100, 100.9}, {-250, -20}}) {
+  for (const auto& [lo, hi] : std::vector<std::pair<double, double>>{
+           {0, 40}, {-3.7, 12.2}, {1.37, 23.81}, {100, 100.9}, {-250, -20}}) {
     const std::vector<double> t = nice_ticks(lo, hi, 5);
     INFO(lo << " .. " << hi);
     REQUIRE(t.size() >= 2);
@@ -62,12 +65,13 @@ TEST_CASE("nice ticks: evenly spaced at 1, 2 or 5 times a power of ten, covering
   CHECK(tick_label(-0.0001, 0.1) == "0.0");
 }
 
-TEST_CASE("colour bar: the end labels are the data's minimum and maximum, drawn in the end colours") {
+TEST_CASE(
+    "colour bar: the end labels are the data's minimum and maximum, drawn in the end colours") {
   cv::Mat dem(20, 30, CV_32F, cv::Scalar(5.0f));
   dem.at<float>(3, 4) = 1.37f;
   dem.at<float>(17, 20) = 23.81f;
   dem.at<float>(0, 0) = std::numeric_limits<float>::quiet_NaN();  // NoData: not part of the range
-  dem.at<float>(9, 9) = 99.0f;                                     // masked out below
+  dem.at<float>(9, 9) = 99.0f;                                    // masked out below
   cv::Mat mask(dem.size(), CV_8U, cv::Scalar(255));
   mask.at<std::uint8_t>(9, 9) = 0;
   const ColourScale scale = scale_of(dem, mask, "height (m)", cv::COLORMAP_VIRIDIS);
@@ -77,7 +81,8 @@ TEST_CASE("colour bar: the end labels are the data's minimum and maximum, drawn 
   REQUIRE(labels.size() >= 3);
   CHECK(std::stod(labels.front().text) == Approx(23.81).margin(0.05));  // shown to the step's tenth
   CHECK(std::stod(labels.back().text) == Approx(1.37).margin(0.05));
-  for (std::size_t i = 1; i < labels.size(); ++i) CHECK(labels[i].value < labels[i - 1].value);  // top to bottom
+  for (std::size_t i = 1; i < labels.size(); ++i)
+    CHECK(labels[i].value < labels[i - 1].value);  // top to bottom
   const cv::Mat bar = colour_bar(scale, 300);
   REQUIRE(bar.rows == 300);
   const int x = kBarLeft + kBarWidth / 2;
@@ -99,7 +104,8 @@ TEST_CASE("class legend: exactly the classes present, each swatch in its class c
   CHECK(legend.rows == kLegendRow * 4);
   for (std::size_t i = 0; i < classes.size(); ++i) {
     const cv::Mat id(1, 1, CV_8U, cv::Scalar(classes[i]));
-    CHECK(legend.at<cv::Vec3b>(kLegendRow * static_cast<int>(i + 1) + kLegendRow / 2, 16) == sim::label_colours(id).at<cv::Vec3b>(0, 0));
+    CHECK(legend.at<cv::Vec3b>(kLegendRow * static_cast<int>(i + 1) + kLegendRow / 2, 16) ==
+          sim::label_colours(id).at<cv::Vec3b>(0, 0));
   }
   // The labels RANGE-SEMANTIC matches against (MatchClass 1..6) as dataset classes.
   cv::Mat match(1, 6, CV_8U);
@@ -108,13 +114,15 @@ TEST_CASE("class legend: exactly the classes present, each swatch in its class c
 }
 
 TEST_CASE("map labels picture: its legend lists exactly the classes of either panel") {
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("ugvreg_test_report_" + std::to_string(::getpid()));
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("ugvreg_test_report_" + std::to_string(::getpid()));
   const RemoveAtExit cleanup{dir};
-  std::filesystem::create_directories(dir / "truth/aerial");  // no sensor/aerial/map.yaml: panels without axes
-  cv::Mat match(30, 40, CV_8U, cv::Scalar(1));                // MatchClass 1 (road)
-  match(cv::Rect(0, 0, 5, 5)).setTo(6);                       // MatchClass 6 (object: vehicle, 8)
-  cv::Mat truth(30, 40, CV_8U, cv::Scalar(3));                // grass
-  truth.at<std::uint8_t>(29, 39) = 4;                         // building
+  std::filesystem::create_directories(
+      dir / "truth/aerial");                    // no sensor/aerial/map.yaml: panels without axes
+  cv::Mat match(30, 40, CV_8U, cv::Scalar(1));  // MatchClass 1 (road)
+  match(cv::Rect(0, 0, 5, 5)).setTo(6);         // MatchClass 6 (object: vehicle, 8)
+  cv::Mat truth(30, 40, CV_8U, cv::Scalar(3));  // grass
+  truth.at<std::uint8_t>(29, 39) = 4;           // building
   REQUIRE(cv::imwrite((dir / "truth/aerial/labels.png").string(), truth));
   const cv::Mat picture = map_labels_picture(match, dir / "truth/aerial/labels.png");
   const std::vector<int> expected{1, 3, 4, 8};
@@ -125,11 +133,15 @@ TEST_CASE("map labels picture: its legend lists exactly the classes of either pa
     CHECK(picture.at<cv::Vec3b>(kLegendRow * static_cast<int>(i + 1) + kLegendRow / 2, x + 16) ==
           sim::label_colours(id).at<cv::Vec3b>(0, 0));
   }
-  const int below = kLegendRow * static_cast<int>(expected.size() + 1) + kLegendRow / 2;  // no fifth row
-  CHECK((below >= picture.rows || picture.at<cv::Vec3b>(below, x + 16) == cv::Vec3b(255, 255, 255)));
+  const int below =
+      kLegendRow * static_cast<int>(expected.size() + 1) + kLegendRow / 2;  // no fifth row
+  CHECK(
+      (below >= picture.rows || picture.at<cv::Vec3b>(below, x + 16) == cv::Vec3b(255, 255, 255)));
 }
 
-TEST_CASE("map axes: each tick label is the map coordinate of the pixel it marks, and the scale bar fits") {
+TEST_CASE(
+    "map axes: each tick label is the map coordinate of the pixel it marks, and the scale bar "
+    "fits") {
   localizer::MapGrid grid;
   grid.resolution_m = 0.5;
   grid.origin_x_m = 103.0;
@@ -150,18 +162,24 @@ TEST_CASE("map axes: each tick label is the map coordinate of the pixel it marks
     CHECK(t.px >= 0);
     CHECK(t.px <= grid.height_px * view.scale);
   }
-  for (const auto& [px_per_m, max_px] : std::vector<std::pair<double, int>>{{4.0, 150}, {0.3, 200}, {12.0, 90}}) {
+  for (const auto& [px_per_m, max_px] :
+       std::vector<std::pair<double, int>>{{4.0, 150}, {0.3, 200}, {12.0, 90}}) {
     const double m = scale_bar_m(px_per_m, max_px);
     CHECK(is_nice_step(m));
     CHECK(m * px_per_m <= max_px);
-    CHECK(m * px_per_m >= max_px / 2.5 - 1e-9);  // else the next nice length (at most 2.5 times longer) would fit
+    CHECK(m * px_per_m >=
+          max_px / 2.5 - 1e-9);  // else the next nice length (at most 2.5 times longer) would fit
   }
-  const cv::Mat framed = with_map_axes(cv::Mat(400, 600, CV_8UC3, cv::Scalar(0, 0, 0)), view, "title");
+  const cv::Mat framed =
+      with_map_axes(cv::Mat(400, 600, CV_8UC3, cv::Scalar(0, 0, 0)), view, "title");
   CHECK(framed.rows == kAxisTop + 400 + kAxisBottom);
-  CHECK(framed.at<cv::Vec3b>(kAxisTop + 10, kAxisLeft + 300) == cv::Vec3b(0, 0, 0));  // the map itself, untouched
+  CHECK(framed.at<cv::Vec3b>(kAxisTop + 10, kAxisLeft + 300) ==
+        cv::Vec3b(0, 0, 0));  // the map itself, untouched
 }
 
-TEST_CASE("error axis: it covers every value unless outliers would squash the rest, then it counts them") {
+TEST_CASE(
+    "error axis: it covers every value unless outliers would squash the rest, then it counts "
+    "them") {
   std::vector<ErrorSeries> series{{"A", {}}, {"B", {}}};
   for (int k = 0; k < 100; ++k) {
     series[0].error_m.push_back(0.3 * k);  // up to 29.7 m, spread out: nothing stands out
@@ -203,17 +221,23 @@ namespace {
 
 // metrics.json as run writes it: the paper tracker's variants over `runs` seeds, the grid's once.
 json fake_metrics(int runs, bool full_differs) {
-  json m = {{"scenario", "unit"}, {"runs", runs}, {"frames", 10}, {"semantics", "oracle"}, {"faults", json::array()}};
+  json m = {{"scenario", "unit"},
+            {"runs", runs},
+            {"frames", 10},
+            {"semantics", "oracle"},
+            {"faults", json::array()}};
   const auto variant = [](std::vector<double> truth, double se) {
     double mean = 0;
     for (double v : truth) mean += v / static_cast<double>(truth.size());
-    return json{{"mean_truth_m", mean}, {"stderr_truth_m", se}, {"runs_truth_m", truth},
-                {"mean_gps_m", mean + 3}, {"stderr_gps_m", se}, {"runs_gps_m", truth}};
+    return json{{"mean_truth_m", mean},   {"stderr_truth_m", se}, {"runs_truth_m", truth},
+                {"mean_gps_m", mean + 3}, {"stderr_gps_m", se},   {"runs_gps_m", truth}};
   };
   const std::vector<double> online{4.0, 5.0, 6.0}, full{2.5, 2.5, full_differs ? 2.6 : 2.5};
   for (const char* v : {"RANGE", "RANGE-SEMANTIC"}) m["variants"][v] = variant(online, 0.577);
-  for (const char* v : {"RANGE-FULL", "RANGE-SEMANTIC-FULL"}) m["variants"][v] = variant(full, full_differs ? 0.033 : 0.0);
-  for (const char* v : {"RANGE-GRID", "RANGE-GRID-FULL", "RANGE-SEMANTIC-GRID", "RANGE-SEMANTIC-GRID-FULL"})
+  for (const char* v : {"RANGE-FULL", "RANGE-SEMANTIC-FULL"})
+    m["variants"][v] = variant(full, full_differs ? 0.033 : 0.0);
+  for (const char* v :
+       {"RANGE-GRID", "RANGE-GRID-FULL", "RANGE-SEMANTIC-GRID", "RANGE-SEMANTIC-GRID-FULL"})
     m["variants"][v] = variant({1.25}, 0.0);
   m["variants"]["RANGE-SEMANTIC-GRID-FULL"] = variant({0.75}, 0.0);
   return m;
@@ -221,20 +245,24 @@ json fake_metrics(int runs, bool full_differs) {
 
 }  // namespace
 
-TEST_CASE("report page: Table I in the paper's layout, marks and notes only where they apply, metrics.json linked") {
-  const std::string page = report_html(fake_metrics(3, false), {{"figure-01.png", "a caption & more", {640, 480}}},
-                                       {"RANGE_estimates.csv", "metrics.json"});
+TEST_CASE(
+    "report page: Table I in the paper's layout, marks and notes only where they apply, "
+    "metrics.json linked") {
+  const std::string page =
+      report_html(fake_metrics(3, false), {{"figure-01.png", "a caption & more", {640, 480}}},
+                  {"RANGE_estimates.csv", "metrics.json"});
   // Eight columns under two trackers, in the paper's order.
   CHECK(page.find("colspan=\"4\">paper tracker") != std::string::npos);
   CHECK(page.find("colspan=\"4\">grid tracker") != std::string::npos);
-  CHECK(page.find("<th>RANGE</th><th>RANGE-FULL</th><th>RANGE-SEMANTIC</th><th>RANGE-SEMANTIC-FULL</th><th>RANGE-GRID</th>") !=
-        std::string::npos);
+  CHECK(page.find("<th>RANGE</th><th>RANGE-FULL</th><th>RANGE-SEMANTIC</"
+                  "th><th>RANGE-SEMANTIC-FULL</th><th>RANGE-GRID</th>") != std::string::npos);
   // The FULL columns, identical over the runs: marked in both rows and explained once.
   CHECK(count(page, "&plusmn; 0.000&nbsp;*") == 4);
   CHECK(count(page, "deterministic given the observations") == 1);
-  CHECK(count(page, "5.000 &plusmn; 0.577</td>") == 2);  // the online columns: mean ± standard error
+  CHECK(count(page, "5.000 &plusmn; 0.577</td>") ==
+        2);  // the online columns: mean ± standard error
   CHECK(count(page, "8.000 &plusmn; 0.577</td>") == 2);  // and vs GPS
-  CHECK(count(page, "&nbsp;&dagger;") == 8);              // one run of the grid tracker
+  CHECK(count(page, "&nbsp;&dagger;") == 8);             // one run of the grid tracker
   CHECK(page.find("<td class=\"best\">0.750") != std::string::npos);
   CHECK(count(page, "class=\"best\"") == 2);  // one per row
   // Linked, not dumped.

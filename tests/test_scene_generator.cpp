@@ -1,14 +1,14 @@
 // The procedural urban site (sim/scene_generator.hpp), checked with brute-force ray casts.
-#include <catch2/catch.hpp>
+#include <unistd.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <limits>
 #include <sstream>
-#include <unistd.h>
 
 #include "sim/scene_generator.hpp"
 #include "sim/scene_io.hpp"
@@ -27,7 +27,8 @@ struct Hit {
 };
 
 // Möller–Trumbore in double precision, edges inclusive; t < 0 when missed.
-double ray_triangle(const Vector3d& o, const Vector3d& d, const Vector3d& a, const Vector3d& b, const Vector3d& c) {
+double ray_triangle(const Vector3d& o, const Vector3d& d, const Vector3d& a, const Vector3d& b,
+                    const Vector3d& c) {
   const Vector3d e1 = b - a, e2 = c - a, p = d.cross(e2);
   const double det = e1.dot(p);
   if (std::abs(det) < 1e-14) return -1.0;
@@ -56,13 +57,15 @@ Hit nearest_hit(const sim::FlatScene& f, const Vector3d& o, const Vector3d& d, d
 // Vertical rays through a 2 m bucket grid of triangles: all surfaces above a point (x, y).
 class VerticalCaster {
  public:
-  VerticalCaster(const sim::FlatScene& f, float size_m) : f_(f), n_(static_cast<int>(std::ceil(size_m / kCell)) + 1) {
+  VerticalCaster(const sim::FlatScene& f, float size_m)
+      : f_(f), n_(static_cast<int>(std::ceil(size_m / kCell)) + 1) {
     buckets_.resize(static_cast<std::size_t>(n_ * n_));
     for (std::uint32_t t = 0; t < f.triangles.size(); ++t) {
       Eigen::AlignedBox2d box;
       for (int k = 0; k < 3; ++k) box.extend(vtx(f, t, k).head<2>());
       for (int j = cell(box.min().y()); j <= cell(box.max().y()); ++j) {
-        for (int i = cell(box.min().x()); i <= cell(box.max().x()); ++i) buckets_[static_cast<std::size_t>(j * n_ + i)].push_back(t);
+        for (int i = cell(box.min().x()); i <= cell(box.max().x()); ++i)
+          buckets_[static_cast<std::size_t>(j * n_ + i)].push_back(t);
       }
     }
   }
@@ -80,7 +83,9 @@ class VerticalCaster {
 
  private:
   static constexpr double kCell = 2.0;
-  int cell(double v) const { return std::clamp(static_cast<int>(std::floor(v / kCell)), 0, n_ - 1); }
+  int cell(double v) const {
+    return std::clamp(static_cast<int>(std::floor(v / kCell)), 0, n_ - 1);
+  }
   const sim::FlatScene& f_;
   int n_;
   std::vector<std::vector<std::uint32_t>> buckets_;
@@ -108,7 +113,8 @@ const VerticalCaster& default_caster() {
 }
 
 // Smallest distance between segment p-q and the object's footprint (its mesh's xy box).
-float distance_to_object(const sim::Scene& scene, const sim::SceneObject& o, const Vector2f& p, const Vector2f& q) {
+float distance_to_object(const sim::Scene& scene, const sim::SceneObject& o, const Vector2f& p,
+                         const Vector2f& q) {
   Eigen::AlignedBox2f box;
   for (const Vector3f& v : scene.object_mesh(o.mesh).vertices) box.extend(v.head<2>());
   const Eigen::Rotation2Df R_object_world(-o.yaw_rad);
@@ -156,7 +162,8 @@ TEST_CASE("distance_to_centre_line and is_drivable on a hand-made network") {
 }
 
 TEST_CASE("same seed gives byte-identical files, another seed another site") {
-  const fs::path dir = fs::temp_directory_path() / ("ugvreg_test_scene_generator_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("ugvreg_test_scene_generator_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   const sim::GeneratedSite a = sim::generate_scene();
   const sim::GeneratedSite b = sim::generate_scene();
@@ -196,8 +203,10 @@ TEST_CASE("the default site is large enough and has every class") {
   }
   // Several material variants per class for colour variety, and everything inside the site.
   std::vector<int> variants(sim::kNumSemanticClasses, 0);
-  for (const sim::Material& m : default_site().scene.static_mesh.materials) ++variants[static_cast<std::size_t>(m.semantic_class)];
-  for (const SemanticClass c : {SemanticClass::kRoad, SemanticClass::kSidewalk, SemanticClass::kGrass, SemanticClass::kBuilding}) {
+  for (const sim::Material& m : default_site().scene.static_mesh.materials)
+    ++variants[static_cast<std::size_t>(m.semantic_class)];
+  for (const SemanticClass c : {SemanticClass::kRoad, SemanticClass::kSidewalk,
+                                SemanticClass::kGrass, SemanticClass::kBuilding}) {
     CHECK(variants[static_cast<std::size_t>(c)] >= 2);
   }
   Eigen::AlignedBox3f box;
@@ -206,9 +215,10 @@ TEST_CASE("the default site is large enough and has every class") {
   CHECK(box.max().head<2>().maxCoeff() <= 200.0f);
   CHECK(box.min().z() == 0.0f);
   CHECK(box.max().z() <= 30.0f);
-  const auto bad_index = std::count_if(flat.triangles.begin(), flat.triangles.end(), [&](const Eigen::Vector3i& t) {
-    return t.minCoeff() < 0 || t.maxCoeff() >= static_cast<int>(flat.vertices.size());
-  });
+  const auto bad_index =
+      std::count_if(flat.triangles.begin(), flat.triangles.end(), [&](const Eigen::Vector3i& t) {
+        return t.minCoeff() < 0 || t.maxCoeff() >= static_cast<int>(flat.vertices.size());
+      });
   CHECK(bad_index == 0);
 }
 
@@ -224,8 +234,10 @@ TEST_CASE("the ground covers the whole site") {
         continue;
       }
       const SemanticClass c = flat.triangle_class[s.front().second];
-      const bool ground = c == SemanticClass::kRoad || c == SemanticClass::kSidewalk || c == SemanticClass::kGrass;
-      not_ground += ground && (s.front().first == 0.0 || std::abs(s.front().first - 0.12) < 1e-6) ? 0 : 1;
+      const bool ground =
+          c == SemanticClass::kRoad || c == SemanticClass::kSidewalk || c == SemanticClass::kGrass;
+      not_ground +=
+          ground && (s.front().first == 0.0 || std::abs(s.front().first - 0.12) < 1e-6) ? 0 : 1;
     }
   }
   CHECK(misses == 0);
@@ -251,12 +263,14 @@ TEST_CASE("street nodes lie on road, roads are clear, kerbs are raised") {
   }
   const float half = 0.5f * net.road_width_m;
   for (const auto& [ia, ib] : net.edges) {
-    const Vector2f a = net.nodes_m[static_cast<std::size_t>(ia)], b = net.nodes_m[static_cast<std::size_t>(ib)];
+    const Vector2f a = net.nodes_m[static_cast<std::size_t>(ia)],
+                   b = net.nodes_m[static_cast<std::size_t>(ib)];
     // Nothing stands on or hangs low over the centre line: the first surface under 2.5 m is road.
     for (float t = 0.0f; t <= 1.0f; t += 1.0f / 64.0f) {
       const Vector2f p = a + t * (b - a);
       const auto s = caster.surfaces(p.x(), p.y());
-      const auto low = std::find_if(s.rbegin(), s.rend(), [](const auto& h) { return h.first <= 2.5; });
+      const auto low =
+          std::find_if(s.rbegin(), s.rend(), [](const auto& h) { return h.first <= 2.5; });
       REQUIRE(low != s.rend());
       CHECK(flat.triangle_class[low->second] == SemanticClass::kRoad);
       CHECK(low->first == 0.0);
@@ -277,7 +291,8 @@ TEST_CASE("street nodes lie on road, roads are clear, kerbs are raised") {
     // Beside the road, at the middle of the segment, is the sidewalk on its 0.12 m kerb.
     const Vector2f mid = 0.5f * (a + b), side = Vector2f((b - a).y(), -(b - a).x()).normalized();
     for (const float sign : {-1.0f, 1.0f}) {
-      const Vector2f p = mid + sign * (half + 0.5f * sim::SceneGeneratorConfig{}.sidewalk_width_m) * side;
+      const Vector2f p =
+          mid + sign * (half + 0.5f * sim::SceneGeneratorConfig{}.sidewalk_width_m) * side;
       const auto s = caster.surfaces(p.x(), p.y());
       REQUIRE_FALSE(s.empty());
       CHECK(flat.triangle_class[s.front().second] == SemanticClass::kSidewalk);
@@ -344,7 +359,9 @@ TEST_CASE("other sizes and settings generate consistent sites") {
   }
   CHECK(site.scene.objects.size() <= 5);
   CHECK(site.arcades.size() <= 3);
-  for (const Vector2f& p : site.streets.nodes_m) CHECK(flat.triangle_class[caster.surfaces(p.x(), p.y()).front().second] == SemanticClass::kRoad);
+  for (const Vector2f& p : site.streets.nodes_m)
+    CHECK(flat.triangle_class[caster.surfaces(p.x(), p.y()).front().second] ==
+          SemanticClass::kRoad);
 
   // What was asked for was placed: the five vehicles, on the road, and no container.
   int vehicles = 0, containers = 0;

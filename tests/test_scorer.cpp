@@ -1,7 +1,6 @@
 // Scoring (§III-A): the fast paths against the plain-loop oracle, bit for bit.
-#include <catch2/catch.hpp>
-
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstring>
 
@@ -31,7 +30,9 @@ MapDescriptors random_map(std::size_t n, int lines, std::uint64_t seed, bool wit
       const bool pad = i >= lines;
       m.range.push_back(pad ? static_cast<std::uint8_t>(rng.below(256)) : random_range(rng, 0.2));
       m.label.push_back(pad ? static_cast<std::uint8_t>(rng.below(256)) : random_label(rng, 0.3));
-      if (with_passed) m.passed.push_back(pad ? static_cast<std::uint8_t>(rng.below(256)) : random_range(rng, 0.75));
+      if (with_passed)
+        m.passed.push_back(pad ? static_cast<std::uint8_t>(rng.below(256))
+                               : random_range(rng, 0.75));
     }
   }
   return m;
@@ -43,7 +44,8 @@ Descriptor random_ugv(int lines, std::uint64_t seed, double p_invalid_label) {
   Rng rng(seed);
   for (int i = 0; i < kDescriptorStride; ++i) {
     d.range[i] = i < lines ? random_range(rng, 0.2) : static_cast<std::uint8_t>(rng.below(256));
-    d.label[i] = i < lines ? random_label(rng, p_invalid_label) : static_cast<std::uint8_t>(rng.below(256));
+    d.label[i] =
+        i < lines ? random_label(rng, p_invalid_label) : static_cast<std::uint8_t>(rng.below(256));
   }
   return d;
 }
@@ -62,7 +64,8 @@ void append_shifted(const Descriptor& ugv, int k, MapDescriptors* m) {
 bool same_bits(const std::vector<PixelScore>& a, const std::vector<PixelScore>& b) {
   if (a.size() != b.size()) return false;
   for (std::size_t i = 0; i < a.size(); ++i)
-    if (std::memcmp(&a[i].score, &b[i].score, sizeof(float)) != 0 || a[i].shift != b[i].shift) return false;
+    if (std::memcmp(&a[i].score, &b[i].score, sizeof(float)) != 0 || a[i].shift != b[i].shift)
+      return false;
   return true;
 }
 
@@ -75,7 +78,8 @@ BestScore brute_force_argmax(const std::vector<PixelScore>& s) {
 
 }  // namespace
 
-TEST_CASE("a map pixel equal to the UGV descriptor shifted by k scores N + gamma v at shift k", "[scorer]") {
+TEST_CASE("a map pixel equal to the UGV descriptor shifted by k scores N + gamma v at shift k",
+          "[scorer]") {
   const Descriptor ugv = random_ugv(60, 3, 0.5);
   int v = 0;
   for (int i = 0; i < 60; ++i) v += ugv.label[i] != kInvalidLabel ? 1 : 0;
@@ -102,14 +106,16 @@ TEST_CASE("a map pixel equal to the UGV descriptor shifted by k scores N + gamma
   for (std::size_t p = 0; p < 4; ++p) CHECK(range_only[p].score == 60.0f);
 }
 
-TEST_CASE("quantised thresholds: |a - b| < round(d_th / quantum), and invalid only matches invalid", "[scorer]") {
+TEST_CASE("quantised thresholds: |a - b| < round(d_th / quantum), and invalid only matches invalid",
+          "[scorer]") {
   Descriptor ugv;
   ugv.num_lines = 1;
   ugv.range[0] = 100;
   ugv.label[0] = kInvalidLabel;
   MapDescriptors m;
   m.num_lines = 1;
-  for (std::uint8_t r : {std::uint8_t{80}, std::uint8_t{81}, std::uint8_t{119}, std::uint8_t{120}, kInvalidRange}) {
+  for (std::uint8_t r :
+       {std::uint8_t{80}, std::uint8_t{81}, std::uint8_t{119}, std::uint8_t{120}, kInvalidRange}) {
     m.pixels.emplace_back(0, 0);
     for (int i = 0; i < kDescriptorStride; ++i) {
       m.range.push_back(i == 0 ? r : kInvalidRange);
@@ -138,28 +144,33 @@ TEST_CASE("score_map equals score_reference bit for bit, AVX2 and portable kerne
   const bool avx2 = detail::avx2_available();
   if (!avx2) WARN("no AVX2 on this CPU: only the portable kernel is checked");
   for (int lines : {60, 64, 37, 1}) {
-   for (bool with_passed : {false, true}) {
-    const MapDescriptors m = random_map(3000, lines, 100 + static_cast<std::uint64_t>(lines), with_passed);
-    for (double p_invalid_label : {0.4, 1.0}) {  // 1.0: v = 0, gamma = 0
-      const Descriptor ugv = random_ugv(lines, 200 + static_cast<std::uint64_t>(lines), p_invalid_label);
-      for (bool sem : {true, false}) {
-        for (double weight : {0.0, 1.0, 2.5}) {  // 0: the paper's N / v
-          ScoreConfig config;
-          config.use_semantics = sem;
-          config.semantic_weight = weight;
-          config.passed_threshold_m = 0.6 + weight;  // 3, 8 and 16 range units
-          INFO("lines " << lines << " passed " << with_passed << " p_invalid_label " << p_invalid_label << " semantics "
-                        << sem << " weight " << weight);
-          const auto ref = score_reference(m, ugv, config);
-          CHECK(same_bits(ref, detail::score_map_with(m, ugv, config, detail::ScoreKernel::kPortable)));
-          if (avx2) CHECK(same_bits(ref, detail::score_map_with(m, ugv, config, detail::ScoreKernel::kAvx2)));
-          CHECK(same_bits(ref, score_map(m, ugv, config)));
-          const BestScore best = best_score(m, ugv, config);
-          CHECK(best.index == brute_force_argmax(ref).index);
+    for (bool with_passed : {false, true}) {
+      const MapDescriptors m =
+          random_map(3000, lines, 100 + static_cast<std::uint64_t>(lines), with_passed);
+      for (double p_invalid_label : {0.4, 1.0}) {  // 1.0: v = 0, gamma = 0
+        const Descriptor ugv =
+            random_ugv(lines, 200 + static_cast<std::uint64_t>(lines), p_invalid_label);
+        for (bool sem : {true, false}) {
+          for (double weight : {0.0, 1.0, 2.5}) {  // 0: the paper's N / v
+            ScoreConfig config;
+            config.use_semantics = sem;
+            config.semantic_weight = weight;
+            config.passed_threshold_m = 0.6 + weight;  // 3, 8 and 16 range units
+            INFO("lines " << lines << " passed " << with_passed << " p_invalid_label "
+                          << p_invalid_label << " semantics " << sem << " weight " << weight);
+            const auto ref = score_reference(m, ugv, config);
+            CHECK(same_bits(
+                ref, detail::score_map_with(m, ugv, config, detail::ScoreKernel::kPortable)));
+            if (avx2)
+              CHECK(same_bits(ref,
+                              detail::score_map_with(m, ugv, config, detail::ScoreKernel::kAvx2)));
+            CHECK(same_bits(ref, score_map(m, ugv, config)));
+            const BestScore best = best_score(m, ugv, config);
+            CHECK(best.index == brute_force_argmax(ref).index);
+          }
         }
       }
     }
-   }
   }
 }
 
@@ -194,19 +205,23 @@ TEST_CASE("score_map_at scores exactly the pixels asked for, as score_map does",
       }
     }
     CHECK_THROWS_AS(score_map_at(m, ugv, ScoreConfig{}, {3, 2}), std::runtime_error);
-    CHECK_THROWS_AS(score_map_at(m, ugv, ScoreConfig{}, {static_cast<std::uint32_t>(m.size())}), std::runtime_error);
-    CHECK(std::all_of(score_map_at(m, ugv, ScoreConfig{}, {}).begin(), score_map_at(m, ugv, ScoreConfig{}, {}).end(),
+    CHECK_THROWS_AS(score_map_at(m, ugv, ScoreConfig{}, {static_cast<std::uint32_t>(m.size())}),
+                    std::runtime_error);
+    CHECK(std::all_of(score_map_at(m, ugv, ScoreConfig{}, {}).begin(),
+                      score_map_at(m, ugv, ScoreConfig{}, {}).end(),
                       [](const PixelScore& s) { return s.score == kNotScored; }));
   }
 }
 
-TEST_CASE("a map line with a passed range matches a UGV range near either of its two ranges", "[scorer]") {
+TEST_CASE("a map line with a passed range matches a UGV range near either of its two ranges",
+          "[scorer]") {
   // The UGV sees, at shift k, what the map sees except on lines 0..9: there the map's line
   // passed under a crown (passed range = the UGV's range) and stops 10 m farther on.
   const Descriptor ugv = [] {
     Descriptor d = random_ugv(60, 21, 1.0);  // no labels: pure range
     Rng rng(22);
-    for (int i = 0; i < 60; ++i) d.range[i] = static_cast<std::uint8_t>(rng.below(201));  // all valid
+    for (int i = 0; i < 60; ++i)
+      d.range[i] = static_cast<std::uint8_t>(rng.below(201));  // all valid
     return d;
   }();
   const int k = 17;
@@ -231,7 +246,8 @@ TEST_CASE("a map line with a passed range matches a UGV range near either of its
   // The passed range has its own threshold (default 1 m = 5 units): 1.2 m off no longer
   // matches, though it is within d_th; with a 2 m passed threshold it does again.
   MapDescriptors off = m;
-  for (int i = 0; i < 10; ++i) off.passed[(i + k) % 60] = static_cast<std::uint8_t>(off.passed[(i + k) % 60] + 6);
+  for (int i = 0; i < 10; ++i)
+    off.passed[(i + k) % 60] = static_cast<std::uint8_t>(off.passed[(i + k) % 60] + 6);
   CHECK(score_reference(off, ugv, config)[0].score == 50.0f);
   CHECK(same_bits(score_reference(off, ugv, config), score_map(off, ugv, config)));
   ScoreConfig wide = config;
@@ -339,8 +355,10 @@ TEST_CASE("scorer rejects inconsistent inputs", "[scorer]") {
   ScoreConfig bad;
   bad.range_threshold_m = 0.0;
   CHECK_FALSE(bad.IsValid(nullptr));
-  CHECK_THROWS_AS(best_score(random_map(10, 60, 1), random_ugv(60, 1, 0.5), bad), std::runtime_error);
-  CHECK_THROWS_AS(best_score(random_map(0, 60, 1), random_ugv(60, 1, 0.5), ScoreConfig{}), std::runtime_error);
+  CHECK_THROWS_AS(best_score(random_map(10, 60, 1), random_ugv(60, 1, 0.5), bad),
+                  std::runtime_error);
+  CHECK_THROWS_AS(best_score(random_map(0, 60, 1), random_ugv(60, 1, 0.5), ScoreConfig{}),
+                  std::runtime_error);
   ScoreConfig bad_passed;
   bad_passed.passed_threshold_m = std::nan("");
   CHECK_FALSE(bad_passed.IsValid(nullptr));
@@ -361,14 +379,17 @@ struct OracleScore {
   int shift = 0;
 };
 
-OracleScore oracle(const MapDescriptors& map, std::size_t p, const Descriptor& ugv, const ScoreConfig& c) {
+OracleScore oracle(const MapDescriptors& map, std::size_t p, const Descriptor& ugv,
+                   const ScoreConfig& c) {
   const int n = ugv.num_lines;
   const double q = c.range_quantum_m, eps = 1e-9;
   auto open = [](std::uint8_t r) { return r == 255; };
   auto metres = [q](std::uint8_t r) { return r * q; };
   int v = 0;
   for (int i = 0; i < n; ++i) v += ugv.label[i] != 255;
-  const double gamma = !c.use_semantics || v == 0 ? 0.0 : (c.semantic_weight > 0.0 ? c.semantic_weight : double(n) / v);
+  const double gamma = !c.use_semantics || v == 0
+                           ? 0.0
+                           : (c.semantic_weight > 0.0 ? c.semantic_weight : double(n) / v);
   OracleScore best{-1.0, 0};
   for (int k = 0; k < n; ++k) {
     int cr = 0, cs = 0;
@@ -393,9 +414,11 @@ OracleScore oracle(const MapDescriptors& map, std::size_t p, const Descriptor& u
 TEST_CASE("score_map agrees with the equations written out independently in metres", "[scorer]") {
   for (int lines : {60, 17}) {
     for (bool with_passed : {false, true}) {
-      const MapDescriptors m = random_map(600, lines, 700 + static_cast<std::uint64_t>(lines), with_passed);
+      const MapDescriptors m =
+          random_map(600, lines, 700 + static_cast<std::uint64_t>(lines), with_passed);
       for (double p_invalid_label : {0.3, 1.0}) {
-        const Descriptor ugv = random_ugv(lines, 800 + static_cast<std::uint64_t>(lines), p_invalid_label);
+        const Descriptor ugv =
+            random_ugv(lines, 800 + static_cast<std::uint64_t>(lines), p_invalid_label);
         for (bool sem : {true, false}) {
           // Thresholds on the range quantum (0.2 m): the paper's 4 m, 1 m and 0.6 m, and weights in
           // steps of 1/16 (0 is the paper's N / v).
@@ -406,20 +429,23 @@ TEST_CASE("score_map agrees with the equations written out independently in metr
               config.semantic_weight = weight;
               config.range_threshold_m = d_th;
               config.passed_threshold_m = weight == 0.5 ? 0.6 : 1.0;
-              INFO("lines " << lines << " passed " << with_passed << " p_invalid_label " << p_invalid_label
-                            << " semantics " << sem << " d_th " << d_th << " weight " << weight);
+              INFO("lines " << lines << " passed " << with_passed << " p_invalid_label "
+                            << p_invalid_label << " semantics " << sem << " d_th " << d_th
+                            << " weight " << weight);
               const std::vector<PixelScore> fast = score_map(m, ugv, config);
               int mismatches = 0;
               std::size_t first = 0;
               for (std::size_t p = 0; p < m.size(); ++p) {
                 const OracleScore o = oracle(m, p, ugv, config);
-                const bool same = std::abs(fast[p].score - o.score) < 1e-4 && fast[p].shift == o.shift;
+                const bool same =
+                    std::abs(fast[p].score - o.score) < 1e-4 && fast[p].shift == o.shift;
                 if (!same && mismatches++ == 0) first = p;
               }
               if (mismatches > 0) {
                 const OracleScore o = oracle(m, first, ugv, config);
-                UNSCOPED_INFO("pixel " << first << ": score_map " << fast[first].score << " at shift "
-                                       << int{fast[first].shift} << ", equations " << o.score << " at shift " << o.shift);
+                UNSCOPED_INFO("pixel " << first << ": score_map " << fast[first].score
+                                       << " at shift " << int{fast[first].shift} << ", equations "
+                                       << o.score << " at shift " << o.shift);
               }
               CHECK(mismatches == 0);
             }

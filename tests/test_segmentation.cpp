@@ -2,18 +2,19 @@
 // the model file, DEM refinement with shadows, surface type, and LiDAR point labels through a
 // crafted dataset on disk.
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <cmath>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
-#include <unistd.h>
 
 #include "localizer/learned_semantics.hpp"
 #include "localizer/pipeline.hpp"
@@ -34,7 +35,8 @@ constexpr std::uint8_t kVegetation = static_cast<std::uint8_t>(MatchClass::kVege
 struct TempDir {
   fs::path path;
   explicit TempDir(const std::string& name)
-      : path(fs::temp_directory_path() / ("ugvreg_test_seg_" + name + "_" + std::to_string(::getpid()))) {
+      : path(fs::temp_directory_path() /
+             ("ugvreg_test_seg_" + name + "_" + std::to_string(::getpid()))) {
     fs::remove_all(path);
     fs::create_directories(path);
   }
@@ -60,7 +62,8 @@ cv::Mat disc_mask(cv::Size size, std::uint64_t seed) {
   cv::Mat mask(size, CV_8U, cv::Scalar(0));
   cv::RNG rng(seed);
   for (int i = 0; i < 5; ++i)
-    cv::circle(mask, {rng.uniform(0, size.width), rng.uniform(0, size.height)}, rng.uniform(8, 20), cv::Scalar(255), -1);
+    cv::circle(mask, {rng.uniform(0, size.width), rng.uniform(0, size.height)}, rng.uniform(8, 20),
+               cv::Scalar(255), -1);
   return mask;
 }
 
@@ -97,7 +100,8 @@ TEST_CASE("training labels map dataset ids to the segmenter's classes") {
   CHECK(training_label(1, SegmentationDomain::kAerial) == kRoad);
   CHECK(training_label(2, SegmentationDomain::kGround) == kGroundC);
   CHECK(training_label(6, SegmentationDomain::kGround) == kVegetation);
-  CHECK(training_label(9, SegmentationDomain::kAerial) == static_cast<std::uint8_t>(MatchClass::kObject));
+  CHECK(training_label(9, SegmentationDomain::kAerial) ==
+        static_cast<std::uint8_t>(MatchClass::kObject));
   CHECK(training_label(10, SegmentationDomain::kAerial) == kShadowLabel);
   CHECK(training_label(10, SegmentationDomain::kGround) == kIgnoreLabel);
   CHECK(training_label(42, SegmentationDomain::kAerial) == kIgnoreLabel);
@@ -133,7 +137,8 @@ TEST_CASE("the mode filter removes isolated pixels and keeps regions") {
 }
 
 TEST_CASE("a forest trained on green texture vs smooth grey classifies a held-out image") {
-  const SegmenterModel model = SegmenterModel::train(two_class_training_set(), SegmentationDomain::kGround, small_config());
+  const SegmenterModel model =
+      SegmenterModel::train(two_class_training_set(), SegmentationDomain::kGround, small_config());
   const LabelledImage held_out = two_class_image(disc_mask({96, 96}, 99), 77);
   const cv::Mat predicted = model.segment(held_out.bgr);
   REQUIRE(predicted.size() == held_out.bgr.size());
@@ -173,15 +178,15 @@ TEST_CASE("DEM refinement: shadow and traversable classes follow the ground regi
   cv::Mat ground(20, 40, CV_8U, cv::Scalar(255));
   ground(cv::Rect(20, 0, 20, 20)).setTo(0);
   cv::Mat seg(20, 40, CV_8U, cv::Scalar(kRoad));
-  seg(cv::Rect(20, 0, 20, 20)).setTo(kRoad);       // a grey roof mistaken for road
-  seg(cv::Rect(2, 2, 4, 4)).setTo(kShadowLabel);   // shadow on the road
-  seg(cv::Rect(10, 0, 8, 8)).setTo(kGrass);        // a lawn, partly in shadow
+  seg(cv::Rect(20, 0, 20, 20)).setTo(kRoad);      // a grey roof mistaken for road
+  seg(cv::Rect(2, 2, 4, 4)).setTo(kShadowLabel);  // shadow on the road
+  seg(cv::Rect(10, 0, 8, 8)).setTo(kGrass);       // a lawn, partly in shadow
   seg(cv::Rect(12, 1, 3, 3)).setTo(kShadowLabel);
-  seg(cv::Rect(30, 10, 4, 4)).setTo(kShadowLabel); // shadow on the roof
-  seg(cv::Rect(8, 12, 3, 3)).setTo(kBuilding);     // a building label on flat ground
-  seg(cv::Rect(12, 12, 3, 3)).setTo(kVegetation);  // vegetation on flat ground
+  seg(cv::Rect(30, 10, 4, 4)).setTo(kShadowLabel);  // shadow on the roof
+  seg(cv::Rect(8, 12, 3, 3)).setTo(kBuilding);      // a building label on flat ground
+  seg(cv::Rect(12, 12, 3, 3)).setTo(kVegetation);   // vegetation on flat ground
   const cv::Mat out = refine_aerial_labels(seg, ground, 0.0);
-  CHECK(out.at<std::uint8_t>(3, 3) == kRoad);   // the class of the surface the shadow falls on
+  CHECK(out.at<std::uint8_t>(3, 3) == kRoad);  // the class of the surface the shadow falls on
   CHECK(out.at<std::uint8_t>(2, 13) == kGrass);
   CHECK(out.at<std::uint8_t>(11, 31) == kBuilding);
   CHECK(out.at<std::uint8_t>(5, 35) == kBuilding);
@@ -190,22 +195,28 @@ TEST_CASE("DEM refinement: shadow and traversable classes follow the ground regi
   CHECK(out.at<std::uint8_t>(18, 1) == kRoad);
   // Without the DEM: shadow reads as ground; with no unshadowed ground to take a class from, too.
   CHECK(segmenter_to_match(seg).at<std::uint8_t>(11, 31) == kGroundC);
-  const cv::Mat all_shadow = refine_aerial_labels(cv::Mat(20, 40, CV_8U, cv::Scalar(kShadowLabel)), ground, 0.0);
+  const cv::Mat all_shadow =
+      refine_aerial_labels(cv::Mat(20, 40, CV_8U, cv::Scalar(kShadowLabel)), ground, 0.0);
   CHECK(all_shadow.at<std::uint8_t>(5, 5) == kGroundC);
   CHECK(all_shadow.at<std::uint8_t>(5, 35) == kBuilding);
 }
 
-TEST_CASE("canopy visibility: tall vegetation is seen from the LiDAR's reach on, shrubs and buildings always") {
+TEST_CASE(
+    "canopy visibility: tall vegetation is seen from the LiDAR's reach on, shrubs and buildings "
+    "always") {
   // Flat ground at 12 m; a tree crown (9 m above ground) with a 1 m rim ramp, a 1 m shrub and a
   // 10 m building, all labelled as the segmentation would.
   cv::Mat dem(80, 120, CV_32F, cv::Scalar(12.0f)), ground(80, 120, CV_8U, cv::Scalar(255));
   cv::Mat labels(80, 120, CV_8U, cv::Scalar(static_cast<int>(MatchClass::kRoad)));
-  const auto veg = static_cast<int>(MatchClass::kVegetation), building = static_cast<int>(MatchClass::kBuilding);
+  const auto veg = static_cast<int>(MatchClass::kVegetation),
+             building = static_cast<int>(MatchClass::kBuilding);
   dem(cv::Rect(10, 10, 20, 20)).setTo(21.0f);
   dem(cv::Rect(10, 10, 20, 1)).setTo(13.0f);  // the crown's low rim (north edge)
   dem(cv::Rect(50, 10, 10, 10)).setTo(13.0f);
   dem(cv::Rect(80, 10, 20, 20)).setTo(22.0f);
-  for (const cv::Rect& r : {cv::Rect(10, 10, 20, 20), cv::Rect(50, 10, 10, 10), cv::Rect(80, 10, 20, 20)}) ground(r).setTo(0);
+  for (const cv::Rect& r :
+       {cv::Rect(10, 10, 20, 20), cv::Rect(50, 10, 10, 10), cv::Rect(80, 10, 20, 20)})
+    ground(r).setTo(0);
   labels(cv::Rect(10, 10, 20, 20)).setTo(veg);
   labels(cv::Rect(50, 10, 10, 10)).setTo(veg);
   labels(cv::Rect(80, 10, 20, 20)).setTo(building);
@@ -216,7 +227,8 @@ TEST_CASE("canopy visibility: tall vegetation is seen from the LiDAR's reach on,
   REQUIRE(from.type() == CV_32F);
   for (int r = 0; r < from.rows; ++r)
     for (int c = 0; c < from.cols; ++c) {
-      const bool crown = c >= 10 && c < 30 && r >= 10 && r < 30;  // rim included: it stands next to the crown
+      const bool crown =
+          c >= 10 && c < 30 && r >= 10 && r < 30;  // rim included: it stands next to the crown
       INFO("pixel " << c << ", " << r);
       REQUIRE(from.at<float>(r, c) == Approx(crown ? reach : 0.0f));
     }
@@ -224,21 +236,28 @@ TEST_CASE("canopy visibility: tall vegetation is seen from the LiDAR's reach on,
   config.crown_base_m = 0.5;
   CHECK(cv::countNonZero(canopy_visible_from_m(dem, ground, labels, lidar_height_m, config)) == 0);
   config.crown_base_m = -1.0;
-  CHECK_THROWS_AS(canopy_visible_from_m(dem, ground, labels, lidar_height_m, config), std::invalid_argument);
+  CHECK_THROWS_AS(canopy_visible_from_m(dem, ground, labels, lidar_height_m, config),
+                  std::invalid_argument);
 }
 
-TEST_CASE("scan cells with nothing under them but air are labelled vegetation, if the camera saw them") {
+TEST_CASE(
+    "scan cells with nothing under them but air are labelled vegetation, if the camera saw them") {
   // LiDAR 0.85 m above the ground: a façade cell from the ground up, a crown cell 4.5-6 m up that
   // the camera took for building, the same crown outside the camera's view, and a car roof.
-  const auto building = static_cast<std::uint8_t>(MatchClass::kBuilding), object = static_cast<std::uint8_t>(MatchClass::kObject);
-  const std::vector<Eigen::Vector3f> pts{{5.0f, 0.0f, -0.8f}, {5.0f, 0.0f, 3.0f},   // façade
-                                         {0.0f, 5.0f, 3.7f},  {0.0f, 5.0f, 5.1f},   // crown, seen
-                                         {-5.0f, 0.0f, 3.7f},                        // crown, unseen
-                                         {0.0f, -5.0f, 0.6f}};                       // car roof
+  const auto building = static_cast<std::uint8_t>(MatchClass::kBuilding),
+             object = static_cast<std::uint8_t>(MatchClass::kObject);
+  const std::vector<Eigen::Vector3f> pts{{5.0f, 0.0f, -0.8f}, {5.0f, 0.0f, 3.0f},  // façade
+                                         {0.0f, 5.0f, 3.7f},  {0.0f, 5.0f, 5.1f},  // crown, seen
+                                         {-5.0f, 0.0f, 3.7f},                      // crown, unseen
+                                         {0.0f, -5.0f, 0.6f}};                     // car roof
   const std::vector<int> idx{0, 1, 2, 3, 4, 5};
-  const std::vector<std::uint8_t> labels{building, building, building, building, kUnknownClass, object};
+  const std::vector<std::uint8_t> labels{building, building,      building,
+                                         building, kUnknownClass, object};
   localizer::ScanGrid g = localizer::rasterize_scan(pts, idx, labels, 0.5, 20);
-  const auto at = [&](float x, float y) { return g.labels.at<std::uint8_t>(static_cast<int>(20.5f - y / 0.5f), static_cast<int>(20.5f + x / 0.5f)); };
+  const auto at = [&](float x, float y) {
+    return g.labels.at<std::uint8_t>(static_cast<int>(20.5f - y / 0.5f),
+                                     static_cast<int>(20.5f + x / 0.5f));
+  };
   label_crowns(g, 0.85);
   CHECK(at(5.0f, 0.0f) == building);
   CHECK(at(0.0f, 5.0f) == static_cast<std::uint8_t>(MatchClass::kVegetation));
@@ -259,7 +278,8 @@ TEST_CASE("surface type from segmented label images") {
   seg(cv::Rect(0, 30, 30, 10)).setTo(kRoad);
   seg(cv::Rect(0, 30, 10, 10)).setTo(kGrass);
   CHECK(surface_from_labels(segmenter_to_match(seg)) == Surface::kRoad);
-  CHECK_FALSE(surface_from_labels(segmenter_to_match(cv::Mat(40, 30, CV_8U, cv::Scalar(kSkyLabel)))).has_value());
+  CHECK_FALSE(surface_from_labels(segmenter_to_match(cv::Mat(40, 30, CV_8U, cv::Scalar(kSkyLabel))))
+                  .has_value());
 }
 
 TEST_CASE("projected points take the class of their pixel") {
@@ -272,10 +292,12 @@ TEST_CASE("projected points take the class of their pixel") {
   // Pixel (u 31, v 4): x_cam = (31 - 19.5)/20 · z, y_cam = (4 - 14.5)/20 · z at z = 10 m.
   const double z = 10.0, xc = (31 - 19.5) / 20.0 * z, yc = (4 - 14.5) / 20.0 * z;
   cloud.points = {Eigen::Vector3f(float(z), float(-xc), float(-yc)),  // lidar = (z, -x_cam, -y_cam)
-                  Eigen::Vector3f(10.0f, 0.0f, 0.0f), Eigen::Vector3f(-5.0f, 0.0f, 0.0f), Eigen::Vector3f(1.0f, 50.0f, 0.0f)};
+                  Eigen::Vector3f(10.0f, 0.0f, 0.0f), Eigen::Vector3f(-5.0f, 0.0f, 0.0f),
+                  Eigen::Vector3f(1.0f, 50.0f, 0.0f)};
   const std::vector<std::uint8_t> out = project_labels(calib, cloud, labels);
   CHECK(out == std::vector<std::uint8_t>{kBuilding, kRoad, kUnknownClass, kUnknownClass});
-  CHECK(project_labels(Calibration{}, cloud, labels) == std::vector<std::uint8_t>(4, kUnknownClass));
+  CHECK(project_labels(Calibration{}, cloud, labels) ==
+        std::vector<std::uint8_t>(4, kUnknownClass));
 }
 
 TEST_CASE("LearnedSemantics labels a crafted dataset's map, points and surface") {
@@ -290,28 +312,34 @@ TEST_CASE("LearnedSemantics labels a crafted dataset's map, points and surface")
   dem(cv::Rect(40, 40, 16, 16)).setTo(8.0f);
   cv::imwrite((s / "aerial/orthophoto.png").string(), aerial.bgr);
   cv::imwrite((s / "aerial/dem.tiff").string(), dem);
-  std::ofstream(s / "aerial/map.yaml") << "format: ugvreg-map-1\nresolution_m: 0.34\norigin_x_m: 0\norigin_y_m: 32.64\n"
-                                          "width_px: 96\nheight_px: 96\n";
+  std::ofstream(s / "aerial/map.yaml")
+      << "format: ugvreg-map-1\nresolution_m: 0.34\norigin_x_m: 0\norigin_y_m: 32.64\n"
+         "width_px: 96\nheight_px: 96\n";
   std::ofstream(s / "calibration.yaml")
-      << "format: ugvreg-calibration-1\nT_base_lidar: {translation_m: [0, 0, 0], rotation_xyzw: [0, 0, 0, 1]}\n"
+      << "format: ugvreg-calibration-1\nT_base_lidar: {translation_m: [0, 0, 0], rotation_xyzw: "
+         "[0, 0, 0, 1]}\n"
          "T_base_camera: {translation_m: [0, 0, 0], rotation_xyzw: [0.5, -0.5, 0.5, -0.5]}\n"
-         "camera: {model: pinhole, width_px: 96, height_px: 96, fx_px: 48, fy_px: 48, cx_px: 47.5, cy_px: 47.5}\n";
+         "camera: {model: pinhole, width_px: 96, height_px: 96, fx_px: 48, fy_px: 48, cx_px: 47.5, "
+         "cy_px: 47.5}\n";
   // Camera image: grass on the left 40 columns, road on the rest.
   cv::Mat left(96, 96, CV_8U, cv::Scalar(0));
   left(cv::Rect(0, 0, 40, 96)).setTo(255);
   cv::imwrite((s / "images/000000.png").string(), two_class_image(left, 8).bgr);
-  std::ofstream(s / "frames.csv") << "index,t_s,scan,image\n0,0.0,scans/000000.pcd,images/000000.png\n";
+  std::ofstream(s / "frames.csv")
+      << "index,t_s,scan,image\n0,0.0,scans/000000.pcd,images/000000.png\n";
   std::ofstream(s / "slam.txt") << "0.0 0 0 0 0 0 0 1\n";
   const Dataset dataset = Dataset::open(dir.path);
-  REQUIRE(dataset.calibration().T_base_camera.linear().col(2).isApprox(Eigen::Vector3d::UnitX()));  // optical axis = +x
+  REQUIRE(dataset.calibration().T_base_camera.linear().col(2).isApprox(
+      Eigen::Vector3d::UnitX()));  // optical axis = +x
 
   // Aerial model: road/grass/building (a grey roof); ground model: road/grass.
   LabelledImage aerial_train = two_class_image(disc_mask({96, 96}, 21), 22);
   cv::rectangle(aerial_train.bgr, cv::Rect(10, 50, 20, 20), cv::Scalar(125, 128, 130), -1);
   aerial_train.labels(cv::Rect(10, 50, 20, 20)).setTo(kBuilding);
   SegmenterConfig cfg = small_config();
-  LearnedSemantics semantics(SegmenterModel::train({aerial_train}, SegmentationDomain::kAerial, cfg),
-                             SegmenterModel::train(two_class_training_set(), SegmentationDomain::kGround, cfg));
+  LearnedSemantics semantics(
+      SegmenterModel::train({aerial_train}, SegmentationDomain::kAerial, cfg),
+      SegmenterModel::train(two_class_training_set(), SegmentationDomain::kGround, cfg));
 
   const cv::Mat map_labels = semantics.aerial_labels(dataset.aerial());
   REQUIRE(map_labels.size() == cv::Size(96, 96));
@@ -319,13 +347,15 @@ TEST_CASE("LearnedSemantics labels a crafted dataset's map, points and surface")
   CHECK(agreement(map_labels(cv::Rect(0, 0, 30, 30)), aerial.labels(cv::Rect(0, 0, 30, 30))) > 0.9);
 
   PointCloud cloud;  // ahead-left (grass half of the image), ahead-right (road), behind
-  cloud.points = {Eigen::Vector3f(10.0f, 5.0f, -1.0f), Eigen::Vector3f(10.0f, -5.0f, -1.0f), Eigen::Vector3f(-10.0f, 0.0f, 0.0f)};
+  cloud.points = {Eigen::Vector3f(10.0f, 5.0f, -1.0f), Eigen::Vector3f(10.0f, -5.0f, -1.0f),
+                  Eigen::Vector3f(-10.0f, 0.0f, 0.0f)};
   SensorFrame frame;  // the dataset names a scan it does not hold: the points are the test's
   frame.image = dataset.load_image(0);
   frame.scan = cloud;
   const FrameLabels labels = semantics.frame_labels(frame, dataset.calibration(), {0, 1, 2});
   CHECK(labels.points == std::vector<std::uint8_t>{kGrass, kRoad, kUnknownClass});
-  CHECK(semantics.frame_labels(frame, dataset.calibration(), {2, 0}).points == std::vector<std::uint8_t>{kUnknownClass, kGrass});
+  CHECK(semantics.frame_labels(frame, dataset.calibration(), {2, 0}).points ==
+        std::vector<std::uint8_t>{kUnknownClass, kGrass});
   // Bottom quarter: 40 grass columns, 56 road columns.
   CHECK(labels.surface == Surface::kRoad);
   // Without the image: no labels, no surface.
@@ -344,52 +374,64 @@ TEST_CASE("LearnedSemantics labels a crafted dataset's map, points and surface")
 TEST_CASE("measure: descriptor agreement at the true pose", "[.][measure]") {
   const char* dataset_dir = std::getenv("UGVREG_SEG_DATASET");
   const char* models_dir = std::getenv("UGVREG_SEG_MODELS");
-  if (dataset_dir == nullptr) FAIL("set UGVREG_SEG_DATASET (and UGVREG_SEG_MODELS for the learned labels)");
+  if (dataset_dir == nullptr)
+    FAIL("set UGVREG_SEG_DATASET (and UGVREG_SEG_MODELS for the learned labels)");
   const Dataset dataset = Dataset::open(dataset_dir);
   const std::vector<StampedPose> truth = read_tum(fs::path(dataset_dir) / "truth/poses.txt");
   std::unique_ptr<SemanticSource> source;
-  if (models_dir != nullptr) source = LearnedSemantics::load(models_dir);
-  else source = std::make_unique<OracleSemantics>(dataset_dir);
+  if (models_dir != nullptr)
+    source = LearnedSemantics::load(models_dir);
+  else
+    source = std::make_unique<OracleSemantics>(dataset_dir);
   const AerialMap& map = dataset.aerial();
   const cv::Mat ground = dem_ground_region(map.dem_m);
   const cv::Mat map_labels = correct_aerial_labels(source->aerial_labels(dataset.aerial()), ground);
   CanopyConfig canopy;  // UGVREG_CROWN_BASE=0 measures without the canopy model
   if (const char* base = std::getenv("UGVREG_CROWN_BASE")) canopy.crown_base_m = std::atof(base);
-  const cv::Mat visible_from = canopy_visible_from_m(map.dem_m, ground, map_labels,
-                                                     dataset.calibration().T_base_lidar.translation().z(), canopy);
+  const cv::Mat visible_from = canopy_visible_from_m(
+      map.dem_m, ground, map_labels, dataset.calibration().T_base_lidar.translation().z(), canopy);
   DescriptorConfig dcfg;
   dcfg.resolution_m = map.grid.resolution_m;
-  const int threshold_q = static_cast<int>(std::lround(ScoreConfig{}.range_threshold_m / dcfg.range_quantum_m));
+  const int threshold_q =
+      static_cast<int>(std::lround(ScoreConfig{}.range_threshold_m / dcfg.range_quantum_m));
   const int n = dcfg.num_lines;
   long range_matches = 0, label_matches = 0, valid = 0, frames = 0;
   long confusion[7][8] = {};  // UGV MatchClass 1..6 x map MatchClass 1..6, 7 = invalid
   for (std::size_t k = 0; k < dataset.frames().size(); k += 3) {
-    const auto t = std::find_if(truth.begin(), truth.end(), [&](const StampedPose& p) { return std::abs(p.t_s - dataset.frames()[k].t_s) < 1e-3; });
+    const auto t = std::find_if(truth.begin(), truth.end(), [&](const StampedPose& p) {
+      return std::abs(p.t_s - dataset.frames()[k].t_s) < 1e-3;
+    });
     REQUIRE(t != truth.end());
     const Eigen::Vector2d px = map.grid.map_to_pixel(t->T.translation().head<2>());
-    const Descriptor at_truth = compute_descriptor(255 - ground, map_labels, {px.x(), px.y()}, dcfg, visible_from);
+    const Descriptor at_truth =
+        compute_descriptor(255 - ground, map_labels, {px.x(), px.y()}, dcfg, visible_from);
     const SensorFrame frame = dataset.load_frame(k);
     const PointCloud& cloud = *frame.scan;
     const std::vector<int> obstacles = scan_obstacles(cloud.points);
     const FrameLabels labels = source->frame_labels(frame, dataset.calibration(), obstacles);
     std::vector<std::uint8_t> obstacle_labels;
     for (std::uint8_t l : labels.points) obstacle_labels.push_back(correct_label(l, true));
-    ScanGrid grid = rasterize_scan(cloud.points, obstacles, obstacle_labels, dcfg.resolution_m,
-                                   static_cast<int>(std::ceil(dcfg.max_range_m / dcfg.resolution_m)) + 2);
+    ScanGrid grid =
+        rasterize_scan(cloud.points, obstacles, obstacle_labels, dcfg.resolution_m,
+                       static_cast<int>(std::ceil(dcfg.max_range_m / dcfg.resolution_m)) + 2);
     label_crowns(grid, dataset.calibration().T_base_lidar.translation().z(), canopy);
     const Descriptor ugv = compute_descriptor(grid.obstacles, grid.labels, grid.center_px, dcfg);
     int best_shift = 0, best = -1;
-    for (int shift = 0; shift < n; ++shift) {  // the scorer's convention: UGV line i vs map line i + shift
+    for (int shift = 0; shift < n;
+         ++shift) {  // the scorer's convention: UGV line i vs map line i + shift
       int matches = 0;
       for (int i = 0; i < n; ++i) {
-        const int a = ugv.range[static_cast<std::size_t>(i)], b = at_truth.range[static_cast<std::size_t>((i + shift) % n)];
-        matches += (a == kInvalidRange) == (b == kInvalidRange) && (a == kInvalidRange || std::abs(a - b) < threshold_q);
+        const int a = ugv.range[static_cast<std::size_t>(i)],
+                  b = at_truth.range[static_cast<std::size_t>((i + shift) % n)];
+        matches += (a == kInvalidRange) == (b == kInvalidRange) &&
+                   (a == kInvalidRange || std::abs(a - b) < threshold_q);
       }
       if (matches > best) best = matches, best_shift = shift;
     }
     range_matches += best;
     for (int i = 0; i < n; ++i) {
-      const int a = ugv.label[static_cast<std::size_t>(i)], b = at_truth.label[static_cast<std::size_t>((i + best_shift) % n)];
+      const int a = ugv.label[static_cast<std::size_t>(i)],
+                b = at_truth.label[static_cast<std::size_t>((i + best_shift) % n)];
       if (a == kInvalidLabel || a < 1 || a > 6) continue;
       ++valid;
       label_matches += a == b;
@@ -397,10 +439,15 @@ TEST_CASE("measure: descriptor agreement at the true pose", "[.][measure]") {
     }
     ++frames;
   }
-  std::printf("%ld frames (%s labels): range matches at the best heading %.1f of %d; valid semantic elements %.1f, "
-              "agreeing %.0f %%\n", frames, models_dir ? "learned" : "oracle", static_cast<double>(range_matches) / frames, n,
-              static_cast<double>(valid) / frames, 100.0 * static_cast<double>(label_matches) / static_cast<double>(valid));
-  std::printf("UGV label (rows) vs map label (road ground grass building vegetation object invalid):\n");
+  std::printf(
+      "%ld frames (%s labels): range matches at the best heading %.1f of %d; valid semantic "
+      "elements %.1f, "
+      "agreeing %.0f %%\n",
+      frames, models_dir ? "learned" : "oracle", static_cast<double>(range_matches) / frames, n,
+      static_cast<double>(valid) / frames,
+      100.0 * static_cast<double>(label_matches) / static_cast<double>(valid));
+  std::printf(
+      "UGV label (rows) vs map label (road ground grass building vegetation object invalid):\n");
   for (int a = 1; a <= 6; ++a) {
     for (int b = 1; b <= 7; ++b) std::printf(" %6ld", confusion[a][b]);
     std::printf("\n");

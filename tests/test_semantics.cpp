@@ -1,10 +1,9 @@
 // The label rules of §IV-B and the camera's view, on crafted inputs with answers written out by
 // hand: the dataset -> match class table, the traversable / non-traversable corrections, the
 // aerial halo rule, and which LiDAR points project into the camera image.
-#include <catch2/catch.hpp>
-
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <opencv2/core.hpp>
 
 #include "localizer/semantics.hpp"
@@ -25,22 +24,28 @@ constexpr std::uint8_t kObject = static_cast<std::uint8_t>(MatchClass::kObject);
 TEST_CASE("dataset class ids map to match classes as docs/DATASET.md lists them", "[semantics]") {
   // 0 unlabeled, 1 road, 2 sidewalk, 3 grass, 4 building, 5 canopy, 6 trunk, 7 shrub, 8 vehicle,
   // 9 obstacle; anything else is unknown.
-  const std::uint8_t expected[] = {kUnknownClass, kRoad, kGround, kGrass, kBuilding,
+  const std::uint8_t expected[] = {kUnknownClass, kRoad,       kGround,     kGrass,  kBuilding,
                                    kVegetation,   kVegetation, kVegetation, kObject, kObject};
   for (std::uint8_t id = 0; id < 10; ++id) {
     INFO("dataset class " << int{id});
     CHECK(match_class(id) == expected[id]);
   }
-  for (int id : {10, 11, 40, 254, 255}) CHECK(match_class(static_cast<std::uint8_t>(id)) == kUnknownClass);
+  for (int id : {10, 11, 40, 254, 255})
+    CHECK(match_class(static_cast<std::uint8_t>(id)) == kUnknownClass);
 }
 
-TEST_CASE("label corrections: traversable classes on obstacles and obstacle classes off them", "[semantics]") {
+TEST_CASE("label corrections: traversable classes on obstacles and obstacle classes off them",
+          "[semantics]") {
   struct Row {
     std::uint8_t label, on_obstacle, off_obstacle;
   };
   const Row rows[] = {
-      {kRoad, kBuilding, kRoad},          {kGround, kBuilding, kGround},   {kGrass, kVegetation, kGrass},
-      {kBuilding, kBuilding, kRoad},      {kVegetation, kVegetation, kGrass}, {kObject, kObject, kObject},
+      {kRoad, kBuilding, kRoad},
+      {kGround, kBuilding, kGround},
+      {kGrass, kVegetation, kGrass},
+      {kBuilding, kBuilding, kRoad},
+      {kVegetation, kVegetation, kGrass},
+      {kObject, kObject, kObject},
       {kUnknownClass, kUnknownClass, kUnknownClass},
   };
   for (const Row& r : rows) {
@@ -50,8 +55,10 @@ TEST_CASE("label corrections: traversable classes on obstacles and obstacle clas
   }
 }
 
-TEST_CASE("aerial corrections: a halo of ground labels takes its obstacle's class, farther the fixed rule",
-          "[semantics]") {
+TEST_CASE(
+    "aerial corrections: a halo of ground labels takes its obstacle's class, farther the fixed "
+    "rule",
+    "[semantics]") {
   // 40 x 30 grid, ground everywhere except an obstacle block, columns 10..29, rows 10..19.
   cv::Mat ground(30, 40, CV_8U, cv::Scalar(255));
   ground(cv::Rect(10, 10, 20, 10)).setTo(0);
@@ -95,7 +102,8 @@ TEST_CASE("aerial corrections: a halo of ground labels takes its obstacle's clas
   CHECK(correct_aerial_labels(labels, ground, 0.0).at<std::uint8_t>(15, 14) == kBuilding);
 }
 
-TEST_CASE("in_camera_view: points in front of the camera inside the image, edges included", "[semantics]") {
+TEST_CASE("in_camera_view: points in front of the camera inside the image, edges included",
+          "[semantics]") {
   // A forward camera 0.5 m ahead of and 1 m above the base; optical axes z forward, x right,
   // y down. The LiDAR 1.5 m above the base. 100 x 80 image, f = 50 px, principal point at the
   // centre (49.5, 39.5), so a pixel's centre is at integer (u, v) and the image spans
@@ -114,18 +122,19 @@ TEST_CASE("in_camera_view: points in front of the camera inside the image, edges
   // z_cam_up = z_lidar + 0.5 (the LiDAR is 0.5 m above the camera).
   PointCloud cloud;
   auto add = [&cloud](double x, double y, double z) { cloud.points.emplace_back(x, y, z); };
-  add(10.5, 0.0, -0.5);        // 0: straight ahead on the optical axis: visible
-  add(-10.0, 0.0, -0.5);       // 1: behind: not
-  add(10.5, 12.0, -0.5);       // 2: far to the left (u = 49.5 - 50 * 12 / 10): not
-  add(10.5, 0.0, 9.5);         // 3: high above the image (v = 39.5 - 50 * 10 / 10): not
-  add(2.5, 2.0, -0.5);         // 4: d = 2, 2 m left: u = 49.5 - 50 * 2 / 2 = -0.5, the left edge: visible
-  add(2.5, -2.0, -0.5);        // 5: 2 m right: u = 99.5, past the right edge: not
-  add(2.5, -1.98, -0.5);       // 6: just inside the right edge: visible
-  add(3.0, 0.0, 1.5);          // 7: d = 2.5, 2 m up: v = 39.5 - 50 * 2 / 2.5 = -0.5, the top edge: visible
-  add(3.0, 0.0, -2.5);         // 8: 2 m down: v = 79.5, past the bottom edge: not
-  add(0.55, 0.0, -0.5);        // 9: 5 cm in front of the lens (<= 0.1 m): not
+  add(10.5, 0.0, -0.5);   // 0: straight ahead on the optical axis: visible
+  add(-10.0, 0.0, -0.5);  // 1: behind: not
+  add(10.5, 12.0, -0.5);  // 2: far to the left (u = 49.5 - 50 * 12 / 10): not
+  add(10.5, 0.0, 9.5);    // 3: high above the image (v = 39.5 - 50 * 10 / 10): not
+  add(2.5, 2.0, -0.5);   // 4: d = 2, 2 m left: u = 49.5 - 50 * 2 / 2 = -0.5, the left edge: visible
+  add(2.5, -2.0, -0.5);  // 5: 2 m right: u = 99.5, past the right edge: not
+  add(2.5, -1.98, -0.5);  // 6: just inside the right edge: visible
+  add(3.0, 0.0, 1.5);   // 7: d = 2.5, 2 m up: v = 39.5 - 50 * 2 / 2.5 = -0.5, the top edge: visible
+  add(3.0, 0.0, -2.5);  // 8: 2 m down: v = 79.5, past the bottom edge: not
+  add(0.55, 0.0, -0.5);  // 9: 5 cm in front of the lens (<= 0.1 m): not
   const std::vector<bool> visible = in_camera_view(cal, cloud);
-  const std::vector<bool> expected{true, false, false, false, true, false, true, true, false, false};
+  const std::vector<bool> expected{true,  false, false, false, true,
+                                   false, true,  true,  false, false};
   REQUIRE(visible.size() == expected.size());
   for (std::size_t i = 0; i < expected.size(); ++i) {
     INFO("point " << i);

@@ -1,12 +1,13 @@
 // The segmentation training export: the documented files, consistent sizes, label ranges, and
 // the shadow labelling rule on crafted renders.
 
+#include <unistd.h>
+
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <string>
-#include <unistd.h>
 #include <vector>
 
 #include "sim/semantic_class.hpp"
@@ -32,7 +33,8 @@ double max_value(const cv::Mat& m) {
 }  // namespace
 
 TEST_CASE("a tiny export writes the documented files with consistent sizes and labels") {
-  const fs::path out = fs::temp_directory_path() / ("ugvreg_test_export_" + std::to_string(::getpid()));
+  const fs::path out =
+      fs::temp_directory_path() / ("ugvreg_test_export_" + std::to_string(::getpid()));
   fs::remove_all(out);
   sim::TrainingExportConfig config;
   config.scene_seeds = {101};
@@ -78,28 +80,34 @@ TEST_CASE("a tiny export writes the documented files with consistent sizes and l
     CHECK(grgb.size() == cv::Size(96, 72));
     CHECK(glabel.size() == grgb.size());
     CHECK(max_value(glabel) < sim::kNumSemanticClasses);
-    CHECK(cv::countNonZero(glabel == static_cast<int>(sim::SemanticClass::kRoad)) > 0);  // the robot is on a street
+    CHECK(cv::countNonZero(glabel == static_cast<int>(sim::SemanticClass::kRoad)) >
+          0);  // the robot is on a street
   }
-  // The lawn image stands on grass: it fills most of the bottom quarter, where street views see road.
+  // The lawn image stands on grass: it fills most of the bottom quarter, where street views see
+  // road.
   const cv::Mat lawn = cv::imread(out.string() + "/ground/000002_label.png", cv::IMREAD_UNCHANGED);
   REQUIRE(lawn.type() == CV_8U);
   const cv::Mat bottom = lawn.rowRange(lawn.rows * 3 / 4, lawn.rows);
-  CHECK(cv::countNonZero(bottom == static_cast<int>(sim::SemanticClass::kGrass)) > bottom.total() * 3 / 4);
+  CHECK(cv::countNonZero(bottom == static_cast<int>(sim::SemanticClass::kGrass)) >
+        bottom.total() * 3 / 4);
   // Sunlit buildings and trees cast shadows somewhere in the site, but shadows are not everything.
   CHECK(summary.shadow_pixels > 0);
   CHECK(summary.shadow_pixels < 2 * 64 * 64 / 2);
   // Nothing of the partial folder is left beside the output.
   for (const auto& e : fs::directory_iterator(out.parent_path()))
-    CHECK(e.path().filename().string().find(out.filename().string() + ".partial") == std::string::npos);
+    CHECK(e.path().filename().string().find(out.filename().string() + ".partial") ==
+          std::string::npos);
   fs::remove_all(out);
 }
 
 TEST_CASE("shadow labels: ground classes darker than their overcast render") {
   cv::Mat labels(1, 4, CV_8U);
-  labels.at<std::uint8_t>(0) = static_cast<std::uint8_t>(sim::SemanticClass::kRoad);      // shadowed
-  labels.at<std::uint8_t>(1) = static_cast<std::uint8_t>(sim::SemanticClass::kGrass);     // sunlit
-  labels.at<std::uint8_t>(2) = static_cast<std::uint8_t>(sim::SemanticClass::kBuilding);  // dark, but not ground
-  labels.at<std::uint8_t>(3) = static_cast<std::uint8_t>(sim::SemanticClass::kSidewalk);  // shadowed
+  labels.at<std::uint8_t>(0) = static_cast<std::uint8_t>(sim::SemanticClass::kRoad);   // shadowed
+  labels.at<std::uint8_t>(1) = static_cast<std::uint8_t>(sim::SemanticClass::kGrass);  // sunlit
+  labels.at<std::uint8_t>(2) =
+      static_cast<std::uint8_t>(sim::SemanticClass::kBuilding);  // dark, but not ground
+  labels.at<std::uint8_t>(3) =
+      static_cast<std::uint8_t>(sim::SemanticClass::kSidewalk);  // shadowed
   const cv::Mat lit(1, 4, CV_8UC3, cv::Scalar(60, 60, 60));
   cv::Mat overcast(1, 4, CV_8UC3, cv::Scalar(100, 100, 100));
   overcast.at<cv::Vec3b>(1) = cv::Vec3b(50, 50, 50);
@@ -113,7 +121,8 @@ TEST_CASE("shadow labels: ground classes darker than their overcast render") {
 TEST_CASE("invalid export configs are rejected before anything is written") {
   sim::TrainingExportConfig config;
   config.scene_seeds.clear();
-  const fs::path out = fs::temp_directory_path() / ("ugvreg_test_export_bad_" + std::to_string(::getpid()));
+  const fs::path out =
+      fs::temp_directory_path() / ("ugvreg_test_export_bad_" + std::to_string(::getpid()));
   CHECK_THROWS_AS(sim::export_training(config, out), std::invalid_argument);
   config.scene_seeds = {1};
   config.shadow_ratio = 1.5;

@@ -1,5 +1,4 @@
 #include <catch2/catch.hpp>
-
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -103,7 +102,10 @@ TEST_CASE("SLAM scale error scales a straight drive, and drift is seeded") {
   constexpr int kSeeds = 200;
   struct Moments {
     double sum = 0.0, sum2 = 0.0;
-    void add(double v) { sum += v; sum2 += v * v; }
+    void add(double v) {
+      sum += v;
+      sum2 += v * v;
+    }
     double mean() const { return sum / kSeeds; }
     double stddev() const { return std::sqrt(sum2 / kSeeds - mean() * mean()); }
   };
@@ -111,7 +113,8 @@ TEST_CASE("SLAM scale error scales a straight drive, and drift is seeded") {
   REQUIRE(every_second.size() == 51u);
   Moments yaw24, yaw50, yaw100, yaw_last_half;
   for (int seed = 0; seed < kSeeds; ++seed) {
-    const auto run = sim::simulate_slam(route, every_second, drift, static_cast<std::uint64_t>(seed));
+    const auto run =
+        sim::simulate_slam(route, every_second, drift, static_cast<std::uint64_t>(seed));
     REQUIRE(run.size() == every_second.size());
     yaw24.add(run[k24].yaw_rad);
     yaw50.add(run[k50].yaw_rad);
@@ -130,7 +133,8 @@ TEST_CASE("SLAM scale error scales a straight drive, and drift is seeded") {
   noise_only.heading_walk_rad_per_sqrt_m = 0.0;
   Moments x50, y50, x100, y100, yaw_noise_only;
   for (int seed = 0; seed < kSeeds; ++seed) {
-    const auto run = sim::simulate_slam(route, every_second, noise_only, static_cast<std::uint64_t>(seed));
+    const auto run =
+        sim::simulate_slam(route, every_second, noise_only, static_cast<std::uint64_t>(seed));
     x50.add(run[k50].position_m.x());
     y50.add(run[k50].position_m.y());
     x100.add(run[k100].position_m.x());
@@ -162,7 +166,8 @@ TEST_CASE("GPS error has the configured spread and is time-correlated") {
   for (std::size_t k = 0; k < times.size(); ++k) {
     const Vector2d e = fixes[k] - route.at_time(times[k]).position_m;
     sum2 += e.squaredNorm() / 2.0;
-    if (k > 0) step2 += (e - (fixes[k - 1] - route.at_time(times[k - 1]).position_m)).squaredNorm() / 2.0;
+    if (k > 0)
+      step2 += (e - (fixes[k - 1] - route.at_time(times[k - 1]).position_m)).squaredNorm() / 2.0;
   }
   const double sigma = std::sqrt(sum2 / static_cast<double>(times.size()));
   CHECK(sigma == Approx(2.0).epsilon(0.15));
@@ -176,7 +181,8 @@ TEST_CASE("random street routes follow edges for the requested length") {
   std::vector<Eigen::Vector2f> nodes;
   std::vector<std::pair<int, int>> edges;
   for (int j = 0; j < 3; ++j)
-    for (int i = 0; i < 3; ++i) nodes.emplace_back(50.0f * static_cast<float>(i), 50.0f * static_cast<float>(j));
+    for (int i = 0; i < 3; ++i)
+      nodes.emplace_back(50.0f * static_cast<float>(i), 50.0f * static_cast<float>(j));
   for (int j = 0; j < 3; ++j)
     for (int i = 0; i < 3; ++i) {
       if (i < 2) edges.emplace_back(j * 3 + i, j * 3 + i + 1);
@@ -193,11 +199,14 @@ TEST_CASE("random street routes follow edges for the requested length") {
   CHECK(route == sim::random_street_route(nodes, edges, 275.0, 5));
 }
 
-TEST_CASE("routes beyond the limits are refused: 50 km, 100000 waypoints, streets shorter than 1 cm") {
-  CHECK_THROWS_WITH(sim::Route({{0, 0}, {30000, 0}, {30000, 30000}}, 1.0), Catch::Contains("at most 50000 m"));
+TEST_CASE(
+    "routes beyond the limits are refused: 50 km, 100000 waypoints, streets shorter than 1 cm") {
+  CHECK_THROWS_WITH(sim::Route({{0, 0}, {30000, 0}, {30000, 30000}}, 1.0),
+                    Catch::Contains("at most 50000 m"));
   CHECK_NOTHROW(sim::Route({{0, 0}, {25000, 0}, {25000, 25000}}, 1.0));
   std::vector<Vector2d> many;
-  for (std::size_t i = 0; i <= sim::kMaxRouteWaypoints; ++i) many.emplace_back(static_cast<double>(i % 2), static_cast<double>(i));
+  for (std::size_t i = 0; i <= sim::kMaxRouteWaypoints; ++i)
+    many.emplace_back(static_cast<double>(i % 2), static_cast<double>(i));
   CHECK_THROWS_WITH(sim::Route(many, 1.0), Catch::Contains("at most 100000 waypoints"));
   CHECK_THROWS_AS(sim::Route({{0, 0}, {1, 1}}, 1.0, INFINITY), std::invalid_argument);
 
@@ -205,9 +214,11 @@ TEST_CASE("routes beyond the limits are refused: 50 km, 100000 waypoints, street
   const std::vector<std::pair<int, int>> edges{{0, 1}};
   for (const double length : {1e9, 4294967296.0, 0.0, -1.0, static_cast<double>(NAN), 50000.01}) {
     INFO(length);
-    CHECK_THROWS_WITH(sim::random_street_route(nodes, edges, length, 1), Catch::Contains("length must be in (0, 50000]"));
+    CHECK_THROWS_WITH(sim::random_street_route(nodes, edges, length, 1),
+                      Catch::Contains("length must be in (0, 50000]"));
   }
   CHECK(sim::random_street_route(nodes, edges, 50000.0, 1).size() == 1001);  // 1000 edges of 50 m
   // A street of 1 mm would make the walk take 5e7 steps for 50 km; one of 0 m would never end.
-  CHECK_THROWS_WITH(sim::random_street_route(nodes, {{0, 1}, {1, 2}}, 100.0, 1), Catch::Contains("shorter than 1 cm"));
+  CHECK_THROWS_WITH(sim::random_street_route(nodes, {{0, 1}, {1, 2}}, 100.0, 1),
+                    Catch::Contains("shorter than 1 cm"));
 }

@@ -9,15 +9,18 @@
 namespace ugvreg {
 
 struct ExportMcapArgs {
-  std::filesystem::path dataset, out, estimates;  // estimates: a localizer's estimates.csv (optional)
-  std::string compression = "zstd";               // zstd | lz4 | none
+  std::filesystem::path dataset, out,
+      estimates;                     // estimates: a localizer's estimates.csv (optional)
+  std::string compression = "zstd";  // zstd | lz4 | none
   bool overwrite = false;
 };
 
 struct ImportMcapArgs {
-  std::filesystem::path mcap, out, aerial;  // aerial: a folder with map.yaml, orthophoto.png, dem.tiff (optional)
+  std::filesystem::path mcap, out,
+      aerial;  // aerial: a folder with map.yaml, orthophoto.png, dem.tiff (optional)
   std::string lidar_topic = "/velodyne_points";
-  std::string camera_topic;  // empty: /camera/image_raw, else /camera/image_raw/compressed, else none
+  std::string
+      camera_topic;  // empty: /camera/image_raw, else /camera/image_raw/compressed, else none
   bool camera_given = false, odom_given = false;
   std::string odom_topic = "/odom";
   std::string base_frame = "base_link";

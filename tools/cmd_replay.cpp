@@ -59,7 +59,8 @@ struct ReplayFrame {
 };
 
 std::vector<ReplayFrame> replay_frames(const localizer::Dataset& dataset) {
-  const fs::path sensor = dataset.dir() / "sensor", csv = sensor / "frames.csv", slam_file = sensor / "slam.txt";
+  const fs::path sensor = dataset.dir() / "sensor", csv = sensor / "frames.csv",
+                 slam_file = sensor / "slam.txt";
   const std::vector<std::string> rows = read_lines(csv);
   std::vector<std::string> poses;  // the data lines of slam.txt, as read_tum counts them
   for (const std::string& line : read_lines(slam_file)) {
@@ -72,7 +73,8 @@ std::vector<ReplayFrame> replay_frames(const localizer::Dataset& dataset) {
   std::vector<ReplayFrame> frames(n);
   for (std::size_t k = 0; k < n; ++k) {
     const localizer::Frame& f = dataset.frames()[k];
-    if (f.csv_line == 0 || f.csv_line > rows.size()) throw localizer::DatasetError(csv, "changed while it was read");
+    if (f.csv_line == 0 || f.csv_line > rows.size())
+      throw localizer::DatasetError(csv, "changed while it was read");
     ReplayFrame& r = frames[k];
     r.row = rows[f.csv_line - 1];
     r.slam_line = poses[k];
@@ -89,13 +91,18 @@ std::vector<ReplayFrame> replay_frames(const localizer::Dataset& dataset) {
       const fs::path rel = fs::path(p).lexically_normal();
       const std::string first = rel.begin() == rel.end() ? std::string() : rel.begin()->string();
       if (rel.empty() || first == ".." || first == "." || rel.is_absolute())
-        throw localizer::DatasetError(csv, at + "path '" + p + "' lies outside sensor/; replay writes only inside --out's sensor/");
-      if (first == "aerial" || rel == "frames.csv" || rel == "slam.txt" || rel == "calibration.yaml")
-        throw localizer::DatasetError(csv, at + "path '" + p + "' names a file that replay writes itself");
+        throw localizer::DatasetError(
+            csv, at + "path '" + p +
+                     "' lies outside sensor/; replay writes only inside --out's sensor/");
+      if (first == "aerial" || rel == "frames.csv" || rel == "slam.txt" ||
+          rel == "calibration.yaml")
+        throw localizer::DatasetError(
+            csv, at + "path '" + p + "' names a file that replay writes itself");
       const fs::path source = sensor / rel;
       std::error_code ec;
       if (!fs::is_regular_file(source, ec))
-        throw localizer::DatasetError(source, "file not found (named on frames.csv line " + std::to_string(f.csv_line) + ")");
+        throw localizer::DatasetError(
+            source, "file not found (named on frames.csv line " + std::to_string(f.csv_line) + ")");
       r.files.push_back(rel);
     }
   }
@@ -103,7 +110,8 @@ std::vector<ReplayFrame> replay_frames(const localizer::Dataset& dataset) {
 }
 
 int cmd_replay(const ReplayArgs& a) {
-  if (!(a.rate > 0.0) || !std::isfinite(a.rate)) throw std::invalid_argument("--rate must be a positive number");
+  if (!(a.rate > 0.0) || !std::isfinite(a.rate))
+    throw std::invalid_argument("--rate must be a positive number");
   OutputFolder out(a.out, "replay", {a.dataset}, a.overwrite);
   const localizer::Dataset dataset = localizer::Dataset::open(a.dataset);
   const std::vector<ReplayFrame> frames = replay_frames(dataset);
@@ -114,15 +122,23 @@ int cmd_replay(const ReplayArgs& a) {
   {
     std::error_code ec;
     fs::copy(source / "aerial", out.path("sensor/aerial"), fs::copy_options::recursive, ec);
-    if (ec) throw std::runtime_error((source / "aerial").string() + ": cannot be copied (" + ec.message() + ")");
+    if (ec)
+      throw std::runtime_error((source / "aerial").string() + ": cannot be copied (" +
+                               ec.message() + ")");
     fs::copy_file(source / "calibration.yaml", out.path("sensor/calibration.yaml"), ec);
-    if (ec) throw std::runtime_error((source / "calibration.yaml").string() + ": cannot be copied (" + ec.message() + ")");
-    for (const fs::path& rel : frames[0].files) copy_file_atomically(source / rel, out.path("sensor" / rel));
-    write_file_atomically(out.path("sensor/slam.txt"), "# t x y z qx qy qz qw\n" + frames[0].slam_line + "\n");
-    write_file_atomically(out.path("sensor/frames.csv"), "index,t_s,scan,image\n" + frames[0].row + "\n");
+    if (ec)
+      throw std::runtime_error((source / "calibration.yaml").string() + ": cannot be copied (" +
+                               ec.message() + ")");
+    for (const fs::path& rel : frames[0].files)
+      copy_file_atomically(source / rel, out.path("sensor" / rel));
+    write_file_atomically(out.path("sensor/slam.txt"),
+                          "# t x y z qx qy qz qw\n" + frames[0].slam_line + "\n");
+    write_file_atomically(out.path("sensor/frames.csv"),
+                          "index,t_s,scan,image\n" + frames[0].row + "\n");
   }
   if (stop.requested()) {
-    std::fprintf(stderr, "replay: stopped by %s before writing anything\n", stop.signal_name().c_str());
+    std::fprintf(stderr, "replay: stopped by %s before writing anything\n",
+                 stop.signal_name().c_str());
     return 0;  // the staging folder goes with `out`
   }
   out.commit();
@@ -136,20 +152,24 @@ int cmd_replay(const ReplayArgs& a) {
   const double t0 = dataset.frames()[0].t_s;
   std::size_t written = 1;
   for (std::size_t k = 1; k < n; ++k) {
-    const double due_s = std::min((dataset.frames()[k].t_s - t0) / a.rate, 1e9);  // a tiny rate: no overflow
-    const auto due = t_start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(due_s));
+    const double due_s =
+        std::min((dataset.frames()[k].t_s - t0) / a.rate, 1e9);  // a tiny rate: no overflow
+    const auto due =
+        t_start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(due_s));
     if (!stop.sleep_until(due)) break;
     for (const fs::path& rel : frames[k].files) copy_file_atomically(source / rel, live / rel);
     slam.append(frames[k].slam_line + "\n");
     rows.append(frames[k].row + "\n");  // last: the frame is complete
     written = k + 1;
-    if (tty) std::fprintf(stderr, "\rreplay %5zu/%zu frames", written, n);
-    else if (written % std::max<std::size_t>(1, n / 10) == 0 || written == n) std::fprintf(stderr, "replay %zu/%zu frames\n", written, n);
+    if (tty)
+      std::fprintf(stderr, "\rreplay %5zu/%zu frames", written, n);
+    else if (written % std::max<std::size_t>(1, n / 10) == 0 || written == n)
+      std::fprintf(stderr, "replay %zu/%zu frames\n", written, n);
   }
   if (tty) std::fprintf(stderr, "\n");
   const std::string stopped = stop.signal_name();
-  std::printf("live dataset: %s (%zu of %zu frames at rate %g%s)\n", out.out().c_str(), written, n, a.rate,
-              stopped.empty() ? "" : ("; stopped by " + stopped).c_str());
+  std::printf("live dataset: %s (%zu of %zu frames at rate %g%s)\n", out.out().c_str(), written, n,
+              a.rate, stopped.empty() ? "" : ("; stopped by " + stopped).c_str());
   return 0;
 }
 
@@ -157,13 +177,18 @@ int cmd_replay(const ReplayArgs& a) {
 
 void add_replay_command(CLI::App& app) {
   auto ra = std::make_shared<ReplayArgs>();
-  auto* replay = app.add_subcommand("replay", "Write a dataset's frames into a new folder at their real times (live mode)");
-  replay->add_option("--dataset", ra->dataset, "Dataset folder to replay (sensor/ only; truth/ is not replayed)")
+  auto* replay = app.add_subcommand(
+      "replay", "Write a dataset's frames into a new folder at their real times (live mode)");
+  replay
+      ->add_option("--dataset", ra->dataset,
+                   "Dataset folder to replay (sensor/ only; truth/ is not replayed)")
       ->required()
       ->check(CLI::ExistingDirectory);
   replay->add_option("--out", ra->out, "Live dataset folder to write")->required();
-  replay->add_option("--rate", ra->rate, "Speed: 1 = real time, 2 = twice as fast")->check(CLI::PositiveNumber);
-  replay->add_flag("--overwrite", ra->overwrite, "Replace a non-empty --out that ugvreg replay did not write");
+  replay->add_option("--rate", ra->rate, "Speed: 1 = real time, 2 = twice as fast")
+      ->check(CLI::PositiveNumber);
+  replay->add_flag("--overwrite", ra->overwrite,
+                   "Replace a non-empty --out that ugvreg replay did not write");
   replay->callback([ra] { run_command([&] { return cmd_replay(*ra); }); });
 }
 

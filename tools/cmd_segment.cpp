@@ -20,7 +20,8 @@ using json = nlohmann::json;
 
 namespace {
 
-const char* const kClassNames[7] = {"", "road", "ground", "grass", "building", "vegetation", "object"};
+const char* const kClassNames[7] = {"",         "road",       "ground", "grass",
+                                    "building", "vegetation", "object"};
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -28,7 +29,8 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 cv::Mat dataset_to_match(const cv::Mat& dataset_labels) {
   cv::Mat lut(1, 256, CV_8U);
-  for (int i = 0; i < 256; ++i) lut.at<std::uint8_t>(i) = localizer::match_class(static_cast<std::uint8_t>(i));
+  for (int i = 0; i < 256; ++i)
+    lut.at<std::uint8_t>(i) = localizer::match_class(static_cast<std::uint8_t>(i));
   cv::Mat out;
   cv::LUT(dataset_labels, lut, out);
   return out;
@@ -44,8 +46,10 @@ json iou_json(const IouTable& t) {
 void print_iou(const char* title, const IouTable& t) {
   std::printf("%-24s", title);
   for (int c = 1; c <= 6; ++c) {
-    if (t.iou(c) >= 0.0) std::printf(" %s %.3f", kClassNames[c], t.iou(c));
-    else std::printf(" %s -", kClassNames[c]);
+    if (t.iou(c) >= 0.0)
+      std::printf(" %s %.3f", kClassNames[c], t.iou(c));
+    else
+      std::printf(" %s -", kClassNames[c]);
   }
   std::printf(" | mIoU %.3f | acc %.3f\n", t.miou(), t.accuracy());
 }
@@ -69,8 +73,10 @@ void IouTable::add(const cv::Mat& predicted, const cv::Mat& truth) {
 }
 
 double IouTable::iou(int c) const {
-  const std::uint64_t d = tp[static_cast<std::size_t>(c)] + fp[static_cast<std::size_t>(c)] + fn[static_cast<std::size_t>(c)];
-  return d == 0 ? -1.0 : static_cast<double>(tp[static_cast<std::size_t>(c)]) / static_cast<double>(d);
+  const std::uint64_t d = tp[static_cast<std::size_t>(c)] + fp[static_cast<std::size_t>(c)] +
+                          fn[static_cast<std::size_t>(c)];
+  return d == 0 ? -1.0
+                : static_cast<double>(tp[static_cast<std::size_t>(c)]) / static_cast<double>(d);
 }
 
 double IouTable::miou() const {
@@ -83,7 +89,9 @@ double IouTable::miou() const {
 
 double IouTable::accuracy() const {
   std::uint64_t right = 0, all = 0;
-  for (int c = 1; c <= 6; ++c) right += tp[static_cast<std::size_t>(c)], all += tp[static_cast<std::size_t>(c)] + fn[static_cast<std::size_t>(c)];
+  for (int c = 1; c <= 6; ++c)
+    right += tp[static_cast<std::size_t>(c)],
+        all += tp[static_cast<std::size_t>(c)] + fn[static_cast<std::size_t>(c)];
   return all == 0 ? 0.0 : static_cast<double>(right) / static_cast<double>(all);
 }
 
@@ -96,12 +104,14 @@ int cmd_export_training(const ExportTrainingArgs& a) {
   config.shadow_class = a.shadow;
   config.seed = a.seed;
   OutputFolder out(a.out, "export-training", {}, a.overwrite);
-  const sim::TrainingExportSummary s = sim::export_training(config, out.staging(), [](const sim::TrainingExportProgress& p) {
-    if (p.stage != "write") std::fprintf(stderr, "%s %zu/%zu\n", p.stage.c_str(), p.done, p.total);
-  });
+  const sim::TrainingExportSummary s =
+      sim::export_training(config, out.staging(), [](const sim::TrainingExportProgress& p) {
+        if (p.stage != "write")
+          std::fprintf(stderr, "%s %zu/%zu\n", p.stage.c_str(), p.done, p.total);
+      });
   out.commit();
-  std::printf("training data: %s (%zu aerial tiles, %zu ground images, %zu shadow px, %.1f s)\n", a.out.c_str(),
-              s.aerial_tiles, s.ground_images, s.shadow_pixels, s.seconds_total);
+  std::printf("training data: %s (%zu aerial tiles, %zu ground images, %zu shadow px, %.1f s)\n",
+              a.out.c_str(), s.aerial_tiles, s.ground_images, s.shadow_pixels, s.seconds_total);
   return 0;
 }
 
@@ -129,13 +139,15 @@ int cmd_segment_eval(const SegmentEvalArgs& a) {
   if (a.every < 1) throw std::invalid_argument("--every must be >= 1");
   if (!a.out_json.empty()) check_output_file(a.out_json, {a.dataset, a.models}, a.overwrite);
   const localizer::Dataset dataset = localizer::Dataset::open(a.dataset);
-  const std::unique_ptr<localizer::LearnedSemantics> learned = localizer::LearnedSemantics::load(a.models);
-  const localizer::SegmenterModel aerial_model = localizer::SegmenterModel::load(a.models / "aerial.yml");
+  const std::unique_ptr<localizer::LearnedSemantics> learned =
+      localizer::LearnedSemantics::load(a.models);
+  const localizer::SegmenterModel aerial_model =
+      localizer::SegmenterModel::load(a.models / "aerial.yml");
 
   // Aerial map: before (no DEM) and after the DEM refinement (§IV-B).
   const auto t0 = std::chrono::steady_clock::now();
-  const cv::Mat truth_aerial =
-      dataset_to_match(localizer::read_image(a.dataset / "truth/aerial/labels.png", cv::IMREAD_GRAYSCALE));
+  const cv::Mat truth_aerial = dataset_to_match(
+      localizer::read_image(a.dataset / "truth/aerial/labels.png", cv::IMREAD_GRAYSCALE));
   const localizer::AerialMap& map = dataset.aerial();
   const cv::Mat segmented = aerial_model.segment(map.orthophoto);
   const double t_aerial = seconds_since(t0);
@@ -157,8 +169,10 @@ int cmd_segment_eval(const SegmentEvalArgs& a) {
   for (std::size_t k = 0; k < dataset.frames().size(); k += static_cast<std::size_t>(a.every)) {
     const cv::Mat predicted = learned->image_labels(dataset.load_image(k));
     if (predicted.empty()) continue;
-    const fs::path truth_file = a.dataset / "truth/images" / (dataset.frames()[k].image.stem().string() + "_label.png");
-    images.add(predicted, dataset_to_match(localizer::read_image(truth_file, cv::IMREAD_GRAYSCALE)));
+    const fs::path truth_file =
+        a.dataset / "truth/images" / (dataset.frames()[k].image.stem().string() + "_label.png");
+    images.add(predicted,
+               dataset_to_match(localizer::read_image(truth_file, cv::IMREAD_GRAYSCALE)));
     ++n_images;
   }
   const double t_images = seconds_since(t1);
@@ -170,14 +184,15 @@ int cmd_segment_eval(const SegmentEvalArgs& a) {
   std::printf("aerial segmentation %.1f s; %zu camera images, %.2f s each\n", t_aerial, n_images,
               n_images ? t_images / static_cast<double>(n_images) : 0.0);
   if (!a.out_json.empty()) {
-    const json report = {{"aerial_before_refinement", iou_json(before)},
-                         {"aerial_after_refinement", iou_json(after)},
-                         {"aerial_after_refinement_vs_refined_truth", iou_json(after_vs_oracle)},
-                         {"refined_truth_vs_truth", iou_json(oracle_vs_truth)},
-                         {"ground_images", iou_json(images)},
-                         {"num_images", n_images},
-                         {"seconds_aerial", t_aerial},
-                         {"seconds_per_image", n_images ? t_images / static_cast<double>(n_images) : 0.0}};
+    const json report = {
+        {"aerial_before_refinement", iou_json(before)},
+        {"aerial_after_refinement", iou_json(after)},
+        {"aerial_after_refinement_vs_refined_truth", iou_json(after_vs_oracle)},
+        {"refined_truth_vs_truth", iou_json(oracle_vs_truth)},
+        {"ground_images", iou_json(images)},
+        {"num_images", n_images},
+        {"seconds_aerial", t_aerial},
+        {"seconds_per_image", n_images ? t_images / static_cast<double>(n_images) : 0.0}};
     write_file_atomically(a.out_json, report.dump(2) + "\n");
   }
   return 0;
@@ -185,7 +200,8 @@ int cmd_segment_eval(const SegmentEvalArgs& a) {
 
 void add_segment_commands(CLI::App& app) {
   auto ex = std::make_shared<ExportTrainingArgs>();
-  auto* e = app.add_subcommand("export-training", "Render annotated aerial tiles and ground images of other sites");
+  auto* e = app.add_subcommand("export-training",
+                               "Render annotated aerial tiles and ground images of other sites");
   e->add_option("--out", ex->out, "Output folder")->required();
   e->add_option("--seeds", ex->seeds, "Generator seeds of the training sites")->delimiter(',');
   e->add_option("--size-m", ex->size_m, "Site size (m)");
@@ -193,24 +209,35 @@ void add_segment_commands(CLI::App& app) {
   e->add_option("--images", ex->images, "Ground images per site");
   e->add_option("--seed", ex->seed, "Seed of tile positions, camera poses and DEM noise");
   e->add_flag("--shadow", ex->shadow, "Label shadowed ground in aerial tiles as class 10 'shadow'");
-  e->add_flag("--overwrite", ex->overwrite, "Replace a non-empty --out that ugvreg export-training did not write");
+  e->add_flag("--overwrite", ex->overwrite,
+              "Replace a non-empty --out that ugvreg export-training did not write");
   e->callback([ex] { run_command([&] { return cmd_export_training(*ex); }); });
 
   auto tr = std::make_shared<TrainSegmenterArgs>();
-  auto* t = app.add_subcommand("train-segmenter", "Train the aerial and ground random forests (MODEL_DIR/aerial.yml, ground.yml)");
-  t->add_option("--data", tr->data, "Folder of `ugvreg export-training`")->required()->check(CLI::ExistingDirectory);
+  auto* t = app.add_subcommand(
+      "train-segmenter",
+      "Train the aerial and ground random forests (MODEL_DIR/aerial.yml, ground.yml)");
+  t->add_option("--data", tr->data, "Folder of `ugvreg export-training`")
+      ->required()
+      ->check(CLI::ExistingDirectory);
   t->add_option("--out", tr->out, "Model folder")->required();
   t->add_option("--seed", tr->config.seed, "Sampling and forest seed");
   t->add_option("--samples", tr->config.samples, "Training pixels per domain");
   t->add_option("--trees", tr->config.num_trees, "Trees per forest");
   t->add_option("--depth", tr->config.max_depth, "Maximum tree depth");
-  t->add_flag("--overwrite", tr->overwrite, "Replace a non-empty --out that ugvreg train-segmenter did not write");
+  t->add_flag("--overwrite", tr->overwrite,
+              "Replace a non-empty --out that ugvreg train-segmenter did not write");
   t->callback([tr] { run_command([&] { return cmd_train_segmenter(*tr); }); });
 
   auto ev = std::make_shared<SegmentEvalArgs>();
-  auto* v = app.add_subcommand("segment-eval", "Per-class IoU of the learned segmentation against a dataset's truth/");
-  v->add_option("--dataset", ev->dataset, "Dataset folder")->required()->check(CLI::ExistingDirectory);
-  v->add_option("--models", ev->models, "Folder of `ugvreg train-segmenter`")->required()->check(CLI::ExistingDirectory);
+  auto* v = app.add_subcommand(
+      "segment-eval", "Per-class IoU of the learned segmentation against a dataset's truth/");
+  v->add_option("--dataset", ev->dataset, "Dataset folder")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  v->add_option("--models", ev->models, "Folder of `ugvreg train-segmenter`")
+      ->required()
+      ->check(CLI::ExistingDirectory);
   v->add_option("--out", ev->out_json, "Also write the figures to this JSON file");
   v->add_option("--every", ev->every, "Evaluate every n-th camera frame");
   v->add_flag("--overwrite", ev->overwrite, "Replace an existing --out file");

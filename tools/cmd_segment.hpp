@@ -31,7 +31,7 @@ struct TrainSegmenterArgs {
 };
 struct SegmentEvalArgs {
   std::filesystem::path dataset, models, out_json;
-  int every = 1;  // evaluate every n-th camera frame
+  int every = 1;           // evaluate every n-th camera frame
   bool overwrite = false;  // replace an existing --out file
 };
 

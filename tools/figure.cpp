@@ -22,8 +22,10 @@ double nice_floor(double value) {
 }
 
 void paste(cv::Mat& canvas, const cv::Mat& picture, int x, int y) {
-  const cv::Rect where = cv::Rect(x, y, picture.cols, picture.rows) & cv::Rect(0, 0, canvas.cols, canvas.rows);
-  if (where.area() > 0) picture(cv::Rect(where.x - x, where.y - y, where.width, where.height)).copyTo(canvas(where));
+  const cv::Rect where =
+      cv::Rect(x, y, picture.cols, picture.rows) & cv::Rect(0, 0, canvas.cols, canvas.rows);
+  if (where.area() > 0)
+    picture(cv::Rect(where.x - x, where.y - y, where.width, where.height)).copyTo(canvas(where));
 }
 
 }  // namespace
@@ -41,7 +43,8 @@ int text_width(const std::string& text, double size) {
   return cv::getTextSize(text, kFont, size, 1, &baseline).width;
 }
 
-int put_text(cv::Mat& image, const std::string& text, cv::Point origin, double size, const cv::Scalar& colour) {
+int put_text(cv::Mat& image, const std::string& text, cv::Point origin, double size,
+             const cv::Scalar& colour) {
   cv::putText(image, text, origin, kFont, size, colour, 1, cv::LINE_AA);
   return text_width(text, size);
 }
@@ -58,12 +61,14 @@ std::vector<double> nice_ticks(double lo, double hi, int count) {
   if (hi == lo) return {lo};
   const double step = nice_ceil((hi - lo) / std::max(1, count));
   std::vector<double> out;
-  for (double k = std::ceil(lo / step - 1e-9); k * step <= hi + 1e-9 * step; k += 1.0) out.push_back(k * step + 0.0);
+  for (double k = std::ceil(lo / step - 1e-9); k * step <= hi + 1e-9 * step; k += 1.0)
+    out.push_back(k * step + 0.0);
   return out;
 }
 
 std::string tick_label(double value, double step) {
-  const int decimals = step > 0 ? std::max(0, static_cast<int>(std::ceil(-std::log10(step) - 1e-9))) : 3;
+  const int decimals =
+      step > 0 ? std::max(0, static_cast<int>(std::ceil(-std::log10(step) - 1e-9))) : 3;
   char text[64];
   std::snprintf(text, sizeof text, "%.*f", decimals, value);
   std::string s = text;
@@ -102,7 +107,8 @@ std::vector<BarLabel> colour_bar_labels(const ColourScale& s) {
   const double step = ticks.size() > 1 ? ticks[1] - ticks[0] : nice_ceil(s.hi - s.lo);
   std::vector<BarLabel> out{{s.hi, tick_label(s.hi, step / 10)}};  // the ends one decimal finer
   for (auto it = ticks.rbegin(); it != ticks.rend(); ++it)
-    if (std::min(s.hi - *it, *it - s.lo) > 0.12 * (s.hi - s.lo)) out.push_back({*it, tick_label(*it, step)});
+    if (std::min(s.hi - *it, *it - s.lo) > 0.12 * (s.hi - s.lo))
+      out.push_back({*it, tick_label(*it, step)});
   out.push_back({s.lo, tick_label(s.lo, step / 10)});
   return out;
 }
@@ -111,12 +117,14 @@ cv::Mat colour_bar(const ColourScale& scale, int height_px) {
   const std::vector<BarLabel> labels = colour_bar_labels(scale);
   int label_w = 0;
   for (const BarLabel& l : labels) label_w = std::max(label_w, text_width(l.text, 0.4));
-  const int width = std::max(kBarLeft + kBarWidth + 8 + label_w, text_width(scale.title, 0.45)) + 12;
+  const int width =
+      std::max(kBarLeft + kBarWidth + 8 + label_w, text_width(scale.title, 0.45)) + 12;
   const int top = kBarTop, bottom = std::max(top + 1, height_px - kBarBottom - 1);
   cv::Mat bar(bottom + kBarBottom + 1, width, CV_8UC3, cv::Scalar(255, 255, 255));
   cv::Mat column(bottom - top + 1, 1, CV_32F);
   for (int r = 0; r < column.rows; ++r)
-    column.at<float>(r) = static_cast<float>(scale.hi - (scale.hi - scale.lo) * r / std::max(1, column.rows - 1));
+    column.at<float>(r) =
+        static_cast<float>(scale.hi - (scale.hi - scale.lo) * r / std::max(1, column.rows - 1));
   cv::Mat colours = apply_scale(column, scale);
   cv::resize(colours, colours, {kBarWidth, column.rows}, 0, 0, cv::INTER_NEAREST);
   colours.copyTo(bar(cv::Rect(kBarLeft, top, kBarWidth, column.rows)));
@@ -147,31 +155,37 @@ cv::Mat class_legend(const std::vector<int>& classes, const std::string& title) 
   std::vector<std::string> names;
   int width = text_width(title, 0.45);
   for (int id : classes) {
-    names.push_back(id < sim::kNumSemanticClasses ? std::string(sim::class_info(static_cast<sim::SemanticClass>(id)).name)
-                                                  : "unknown id " + std::to_string(id));
+    names.push_back(id < sim::kNumSemanticClasses
+                        ? std::string(sim::class_info(static_cast<sim::SemanticClass>(id)).name)
+                        : "unknown id " + std::to_string(id));
     width = std::max(width, 36 + text_width(names.back(), 0.45));
   }
-  cv::Mat legend(kLegendRow * static_cast<int>(classes.size() + 1), width + 12, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::Mat legend(kLegendRow * static_cast<int>(classes.size() + 1), width + 12, CV_8UC3,
+                 cv::Scalar(255, 255, 255));
   put_text(legend, title, {6, 16});
   for (std::size_t i = 0; i < classes.size(); ++i) {
     const int y = kLegendRow * static_cast<int>(i + 1);
     const cv::Mat id(1, 1, CV_8U, cv::Scalar(classes[i]));
     const cv::Vec3b colour = sim::label_colours(id).at<cv::Vec3b>(0, 0);
-    cv::rectangle(legend, {8, y + 4}, {27, y + kLegendRow - 5}, cv::Scalar(colour[0], colour[1], colour[2]), cv::FILLED);
+    cv::rectangle(legend, {8, y + 4}, {27, y + kLegendRow - 5},
+                  cv::Scalar(colour[0], colour[1], colour[2]), cv::FILLED);
     cv::rectangle(legend, {7, y + 3}, {28, y + kLegendRow - 4}, {90, 90, 90});
     put_text(legend, names[i], {36, y + 16});
   }
   return legend;
 }
 
-cv::Mat line_legend(const std::vector<std::pair<std::string, cv::Scalar>>& entries, const std::string& title) {
+cv::Mat line_legend(const std::vector<std::pair<std::string, cv::Scalar>>& entries,
+                    const std::string& title) {
   int width = text_width(title, 0.45);
   for (const auto& e : entries) width = std::max(width, 44 + text_width(e.first, 0.45));
-  cv::Mat legend(kBarTop + kLegendRow * static_cast<int>(entries.size()), width + 12, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::Mat legend(kBarTop + kLegendRow * static_cast<int>(entries.size()), width + 12, CV_8UC3,
+                 cv::Scalar(255, 255, 255));
   put_text(legend, title, {6, 18});
   for (std::size_t i = 0; i < entries.size(); ++i) {
     const int y = kBarTop + kLegendRow * static_cast<int>(i) + kLegendRow / 2;
-    cv::line(legend, {8, y}, {36, y}, {60, 60, 60}, 5, cv::LINE_AA);  // outlined, so that white shows
+    cv::line(legend, {8, y}, {36, y}, {60, 60, 60}, 5,
+             cv::LINE_AA);  // outlined, so that white shows
     cv::line(legend, {8, y}, {36, y}, entries[i].second, 3, cv::LINE_AA);
     put_text(legend, entries[i].first, {44, y + 5});
   }
@@ -194,14 +208,18 @@ std::vector<AxisTick> map_y_ticks(const MapView& v, int count) {
   return out;
 }
 
-double scale_bar_m(double px_per_m, int max_px) { return nice_floor(std::max(1, max_px) / px_per_m); }
+double scale_bar_m(double px_per_m, int max_px) {
+  return nice_floor(std::max(1, max_px) / px_per_m);
+}
 
 void draw_scale_bar(cv::Mat& picture, double px_per_m) {
   const double length_m = scale_bar_m(px_per_m, picture.cols / 4);
   const int length_px = static_cast<int>(std::lround(length_m * px_per_m));
   const std::string label = tick_label(length_m, length_m) + " m";
   const int x = 12, y = picture.rows - 14;
-  cv::rectangle(picture, {x - 6, y - 28}, {x + std::max(length_px, text_width(label, 0.5)) + 6, y + 8}, {255, 255, 255}, cv::FILLED);
+  cv::rectangle(picture, {x - 6, y - 28},
+                {x + std::max(length_px, text_width(label, 0.5)) + 6, y + 8}, {255, 255, 255},
+                cv::FILLED);
   cv::rectangle(picture, {x, y - 3}, {x + length_px, y + 3}, {0, 0, 0}, cv::FILLED);
   put_text(picture, label, {x, y - 9}, 0.5);
 }
@@ -209,11 +227,15 @@ void draw_scale_bar(cv::Mat& picture, double px_per_m) {
 cv::Mat with_map_axes(const cv::Mat& picture, const MapView& view, const std::string& title) {
   cv::Mat map = picture.clone();
   draw_scale_bar(map, view.px_per_m());
-  cv::Mat out(kAxisTop + map.rows + kAxisBottom, kAxisLeft + map.cols + 24, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::Mat out(kAxisTop + map.rows + kAxisBottom, kAxisLeft + map.cols + 24, CV_8UC3,
+              cv::Scalar(255, 255, 255));
   paste(out, map, kAxisLeft, kAxisTop);
-  cv::rectangle(out, {kAxisLeft - 1, kAxisTop - 1}, {kAxisLeft + map.cols, kAxisTop + map.rows}, {0, 0, 0});
+  cv::rectangle(out, {kAxisLeft - 1, kAxisTop - 1}, {kAxisLeft + map.cols, kAxisTop + map.rows},
+                {0, 0, 0});
   put_text(out, title, {kAxisLeft, 19}, 0.5);
-  const auto step_of = [](const std::vector<AxisTick>& t) { return t.size() > 1 ? t[1].value_m - t[0].value_m : 1.0; };
+  const auto step_of = [](const std::vector<AxisTick>& t) {
+    return t.size() > 1 ? t[1].value_m - t[0].value_m : 1.0;
+  };
   const int below = kAxisTop + map.rows;
   const std::vector<AxisTick> x_ticks = map_x_ticks(view, std::max(2, map.cols / 110));
   for (const AxisTick& t : x_ticks) {

@@ -25,7 +25,7 @@ std::string tick_label(double value, double step);
 // A colour map from `lo` (colour 0) to `hi` (colour 255) and what it shows, with its unit.
 struct ColourScale {
   double lo = 0.0, hi = 1.0;
-  std::string title;                   // e.g. "DEM height (m)"
+  std::string title;                    // e.g. "DEM height (m)"
   int colormap = cv::COLORMAP_VIRIDIS;  // cv::ColormapTypes
 };
 
@@ -59,7 +59,8 @@ std::vector<int> classes_present(const cv::Mat& labels);
 inline constexpr int kLegendRow = 22;
 cv::Mat class_legend(const std::vector<int>& classes, const std::string& title);
 // The same for lines: a short stroke of each colour and its name.
-cv::Mat line_legend(const std::vector<std::pair<std::string, cv::Scalar>>& entries, const std::string& title);
+cv::Mat line_legend(const std::vector<std::pair<std::string, cv::Scalar>>& entries,
+                    const std::string& title);
 
 // --- Map axes and scale bars -----------------------------------------------------------------
 

@@ -48,10 +48,14 @@ bool StopOnSignal::requested() const { return g_stop_signal != 0; }
 
 std::string StopOnSignal::signal_name() const {
   switch (g_stop_signal) {
-    case 0: return "";
-    case SIGINT: return "SIGINT";
-    case SIGTERM: return "SIGTERM";
-    default: return "signal " + std::to_string(static_cast<int>(g_stop_signal));
+    case 0:
+      return "";
+    case SIGINT:
+      return "SIGINT";
+    case SIGTERM:
+      return "SIGTERM";
+    default:
+      return "signal " + std::to_string(static_cast<int>(g_stop_signal));
   }
 }
 
@@ -74,7 +78,9 @@ bool StopOnSignal::sleep_until(std::chrono::steady_clock::time_point deadline) c
 
 AppendFile::AppendFile(const fs::path& file) : file_(file) {
   fd_ = ::open(file.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
-  if (fd_ < 0) throw std::runtime_error(file.string() + ": cannot be opened for appending (" + errno_text() + ")");
+  if (fd_ < 0)
+    throw std::runtime_error(file.string() + ": cannot be opened for appending (" + errno_text() +
+                             ")");
 }
 
 AppendFile::~AppendFile() {
@@ -92,20 +98,25 @@ void AppendFile::append(const std::string& lines) {
 }
 
 void copy_file_atomically(const fs::path& from, const fs::path& to) {
-  const fs::path tmp = to.parent_path() / ("." + to.filename().string() + ".tmp-" + std::to_string(::getpid()));
+  const fs::path tmp =
+      to.parent_path() / ("." + to.filename().string() + ".tmp-" + std::to_string(::getpid()));
   std::error_code ec;
   fs::create_directories(to.parent_path(), ec);
-  if (ec) throw std::runtime_error(to.parent_path().string() + ": cannot be created (" + ec.message() + ")");
+  if (ec)
+    throw std::runtime_error(to.parent_path().string() + ": cannot be created (" + ec.message() +
+                             ")");
   fs::copy_file(from, tmp, fs::copy_options::overwrite_existing, ec);
   if (!ec) fs::rename(tmp, to, ec);
   if (ec) {
     std::error_code ignored;
     fs::remove(tmp, ignored);
-    throw std::runtime_error(to.string() + ": cannot be written from " + from.string() + " (" + ec.message() + ")");
+    throw std::runtime_error(to.string() + ": cannot be written from " + from.string() + " (" +
+                             ec.message() + ")");
   }
 }
 
-std::optional<NextFrame> next_frame(std::size_t next, std::size_t available, bool skip_when_behind) {
+std::optional<NextFrame> next_frame(std::size_t next, std::size_t available,
+                                    bool skip_when_behind) {
   if (next >= available) return std::nullopt;
   NextFrame n;
   n.first_skipped = next;

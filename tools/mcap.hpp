@@ -34,13 +34,14 @@ namespace ugvreg::mcap {
 // "FILE: offset N: problem" (or "FILE: problem" where no offset applies).
 class McapError : public std::runtime_error {
  public:
-  McapError(const std::filesystem::path& file, std::optional<std::uint64_t> offset, const std::string& problem);
+  McapError(const std::filesystem::path& file, std::optional<std::uint64_t> offset,
+            const std::string& problem);
 };
 
 inline constexpr std::uint64_t kMaxChunkBytes = 256ull << 20;  // a chunk's uncompressed records
 
 enum class Compression { kNone, kZstd, kLz4 };
-const char* compression_name(Compression c);  // "", "zstd", "lz4"
+const char* compression_name(Compression c);                          // "", "zstd", "lz4"
 std::optional<Compression> parse_compression(std::string_view name);  // also "none" for kNone
 
 // CRC-32 (ISO-HDLC, as zlib and the MCAP spec use it); `crc` continues an earlier value.
@@ -74,7 +75,8 @@ struct Statistics {
   std::map<std::uint16_t, std::uint64_t> channel_message_counts;
 };
 struct ChunkIndex {
-  std::uint64_t message_start_time = 0, message_end_time = 0, chunk_start_offset = 0, chunk_length = 0;
+  std::uint64_t message_start_time = 0, message_end_time = 0, chunk_start_offset = 0,
+                chunk_length = 0;
   std::map<std::uint16_t, std::uint64_t> message_index_offsets;
   std::uint64_t message_index_length = 0;
   std::string compression;
@@ -108,8 +110,10 @@ class Writer {
   Writer(const Writer&) = delete;
   Writer& operator=(const Writer&) = delete;
 
-  std::uint16_t add_schema(const std::string& name, const std::string& encoding, const std::string& data);
-  std::uint16_t add_channel(std::uint16_t schema_id, const std::string& topic, const std::string& message_encoding,
+  std::uint16_t add_schema(const std::string& name, const std::string& encoding,
+                           const std::string& data);
+  std::uint16_t add_channel(std::uint16_t schema_id, const std::string& topic,
+                            const std::string& message_encoding,
                             const std::map<std::string, std::string>& metadata = {});
   void write_message(std::uint16_t channel_id, std::uint64_t log_time, std::uint64_t publish_time,
                      std::string_view data, std::uint32_t sequence = 0);
@@ -136,7 +140,8 @@ class Writer {
   std::string chunk_;
   std::uint64_t chunk_start_ = 0, chunk_end_ = 0;
   bool chunk_has_messages_ = false;
-  std::map<std::uint16_t, std::vector<std::pair<std::uint64_t, std::uint64_t>>> chunk_index_;  // channel -> (time, offset)
+  std::map<std::uint16_t, std::vector<std::pair<std::uint64_t, std::uint64_t>>>
+      chunk_index_;  // channel -> (time, offset)
 };
 
 // What one pass over a file found.

@@ -1,5 +1,4 @@
 #include "output.hpp"
-#include "provenance.hpp"
 
 #include <signal.h>
 #include <unistd.h>
@@ -9,6 +8,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+
+#include "provenance.hpp"
 
 namespace ugvreg {
 namespace fs = std::filesystem;
@@ -51,30 +52,37 @@ std::string manifest_command(const fs::path& dir) {
   return j["command"].get<std::string>();
 }
 
-void check_output(const fs::path& out, const std::string& command, const std::vector<fs::path>& inputs,
-                  bool overwrite) {
+void check_output(const fs::path& out, const std::string& command,
+                  const std::vector<fs::path>& inputs, bool overwrite) {
   if (out.empty()) throw OutputError("--out is empty: name the folder to write");
   const fs::path abs = normal(out);
   const std::string where = "--out " + quoted(out) + ": ";
   if (within(normal(fs::current_path()), abs))
-    throw OutputError(where + "is the current folder or one of its parents; name a folder to write");
+    throw OutputError(where +
+                      "is the current folder or one of its parents; name a folder to write");
   for (const fs::path& input : inputs) {
     if (input.empty()) continue;
     const fs::path in = normal(input);
-    if (in == abs) throw OutputError(where + "is the input " + quoted(input) + "; name another folder");
-    if (within(abs, in)) throw OutputError(where + "is inside the input " + quoted(input) + "; name a folder outside it");
-    if (within(in, abs)) throw OutputError(where + "contains the input " + quoted(input) + "; name another folder");
+    if (in == abs)
+      throw OutputError(where + "is the input " + quoted(input) + "; name another folder");
+    if (within(abs, in))
+      throw OutputError(where + "is inside the input " + quoted(input) +
+                        "; name a folder outside it");
+    if (within(in, abs))
+      throw OutputError(where + "contains the input " + quoted(input) + "; name another folder");
   }
   std::error_code ec;
   const fs::file_status status = fs::status(abs, ec);
   if (!fs::exists(status)) return;
-  if (!fs::is_directory(status)) throw OutputError(where + "exists and is not a folder; ugvreg does not replace files");
+  if (!fs::is_directory(status))
+    throw OutputError(where + "exists and is not a folder; ugvreg does not replace files");
   if (fs::is_empty(abs, ec) || overwrite) return;
   const std::string writer = manifest_command(abs);
   if (writer == command) return;
   throw OutputError(where + "is not empty and " +
-                    (writer.empty() ? std::string("was not written by ugvreg (no ") + kManifestName + ")"
-                                    : "holds the output of `ugvreg " + writer + "`") +
+                    (writer.empty()
+                         ? std::string("was not written by ugvreg (no ") + kManifestName + ")"
+                         : "holds the output of `ugvreg " + writer + "`") +
                     "; name a new folder, or pass --overwrite to replace it");
 }
 
@@ -84,12 +92,14 @@ void check_output_file(const fs::path& file, const std::vector<fs::path>& inputs
   const fs::path abs = normal(file);
   for (const fs::path& input : inputs) {
     if (!input.empty() && within(abs, normal(input)))
-      throw OutputError(where + "is or lies inside the input " + quoted(input) + "; name a file outside it");
+      throw OutputError(where + "is or lies inside the input " + quoted(input) +
+                        "; name a file outside it");
   }
   std::error_code ec;
   const fs::file_status status = fs::status(abs, ec);
   if (fs::is_directory(status)) throw OutputError(where + "is a folder; name the file to write");
-  if (fs::exists(status) && !overwrite) throw OutputError(where + "exists; pass --overwrite to replace it");
+  if (fs::exists(status) && !overwrite)
+    throw OutputError(where + "exists; pass --overwrite to replace it");
 }
 
 int recover_stale(const fs::path& out) {
@@ -102,10 +112,12 @@ int recover_stale(const fs::path& out) {
   std::vector<fs::path> stale;
   for (const fs::directory_entry& e : fs::directory_iterator(parent, ec)) stale.push_back(e.path());
   for (const fs::path& p : stale) {
-    // .NAME.partial-PID[...] and .NAME.old-PID, also nested stagings (..NAME.partial-PID.partial-PID).
+    // .NAME.partial-PID[...] and .NAME.old-PID, also nested stagings
+    // (..NAME.partial-PID.partial-PID).
     std::string s = p.filename().string();
     const std::size_t dots = s.find_first_not_of('.');
-    if (dots == 0 || dots == std::string::npos || s.compare(dots, name.size() + 1, name + ".") != 0) continue;
+    if (dots == 0 || dots == std::string::npos || s.compare(dots, name.size() + 1, name + ".") != 0)
+      continue;
     s = s.substr(dots + name.size() + 1);
     const bool partial = s.rfind("partial-", 0) == 0, old = s.rfind("old-", 0) == 0;
     if (!partial && !old) continue;
@@ -117,7 +129,8 @@ int recover_stale(const fs::path& out) {
     } catch (const std::exception&) {
       continue;
     }
-    if (used == 0 || (old && used != digits.size()) || pid == ::getpid() || process_alive(pid)) continue;
+    if (used == 0 || (old && used != digits.size()) || pid == ::getpid() || process_alive(pid))
+      continue;
     if (old && !fs::exists(fs::symlink_status(dir, ec))) {
       fs::rename(p, dir, ec);  // the output a dead process had moved aside: put it back
     } else {
@@ -128,12 +141,14 @@ int recover_stale(const fs::path& out) {
   return recovered;
 }
 
-OutputFolder::OutputFolder(fs::path out, std::string command, const std::vector<fs::path>& inputs, bool overwrite)
+OutputFolder::OutputFolder(fs::path out, std::string command, const std::vector<fs::path>& inputs,
+                           bool overwrite)
     : command_(std::move(command)) {
   check_output(out, command_, inputs, overwrite);
   out_ = folder_path(out);
   recover_stale(out_);
-  staging_ = out_.parent_path() / ("." + out_.filename().string() + ".partial-" + std::to_string(::getpid()));
+  staging_ = out_.parent_path() /
+             ("." + out_.filename().string() + ".partial-" + std::to_string(::getpid()));
   fs::remove_all(staging_);
 }
 
@@ -144,13 +159,15 @@ OutputFolder::~OutputFolder() {
 }
 
 fs::path OutputFolder::path(const fs::path& relative) const {
-  const fs::path p = staging_ / relative;  // the parents of --out too: nothing is created before output exists
+  const fs::path p =
+      staging_ / relative;  // the parents of --out too: nothing is created before output exists
   fs::create_directories(p.parent_path());
   return p;
 }
 
 void OutputFolder::commit() {
-  if (!fs::is_directory(staging_)) throw std::runtime_error(out_.string() + ": the command wrote nothing");
+  if (!fs::is_directory(staging_))
+    throw std::runtime_error(out_.string() + ": the command wrote nothing");
   char stamp[32];
   const std::time_t now = std::time(nullptr);
   std::strftime(stamp, sizeof stamp, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
@@ -159,7 +176,8 @@ void OutputFolder::commit() {
   manifest["written_utc"] = stamp;
   write_file_atomically(staging_ / kManifestName, manifest.dump(2) + "\n");
   // Two renames: `out` is always either the old output or the new one, never half of either.
-  const fs::path old = out_.parent_path() / ("." + out_.filename().string() + ".old-" + std::to_string(::getpid()));
+  const fs::path old =
+      out_.parent_path() / ("." + out_.filename().string() + ".old-" + std::to_string(::getpid()));
   std::error_code ec;
   const bool had_old = fs::exists(fs::symlink_status(out_, ec));
   if (had_old) fs::rename(out_, old);
@@ -174,7 +192,8 @@ void OutputFolder::commit() {
 }
 
 void write_file_atomically(const fs::path& file, const std::string& text) {
-  const fs::path tmp = file.parent_path() / ("." + file.filename().string() + ".tmp-" + std::to_string(::getpid()));
+  const fs::path tmp =
+      file.parent_path() / ("." + file.filename().string() + ".tmp-" + std::to_string(::getpid()));
   {
     std::ofstream out(tmp, std::ios::binary);
     if (!out) throw std::runtime_error(file.string() + ": cannot be written");

@@ -35,8 +35,8 @@ void check_output(const std::filesystem::path& out, const std::string& command,
 
 // The same for a command whose output is one file: never empty, a folder or an input (or inside
 // one); an existing file is replaced only with `overwrite`.
-void check_output_file(const std::filesystem::path& file, const std::vector<std::filesystem::path>& inputs,
-                       bool overwrite);
+void check_output_file(const std::filesystem::path& file,
+                       const std::vector<std::filesystem::path>& inputs, bool overwrite);
 
 // The command that wrote `dir` according to its manifest, or "" (no manifest, or unreadable).
 std::string manifest_command(const std::filesystem::path& dir);
@@ -49,8 +49,8 @@ class OutputFolder {
  public:
   // Checks the policy, recovers stale folders, and reserves the staging folder (created on
   // the first path() call, or by a writer that creates it itself, such as sim::simulate).
-  OutputFolder(std::filesystem::path out, std::string command, const std::vector<std::filesystem::path>& inputs,
-               bool overwrite);
+  OutputFolder(std::filesystem::path out, std::string command,
+               const std::vector<std::filesystem::path>& inputs, bool overwrite);
   ~OutputFolder();  // removes the staging folder unless committed
   OutputFolder(const OutputFolder&) = delete;
   OutputFolder& operator=(const OutputFolder&) = delete;

@@ -1,15 +1,13 @@
 #include "pictures.hpp"
 
 #include <Eigen/Eigenvalues>
-
-#include <cmath>
-
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
-#include <optional>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 
 #include "sim/aerial.hpp"
 #include "sim/dataset_writer.hpp"
@@ -18,18 +16,25 @@ namespace ugvreg {
 namespace fs = std::filesystem;
 
 std::string frames_csv_header() {
-  return "index,t_s,has_scan,prediction_x_m,prediction_y_m,best_score,heading_deg,has_prior,prior_x_m,prior_y_m,prior_inliers,"
-         "estimate_x_m,estimate_y_m,spread_m,status,mode_mass,obstacle_points,valid_labels,surface,ms_scoring,ms_frame\n";
+  return "index,t_s,has_scan,prediction_x_m,prediction_y_m,best_score,heading_deg,has_prior,prior_"
+         "x_m,prior_y_m,prior_inliers,"
+         "estimate_x_m,estimate_y_m,spread_m,status,mode_mass,obstacle_points,valid_labels,surface,"
+         "ms_scoring,ms_frame\n";
 }
 
 std::string frames_csv_row(const localizer::FrameObservation& o, const localizer::FrameResult& f) {
   char row[640];
-  const char* surface = !o.surface ? "" : *o.surface == localizer::Surface::kRoad ? "road" : "grass";
-  std::snprintf(row, sizeof row, "%d,%.3f,%d,%.3f,%.3f,%.3f,%.1f,%d,%.3f,%.3f,%d,%.3f,%.3f,%.3f,%s,%.4f,%d,%d,%s,%.2f,%.2f\n",
-                o.index, o.t_s, o.has_scan ? 1 : 0, o.prediction_map.x(), o.prediction_map.y(), o.best_score,
-                o.heading_rad * 180.0 / M_PI, f.has_prior ? 1 : 0, f.prior_map.x(), f.prior_map.y(), f.prior_inliers,
-                f.estimate_map.x(), f.estimate_map.y(), f.spread_m, localizer::status_name(f.estimate.status),
-                f.estimate.mode_mass, o.obstacle_points, o.valid_labels, surface, o.seconds_scoring * 1e3, o.seconds_frame * 1e3);
+  const char* surface = !o.surface                                ? ""
+                        : *o.surface == localizer::Surface::kRoad ? "road"
+                                                                  : "grass";
+  std::snprintf(
+      row, sizeof row,
+      "%d,%.3f,%d,%.3f,%.3f,%.3f,%.1f,%d,%.3f,%.3f,%d,%.3f,%.3f,%.3f,%s,%.4f,%d,%d,%s,%.2f,%.2f\n",
+      o.index, o.t_s, o.has_scan ? 1 : 0, o.prediction_map.x(), o.prediction_map.y(), o.best_score,
+      o.heading_rad * 180.0 / M_PI, f.has_prior ? 1 : 0, f.prior_map.x(), f.prior_map.y(),
+      f.prior_inliers, f.estimate_map.x(), f.estimate_map.y(), f.spread_m,
+      localizer::status_name(f.estimate.status), f.estimate.mode_mass, o.obstacle_points,
+      o.valid_labels, surface, o.seconds_scoring * 1e3, o.seconds_frame * 1e3);
   return row;
 }
 
@@ -40,13 +45,16 @@ void write_frames_csv(const fs::path& file, const std::vector<localizer::FrameOb
   sim::write_text(file, text);
 }
 
-std::string estimates_csv_header() { return "index,t_s,status,x_m,y_m,yaw_rad,cov_xx_m2,cov_xy_m2,cov_yy_m2,yaw_sigma_rad\n"; }
+std::string estimates_csv_header() {
+  return "index,t_s,status,x_m,y_m,yaw_rad,cov_xx_m2,cov_xy_m2,cov_yy_m2,yaw_sigma_rad\n";
+}
 
 std::string estimates_csv_row(int index, double t_s, const localizer::Estimate& e) {
   char row[320];
-  std::snprintf(row, sizeof row, "%d,%.6f,%s,%.4f,%.4f,%.5f,%.6g,%.6g,%.6g,%.5f\n", index, t_s, localizer::status_name(e.status),
-                e.position_map.x(), e.position_map.y(), e.yaw_rad, e.covariance_m2(0, 0), e.covariance_m2(0, 1),
-                e.covariance_m2(1, 1), e.yaw_sigma_rad);
+  std::snprintf(row, sizeof row, "%d,%.6f,%s,%.4f,%.4f,%.5f,%.6g,%.6g,%.6g,%.5f\n", index, t_s,
+                localizer::status_name(e.status), e.position_map.x(), e.position_map.y(), e.yaw_rad,
+                e.covariance_m2(0, 0), e.covariance_m2(0, 1), e.covariance_m2(1, 1),
+                e.yaw_sigma_rad);
   return row;
 }
 
@@ -54,8 +62,8 @@ void write_errors_csv(const fs::path& file, const TrajectoryErrors& e) {
   std::string text = "t_s,error_truth_m,error_gps_m,heading_error_deg\n";
   char row[128];
   for (std::size_t k = 0; k < e.t_s.size(); ++k) {
-    std::snprintf(row, sizeof row, "%.3f,%.3f,%.3f,%.2f\n", e.t_s[k], e.error_truth_m[k], e.error_gps_m[k],
-                  e.heading_error_deg[k]);
+    std::snprintf(row, sizeof row, "%.3f,%.3f,%.3f,%.2f\n", e.t_s[k], e.error_truth_m[k],
+                  e.error_gps_m[k], e.heading_error_deg[k]);
     text += row;
   }
   sim::write_text(file, text);
@@ -85,10 +93,12 @@ cv::Point to_pixel(const localizer::MapGrid& grid, const Eigen::Vector2d& p_map,
 
 }  // namespace
 
-void write_heatmap(const fs::path& file, const localizer::Dataset& dataset, const localizer::MapModel& map,
-                   const localizer::FrameObservation& f, const Eigen::Vector2d& estimate_map, const Eigen::Vector2d* truth_map) {
+void write_heatmap(const fs::path& file, const localizer::Dataset& dataset,
+                   const localizer::MapModel& map, const localizer::FrameObservation& f,
+                   const Eigen::Vector2d& estimate_map, const Eigen::Vector2d* truth_map) {
   cv::Mat scores(map.ground.size(), CV_32F, cv::Scalar(0));
-  for (std::size_t i = 0; i < f.scores.size(); ++i) scores.at<float>(map.descriptors.pixels[i]) = f.scores[i];
+  for (std::size_t i = 0; i < f.scores.size(); ++i)
+    scores.at<float>(map.descriptors.pixels[i]) = f.scores[i];
   const cv::Mat mask = scores > 0;
   const ColourScale scale = scale_of(scores, mask, "score S (matched lines)", cv::COLORMAP_JET);
   cv::Mat colour = apply_scale(scores, scale);
@@ -98,10 +108,13 @@ void write_heatmap(const fs::path& file, const localizer::Dataset& dataset, cons
   const int s = scale_for(picture);
   cv::resize(picture, picture, {}, s, s, cv::INTER_NEAREST);
   const localizer::MapGrid& g = dataset.aerial().grid;
-  if (truth_map) cv::circle(picture, to_pixel(g, *truth_map, s), 9 * s, {0, 255, 0}, 2 * std::max(1, s));
-  cv::drawMarker(picture, to_pixel(g, f.prediction_map, s), {255, 255, 255}, cv::MARKER_CROSS, 8 * s, std::max(1, s));
+  if (truth_map)
+    cv::circle(picture, to_pixel(g, *truth_map, s), 9 * s, {0, 255, 0}, 2 * std::max(1, s));
+  cv::drawMarker(picture, to_pixel(g, f.prediction_map, s), {255, 255, 255}, cv::MARKER_CROSS,
+                 8 * s, std::max(1, s));
   cv::circle(picture, to_pixel(g, estimate_map, s), 6 * s, {255, 0, 255}, std::max(1, s));
-  const cv::Mat framed = with_map_axes(picture, {g, static_cast<double>(s)}, "score S at frame " + std::to_string(f.index));
+  const cv::Mat framed = with_map_axes(picture, {g, static_cast<double>(s)},
+                                       "score S at frame " + std::to_string(f.index));
   sim::write_image(file, side_by_side({framed, colour_bar(scale, framed.rows)}, 0));
 }
 
@@ -125,7 +138,8 @@ cv::Mat map_labels_picture(const cv::Mat& match_labels, const fs::path& truth_la
     std::sort(classes.begin(), classes.end());
     classes.erase(std::unique(classes.begin(), classes.end()), classes.end());
   }
-  const fs::path map_yaml = truth_labels_png.parent_path().parent_path().parent_path() / "sensor/aerial/map.yaml";
+  const fs::path map_yaml =
+      truth_labels_png.parent_path().parent_path().parent_path() / "sensor/aerial/map.yaml";
   std::optional<MapView> view;
   try {
     view = MapView{localizer::read_map_grid(map_yaml), 1};
@@ -147,7 +161,8 @@ cv::Mat map_labels_picture(const cv::Mat& match_labels, const fs::path& truth_la
 cv::Mat aerial_overview_picture(const localizer::AerialMap& aerial, const cv::Mat& truth_labels) {
   MapView view{aerial.grid, fit_scale(aerial.orthophoto, 400)};
   const auto panel = [&view](cv::Mat picture, const std::string& title) {
-    cv::resize(picture, picture, {}, view.scale, view.scale, view.scale < 1 ? cv::INTER_AREA : cv::INTER_NEAREST);
+    cv::resize(picture, picture, {}, view.scale, view.scale,
+               view.scale < 1 ? cv::INTER_AREA : cv::INTER_NEAREST);
     return with_map_axes(picture, view, title);
   };
   std::vector<cv::Mat> panels{panel(aerial.orthophoto, "orthophoto")};
@@ -190,12 +205,14 @@ void write_trajectory_picture(const fs::path& file, const localizer::Dataset& da
                                                      : cv::Scalar(128, 128, 128);
     };
     for (std::size_t k = 1; k < online.size(); ++k)
-      cv::line(picture, to_pixel(g, online[k - 1].T.translation().head<2>(), s), to_pixel(g, online[k].T.translation().head<2>(), s),
+      cv::line(picture, to_pixel(g, online[k - 1].T.translation().head<2>(), s),
+               to_pixel(g, online[k].T.translation().head<2>(), s),
                colour_of((*estimates)[k].estimate.status), std::max(1, s), cv::LINE_AA);
     // 95 % ellipses (chi-square 5.99, 2 dof) at ten frames spread over the tracking ones.
     std::vector<std::size_t> tracking;
     for (std::size_t k = 0; k < estimates->size(); ++k)
-      if ((*estimates)[k].estimate.status == localizer::TrackStatus::kTracking) tracking.push_back(k);
+      if ((*estimates)[k].estimate.status == localizer::TrackStatus::kTracking)
+        tracking.push_back(k);
     for (std::size_t n = 0; n < 10 && !tracking.empty(); ++n) {
       const localizer::Estimate& e = (*estimates)[tracking[n * tracking.size() / 10]].estimate;
       const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(e.covariance_m2);
@@ -203,17 +220,23 @@ void write_trajectory_picture(const fs::path& file, const localizer::Dataset& da
       const double px_per_m = s / g.resolution_m;
       const double major = std::sqrt(5.991 * std::max(0.0, eig.eigenvalues()(1))) * px_per_m;
       const double minor = std::sqrt(5.991 * std::max(0.0, eig.eigenvalues()(0))) * px_per_m;
-      const double angle = -std::atan2(axis.y(), axis.x()) * 180.0 / M_PI;  // image rows point south
-      cv::ellipse(picture, to_pixel(g, e.position_map, s), cv::Size(std::max(1, static_cast<int>(major)), std::max(1, static_cast<int>(minor))),
-                  angle, 0, 360, {255, 255, 255}, std::max(1, s), cv::LINE_AA);
+      const double angle =
+          -std::atan2(axis.y(), axis.x()) * 180.0 / M_PI;  // image rows point south
+      cv::ellipse(
+          picture, to_pixel(g, e.position_map, s),
+          cv::Size(std::max(1, static_cast<int>(major)), std::max(1, static_cast<int>(minor))),
+          angle, 0, 360, {255, 255, 255}, std::max(1, s), cv::LINE_AA);
     }
   }
-  std::vector<std::pair<std::string, cv::Scalar>> legend{{"truth", {0, 200, 0}}, {"GPS", {255, 128, 0}}, {"full", {0, 220, 255}}};
+  std::vector<std::pair<std::string, cv::Scalar>> legend{
+      {"truth", {0, 200, 0}}, {"GPS", {255, 128, 0}}, {"full", {0, 220, 255}}};
   if (estimates == nullptr || estimates->size() != online.size()) {
     legend.push_back({"online", {0, 0, 255}});
   } else {
-    legend.insert(legend.end(), {{"online: tracking", {0, 0, 255}}, {"online: localizing", {128, 128, 128}},
-                                 {"online: lost", {255, 0, 255}}, {"95 % ellipse", {255, 255, 255}}});
+    legend.insert(legend.end(), {{"online: tracking", {0, 0, 255}},
+                                 {"online: localizing", {128, 128, 128}},
+                                 {"online: lost", {255, 0, 255}},
+                                 {"95 % ellipse", {255, 255, 255}}});
   }
   const cv::Mat framed = with_map_axes(picture, {g, static_cast<double>(s)}, "trajectories");
   sim::write_image(file, side_by_side({framed, line_legend(legend, "")}));
@@ -240,7 +263,8 @@ struct PlotFrame {
 };
 
 void draw_axes(cv::Mat& plot, const PlotFrame& f) {
-  const std::vector<double> y_ticks = nice_ticks(0.0, f.y_max_m, 6), t_ticks = nice_ticks(f.t0_s, f.t1_s, 10);
+  const std::vector<double> y_ticks = nice_ticks(0.0, f.y_max_m, 6),
+                            t_ticks = nice_ticks(f.t0_s, f.t1_s, 10);
   const double y_step = y_ticks.size() > 1 ? y_ticks[1] - y_ticks[0] : 1.0;
   const double t_step = t_ticks.size() > 1 ? t_ticks[1] - t_ticks[0] : 1.0;
   for (double y : y_ticks) {
@@ -259,10 +283,12 @@ void draw_axes(cv::Mat& plot, const PlotFrame& f) {
   cv::rectangle(plot, f.area, {0, 0, 0});
   put_text(plot, "time (s)", {f.area.x + f.area.width / 2 - 30, f.area.y + f.area.height + 40});
   const cv::Mat title = vertical_text("error vs truth (m)", 0.45);
-  title.copyTo(plot(cv::Rect(4, f.area.y + f.area.height / 2 - title.rows / 2, title.cols, title.rows)));
+  title.copyTo(
+      plot(cv::Rect(4, f.area.y + f.area.height / 2 - title.rows / 2, title.cols, title.rows)));
 }
 
-void draw_series(cv::Mat& plot, const PlotFrame& f, const ErrorSeries& s, const std::vector<double>& t_s, const cv::Scalar& colour) {
+void draw_series(cv::Mat& plot, const PlotFrame& f, const ErrorSeries& s,
+                 const std::vector<double>& t_s, const cv::Scalar& colour) {
   std::vector<cv::Point> line;
   const auto flush = [&] {
     if (line.size() > 1) cv::polylines(plot, line, false, colour, 2, cv::LINE_AA);
@@ -297,36 +323,40 @@ ErrorAxis error_axis(const std::vector<ErrorSeries>& series) {
   const double p95 = all[static_cast<std::size_t>(0.95 * static_cast<double>(all.size() - 1))];
   const double fit = round_up(axis.max_m), clip = round_up(std::max(5.0, 2.0 * p95));
   axis.y_max_m = fit > 2.0 * clip ? clip : fit;
-  axis.clipped = static_cast<int>(all.end() - std::upper_bound(all.begin(), all.end(), axis.y_max_m));
+  axis.clipped =
+      static_cast<int>(all.end() - std::upper_bound(all.begin(), all.end(), axis.y_max_m));
   return axis;
 }
 
-cv::Mat error_plot(const std::vector<ErrorSeries>& series, const std::vector<double>& t_s, const ErrorAxis& axis,
-                   const std::vector<TimeSpan>& faults) {
+cv::Mat error_plot(const std::vector<ErrorSeries>& series, const std::vector<double>& t_s,
+                   const ErrorAxis& axis, const std::vector<TimeSpan>& faults) {
   const int w = 1240, h = 420;
   cv::Mat plot(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
   const double t0 = t_s.empty() ? 0.0 : std::min(0.0, t_s.front());
-  const PlotFrame f{cv::Rect(72, 34, w - 72 - 290, h - 34 - 56), t0, t_s.empty() ? 1.0 : std::max(t0 + 1.0, t_s.back()),
-                    axis.y_max_m};
+  const PlotFrame f{cv::Rect(72, 34, w - 72 - 290, h - 34 - 56), t0,
+                    t_s.empty() ? 1.0 : std::max(t0 + 1.0, t_s.back()), axis.y_max_m};
   for (const TimeSpan& span : faults) {
-    const cv::Point a = f.at(span.t0_s, f.y_max_m), b = f.at(std::max(span.t1_s, span.t0_s + 0.5), 0.0);
+    const cv::Point a = f.at(span.t0_s, f.y_max_m),
+                    b = f.at(std::max(span.t1_s, span.t0_s + 0.5), 0.0);
     cv::rectangle(plot, a, b, {215, 215, 255}, cv::FILLED);
     put_text(plot, span.label, {a.x + 2, a.y + 14}, 0.4, {0, 0, 160});
   }
   draw_axes(plot, f);
-  const cv::Scalar colours[] = {{180, 119, 31}, {14, 127, 255}, {44, 160, 44}, {40, 39, 214},
-                                {189, 103, 148}, {75, 86, 140}, {194, 119, 227}, {34, 189, 188}};
+  const cv::Scalar colours[] = {{180, 119, 31},  {14, 127, 255}, {44, 160, 44},   {40, 39, 214},
+                                {189, 103, 148}, {75, 86, 140},  {194, 119, 227}, {34, 189, 188}};
   for (std::size_t k = 0; k < series.size(); ++k) {
     const cv::Scalar& colour = colours[k % 8];
     draw_series(plot, f, series[k], t_s, colour);
     const int y = f.area.y + 12 + 22 * static_cast<int>(k);
-    cv::line(plot, {f.area.x + f.area.width + 16, y - 4}, {f.area.x + f.area.width + 40, y - 4}, colour, 2, cv::LINE_AA);
+    cv::line(plot, {f.area.x + f.area.width + 16, y - 4}, {f.area.x + f.area.width + 40, y - 4},
+             colour, 2, cv::LINE_AA);
     put_text(plot, series[k].name, {f.area.x + f.area.width + 46, y});
   }
   if (axis.clipped > 0) {
     char note[160];
-    std::snprintf(note, sizeof note, "%d values above %s m (largest %.1f m) drawn as triangles on the top edge", axis.clipped,
-                  tick_label(axis.y_max_m, 1.0).c_str(), axis.max_m);
+    std::snprintf(note, sizeof note,
+                  "%d values above %s m (largest %.1f m) drawn as triangles on the top edge",
+                  axis.clipped, tick_label(axis.y_max_m, 1.0).c_str(), axis.max_m);
     put_text(plot, note, {f.area.x, 22}, 0.45, {0, 0, 160});
   }
   return plot;

@@ -13,12 +13,16 @@
 
 namespace ugvreg {
 
-// Per-frame diagnostics (docs/DATASET.md, "Localizer output"): observation, tracker internals, estimate.
+// Per-frame diagnostics (docs/DATASET.md, "Localizer output"): observation, tracker internals,
+// estimate.
 std::string frames_csv_header();
-std::string frames_csv_row(const localizer::FrameObservation& observation, const localizer::FrameResult& result);
-void write_frames_csv(const std::filesystem::path& file, const std::vector<localizer::FrameObservation>& observations,
+std::string frames_csv_row(const localizer::FrameObservation& observation,
+                           const localizer::FrameResult& result);
+void write_frames_csv(const std::filesystem::path& file,
+                      const std::vector<localizer::FrameObservation>& observations,
                       const std::vector<localizer::FrameResult>& results);
-// The documented per-frame estimates: index,t_s,status,x_m,y_m,yaw_rad,cov_xx_m2,cov_xy_m2,cov_yy_m2,yaw_sigma_rad.
+// The documented per-frame estimates:
+// index,t_s,status,x_m,y_m,yaw_rad,cov_xx_m2,cov_xy_m2,cov_yy_m2,yaw_sigma_rad.
 std::string estimates_csv_header();
 std::string estimates_csv_row(int index, double t_s, const localizer::Estimate& estimate);
 void write_errors_csv(const std::filesystem::path& file, const TrajectoryErrors& errors);
@@ -26,16 +30,17 @@ void write_errors_csv(const std::filesystem::path& file, const TrajectoryErrors&
 // S over the orthophoto (jet colour map on the traversable pixels, its colour bar beside), x̂ as
 // a white cross and the online estimate as a magenta circle.
 // `frame` indexes observations.frames; `truth_map` (optional) is drawn as a green circle.
-void write_heatmap(const std::filesystem::path& file, const localizer::Dataset& dataset, const localizer::MapModel& map,
-                   const localizer::FrameObservation& observation, const Eigen::Vector2d& estimate_map,
-                   const Eigen::Vector2d* truth_map = nullptr);
+void write_heatmap(const std::filesystem::path& file, const localizer::Dataset& dataset,
+                   const localizer::MapModel& map, const localizer::FrameObservation& observation,
+                   const Eigen::Vector2d& estimate_map, const Eigen::Vector2d* truth_map = nullptr);
 
 // The map labels RANGE-SEMANTIC matches against (MatchClass values) beside the true labels
 // (`truth_labels_png`, a dataset's truth/aerial/labels.png, class ids), both in the colours of
 // their dataset classes (object as vehicle, ground as sidewalk), with a legend of the classes in
 // either; only the first when the sizes differ. Metre axes when the dataset's
 // sensor/aerial/map.yaml is readable.
-cv::Mat map_labels_picture(const cv::Mat& match_labels, const std::filesystem::path& truth_labels_png);
+cv::Mat map_labels_picture(const cv::Mat& match_labels,
+                           const std::filesystem::path& truth_labels_png);
 // MatchClass values as the dataset classes map_labels_picture draws them in.
 cv::Mat match_labels_as_classes(const cv::Mat& match_labels);
 
@@ -63,8 +68,8 @@ struct ErrorAxis {
 ErrorAxis error_axis(const std::vector<ErrorSeries>& series);
 // Error over time, every series against `t_s` (one value per frame), with labelled ticks on both
 // axes, a legend, and the `faults` shaded.
-cv::Mat error_plot(const std::vector<ErrorSeries>& series, const std::vector<double>& t_s, const ErrorAxis& axis,
-                   const std::vector<TimeSpan>& faults);
+cv::Mat error_plot(const std::vector<ErrorSeries>& series, const std::vector<double>& t_s,
+                   const ErrorAxis& axis, const std::vector<TimeSpan>& faults);
 
 // Truth (green), GPS (blue), online (red) and full (yellow) trajectories over the orthophoto.
 void write_trajectory_picture(const std::filesystem::path& file, const localizer::Dataset& dataset,

@@ -1,12 +1,13 @@
 #include "provenance.hpp"
 
+#include <tbb/global_control.h>
+#include <yaml-cpp/yaml.h>
+
 #include <cstdlib>
 #include <memory>
 #include <opencv2/core.hpp>
 #include <stdexcept>
 #include <string>
-#include <tbb/global_control.h>
-#include <yaml-cpp/yaml.h>
 
 #include "output.hpp"
 #include "ugvreg_git_commit.inc"  // UGVREG_GIT_COMMIT, UGVREG_GIT_MODIFIED: written at build time (tools/git_commit.cmake)
@@ -18,11 +19,14 @@ const char* git_commit() { return UGVREG_GIT_COMMIT; }
 bool git_modified() { return UGVREG_GIT_MODIFIED != 0; }
 
 std::string version_line() {
-  return std::string("ugvreg ") + version() + " (commit " + git_commit() + (git_modified() ? ", modified)" : ")");
+  return std::string("ugvreg ") + version() + " (commit " + git_commit() +
+         (git_modified() ? ", modified)" : ")");
 }
 
 nlohmann::json provenance_json() {
-  return {{"ugvreg_version", version()}, {"git_commit", git_commit()}, {"git_modified", git_modified()}};
+  return {{"ugvreg_version", version()},
+          {"git_commit", git_commit()},
+          {"git_modified", git_modified()}};
 }
 
 void stamp_dataset_yaml(const std::filesystem::path& dataset_dir) {
@@ -31,7 +35,8 @@ void stamp_dataset_yaml(const std::filesystem::path& dataset_dir) {
   try {
     doc = YAML::LoadFile(file.string());
   } catch (const YAML::Exception& e) {
-    throw std::runtime_error(file.string() + ": cannot be read to record the provenance: " + e.what());
+    throw std::runtime_error(file.string() +
+                             ": cannot be read to record the provenance: " + e.what());
   }
   YAML::Node by;
   by["ugvreg_version"] = version();
@@ -44,13 +49,16 @@ void stamp_dataset_yaml(const std::filesystem::path& dataset_dir) {
 }
 
 void set_threads(int threads) {
-  if (threads < 0 || threads > 4096) throw std::invalid_argument("--threads must be in [0, 4096] (0: every core)");
+  if (threads < 0 || threads > 4096)
+    throw std::invalid_argument("--threads must be in [0, 4096] (0: every core)");
   if (threads == 0) return;
   // Held for the whole process: TBB's limit lasts as long as the object.
   static std::unique_ptr<tbb::global_control> limit;
-  limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(threads));
+  limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                static_cast<std::size_t>(threads));
   cv::setNumThreads(threads);
-  ::setenv("LP_NUM_THREADS", std::to_string(threads).c_str(), 0);  // read by Mesa when a context is made
+  ::setenv("LP_NUM_THREADS", std::to_string(threads).c_str(),
+           0);  // read by Mesa when a context is made
 }
 
 }  // namespace ugvreg

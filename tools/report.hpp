@@ -21,11 +21,11 @@ struct ReportFigure {
 };
 
 struct ReportInputs {
-  nlohmann::json metrics;               // as written to results/metrics.json
-  std::filesystem::path dataset_dir;    // the dataset run localized in (its aerial map)
-  std::vector<ReportFigure> figures;    // run's pictures, after the aerial map
-  std::vector<double> t_s;              // frame times (s), shared by every series
-  std::vector<ErrorSeries> errors;      // one per variant
+  nlohmann::json metrics;             // as written to results/metrics.json
+  std::filesystem::path dataset_dir;  // the dataset run localized in (its aerial map)
+  std::vector<ReportFigure> figures;  // run's pictures, after the aerial map
+  std::vector<double> t_s;            // frame times (s), shared by every series
+  std::vector<ErrorSeries> errors;    // one per variant
 };
 
 // A figure as the page shows it: its PNG beside index.html.

@@ -27,60 +27,84 @@ struct Definition {
 const std::map<std::string, Definition>& definitions() {
   static const std::map<std::string, Definition> d = {
       {"builtin_interfaces/Time", {"int32 sec\nuint32 nanosec\n", {}}},
-      {"std_msgs/Header", {"builtin_interfaces/Time stamp\nstring frame_id\n", {"builtin_interfaces/Time"}}},
+      {"std_msgs/Header",
+       {"builtin_interfaces/Time stamp\nstring frame_id\n", {"builtin_interfaces/Time"}}},
       {"std_msgs/String", {"string data\n", {}}},
       {"sensor_msgs/PointField",
-       {"uint8 INT8 = 1\nuint8 UINT8 = 2\nuint8 INT16 = 3\nuint8 UINT16 = 4\nuint8 INT32 = 5\nuint8 UINT32 = 6\n"
-        "uint8 FLOAT32 = 7\nuint8 FLOAT64 = 8\n\nstring name\nuint32 offset\nuint8 datatype\nuint32 count\n",
+       {"uint8 INT8 = 1\nuint8 UINT8 = 2\nuint8 INT16 = 3\nuint8 UINT16 = 4\nuint8 INT32 = "
+        "5\nuint8 UINT32 = 6\n"
+        "uint8 FLOAT32 = 7\nuint8 FLOAT64 = 8\n\nstring name\nuint32 offset\nuint8 "
+        "datatype\nuint32 count\n",
         {}}},
       {"sensor_msgs/PointCloud2",
-       {"std_msgs/Header header\nuint32 height\nuint32 width\nsensor_msgs/PointField[] fields\nbool is_bigendian\n"
+       {"std_msgs/Header header\nuint32 height\nuint32 width\nsensor_msgs/PointField[] "
+        "fields\nbool is_bigendian\n"
         "uint32 point_step\nuint32 row_step\nuint8[] data\nbool is_dense\n",
         {"std_msgs/Header", "sensor_msgs/PointField"}}},
       {"sensor_msgs/Image",
-       {"std_msgs/Header header\nuint32 height\nuint32 width\nstring encoding\nuint8 is_bigendian\nuint32 step\nuint8[] data\n",
+       {"std_msgs/Header header\nuint32 height\nuint32 width\nstring encoding\nuint8 "
+        "is_bigendian\nuint32 step\nuint8[] data\n",
         {"std_msgs/Header"}}},
-      {"sensor_msgs/CompressedImage", {"std_msgs/Header header\nstring format\nuint8[] data\n", {"std_msgs/Header"}}},
-      {"sensor_msgs/RegionOfInterest", {"uint32 x_offset\nuint32 y_offset\nuint32 height\nuint32 width\nbool do_rectify\n", {}}},
+      {"sensor_msgs/CompressedImage",
+       {"std_msgs/Header header\nstring format\nuint8[] data\n", {"std_msgs/Header"}}},
+      {"sensor_msgs/RegionOfInterest",
+       {"uint32 x_offset\nuint32 y_offset\nuint32 height\nuint32 width\nbool do_rectify\n", {}}},
       {"sensor_msgs/CameraInfo",
-       {"std_msgs/Header header\nuint32 height\nuint32 width\nstring distortion_model\nfloat64[] d\nfloat64[9] k\n"
-        "float64[9] r\nfloat64[12] p\nuint32 binning_x\nuint32 binning_y\nsensor_msgs/RegionOfInterest roi\n",
+       {"std_msgs/Header header\nuint32 height\nuint32 width\nstring distortion_model\nfloat64[] "
+        "d\nfloat64[9] k\n"
+        "float64[9] r\nfloat64[12] p\nuint32 binning_x\nuint32 "
+        "binning_y\nsensor_msgs/RegionOfInterest roi\n",
         {"std_msgs/Header", "sensor_msgs/RegionOfInterest"}}},
       {"geometry_msgs/Point", {"float64 x\nfloat64 y\nfloat64 z\n", {}}},
       {"geometry_msgs/Vector3", {"float64 x\nfloat64 y\nfloat64 z\n", {}}},
       {"geometry_msgs/Quaternion", {"float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n", {}}},
       {"geometry_msgs/Pose",
-       {"geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n", {"geometry_msgs/Point", "geometry_msgs/Quaternion"}}},
-      {"geometry_msgs/PoseWithCovariance", {"geometry_msgs/Pose pose\nfloat64[36] covariance\n", {"geometry_msgs/Pose"}}},
-      {"geometry_msgs/Twist", {"geometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n", {"geometry_msgs/Vector3"}}},
-      {"geometry_msgs/TwistWithCovariance", {"geometry_msgs/Twist twist\nfloat64[36] covariance\n", {"geometry_msgs/Twist"}}},
+       {"geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n",
+        {"geometry_msgs/Point", "geometry_msgs/Quaternion"}}},
+      {"geometry_msgs/PoseWithCovariance",
+       {"geometry_msgs/Pose pose\nfloat64[36] covariance\n", {"geometry_msgs/Pose"}}},
+      {"geometry_msgs/Twist",
+       {"geometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n",
+        {"geometry_msgs/Vector3"}}},
+      {"geometry_msgs/TwistWithCovariance",
+       {"geometry_msgs/Twist twist\nfloat64[36] covariance\n", {"geometry_msgs/Twist"}}},
       {"geometry_msgs/Transform",
-       {"geometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n", {"geometry_msgs/Vector3", "geometry_msgs/Quaternion"}}},
+       {"geometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n",
+        {"geometry_msgs/Vector3", "geometry_msgs/Quaternion"}}},
       {"geometry_msgs/TransformStamped",
        {"std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/Transform transform\n",
         {"std_msgs/Header", "geometry_msgs/Transform"}}},
       {"geometry_msgs/PoseWithCovarianceStamped",
-       {"std_msgs/Header header\ngeometry_msgs/PoseWithCovariance pose\n", {"std_msgs/Header", "geometry_msgs/PoseWithCovariance"}}},
-      {"tf2_msgs/TFMessage", {"geometry_msgs/TransformStamped[] transforms\n", {"geometry_msgs/TransformStamped"}}},
+       {"std_msgs/Header header\ngeometry_msgs/PoseWithCovariance pose\n",
+        {"std_msgs/Header", "geometry_msgs/PoseWithCovariance"}}},
+      {"tf2_msgs/TFMessage",
+       {"geometry_msgs/TransformStamped[] transforms\n", {"geometry_msgs/TransformStamped"}}},
       {"nav_msgs/Odometry",
        {"std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/PoseWithCovariance pose\n"
         "geometry_msgs/TwistWithCovariance twist\n",
-        {"std_msgs/Header", "geometry_msgs/PoseWithCovariance", "geometry_msgs/TwistWithCovariance"}}},
+        {"std_msgs/Header", "geometry_msgs/PoseWithCovariance",
+         "geometry_msgs/TwistWithCovariance"}}},
       {"sensor_msgs/NavSatStatus",
-       {"int8 STATUS_NO_FIX = -1\nint8 STATUS_FIX = 0\nint8 STATUS_SBAS_FIX = 1\nint8 STATUS_GBAS_FIX = 2\n"
-        "uint16 SERVICE_GPS = 1\nuint16 SERVICE_GLONASS = 2\nuint16 SERVICE_COMPASS = 4\nuint16 SERVICE_GALILEO = 8\n\n"
+       {"int8 STATUS_NO_FIX = -1\nint8 STATUS_FIX = 0\nint8 STATUS_SBAS_FIX = 1\nint8 "
+        "STATUS_GBAS_FIX = 2\n"
+        "uint16 SERVICE_GPS = 1\nuint16 SERVICE_GLONASS = 2\nuint16 SERVICE_COMPASS = 4\nuint16 "
+        "SERVICE_GALILEO = 8\n\n"
         "int8 status\nuint16 service\n",
         {}}},
       {"sensor_msgs/NavSatFix",
-       {"std_msgs/Header header\nsensor_msgs/NavSatStatus status\nfloat64 latitude\nfloat64 longitude\nfloat64 altitude\n"
-        "float64[9] position_covariance\nuint8 COVARIANCE_TYPE_UNKNOWN = 0\nuint8 COVARIANCE_TYPE_APPROXIMATED = 1\n"
-        "uint8 COVARIANCE_TYPE_DIAGONAL_KNOWN = 2\nuint8 COVARIANCE_TYPE_KNOWN = 3\nuint8 position_covariance_type\n",
+       {"std_msgs/Header header\nsensor_msgs/NavSatStatus status\nfloat64 latitude\nfloat64 "
+        "longitude\nfloat64 altitude\n"
+        "float64[9] position_covariance\nuint8 COVARIANCE_TYPE_UNKNOWN = 0\nuint8 "
+        "COVARIANCE_TYPE_APPROXIMATED = 1\n"
+        "uint8 COVARIANCE_TYPE_DIAGONAL_KNOWN = 2\nuint8 COVARIANCE_TYPE_KNOWN = 3\nuint8 "
+        "position_covariance_type\n",
         {"std_msgs/Header", "sensor_msgs/NavSatStatus"}}},
   };
   return d;
 }
 
-void collect(const std::string& type, std::vector<std::string>& order, std::set<std::string>& seen) {
+void collect(const std::string& type, std::vector<std::string>& order,
+             std::set<std::string>& seen) {
   for (const char* dep : definitions().at(type).uses) {
     if (!seen.insert(dep).second) continue;
     order.push_back(dep);
@@ -155,7 +179,8 @@ template <class T>
 void CdrWriter::put(T v) {
   align(sizeof(T));
   char b[sizeof(T)];
-  std::memcpy(b, &v, sizeof(T));  // this project builds for little-endian machines only (x86-64, arm64)
+  std::memcpy(b, &v,
+              sizeof(T));  // this project builds for little-endian machines only (x86-64, arm64)
   buf_.append(b, sizeof(T));
 }
 void CdrWriter::string(std::string_view s) {
@@ -176,28 +201,39 @@ void CdrWriter::f64_sequence(const std::vector<double>& v) {
 }
 
 CdrReader::CdrReader(std::string_view message) : data_(message) {
-  if (message.size() < 4) throw CdrError("shorter than the 4-byte CDR encapsulation header (" + std::to_string(message.size()) + " bytes)");
-  const unsigned id = static_cast<unsigned>(static_cast<unsigned char>(message[0])) << 8 | static_cast<unsigned char>(message[1]);
-  if (id == 0x0001) little_ = true;
-  else if (id == 0x0000) little_ = false;
+  if (message.size() < 4)
+    throw CdrError("shorter than the 4-byte CDR encapsulation header (" +
+                   std::to_string(message.size()) + " bytes)");
+  const unsigned id = static_cast<unsigned>(static_cast<unsigned char>(message[0])) << 8 |
+                      static_cast<unsigned char>(message[1]);
+  if (id == 0x0001)
+    little_ = true;
+  else if (id == 0x0000)
+    little_ = false;
   else {
     char buf[96];
-    std::snprintf(buf, sizeof buf, "CDR encapsulation 0x%04X is not plain XCDR1 (0x0001 little-endian or 0x0000 big-endian)", id);
+    std::snprintf(
+        buf, sizeof buf,
+        "CDR encapsulation 0x%04X is not plain XCDR1 (0x0001 little-endian or 0x0000 big-endian)",
+        id);
     throw CdrError(buf);
   }
 }
 
 void CdrReader::fail(const char* field, const std::string& problem) const {
-  throw CdrError(std::string("field '") + field + "' at byte " + std::to_string(pos_) + ": " + problem);
+  throw CdrError(std::string("field '") + field + "' at byte " + std::to_string(pos_) + ": " +
+                 problem);
 }
 void CdrReader::align(std::size_t n, const char* field) {
   const std::size_t pad = (n - (pos_ - 4) % n) % n;
-  if (pad > remaining()) fail(field, "the message ends (" + std::to_string(data_.size()) + " bytes)");
+  if (pad > remaining())
+    fail(field, "the message ends (" + std::to_string(data_.size()) + " bytes)");
   pos_ += pad;
 }
 std::string_view CdrReader::take(std::size_t n, const char* field) {
   if (n > remaining())
-    fail(field, "needs " + std::to_string(n) + " bytes, the message has " + std::to_string(remaining()) + " left");
+    fail(field, "needs " + std::to_string(n) + " bytes, the message has " +
+                    std::to_string(remaining()) + " left");
   const std::string_view v = data_.substr(pos_, n);
   pos_ += n;
   return v;
@@ -209,7 +245,9 @@ T CdrReader::get(const char* field) {
   std::memcpy(&v, take(sizeof(T), field).data(), sizeof(T));
   return little_ ? v : byteswap(v);
 }
-std::uint8_t CdrReader::u8(const char* field) { return static_cast<std::uint8_t>(take(1, field)[0]); }
+std::uint8_t CdrReader::u8(const char* field) {
+  return static_cast<std::uint8_t>(take(1, field)[0]);
+}
 bool CdrReader::boolean(const char* field) {
   const std::uint8_t v = u8(field);
   if (v > 1) fail(field, "a bool of value " + std::to_string(v));
@@ -235,12 +273,15 @@ std::vector<double> CdrReader::f64_sequence(const char* field) {
 std::uint32_t CdrReader::sequence_length(const char* field, std::size_t min_bytes) {
   const std::uint32_t n = u32(field);
   if (min_bytes > 0 && n > remaining() / min_bytes)
-    fail(field, "a sequence of " + std::to_string(n) + " elements in " + std::to_string(remaining()) + " bytes");
+    fail(field, "a sequence of " + std::to_string(n) + " elements in " +
+                    std::to_string(remaining()) + " bytes");
   return n;
 }
 
 // --- messages -------------------------------------------------------------------------------
-std::int64_t to_ns(const Time& t) { return static_cast<std::int64_t>(t.sec) * 1000000000 + t.nanosec; }
+std::int64_t to_ns(const Time& t) {
+  return static_cast<std::int64_t>(t.sec) * 1000000000 + t.nanosec;
+}
 Time from_ns(std::int64_t ns) {
   Time t;
   t.sec = static_cast<std::int32_t>(ns / 1000000000);
@@ -250,19 +291,30 @@ Time from_ns(std::int64_t ns) {
 
 std::size_t point_field_size(std::uint8_t datatype) {
   switch (datatype) {
-    case PointField::kInt8: case PointField::kUint8: return 1;
-    case PointField::kInt16: case PointField::kUint16: return 2;
-    case PointField::kInt32: case PointField::kUint32: case PointField::kFloat32: return 4;
-    case PointField::kFloat64: return 8;
-    default: return 0;
+    case PointField::kInt8:
+    case PointField::kUint8:
+      return 1;
+    case PointField::kInt16:
+    case PointField::kUint16:
+      return 2;
+    case PointField::kInt32:
+    case PointField::kUint32:
+    case PointField::kFloat32:
+      return 4;
+    case PointField::kFloat64:
+      return 8;
+    default:
+      return 0;
   }
 }
 
 std::string ros2msg_schema(const std::string& type) {
   // "sensor_msgs/msg/PointCloud2" -> "sensor_msgs/PointCloud2"
   const std::size_t slash = type.find("/msg/");
-  const std::string key = slash == std::string::npos ? type : type.substr(0, slash) + "/" + type.substr(slash + 5);
-  if (!definitions().count(key)) throw std::invalid_argument("no ros2msg schema for '" + type + "'");
+  const std::string key =
+      slash == std::string::npos ? type : type.substr(0, slash) + "/" + type.substr(slash + 5);
+  if (!definitions().count(key))
+    throw std::invalid_argument("no ros2msg schema for '" + type + "'");
   std::string text = definitions().at(key).text;
   std::vector<std::string> order;
   std::set<std::string> seen{key};

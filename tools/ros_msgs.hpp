@@ -93,7 +93,16 @@ struct Header {
 };
 
 struct PointField {
-  enum Type : std::uint8_t { kInt8 = 1, kUint8 = 2, kInt16 = 3, kUint16 = 4, kInt32 = 5, kUint32 = 6, kFloat32 = 7, kFloat64 = 8 };
+  enum Type : std::uint8_t {
+    kInt8 = 1,
+    kUint8 = 2,
+    kInt16 = 3,
+    kUint16 = 4,
+    kInt32 = 5,
+    kUint32 = 6,
+    kFloat32 = 7,
+    kFloat64 = 8
+  };
   std::string name;
   std::uint32_t offset = 0;
   std::uint8_t datatype = kFloat32;
@@ -174,7 +183,8 @@ struct NavSatFix {
   std::uint16_t service = 1;  // NavSatStatus.service: 1 GPS
   double latitude = 0, longitude = 0, altitude = 0;
   std::array<double, 9> position_covariance{};
-  std::uint8_t position_covariance_type = 0;  // 0 unknown, 1 approximated, 2 diagonal known, 3 known
+  std::uint8_t position_covariance_type =
+      0;  // 0 unknown, 1 approximated, 2 diagonal known, 3 known
 };
 
 struct PoseWithCovarianceStamped {
@@ -195,7 +205,8 @@ inline constexpr const char* kCameraInfo = "sensor_msgs/msg/CameraInfo";
 inline constexpr const char* kOdometry = "nav_msgs/msg/Odometry";
 inline constexpr const char* kTFMessage = "tf2_msgs/msg/TFMessage";
 inline constexpr const char* kNavSatFix = "sensor_msgs/msg/NavSatFix";
-inline constexpr const char* kPoseWithCovarianceStamped = "geometry_msgs/msg/PoseWithCovarianceStamped";
+inline constexpr const char* kPoseWithCovarianceStamped =
+    "geometry_msgs/msg/PoseWithCovarianceStamped";
 inline constexpr const char* kString = "std_msgs/msg/String";
 
 // The ros2msg schema text of one of the types above, with its dependencies; throws
@@ -223,6 +234,7 @@ TFMessage decode_tf_message(std::string_view message);
 NavSatFix decode_nav_sat_fix(std::string_view message);
 PoseWithCovarianceStamped decode_pose_with_covariance_stamped(std::string_view message);
 String decode_string(std::string_view message);
-Header decode_header(std::string_view message);  // the std_msgs/Header a stamped message starts with
+Header decode_header(
+    std::string_view message);  // the std_msgs/Header a stamped message starts with
 
 }  // namespace ugvreg::ros

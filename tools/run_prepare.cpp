@@ -1,10 +1,11 @@
 #include "run_prepare.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <string>
-#include <unistd.h>
 
 #include "cmd_segment.hpp"
 #include "output.hpp"
@@ -15,11 +16,15 @@ namespace ugvreg {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
-void simulate_dataset(const Scenario& scenario, const fs::path& scenario_file, const fs::path& dir) {
+void simulate_dataset(const Scenario& scenario, const fs::path& scenario_file,
+                      const fs::path& dir) {
   static const bool tty = ::isatty(2) != 0;
-  OutputFolder out(dir, "simulate", {scenario_file, scenario.simulation.scene_file.parent_path()}, true);
+  OutputFolder out(dir, "simulate", {scenario_file, scenario.simulation.scene_file.parent_path()},
+                   true);
   sim::simulate(scenario.simulation, out.staging(), [](const sim::SimulationProgress& p) {
-    if (tty) std::fprintf(stderr, "\rsimulate: %-17s %4zu/%zu%s", p.stage.c_str(), p.done, p.total, p.done == p.total ? "\n" : "");
+    if (tty)
+      std::fprintf(stderr, "\rsimulate: %-17s %4zu/%zu%s", p.stage.c_str(), p.done, p.total,
+                   p.done == p.total ? "\n" : "");
     else if (p.done == p.total || p.done % std::max<std::size_t>(1, p.total / 5) == 0)
       std::fprintf(stderr, "simulate: %s %zu/%zu\n", p.stage.c_str(), p.done, p.total);
   });
@@ -27,12 +32,14 @@ void simulate_dataset(const Scenario& scenario, const fs::path& scenario_file, c
   out.commit();
 }
 
-bool has_models(const fs::path& dir) { return fs::exists(dir / "aerial.yml") && fs::exists(dir / "ground.yml"); }
+bool has_models(const fs::path& dir) {
+  return fs::exists(dir / "aerial.yml") && fs::exists(dir / "ground.yml");
+}
 
 void train_models(const fs::path& training, const fs::path& models) {
   ExportTrainingArgs ex;  // sites other than the scenario's: the generator's default seeds
   ex.out = training;
-  ex.overwrite = true;    // inside the caller's own folder
+  ex.overwrite = true;  // inside the caller's own folder
   cmd_export_training(ex);
   TrainSegmenterArgs tr;
   tr.data = ex.out;
@@ -41,7 +48,8 @@ void train_models(const fs::path& training, const fs::path& models) {
   cmd_train_segmenter(tr);
 }
 
-json segmentation_figures(const fs::path& dataset, const fs::path& models, const fs::path& out_json) {
+json segmentation_figures(const fs::path& dataset, const fs::path& models,
+                          const fs::path& out_json) {
   SegmentEvalArgs ev;
   ev.dataset = dataset;
   ev.models = models;

@@ -26,7 +26,8 @@ std::string line_of(const YAML::Node& node) {
   return " (line " + std::to_string(node.Mark().line + 1) + ")";
 }
 
-// What a node is, for "must be X, not Y": its text (shortened, control characters escaped) or its kind.
+// What a node is, for "must be X, not Y": its text (shortened, control characters escaped) or its
+// kind.
 std::string describe(const YAML::Node& node) {
   if (node.IsMap()) return "a mapping";
   if (node.IsSequence()) return "a list";
@@ -81,7 +82,8 @@ std::optional<T> parse_integer(std::string text) {
 // throws. Every error is "FILE: 'KEY' problem (line N)".
 class Section {
  public:
-  Section(const YAML::Node& node, std::string path, const fs::path& file) : path_(std::move(path)), file_(file), node_(node) {
+  Section(const YAML::Node& node, std::string path, const fs::path& file)
+      : path_(std::move(path)), file_(file), node_(node) {
     if (!node.IsDefined() || node.IsNull()) return;
     const std::string here = path_.empty() ? "(top level)" : path_;
     if (!node.IsMap()) throw_at(here, node, "must be a mapping, not " + describe(node));
@@ -91,8 +93,8 @@ class Section {
       const std::string key = kv.first.Scalar();
       const int line = kv.first.Mark().line + 1;
       if (!lines.emplace(key, line).second) {
-        throw ConfigError(file_.string() + ": '" + full(key) + "' is given twice, on lines " + std::to_string(lines[key]) +
-                          " and " + std::to_string(line));
+        throw ConfigError(file_.string() + ": '" + full(key) + "' is given twice, on lines " +
+                          std::to_string(lines[key]) + " and " + std::to_string(line));
       }
       children_.emplace(key, kv.second);
       keys_.emplace(key, kv.first);
@@ -121,18 +123,27 @@ class Section {
   void get_int(const std::string& key, int& value, int lo, int hi) {
     const YAML::Node c = take(key);
     if (!c) return;
-    const std::optional<long long> v = c.IsScalar() ? parse_integer<long long>(c.Scalar()) : std::nullopt;
-    if (!v) fail_node(key, c, "has the wrong type: must be an integer in " + range_text(lo, hi) + ", not " + describe(c));
-    if (*v < lo || *v > hi) fail_node(key, c, "must be an integer in " + range_text(lo, hi) + ", not " + describe(c));
+    const std::optional<long long> v =
+        c.IsScalar() ? parse_integer<long long>(c.Scalar()) : std::nullopt;
+    if (!v)
+      fail_node(key, c,
+                "has the wrong type: must be an integer in " + range_text(lo, hi) + ", not " +
+                    describe(c));
+    if (*v < lo || *v > hi)
+      fail_node(key, c, "must be an integer in " + range_text(lo, hi) + ", not " + describe(c));
     value = static_cast<int>(*v);
   }
   void get_seed(const std::string& key, std::uint64_t& value) {
     const YAML::Node c = take(key);
     if (!c) return;
-    const std::optional<std::uint64_t> v = c.IsScalar() ? parse_integer<std::uint64_t>(c.Scalar()) : std::nullopt;
+    const std::optional<std::uint64_t> v =
+        c.IsScalar() ? parse_integer<std::uint64_t>(c.Scalar()) : std::nullopt;
     if (!v) {
       const bool negative = c.IsScalar() && parse_integer<long long>(c.Scalar()).has_value();
-      fail_node(key, c, negative ? "must be >= 0" : "has the wrong type: must be an integer in [0, 2^64 - 1], not " + describe(c));
+      fail_node(
+          key, c,
+          negative ? "must be >= 0"
+                   : "has the wrong type: must be an integer in [0, 2^64 - 1], not " + describe(c));
     }
     value = *v;
   }
@@ -146,17 +157,24 @@ class Section {
   void get_string(const std::string& key, std::string& value) {
     const YAML::Node c = take(key);
     if (!c) return;
-    if (!c.IsScalar()) fail_node(key, c, "has the wrong type: must be a string, not " + describe(c));
+    if (!c.IsScalar())
+      fail_node(key, c, "has the wrong type: must be a string, not " + describe(c));
     value = c.Scalar();
   }
   // A list of exactly n numbers, or nullopt when the key is not given.
-  std::optional<std::vector<double>> get_numbers(const std::string& key, std::size_t n, const std::string& what) {
+  std::optional<std::vector<double>> get_numbers(const std::string& key, std::size_t n,
+                                                 const std::string& what) {
     const YAML::Node c = take(key);
     if (!c) return std::nullopt;
-    if (!c.IsSequence()) fail_node(key, c, "has the wrong type: must be " + what + ", not " + describe(c));
-    if (c.size() != n) fail_node(key, c, "needs " + std::to_string(n) + " values " + what + ", not " + std::to_string(c.size()));
+    if (!c.IsSequence())
+      fail_node(key, c, "has the wrong type: must be " + what + ", not " + describe(c));
+    if (c.size() != n)
+      fail_node(
+          key, c,
+          "needs " + std::to_string(n) + " values " + what + ", not " + std::to_string(c.size()));
     std::vector<double> out;
-    for (std::size_t i = 0; i < n; ++i) out.push_back(as_double(key + "[" + std::to_string(i) + "]", c[i]));
+    for (std::size_t i = 0; i < n; ++i)
+      out.push_back(as_double(key + "[" + std::to_string(i) + "]", c[i]));
     return out;
   }
   // A list of at most max_count non-empty strings.
@@ -164,12 +182,17 @@ class Section {
     std::vector<std::string> out;
     const YAML::Node c = take(key);
     if (!c) return out;
-    if (!c.IsSequence()) fail_node(key, c, "has the wrong type: must be a list of strings, not " + describe(c));
-    if (c.size() > max_count) fail_node(key, c, "has " + std::to_string(c.size()) + " entries, more than the limit of " + std::to_string(max_count));
+    if (!c.IsSequence())
+      fail_node(key, c, "has the wrong type: must be a list of strings, not " + describe(c));
+    if (c.size() > max_count)
+      fail_node(key, c,
+                "has " + std::to_string(c.size()) + " entries, more than the limit of " +
+                    std::to_string(max_count));
     for (std::size_t i = 0; i < c.size(); ++i) {
       const YAML::Node e = c[i];
       if (!e.IsScalar() || e.Scalar().empty()) {
-        fail_node(key + "[" + std::to_string(i) + "]", e, "must be a non-empty string, not " + describe(e));
+        fail_node(key + "[" + std::to_string(i) + "]", e,
+                  "must be a non-empty string, not " + describe(e));
       }
       out.push_back(e.Scalar());
     }
@@ -180,8 +203,12 @@ class Section {
     std::vector<Eigen::Vector2d> out;
     const YAML::Node c = take(key);
     if (!c) return out;
-    if (!c.IsSequence()) fail_node(key, c, "has the wrong type: must be a list of [x, y], not " + describe(c));
-    if (c.size() > max_count) fail_node(key, c, "has " + std::to_string(c.size()) + " points, more than the limit of " + std::to_string(max_count));
+    if (!c.IsSequence())
+      fail_node(key, c, "has the wrong type: must be a list of [x, y], not " + describe(c));
+    if (c.size() > max_count)
+      fail_node(key, c,
+                "has " + std::to_string(c.size()) + " points, more than the limit of " +
+                    std::to_string(max_count));
     for (std::size_t i = 0; i < c.size(); ++i) {
       const std::string k = key + "[" + std::to_string(i) + "]";
       const YAML::Node e = c[i];
@@ -194,12 +221,17 @@ class Section {
   }
 
   // A list of at most max_count entries (their nodes), empty when the key is not given.
-  std::vector<YAML::Node> get_list(const std::string& key, std::size_t max_count, const std::string& what) {
+  std::vector<YAML::Node> get_list(const std::string& key, std::size_t max_count,
+                                   const std::string& what) {
     std::vector<YAML::Node> out;
     const YAML::Node c = take(key);
     if (!c) return out;
-    if (!c.IsSequence()) fail_node(key, c, "has the wrong type: must be " + what + ", not " + describe(c));
-    if (c.size() > max_count) fail_node(key, c, "has " + std::to_string(c.size()) + " entries, more than the limit of " + std::to_string(max_count));
+    if (!c.IsSequence())
+      fail_node(key, c, "has the wrong type: must be " + what + ", not " + describe(c));
+    if (c.size() > max_count)
+      fail_node(key, c,
+                "has " + std::to_string(c.size()) + " entries, more than the limit of " +
+                    std::to_string(max_count));
     for (std::size_t i = 0; i < c.size(); ++i) out.push_back(c[i]);
     return out;
   }
@@ -220,17 +252,20 @@ class Section {
   }
   void finish() const {
     for (const auto& [key, node] : keys_) {
-      if (!used_.count(key)) fail_node(key, node, "is not a known key" + (hint_.empty() ? "" : " " + hint_));
+      if (!used_.count(key))
+        fail_node(key, node, "is not a known key" + (hint_.empty() ? "" : " " + hint_));
     }
   }
 
  private:
   std::string full(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
-  [[noreturn]] void throw_at(const std::string& full_key, const YAML::Node& node, const std::string& problem) const {
+  [[noreturn]] void throw_at(const std::string& full_key, const YAML::Node& node,
+                             const std::string& problem) const {
     throw ConfigError(file_.string() + ": '" + full_key + "' " + problem + line_of(node));
   }
   // `key` is relative to this section ("size_m", "waypoints_m[3][0]").
-  [[noreturn]] void fail_node(const std::string& key, const YAML::Node& node, const std::string& problem) const {
+  [[noreturn]] void fail_node(const std::string& key, const YAML::Node& node,
+                              const std::string& problem) const {
     throw_at(full(key), node, problem);
   }
   YAML::Node child_or_key(const std::string& key) const {
@@ -308,8 +343,10 @@ void parse_scene(Section s, const fs::path& file, sim::SimulationConfig& c) {
   if (!scene_file.empty()) {
     c.scene_file = file.parent_path() / scene_file;
     std::error_code ec;
-    if (!fs::exists(c.scene_file, ec)) s.fail("file", "names a missing file: " + c.scene_file.string());
-    if (!fs::is_regular_file(c.scene_file, ec)) s.fail("file", "names something that is not a file: " + c.scene_file.string());
+    if (!fs::exists(c.scene_file, ec))
+      s.fail("file", "names a missing file: " + c.scene_file.string());
+    if (!fs::is_regular_file(c.scene_file, ec))
+      s.fail("file", "names something that is not a file: " + c.scene_file.string());
     if (s.has("generate")) s.fail("generate", "cannot be combined with 'file'");
     return;
   }
@@ -320,8 +357,10 @@ void parse_scene(Section s, const fs::path& file, sim::SimulationConfig& c) {
   {
     std::string layout;
     g.get_string("layout", layout);
-    if (layout == "organic") gc.layout = sim::SiteLayout::kOrganic;
-    else if (!layout.empty() && layout != "grid") g.fail("layout", "must be grid or organic");
+    if (layout == "organic")
+      gc.layout = sim::SiteLayout::kOrganic;
+    else if (!layout.empty() && layout != "grid")
+      g.fail("layout", "must be grid or organic");
   }
   g.get_float("max_grade", gc.max_grade);
   g.get_float("parking_fraction", gc.parking_fraction);
@@ -340,7 +379,8 @@ void parse_scene(Section s, const fs::path& file, sim::SimulationConfig& c) {
   g.get_int("num_vehicles", gc.num_vehicles, 0, sim::kMaxGeneratedVehicles);
   g.get_int("num_containers", gc.num_containers, 0, sim::kMaxGeneratedContainers);
   if (!(gc.size_m >= 20.0f && gc.size_m <= sim::kMaxSiteSize_m)) {
-    g.fail("size_m", "must be in [20, " + std::to_string(static_cast<int>(sim::kMaxSiteSize_m)) + "]");
+    g.fail("size_m",
+           "must be in [20, " + std::to_string(static_cast<int>(sim::kMaxSiteSize_m)) + "]");
   }
   // The generator's ground grid has at most 4000 tiles a side: above a 4 km site they grow.
   if (gc.size_m > 4000.0f * gc.ground_cell_m) gc.ground_cell_m = gc.size_m / 4000.0f * 1.0001f;
@@ -348,14 +388,18 @@ void parse_scene(Section s, const fs::path& file, sim::SimulationConfig& c) {
 
 void parse_route(Section s, sim::SimulationConfig& c) {
   c.waypoints_m = s.get_points("waypoints_m", sim::kMaxRouteWaypoints);
-  if (s.has("waypoints_m") && c.waypoints_m.size() < 2) s.fail("waypoints_m", "needs at least 2 waypoints");
-  if (!c.waypoints_m.empty() && s.has("streets")) s.fail("streets", "cannot be combined with 'waypoints_m'");
+  if (s.has("waypoints_m") && c.waypoints_m.size() < 2)
+    s.fail("waypoints_m", "needs at least 2 waypoints");
+  if (!c.waypoints_m.empty() && s.has("streets"))
+    s.fail("streets", "cannot be combined with 'waypoints_m'");
   {
     Section streets = s.sub("streets");
     streets.get_double("length_m", c.street_route_length_m);
     streets.get_seed("seed", c.route_seed);
     if (!(c.street_route_length_m > 0.0 && c.street_route_length_m <= sim::kMaxRouteLength_m)) {
-      streets.fail("length_m", "must be in (0, " + std::to_string(static_cast<int>(sim::kMaxRouteLength_m)) + "] m");
+      streets.fail(
+          "length_m",
+          "must be in (0, " + std::to_string(static_cast<int>(sim::kMaxRouteLength_m)) + "] m");
     }
   }
   s.get_double("speed_mps", c.speed_mps);
@@ -372,16 +416,20 @@ void parse_changes(Section s, sim::StructuralChangeConfig& ch) {
   if (const auto r = s.get_numbers("region_m", 4, "[xmin, ymin, xmax, ymax]")) {
     const std::vector<double>& b = *r;
     if (!(b[0] < b[2] && b[1] < b[3])) s.fail("region_m", "needs xmin < xmax and ymin < ymax");
-    ch.region_m = Eigen::AlignedBox2f(Eigen::Vector2d(b[0], b[1]).cast<float>(), Eigen::Vector2d(b[2], b[3]).cast<float>());
+    ch.region_m = Eigen::AlignedBox2f(Eigen::Vector2d(b[0], b[1]).cast<float>(),
+                                      Eigen::Vector2d(b[2], b[3]).cast<float>());
   }
 }
 
 void parse_localizer(Section s, localizer::LocalizerConfig& l) {
   std::string method;
   s.get_string("method", method);
-  if (method == "range") l.method = localizer::Method::kRange;
-  else if (method == "range-semantic" || method.empty()) l.method = localizer::Method::kRangeSemantic;
-  else s.fail("method", "must be range or range-semantic");
+  if (method == "range")
+    l.method = localizer::Method::kRange;
+  else if (method == "range-semantic" || method.empty())
+    l.method = localizer::Method::kRangeSemantic;
+  else
+    s.fail("method", "must be range or range-semantic");
   s.get_int("num_lines", l.descriptor.num_lines, 1, kMaxDescriptorLines);
   s.get_double("max_range_m", l.descriptor.max_range_m);
   s.get_double("range_threshold_m", l.score.range_threshold_m);
@@ -403,7 +451,8 @@ void parse_localizer(Section s, localizer::LocalizerConfig& l) {
 // are those of its type; the values are checked here with the entry's line (Fault::IsValid), the
 // time line once the whole scenario is read (SimulationConfig::IsValid).
 void parse_faults(Section& top, const fs::path& file, std::vector<sim::Fault>& faults) {
-  const std::vector<YAML::Node> entries = top.get_list("faults", sim::kMaxFaults, "a list of faults");
+  const std::vector<YAML::Node> entries =
+      top.get_list("faults", sim::kMaxFaults, "a list of faults");
   for (std::size_t i = 0; i < entries.size(); ++i) {
     Section f(entries[i], top.full_key("faults[" + std::to_string(i) + "]"), file);
     sim::Fault fault;
@@ -456,10 +505,12 @@ void parse_faults(Section& top, const fs::path& file, std::vector<sim::Fault>& f
 
 void parse_name(Section& top, std::string& name) {
   top.get_string("name", name);
-  if (name.size() > kMaxNameBytes) top.fail("name", "is longer than " + std::to_string(kMaxNameBytes) + " bytes");
+  if (name.size() > kMaxNameBytes)
+    top.fail("name", "is longer than " + std::to_string(kMaxNameBytes) + " bytes");
   for (const char ch : name) {
     const unsigned char u = static_cast<unsigned char>(ch);
-    if ((u < 0x20 && ch != '\n' && ch != '\t') || u == 0x7f) top.fail("name", "contains a control character");
+    if ((u < 0x20 && ch != '\n' && ch != '\t') || u == 0x7f)
+      top.fail("name", "contains a control character");
   }
 }
 
@@ -472,15 +523,17 @@ Scenario load_scenario(const fs::path& file) {
   const std::uintmax_t bytes = fs::file_size(file, ec);
   if (ec) throw ConfigError(file.string() + ": cannot read its size: " + ec.message());
   if (bytes > kMaxScenarioBytes) {
-    throw ConfigError(file.string() + ": " + std::to_string(bytes) + " bytes, more than the limit of " +
-                      std::to_string(kMaxScenarioBytes >> 20) + " MiB for a scenario");
+    throw ConfigError(file.string() + ": " + std::to_string(bytes) +
+                      " bytes, more than the limit of " + std::to_string(kMaxScenarioBytes >> 20) +
+                      " MiB for a scenario");
   }
   YAML::Node root;
   try {
     root = YAML::LoadFile(file.string());
   } catch (const YAML::DeepRecursion& e) {  // its own message says "bad file"
-    throw ConfigError(file.string() + ": malformed YAML: nested too deeply (" + std::to_string(e.depth()) +
-                      " levels, line " + std::to_string(e.mark.line + 1) + ")");
+    throw ConfigError(file.string() + ": malformed YAML: nested too deeply (" +
+                      std::to_string(e.depth()) + " levels, line " +
+                      std::to_string(e.mark.line + 1) + ")");
   } catch (const YAML::Exception& e) {
     throw ConfigError(file.string() + ": malformed YAML: " + e.what());
   }
@@ -506,15 +559,18 @@ Scenario load_scenario(const fs::path& file) {
       lidar.get_float("range_noise_sigma_m", c.lidar.range_noise_sigma_m);
       lidar.get_float("dropout_probability", c.lidar.dropout_probability);
       lidar.get_float("max_range_m", c.lidar.max_range_m);
-      if (!(c.lidar.max_range_m > c.lidar.min_range_m && c.lidar.max_range_m <= sim::kMaxLidarRange_m)) {
-        lidar.fail("max_range_m", "must be > min_range_m and <= " + std::to_string(static_cast<int>(sim::kMaxLidarRange_m)) +
+      if (!(c.lidar.max_range_m > c.lidar.min_range_m &&
+            c.lidar.max_range_m <= sim::kMaxLidarRange_m)) {
+        lidar.fail("max_range_m", "must be > min_range_m and <= " +
+                                      std::to_string(static_cast<int>(sim::kMaxLidarRange_m)) +
                                       " (an HDL-32E packet holds at most 65535 x 2 mm)");
       }
       lidar.get_bool("continuous", c.lidar_continuous);
       lidar.get_bool("scans_all", c.write_scans_all);
       lidar.get_int("sub_rays", c.lidar.sub_rays, 1, sim::kHdl32eMaxSubRays);
       lidar.get_float("divergence_mrad", c.lidar.divergence_mrad);
-      if (!(c.lidar.divergence_mrad > 0.0f && c.lidar.divergence_mrad <= 20.0f)) lidar.fail("divergence_mrad", "must be in (0, 20]");
+      if (!(c.lidar.divergence_mrad > 0.0f && c.lidar.divergence_mrad <= 20.0f))
+        lidar.fail("divergence_mrad", "must be in (0, 20]");
       std::string mode = sim::hdl32e_return_mode_name(c.lidar.return_mode);
       lidar.get_string("return_mode", mode);
       if (mode == "strongest") {
@@ -524,7 +580,8 @@ Scenario load_scenario(const fs::path& file) {
       } else if (mode == "dual") {
         c.lidar.return_mode = sim::Hdl32eReturnMode::kDual;
       } else {
-        lidar.fail("return_mode", "must be strongest, last or dual, not '" + mode.substr(0, 40) + "'");
+        lidar.fail("return_mode",
+                   "must be strongest, last or dual, not '" + mode.substr(0, 40) + "'");
       }
     }
     {
@@ -591,7 +648,9 @@ Scenario load_scenario(const fs::path& file) {
     } catch (const std::runtime_error& e) {
       throw ConfigError(file.string() + ": 'scene.file': " + e.what());
     }
-    if (!c.fits_site(site, &why)) throw ConfigError(file.string() + ": " + why + " (bounds_m of " + c.scene_file.string() + ")");
+    if (!c.fits_site(site, &why))
+      throw ConfigError(file.string() + ": " + why + " (bounds_m of " + c.scene_file.string() +
+                        ")");
   }
   return sc;
 }

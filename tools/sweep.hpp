@@ -5,31 +5,32 @@
 // GNU parallel, a Slurm job array) runs them, each idempotently, and `sweep aggregate` merges
 // them. The expansion is deterministic: the same sweep file gives the same shards, in order.
 
+#include <yaml-cpp/yaml.h>
+
 #include <cstdint>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
-#include <yaml-cpp/yaml.h>
-
 namespace ugvreg {
 
 // A grid point: overrides of scenario keys, as dotted paths into the scenario file
 // ("localizer.range_threshold_m", "route.streets.length_m") with YAML values.
 struct GridPoint {
-  std::string id;                                           // "p0", "p1", ... in expansion order
-  std::vector<std::pair<std::string, YAML::Node>> overrides;  // the sweep's `overrides` first, then the grid's
-  std::string label() const;                                // "range_threshold_m=6" ("defaults" if none)
+  std::string id;  // "p0", "p1", ... in expansion order
+  std::vector<std::pair<std::string, YAML::Node>>
+      overrides;              // the sweep's `overrides` first, then the grid's
+  std::string label() const;  // "range_threshold_m=6" ("defaults" if none)
 };
 
 struct Sweep {
   std::string name;
   std::vector<std::filesystem::path> scenarios;  // absolute
-  std::vector<GridPoint> points;                 // the grid's Cartesian product (keys in file order)
+  std::vector<GridPoint> points;  // the grid's Cartesian product (keys in file order)
   std::vector<std::uint64_t> seeds;
-  int seeds_per_shard = 0;                       // 0: all seeds of a point in one shard
-  std::string semantics = "learned";             // learned | oracle
+  int seeds_per_shard = 0;            // 0: all seeds of a point in one shard
+  std::string semantics = "learned";  // learned | oracle
 };
 
 // Reads and checks a sweep file; errors (ConfigError) name the file and the key.
@@ -37,7 +38,8 @@ Sweep load_sweep(const std::filesystem::path& file);
 
 // `scenario` (a YAML mapping) with the point's overrides applied; a relative scene.file is made
 // absolute against `scenario_file`'s folder so the result can live anywhere.
-YAML::Node apply_overrides(const YAML::Node& scenario, const std::filesystem::path& scenario_file, const GridPoint& point);
+YAML::Node apply_overrides(const YAML::Node& scenario, const std::filesystem::path& scenario_file,
+                           const GridPoint& point);
 
 // Parses `--set KEY=VALUE` (VALUE is YAML: 6, [1, 2], {a: 1}) into an override.
 std::pair<std::string, YAML::Node> parse_override(const std::string& text);
@@ -46,36 +48,37 @@ std::pair<std::string, YAML::Node> parse_override(const std::string& text);
 // `sweep run` and `sweep aggregate` need, paths relative to the plan folder except the inputs.
 struct PlanShard {
   int index = 0;
-  std::string result;                  // "<scenario>@<point>": what aggregate groups by
-  std::string scenario, point;         // scenario name, point id
-  std::filesystem::path scenario_file; // the materialized scenario (plan-relative)
-  std::string dataset;                 // dataset id (datasets/<id>)
+  std::string result;                   // "<scenario>@<point>": what aggregate groups by
+  std::string scenario, point;          // scenario name, point id
+  std::filesystem::path scenario_file;  // the materialized scenario (plan-relative)
+  std::string dataset;                  // dataset id (datasets/<id>)
   std::vector<std::uint64_t> seeds;
-  bool first = false;                  // holds the point's first seed: grid tracker, pictures
+  bool first = false;  // holds the point's first seed: grid tracker, pictures
 };
 
 struct Plan {
   std::filesystem::path dir;
   nlohmann::json json;  // plan.json as written
   std::vector<PlanShard> shards;
-  std::vector<std::string> datasets;    // ids, in order of first use
-  std::filesystem::path models;         // absolute; plan/models when the plan trains them
+  std::vector<std::string> datasets;  // ids, in order of first use
+  std::filesystem::path models;       // absolute; plan/models when the plan trains them
   bool train_models = false;
-  std::filesystem::path cache;          // descriptor cache (empty: none)
+  std::filesystem::path cache;  // descriptor cache (empty: none)
   std::string semantics;
 };
 
 struct PlanOptions {
-  std::filesystem::path models;  // given segmenter models (empty: prepare trains them into the plan)
-  std::filesystem::path cache;   // descriptor cache folder (empty: none)
+  std::filesystem::path
+      models;                   // given segmenter models (empty: prepare trains them into the plan)
+  std::filesystem::path cache;  // descriptor cache folder (empty: none)
   bool overwrite = false;
 };
 
 // Writes the plan folder: plan.json, scenarios/*.yaml (materialized and checked). Rerunning it
 // on the same sweep keeps the folder and everything done in it; a different sweep needs
 // `overwrite` (then the old plan's shards are removed).
-Plan write_plan(const Sweep& sweep, const std::filesystem::path& sweep_file, const std::filesystem::path& dir,
-                const PlanOptions& options);
+Plan write_plan(const Sweep& sweep, const std::filesystem::path& sweep_file,
+                const std::filesystem::path& dir, const PlanOptions& options);
 Plan read_plan(const std::filesystem::path& dir);
 
 // FNV-1a 64 of `text` as 16 hex digits: stable names for datasets.

@@ -23,7 +23,8 @@ bool passes_check(const nlohmann::json& result, const std::filesystem::path& che
 // The baseline of a result: {"format", "scenario", "provenance" (commit), "seeds", "semantics",
 // "variants": {variant: {metric: [per-run values]}}}.
 nlohmann::json make_baseline(const nlohmann::json& result);
-nlohmann::json read_baseline(const std::filesystem::path& file);  // checked; ConfigError naming the file
+nlohmann::json read_baseline(
+    const std::filesystem::path& file);  // checked; ConfigError naming the file
 
 struct GateLine {
   std::string variant, metric;

@@ -1,5 +1,3 @@
-#include "sweep.hpp"
-
 #include <cstdio>
 #include <fstream>
 #include <set>
@@ -8,6 +6,7 @@
 #include "output.hpp"
 #include "provenance.hpp"
 #include "scenario_yaml.hpp"
+#include "sweep.hpp"
 
 namespace ugvreg {
 namespace fs = std::filesystem;
@@ -71,7 +70,9 @@ std::string stable_hash(const std::string& text) {
 
 std::pair<std::string, YAML::Node> parse_override(const std::string& text) {
   const std::size_t eq = text.find('=');
-  if (eq == std::string::npos || eq == 0) throw ConfigError("--set '" + text + "': must be KEY=VALUE, e.g. localizer.range_threshold_m=6");
+  if (eq == std::string::npos || eq == 0)
+    throw ConfigError("--set '" + text +
+                      "': must be KEY=VALUE, e.g. localizer.range_threshold_m=6");
   try {
     return {text.substr(0, eq), YAML::Load(text.substr(eq + 1))};
   } catch (const YAML::Exception& e) {
@@ -79,11 +80,15 @@ std::pair<std::string, YAML::Node> parse_override(const std::string& text) {
   }
 }
 
-YAML::Node apply_overrides(const YAML::Node& scenario, const fs::path& scenario_file, const GridPoint& point) {
+YAML::Node apply_overrides(const YAML::Node& scenario, const fs::path& scenario_file,
+                           const GridPoint& point) {
   YAML::Node out = YAML::Clone(scenario);
-  if (out["scene"] && out["scene"].IsMap() && out["scene"]["file"] && out["scene"]["file"].IsScalar()) {
+  if (out["scene"] && out["scene"].IsMap() && out["scene"]["file"] &&
+      out["scene"]["file"].IsScalar()) {
     const fs::path scene = out["scene"]["file"].as<std::string>();
-    if (scene.is_relative()) out["scene"]["file"] = fs::absolute(scenario_file.parent_path() / scene).lexically_normal().string();
+    if (scene.is_relative())
+      out["scene"]["file"] =
+          fs::absolute(scenario_file.parent_path() / scene).lexically_normal().string();
   }
   for (const auto& [key, value] : point.overrides) {
     // Walk the dotted path, making the mappings on the way; a scalar on the way is an error.
@@ -100,7 +105,8 @@ YAML::Node apply_overrides(const YAML::Node& scenario, const fs::path& scenario_
       if (parts[i].empty()) throw ConfigError("override '" + key + "': empty part in the key");
       YAML::Node next = chain.back()[parts[i]];
       if (next.IsDefined() && !next.IsNull() && !next.IsMap())
-        throw ConfigError(scenario_file.string() + ": override '" + key + "': '" + parts[i] + "' is not a mapping");
+        throw ConfigError(scenario_file.string() + ": override '" + key + "': '" + parts[i] +
+                          "' is not a mapping");
       if (!next.IsDefined() || next.IsNull()) {
         chain.back()[parts[i]] = YAML::Node(YAML::NodeType::Map);
         next = chain.back()[parts[i]];
@@ -123,15 +129,19 @@ Sweep load_sweep(const fs::path& file) {
     throw ConfigError(file.string() + ": malformed YAML: " + e.what());
   }
   if (!root.IsMap()) throw ConfigError(file.string() + ": a sweep file must be a YAML mapping");
-  static const std::set<std::string> known{"format", "name", "scenarios", "overrides", "grid", "seeds", "seeds_per_shard", "semantics"};
+  static const std::set<std::string> known{"format", "name",  "scenarios",       "overrides",
+                                           "grid",   "seeds", "seeds_per_shard", "semantics"};
   for (const auto& kv : root)
-    if (!known.count(kv.first.as<std::string>())) fail(file, kv.first.as<std::string>(), "is not a sweep key (docs/SWEEPS.md)");
-  if (!root["format"] || root["format"].as<std::string>("") != kSweepFormat) fail(file, "format", std::string("must be '") + kSweepFormat + "'");
+    if (!known.count(kv.first.as<std::string>()))
+      fail(file, kv.first.as<std::string>(), "is not a sweep key (docs/SWEEPS.md)");
+  if (!root["format"] || root["format"].as<std::string>("") != kSweepFormat)
+    fail(file, "format", std::string("must be '") + kSweepFormat + "'");
   Sweep s;
   s.name = root["name"] ? root["name"].as<std::string>("") : file.stem().string();
   if (s.name.empty()) fail(file, "name", "must be a non-empty string");
   const YAML::Node scenarios = root["scenarios"];
-  if (!scenarios || !scenarios.IsSequence() || scenarios.size() == 0 || scenarios.size() > kMaxScenarios)
+  if (!scenarios || !scenarios.IsSequence() || scenarios.size() == 0 ||
+      scenarios.size() > kMaxScenarios)
     fail(file, "scenarios", "must be a non-empty list of scenario files");
   for (const YAML::Node& n : scenarios) {
     if (!n.IsScalar()) fail(file, "scenarios", "must list file names");
@@ -150,14 +160,16 @@ Sweep load_sweep(const fs::path& file) {
     if (!g.IsMap()) fail(file, "grid", "must map scenario keys to lists of values");
     for (const auto& kv : g) {
       const std::string key = kv.first.as<std::string>();
-      if (!kv.second.IsSequence() || kv.second.size() == 0) fail(file, "grid." + key, "must be a non-empty list of values");
+      if (!kv.second.IsSequence() || kv.second.size() == 0)
+        fail(file, "grid." + key, "must be a non-empty list of values");
       std::vector<std::vector<std::pair<std::string, YAML::Node>>> next;
       for (const auto& p : points)
         for (const YAML::Node& v : kv.second) {
           next.push_back(p);
           next.back().emplace_back(key, v);
         }
-      if (next.size() > kMaxPoints) fail(file, "grid", "has more than " + std::to_string(kMaxPoints) + " points");
+      if (next.size() > kMaxPoints)
+        fail(file, "grid", "has more than " + std::to_string(kMaxPoints) + " points");
       points = std::move(next);
     }
   }
@@ -170,7 +182,8 @@ Sweep load_sweep(const fs::path& file) {
   if (!seeds) fail(file, "seeds", "is required: a count K (seeds 1..K) or a list");
   if (seeds.IsScalar()) {
     const std::uint64_t k = as_seed(seeds, file);
-    if (k < 1 || k > kMaxSeeds) fail(file, "seeds", "must be in [1, " + std::to_string(kMaxSeeds) + "]");
+    if (k < 1 || k > kMaxSeeds)
+      fail(file, "seeds", "must be in [1, " + std::to_string(kMaxSeeds) + "]");
     for (std::uint64_t i = 1; i <= k; ++i) s.seeds.push_back(i);
   } else if (seeds.IsSequence()) {
     std::set<std::uint64_t> seen;
@@ -178,7 +191,8 @@ Sweep load_sweep(const fs::path& file) {
       s.seeds.push_back(as_seed(n, file));
       if (!seen.insert(s.seeds.back()).second) fail(file, "seeds", "lists a seed twice");
     }
-    if (s.seeds.empty() || s.seeds.size() > kMaxSeeds) fail(file, "seeds", "must list 1 to " + std::to_string(kMaxSeeds) + " seeds");
+    if (s.seeds.empty() || s.seeds.size() > kMaxSeeds)
+      fail(file, "seeds", "must list 1 to " + std::to_string(kMaxSeeds) + " seeds");
   } else {
     fail(file, "seeds", "must be a count or a list of integers");
   }
@@ -188,20 +202,27 @@ Sweep load_sweep(const fs::path& file) {
     } catch (const YAML::Exception&) {
       fail(file, "seeds_per_shard", "must be an integer");
     }
-    if (s.seeds_per_shard < 0) fail(file, "seeds_per_shard", "must be >= 0 (0: all seeds of a point in one shard)");
+    if (s.seeds_per_shard < 0)
+      fail(file, "seeds_per_shard", "must be >= 0 (0: all seeds of a point in one shard)");
   }
   if (const YAML::Node n = root["semantics"]) {
     s.semantics = n.as<std::string>("");
-    if (s.semantics != "learned" && s.semantics != "oracle") fail(file, "semantics", "must be learned or oracle");
+    if (s.semantics != "learned" && s.semantics != "oracle")
+      fail(file, "semantics", "must be learned or oracle");
   }
   return s;
 }
 
-Plan write_plan(const Sweep& sweep, const fs::path& sweep_file, const fs::path& dir, const PlanOptions& o) {
+Plan write_plan(const Sweep& sweep, const fs::path& sweep_file, const fs::path& dir,
+                const PlanOptions& o) {
   check_output(dir, "sweep", {sweep_file, o.models}, o.overwrite);
   // Everything is expanded and checked in memory first: a bad override writes nothing.
-  json plan{{"format", kPlanFormat}, {"sweep", sweep.name}, {"sweep_file", fs::absolute(sweep_file).lexically_normal().string()},
-            {"semantics", sweep.semantics}, {"seeds", sweep.seeds}, {"seeds_per_shard", sweep.seeds_per_shard},
+  json plan{{"format", kPlanFormat},
+            {"sweep", sweep.name},
+            {"sweep_file", fs::absolute(sweep_file).lexically_normal().string()},
+            {"semantics", sweep.semantics},
+            {"seeds", sweep.seeds},
+            {"seeds_per_shard", sweep.seeds_per_shard},
             {"models", o.models.empty() ? "" : fs::absolute(o.models).lexically_normal().string()},
             {"train_models", o.models.empty() && sweep.semantics == "learned"},
             {"cache", o.cache.empty() ? "" : fs::absolute(o.cache).lexically_normal().string()}};
@@ -211,29 +232,43 @@ Plan write_plan(const Sweep& sweep, const fs::path& sweep_file, const fs::path& 
     for (const auto& [key, value] : p.overrides) overrides[key] = emit(value);
     points.push_back({{"id", p.id}, {"label", p.label()}, {"overrides", overrides}});
   }
-  std::vector<std::pair<fs::path, std::string>> files;  // materialized scenarios: plan-relative path, text
+  std::vector<std::pair<fs::path, std::string>>
+      files;  // materialized scenarios: plan-relative path, text
   std::set<std::string> names, dataset_ids;
-  const std::size_t per_shard = sweep.seeds_per_shard == 0 ? sweep.seeds.size() : static_cast<std::size_t>(sweep.seeds_per_shard);
+  const std::size_t per_shard = sweep.seeds_per_shard == 0
+                                    ? sweep.seeds.size()
+                                    : static_cast<std::size_t>(sweep.seeds_per_shard);
   for (const fs::path& scenario_file : sweep.scenarios) {
     const Scenario base = load_scenario(scenario_file);  // checked before any override
     const std::string name = base.simulation.name;
-    if (!names.insert(name).second) throw ConfigError(sweep_file.string() + ": two scenarios are named '" + name + "'");
+    if (!names.insert(name).second)
+      throw ConfigError(sweep_file.string() + ": two scenarios are named '" + name + "'");
     const YAML::Node root = YAML::LoadFile(scenario_file.string());
     for (const GridPoint& p : sweep.points) {
       const YAML::Node materialized = apply_overrides(root, scenario_file, p);
       const fs::path rel = fs::path("scenarios") / (name + "@" + p.id + ".yaml");
-      const std::string text = "# " + scenario_file.string() + " with " + p.label() + " (ugvreg sweep plan)\n" + emit(materialized) + "\n";
+      const std::string text = "# " + scenario_file.string() + " with " + p.label() +
+                               " (ugvreg sweep plan)\n" + emit(materialized) + "\n";
       // The dataset depends on everything but the localizer's section.
       YAML::Node sim_part = YAML::Clone(materialized);
       sim_part.remove("localizer");
       const std::string dataset = name + "-" + stable_hash(emit(sim_part)).substr(0, 10);
-      if (dataset_ids.insert(dataset).second) datasets.push_back({{"id", dataset}, {"scenario_file", rel.string()}});
+      if (dataset_ids.insert(dataset).second)
+        datasets.push_back({{"id", dataset}, {"scenario_file", rel.string()}});
       files.emplace_back(rel, text);
       for (std::size_t first = 0; first < sweep.seeds.size(); first += per_shard) {
-        const std::vector<std::uint64_t> seeds(sweep.seeds.begin() + static_cast<std::ptrdiff_t>(first),
-                                               sweep.seeds.begin() + static_cast<std::ptrdiff_t>(std::min(sweep.seeds.size(), first + per_shard)));
-        shards.push_back({{"index", shards.size()}, {"result", name + "@" + p.id}, {"scenario", name}, {"point", p.id},
-                          {"scenario_file", rel.string()}, {"dataset", dataset}, {"seeds", seeds}, {"first", first == 0}});
+        const std::vector<std::uint64_t> seeds(
+            sweep.seeds.begin() + static_cast<std::ptrdiff_t>(first),
+            sweep.seeds.begin() +
+                static_cast<std::ptrdiff_t>(std::min(sweep.seeds.size(), first + per_shard)));
+        shards.push_back({{"index", shards.size()},
+                          {"result", name + "@" + p.id},
+                          {"scenario", name},
+                          {"point", p.id},
+                          {"scenario_file", rel.string()},
+                          {"dataset", dataset},
+                          {"seeds", seeds},
+                          {"first", first == 0}});
       }
     }
   }
@@ -255,9 +290,12 @@ Plan write_plan(const Sweep& sweep, const fs::path& sweep_file, const fs::path& 
     b.erase("provenance");
     if (a == b) return read_plan(dir);
     if (!o.overwrite)
-      throw OutputError("--out '" + dir.string() + "': holds the plan of another sweep (or other settings); pass --overwrite to replace it and its results");
+      throw OutputError("--out '" + dir.string() +
+                        "': holds the plan of another sweep (or other settings); pass --overwrite "
+                        "to replace it and its results");
     // The new plan's prerequisites are prepared again (prepare skips the datasets that exist).
-    for (const char* sub : {"shards", "aggregate", "scenarios", "segmentation", "prepared.json"}) fs::remove_all(dir / sub);
+    for (const char* sub : {"shards", "aggregate", "scenarios", "segmentation", "prepared.json"})
+      fs::remove_all(dir / sub);
   }
   fs::create_directories(dir / "scenarios");
   for (const auto& [rel, text] : files) {
@@ -269,19 +307,23 @@ Plan write_plan(const Sweep& sweep, const fs::path& sweep_file, const fs::path& 
       throw;
     }
   }
-  write_file_atomically(dir / kManifestName, json{{"command", "sweep"}, {"ugvreg_version", version()}}.dump(2) + "\n");
+  write_file_atomically(dir / kManifestName,
+                        json{{"command", "sweep"}, {"ugvreg_version", version()}}.dump(2) + "\n");
   write_file_atomically(plan_file, plan.dump(2) + "\n");
   return read_plan(dir);
 }
 
 Plan read_plan(const fs::path& dir) {
   const fs::path file = dir / "plan.json";
-  if (!fs::is_regular_file(file)) throw ConfigError(file.string() + ": not found (make it with `ugvreg sweep plan`)");
+  if (!fs::is_regular_file(file))
+    throw ConfigError(file.string() + ": not found (make it with `ugvreg sweep plan`)");
   Plan p;
   p.dir = dir;
   try {
     p.json = json::parse(read_text(file));
-    if (p.json.value("format", "") != kPlanFormat) throw ConfigError(file.string() + ": not a plan of this ugvreg (format '" + std::string(kPlanFormat) + "')");
+    if (p.json.value("format", "") != kPlanFormat)
+      throw ConfigError(file.string() + ": not a plan of this ugvreg (format '" +
+                        std::string(kPlanFormat) + "')");
     for (const json& s : p.json.at("shards")) {
       PlanShard shard;
       shard.index = s.at("index").get<int>();
@@ -297,7 +339,8 @@ Plan read_plan(const fs::path& dir) {
     for (const json& d : p.json.at("datasets")) p.datasets.push_back(d.at("id").get<std::string>());
     p.semantics = p.json.at("semantics").get<std::string>();
     p.train_models = p.json.at("train_models").get<bool>();
-    p.models = p.train_models ? fs::absolute(dir / "models") : fs::path(p.json.at("models").get<std::string>());
+    p.models = p.train_models ? fs::absolute(dir / "models")
+                              : fs::path(p.json.at("models").get<std::string>());
     p.cache = p.json.at("cache").get<std::string>();
   } catch (const json::exception& e) {
     throw ConfigError(file.string() + ": malformed plan: " + e.what());

@@ -11,13 +11,15 @@ namespace ugvreg {
 
 struct Summary {
   std::size_t n = 0;
-  double mean = 0, median = 0, p95 = 0, max = 0, stderr_mean = 0;  // stderr_mean: sd / sqrt(n), 0 for n < 2
+  double mean = 0, median = 0, p95 = 0, max = 0,
+         stderr_mean = 0;  // stderr_mean: sd / sqrt(n), 0 for n < 2
 };
 Summary summarize(const std::vector<double>& values);
 
 // A shard record's per-run metrics that merge_result summarises (docs/SWEEPS.md, "Metrics").
-const std::vector<std::string>& run_metric_names();     // every variant
-const std::vector<std::string>& online_metric_names();  // online variants, from the run's `online` block
+const std::vector<std::string>& run_metric_names();  // every variant
+const std::vector<std::string>&
+online_metric_names();  // online variants, from the run's `online` block
 
 // The shard records (shard.json) of one result (one scenario at one grid point) → its metrics,
 // in the layout of `ugvreg run`'s metrics.json (docs/SCENARIOS.md) with a `stats` block per
@@ -35,6 +37,7 @@ nlohmann::json compare_metrics(const nlohmann::json& older, const nlohmann::json
 // click a header to sort. With `comparison`, each cell
 // also shows its difference to the earlier sweep, marked beyond 3 standard errors; with `gate`
 // (result → {"pass", "worse", "better"}), a gate column.
-std::string sweep_page(const nlohmann::json& sweep_metrics, const nlohmann::json& comparison, const nlohmann::json& gate);
+std::string sweep_page(const nlohmann::json& sweep_metrics, const nlohmann::json& comparison,
+                       const nlohmann::json& gate);
 
 }  // namespace ugvreg

@@ -1,11 +1,13 @@
 #include "localizer/dataset.hpp"
 
 #include <lzf.h>
+#include <sys/stat.h>
+#include <tbb/parallel_invoke.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
-#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -17,9 +19,6 @@
 #include <string_view>
 #include <system_error>
 
-#include <sys/stat.h>
-#include <tbb/parallel_invoke.h>
-
 namespace localizer {
 namespace fs = std::filesystem;
 
@@ -29,20 +28,21 @@ DatasetError::DatasetError(const fs::path& file, const std::string& problem)
 namespace {
 
 // --- Limits (docs/DATASET.md, "Limits") ----------------------------------------------------
-constexpr std::uintmax_t kMaxYamlBytes = 1u << 20;       // map.yaml, calibration.yaml
-constexpr std::size_t kMaxPcdHeaderBytes = 1u << 20;     // a PCD's header, up to its DATA line
-constexpr double kMaxPointCoordinate_m = 1e6;            // |x|, |y|, |z| of a LiDAR-frame point
-constexpr double kMaxTranslation_m = 10.0;               // |translation| of a sensor mount
+constexpr std::uintmax_t kMaxYamlBytes = 1u << 20;    // map.yaml, calibration.yaml
+constexpr std::size_t kMaxPcdHeaderBytes = 1u << 20;  // a PCD's header, up to its DATA line
+constexpr double kMaxPointCoordinate_m = 1e6;         // |x|, |y|, |z| of a LiDAR-frame point
+constexpr double kMaxTranslation_m = 10.0;            // |translation| of a sensor mount
 constexpr double kMinLidarHeight_m = -1.0, kMaxLidarHeight_m = 5.0;  // T_base_lidar z
-constexpr double kQuaternionTolerance = 1e-3;            // | |q| - 1 |
-constexpr int kMaxImageSide_px = 10000;                  // camera width/height
+constexpr double kQuaternionTolerance = 1e-3;                        // | |q| - 1 |
+constexpr int kMaxImageSide_px = 10000;                              // camera width/height
 constexpr double kMaxFocal_px = 1e5;
-constexpr double kPrincipalPointMargin = 0.25;           // cx/cy may lie this fraction of the size outside the image
+constexpr double kPrincipalPointMargin =
+    0.25;  // cx/cy may lie this fraction of the size outside the image
 constexpr double kMinRotationHz = 1.0, kMaxRotationHz = 50.0;
 constexpr double kMinResolution_m = 0.01, kMaxResolution_m = 10.0;
 constexpr int kMaxMapSide_px = 20000;
-constexpr float kDemNoData = -9999.0f;                   // NoData without a GDAL_NODATA tag (besides NaN)
-constexpr double kMaxDemHeight_m = 10000.0;              // |height| of a DEM pixel with data
+constexpr float kDemNoData = -9999.0f;       // NoData without a GDAL_NODATA tag (besides NaN)
+constexpr double kMaxDemHeight_m = 10000.0;  // |height| of a DEM pixel with data
 constexpr std::uint64_t kMaxU32 = std::numeric_limits<std::uint32_t>::max();
 
 // --- Files -------------------------------------------------------------------------------
@@ -107,8 +107,10 @@ std::vector<std::string_view> split_whitespace(std::string_view line) {
 }
 
 std::string_view trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '\r')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '\r'))
+    s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r'))
+    s.remove_suffix(1);
   return s;
 }
 
@@ -128,7 +130,8 @@ bool parse_u64(std::string_view s, std::uint64_t& v, std::uint64_t max) {
 
 std::string quote_text(std::string_view s) {
   std::string out = "'";
-  for (char c : s.substr(0, 40)) out += (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) > 0x7e) ? '?' : c;
+  for (char c : s.substr(0, 40))
+    out += (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) > 0x7e) ? '?' : c;
   return out + (s.size() > 40 ? "...'" : "'");
 }
 
@@ -144,14 +147,16 @@ bool mul_overflows(std::uint64_t a, std::uint64_t b, std::uint64_t& product) {
 constexpr int kMaxYamlDepth = 64;
 constexpr int kMaxYamlNodes = 100000;
 
-void reject_duplicate_keys(const YAML::Node& node, const std::string& where, const fs::path& file, int depth,
-                           int& visited) {
+void reject_duplicate_keys(const YAML::Node& node, const std::string& where, const fs::path& file,
+                           int depth, int& visited) {
   if (depth > kMaxYamlDepth || ++visited > kMaxYamlNodes)
-    throw DatasetError(file, "nested too deeply or repeated through aliases (more than " + std::to_string(kMaxYamlDepth) +
-                                 " levels or " + std::to_string(kMaxYamlNodes) + " nodes)");
+    throw DatasetError(file, "nested too deeply or repeated through aliases (more than " +
+                                 std::to_string(kMaxYamlDepth) + " levels or " +
+                                 std::to_string(kMaxYamlNodes) + " nodes)");
   if (node.IsSequence()) {
     for (std::size_t i = 0; i < node.size(); ++i)
-      reject_duplicate_keys(node[i], where + "[" + std::to_string(i) + "]", file, depth + 1, visited);
+      reject_duplicate_keys(node[i], where + "[" + std::to_string(i) + "]", file, depth + 1,
+                            visited);
     return;
   }
   if (!node.IsMap()) return;
@@ -159,7 +164,8 @@ void reject_duplicate_keys(const YAML::Node& node, const std::string& where, con
   for (const auto& entry : node) {
     const std::string key = entry.first.IsScalar() ? entry.first.Scalar() : std::string("?");
     const std::string path = where.empty() ? key : where + "." + key;
-    if (std::find(seen.begin(), seen.end(), key) != seen.end()) throw DatasetError(file, "key '" + path + "' appears twice");
+    if (std::find(seen.begin(), seen.end(), key) != seen.end())
+      throw DatasetError(file, "key '" + path + "' appears twice");
     seen.push_back(key);
     reject_duplicate_keys(entry.second, path, file, depth + 1, visited);
   }
@@ -168,7 +174,8 @@ void reject_duplicate_keys(const YAML::Node& node, const std::string& where, con
 YAML::Node load_yaml(const fs::path& file) {
   const std::uintmax_t size = regular_file_size(file);
   if (size > kMaxYamlBytes)
-    throw DatasetError(file, "is " + std::to_string(size) + " bytes; a dataset YAML file may have at most " +
+    throw DatasetError(file, "is " + std::to_string(size) +
+                                 " bytes; a dataset YAML file may have at most " +
                                  std::to_string(kMaxYamlBytes));
   YAML::Node n;
   try {
@@ -210,7 +217,8 @@ YAML::Node yaml_map(const YAML::Node& node, const std::string& key, const fs::pa
 
 void check_format(const YAML::Node& n, const std::string& expected, const fs::path& file) {
   const std::string format = yaml_get<std::string>(n, "format", file);
-  if (format != expected) throw DatasetError(file, "format is " + quote_text(format) + ", expected '" + expected + "'");
+  if (format != expected)
+    throw DatasetError(file, "format is " + quote_text(format) + ", expected '" + expected + "'");
 }
 
 double finite(double v, const std::string& what, const fs::path& file) {
@@ -226,23 +234,28 @@ std::string num(double v) {
 
 double in_range(double v, double lo, double hi, const std::string& what, const fs::path& file) {
   if (!(v >= lo && v <= hi))
-    throw DatasetError(file, what + " = " + num(v) + " is outside the plausible range [" + num(lo) + ", " + num(hi) + "]");
+    throw DatasetError(file, what + " = " + num(v) + " is outside the plausible range [" + num(lo) +
+                                 ", " + num(hi) + "]");
   return v;
 }
 
-Eigen::Isometry3d read_transform(const YAML::Node& node, const std::string& key, const fs::path& file) {
+Eigen::Isometry3d read_transform(const YAML::Node& node, const std::string& key,
+                                 const fs::path& file) {
   const YAML::Node t = yaml_map(node, key, file);
   const auto xyz = yaml_get<std::vector<double>>(t, "translation_m", file);
   const auto q = yaml_get<std::vector<double>>(t, "rotation_xyzw", file);
-  if (xyz.size() != 3 || q.size() != 4) throw DatasetError(file, key + " needs 3 translation and 4 quaternion values");
+  if (xyz.size() != 3 || q.size() != 4)
+    throw DatasetError(file, key + " needs 3 translation and 4 quaternion values");
   for (double v : xyz) finite(v, key + ".translation_m", file);
   const Eigen::Vector3d translation(xyz[0], xyz[1], xyz[2]);
   if (!(translation.norm() < kMaxTranslation_m))
-    throw DatasetError(file, key + ".translation_m is " + num(translation.norm()) + " m from the base; a mount is within " +
-                                 num(kMaxTranslation_m) + " m");
+    throw DatasetError(file, key + ".translation_m is " + num(translation.norm()) +
+                                 " m from the base; a mount is within " + num(kMaxTranslation_m) +
+                                 " m");
   const Eigen::Quaterniond quat(q[3], q[0], q[1], q[2]);
   if (!(std::abs(quat.norm() - 1.0) < kQuaternionTolerance))
-    throw DatasetError(file, key + " quaternion is not unit length (|q| = " + num(quat.norm()) + ")");
+    throw DatasetError(file,
+                       key + " quaternion is not unit length (|q| = " + num(quat.norm()) + ")");
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = quat.normalized().toRotationMatrix();
   T.translation() = translation;
@@ -278,7 +291,8 @@ struct PcdHeader {
 
 PcdHeader parse_pcd_header(std::istream& in, std::uint64_t file_size, const fs::path& file) {
   // Read in small pieces up to the DATA line (at most kMaxPcdHeaderBytes): never the data.
-  const std::size_t limit = static_cast<std::size_t>(std::min<std::uint64_t>(file_size, kMaxPcdHeaderBytes));
+  const std::size_t limit =
+      static_cast<std::size_t>(std::min<std::uint64_t>(file_size, kMaxPcdHeaderBytes));
   std::string text;
   auto read_more = [&] {
     if (text.size() >= limit) return false;
@@ -288,8 +302,10 @@ PcdHeader parse_pcd_header(std::istream& in, std::uint64_t file_size, const fs::
     if (static_cast<std::size_t>(in.gcount()) != n) throw DatasetError(file, "read failed");
     return true;
   };
-  const std::string no_data = "not a PCD file (no DATA line" +
-                              (file_size > limit ? " in the first " + std::to_string(kMaxPcdHeaderBytes) + " bytes)" : std::string(")"));
+  const std::string no_data =
+      "not a PCD file (no DATA line" +
+      (file_size > limit ? " in the first " + std::to_string(kMaxPcdHeaderBytes) + " bytes)"
+                         : std::string(")"));
 
   PcdHeader h;
   std::vector<std::string> sizes, types, counts;
@@ -346,13 +362,15 @@ PcdHeader parse_pcd_header(std::istream& in, std::uint64_t file_size, const fs::
       // the LiDAR frame, so it must be the identity (anything else means the points are not).
       static const double identity[7] = {0, 0, 0, 1, 0, 0, 0};
       double v = 0.0;
-      if (t.size() != 8) throw DatasetError(file, where + "expected 7 numbers (tx ty tz qw qx qy qz)");
+      if (t.size() != 8)
+        throw DatasetError(file, where + "expected 7 numbers (tx ty tz qw qx qy qz)");
       for (std::size_t i = 0; i < 7; ++i) {
         if (!parse_double(t[i + 1], v) || !(std::abs(v - identity[i]) < 1e-6))
           throw DatasetError(file, where + "not the identity: scans must be in the LiDAR frame");
       }
     } else if (key == "DATA") {
-      if (t.size() != 2) throw DatasetError(file, where + "expected one of ascii, binary, binary_compressed");
+      if (t.size() != 2)
+        throw DatasetError(file, where + "expected one of ascii, binary, binary_compressed");
       h.data = std::string(t[1]);
     } else {
       throw DatasetError(file, "unknown PCD header line " + quote_text(key));
@@ -362,16 +380,20 @@ PcdHeader parse_pcd_header(std::istream& in, std::uint64_t file_size, const fs::
   h.header_lines = line_number;
   if (!have_fields) throw DatasetError(file, "PCD header has no FIELDS line");
   if (sizes.size() != h.fields.size() || types.size() != h.fields.size())
-    throw DatasetError(file, "PCD FIELDS, SIZE and TYPE disagree (" + std::to_string(h.fields.size()) + ", " +
-                                 std::to_string(sizes.size()) + " and " + std::to_string(types.size()) + " entries)");
-  if (!counts.empty() && counts.size() != h.fields.size()) throw DatasetError(file, "PCD COUNT disagrees with FIELDS");
+    throw DatasetError(file, "PCD FIELDS, SIZE and TYPE disagree (" +
+                                 std::to_string(h.fields.size()) + ", " +
+                                 std::to_string(sizes.size()) + " and " +
+                                 std::to_string(types.size()) + " entries)");
+  if (!counts.empty() && counts.size() != h.fields.size())
+    throw DatasetError(file, "PCD COUNT disagrees with FIELDS");
   if (!have_width) throw DatasetError(file, "PCD header has no WIDTH line");
   std::uint64_t wh = 0;
-  if (mul_overflows(h.width, h.height, wh)) throw DatasetError(file, "PCD WIDTH * HEIGHT overflows");
+  if (mul_overflows(h.width, h.height, wh))
+    throw DatasetError(file, "PCD WIDTH * HEIGHT overflows");
   if (!have_points) h.points = wh;
   if (h.points != wh)
-    throw DatasetError(file, "PCD POINTS (" + std::to_string(h.points) + ") != WIDTH * HEIGHT (" + std::to_string(h.width) +
-                                 " * " + std::to_string(h.height) + ")");
+    throw DatasetError(file, "PCD POINTS (" + std::to_string(h.points) + ") != WIDTH * HEIGHT (" +
+                                 std::to_string(h.width) + " * " + std::to_string(h.height) + ")");
   for (std::size_t i = 0; i < h.fields.size(); ++i) {
     PcdField& f = h.fields[i];
     const std::string what = "PCD field '" + f.name + "': ";
@@ -383,10 +405,13 @@ PcdHeader parse_pcd_header(std::istream& in, std::uint64_t file_size, const fs::
       throw DatasetError(file, what + "TYPE " + quote_text(types[i]) + " is not F, U or I");
     f.type = types[i][0];
     if (f.type == 'F' && f.size != 4 && f.size != 8)
-      throw DatasetError(file, what + "floating-point SIZE " + std::to_string(f.size) + " is not supported (4 or 8)");
+      throw DatasetError(file, what + "floating-point SIZE " + std::to_string(f.size) +
+                                   " is not supported (4 or 8)");
     if (!counts.empty() && (!parse_u64(counts[i], f.count, kMaxU32) || f.count < 1))
-      throw DatasetError(file, what + "COUNT " + quote_text(counts[i]) + " is not a whole number >= 1");
-    if (f.name != "_" && h.index(f.name) != i) throw DatasetError(file, what + "appears twice in FIELDS");
+      throw DatasetError(file,
+                         what + "COUNT " + quote_text(counts[i]) + " is not a whole number >= 1");
+    if (f.name != "_" && h.index(f.name) != i)
+      throw DatasetError(file, what + "appears twice in FIELDS");
     // No overflow: at most 2^19 fields of at most 8 * (2^32 - 1) bytes each.
     f.offset = h.point_bytes;
     h.point_bytes += f.bytes();
@@ -398,18 +423,29 @@ PcdHeader parse_pcd_header(std::istream& in, std::uint64_t file_size, const fs::
       throw DatasetError(file, std::string("PCD has no float field '") + axis + "' of COUNT 1");
   }
   if (h.data != "ascii" && h.data != "binary" && h.data != "binary_compressed")
-    throw DatasetError(file, "PCD DATA " + quote_text(h.data) + " is not supported (ascii, binary or binary_compressed)");
+    throw DatasetError(file, "PCD DATA " + quote_text(h.data) +
+                                 " is not supported (ascii, binary or binary_compressed)");
   return h;
 }
 
 double decode_value(const unsigned char* p, const PcdField& f) {
-  auto get = [p](auto v) { std::memcpy(&v, p, sizeof v); return static_cast<double>(v); };
+  auto get = [p](auto v) {
+    std::memcpy(&v, p, sizeof v);
+    return static_cast<double>(v);
+  };
   switch (f.type) {
-    case 'F': return f.size == 4 ? get(float{}) : get(double{});
+    case 'F':
+      return f.size == 4 ? get(float{}) : get(double{});
     case 'U':
-      return f.size == 1 ? get(std::uint8_t{}) : f.size == 2 ? get(std::uint16_t{}) : f.size == 4 ? get(std::uint32_t{}) : get(std::uint64_t{});
+      return f.size == 1   ? get(std::uint8_t{})
+             : f.size == 2 ? get(std::uint16_t{})
+             : f.size == 4 ? get(std::uint32_t{})
+                           : get(std::uint64_t{});
     default:
-      return f.size == 1 ? get(std::int8_t{}) : f.size == 2 ? get(std::int16_t{}) : f.size == 4 ? get(std::int32_t{}) : get(std::int64_t{});
+      return f.size == 1   ? get(std::int8_t{})
+             : f.size == 2 ? get(std::int16_t{})
+             : f.size == 4 ? get(std::int32_t{})
+                           : get(std::int64_t{});
   }
 }
 
@@ -417,7 +453,12 @@ double decode_value(const unsigned char* p, const PcdField& f) {
 class CloudBuilder {
  public:
   CloudBuilder(const PcdHeader& h, const fs::path& file)
-      : file_(file), ix_(h.index("x")), iy_(h.index("y")), iz_(h.index("z")), ii_(h.index("intensity")), ir_(h.index("ring")) {
+      : file_(file),
+        ix_(h.index("x")),
+        iy_(h.index("y")),
+        iz_(h.index("z")),
+        ii_(h.index("intensity")),
+        ir_(h.index("ring")) {
     cloud_.points.reserve(static_cast<std::size_t>(h.points));  // bounded by the file's size by now
   }
   std::size_t x() const { return ix_; }
@@ -430,14 +471,18 @@ class CloudBuilder {
   template <typename Value>
   void add(std::uint64_t point, Value value) {
     const double x = value(ix_), y = value(iy_), z = value(iz_);
-    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) return;  // PCL's NaN: no return
+    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z))
+      return;  // PCL's NaN: no return
     const std::string where = "PCD point " + std::to_string(point) + ": ";
-    if (std::abs(x) > kMaxPointCoordinate_m || std::abs(y) > kMaxPointCoordinate_m || std::abs(z) > kMaxPointCoordinate_m)
-      throw DatasetError(file_, where + "coordinate beyond " + num(kMaxPointCoordinate_m) + " m (not a LiDAR-frame point)");
+    if (std::abs(x) > kMaxPointCoordinate_m || std::abs(y) > kMaxPointCoordinate_m ||
+        std::abs(z) > kMaxPointCoordinate_m)
+      throw DatasetError(file_, where + "coordinate beyond " + num(kMaxPointCoordinate_m) +
+                                    " m (not a LiDAR-frame point)");
     cloud_.points.emplace_back(static_cast<float>(x), static_cast<float>(y), static_cast<float>(z));
     if (ii_ != PcdHeader::npos) {
       const double i = value(ii_);
-      if (std::abs(i) > std::numeric_limits<float>::max()) throw DatasetError(file_, where + "intensity out of the float range");
+      if (std::abs(i) > std::numeric_limits<float>::max())
+        throw DatasetError(file_, where + "intensity out of the float range");
       cloud_.intensity.push_back(static_cast<float>(i));
     }
     if (ir_ != PcdHeader::npos) {
@@ -462,21 +507,26 @@ std::vector<unsigned char> read_exactly(std::istream& in, std::uint64_t n, const
   return buffer;
 }
 
-PointCloud read_pcd_binary(std::istream& in, const PcdHeader& h, std::uint64_t data_bytes, const fs::path& file) {
+PointCloud read_pcd_binary(std::istream& in, const PcdHeader& h, std::uint64_t data_bytes,
+                           const fs::path& file) {
   std::uint64_t expected = 0;
   if (mul_overflows(h.points, h.point_bytes, expected) || data_bytes < expected)
-    throw DatasetError(file, "PCD binary data is truncated: the header's " + std::to_string(h.points) + " points x " +
-                                 std::to_string(h.point_bytes) + " bytes need " +
-                                 (mul_overflows(h.points, h.point_bytes, expected) ? std::string("more than 2^64") : std::to_string(expected)) +
-                                 " bytes, the file has " + std::to_string(data_bytes));
+    throw DatasetError(
+        file, "PCD binary data is truncated: the header's " + std::to_string(h.points) +
+                  " points x " + std::to_string(h.point_bytes) + " bytes need " +
+                  (mul_overflows(h.points, h.point_bytes, expected) ? std::string("more than 2^64")
+                                                                    : std::to_string(expected)) +
+                  " bytes, the file has " + std::to_string(data_bytes));
   if (data_bytes > expected)
-    throw DatasetError(file, "PCD binary data has " + std::to_string(data_bytes - expected) + " bytes more than the header's " +
-                                 std::to_string(h.points) + " points x " + std::to_string(h.point_bytes) + " bytes");
+    throw DatasetError(file, "PCD binary data has " + std::to_string(data_bytes - expected) +
+                                 " bytes more than the header's " + std::to_string(h.points) +
+                                 " points x " + std::to_string(h.point_bytes) + " bytes");
   const std::vector<unsigned char> buffer = read_exactly(in, expected, file);
   CloudBuilder cloud(h, file);
   for (std::uint64_t i = 0; i < h.points; ++i) {
     const unsigned char* point = buffer.data() + i * h.point_bytes;
-    cloud.add(i, [&](std::size_t f) { return decode_value(point + h.fields[f].offset, h.fields[f]); });
+    cloud.add(i,
+              [&](std::size_t f) { return decode_value(point + h.fields[f].offset, h.fields[f]); });
   }
   return cloud.take();
 }
@@ -486,47 +536,58 @@ PointCloud read_pcd_binary(std::istream& in, const PcdHeader& h, std::uint64_t d
 // that many bytes of LZF data. Uncompressed, the fields lie one after another, each for all
 // points (all x, then all y, ...; a field's COUNT elements stay together per point); padding
 // fields named "_" are not stored.
-PointCloud read_pcd_binary_compressed(std::istream& in, const PcdHeader& h, std::uint64_t data_bytes, const fs::path& file) {
+PointCloud read_pcd_binary_compressed(std::istream& in, const PcdHeader& h,
+                                      std::uint64_t data_bytes, const fs::path& file) {
   if (data_bytes < 8)
-    throw DatasetError(file, "PCD binary_compressed data is truncated (" + std::to_string(data_bytes) +
+    throw DatasetError(file, "PCD binary_compressed data is truncated (" +
+                                 std::to_string(data_bytes) +
                                  " bytes; the two size words alone take 8)");
   unsigned char sizes[8];
   in.read(reinterpret_cast<char*>(sizes), 8);
   if (in.gcount() != 8) throw DatasetError(file, "read failed");
-  const std::uint64_t compressed = static_cast<std::uint64_t>(sizes[0]) | static_cast<std::uint64_t>(sizes[1]) << 8 |
-                                   static_cast<std::uint64_t>(sizes[2]) << 16 | static_cast<std::uint64_t>(sizes[3]) << 24;
-  const std::uint64_t uncompressed = static_cast<std::uint64_t>(sizes[4]) | static_cast<std::uint64_t>(sizes[5]) << 8 |
-                                     static_cast<std::uint64_t>(sizes[6]) << 16 | static_cast<std::uint64_t>(sizes[7]) << 24;
+  const std::uint64_t compressed =
+      static_cast<std::uint64_t>(sizes[0]) | static_cast<std::uint64_t>(sizes[1]) << 8 |
+      static_cast<std::uint64_t>(sizes[2]) << 16 | static_cast<std::uint64_t>(sizes[3]) << 24;
+  const std::uint64_t uncompressed =
+      static_cast<std::uint64_t>(sizes[4]) | static_cast<std::uint64_t>(sizes[5]) << 8 |
+      static_cast<std::uint64_t>(sizes[6]) << 16 | static_cast<std::uint64_t>(sizes[7]) << 24;
   std::uint64_t packed_point = 0;
   for (const PcdField& f : h.fields) packed_point += f.name == "_" ? 0 : f.bytes();
   std::uint64_t expected = 0;
   if (mul_overflows(h.points, packed_point, expected) || uncompressed != expected)
-    throw DatasetError(file, "PCD binary_compressed uncompressed size " + std::to_string(uncompressed) +
-                                 " disagrees with the header's " + std::to_string(h.points) + " points x " +
+    throw DatasetError(file, "PCD binary_compressed uncompressed size " +
+                                 std::to_string(uncompressed) + " disagrees with the header's " +
+                                 std::to_string(h.points) + " points x " +
                                  std::to_string(packed_point) + " bytes");
   if (compressed > data_bytes - 8)
-    throw DatasetError(file, "PCD binary_compressed data is truncated (" + std::to_string(data_bytes - 8) + " of " +
+    throw DatasetError(file, "PCD binary_compressed data is truncated (" +
+                                 std::to_string(data_bytes - 8) + " of " +
                                  std::to_string(compressed) + " compressed bytes)");
   if (compressed < data_bytes - 8)
-    throw DatasetError(file, "PCD binary_compressed data has " + std::to_string(data_bytes - 8 - compressed) +
-                                 " bytes after its " + std::to_string(compressed) + " compressed bytes");
+    throw DatasetError(file, "PCD binary_compressed data has " +
+                                 std::to_string(data_bytes - 8 - compressed) + " bytes after its " +
+                                 std::to_string(compressed) + " compressed bytes");
   // An LZF back reference of 3 bytes expands to at most 264: no valid stream grows more than 88x.
   if (uncompressed > 88 * compressed + 8)
-    throw DatasetError(file, "PCD binary_compressed: " + std::to_string(compressed) + " LZF bytes cannot expand to " +
-                                 std::to_string(uncompressed));
+    throw DatasetError(file, "PCD binary_compressed: " + std::to_string(compressed) +
+                                 " LZF bytes cannot expand to " + std::to_string(uncompressed));
   std::vector<unsigned char> raw;
   if (uncompressed > 0) {
     const std::vector<unsigned char> lzf = read_exactly(in, compressed, file);
     raw.resize(static_cast<std::size_t>(uncompressed));
     errno = 0;
-    const unsigned int n = lzf_decompress(lzf.data(), static_cast<unsigned int>(compressed), raw.data(),
-                                          static_cast<unsigned int>(uncompressed));
+    const unsigned int n = lzf_decompress(lzf.data(), static_cast<unsigned int>(compressed),
+                                          raw.data(), static_cast<unsigned int>(uncompressed));
     if (n != uncompressed)
-      throw DatasetError(file, "PCD binary_compressed LZF data is corrupt (" +
-                                   std::string(n == 0 && errno == E2BIG ? "it decompresses to more than " + std::to_string(uncompressed) + " bytes"
-                                               : n == 0                 ? "invalid back reference or truncated stream"
-                                                                        : "it decompresses to " + std::to_string(n) + " of " + std::to_string(uncompressed) + " bytes") +
-                                   ")");
+      throw DatasetError(
+          file,
+          "PCD binary_compressed LZF data is corrupt (" +
+              std::string(n == 0 && errno == E2BIG ? "it decompresses to more than " +
+                                                         std::to_string(uncompressed) + " bytes"
+                          : n == 0 ? "invalid back reference or truncated stream"
+                                   : "it decompresses to " + std::to_string(n) + " of " +
+                                         std::to_string(uncompressed) + " bytes") +
+              ")");
   }
   std::vector<std::uint64_t> plane(h.fields.size(), 0);
   for (std::size_t f = 0, at = 0; f < h.fields.size(); ++f) {
@@ -535,20 +596,25 @@ PointCloud read_pcd_binary_compressed(std::istream& in, const PcdHeader& h, std:
   }
   CloudBuilder cloud(h, file);
   for (std::uint64_t i = 0; i < h.points; ++i) {
-    cloud.add(i, [&](std::size_t f) { return decode_value(raw.data() + plane[f] + i * h.fields[f].bytes(), h.fields[f]); });
+    cloud.add(i, [&](std::size_t f) {
+      return decode_value(raw.data() + plane[f] + i * h.fields[f].bytes(), h.fields[f]);
+    });
   }
   return cloud.take();
 }
 
 // PCL's ascii: one line per point, the fields' COUNT elements each, whitespace-separated;
 // "nan" marks a point without a return.
-PointCloud read_pcd_ascii(std::istream& in, const PcdHeader& h, std::uint64_t data_bytes, const fs::path& file) {
+PointCloud read_pcd_ascii(std::istream& in, const PcdHeader& h, std::uint64_t data_bytes,
+                          const fs::path& file) {
   // Every value takes a character and a separator: the data must have 2 * values - 1 bytes.
   std::uint64_t minimum = 0;
-  if (h.points > 0 && (mul_overflows(h.points, 2 * h.values_per_point, minimum) || data_bytes < minimum - 1))
-    throw DatasetError(file, "PCD ascii data is truncated: the header's " + std::to_string(h.points) + " points of " +
-                                 std::to_string(h.values_per_point) + " values need more than the file's " +
-                                 std::to_string(data_bytes) + " bytes");
+  if (h.points > 0 &&
+      (mul_overflows(h.points, 2 * h.values_per_point, minimum) || data_bytes < minimum - 1))
+    throw DatasetError(
+        file, "PCD ascii data is truncated: the header's " + std::to_string(h.points) +
+                  " points of " + std::to_string(h.values_per_point) +
+                  " values need more than the file's " + std::to_string(data_bytes) + " bytes");
   const std::vector<unsigned char> bytes = read_exactly(in, data_bytes, file);
   const std::string_view text(reinterpret_cast<const char*>(bytes.data()), bytes.size());
   std::vector<std::size_t> first(h.fields.size());  // token index of each field's first element
@@ -568,25 +634,31 @@ PointCloud read_pcd_ascii(std::istream& in, const PcdHeader& h, std::uint64_t da
     const std::vector<std::string_view> t = split_whitespace(line);
     if (t.empty()) continue;
     if (point == h.points)
-      throw DatasetError(file, line_at(line_number) + "more PCD ascii data than the header's " + std::to_string(h.points) + " points");
+      throw DatasetError(file, line_at(line_number) + "more PCD ascii data than the header's " +
+                                   std::to_string(h.points) + " points");
     if (t.size() != values.size())
-      throw DatasetError(file, line_at(line_number) + "point " + std::to_string(point) + " has " + std::to_string(t.size()) +
-                                   " values, the header's fields " + std::to_string(values.size()));
+      throw DatasetError(file, line_at(line_number) + "point " + std::to_string(point) + " has " +
+                                   std::to_string(t.size()) + " values, the header's fields " +
+                                   std::to_string(values.size()));
     for (std::size_t k = 0; k < t.size(); ++k) {
-      if (!parse_double(t[k], values[k])) throw DatasetError(file, line_at(line_number) + quote_text(t[k]) + " is not a number");
+      if (!parse_double(t[k], values[k]))
+        throw DatasetError(file, line_at(line_number) + quote_text(t[k]) + " is not a number");
     }
     cloud.add(point, [&](std::size_t f) { return values[first[f]]; });
     ++point;
   }
   if (point != h.points)
-    throw DatasetError(file, "PCD ascii data is truncated (" + std::to_string(point) + " of " + std::to_string(h.points) + " points)");
+    throw DatasetError(file, "PCD ascii data is truncated (" + std::to_string(point) + " of " +
+                                 std::to_string(h.points) + " points)");
   return cloud.take();
 }
 
 // --- Images ------------------------------------------------------------------------------
 std::uint32_t get_u32(const unsigned char* p, bool big_endian) {
-  return big_endian ? (std::uint32_t{p[0]} << 24 | std::uint32_t{p[1]} << 16 | std::uint32_t{p[2]} << 8 | p[3])
-                    : (std::uint32_t{p[3]} << 24 | std::uint32_t{p[2]} << 16 | std::uint32_t{p[1]} << 8 | p[0]);
+  return big_endian ? (std::uint32_t{p[0]} << 24 | std::uint32_t{p[1]} << 16 |
+                       std::uint32_t{p[2]} << 8 | p[3])
+                    : (std::uint32_t{p[3]} << 24 | std::uint32_t{p[2]} << 16 |
+                       std::uint32_t{p[1]} << 8 | p[0]);
 }
 std::uint16_t get_u16(const unsigned char* p, bool big_endian) {
   return static_cast<std::uint16_t>(big_endian ? (p[0] << 8 | p[1]) : (p[1] << 8 | p[0]));
@@ -608,7 +680,8 @@ std::optional<TiffInfo> read_tiff_info(const fs::path& file) {
   std::ifstream in = open_input(file, &file_size);
   auto read_at = [&](std::uint64_t offset, std::uint64_t n, const char* what) {
     if (offset > file_size || n > file_size - offset)
-      throw DatasetError(file, std::string("malformed TIFF: ") + what + " lies beyond the end of the file");
+      throw DatasetError(
+          file, std::string("malformed TIFF: ") + what + " lies beyond the end of the file");
     in.seekg(static_cast<std::streamoff>(offset));
     std::vector<unsigned char> b(static_cast<std::size_t>(n));
     in.read(reinterpret_cast<char*>(b.data()), static_cast<std::streamsize>(n));
@@ -618,16 +691,21 @@ std::optional<TiffInfo> read_tiff_info(const fs::path& file) {
   if (file_size < 16) return std::nullopt;
   const std::vector<unsigned char> header = read_at(0, 16, "the header");
   const bool big = header[0] == 'M' && header[1] == 'M';
-  if (!big && !(header[0] == 'I' && header[1] == 'I')) return std::nullopt;  // not a TIFF: OpenCV decides
+  if (!big && !(header[0] == 'I' && header[1] == 'I'))
+    return std::nullopt;  // not a TIFF: OpenCV decides
   const std::uint16_t version = get_u16(&header[2], big);
   const bool bigtiff = version == 43;
   if (version != 42 && !bigtiff) return std::nullopt;
   const std::uint64_t ifd = bigtiff ? get_u64(&header[8], big) : get_u32(&header[4], big);
-  const std::size_t count_bytes = bigtiff ? 8 : 2, entry_bytes = bigtiff ? 20 : 12, value_bytes = bigtiff ? 8 : 4;
+  const std::size_t count_bytes = bigtiff ? 8 : 2, entry_bytes = bigtiff ? 20 : 12,
+                    value_bytes = bigtiff ? 8 : 4;
   const std::vector<unsigned char> count_field = read_at(ifd, count_bytes, "the image directory");
-  const std::uint64_t entries = bigtiff ? get_u64(count_field.data(), big) : get_u16(count_field.data(), big);
-  if (entries > (file_size - ifd) / entry_bytes) throw DatasetError(file, "malformed TIFF: the image directory lies beyond the end of the file");
-  const std::vector<unsigned char> dir = read_at(ifd + count_bytes, entries * entry_bytes, "the image directory");
+  const std::uint64_t entries =
+      bigtiff ? get_u64(count_field.data(), big) : get_u16(count_field.data(), big);
+  if (entries > (file_size - ifd) / entry_bytes)
+    throw DatasetError(file, "malformed TIFF: the image directory lies beyond the end of the file");
+  const std::vector<unsigned char> dir =
+      read_at(ifd + count_bytes, entries * entry_bytes, "the image directory");
   TiffInfo info;
   std::optional<std::uint64_t> width, height;
   for (std::uint64_t e = 0; e < entries; ++e) {
@@ -636,15 +714,21 @@ std::optional<TiffInfo> read_tiff_info(const fs::path& file) {
     const std::uint64_t n = bigtiff ? get_u64(entry + 4, big) : get_u32(entry + 4, big);
     const unsigned char* value = entry + (bigtiff ? 12 : 8);
     if ((tag == 256 || tag == 257) && n == 1) {  // ImageWidth, ImageLength: SHORT, LONG or LONG8
-      const std::uint64_t v = type == 3 ? get_u16(value, big) : type == 4 ? get_u32(value, big) : type == 16 ? get_u64(value, big) : 0;
+      const std::uint64_t v = type == 3    ? get_u16(value, big)
+                              : type == 4  ? get_u32(value, big)
+                              : type == 16 ? get_u64(value, big)
+                                           : 0;
       (tag == 256 ? width : height) = v;
     } else if (tag == 42113 && type == 2) {
-      if (n > 256) throw DatasetError(file, "malformed TIFF: GDAL_NODATA tag of " + std::to_string(n) + " characters");
+      if (n > 256)
+        throw DatasetError(
+            file, "malformed TIFF: GDAL_NODATA tag of " + std::to_string(n) + " characters");
       std::vector<unsigned char> text;
       if (n <= value_bytes) {
         text.assign(value, value + n);
       } else {
-        text = read_at(bigtiff ? get_u64(value, big) : get_u32(value, big), n, "the GDAL_NODATA tag");
+        text =
+            read_at(bigtiff ? get_u64(value, big) : get_u32(value, big), n, "the GDAL_NODATA tag");
       }
       std::string s(text.begin(), text.end());
       s = s.substr(0, s.find('\0'));
@@ -652,8 +736,10 @@ std::optional<TiffInfo> read_tiff_info(const fs::path& file) {
     }
   }
   if (width && height) {
-    if (*width > static_cast<std::uint64_t>(std::numeric_limits<int>::max()) || *height > static_cast<std::uint64_t>(std::numeric_limits<int>::max()))
-      throw DatasetError(file, "TIFF size " + std::to_string(*width) + " x " + std::to_string(*height) + " px is absurd");
+    if (*width > static_cast<std::uint64_t>(std::numeric_limits<int>::max()) ||
+        *height > static_cast<std::uint64_t>(std::numeric_limits<int>::max()))
+      throw DatasetError(file, "TIFF size " + std::to_string(*width) + " x " +
+                                   std::to_string(*height) + " px is absurd");
     info.size = cv::Size(static_cast<int>(*width), static_cast<int>(*height));
   }
   return info;
@@ -664,27 +750,38 @@ std::optional<cv::Size> png_size(const fs::path& file) {
   std::ifstream in = open_input(file);
   unsigned char h[24];
   in.read(reinterpret_cast<char*>(h), sizeof h);
-  if (in.gcount() != 24 || std::memcmp(h, "\x89PNG\r\n\x1a\n", 8) != 0 || std::memcmp(h + 12, "IHDR", 4) != 0) return std::nullopt;
+  if (in.gcount() != 24 || std::memcmp(h, "\x89PNG\r\n\x1a\n", 8) != 0 ||
+      std::memcmp(h + 12, "IHDR", 4) != 0)
+    return std::nullopt;
   const std::uint32_t w = get_u32(h + 16, true), hgt = get_u32(h + 20, true);
-  if (w > static_cast<std::uint32_t>(std::numeric_limits<int>::max()) || hgt > static_cast<std::uint32_t>(std::numeric_limits<int>::max()))
-    throw DatasetError(file, "PNG size " + std::to_string(w) + " x " + std::to_string(hgt) + " px is absurd");
+  if (w > static_cast<std::uint32_t>(std::numeric_limits<int>::max()) ||
+      hgt > static_cast<std::uint32_t>(std::numeric_limits<int>::max()))
+    throw DatasetError(
+        file, "PNG size " + std::to_string(w) + " x " + std::to_string(hgt) + " px is absurd");
   return cv::Size(static_cast<int>(w), static_cast<int>(hgt));
 }
 
-std::string size_text(const cv::Size& s) { return std::to_string(s.width) + " x " + std::to_string(s.height) + " px"; }
+std::string size_text(const cv::Size& s) {
+  return std::to_string(s.width) + " x " + std::to_string(s.height) + " px";
+}
 
 // Reads an image that must have `size`, refusing one whose header says otherwise before it is
 // decoded (a small file may claim a huge raster).
-cv::Mat read_image_of_size(const fs::path& file, int imread_flags, const cv::Size& size, const std::string& whose) {
+cv::Mat read_image_of_size(const fs::path& file, int imread_flags, const cv::Size& size,
+                           const std::string& whose) {
   std::optional<cv::Size> header;
   if (const std::optional<cv::Size> png = png_size(file)) {
     header = png;
   } else if (const std::optional<TiffInfo> tiff = read_tiff_info(file)) {
     header = tiff->size;
   }
-  if (header && *header != size) throw DatasetError(file, "is " + size_text(*header) + ", " + whose + " says " + size_text(size));
+  if (header && *header != size)
+    throw DatasetError(file,
+                       "is " + size_text(*header) + ", " + whose + " says " + size_text(size));
   cv::Mat image = read_image(file, imread_flags);
-  if (image.size() != size) throw DatasetError(file, "is " + size_text(image.size()) + ", " + whose + " says " + size_text(size));
+  if (image.size() != size)
+    throw DatasetError(file,
+                       "is " + size_text(image.size()) + ", " + whose + " says " + size_text(size));
   return image;
 }
 
@@ -697,13 +794,18 @@ cv::Mat read_dem(const fs::path& file, const MapGrid& grid) {
   if (tiff && tiff->gdal_nodata) {
     double v = 0.0;
     if (!parse_double(trim(*tiff->gdal_nodata), v))
-      throw DatasetError(file, "GDAL_NODATA tag " + quote_text(*tiff->gdal_nodata) + " is not a number");
-    if (!std::isnan(v)) tagged = static_cast<float>(std::clamp(v, -static_cast<double>(std::numeric_limits<float>::max()),
-                                                                 static_cast<double>(std::numeric_limits<float>::max())));
+      throw DatasetError(file,
+                         "GDAL_NODATA tag " + quote_text(*tiff->gdal_nodata) + " is not a number");
+    if (!std::isnan(v))
+      tagged =
+          static_cast<float>(std::clamp(v, -static_cast<double>(std::numeric_limits<float>::max()),
+                                        static_cast<double>(std::numeric_limits<float>::max())));
   }
   cv::Mat dem = read_image_of_size(file, cv::IMREAD_UNCHANGED, size, "map.yaml");
   if (dem.type() != CV_32F)
-    throw DatasetError(file, "must be single-channel float32 (gdal_translate -ot Float32), is OpenCV type " + std::to_string(dem.type()));
+    throw DatasetError(
+        file, "must be single-channel float32 (gdal_translate -ot Float32), is OpenCV type " +
+                  std::to_string(dem.type()));
   std::size_t with_data = 0;
   for (int r = 0; r < dem.rows; ++r) {
     float* row = dem.ptr<float>(r);
@@ -714,8 +816,9 @@ cv::Mat read_dem(const fs::path& file, const MapGrid& grid) {
         continue;
       }
       if (!(std::abs(h) <= kMaxDemHeight_m))
-        throw DatasetError(file, "pixel (col " + std::to_string(c) + ", row " + std::to_string(r) + ") height " + num(h) +
-                                     " m is not plausible (|h| > " + num(kMaxDemHeight_m) +
+        throw DatasetError(file, "pixel (col " + std::to_string(c) + ", row " + std::to_string(r) +
+                                     ") height " + num(h) + " m is not plausible (|h| > " +
+                                     num(kMaxDemHeight_m) +
                                      " m); mark NoData as NaN, -9999 or with a GDAL_NODATA tag");
       ++with_data;
     }
@@ -727,32 +830,41 @@ cv::Mat read_dem(const fs::path& file, const MapGrid& grid) {
 // --- CSV / TUM ---------------------------------------------------------------------------
 // One non-empty data row of frames.csv, line `number`; `previous` is the row before it (nullptr
 // for the first).
-Frame parse_frame_row(const std::string& line, std::size_t number, const fs::path& csv, const fs::path& sensor_dir,
-                      const Frame* previous) {
+Frame parse_frame_row(const std::string& line, std::size_t number, const fs::path& csv,
+                      const fs::path& sensor_dir, const Frame* previous) {
   const std::string at = line_at(number);
   std::vector<std::string_view> cols;
   for (std::size_t pos = 0;;) {
     const std::size_t comma = line.find(',', pos);
-    cols.push_back(std::string_view(line).substr(pos, comma == std::string::npos ? std::string::npos : comma - pos));
+    cols.push_back(std::string_view(line).substr(
+        pos, comma == std::string::npos ? std::string::npos : comma - pos));
     if (comma == std::string::npos) break;
     pos = comma + 1;
   }
-  if (cols.size() != 4) throw DatasetError(csv, at + "expected 4 columns 'index,t_s,scan,image', found " + std::to_string(cols.size()));
+  if (cols.size() != 4)
+    throw DatasetError(csv, at + "expected 4 columns 'index,t_s,scan,image', found " +
+                                std::to_string(cols.size()));
   Frame f;
   std::uint64_t index = 0;
   if (!parse_u64(trim(cols[0]), index, static_cast<std::uint64_t>(std::numeric_limits<int>::max())))
-    throw DatasetError(csv, at + "index " + quote_text(cols[0]) + " is not a whole number in 0..2^31-1");
+    throw DatasetError(csv,
+                       at + "index " + quote_text(cols[0]) + " is not a whole number in 0..2^31-1");
   f.index = static_cast<int>(index);
-  if (!parse_double(trim(cols[1]), f.t_s)) throw DatasetError(csv, at + "t_s " + quote_text(cols[1]) + " is not a number");
+  if (!parse_double(trim(cols[1]), f.t_s))
+    throw DatasetError(csv, at + "t_s " + quote_text(cols[1]) + " is not a number");
   if (!std::isfinite(f.t_s)) throw DatasetError(csv, at + "t_s is not finite");
   if (previous != nullptr && !(f.index > previous->index))
-    throw DatasetError(csv, at + "index " + std::to_string(f.index) + " does not increase (previous " + std::to_string(previous->index) + ")");
+    throw DatasetError(csv, at + "index " + std::to_string(f.index) +
+                                " does not increase (previous " + std::to_string(previous->index) +
+                                ")");
   if (previous != nullptr && !(f.t_s > previous->t_s))
-    throw DatasetError(csv, at + "t_s " + num(f.t_s) + " does not increase (previous " + num(previous->t_s) + ")");
+    throw DatasetError(
+        csv, at + "t_s " + num(f.t_s) + " does not increase (previous " + num(previous->t_s) + ")");
   // An empty scan or image cell: no scan (a LiDAR blackout) or no image this frame.
   const std::string_view scan = trim(cols[2]), image = trim(cols[3]);
   for (const std::string_view p : {scan, image}) {
-    if (!p.empty() && fs::path(p).is_absolute()) throw DatasetError(csv, at + "path " + quote_text(p) + " must be relative to sensor/");
+    if (!p.empty() && fs::path(p).is_absolute())
+      throw DatasetError(csv, at + "path " + quote_text(p) + " must be relative to sensor/");
   }
   if (!scan.empty()) f.scan = sensor_dir / fs::path(std::string(scan));
   if (!image.empty()) f.image = sensor_dir / fs::path(std::string(image));
@@ -760,7 +872,9 @@ Frame parse_frame_row(const std::string& line, std::size_t number, const fs::pat
   return f;
 }
 
-bool is_frames_header(const std::string& line) { return line.rfind("index,t_s,scan,image", 0) == 0; }
+bool is_frames_header(const std::string& line) {
+  return line.rfind("index,t_s,scan,image", 0) == 0;
+}
 
 std::vector<Frame> read_frames(const fs::path& csv, const fs::path& sensor_dir) {
   std::ifstream in = open_input(csv);
@@ -771,7 +885,8 @@ std::vector<Frame> read_frames(const fs::path& csv, const fs::path& sensor_dir) 
   for (std::size_t number = 2; std::getline(in, line); ++number) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (trim(line).empty()) continue;
-    frames.push_back(parse_frame_row(line, number, csv, sensor_dir, frames.empty() ? nullptr : &frames.back()));
+    frames.push_back(
+        parse_frame_row(line, number, csv, sensor_dir, frames.empty() ? nullptr : &frames.back()));
   }
   if (frames.empty()) throw DatasetError(csv, "no frames");
   return frames;
@@ -779,21 +894,26 @@ std::vector<Frame> read_frames(const fs::path& csv, const fs::path& sensor_dir) 
 
 // One line of a TUM file, line `number`: a pose, or nothing for an empty or comment line.
 // `previous` is the pose before it (nullptr for the first).
-std::optional<StampedPose> parse_tum_line(const std::string& line, std::size_t number, const fs::path& file,
-                                          const StampedPose* previous) {
+std::optional<StampedPose> parse_tum_line(const std::string& line, std::size_t number,
+                                          const fs::path& file, const StampedPose* previous) {
   const std::vector<std::string_view> t = split_whitespace(line);
   if (t.empty() || t[0].front() == '#') return std::nullopt;
   const std::string at = line_at(number);
-  if (t.size() != 8) throw DatasetError(file, at + "expected 8 values 't x y z qx qy qz qw', found " + std::to_string(t.size()));
+  if (t.size() != 8)
+    throw DatasetError(
+        file, at + "expected 8 values 't x y z qx qy qz qw', found " + std::to_string(t.size()));
   double v[8];
   for (std::size_t k = 0; k < 8; ++k) {
     if (!parse_double(t[k], v[k]) || !std::isfinite(v[k]))
-      throw DatasetError(file, at + quote_text(t[k]) + " is not a finite number (expected 't x y z qx qy qz qw')");
+      throw DatasetError(
+          file, at + quote_text(t[k]) + " is not a finite number (expected 't x y z qx qy qz qw')");
   }
   const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
-  if (!(std::abs(q.norm() - 1.0) < kQuaternionTolerance)) throw DatasetError(file, at + "quaternion is not unit length");
+  if (!(std::abs(q.norm() - 1.0) < kQuaternionTolerance))
+    throw DatasetError(file, at + "quaternion is not unit length");
   if (previous != nullptr && !(v[0] > previous->t_s))
-    throw DatasetError(file, at + "timestamps must increase (" + num(v[0]) + " after " + num(previous->t_s) + ")");
+    throw DatasetError(
+        file, at + "timestamps must increase (" + num(v[0]) + " after " + num(previous->t_s) + ")");
   StampedPose p;
   p.t_s = v[0];
   p.T.linear() = q.normalized().toRotationMatrix();
@@ -823,7 +943,8 @@ std::vector<StampedPose> read_tum(const fs::path& file) {
     std::vector<StampedPose> poses;
     std::string line;
     for (std::size_t number = 1; std::getline(in, line); ++number) {
-      if (std::optional<StampedPose> p = parse_tum_line(line, number, file, poses.empty() ? nullptr : &poses.back()))
+      if (std::optional<StampedPose> p =
+              parse_tum_line(line, number, file, poses.empty() ? nullptr : &poses.back()))
         poses.push_back(*p);
     }
     return poses;
@@ -837,8 +958,9 @@ void write_tum(const fs::path& file, const std::vector<StampedPose>& poses) {
   for (const StampedPose& p : poses) {
     const Eigen::Quaterniond q(p.T.linear());
     const Eigen::Vector3d& t = p.T.translation();
-    out << std::setprecision(6) << p.t_s << ' ' << std::setprecision(4) << t.x() << ' ' << t.y() << ' ' << t.z() << ' '
-        << std::setprecision(7) << q.x() << ' ' << q.y() << ' ' << q.z() << ' ' << q.w() << '\n';
+    out << std::setprecision(6) << p.t_s << ' ' << std::setprecision(4) << t.x() << ' ' << t.y()
+        << ' ' << t.z() << ' ' << std::setprecision(7) << q.x() << ' ' << q.y() << ' ' << q.z()
+        << ' ' << q.w() << '\n';
   }
   if (!out) throw DatasetError(file, "write failed");
 }
@@ -848,7 +970,8 @@ MapGrid read_map_grid(const fs::path& map_yaml) {
     const YAML::Node n = load_yaml(map_yaml);
     check_format(n, "ugvreg-map-1", map_yaml);
     MapGrid g;
-    g.resolution_m = finite(yaml_get<double>(n, "resolution_m", map_yaml), "resolution_m", map_yaml);
+    g.resolution_m =
+        finite(yaml_get<double>(n, "resolution_m", map_yaml), "resolution_m", map_yaml);
     in_range(g.resolution_m, kMinResolution_m, kMaxResolution_m, "resolution_m", map_yaml);
     g.origin_x_m = finite(yaml_get<double>(n, "origin_x_m", map_yaml), "origin_x_m", map_yaml);
     g.origin_y_m = finite(yaml_get<double>(n, "origin_y_m", map_yaml), "origin_y_m", map_yaml);
@@ -867,12 +990,14 @@ Calibration read_calibration(const fs::path& calibration_yaml) {
     check_format(n, "ugvreg-calibration-1", file);
     Calibration c;
     c.T_base_lidar = read_transform(n, "T_base_lidar", file);
-    in_range(c.T_base_lidar.translation().z(), kMinLidarHeight_m, kMaxLidarHeight_m, "T_base_lidar height (z, m)", file);
+    in_range(c.T_base_lidar.translation().z(), kMinLidarHeight_m, kMaxLidarHeight_m,
+             "T_base_lidar height (z, m)", file);
     if (yaml_child(n, "camera", file)) {
       const YAML::Node cam = yaml_map(n, "camera", file);
       c.T_base_camera = read_transform(n, "T_base_camera", file);
       PinholeIntrinsics k;
-      if (yaml_get<std::string>(cam, "model", file) != "pinhole") throw DatasetError(file, "camera.model must be 'pinhole'");
+      if (yaml_get<std::string>(cam, "model", file) != "pinhole")
+        throw DatasetError(file, "camera.model must be 'pinhole'");
       k.width_px = yaml_get<int>(cam, "width_px", file);
       k.height_px = yaml_get<int>(cam, "height_px", file);
       in_range(k.width_px, 1, kMaxImageSide_px, "camera.width_px", file);
@@ -881,20 +1006,27 @@ Calibration read_calibration(const fs::path& calibration_yaml) {
       k.fy_px = finite(yaml_get<double>(cam, "fy_px", file), "camera.fy_px", file);
       k.cx_px = finite(yaml_get<double>(cam, "cx_px", file), "camera.cx_px", file);
       k.cy_px = finite(yaml_get<double>(cam, "cy_px", file), "camera.cy_px", file);
-      for (const auto& [v, what] : {std::pair{k.fx_px, "camera.fx_px"}, std::pair{k.fy_px, "camera.fy_px"}}) {
+      for (const auto& [v, what] :
+           {std::pair{k.fx_px, "camera.fx_px"}, std::pair{k.fy_px, "camera.fy_px"}}) {
         if (!(v > 0.0 && v < kMaxFocal_px))
-          throw DatasetError(file, std::string(what) + " = " + num(v) + " is outside the plausible range (0, " + num(kMaxFocal_px) + ")");
+          throw DatasetError(file, std::string(what) + " = " + num(v) +
+                                       " is outside the plausible range (0, " + num(kMaxFocal_px) +
+                                       ")");
       }
-      const double mx = kPrincipalPointMargin * k.width_px, my = kPrincipalPointMargin * k.height_px;
-      in_range(k.cx_px, -mx, k.width_px + mx, "camera.cx_px (principal point within the image, 25 % margin)", file);
-      in_range(k.cy_px, -my, k.height_px + my, "camera.cy_px (principal point within the image, 25 % margin)", file);
+      const double mx = kPrincipalPointMargin * k.width_px,
+                   my = kPrincipalPointMargin * k.height_px;
+      in_range(k.cx_px, -mx, k.width_px + mx,
+               "camera.cx_px (principal point within the image, 25 % margin)", file);
+      in_range(k.cy_px, -my, k.height_px + my,
+               "camera.cy_px (principal point within the image, 25 % margin)", file);
       c.camera = k;
     }
     if (yaml_child(n, "lidar", file)) {
       const YAML::Node lidar = yaml_map(n, "lidar", file);
       yaml_get<std::string>(lidar, "model", file);
-      c.lidar_rotation_hz = in_range(finite(yaml_get<double>(lidar, "rotation_hz", file), "lidar.rotation_hz", file),
-                                     kMinRotationHz, kMaxRotationHz, "lidar.rotation_hz", file);
+      c.lidar_rotation_hz =
+          in_range(finite(yaml_get<double>(lidar, "rotation_hz", file), "lidar.rotation_hz", file),
+                   kMinRotationHz, kMaxRotationHz, "lidar.rotation_hz", file);
     }
     return c;
   });
@@ -919,7 +1051,8 @@ void Dataset::read_map_side() {
   aerial_.orthophoto = guarded(aerial / "orthophoto.png", [&] {
     return read_image_of_size(aerial / "orthophoto.png", cv::IMREAD_COLOR, size, "map.yaml");
   });
-  aerial_.dem_m = guarded(aerial / "dem.tiff", [&] { return read_dem(aerial / "dem.tiff", aerial_.grid); });
+  aerial_.dem_m =
+      guarded(aerial / "dem.tiff", [&] { return read_dem(aerial / "dem.tiff", aerial_.grid); });
   aerial_.dem_file = aerial / "dem.tiff";
   calibration_ = read_calibration(sensor / "calibration.yaml");
 }
@@ -938,7 +1071,8 @@ namespace {
 // Live mode: the complete lines appended to `file` since `g` was read, each without its newline;
 // `next` is `g` after reading them. Returns false if the file is as `g` saw it.
 template <class GrowingFile>
-bool read_appended(const fs::path& file, const GrowingFile& g, GrowingFile& next, std::vector<std::string>& lines) {
+bool read_appended(const fs::path& file, const GrowingFile& g, GrowingFile& next,
+                   std::vector<std::string>& lines) {
   next = g;
   struct stat st {};
   if (::stat(file.c_str(), &st) != 0) {
@@ -950,12 +1084,14 @@ bool read_appended(const fs::path& file, const GrowingFile& g, GrowingFile& next
   next.size = static_cast<std::uintmax_t>(st.st_size);
   next.inode = static_cast<std::uintmax_t>(st.st_ino);
   next.mtime_ns = static_cast<std::int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
-  if (g.exists && next.size == g.size && next.inode == g.inode && next.mtime_ns == g.mtime_ns) return false;
+  if (g.exists && next.size == g.size && next.inode == g.inode && next.mtime_ns == g.mtime_ns)
+    return false;
   const std::string appended_only = ": a followed file may only be appended to";
-  if (g.offset > 0 && next.inode != g.inode) throw DatasetError(file, "was replaced by another file" + appended_only);
+  if (g.offset > 0 && next.inode != g.inode)
+    throw DatasetError(file, "was replaced by another file" + appended_only);
   if (next.size < g.offset)
-    throw DatasetError(file, "is " + std::to_string(next.size) + " bytes, shorter than the " + std::to_string(g.offset) +
-                                 " read before" + appended_only);
+    throw DatasetError(file, "is " + std::to_string(next.size) + " bytes, shorter than the " +
+                                 std::to_string(g.offset) + " read before" + appended_only);
   // From the start of the last line read: it must be unchanged.
   std::ifstream in(file, std::ios::binary);
   if (!in) throw DatasetError(file, "cannot be opened");
@@ -963,14 +1099,17 @@ bool read_appended(const fs::path& file, const GrowingFile& g, GrowingFile& next
   in.seekg(static_cast<std::streamoff>(from));
   std::string text;
   char chunk[1 << 16];
-  while (in.read(chunk, sizeof chunk) || in.gcount() > 0) text.append(chunk, static_cast<std::size_t>(in.gcount()));
+  while (in.read(chunk, sizeof chunk) || in.gcount() > 0)
+    text.append(chunk, static_cast<std::size_t>(in.gcount()));
   if (in.bad()) throw DatasetError(file, "read failed");
   if (text.compare(0, g.last_line.size(), g.last_line) != 0)
-    throw DatasetError(file, "line " + std::to_string(g.lines) + " changed after it was read" + appended_only);
+    throw DatasetError(
+        file, "line " + std::to_string(g.lines) + " changed after it was read" + appended_only);
   const std::size_t end = text.rfind('\n');
   if (end == std::string::npos || end < g.last_line.size()) return true;  // no complete line yet
   std::size_t start = g.last_line.size();
-  for (std::size_t nl; start <= end && (nl = text.find('\n', start)) != std::string::npos; start = nl + 1)
+  for (std::size_t nl; start <= end && (nl = text.find('\n', start)) != std::string::npos;
+       start = nl + 1)
     lines.push_back(text.substr(start, nl - start));
   next.offset = from + end + 1;
   next.lines = g.lines + lines.size();
@@ -981,13 +1120,18 @@ bool read_appended(const fs::path& file, const GrowingFile& g, GrowingFile& next
 }  // namespace
 
 std::size_t Dataset::refresh() {
-  if (!growing_) throw std::logic_error("Dataset::refresh() needs a dataset from Dataset::open_growing()");
-  const fs::path sensor = dir_ / "sensor", csv = sensor / "frames.csv", slam_file = sensor / "slam.txt";
-  // frames.csv first: a writer appends a frame's pose before its row (docs/DATASET.md, "Live mode").
+  if (!growing_)
+    throw std::logic_error("Dataset::refresh() needs a dataset from Dataset::open_growing()");
+  const fs::path sensor = dir_ / "sensor", csv = sensor / "frames.csv",
+                 slam_file = sensor / "slam.txt";
+  // frames.csv first: a writer appends a frame's pose before its row (docs/DATASET.md, "Live
+  // mode").
   GrowingFile frames_next, slam_next;
   std::vector<std::string> row_lines, pose_lines;
-  const bool rows_changed = guarded(csv, [&] { return read_appended(csv, frames_file_, frames_next, row_lines); });
-  const bool poses_changed = guarded(slam_file, [&] { return read_appended(slam_file, slam_file_, slam_next, pose_lines); });
+  const bool rows_changed =
+      guarded(csv, [&] { return read_appended(csv, frames_file_, frames_next, row_lines); });
+  const bool poses_changed = guarded(
+      slam_file, [&] { return read_appended(slam_file, slam_file_, slam_next, pose_lines); });
   if (!rows_changed && !poses_changed) return 0;
   std::vector<Frame> rows = rows_ahead_;
   std::vector<StampedPose> poses = poses_ahead_;
@@ -997,11 +1141,14 @@ std::size_t Dataset::refresh() {
       ++number;
       if (!line.empty() && line.back() == '\r') line.pop_back();
       if (number == 1) {
-        if (!is_frames_header(line)) throw DatasetError(csv, "first line must be the header 'index,t_s,scan,image'");
+        if (!is_frames_header(line))
+          throw DatasetError(csv, "first line must be the header 'index,t_s,scan,image'");
         continue;
       }
       if (trim(line).empty()) continue;
-      const Frame* previous = !rows.empty() ? &rows.back() : !frames_.empty() ? &frames_.back() : nullptr;
+      const Frame* previous = !rows.empty()      ? &rows.back()
+                              : !frames_.empty() ? &frames_.back()
+                                                 : nullptr;
       rows.push_back(parse_frame_row(line, number, csv, sensor, previous));
     }
     return 0;
@@ -1009,15 +1156,19 @@ std::size_t Dataset::refresh() {
   guarded(slam_file, [&] {
     std::size_t number = slam_file_.lines;
     for (const std::string& line : pose_lines) {
-      const StampedPose* previous = !poses.empty() ? &poses.back() : !slam_.empty() ? &slam_.back() : nullptr;
-      if (std::optional<StampedPose> p = parse_tum_line(line, ++number, slam_file, previous)) poses.push_back(*p);
+      const StampedPose* previous = !poses.empty()   ? &poses.back()
+                                    : !slam_.empty() ? &slam_.back()
+                                                     : nullptr;
+      if (std::optional<StampedPose> p = parse_tum_line(line, ++number, slam_file, previous))
+        poses.push_back(*p);
     }
     return 0;
   });
   const std::size_t n = std::min(rows.size(), poses.size());
   for (std::size_t k = 0; k < n; ++k) {
     if (std::abs(poses[k].t_s - rows[k].t_s) > 1e-3)
-      throw DatasetError(slam_file, "pose " + std::to_string(frames_.size() + k) + " is not at its frame's time (frames.csv line " +
+      throw DatasetError(slam_file, "pose " + std::to_string(frames_.size() + k) +
+                                        " is not at its frame's time (frames.csv line " +
                                         std::to_string(rows[k].csv_line) + ")");
   }
   const auto split = static_cast<std::ptrdiff_t>(n);
@@ -1035,14 +1186,17 @@ Dataset Dataset::open(const fs::path& dir) {
   d.dir_ = dir;
   d.read_map_side();
   const fs::path sensor = dir / "sensor";
-  d.frames_ = guarded(sensor / "frames.csv", [&] { return read_frames(sensor / "frames.csv", sensor); });
+  d.frames_ =
+      guarded(sensor / "frames.csv", [&] { return read_frames(sensor / "frames.csv", sensor); });
   d.slam_ = read_tum(sensor / "slam.txt");
   if (d.slam_.size() != d.frames_.size())
-    throw DatasetError(sensor / "slam.txt", "has " + std::to_string(d.slam_.size()) + " poses for " +
-                                                std::to_string(d.frames_.size()) + " frames");
+    throw DatasetError(sensor / "slam.txt", "has " + std::to_string(d.slam_.size()) +
+                                                " poses for " + std::to_string(d.frames_.size()) +
+                                                " frames");
   for (std::size_t k = 0; k < d.frames_.size(); ++k) {
     if (std::abs(d.slam_[k].t_s - d.frames_[k].t_s) > 1e-3)
-      throw DatasetError(sensor / "slam.txt", "pose " + std::to_string(k) + " is not at its frame's time (frames.csv line " +
+      throw DatasetError(sensor / "slam.txt", "pose " + std::to_string(k) +
+                                                  " is not at its frame's time (frames.csv line " +
                                                   std::to_string(d.frames_[k].csv_line) + ")");
   }
   return d;
@@ -1050,18 +1204,26 @@ Dataset Dataset::open(const fs::path& dir) {
 
 PointCloud Dataset::load_scan(std::size_t frame) const {
   const Frame& f = frames_.at(frame);
-  if (f.scan.empty()) throw DatasetError(dir_ / "sensor/frames.csv", "line " + std::to_string(f.csv_line) + " names no scan");
-  if (!file_exists(f.scan)) throw DatasetError(f.scan, "file not found (named on frames.csv line " + std::to_string(f.csv_line) + ")");
+  if (f.scan.empty())
+    throw DatasetError(dir_ / "sensor/frames.csv",
+                       "line " + std::to_string(f.csv_line) + " names no scan");
+  if (!file_exists(f.scan))
+    throw DatasetError(
+        f.scan, "file not found (named on frames.csv line " + std::to_string(f.csv_line) + ")");
   return read_pcd(f.scan);
 }
 
 cv::Mat Dataset::load_image(std::size_t frame) const {
   const Frame& f = frames_.at(frame);
   if (f.image.empty()) return cv::Mat();
-  if (!file_exists(f.image)) throw DatasetError(f.image, "file not found (named on frames.csv line " + std::to_string(f.csv_line) + ")");
+  if (!file_exists(f.image))
+    throw DatasetError(
+        f.image, "file not found (named on frames.csv line " + std::to_string(f.csv_line) + ")");
   if (!calibration_.camera) return read_image(f.image, cv::IMREAD_COLOR);
   const cv::Size size(calibration_.camera->width_px, calibration_.camera->height_px);
-  return guarded(f.image, [&] { return read_image_of_size(f.image, cv::IMREAD_COLOR, size, "calibration.yaml's camera"); });
+  return guarded(f.image, [&] {
+    return read_image_of_size(f.image, cv::IMREAD_COLOR, size, "calibration.yaml's camera");
+  });
 }
 
 SensorFrame Dataset::load_frame(std::size_t frame, bool with_image) const {
@@ -1071,8 +1233,13 @@ SensorFrame Dataset::load_frame(std::size_t frame, bool with_image) const {
   s.t_s = f.t_s;
   // The scan and the image side by side where there are threads (TBB; an exception in either
   // reaches the caller).
-  tbb::parallel_invoke([&] { if (!f.scan.empty()) s.scan = load_scan(frame); },
-                       [&] { if (with_image) s.image = load_image(frame); });
+  tbb::parallel_invoke(
+      [&] {
+        if (!f.scan.empty()) s.scan = load_scan(frame);
+      },
+      [&] {
+        if (with_image) s.image = load_image(frame);
+      });
   s.slam = slam_.at(frame);
   s.name = (f.scan.empty() ? f.image : f.scan).stem().string();
   return s;

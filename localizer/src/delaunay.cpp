@@ -32,7 +32,8 @@ i64 orient(const LatticePoint& a, const LatticePoint& b, const LatticePoint& c) 
 }
 
 // > 0: d strictly inside the circle through the counter-clockwise a, b, c; 0: on it.
-int in_circle(const LatticePoint& a, const LatticePoint& b, const LatticePoint& c, const LatticePoint& d) {
+int in_circle(const LatticePoint& a, const LatticePoint& b, const LatticePoint& c,
+              const LatticePoint& d) {
   const i64 adx = i64{a.x} - d.x, ady = i64{a.y} - d.y, bdx = i64{b.x} - d.x, bdy = i64{b.y} - d.y;
   const i64 cdx = i64{c.x} - d.x, cdy = i64{c.y} - d.y;
   const i128 det = i128{adx * adx + ady * ady} * (bdx * cdy - cdx * bdy) +
@@ -47,7 +48,8 @@ int prev_edge(int e) { return e % 3 == 0 ? e + 2 : e - 1; }
 void check_range(const std::vector<LatticePoint>& points) {
   for (const LatticePoint& p : points)
     if (std::abs(p.x) > kMaxLatticeCoordinate || std::abs(p.y) > kMaxLatticeCoordinate)
-      throw std::invalid_argument("delaunay_graph: coordinate beyond +-" + std::to_string(kMaxLatticeCoordinate));
+      throw std::invalid_argument("delaunay_graph: coordinate beyond +-" +
+                                  std::to_string(kMaxLatticeCoordinate));
 }
 
 class Triangulation {
@@ -73,9 +75,11 @@ class Triangulation {
     std::vector<int> order(static_cast<std::size_t>(n));
     std::iota(order.begin(), order.end(), 0);
     auto key = [&](int a) { return std::make_tuple(d2[a], p_[a].x, p_[a].y); };
-    std::sort(order.begin(), order.end(), [&](int a, int b) { return key(a) != key(b) ? key(a) < key(b) : a < b; });
+    std::sort(order.begin(), order.end(),
+              [&](int a, int b) { return key(a) != key(b) ? key(a) < key(b) : a < b; });
     for (std::size_t m = 1; m < order.size(); ++m)
-      if (key(order[m - 1]) == key(order[m])) throw std::invalid_argument("delaunay_graph: a point is repeated");
+      if (key(order[m - 1]) == key(order[m]))
+        throw std::invalid_argument("delaunay_graph: a point is repeated");
 
     std::size_t k = 2;
     while (k < order.size() && orient(p_[order[0]], p_[order[1]], p_[order[k]]) == 0) ++k;
@@ -94,7 +98,8 @@ class Triangulation {
     auto along = [&](int i) { return (i64{p_[i].x} - a.x) * ux + (i64{p_[i].y} - a.y) * uy; };
     std::sort(order.begin(), order.end(), [&](int i, int j) { return along(i) < along(j); });
     std::vector<std::pair<int, int>> out;
-    for (std::size_t m = 1; m < order.size(); ++m) out.emplace_back(std::min(order[m - 1], order[m]), std::max(order[m - 1], order[m]));
+    for (std::size_t m = 1; m < order.size(); ++m)
+      out.emplace_back(std::min(order[m - 1], order[m]), std::max(order[m - 1], order[m]));
     return out;
   }
 
@@ -114,11 +119,13 @@ class Triangulation {
 
   // Bucket of v's direction from the centre (a monotone pseudo-angle; only a starting guess).
   std::size_t hash_key(int v) const {
-    const double dx = 2.0 * p_[v].x - static_cast<double>(cx2_), dy = 2.0 * p_[v].y - static_cast<double>(cy2_);
+    const double dx = 2.0 * p_[v].x - static_cast<double>(cx2_),
+                 dy = 2.0 * p_[v].y - static_cast<double>(cy2_);
     const double s = std::abs(dx) + std::abs(dy);
     const double r = s > 0.0 ? dx / s : 0.0;
     const double angle = (dy > 0.0 ? 3.0 - r : 1.0 + r) / 4.0;  // [0, 1)
-    return static_cast<std::size_t>(std::floor(angle * hash_size_)) % static_cast<std::size_t>(hash_size_);
+    return static_cast<std::size_t>(std::floor(angle * hash_size_)) %
+           static_cast<std::size_t>(hash_size_);
   }
 
   bool removed(int v) const { return hull_next_[v] == v; }
@@ -136,7 +143,8 @@ class Triangulation {
     int e = start;
     while (!visible(e, i)) {
       e = hull_next_[e];
-      if (e == start) throw std::logic_error("delaunay_graph: a point inside the hull (an ordering bug)");
+      if (e == start)
+        throw std::logic_error("delaunay_graph: a point inside the hull (an ordering bug)");
     }
     // The fan of new triangles over the visible hull edges, forward then backward from e.
     int t = add_triangle(e, i, hull_next_[e], -1, -1, hull_edge_[e]);
@@ -210,7 +218,8 @@ class Triangulation {
       const int g = twin_[e];
       if (g >= 0 && g < e) continue;  // once per edge
       const int a = tri_[e], b = tri_[next_edge(e)];
-      if (g >= 0 && in_circle(p_[tri_[prev_edge(e)]], p_[a], p_[b], p_[tri_[prev_edge(g)]]) == 0) continue;
+      if (g >= 0 && in_circle(p_[tri_[prev_edge(e)]], p_[a], p_[b], p_[tri_[prev_edge(g)]]) == 0)
+        continue;
       out.emplace_back(std::min(a, b), std::max(a, b));
     }
     return out;
@@ -236,7 +245,8 @@ std::vector<std::pair<int, int>> delaunay_graph_reference(const std::vector<Latt
   check_range(points);
   for (std::size_t i = 0; i < points.size(); ++i)
     for (std::size_t j = i + 1; j < points.size(); ++j)
-      if (points[i].x == points[j].x && points[i].y == points[j].y) throw std::invalid_argument("delaunay_graph: a point is repeated");
+      if (points[i].x == points[j].x && points[i].y == points[j].y)
+        throw std::invalid_argument("delaunay_graph: a point is repeated");
   const int n = static_cast<int>(points.size());
   std::vector<std::pair<int, int>> out;
   for (int i = 0; i < n; ++i)
@@ -255,13 +265,16 @@ std::vector<std::pair<int, int>> delaunay_graph_reference(const std::vector<Latt
         const i64 beta = 2 * (ux * (i64{p.x} - a.x) + uy * (i64{p.y} - a.y));
         if (beta == 0) {
           possible = alpha > 0;  // on the line through a and b: outside iff off the segment
-        } else if (beta > 0) {  // t < alpha / beta
-          if (!any_high || fraction_less(alpha, beta, high_n, high_d)) high_n = alpha, high_d = beta, any_high = true;
+        } else if (beta > 0) {   // t < alpha / beta
+          if (!any_high || fraction_less(alpha, beta, high_n, high_d))
+            high_n = alpha, high_d = beta, any_high = true;
         } else {  // t > alpha / beta = (−alpha) / (−beta)
-          if (!any_low || fraction_less(low_n, low_d, -alpha, -beta)) low_n = -alpha, low_d = -beta, any_low = true;
+          if (!any_low || fraction_less(low_n, low_d, -alpha, -beta))
+            low_n = -alpha, low_d = -beta, any_low = true;
         }
       }
-      if (possible && (!any_low || !any_high || fraction_less(low_n, low_d, high_n, high_d))) out.emplace_back(i, j);
+      if (possible && (!any_low || !any_high || fraction_less(low_n, low_d, high_n, high_d)))
+        out.emplace_back(i, j);
     }
   return out;
 }

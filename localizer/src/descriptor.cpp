@@ -5,17 +5,16 @@
 // padded with an "outside" sentinel, so the inner loop has no bounds checks.
 #include "localizer/descriptor.hpp"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
 #include <limits>
 #include <stdexcept>
-
-#include <unistd.h>
-
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #include "localizer/rng.hpp"
 
@@ -28,9 +27,12 @@ bool DescriptorConfig::IsValid(std::string* why) const {
   };
   if (num_lines < 1 || num_lines > kDescriptorStride) return fail("num_lines must be in 1..64");
   if (!(max_range_m > 0.0) || !std::isfinite(max_range_m)) return fail("max_range_m must be > 0");
-  if (!(resolution_m > 0.0) || !std::isfinite(resolution_m)) return fail("resolution_m must be > 0");
-  if (!(range_quantum_m > 0.0) || !std::isfinite(range_quantum_m)) return fail("range_quantum_m must be > 0");
-  if (max_range_m / resolution_m > 1.0e4) return fail("max_range_m / resolution_m must be <= 10000 cells");
+  if (!(resolution_m > 0.0) || !std::isfinite(resolution_m))
+    return fail("resolution_m must be > 0");
+  if (!(range_quantum_m > 0.0) || !std::isfinite(range_quantum_m))
+    return fail("range_quantum_m must be > 0");
+  if (max_range_m / resolution_m > 1.0e4)
+    return fail("max_range_m / resolution_m must be <= 10000 cells");
   return true;
 }
 
@@ -45,7 +47,7 @@ constexpr int kMaxVisibleFromQ = 253;
 struct LineStep {
   std::ptrdiff_t offset = 0;  // dr * padded_stride + dc
   int dc = 0, dr = 0;
-  std::uint8_t range_q = 0;   // quantised distance at which the line enters this cell
+  std::uint8_t range_q = 0;  // quantised distance at which the line enters this cell
 };
 
 std::uint8_t quantise(double distance_m, double quantum_m) {
@@ -88,15 +90,18 @@ std::vector<LineStep> trace_line(double fx, double fy, double angle_rad, double 
 }
 
 // The obstacle grid in the padded encoding above, surrounded by `border` cells of kOutside.
-cv::Mat pad_grid(const cv::Mat& obstacles, const cv::Mat& visible_from_m, int border, double quantum_m) {
-  cv::Mat padded(obstacles.rows + 2 * border, obstacles.cols + 2 * border, CV_8U, cv::Scalar(kOutside));
+cv::Mat pad_grid(const cv::Mat& obstacles, const cv::Mat& visible_from_m, int border,
+                 double quantum_m) {
+  cv::Mat padded(obstacles.rows + 2 * border, obstacles.cols + 2 * border, CV_8U,
+                 cv::Scalar(kOutside));
   for (int r = 0; r < obstacles.rows; ++r) {
     const std::uint8_t* src = obstacles.ptr<std::uint8_t>(r);
     const float* from = visible_from_m.empty() ? nullptr : visible_from_m.ptr<float>(r);
     std::uint8_t* dst = padded.ptr<std::uint8_t>(r + border) + border;
     for (int c = 0; c < obstacles.cols; ++c) {
       const double q = from == nullptr ? 0.0 : std::ceil(from[c] / quantum_m);
-      dst[c] = src[c] == 0 ? kFree : static_cast<std::uint8_t>(1 + std::min<double>(q, kMaxVisibleFromQ));
+      dst[c] = src[c] == 0 ? kFree
+                           : static_cast<std::uint8_t>(1 + std::min<double>(q, kMaxVisibleFromQ));
     }
   }
   return padded;
@@ -109,8 +114,8 @@ struct Tracer {
   int border = 0;
   std::vector<std::vector<LineStep>> lines;
 
-  Tracer(const cv::Mat& obstacles, const cv::Mat& labels_in, const cv::Mat& visible_from_m, double fx, double fy,
-         const DescriptorConfig& config)
+  Tracer(const cv::Mat& obstacles, const cv::Mat& labels_in, const cv::Mat& visible_from_m,
+         double fx, double fy, const DescriptorConfig& config)
       : labels(labels_in) {
     const double max_t = config.max_range_m / config.resolution_m;
     border = static_cast<int>(std::ceil(max_t)) + 2;
@@ -125,7 +130,8 @@ struct Tracer {
 
   // March every line from cell (c0, r0) (inside the grid); writes num_lines entries (passed:
   // where the line first passed through an obstacle, or nullptr).
-  void describe(int c0, int r0, std::uint8_t* range, std::uint8_t* label, std::uint8_t* passed) const {
+  void describe(int c0, int r0, std::uint8_t* range, std::uint8_t* label,
+                std::uint8_t* passed) const {
     const std::uint8_t* base = padded.ptr<std::uint8_t>(r0 + border) + border + c0;
     for (std::size_t i = 0; i < lines.size(); ++i) {
       range[i] = kInvalidRange;
@@ -134,7 +140,8 @@ struct Tracer {
       for (const LineStep& s : lines[i]) {
         const std::uint8_t v = base[s.offset];
         if (v == kFree) continue;
-        if (v == kOutside) break;  // the line left the grid (it cannot come back: the grid is convex)
+        if (v == kOutside)
+          break;  // the line left the grid (it cannot come back: the grid is convex)
         if (s.range_q + 1 < v) {  // an obstacle not seen from this close
           if (passed != nullptr && passed[i] == kInvalidRange) passed[i] = s.range_q;
           continue;
@@ -150,33 +157,43 @@ struct Tracer {
 void check_inputs(const cv::Mat& obstacles, const cv::Mat& labels, const cv::Mat& visible_from_m,
                   const DescriptorConfig& config, const char* where) {
   std::string why;
-  if (!config.IsValid(&why)) throw std::runtime_error(std::string(where) + ": invalid DescriptorConfig: " + why);
+  if (!config.IsValid(&why))
+    throw std::runtime_error(std::string(where) + ": invalid DescriptorConfig: " + why);
   if (obstacles.empty() || obstacles.type() != CV_8UC1)
-    throw std::runtime_error(std::string(where) + ": obstacle grid must be a non-empty CV_8UC1 image");
+    throw std::runtime_error(std::string(where) +
+                             ": obstacle grid must be a non-empty CV_8UC1 image");
   if (!labels.empty() && (labels.type() != CV_8UC1 || labels.size() != obstacles.size()))
-    throw std::runtime_error(std::string(where) + ": label grid must be CV_8UC1 of the obstacle grid's size");
+    throw std::runtime_error(std::string(where) +
+                             ": label grid must be CV_8UC1 of the obstacle grid's size");
   if (visible_from_m.empty()) return;
   if (visible_from_m.type() != CV_32FC1 || visible_from_m.size() != obstacles.size())
-    throw std::runtime_error(std::string(where) + ": visibility grid must be CV_32FC1 of the obstacle grid's size");
-  if (cv::checkRange(visible_from_m, true, nullptr, 0.0, std::numeric_limits<double>::max()) == false)
-    throw std::runtime_error(std::string(where) + ": visibility grid holds a negative, infinite or NaN distance");
+    throw std::runtime_error(std::string(where) +
+                             ": visibility grid must be CV_32FC1 of the obstacle grid's size");
+  if (cv::checkRange(visible_from_m, true, nullptr, 0.0, std::numeric_limits<double>::max()) ==
+      false)
+    throw std::runtime_error(std::string(where) +
+                             ": visibility grid holds a negative, infinite or NaN distance");
 }
 
 }  // namespace
 
-Descriptor compute_descriptor(const cv::Mat& obstacles, const cv::Mat& labels, cv::Point2d center_px,
-                              const DescriptorConfig& config, const cv::Mat& visible_from_m) {
+Descriptor compute_descriptor(const cv::Mat& obstacles, const cv::Mat& labels,
+                              cv::Point2d center_px, const DescriptorConfig& config,
+                              const cv::Mat& visible_from_m) {
   check_inputs(obstacles, labels, visible_from_m, config, "compute_descriptor");
-  if (!(center_px.x >= 0.0 && center_px.x < obstacles.cols && center_px.y >= 0.0 && center_px.y < obstacles.rows))
+  if (!(center_px.x >= 0.0 && center_px.x < obstacles.cols && center_px.y >= 0.0 &&
+        center_px.y < obstacles.rows))
     throw std::runtime_error("compute_descriptor: centre lies outside the grid (or is NaN)");
   const double c0 = std::floor(center_px.x), r0 = std::floor(center_px.y);
-  const Tracer tracer(obstacles, labels, visible_from_m, center_px.x - c0, center_px.y - r0, config);
+  const Tracer tracer(obstacles, labels, visible_from_m, center_px.x - c0, center_px.y - r0,
+                      config);
   Descriptor d;
   d.num_lines = config.num_lines;
   d.range.fill(0);  // padding: 0 never matches a map's padding kInvalidRange
   d.label.fill(kInvalidLabel);
   d.passed.fill(kInvalidRange);
-  tracer.describe(static_cast<int>(c0), static_cast<int>(r0), d.range.data(), d.label.data(), d.passed.data());
+  tracer.describe(static_cast<int>(c0), static_cast<int>(r0), d.range.data(), d.label.data(),
+                  d.passed.data());
   return d;
 }
 
@@ -185,7 +202,8 @@ MapDescriptors compute_map_descriptors(const cv::Mat& obstacles, const cv::Mat& 
                                        const cv::Mat& visible_from_m) {
   check_inputs(obstacles, labels, visible_from_m, config, "compute_map_descriptors");
   if (traversable.type() != CV_8UC1 || traversable.size() != obstacles.size())
-    throw std::runtime_error("compute_map_descriptors: traversable mask must be CV_8UC1 of the obstacle grid's size");
+    throw std::runtime_error(
+        "compute_map_descriptors: traversable mask must be CV_8UC1 of the obstacle grid's size");
   MapDescriptors out;
   out.num_lines = config.num_lines;
   for (int r = 0; r < traversable.rows; ++r) {
@@ -195,13 +213,16 @@ MapDescriptors compute_map_descriptors(const cv::Mat& obstacles, const cv::Mat& 
   }
   out.range.assign(out.pixels.size() * kDescriptorStride, kInvalidRange);
   out.label.assign(out.pixels.size() * kDescriptorStride, kInvalidLabel);
-  if (!visible_from_m.empty()) out.passed.assign(out.pixels.size() * kDescriptorStride, kInvalidRange);
-  const Tracer tracer(obstacles, labels, visible_from_m, 0.5, 0.5, config);  // every pixel from its centre
+  if (!visible_from_m.empty())
+    out.passed.assign(out.pixels.size() * kDescriptorStride, kInvalidRange);
+  const Tracer tracer(obstacles, labels, visible_from_m, 0.5, 0.5,
+                      config);  // every pixel from its centre
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out.pixels.size(), 256),
                     [&](const tbb::blocked_range<std::size_t>& block) {
                       for (std::size_t p = block.begin(); p != block.end(); ++p) {
                         const std::size_t at = p * kDescriptorStride;
-                        tracer.describe(out.pixels[p].x, out.pixels[p].y, out.range.data() + at, out.label.data() + at,
+                        tracer.describe(out.pixels[p].x, out.pixels[p].y, out.range.data() + at,
+                                        out.label.data() + at,
                                         out.passed.empty() ? nullptr : out.passed.data() + at);
                       }
                     });
@@ -238,8 +259,11 @@ std::optional<MapDescriptors> read_map_descriptors(const std::filesystem::path& 
       (has_passed != 0 && has_passed != 1))
     return std::nullopt;
   // The sizes must add up to the file's size exactly, before anything is allocated.
-  const std::uint64_t per_pixel = sizeof(cv::Point) + kDescriptorStride * (2u + static_cast<std::uint64_t>(has_passed));
-  if (n > (file_bytes - kHeaderBytes - 8) / per_pixel || kHeaderBytes + n * per_pixel + 8 != file_bytes) return std::nullopt;
+  const std::uint64_t per_pixel =
+      sizeof(cv::Point) + kDescriptorStride * (2u + static_cast<std::uint64_t>(has_passed));
+  if (n > (file_bytes - kHeaderBytes - 8) / per_pixel ||
+      kHeaderBytes + n * per_pixel + 8 != file_bytes)
+    return std::nullopt;
   MapDescriptors d;
   d.num_lines = lines;
   d.pixels.resize(n);
@@ -247,7 +271,8 @@ std::optional<MapDescriptors> read_map_descriptors(const std::filesystem::path& 
   d.label.resize(n * kDescriptorStride);
   if (has_passed != 0) d.passed.resize(n * kDescriptorStride);
   std::uint64_t checksum = 0;
-  in.read(reinterpret_cast<char*>(d.pixels.data()), static_cast<std::streamsize>(n * sizeof(cv::Point)));
+  in.read(reinterpret_cast<char*>(d.pixels.data()),
+          static_cast<std::streamsize>(n * sizeof(cv::Point)));
   in.read(reinterpret_cast<char*>(d.range.data()), static_cast<std::streamsize>(d.range.size()));
   in.read(reinterpret_cast<char*>(d.label.data()), static_cast<std::streamsize>(d.label.size()));
   in.read(reinterpret_cast<char*>(d.passed.data()), static_cast<std::streamsize>(d.passed.size()));

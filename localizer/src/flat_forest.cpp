@@ -2,6 +2,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <array>
 #include <cfloat>
@@ -23,7 +24,9 @@ constexpr std::size_t kGroupsPerBlock = 4;  // a block of 64 samples stays in L1
 // (checking every level made the walk 45 % slower).
 constexpr int kCheckEvery = 4;
 
-std::invalid_argument bad(const std::string& what) { return std::invalid_argument("flat forest: " + what); }
+std::invalid_argument bad(const std::string& what) {
+  return std::invalid_argument("flat forest: " + what);
+}
 
 template <typename T>
 std::vector<T> vector_of(const cv::Mat& m) {
@@ -49,16 +52,19 @@ std::vector<T> read_vector(const cv::FileNode& node) {
 
 void check_all_variables(const std::vector<int>& var_idx) {
   for (std::size_t i = 0; i < var_idx.size(); ++i)
-    if (var_idx[i] != static_cast<int>(i)) throw bad("only forests on all input variables in order are handled (var_idx)");
+    if (var_idx[i] != static_cast<int>(i))
+      throw bad("only forests on all input variables in order are handled (var_idx)");
 }
 
 }  // namespace
 
 FlatForest::Inputs FlatForest::inputs_of(const cv::ml::TrainData& data) {
-  if (data.getResponseType() != cv::ml::VAR_CATEGORICAL) throw bad("only classification forests are handled");
+  if (data.getResponseType() != cv::ml::VAR_CATEGORICAL)
+    throw bad("only classification forests are handled");
   const std::vector<std::uint8_t> types = vector_of<std::uint8_t>(data.getVarType());
   for (int i = 0; i < data.getNAllVars() && i < static_cast<int>(types.size()); ++i)
-    if (types[static_cast<std::size_t>(i)] != cv::ml::VAR_ORDERED) throw bad("categorical input variables are not handled");
+    if (types[static_cast<std::size_t>(i)] != cv::ml::VAR_ORDERED)
+      throw bad("categorical input variables are not handled");
   check_all_variables(vector_of<int>(data.getVarIdx()));
   Inputs in;
   in.class_labels = vector_of<int>(data.getClassLabels());
@@ -68,8 +74,10 @@ FlatForest::Inputs FlatForest::inputs_of(const cv::ml::TrainData& data) {
 
 FlatForest::Inputs FlatForest::inputs_of(const cv::FileNode& fn) {
   if (fn.empty() || !fn.isMap()) throw bad("no forest node");
-  if (static_cast<int>(fn["is_classifier"]) == 0) throw bad("only classification forests are handled");
-  if (static_cast<int>(fn["format"]) < 3) throw bad("forests written before OpenCV 3 (format < 3) are not handled");
+  if (static_cast<int>(fn["is_classifier"]) == 0)
+    throw bad("only classification forests are handled");
+  if (static_cast<int>(fn["format"]) < 3)
+    throw bad("forests written before OpenCV 3 (format < 3) are not handled");
   const std::vector<int> types = read_vector<int>(fn["var_type"]);
   for (std::size_t i = 0; i + 1 < types.size(); ++i)  // the last one is the response's
     if (types[i] != cv::ml::VAR_ORDERED) throw bad("categorical input variables are not handled");
@@ -91,7 +99,8 @@ FlatForest::FlatForest(const cv::ml::DTrees& forest, const Inputs& inputs) {
   if (inputs.class_labels.empty()) throw bad("no class labels");
   num_classes_ = static_cast<int>(inputs.class_labels.size());
   for (int label : inputs.class_labels) labels_.push_back(static_cast<float>(label));
-  if (!inputs.missing_subst.empty() && inputs.missing_subst.size() < static_cast<std::size_t>(num_vars_))
+  if (!inputs.missing_subst.empty() &&
+      inputs.missing_subst.size() < static_cast<std::size_t>(num_vars_))
     throw bad("fewer missing-value substitutes than variables");
   missing_subst_ = inputs.missing_subst;
 
@@ -106,16 +115,20 @@ FlatForest::FlatForest(const cv::ml::DTrees& forest, const Inputs& inputs) {
     for (std::size_t i = 0; i < order.size(); ++i) {
       const cv::ml::DTrees::Node& n = nodes[static_cast<std::size_t>(order[i])];
       if (n.split < 0) {
-        if (n.classIdx < 0 || n.classIdx >= num_classes_) throw bad("a leaf's class index has no label");
+        if (n.classIdx < 0 || n.classIdx >= num_classes_)
+          throw bad("a leaf's class index has no label");
         threshold_.push_back(static_cast<float>(n.classIdx));
         var_.push_back(static_cast<std::uint16_t>(static_cast<std::size_t>(num_vars_) * kGroup));
         left_.push_back(static_cast<std::uint32_t>(i));
       } else {
-        if (n.split >= static_cast<int>(splits.size()) || n.left < 0 || n.left >= total || n.right < 0 || n.right >= total)
+        if (n.split >= static_cast<int>(splits.size()) || n.left < 0 || n.left >= total ||
+            n.right < 0 || n.right >= total)
           throw bad("a node's split or children are outside the forest");
         const cv::ml::DTrees::Split& s = splits[static_cast<std::size_t>(n.split)];
-        if (s.varIdx < 0 || s.varIdx >= num_vars_) throw bad("a split on a variable outside the samples");
-        if (order.size() + 2 > nodes.size()) throw bad("a tree with more nodes than the forest (a cycle)");
+        if (s.varIdx < 0 || s.varIdx >= num_vars_)
+          throw bad("a split on a variable outside the samples");
+        if (order.size() + 2 > nodes.size())
+          throw bad("a tree with more nodes than the forest (a cycle)");
         threshold_.push_back(s.c);
         var_.push_back(static_cast<std::uint16_t>(static_cast<std::size_t>(s.varIdx) * kGroup));
         left_.push_back(static_cast<std::uint32_t>(order.size()));
@@ -153,7 +166,8 @@ int FlatForest::predict_missing(const float* sample) const {
 template <typename RowFn>
 void FlatForest::predict_block(RowFn row, std::size_t count, float* out) const {
   constexpr std::size_t kBlock = kGroup * kGroupsPerBlock;
-  const std::size_t nv = static_cast<std::size_t>(num_vars_), nc = static_cast<std::size_t>(num_classes_);
+  const std::size_t nv = static_cast<std::size_t>(num_vars_),
+                    nc = static_cast<std::size_t>(num_classes_);
   const std::size_t group_size = (nv + 1) * kGroup;  // the variables and the padding one
   std::vector<float> x(kGroupsPerBlock * group_size);
   std::vector<std::uint32_t> votes(kBlock * nc);
@@ -167,8 +181,10 @@ void FlatForest::predict_block(RowFn row, std::size_t count, float* out) const {
       for (std::size_t v = 0; v < nv; ++v) {
         float value = r[v];
         if (value == FLT_MAX) {
-          if (missing_subst_.empty()) missing[s] = true;
-          else value = missing_subst_[v];
+          if (missing_subst_.empty())
+            missing[s] = true;
+          else
+            value = missing_subst_[v];
         }
         g[v * kGroup] = value;
       }
@@ -195,7 +211,8 @@ void FlatForest::predict_block(RowFn row, std::size_t count, float* out) const {
           std::uint32_t moved = 0;
 #pragma GCC unroll 16
           for (int s = 0; s < kLanes; ++s) {
-            const std::uint32_t i = at[s], next = left[i] + (g[var[i] + s] <= threshold[i] ? 0u : 1u);
+            const std::uint32_t i = at[s],
+                                next = left[i] + (g[var[i] + s] <= threshold[i] ? 0u : 1u);
             moved |= next ^ i;
             at[s] = next;
           }
@@ -203,7 +220,8 @@ void FlatForest::predict_block(RowFn row, std::size_t count, float* out) const {
           if (moved == 0) break;
         }
         std::uint32_t* v = &votes[gi * kGroup * nc];
-        for (std::size_t s = 0; s < kGroup; ++s) ++v[s * nc + static_cast<std::size_t>(threshold[at[s]])];
+        for (std::size_t s = 0; s < kGroup; ++s)
+          ++v[s * nc + static_cast<std::size_t>(threshold[at[s]])];
       }
     }
     for (std::size_t s = 0; s < n; ++s) {
@@ -211,7 +229,8 @@ void FlatForest::predict_block(RowFn row, std::size_t count, float* out) const {
       std::size_t best = 0;
       for (std::size_t c = 1; c < nc; ++c)
         if (vs[best] < vs[c]) best = c;
-      out[start + s] = labels_[missing[s] ? static_cast<std::size_t>(predict_missing(row(start + s))) : best];
+      out[start + s] =
+          labels_[missing[s] ? static_cast<std::size_t>(predict_missing(row(start + s))) : best];
     }
   }
 }
@@ -221,26 +240,33 @@ void FlatForest::predict_block(RowFn row, std::size_t count, float* out) const {
 template <typename RowFn>
 void FlatForest::predict_parallel(RowFn row, std::size_t count, float* out) const {
   constexpr std::size_t kChunk = 4096;
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, kChunk), [&](const tbb::blocked_range<std::size_t>& b) {
-    predict_block([&row, &b](std::size_t i) { return row(b.begin() + i); }, b.size(), out + b.begin());
-  });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, kChunk),
+                    [&](const tbb::blocked_range<std::size_t>& b) {
+                      predict_block([&row, &b](std::size_t i) { return row(b.begin() + i); },
+                                    b.size(), out + b.begin());
+                    });
 }
 
 cv::Mat FlatForest::predict(const cv::Mat& samples) const {
   if (samples.type() != CV_32F || samples.cols != num_vars_)
-    throw std::invalid_argument("flat forest: samples must be CV_32F with " + std::to_string(num_vars_) + " columns");
+    throw std::invalid_argument("flat forest: samples must be CV_32F with " +
+                                std::to_string(num_vars_) + " columns");
   cv::Mat out(samples.rows, 1, CV_32F);
   predict_parallel([&samples](std::size_t i) { return samples.ptr<float>(static_cast<int>(i)); },
                    static_cast<std::size_t>(samples.rows), out.ptr<float>());
   return out;
 }
 
-void FlatForest::predict_rows(const cv::Mat& samples, const std::vector<int>& rows, float* out) const {
+void FlatForest::predict_rows(const cv::Mat& samples, const std::vector<int>& rows,
+                              float* out) const {
   if (samples.type() != CV_32F || samples.cols != num_vars_)
-    throw std::invalid_argument("flat forest: samples must be CV_32F with " + std::to_string(num_vars_) + " columns");
+    throw std::invalid_argument("flat forest: samples must be CV_32F with " +
+                                std::to_string(num_vars_) + " columns");
   for (int r : rows)
-    if (r < 0 || r >= samples.rows) throw std::invalid_argument("flat forest: a row outside the samples");
-  predict_parallel([&samples, &rows](std::size_t i) { return samples.ptr<float>(rows[i]); }, rows.size(), out);
+    if (r < 0 || r >= samples.rows)
+      throw std::invalid_argument("flat forest: a row outside the samples");
+  predict_parallel([&samples, &rows](std::size_t i) { return samples.ptr<float>(rows[i]); },
+                   rows.size(), out);
 }
 
 }  // namespace localizer

@@ -46,21 +46,26 @@ void resolve_ground_shadows(const cv::Mat& segmented, const cv::Mat& ground, cv:
         seeds.at<std::uint8_t>(r, c) = 0, any_seed = true;
   if (!any_seed) return;
   cv::Mat distance, nearest;
-  cv::distanceTransform(seeds, distance, nearest, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
+  cv::distanceTransform(seeds, distance, nearest, cv::DIST_L2, cv::DIST_MASK_5,
+                        cv::DIST_LABEL_PIXEL);
   std::vector<std::uint8_t> class_of_seed(labels.total() + 1, kGroundClass);
   for (int r = 0; r < labels.rows; ++r)
     for (int c = 0; c < labels.cols; ++c)
-      if (seeds.at<std::uint8_t>(r, c) == 0) class_of_seed[static_cast<std::size_t>(nearest.at<int>(r, c))] = labels.at<std::uint8_t>(r, c);
+      if (seeds.at<std::uint8_t>(r, c) == 0)
+        class_of_seed[static_cast<std::size_t>(nearest.at<int>(r, c))] =
+            labels.at<std::uint8_t>(r, c);
   for (int r = 0; r < labels.rows; ++r)
     for (int c = 0; c < labels.cols; ++c)
       if (segmented.at<std::uint8_t>(r, c) == kShadowLabel && ground.at<std::uint8_t>(r, c) != 0)
-        labels.at<std::uint8_t>(r, c) = class_of_seed[static_cast<std::size_t>(nearest.at<int>(r, c))];
+        labels.at<std::uint8_t>(r, c) =
+            class_of_seed[static_cast<std::size_t>(nearest.at<int>(r, c))];
 }
 
 }  // namespace
 
 cv::Mat refine_aerial_labels(const cv::Mat& segmented, const cv::Mat& ground, double halo_px) {
-  CV_Assert(segmented.type() == CV_8U && ground.type() == CV_8U && segmented.size() == ground.size());
+  CV_Assert(segmented.type() == CV_8U && ground.type() == CV_8U &&
+            segmented.size() == ground.size());
   cv::Mat labels = segmenter_to_match(segmented);
   // §IV-B: shadow is a training class only: building on obstacles, a ground class elsewhere.
   for (int r = 0; r < labels.rows; ++r)
@@ -72,43 +77,55 @@ cv::Mat refine_aerial_labels(const cv::Mat& segmented, const cv::Mat& ground, do
 }
 
 namespace {
-// The pixel a LiDAR point projects to (nearest pixel centre), or nullopt behind or outside the image.
-std::optional<cv::Point> project_point(const PinholeIntrinsics& k, const Eigen::Isometry3d& T_camera_lidar,
+// The pixel a LiDAR point projects to (nearest pixel centre), or nullopt behind or outside the
+// image.
+std::optional<cv::Point> project_point(const PinholeIntrinsics& k,
+                                       const Eigen::Isometry3d& T_camera_lidar,
                                        const Eigen::Vector3f& point, cv::Size image) {
   const Eigen::Vector3d p = T_camera_lidar * point.cast<double>();
   if (p.z() <= 0.1) return std::nullopt;  // as in_camera_view()
   // Integer pixel coordinates are pixel centres (docs/DATASET.md): round to the nearest.
-  const double u = std::round(k.fx_px * p.x() / p.z() + k.cx_px), v = std::round(k.fy_px * p.y() / p.z() + k.cy_px);
+  const double u = std::round(k.fx_px * p.x() / p.z() + k.cx_px),
+               v = std::round(k.fy_px * p.y() / p.z() + k.cy_px);
   if (!(u >= 0 && v >= 0 && u < image.width && v < image.height)) return std::nullopt;
   return cv::Point(static_cast<int>(u), static_cast<int>(v));
 }
 }  // namespace
 
-std::vector<std::uint8_t> project_labels(const Calibration& calibration, const PointCloud& cloud, const cv::Mat& match_labels) {
+std::vector<std::uint8_t> project_labels(const Calibration& calibration, const PointCloud& cloud,
+                                         const cv::Mat& match_labels) {
   std::vector<std::uint8_t> labels(cloud.points.size(), kUnknownClass);
   if (!calibration.camera || match_labels.empty()) return labels;
   CV_Assert(match_labels.type() == CV_8U);
-  const Eigen::Isometry3d T_camera_lidar = calibration.T_base_camera.inverse() * calibration.T_base_lidar;
+  const Eigen::Isometry3d T_camera_lidar =
+      calibration.T_base_camera.inverse() * calibration.T_base_lidar;
   for (std::size_t i = 0; i < cloud.points.size(); ++i) {
-    const std::optional<cv::Point> px = project_point(*calibration.camera, T_camera_lidar, cloud.points[i], match_labels.size());
+    const std::optional<cv::Point> px =
+        project_point(*calibration.camera, T_camera_lidar, cloud.points[i], match_labels.size());
     if (px) labels[i] = match_labels.at<std::uint8_t>(*px);
   }
   return labels;
 }
 
-LearnedSemantics::LearnedSemantics(SegmenterModel aerial, SegmenterModel ground, LearnedSemanticsConfig config)
+LearnedSemantics::LearnedSemantics(SegmenterModel aerial, SegmenterModel ground,
+                                   LearnedSemanticsConfig config)
     : aerial_(std::move(aerial)), ground_(std::move(ground)), config_(config) {
-  if (aerial_.domain() != SegmentationDomain::kAerial || ground_.domain() != SegmentationDomain::kGround)
-    throw std::invalid_argument("LearnedSemantics: needs an aerial and a ground model, in that order");
+  if (aerial_.domain() != SegmentationDomain::kAerial ||
+      ground_.domain() != SegmentationDomain::kGround)
+    throw std::invalid_argument(
+        "LearnedSemantics: needs an aerial and a ground model, in that order");
 }
 
-std::unique_ptr<LearnedSemantics> LearnedSemantics::load(const fs::path& model_dir, LearnedSemanticsConfig config) {
-  return std::make_unique<LearnedSemantics>(SegmenterModel::load(model_dir / "aerial.yml"), SegmenterModel::load(model_dir / "ground.yml"), config);
+std::unique_ptr<LearnedSemantics> LearnedSemantics::load(const fs::path& model_dir,
+                                                         LearnedSemanticsConfig config) {
+  return std::make_unique<LearnedSemantics>(SegmenterModel::load(model_dir / "aerial.yml"),
+                                            SegmenterModel::load(model_dir / "ground.yml"), config);
 }
 
 cv::Mat LearnedSemantics::aerial_labels(const AerialMap& map) const {
   const cv::Mat segmented = aerial_.segment(map.orthophoto);
-  return refine_aerial_labels(segmented, dem_ground_region(map.dem_m, config_.dem_ground), config_.halo_px);
+  return refine_aerial_labels(segmented, dem_ground_region(map.dem_m, config_.dem_ground),
+                              config_.halo_px);
 }
 
 cv::Mat LearnedSemantics::image_labels(const cv::Mat& image) const {
@@ -117,21 +134,28 @@ cv::Mat LearnedSemantics::image_labels(const cv::Mat& image) const {
 
 FrameLabels LearnedSemantics::frame_labels(const SensorFrame& frame, const Calibration& calibration,
                                            const std::vector<int>& wanted) const {
-  if (!frame.scan) throw std::invalid_argument("LearnedSemantics::frame_labels: the frame has no scan");
+  if (!frame.scan)
+    throw std::invalid_argument("LearnedSemantics::frame_labels: the frame has no scan");
   FrameLabels out;
   out.points.assign(wanted.size(), kUnknownClass);
   if (frame.image.empty()) return out;
-  if (calibration.camera && (frame.image.cols != calibration.camera->width_px || frame.image.rows != calibration.camera->height_px))
-    throw std::invalid_argument("LearnedSemantics::frame_labels: the image's size differs from the calibration's camera");
-  // The pixels to label: where the wanted points land, then the bottom quarter (surface_from_labels).
+  if (calibration.camera && (frame.image.cols != calibration.camera->width_px ||
+                             frame.image.rows != calibration.camera->height_px))
+    throw std::invalid_argument(
+        "LearnedSemantics::frame_labels: the image's size differs from the calibration's camera");
+  // The pixels to label: where the wanted points land, then the bottom quarter
+  // (surface_from_labels).
   std::vector<cv::Point> pixels;
   std::vector<int> slot(wanted.size(), -1);
   if (calibration.camera) {
-    const Eigen::Isometry3d T_camera_lidar = calibration.T_base_camera.inverse() * calibration.T_base_lidar;
+    const Eigen::Isometry3d T_camera_lidar =
+        calibration.T_base_camera.inverse() * calibration.T_base_lidar;
     for (std::size_t k = 0; k < wanted.size(); ++k) {
       const std::size_t i = static_cast<std::size_t>(wanted[k]);
-      if (i >= frame.scan->points.size()) throw std::out_of_range("LearnedSemantics::frame_labels: point index out of range");
-      if (const auto px = project_point(*calibration.camera, T_camera_lidar, frame.scan->points[i], frame.image.size())) {
+      if (i >= frame.scan->points.size())
+        throw std::out_of_range("LearnedSemantics::frame_labels: point index out of range");
+      if (const auto px = project_point(*calibration.camera, T_camera_lidar, frame.scan->points[i],
+                                        frame.image.size())) {
         slot[k] = static_cast<int>(pixels.size());
         pixels.push_back(*px);
       }
@@ -143,10 +167,12 @@ FrameLabels LearnedSemantics::frame_labels(const SensorFrame& frame, const Calib
     for (int c = 0; c < frame.image.cols; ++c) pixels.emplace_back(c, r);
   const std::vector<std::uint8_t> segmented = ground_.segment_at(frame.image, pixels);
   for (std::size_t k = 0; k < wanted.size(); ++k)
-    if (slot[k] >= 0) out.points[k] = segmenter_to_match(segmented[static_cast<std::size_t>(slot[k])]);
+    if (slot[k] >= 0)
+      out.points[k] = segmenter_to_match(segmented[static_cast<std::size_t>(slot[k])]);
   cv::Mat bottom(frame.image.rows - first_row, frame.image.cols, CV_8U);
   for (std::size_t i = first_bottom; i < pixels.size(); ++i)
-    bottom.at<std::uint8_t>(pixels[i].y - first_row, pixels[i].x) = segmenter_to_match(segmented[i]);
+    bottom.at<std::uint8_t>(pixels[i].y - first_row, pixels[i].x) =
+        segmenter_to_match(segmented[i]);
   out.surface = surface_from_labels(bottom, 1.0);
   return out;
 }

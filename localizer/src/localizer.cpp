@@ -4,8 +4,9 @@
 
 namespace localizer {
 
-Localizer::Localizer(const AerialMap& map, const Calibration& calibration, const LocalizerConfig& config,
-                     const SemanticSource* semantics, std::uint64_t seed)
+Localizer::Localizer(const AerialMap& map, const Calibration& calibration,
+                     const LocalizerConfig& config, const SemanticSource* semantics,
+                     std::uint64_t seed)
     : calibration_(calibration),
       config_(config),
       semantics_(semantics),
@@ -14,12 +15,16 @@ Localizer::Localizer(const AerialMap& map, const Calibration& calibration, const
 
 FrameResult Localizer::process(const SensorFrame& frame, bool score_everywhere) {
   if (!slam_.empty() && !(frame.t_s > last_.t_s))
-    throw std::invalid_argument("Localizer::process: frame " + std::to_string(frame.index) + " is not after the previous one");
-  last_ = observe_frame(*map_, calibration_, frame, config_, semantics_, score_everywhere ? nullptr : tracker_->wanted_pixels());
+    throw std::invalid_argument("Localizer::process: frame " + std::to_string(frame.index) +
+                                " is not after the previous one");
+  last_ = observe_frame(*map_, calibration_, frame, config_, semantics_,
+                        score_everywhere ? nullptr : tracker_->wanted_pixels());
   slam_.push_back(frame.slam);
   return tracker_->step(last_, frame.slam);
 }
 
-std::vector<StampedPose> Localizer::full(int* inliers) const { return tracker_->full(slam_, inliers); }
+std::vector<StampedPose> Localizer::full(int* inliers) const {
+  return tracker_->full(slam_, inliers);
+}
 
 }  // namespace localizer

@@ -1,7 +1,5 @@
 #include "localizer/obstacles.hpp"
 
-#include "localizer/delaunay.hpp"
-
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -10,6 +8,8 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <unordered_map>
+
+#include "localizer/delaunay.hpp"
 
 namespace localizer {
 namespace {
@@ -76,7 +76,8 @@ void extend_to_step_foot(const cv::Mat& dem, double band_px, cv::Mat& ground) {
 }  // namespace
 
 cv::Mat dem_ground_region(const cv::Mat& dem_m, const DemGroundConfig& config) {
-  if (dem_m.empty() || dem_m.type() != CV_32F) throw std::invalid_argument("dem_ground_region needs a CV_32F DEM");
+  if (dem_m.empty() || dem_m.type() != CV_32F)
+    throw std::invalid_argument("dem_ground_region needs a CV_32F DEM");
   // Seed: the pixel farthest from any edge (largest open area, almost surely ground).
   const cv::Mat edges = edge_map(dem_m, config.edge_step_m);
   cv::Mat distance;
@@ -98,22 +99,28 @@ cv::Mat dem_ground_region(const cv::Mat& dem_m, const DemGroundConfig& config) {
   cv::Mat obstacle = 255 - ground, labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(obstacle, labels, stats, centroids, 4);
   for (int k = 1; k < n; ++k) {
-    if (stats.at<int>(k, cv::CC_STAT_AREA) < config.min_region_px) ground.setTo(255, (labels == k) & (dem_m == dem_m));
+    if (stats.at<int>(k, cv::CC_STAT_AREA) < config.min_region_px)
+      ground.setTo(255, (labels == k) & (dem_m == dem_m));
   }
   return ground;
 }
 
-std::vector<int> scan_obstacles(const std::vector<Eigen::Vector3f>& points_lidar, const ScanObstacleConfig& config) {
+std::vector<int> scan_obstacles(const std::vector<Eigen::Vector3f>& points_lidar,
+                                const ScanObstacleConfig& config) {
   if (!(config.cell_m > 0.0) || !(config.max_range_m / config.cell_m < 0.5 * kMaxLatticeCoordinate))
-    throw std::invalid_argument("scan_obstacles: cell_m must be > 0 and max_range_m / cell_m below 2^22");
+    throw std::invalid_argument(
+        "scan_obstacles: cell_m must be > 0 and max_range_m / cell_m below 2^22");
   // 1. Round xy to the cell size; keep the highest point per cell. Cells are found through a
   //    dense index over the square of side 2 max_range_m (a hash where that would be large).
-  const double r2_max = config.max_range_m * config.max_range_m, r2_min = config.min_range_m * config.min_range_m;
-  const int half = static_cast<int>(std::ceil(config.max_range_m / config.cell_m)) + 1, side = 2 * half + 1;
+  const double r2_max = config.max_range_m * config.max_range_m,
+               r2_min = config.min_range_m * config.min_range_m;
+  const int half = static_cast<int>(std::ceil(config.max_range_m / config.cell_m)) + 1,
+            side = 2 * half + 1;
   const bool dense = static_cast<std::int64_t>(side) * side <= (std::int64_t{1} << 24);
   // Kept per thread between calls (2.6 MB at the defaults) and left all −1 again on return.
   thread_local std::vector<int> dense_index;
-  if (dense) dense_index.resize(static_cast<std::size_t>(side) * static_cast<std::size_t>(side), -1);
+  if (dense)
+    dense_index.resize(static_cast<std::size_t>(side) * static_cast<std::size_t>(side), -1);
   std::vector<std::size_t> used_slots;
   std::unordered_map<std::int64_t, int> sparse_index;
   std::vector<LatticePoint> cells;
@@ -127,9 +134,11 @@ std::vector<int> scan_obstacles(const std::vector<Eigen::Vector3f>& points_lidar
     const auto iy = static_cast<int>(std::lround(p.y() / config.cell_m));
     int* slot = nullptr;
     if (dense) {
-      slot = &dense_index[static_cast<std::size_t>(iy + half) * static_cast<std::size_t>(side) + static_cast<std::size_t>(ix + half)];
+      slot = &dense_index[static_cast<std::size_t>(iy + half) * static_cast<std::size_t>(side) +
+                          static_cast<std::size_t>(ix + half)];
     } else {
-      slot = &sparse_index.emplace((std::int64_t{ix} << 32) ^ (std::int64_t{iy} & 0xffffffff), -1).first->second;
+      slot = &sparse_index.emplace((std::int64_t{ix} << 32) ^ (std::int64_t{iy} & 0xffffffff), -1)
+                  .first->second;
     }
     if (*slot < 0) {
       if (dense) used_slots.push_back(static_cast<std::size_t>(slot - dense_index.data()));
@@ -137,7 +146,8 @@ std::vector<int> scan_obstacles(const std::vector<Eigen::Vector3f>& points_lidar
       cells.push_back({ix, iy});
       height.push_back(p.z());
     }
-    height[static_cast<std::size_t>(*slot)] = std::max(height[static_cast<std::size_t>(*slot)], p.z());
+    height[static_cast<std::size_t>(*slot)] =
+        std::max(height[static_cast<std::size_t>(*slot)], p.z());
     cell_of_point[i] = *slot;
   }
   for (std::size_t slot : used_slots) dense_index[slot] = -1;
@@ -151,12 +161,15 @@ std::vector<int> scan_obstacles(const std::vector<Eigen::Vector3f>& points_lidar
   }
   std::vector<int> obstacles;
   for (std::size_t i = 0; i < points_lidar.size(); ++i)
-    if (cell_of_point[i] >= 0 && is_obstacle[static_cast<std::size_t>(cell_of_point[i])]) obstacles.push_back(static_cast<int>(i));
+    if (cell_of_point[i] >= 0 && is_obstacle[static_cast<std::size_t>(cell_of_point[i])])
+      obstacles.push_back(static_cast<int>(i));
   return obstacles;
 }
 
-ScanGrid rasterize_scan(const std::vector<Eigen::Vector3f>& points_lidar, const std::vector<int>& obstacle_indices,
-                        const std::vector<std::uint8_t>& point_labels, double resolution_m, int half_size_px) {
+ScanGrid rasterize_scan(const std::vector<Eigen::Vector3f>& points_lidar,
+                        const std::vector<int>& obstacle_indices,
+                        const std::vector<std::uint8_t>& point_labels, double resolution_m,
+                        int half_size_px) {
   const int size = 2 * half_size_px + 1;
   ScanGrid grid;
   grid.obstacles = cv::Mat(size, size, CV_8U, cv::Scalar(0));

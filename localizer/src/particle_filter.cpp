@@ -16,23 +16,30 @@ bool ParticleFilterConfig::IsValid(std::string* why) const {
     if (why != nullptr) *why = msg;
     return false;
   };
-  if (num_particles < 1 || num_particles > 1000000) return fail("num_particles must be in [1, 1000000]");
-  if (!(lambda_px >= 0.0) || !std::isfinite(lambda_px)) return fail("lambda_px must be finite and >= 0");
-  if (!(prior_sigma_scale > 0.0) || !std::isfinite(prior_sigma_scale)) return fail("prior_sigma_scale must be > 0");
+  if (num_particles < 1 || num_particles > 1000000)
+    return fail("num_particles must be in [1, 1000000]");
+  if (!(lambda_px >= 0.0) || !std::isfinite(lambda_px))
+    return fail("lambda_px must be finite and >= 0");
+  if (!(prior_sigma_scale > 0.0) || !std::isfinite(prior_sigma_scale))
+    return fail("prior_sigma_scale must be > 0");
   return true;
 }
 
-ParticleFilter::ParticleFilter(const ParticleFilterConfig& config, std::uint64_t seed) : config_(config), seed_(seed) {
+ParticleFilter::ParticleFilter(const ParticleFilterConfig& config, std::uint64_t seed)
+    : config_(config), seed_(seed) {
   std::string why;
-  if (!config_.IsValid(&why)) throw std::runtime_error("ParticleFilter: invalid ParticleFilterConfig: " + why);
+  if (!config_.IsValid(&why))
+    throw std::runtime_error("ParticleFilter: invalid ParticleFilterConfig: " + why);
 }
 
 void ParticleFilter::set_uniform_weights() {
-  weights_.assign(particles_.size(), particles_.empty() ? 0.0 : 1.0 / static_cast<double>(particles_.size()));
+  weights_.assign(particles_.size(),
+                  particles_.empty() ? 0.0 : 1.0 / static_cast<double>(particles_.size()));
 }
 
 void ParticleFilter::init_uniform(const std::vector<cv::Point>& traversable_pixels) {
-  if (traversable_pixels.empty()) throw std::runtime_error("ParticleFilter::init_uniform: no traversable pixels");
+  if (traversable_pixels.empty())
+    throw std::runtime_error("ParticleFilter::init_uniform: no traversable pixels");
   pixels_ = traversable_pixels;
   const std::uint64_t step = step_++;
   particles_.resize(static_cast<std::size_t>(config_.num_particles));
@@ -46,7 +53,8 @@ void ParticleFilter::init_uniform(const std::vector<cv::Point>& traversable_pixe
 }
 
 void ParticleFilter::init_gaussian(const Gaussian2& prior) {
-  const Eigen::Matrix2d cov = config_.prior_sigma_scale * config_.prior_sigma_scale * prior.covariance;
+  const Eigen::Matrix2d cov =
+      config_.prior_sigma_scale * config_.prior_sigma_scale * prior.covariance;
   const Eigen::LLT<Eigen::Matrix2d> llt(cov);
   if (!prior.mean.allFinite() || llt.info() != Eigen::Success)
     throw std::runtime_error("ParticleFilter::init_gaussian: covariance is not positive definite");
@@ -63,7 +71,8 @@ void ParticleFilter::init_gaussian(const Gaussian2& prior) {
 }
 
 void ParticleFilter::predict(const Eigen::Vector2d& prior_displacement_px) {
-  if (!prior_displacement_px.allFinite()) throw std::runtime_error("ParticleFilter::predict: non-finite displacement");
+  if (!prior_displacement_px.allFinite())
+    throw std::runtime_error("ParticleFilter::predict: non-finite displacement");
   resample_if_pending();
   const std::uint64_t step = step_++;
   for (std::size_t i = 0; i < particles_.size(); ++i) {
@@ -87,16 +96,20 @@ void ParticleFilter::update(const std::function<double(const Eigen::Vector2d&)>&
     any_likelihood = any_likelihood || s > 0.0;
   }
   if (prior) {  // N(y; x~_t, sigma^2 Sigma) up to a constant, in log form
-    const Eigen::Matrix2d cov = config_.prior_sigma_scale * config_.prior_sigma_scale * prior->covariance;
+    const Eigen::Matrix2d cov =
+        config_.prior_sigma_scale * config_.prior_sigma_scale * prior->covariance;
     const Eigen::LLT<Eigen::Matrix2d> llt(cov);
     if (!prior->mean.allFinite() || !cov.allFinite() || llt.info() != Eigen::Success)
-      throw std::runtime_error("ParticleFilter::update: prior covariance must be symmetric positive definite");
+      throw std::runtime_error(
+          "ParticleFilter::update: prior covariance must be symmetric positive definite");
     for (std::size_t i = 0; i < particles_.size(); ++i)
       log_n[i] = -0.5 * llt.matrixL().solve(particles_[i] - prior->mean).squaredNorm();
   }
   if (!any_likelihood && !prior) {  // nothing to go on: start global localisation again
-    if (!pixels_.empty()) init_uniform(pixels_);
-    else set_uniform_weights();
+    if (!pixels_.empty())
+      init_uniform(pixels_);
+    else
+      set_uniform_weights();
     return;
   }
   // Eq. (7): w ∝ S(y) N(y), normalised (log-sum-exp so a far prior cannot underflow all weights).
@@ -133,14 +146,16 @@ void ParticleFilter::resample_if_pending() {
 
 Eigen::Vector2d ParticleFilter::estimate() const {
   Eigen::Vector2d mean = Eigen::Vector2d::Zero();
-  for (std::size_t i = 0; i < particles_.size(); ++i) mean += weights_[i] * particles_[i];  // Eq. (8)
+  for (std::size_t i = 0; i < particles_.size(); ++i)
+    mean += weights_[i] * particles_[i];  // Eq. (8)
   return mean;
 }
 
 double ParticleFilter::spread_px() const {
   const Eigen::Vector2d mean = estimate();
   double sq = 0.0;
-  for (std::size_t i = 0; i < particles_.size(); ++i) sq += weights_[i] * (particles_[i] - mean).squaredNorm();
+  for (std::size_t i = 0; i < particles_.size(); ++i)
+    sq += weights_[i] * (particles_[i] - mean).squaredNorm();
   return std::sqrt(sq);
 }
 

@@ -10,27 +10,34 @@ namespace fs = std::filesystem;
 const char* method_name(Method m) { return m == Method::kRange ? "range" : "range-semantic"; }
 
 bool LocalizerConfig::IsValid(std::string* why) const {
-  auto fail = [why](const std::string& m) { if (why) *why = m; return false; };
+  auto fail = [why](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
   std::string sub;
   if (!descriptor.IsValid(&sub)) return fail("descriptor: " + sub);
   if (!score.IsValid(&sub)) return fail("score: " + sub);
   if (!particle_filter.IsValid(&sub)) return fail("particle_filter: " + sub);
   if (!grid.IsValid(&sub)) return fail(sub);
   if (!canopy.IsValid(&sub)) return fail("canopy: " + sub);
-  if (score.range_quantum_m != descriptor.range_quantum_m) return fail("score and descriptor range quanta differ");
+  if (score.range_quantum_m != descriptor.range_quantum_m)
+    return fail("score and descriptor range quanta differ");
   if (min_frames_for_prior < 2) return fail("min_frames_for_prior must be >= 2");
   if (!(relocalize_sigmas > 0.0)) return fail("relocalize_sigmas must be > 0");
   if (min_frames_for_prior > 100000) return fail("min_frames_for_prior must be <= 100000");
   if (!(ransac.iterations > 0 && ransac.iterations <= 1000000 && ransac.inlier_threshold_m > 0.0 &&
         ransac.min_inliers >= 2 && ransac.min_inliers <= 100000))
-    return fail("ransac: iterations in [1, 1000000], inlier_threshold_m > 0, min_inliers in [2, 100000]");
+    return fail(
+        "ransac: iterations in [1, 1000000], inlier_threshold_m > 0, min_inliers in [2, 100000]");
   return true;
 }
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 // --- Map descriptors, cached next to the map ----------------------------------------------
 std::uint64_t fnv1a(std::uint64_t h, const void* data, std::size_t n) {
@@ -46,12 +53,14 @@ std::uint64_t hash_mat(std::uint64_t h, const cv::Mat& m) {
   return fnv1a(h, c.data, c.total() * c.elemSize());
 }
 template <typename T>
-std::uint64_t hash_value(std::uint64_t h, const T& v) { return fnv1a(h, &v, sizeof v); }
+std::uint64_t hash_value(std::uint64_t h, const T& v) {
+  return fnv1a(h, &v, sizeof v);
+}
 
 }  // namespace
 
-MapModel build_map_model(const AerialMap& aerial, const Calibration& calibration, const LocalizerConfig& config,
-                         const SemanticSource* semantics) {
+MapModel build_map_model(const AerialMap& aerial, const Calibration& calibration,
+                         const LocalizerConfig& config, const SemanticSource* semantics) {
   std::string why;
   if (!config.IsValid(&why)) throw std::invalid_argument("localizer config: " + why);
   if (config.method == Method::kRangeSemantic && semantics == nullptr)
@@ -65,7 +74,8 @@ MapModel build_map_model(const AerialMap& aerial, const Calibration& calibration
   cv::Mat visible_from;
   if (config.method == Method::kRangeSemantic) {
     m.labels = correct_aerial_labels(semantics->aerial_labels(aerial), m.ground);
-    visible_from = canopy_visible_from_m(aerial.dem_m, m.ground, m.labels, calibration.T_base_lidar.translation().z(), config.canopy);
+    visible_from = canopy_visible_from_m(aerial.dem_m, m.ground, m.labels,
+                                         calibration.T_base_lidar.translation().z(), config.canopy);
   }
   const cv::Mat obstacles = 255 - m.ground;
 
@@ -87,31 +97,40 @@ MapModel build_map_model(const AerialMap& aerial, const Calibration& calibration
 
   std::vector<cv::Point> pixels;  // the traversable pixels in row-major order, as computed
   cv::findNonZero(m.ground, pixels);
-  std::sort(pixels.begin(), pixels.end(), [](const cv::Point& a, const cv::Point& b) { return a.y != b.y ? a.y < b.y : a.x < b.x; });
+  std::sort(pixels.begin(), pixels.end(), [](const cv::Point& a, const cv::Point& b) {
+    return a.y != b.y ? a.y < b.y : a.x < b.x;
+  });
   // Decision: a ground region under 1 % of the map is a DEM that is not terrain (noise, a
   // wrong NoData value, the wrong file), not a place to localize in.
   if (pixels.size() * 100 < m.ground.total())
-    throw DatasetError(aerial.dem_file, "the DEM has too little traversable ground (" + std::to_string(pixels.size()) + " of " +
-                                            std::to_string(m.ground.total()) + " pixels; at least 1 % needed)");
+    throw DatasetError(aerial.dem_file, "the DEM has too little traversable ground (" +
+                                            std::to_string(pixels.size()) + " of " +
+                                            std::to_string(m.ground.total()) +
+                                            " pixels; at least 1 % needed)");
   std::optional<MapDescriptors> cached = use_cache ? read_map_descriptors(cache) : std::nullopt;
   // The file is trusted only for this map: the same pixels (so every index stays inside the
   // grid), lines and passed ranges.
-  if (cached && (cached->pixels != pixels || cached->num_lines != dcfg.num_lines || cached->passed.empty() != visible_from.empty()))
+  if (cached && (cached->pixels != pixels || cached->num_lines != dcfg.num_lines ||
+                 cached->passed.empty() != visible_from.empty()))
     cached.reset();
   m.descriptors_from_cache = cached.has_value();
-  m.descriptors = cached ? std::move(*cached) : compute_map_descriptors(obstacles, m.labels, m.ground, dcfg, visible_from);
+  m.descriptors = cached
+                      ? std::move(*cached)
+                      : compute_map_descriptors(obstacles, m.labels, m.ground, dcfg, visible_from);
   // Best effort: a read-only cache folder simply caches nothing.
   if (!cached && use_cache) write_map_descriptors(cache, m.descriptors);
 
   m.index_of_pixel = cv::Mat(m.ground.size(), CV_32S, cv::Scalar(-1));
-  for (std::size_t i = 0; i < m.descriptors.size(); ++i) m.index_of_pixel.at<int>(m.descriptors.pixels[i]) = static_cast<int>(i);
+  for (std::size_t i = 0; i < m.descriptors.size(); ++i)
+    m.index_of_pixel.at<int>(m.descriptors.pixels[i]) = static_cast<int>(i);
   if (!m.labels.empty()) {
     m.kept_on_road.resize(m.descriptors.size());
     m.kept_on_grass.resize(m.descriptors.size());
     for (std::size_t i = 0; i < m.descriptors.size(); ++i) {
       const std::uint8_t l = m.labels.at<std::uint8_t>(m.descriptors.pixels[i]);
       m.kept_on_road[i] = l != static_cast<std::uint8_t>(MatchClass::kGrass);
-      m.kept_on_grass[i] = l != static_cast<std::uint8_t>(MatchClass::kRoad) && l != static_cast<std::uint8_t>(MatchClass::kGround);
+      m.kept_on_grass[i] = l != static_cast<std::uint8_t>(MatchClass::kRoad) &&
+                           l != static_cast<std::uint8_t>(MatchClass::kGround);
     }
   }
   m.seconds = seconds_since(t0);
@@ -122,7 +141,8 @@ namespace {
 
 // §IV-B: on road, the scores of grass pixels are set to 0; on grass, those of road pixels.
 void gate_by_surface(const MapModel& map, Surface surface, std::vector<float>& scores) {
-  const std::vector<std::uint8_t>& kept = surface == Surface::kRoad ? map.kept_on_road : map.kept_on_grass;
+  const std::vector<std::uint8_t>& kept =
+      surface == Surface::kRoad ? map.kept_on_road : map.kept_on_grass;
   for (std::size_t i = 0; i < scores.size(); ++i)
     if (!kept[i] && scores[i] != kNotScored) scores[i] = 0.0f;
 }
@@ -134,25 +154,29 @@ struct UgvObservation {
   int valid_labels = 0;
 };
 
-UgvObservation describe_scan(const SensorFrame& frame, const Calibration& calibration, const LocalizerConfig& config,
-                             const DescriptorConfig& dcfg, const SemanticSource* semantics, std::optional<Surface>* surface) {
+UgvObservation describe_scan(const SensorFrame& frame, const Calibration& calibration,
+                             const LocalizerConfig& config, const DescriptorConfig& dcfg,
+                             const SemanticSource* semantics, std::optional<Surface>* surface) {
   const PointCloud& cloud = *frame.scan;
   const std::vector<int> obstacles = scan_obstacles(cloud.points, config.scan_obstacles);
   std::vector<std::uint8_t> obstacle_labels;
   if (config.method == Method::kRangeSemantic) {
     FrameLabels labels = semantics->frame_labels(frame, calibration, obstacles);
-    if (labels.points.size() != obstacles.size()) throw std::runtime_error("semantic source: wrong number of point labels");
+    if (labels.points.size() != obstacles.size())
+      throw std::runtime_error("semantic source: wrong number of point labels");
     obstacle_labels.reserve(obstacles.size());
     for (std::uint8_t l : labels.points) obstacle_labels.push_back(correct_label(l, true));
     *surface = labels.surface;
   }
   const int half = static_cast<int>(std::ceil(dcfg.max_range_m / dcfg.resolution_m)) + 2;
   ScanGrid grid = rasterize_scan(cloud.points, obstacles, obstacle_labels, dcfg.resolution_m, half);
-  if (config.method == Method::kRangeSemantic) label_crowns(grid, calibration.T_base_lidar.translation().z(), config.canopy);
+  if (config.method == Method::kRangeSemantic)
+    label_crowns(grid, calibration.T_base_lidar.translation().z(), config.canopy);
   UgvObservation obs;
   obs.descriptor = compute_descriptor(grid.obstacles, grid.labels, grid.center_px, dcfg);
   obs.obstacle_points = static_cast<int>(obstacles.size());
-  for (int i = 0; i < obs.descriptor.num_lines; ++i) obs.valid_labels += obs.descriptor.label[static_cast<std::size_t>(i)] != kInvalidLabel;
+  for (int i = 0; i < obs.descriptor.num_lines; ++i)
+    obs.valid_labels += obs.descriptor.label[static_cast<std::size_t>(i)] != kInvalidLabel;
   return obs;
 }
 
@@ -166,11 +190,11 @@ Eigen::Isometry3d map_pose(const Similarity2& T_map_slam, const StampedPose& sla
   return T;
 }
 
-
 }  // namespace
 
-FrameObservation observe_frame(const MapModel& map, const Calibration& calibration, const SensorFrame& frame,
-                               const LocalizerConfig& config, const SemanticSource* semantics,
+FrameObservation observe_frame(const MapModel& map, const Calibration& calibration,
+                               const SensorFrame& frame, const LocalizerConfig& config,
+                               const SemanticSource* semantics,
                                const std::vector<std::uint32_t>* wanted) {
   const auto t_frame = Clock::now();
   FrameObservation f;
@@ -189,14 +213,17 @@ FrameObservation observe_frame(const MapModel& map, const Calibration& calibrati
   const auto t_score = Clock::now();
   const bool gate = scfg.use_semantics && config.surface_gating && surface.has_value();
   if (scfg.use_semantics && config.surface_gating) f.surface = surface;
-  const std::vector<PixelScore> scores = wanted != nullptr ? score_map_at(map.descriptors, ugv.descriptor, scfg, *wanted)
-                                                           : score_map(map.descriptors, ugv.descriptor, scfg);
+  const std::vector<PixelScore> scores =
+      wanted != nullptr ? score_map_at(map.descriptors, ugv.descriptor, scfg, *wanted)
+                        : score_map(map.descriptors, ugv.descriptor, scfg);
   f.scores.resize(scores.size());
   f.shifts.resize(scores.size());
-  for (std::size_t i = 0; i < scores.size(); ++i) f.scores[i] = scores[i].score, f.shifts[i] = scores[i].shift;
+  for (std::size_t i = 0; i < scores.size(); ++i)
+    f.scores[i] = scores[i].score, f.shifts[i] = scores[i].shift;
   if (gate) gate_by_surface(map, *surface, f.scores);
   f.seconds_scoring = seconds_since(t_score);
-  f.best = static_cast<std::size_t>(std::max_element(f.scores.begin(), f.scores.end()) - f.scores.begin());
+  f.best = static_cast<std::size_t>(std::max_element(f.scores.begin(), f.scores.end()) -
+                                    f.scores.begin());
   const cv::Point best_px = map.descriptors.pixels[f.best];
   f.prediction_map = map.grid.pixel_to_map({best_px.x + 0.5, best_px.y + 0.5});
   f.best_score = f.scores[f.best];
@@ -205,7 +232,8 @@ FrameObservation observe_frame(const MapModel& map, const Calibration& calibrati
   return f;
 }
 
-Observations observe(const Dataset& dataset, const LocalizerConfig& config, const SemanticSource* semantics,
+Observations observe(const Dataset& dataset, const LocalizerConfig& config,
+                     const SemanticSource* semantics,
                      const std::function<void(std::size_t, std::size_t)>& progress) {
   Observations obs;
   obs.method = config.method;
@@ -215,7 +243,9 @@ Observations observe(const Dataset& dataset, const LocalizerConfig& config, cons
   obs.descriptors_from_cache = obs.map.descriptors_from_cache;
   const std::size_t n = dataset.frames().size();
   for (std::size_t k = 0; k < n; ++k) {
-    obs.frames.push_back(observe_frame(obs.map, dataset.calibration(), dataset.load_frame(k, config.method == Method::kRangeSemantic), config, semantics));
+    obs.frames.push_back(observe_frame(
+        obs.map, dataset.calibration(),
+        dataset.load_frame(k, config.method == Method::kRangeSemantic), config, semantics));
     if (progress) progress(k + 1, n);
   }
   return obs;
@@ -237,17 +267,20 @@ class PaperTracker final : public Tracker {
   FrameResult step(const FrameObservation& f, const StampedPose& slam) override {
     const MapGrid& grid = map_.grid;
     const double res = grid.resolution_m;
-    const Eigen::Matrix2d J = Eigen::Vector2d(1.0 / res, -1.0 / res).asDiagonal();  // map -> pixel axes
+    const Eigen::Matrix2d J =
+        Eigen::Vector2d(1.0 / res, -1.0 / res).asDiagonal();  // map -> pixel axes
     auto to_px = [&grid](const Eigen::Vector2d& p_map) { return grid.map_to_pixel(p_map); };
     const std::uint64_t k = frame_++;
     FrameResult fr;
     // §III-B: the prior from RANSAC + Procrustes over the previous predictions x̂_0..x̂_{t-1}.
     std::optional<Gaussian2> prior;
-    double yaw = f.has_scan ? f.heading_rad : last_yaw_;  // before a prior: the best shift's heading
+    double yaw =
+        f.has_scan ? f.heading_rad : last_yaw_;  // before a prior: the best shift's heading
     Eigen::Vector2d displacement_px = Eigen::Vector2d::Zero();
     const Eigen::Vector2d slam_now = xy(slam);
     if (static_cast<int>(predictions_.size()) >= config_.min_frames_for_prior) {
-      const RansacResult fit = ransac_align(slam_xy_, predictions_, config_.ransac, seed_ ^ (0x9E37ull * (k + 1)));
+      const RansacResult fit =
+          ransac_align(slam_xy_, predictions_, config_.ransac, seed_ ^ (0x9E37ull * (k + 1)));
       if (fit.converged) {
         fr.has_prior = true;
         fr.prior_inliers = static_cast<int>(fit.inliers.size());
@@ -256,7 +289,8 @@ class PaperTracker final : public Tracker {
         yaw = fit.T_dst_src.yaw_rad() + yaw_of(slam.T);
         // Decision: the displacement x̃_t − x̃_{t−1} is taken under the current fit, so a refit
         // between frames does not jump the particles.
-        if (previous_slam_) displacement_px = to_px(fr.prior_map) - to_px(fit.T_dst_src(*previous_slam_));
+        if (previous_slam_)
+          displacement_px = to_px(fr.prior_map) - to_px(fit.T_dst_src(*previous_slam_));
       }
     }
     previous_slam_ = slam_now;
@@ -281,7 +315,8 @@ class PaperTracker final : public Tracker {
     if (f.has_scan) {
       filter_.update(
           [&](const Eigen::Vector2d& y) {
-            const int c = static_cast<int>(std::floor(y.x())), r = static_cast<int>(std::floor(y.y()));
+            const int c = static_cast<int>(std::floor(y.x())),
+                      r = static_cast<int>(std::floor(y.y()));
             if (c < 0 || r < 0 || c >= index.cols || r >= index.rows) return 0.0;
             const int i = index.at<int>(r, c);
             return i < 0 ? 0.0 : static_cast<double>(f.scores[static_cast<std::size_t>(i)]);
@@ -306,13 +341,17 @@ class PaperTracker final : public Tracker {
     e.covariance_m2 = J.inverse() * cov_px * J.inverse().transpose();
     e.yaw_sigma_rad = prior ? 2.0 * M_PI / config_.descriptor.num_lines : M_PI;
     e.mode_mass = 1.0;
-    e.status = !fr.has_prior ? TrackStatus::kLocalizing : fr.relocalized ? TrackStatus::kLost : TrackStatus::kTracking;
+    e.status = !fr.has_prior    ? TrackStatus::kLocalizing
+               : fr.relocalized ? TrackStatus::kLost
+                                : TrackStatus::kTracking;
     return fr;
   }
 
-  // FULL: one fit on all correspondences of the mission so far, applied to the whole SLAM trajectory.
+  // FULL: one fit on all correspondences of the mission so far, applied to the whole SLAM
+  // trajectory.
   std::vector<StampedPose> full(const std::vector<StampedPose>& slam, int* inliers) const override {
-    const RansacResult fit = ransac_align(slam_xy_, predictions_, config_.ransac, seed_ ^ 0xF0110ull);
+    const RansacResult fit =
+        ransac_align(slam_xy_, predictions_, config_.ransac, seed_ ^ 0xF0110ull);
     if (inliers) *inliers = fit.converged ? static_cast<int>(fit.inliers.size()) : 0;
     std::vector<StampedPose> out;
     if (fit.converged)
@@ -344,24 +383,30 @@ Eigen::Isometry3d pose_at(const Eigen::Vector2d& p_map, double yaw_rad) {
 
 const char* status_name(TrackStatus s) {
   switch (s) {
-    case TrackStatus::kLocalizing: return "localizing";
-    case TrackStatus::kTracking: return "tracking";
-    case TrackStatus::kLost: return "lost";
+    case TrackStatus::kLocalizing:
+      return "localizing";
+    case TrackStatus::kTracking:
+      return "tracking";
+    case TrackStatus::kLost:
+      return "lost";
   }
   return "?";
 }
 
-std::unique_ptr<Tracker> make_tracker(const MapModel& map, const LocalizerConfig& config, std::uint64_t seed) {
+std::unique_ptr<Tracker> make_tracker(const MapModel& map, const LocalizerConfig& config,
+                                      std::uint64_t seed) {
   std::string why;
   if (!config.IsValid(&why)) throw std::invalid_argument("localizer config: " + why);
-  if (config.tracker == TrackerKind::kPaper) return std::make_unique<PaperTracker>(map, config, seed);
+  if (config.tracker == TrackerKind::kPaper)
+    return std::make_unique<PaperTracker>(map, config, seed);
   return make_grid_tracker(map, config);
 }
 
-LocalizationResult track(const Observations& obs, const std::vector<StampedPose>& slam, const LocalizerConfig& config,
-                         std::uint64_t seed) {
+LocalizationResult track(const Observations& obs, const std::vector<StampedPose>& slam,
+                         const LocalizerConfig& config, std::uint64_t seed) {
   const auto t_start = Clock::now();
-  if (slam.size() != obs.frames.size()) throw std::invalid_argument("track: one SLAM pose per frame");
+  if (slam.size() != obs.frames.size())
+    throw std::invalid_argument("track: one SLAM pose per frame");
   LocalizationResult result;
   const std::unique_ptr<Tracker> tracker = make_tracker(obs.map, config, seed);
   for (std::size_t k = 0; k < obs.frames.size(); ++k) {

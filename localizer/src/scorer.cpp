@@ -10,6 +10,9 @@
 // reference.
 #include "localizer/scorer.hpp"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -17,9 +20,6 @@
 #include <cstring>
 #include <memory>
 #include <stdexcept>
-
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
@@ -33,19 +33,26 @@ bool ScoreConfig::IsValid(std::string* why) const {
     if (why != nullptr) *why = msg;
     return false;
   };
-  if (!(range_quantum_m > 0.0) || !std::isfinite(range_quantum_m)) return fail("range_quantum_m must be > 0");
-  if (!(range_threshold_m > 0.0) || !std::isfinite(range_threshold_m)) return fail("range_threshold_m must be > 0");
+  if (!(range_quantum_m > 0.0) || !std::isfinite(range_quantum_m))
+    return fail("range_quantum_m must be > 0");
+  if (!(range_threshold_m > 0.0) || !std::isfinite(range_threshold_m))
+    return fail("range_threshold_m must be > 0");
   const double q = std::round(range_threshold_m / range_quantum_m);
   if (q < 1.0 || q > 255.0) return fail("range_threshold_m / range_quantum_m must round to 1..255");
   const double qp = std::round(passed_threshold_m / range_quantum_m);
   if (!std::isfinite(passed_threshold_m) || qp < 1.0 || qp > 255.0)
     return fail("passed_threshold_m / range_quantum_m must round to 1..255");
-  if (!(semantic_weight >= 0.0 && semantic_weight <= 60.0)) return fail("semantic_weight must be in [0, 60]");
+  if (!(semantic_weight >= 0.0 && semantic_weight <= 60.0))
+    return fail("semantic_weight must be in [0, 60]");
   return true;
 }
 
-int ScoreConfig::threshold_q() const { return static_cast<int>(std::round(range_threshold_m / range_quantum_m)); }
-int ScoreConfig::passed_threshold_q() const { return static_cast<int>(std::round(passed_threshold_m / range_quantum_m)); }
+int ScoreConfig::threshold_q() const {
+  return static_cast<int>(std::round(range_threshold_m / range_quantum_m));
+}
+int ScoreConfig::passed_threshold_q() const {
+  return static_cast<int>(std::round(passed_threshold_m / range_quantum_m));
+}
 
 namespace {
 
@@ -60,8 +67,10 @@ bool range_match(std::uint8_t a, std::uint8_t b, int threshold_q) {
 
 // Map line with a passed range: the range matches within d_th, or the passed range within its own
 // threshold.
-bool line_match(std::uint8_t ugv, std::uint8_t map_range, std::uint8_t map_passed, int threshold_q, int passed_q) {
-  return range_match(ugv, map_range, threshold_q) || (map_passed != kInvalidRange && range_match(ugv, map_passed, passed_q));
+bool line_match(std::uint8_t ugv, std::uint8_t map_range, std::uint8_t map_passed, int threshold_q,
+                int passed_q) {
+  return range_match(ugv, map_range, threshold_q) ||
+         (map_passed != kInvalidRange && range_match(ugv, map_passed, passed_q));
 }
 
 // Eq. (2): equal and both valid.
@@ -73,10 +82,10 @@ float make_score(int cr, int cs, double gamma) { return static_cast<float>(cr + 
 // What every path needs to know about one UGV descriptor.
 struct Weights {
   int n = 0;
-  int v = 0;            // valid UGV labels
-  bool sem = false;     // use_semantics && v > 0
-  int a = 1, b = 0;     // s = cr + (b / a) cs: the paper's a = v, b = N; a fixed gamma: a = 16
-  double gamma = 0.0;   // b / a, or 0
+  int v = 0;           // valid UGV labels
+  bool sem = false;    // use_semantics && v > 0
+  int a = 1, b = 0;    // s = cr + (b / a) cs: the paper's a = v, b = N; a fixed gamma: a = 16
+  double gamma = 0.0;  // b / a, or 0
   int key(int cr, int cs) const { return sem ? a * cr + b * cs : cr; }  // a * s, exact (< 2^16)
 };
 
@@ -87,30 +96,38 @@ Weights make_weights(const Descriptor& ugv, const ScoreConfig& config) {
   w.sem = config.use_semantics && w.v > 0;
   if (w.sem) {
     w.a = config.semantic_weight > 0.0 ? 16 : w.v;
-    w.b = config.semantic_weight > 0.0 ? static_cast<int>(std::lround(16.0 * config.semantic_weight)) : w.n;
+    w.b = config.semantic_weight > 0.0
+              ? static_cast<int>(std::lround(16.0 * config.semantic_weight))
+              : w.n;
     w.gamma = static_cast<double>(w.b) / w.a;
   }
   return w;
 }
 
-void check_inputs(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config, const char* where) {
+void check_inputs(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
+                  const char* where) {
   std::string why;
-  if (!config.IsValid(&why)) throw std::runtime_error(std::string(where) + ": invalid ScoreConfig: " + why);
+  if (!config.IsValid(&why))
+    throw std::runtime_error(std::string(where) + ": invalid ScoreConfig: " + why);
   if (ugv.num_lines < 1 || ugv.num_lines > kDescriptorStride || ugv.num_lines != map.num_lines)
-    throw std::runtime_error(std::string(where) + ": UGV and map descriptors need the same num_lines in 1..64");
+    throw std::runtime_error(std::string(where) +
+                             ": UGV and map descriptors need the same num_lines in 1..64");
   const std::size_t bytes = map.pixels.size() * kDescriptorStride;
-  if (map.range.size() != bytes || map.label.size() != bytes || (!map.passed.empty() && map.passed.size() != bytes))
-    throw std::runtime_error(std::string(where) + ": MapDescriptors range/label/passed sizes do not match pixels");
+  if (map.range.size() != bytes || map.label.size() != bytes ||
+      (!map.passed.empty() && map.passed.size() != bytes))
+    throw std::runtime_error(std::string(where) +
+                             ": MapDescriptors range/label/passed sizes do not match pixels");
 }
 
 // Per-frame tables (about 70 KB; read-only while scoring, shared by all threads).
 struct Frame {
   Weights w;
-  std::vector<std::uint8_t> range_table;   // [256][kRow] delta_range of map value a vs window x
-  std::vector<std::uint8_t> passed_table;  // the same for a passed range (row kInvalidRange: 0), if needed
+  std::vector<std::uint8_t> range_table;  // [256][kRow] delta_range of map value a vs window x
+  std::vector<std::uint8_t>
+      passed_table;  // the same for a passed range (row kInvalidRange: 0), if needed
   std::vector<std::uint8_t> sem_line, sem_label;  // UGV lines with a valid label, and the label
-  std::array<std::uint8_t, 256> range_any{};   // map value matches some UGV line (upper bound)
-  std::array<std::uint8_t, 256> passed_any{};  // the same for a passed range
+  std::array<std::uint8_t, 256> range_any{};      // map value matches some UGV line (upper bound)
+  std::array<std::uint8_t, 256> passed_any{};     // the same for a passed range
   std::array<std::int16_t, kDescriptorStride> lane_mask{};  // -1 for shifts < N
 };
 
@@ -119,7 +136,8 @@ struct Frame {
 int window_line(int x, int n) { return (((n - 1 - x) % n) + n) % n; }
 
 // with_passed: the map has passed ranges, so the passed tables are needed.
-std::unique_ptr<Frame> make_frame(const Descriptor& ugv, const ScoreConfig& config, bool with_passed) {
+std::unique_ptr<Frame> make_frame(const Descriptor& ugv, const ScoreConfig& config,
+                                  bool with_passed) {
   auto f = std::make_unique<Frame>();
   f->w = make_weights(ugv, config);
   const int n = f->w.n, th = config.threshold_q();
@@ -129,15 +147,18 @@ std::unique_ptr<Frame> make_frame(const Descriptor& ugv, const ScoreConfig& conf
       const auto m = range_match(static_cast<std::uint8_t>(a), ugv.range[window_line(x, n)], th);
       f->range_table[a * kRow + x] = m ? 1 : 0;
     }
-    for (int i = 0; i < n; ++i) f->range_any[a] |= range_match(static_cast<std::uint8_t>(a), ugv.range[i], th) ? 1 : 0;
+    for (int i = 0; i < n; ++i)
+      f->range_any[a] |= range_match(static_cast<std::uint8_t>(a), ugv.range[i], th) ? 1 : 0;
   }
   if (with_passed) {  // a passed range is a valid range (kInvalidRange there means "none")
     const int pth = config.passed_threshold_q();
     f->passed_table.assign(256 * kRow, 0);
     for (int a = 0; a < kInvalidRange; ++a) {
       for (int x = 0; x < n + kDescriptorStride - 1; ++x)
-        f->passed_table[a * kRow + x] = range_match(static_cast<std::uint8_t>(a), ugv.range[window_line(x, n)], pth) ? 1 : 0;
-      for (int i = 0; i < n; ++i) f->passed_any[a] |= range_match(static_cast<std::uint8_t>(a), ugv.range[i], pth) ? 1 : 0;
+        f->passed_table[a * kRow + x] =
+            range_match(static_cast<std::uint8_t>(a), ugv.range[window_line(x, n)], pth) ? 1 : 0;
+      for (int i = 0; i < n; ++i)
+        f->passed_any[a] |= range_match(static_cast<std::uint8_t>(a), ugv.range[i], pth) ? 1 : 0;
     }
   }
   for (int i = 0; i < n && f->w.sem; ++i) {
@@ -152,7 +173,8 @@ std::unique_ptr<Frame> make_frame(const Descriptor& ugv, const ScoreConfig& conf
 // out[x] = label[x mod N] for x < N + 63 (out: kRepeated bytes), by copies of the 64-byte line.
 constexpr int kRepeated = 192;
 void repeat_labels(const std::uint8_t* label, int n, std::uint8_t* out) {
-  for (int offset = 0; offset < n + kDescriptorStride - 1; offset += n) std::memcpy(out + offset, label, kDescriptorStride);
+  for (int offset = 0; offset < n + kDescriptorStride - 1; offset += n)
+    std::memcpy(out + offset, label, kDescriptorStride);
 }
 
 struct Eval {
@@ -173,7 +195,8 @@ Eval pick_best(const Weights& w, const std::uint8_t* cr, const std::uint8_t* cs)
 // Kernels: `repeated` = repeat_labels of the pixel's labels (read only with semantics).
 // Portable kernel: 64 uint8 counters per pixel, one per shift.
 template <bool kSem, bool kPassed>
-Eval eval_portable(const Frame& f, const std::uint8_t* range, const std::uint8_t* passed, const std::uint8_t* repeated) {
+Eval eval_portable(const Frame& f, const std::uint8_t* range, const std::uint8_t* passed,
+                   const std::uint8_t* repeated) {
   constexpr int kWords = kDescriptorStride / 8;
   std::uint64_t acc[kWords] = {};  // 8 counters per word; counts <= 64 never carry
   const int n = f.w.n;
@@ -207,8 +230,9 @@ Eval eval_portable(const Frame& f, const std::uint8_t* range, const std::uint8_t
       for (int w = 0; w < kWords; ++w) {
         std::uint64_t word = 0;
         std::memcpy(&word, window + 8 * w, 8);
-        const std::uint64_t x = word ^ l;                    // byte 0 where equal
-        const std::uint64_t nonzero = ((x & kLow7) + kLow7) | x;  // high bit set iff byte != 0 (exact)
+        const std::uint64_t x = word ^ l;  // byte 0 where equal
+        const std::uint64_t nonzero =
+            ((x & kLow7) + kLow7) | x;  // high bit set iff byte != 0 (exact)
         acc_s[w] += (~nonzero >> 7) & kOnes;
       }
     }
@@ -226,8 +250,9 @@ __attribute__((target("avx2"))) inline __m256i load32(const std::uint8_t* p) {
 
 // The same counts with two 32-lane registers, and the argmax of the keys in 16-bit lanes.
 template <bool kSem, bool kPassed>
-__attribute__((target("avx2"))) Eval eval_avx2(const Frame& f, const std::uint8_t* range, const std::uint8_t* passed,
-                                                 const std::uint8_t* repeated) {
+__attribute__((target("avx2"))) Eval eval_avx2(const Frame& f, const std::uint8_t* range,
+                                               const std::uint8_t* passed,
+                                               const std::uint8_t* repeated) {
   __m256i r0 = _mm256_setzero_si256(), r1 = r0, s0 = r0, s1 = r0;
   const int n = f.w.n;
   for (int j = 0; j < n; ++j) {
@@ -237,10 +262,11 @@ __attribute__((target("avx2"))) Eval eval_avx2(const Frame& f, const std::uint8_
   }
   if constexpr (kPassed) {  // lines with a passed range add what their range did not match
     const __m256i none = _mm256_set1_epi8(static_cast<char>(kInvalidRange));
-    std::uint64_t lines =
-        ~(std::uint64_t{static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi8(load32(passed), none)))} |
-          std::uint64_t{static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi8(load32(passed + 32), none)))}
-              << 32);
+    std::uint64_t lines = ~(std::uint64_t{static_cast<std::uint32_t>(
+                                _mm256_movemask_epi8(_mm256_cmpeq_epi8(load32(passed), none)))} |
+                            std::uint64_t{static_cast<std::uint32_t>(
+                                _mm256_movemask_epi8(_mm256_cmpeq_epi8(load32(passed + 32), none)))}
+                                << 32);
     if (n < 64) lines &= (std::uint64_t{1} << n) - 1;
     for (; lines != 0; lines &= lines - 1) {
       const int j = __builtin_ctzll(lines);
@@ -266,32 +292,42 @@ __attribute__((target("avx2"))) Eval eval_avx2(const Frame& f, const std::uint8_
   // keys[k] = a * cr + b * cs (or cr), 16-bit, zero for shifts >= N.
   __m256i keys[4];
   for (int q = 0; q < 4; ++q) {
-    const __m256i c = _mm256_cvtepu8_epi16(_mm_load_si128(reinterpret_cast<const __m128i*>(cr + 16 * q)));
+    const __m256i c =
+        _mm256_cvtepu8_epi16(_mm_load_si128(reinterpret_cast<const __m128i*>(cr + 16 * q)));
     __m256i k = c;
     if constexpr (kSem) {
-      const __m256i s = _mm256_cvtepu8_epi16(_mm_load_si128(reinterpret_cast<const __m128i*>(cs + 16 * q)));
+      const __m256i s =
+          _mm256_cvtepu8_epi16(_mm_load_si128(reinterpret_cast<const __m128i*>(cs + 16 * q)));
       k = _mm256_add_epi16(_mm256_mullo_epi16(c, _mm256_set1_epi16(static_cast<short>(f.w.a))),
                            _mm256_mullo_epi16(s, _mm256_set1_epi16(static_cast<short>(f.w.b))));
     }
-    const __m256i mask = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(f.lane_mask.data() + 16 * q));
+    const __m256i mask =
+        _mm256_loadu_si256(reinterpret_cast<const __m256i*>(f.lane_mask.data() + 16 * q));
     keys[q] = _mm256_and_si256(k, mask);
   }
-  const __m256i m = _mm256_max_epu16(_mm256_max_epu16(keys[0], keys[1]), _mm256_max_epu16(keys[2], keys[3]));
+  const __m256i m =
+      _mm256_max_epu16(_mm256_max_epu16(keys[0], keys[1]), _mm256_max_epu16(keys[2], keys[3]));
   const __m128i m8 = _mm_max_epu16(_mm256_castsi256_si128(m), _mm256_extracti128_si256(m, 1));
-  const __m128i inv_min = _mm_minpos_epu16(_mm_xor_si128(m8, _mm_set1_epi16(-1)));  // min of ~key = max key
+  const __m128i inv_min =
+      _mm_minpos_epu16(_mm_xor_si128(m8, _mm_set1_epi16(-1)));  // min of ~key = max key
   const int max_key = 0xFFFF - (_mm_cvtsi128_si32(inv_min) & 0xFFFF);
   const __m256i bmax = _mm256_set1_epi16(static_cast<short>(max_key));
   std::uint64_t lo = 0, hi = 0;  // 2 mask bits per 16-bit lane
   lo |= static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi16(keys[0], bmax)));
-  lo |= std::uint64_t{static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi16(keys[1], bmax)))} << 32;
+  lo |= std::uint64_t{static_cast<std::uint32_t>(
+            _mm256_movemask_epi8(_mm256_cmpeq_epi16(keys[1], bmax)))}
+        << 32;
   hi |= static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi16(keys[2], bmax)));
-  hi |= std::uint64_t{static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi16(keys[3], bmax)))} << 32;
+  hi |= std::uint64_t{static_cast<std::uint32_t>(
+            _mm256_movemask_epi8(_mm256_cmpeq_epi16(keys[3], bmax)))}
+        << 32;
   const int k = lo != 0 ? __builtin_ctzll(lo) / 2 : 32 + __builtin_ctzll(hi) / 2;
   return Eval{cr[k], kSem ? cs[k] : 0, k, max_key};
 }
 #endif
 
-using EvalFn = Eval (*)(const Frame&, const std::uint8_t*, const std::uint8_t*, const std::uint8_t*);
+using EvalFn = Eval (*)(const Frame&, const std::uint8_t*, const std::uint8_t*,
+                        const std::uint8_t*);
 
 EvalFn choose_kernel(const Frame& f, bool passed, detail::ScoreKernel kernel) {
   if (kernel == detail::ScoreKernel::kAuto)
@@ -319,7 +355,8 @@ const std::uint8_t* passed_of(const MapDescriptors& map, std::size_t p) {
 // cost more than it pruned on the benchmark map.)
 int upper_bound_key(const Frame& f, const std::uint8_t* range, const std::uint8_t* passed) {
   int ub_r = 0;
-  for (int j = 0; j < f.w.n; ++j) ub_r += f.range_any[range[j]] | (passed != nullptr ? f.passed_any[passed[j]] : 0);
+  for (int j = 0; j < f.w.n; ++j)
+    ub_r += f.range_any[range[j]] | (passed != nullptr ? f.passed_any[passed[j]] : 0);
   return f.w.key(ub_r, f.w.v);
 }
 
@@ -342,48 +379,61 @@ namespace {
 
 // Scores the pixels index(0..count-1) into out (TBB over them).
 template <class Index>
-void score_pixels(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config, detail::ScoreKernel kernel,
-                  std::size_t count, Index index, std::vector<PixelScore>& out) {
+void score_pixels(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
+                  detail::ScoreKernel kernel, std::size_t count, Index index,
+                  std::vector<PixelScore>& out) {
   const auto frame = make_frame(ugv, config, !map.passed.empty());
   const EvalFn eval = choose_kernel(*frame, !map.passed.empty(), kernel);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 2048), [&](const tbb::blocked_range<std::size_t>& b) {
-    // Labels are repeated one pixel ahead, so the loads never wait for just-written bytes.
-    alignas(64) std::uint8_t repeated[2][kRepeated];
-    if (frame->w.sem) repeat_labels(map.label_of(index(b.begin())), frame->w.n, repeated[0]);
-    for (std::size_t k = b.begin(); k != b.end(); ++k) {
-      const std::size_t slot = (k - b.begin()) & 1, p = index(k);
-      if (frame->w.sem && k + 1 != b.end()) repeat_labels(map.label_of(index(k + 1)), frame->w.n, repeated[slot ^ 1]);
-      const Eval e = eval(*frame, map.range_of(p), passed_of(map, p), repeated[slot]);
-      out[p] = PixelScore{make_score(e.cr, e.cs, frame->w.gamma), static_cast<std::uint8_t>(e.shift)};
-    }
-  });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 2048),
+                    [&](const tbb::blocked_range<std::size_t>& b) {
+                      // Labels are repeated one pixel ahead, so the loads never wait for
+                      // just-written bytes.
+                      alignas(64) std::uint8_t repeated[2][kRepeated];
+                      if (frame->w.sem)
+                        repeat_labels(map.label_of(index(b.begin())), frame->w.n, repeated[0]);
+                      for (std::size_t k = b.begin(); k != b.end(); ++k) {
+                        const std::size_t slot = (k - b.begin()) & 1, p = index(k);
+                        if (frame->w.sem && k + 1 != b.end())
+                          repeat_labels(map.label_of(index(k + 1)), frame->w.n, repeated[slot ^ 1]);
+                        const Eval e =
+                            eval(*frame, map.range_of(p), passed_of(map, p), repeated[slot]);
+                        out[p] = PixelScore{make_score(e.cr, e.cs, frame->w.gamma),
+                                            static_cast<std::uint8_t>(e.shift)};
+                      }
+                    });
 }
 
 }  // namespace
 
 namespace detail {
 
-std::vector<PixelScore> score_map_with(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
-                                       ScoreKernel kernel) {
+std::vector<PixelScore> score_map_with(const MapDescriptors& map, const Descriptor& ugv,
+                                       const ScoreConfig& config, ScoreKernel kernel) {
   check_inputs(map, ugv, config, "score_map");
   std::vector<PixelScore> out(map.size());
-  score_pixels(map, ugv, config, kernel, map.size(), [](std::size_t k) { return k; }, out);
+  score_pixels(
+      map, ugv, config, kernel, map.size(), [](std::size_t k) { return k; }, out);
   return out;
 }
 
-std::vector<PixelScore> score_map_at_with(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
-                                          const std::vector<std::uint32_t>& at, ScoreKernel kernel) {
+std::vector<PixelScore> score_map_at_with(const MapDescriptors& map, const Descriptor& ugv,
+                                          const ScoreConfig& config,
+                                          const std::vector<std::uint32_t>& at,
+                                          ScoreKernel kernel) {
   check_inputs(map, ugv, config, "score_map_at");
   for (std::size_t k = 0; k < at.size(); ++k)
     if (at[k] >= map.size() || (k > 0 && at[k] <= at[k - 1]))
-      throw std::runtime_error("score_map_at: pixel indices must be ascending and below the map's size");
+      throw std::runtime_error(
+          "score_map_at: pixel indices must be ascending and below the map's size");
   std::vector<PixelScore> out(map.size(), PixelScore{kNotScored, 0});
-  score_pixels(map, ugv, config, kernel, at.size(), [&at](std::size_t k) { return std::size_t{at[k]}; }, out);
+  score_pixels(
+      map, ugv, config, kernel, at.size(), [&at](std::size_t k) { return std::size_t{at[k]}; },
+      out);
   return out;
 }
 
-BestScore best_score_with(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
-                          ScoreKernel kernel) {
+BestScore best_score_with(const MapDescriptors& map, const Descriptor& ugv,
+                          const ScoreConfig& config, ScoreKernel kernel) {
   check_inputs(map, ugv, config, "best_score");
   if (map.size() == 0) throw std::runtime_error("best_score: the map has no descriptors");
   const auto frame = make_frame(ugv, config, !map.passed.empty());
@@ -421,7 +471,8 @@ BestScore best_score_with(const MapDescriptors& map, const Descriptor& ugv, cons
 
 }  // namespace detail
 
-std::vector<PixelScore> score_reference(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config) {
+std::vector<PixelScore> score_reference(const MapDescriptors& map, const Descriptor& ugv,
+                                        const ScoreConfig& config) {
   check_inputs(map, ugv, config, "score_reference");
   const Weights w = make_weights(ugv, config);
   const int n = w.n, th = config.threshold_q(), pth = config.passed_threshold_q();
@@ -434,8 +485,9 @@ std::vector<PixelScore> score_reference(const MapDescriptors& map, const Descrip
     for (int k = 0; k < n; ++k) {  // Eq. (4): max over headings
       int cr = 0, cs = 0;
       for (int i = 0, j = k; i < n; ++i, j = j + 1 == n ? 0 : j + 1) {  // j = (i + k) mod N
-        const bool match = passed != nullptr ? line_match(ugv.range[i], range[j], passed[j], th, pth)
-                                             : range_match(ugv.range[i], range[j], th);
+        const bool match = passed != nullptr
+                               ? line_match(ugv.range[i], range[j], passed[j], th, pth)
+                               : range_match(ugv.range[i], range[j], th);
         cr += match ? 1 : 0;
         cs += w.sem && label_match(ugv.label[i], label[j]) ? 1 : 0;
       }
@@ -449,11 +501,13 @@ std::vector<PixelScore> score_reference(const MapDescriptors& map, const Descrip
   return out;
 }
 
-std::vector<PixelScore> score_map(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config) {
+std::vector<PixelScore> score_map(const MapDescriptors& map, const Descriptor& ugv,
+                                  const ScoreConfig& config) {
   return detail::score_map_with(map, ugv, config, detail::ScoreKernel::kAuto);
 }
 
-std::vector<PixelScore> score_map_at(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
+std::vector<PixelScore> score_map_at(const MapDescriptors& map, const Descriptor& ugv,
+                                     const ScoreConfig& config,
                                      const std::vector<std::uint32_t>& at) {
   return detail::score_map_at_with(map, ugv, config, at, detail::ScoreKernel::kAuto);
 }

@@ -1,8 +1,5 @@
 #include "localizer/segmentation.hpp"
 
-#include "localizer/flat_forest.hpp"
-#include "localizer/rng.hpp"
-
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -15,6 +12,8 @@
 #include <stdexcept>
 
 #include "localizer/dataset.hpp"
+#include "localizer/flat_forest.hpp"
+#include "localizer/rng.hpp"
 #include "localizer/semantics.hpp"
 
 namespace localizer {
@@ -67,7 +66,8 @@ void colour_texture_features(const cv::Mat& bgr, std::vector<cv::Mat>& out) {
 
 cv::Mat to_training_labels(const cv::Mat& dataset_labels, SegmentationDomain domain) {
   cv::Mat lut(1, 256, CV_8U);
-  for (int i = 0; i < 256; ++i) lut.at<std::uint8_t>(i) = training_label(static_cast<std::uint8_t>(i), domain);
+  for (int i = 0; i < 256; ++i)
+    lut.at<std::uint8_t>(i) = training_label(static_cast<std::uint8_t>(i), domain);
   cv::Mat out;
   cv::LUT(dataset_labels, lut, out);
   return out;
@@ -101,12 +101,15 @@ std::map<int, double> keep_probabilities(const std::map<int, std::size_t>& count
 }
 
 void check_image(const LabelledImage& im, bool need_labels) {
-  if (im.bgr.empty() || im.bgr.type() != CV_8UC3) throw std::invalid_argument("segmenter: images must be CV_8UC3");
+  if (im.bgr.empty() || im.bgr.type() != CV_8UC3)
+    throw std::invalid_argument("segmenter: images must be CV_8UC3");
   if (need_labels && (im.labels.type() != CV_8U || im.labels.size() != im.bgr.size()))
     throw std::invalid_argument("segmenter: labels must be CV_8U of the image's size");
 }
 
-const char* domain_name(SegmentationDomain d) { return d == SegmentationDomain::kAerial ? "aerial" : "ground"; }
+const char* domain_name(SegmentationDomain d) {
+  return d == SegmentationDomain::kAerial ? "aerial" : "ground";
+}
 
 std::vector<std::string> split_csv(const std::string& line) {
   std::vector<std::string> cells;
@@ -121,24 +124,32 @@ std::vector<std::string> split_csv(const std::string& line) {
 
 std::uint8_t training_label(std::uint8_t dataset_class, SegmentationDomain domain) {
   if (dataset_class == 0) return domain == SegmentationDomain::kGround ? kSkyLabel : kIgnoreLabel;
-  if (dataset_class == kShadowLabel) return domain == SegmentationDomain::kAerial ? kShadowLabel : kIgnoreLabel;
+  if (dataset_class == kShadowLabel)
+    return domain == SegmentationDomain::kAerial ? kShadowLabel : kIgnoreLabel;
   const std::uint8_t m = match_class(dataset_class);
   return m == kUnknownClass ? kIgnoreLabel : m;
 }
 
 bool SegmenterConfig::IsValid(std::string* why) const {
-  auto fail = [why](const std::string& m) { if (why) *why = m; return false; };
+  auto fail = [why](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
   if (samples < 100 || samples > 2000000) return fail("samples must be in [100, 2e6]");
   if (num_trees < 1 || num_trees > 1000) return fail("num_trees must be in [1, 1000]");
   if (max_depth < 1 || max_depth > 30) return fail("max_depth must be in [1, 30]");
   if (min_sample_count < 1) return fail("min_sample_count must be >= 1");
   if (active_var_count < 1) return fail("active_var_count must be >= 1");
-  if (mode_window_px < 1 || mode_window_px % 2 == 0 || mode_window_px > 31) return fail("mode_window_px must be odd, in [1, 31]");
-  if (!(ground_scale > 0.05 && ground_scale <= 1.0)) return fail("ground_scale must be in (0.05, 1]");
+  if (mode_window_px < 1 || mode_window_px % 2 == 0 || mode_window_px > 31)
+    return fail("mode_window_px must be odd, in [1, 31]");
+  if (!(ground_scale > 0.05 && ground_scale <= 1.0))
+    return fail("ground_scale must be in (0.05, 1]");
   return true;
 }
 
-int num_features(SegmentationDomain domain) { return domain == SegmentationDomain::kAerial ? 10 : 11; }
+int num_features(SegmentationDomain domain) {
+  return domain == SegmentationDomain::kAerial ? 10 : 11;
+}
 
 cv::Mat pixel_features(const cv::Mat& bgr, SegmentationDomain domain) {
   CV_Assert(bgr.type() == CV_8UC3);
@@ -165,7 +176,8 @@ cv::Mat mode_filter(const cv::Mat& labels, int window_px) {
     if (!present[static_cast<std::size_t>(l)]) continue;
     cv::Mat indicator, count;
     cv::Mat(labels == l).convertTo(indicator, CV_32F, 1.0 / 255.0);
-    cv::boxFilter(indicator, count, -1, cv::Size(window_px, window_px), cv::Point(-1, -1), false, cv::BORDER_REFLECT);
+    cv::boxFilter(indicator, count, -1, cv::Size(window_px, window_px), cv::Point(-1, -1), false,
+                  cv::BORDER_REFLECT);
     for (int r = 0; r < labels.rows; ++r) {
       const float* n = count.ptr<float>(r);
       float* bn = best_count.ptr<float>(r);
@@ -177,8 +189,8 @@ cv::Mat mode_filter(const cv::Mat& labels, int window_px) {
   return best;
 }
 
-SegmenterModel SegmenterModel::train(const std::vector<LabelledImage>& images_in, SegmentationDomain domain,
-                                     const SegmenterConfig& config) {
+SegmenterModel SegmenterModel::train(const std::vector<LabelledImage>& images_in,
+                                     SegmentationDomain domain, const SegmenterConfig& config) {
   std::string why;
   if (!config.IsValid(&why)) throw std::invalid_argument("segmenter config: " + why);
   if (images_in.empty()) throw std::invalid_argument("segmenter: no training images");
@@ -192,8 +204,10 @@ SegmenterModel SegmenterModel::train(const std::vector<LabelledImage>& images_in
   for (const LabelledImage& im : images)
     for (int r = 0; r < im.labels.rows; ++r)
       for (int c = 0; c < im.labels.cols; ++c)
-        if (im.labels.at<std::uint8_t>(r, c) != kIgnoreLabel) ++counts[im.labels.at<std::uint8_t>(r, c)];
-  if (counts.size() < 2) throw std::invalid_argument("segmenter: training data needs at least two classes");
+        if (im.labels.at<std::uint8_t>(r, c) != kIgnoreLabel)
+          ++counts[im.labels.at<std::uint8_t>(r, c)];
+  if (counts.size() < 2)
+    throw std::invalid_argument("segmenter: training data needs at least two classes");
   const std::map<int, double> keep = keep_probabilities(counts, config.samples);
 
   const int nf = num_features(domain);
@@ -203,7 +217,9 @@ SegmenterModel SegmenterModel::train(const std::vector<LabelledImage>& images_in
     const cv::Mat labels = images[i].labels.reshape(1, static_cast<int>(images[i].labels.total()));
     for (int p = 0; p < features.rows; ++p) {
       const int l = labels.at<std::uint8_t>(p);
-      if (l == kIgnoreLabel || unit_hash(config.seed, i, static_cast<std::uint64_t>(p)) >= keep.at(l)) continue;
+      if (l == kIgnoreLabel ||
+          unit_hash(config.seed, i, static_cast<std::uint64_t>(p)) >= keep.at(l))
+        continue;
       samples.push_back(features.row(p));
       responses.push_back(l);
     }
@@ -211,7 +227,8 @@ SegmenterModel SegmenterModel::train(const std::vector<LabelledImage>& images_in
   cv::Mat var_type(1, nf + 1, CV_8U, cv::Scalar(cv::ml::VAR_ORDERED));
   var_type.at<std::uint8_t>(nf) = cv::ml::VAR_CATEGORICAL;
   const cv::Ptr<cv::ml::TrainData> data =
-      cv::ml::TrainData::create(samples, cv::ml::ROW_SAMPLE, responses, cv::noArray(), cv::noArray(), cv::noArray(), var_type);
+      cv::ml::TrainData::create(samples, cv::ml::ROW_SAMPLE, responses, cv::noArray(),
+                                cv::noArray(), cv::noArray(), var_type);
 
   SegmenterModel model;
   model.domain_ = domain;
@@ -225,7 +242,8 @@ SegmenterModel SegmenterModel::train(const std::vector<LabelledImage>& images_in
   model.forest_->setMaxCategories(16);
   model.forest_->setCalculateVarImportance(false);
   model.forest_->setActiveVarCount(std::min(config.active_var_count, nf));
-  model.forest_->setTermCriteria(cv::TermCriteria(cv::TermCriteria::MAX_ITER, config.num_trees, 0.0));
+  model.forest_->setTermCriteria(
+      cv::TermCriteria(cv::TermCriteria::MAX_ITER, config.num_trees, 0.0));
   cv::theRNG().state = config.seed;  // RTrees draws its bootstrap samples and split variables here
   if (!model.forest_->train(data)) throw std::invalid_argument("segmenter: RTrees training failed");
   model.flat_ = std::make_shared<const FlatForest>(*model.forest_, FlatForest::inputs_of(*data));
@@ -241,7 +259,8 @@ cv::Mat SegmenterModel::predict_features(const cv::Mat& features, cv::Size size)
 
 cv::Mat SegmenterModel::segment(const cv::Mat& bgr) const {
   check_image({bgr, {}}, false);
-  if (domain_ == SegmentationDomain::kAerial) return predict_features(pixel_features(bgr, domain_), bgr.size());
+  if (domain_ == SegmentationDomain::kAerial)
+    return predict_features(pixel_features(bgr, domain_), bgr.size());
   const LabelledImage small = scaled({bgr, {}}, domain_, ground_scale_);
   const cv::Mat labels = predict_features(pixel_features(small.bgr, domain_), small.bgr.size());
   if (labels.size() == bgr.size()) return labels;
@@ -265,20 +284,25 @@ std::vector<int> nearest_source(int from, int to) {
 // borderInterpolate(i - r, n, BORDER_REFLECT) for i in [0, n + 2r): a window's reflected indices.
 std::vector<int> reflected(int n, int r) {
   std::vector<int> out(static_cast<std::size_t>(n + 2 * r));
-  for (int i = 0; i < n + 2 * r; ++i) out[static_cast<std::size_t>(i)] = cv::borderInterpolate(i - r, n, cv::BORDER_REFLECT);
+  for (int i = 0; i < n + 2 * r; ++i)
+    out[static_cast<std::size_t>(i)] = cv::borderInterpolate(i - r, n, cv::BORDER_REFLECT);
   return out;
 }
 
 }  // namespace
 
-std::vector<std::uint8_t> SegmenterModel::segment_at(const cv::Mat& bgr, const std::vector<cv::Point>& pixels) const {
+std::vector<std::uint8_t> SegmenterModel::segment_at(const cv::Mat& bgr,
+                                                     const std::vector<cv::Point>& pixels) const {
   check_image({bgr, {}}, false);
   for (const cv::Point& p : pixels)
     if (p.x < 0 || p.y < 0 || p.x >= bgr.cols || p.y >= bgr.rows)
-      throw std::invalid_argument("segment_at: pixel (" + std::to_string(p.x) + ", " + std::to_string(p.y) +
-                                  ") outside the " + std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows) + " image");
-  // What segment() sees: the downscaled image, its size, and which of its pixels each image pixel reads.
-  const cv::Mat small = domain_ == SegmentationDomain::kAerial ? bgr : scaled({bgr, {}}, domain_, ground_scale_).bgr;
+      throw std::invalid_argument(
+          "segment_at: pixel (" + std::to_string(p.x) + ", " + std::to_string(p.y) +
+          ") outside the " + std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows) + " image");
+  // What segment() sees: the downscaled image, its size, and which of its pixels each image pixel
+  // reads.
+  const cv::Mat small =
+      domain_ == SegmentationDomain::kAerial ? bgr : scaled({bgr, {}}, domain_, ground_scale_).bgr;
   const int w = small.cols, h = small.rows, r = mode_window_px_ / 2;
   std::vector<int> map_x, map_y;
   if (small.size() == bgr.size()) {
@@ -316,7 +340,8 @@ std::vector<std::uint8_t> SegmenterModel::segment_at(const cv::Mat& bgr, const s
   if (!rows.empty()) flat_->predict_rows(pixel_features(small, domain_), rows, predicted.data());
   cv::Mat labels(h, w, CV_8U, cv::Scalar(kIgnoreLabel));  // only the needed pixels are read
   for (std::size_t i = 0; i < rows.size(); ++i)
-    labels.at<std::uint8_t>(rows[i]) = cv::saturate_cast<std::uint8_t>(predicted[i]);  // as convertTo(CV_8U)
+    labels.at<std::uint8_t>(rows[i]) =
+        cv::saturate_cast<std::uint8_t>(predicted[i]);  // as convertTo(CV_8U)
 
   // mode_filter() at each centre: the smallest label of those (not kIgnoreLabel) most frequent
   // in the window, the pixel's own label when there are none.
@@ -342,7 +367,8 @@ std::vector<std::uint8_t> SegmenterModel::segment_at(const cv::Mat& bgr, const s
   }
   std::vector<std::uint8_t> out(pixels.size());
   for (std::size_t i = 0; i < pixels.size(); ++i)
-    out[i] = mode.at<std::uint8_t>(map_y[static_cast<std::size_t>(pixels[i].y)], map_x[static_cast<std::size_t>(pixels[i].x)]);
+    out[i] = mode.at<std::uint8_t>(map_y[static_cast<std::size_t>(pixels[i].y)],
+                                   map_x[static_cast<std::size_t>(pixels[i].x)]);
   return out;
 }
 
@@ -351,9 +377,11 @@ void SegmenterModel::save(const fs::path& file) const {
   try {
     cv::FileStorage out(partial.string(), cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
     if (!out.isOpened()) throw std::runtime_error(file.string() + ": cannot write");
-    out << "format" << kFormat << "domain" << domain_name(domain_) << "num_features" << num_features(domain_)
-        << "mode_window_px" << mode_window_px_ << "ground_scale" << ground_scale_;
-    out << "forest" << "{";
+    out << "format" << kFormat << "domain" << domain_name(domain_) << "num_features"
+        << num_features(domain_) << "mode_window_px" << mode_window_px_ << "ground_scale"
+        << ground_scale_;
+    out << "forest"
+        << "{";
     forest_->write(out);
     out << "}";
     out.release();
@@ -366,7 +394,9 @@ void SegmenterModel::save(const fs::path& file) const {
 }
 
 SegmenterModel SegmenterModel::load(const fs::path& file) {
-  auto fail = [&file](const std::string& problem) { return std::runtime_error(file.string() + ": " + problem); };
+  auto fail = [&file](const std::string& problem) {
+    return std::runtime_error(file.string() + ": " + problem);
+  };
   if (!fs::is_regular_file(file)) throw fail("model file not found");
   SegmenterModel model;
   try {
@@ -374,19 +404,22 @@ SegmenterModel SegmenterModel::load(const fs::path& file) {
     if (!in.isOpened()) throw fail("cannot read");
     std::string format, domain;
     in["format"] >> format;
-    if (format != kFormat) throw fail("not a segmenter model (expected 'format: " + std::string(kFormat) + "')");
+    if (format != kFormat)
+      throw fail("not a segmenter model (expected 'format: " + std::string(kFormat) + "')");
     in["domain"] >> domain;
     if (domain != "aerial" && domain != "ground") throw fail("domain must be aerial or ground");
     model.domain_ = domain == "aerial" ? SegmentationDomain::kAerial : SegmentationDomain::kGround;
     in["mode_window_px"] >> model.mode_window_px_;
     in["ground_scale"] >> model.ground_scale_;
-    if (model.mode_window_px_ < 1 || model.mode_window_px_ % 2 == 0 || !(model.ground_scale_ > 0.05 && model.ground_scale_ <= 1.0))
+    if (model.mode_window_px_ < 1 || model.mode_window_px_ % 2 == 0 ||
+        !(model.ground_scale_ > 0.05 && model.ground_scale_ <= 1.0))
       throw fail("mode_window_px or ground_scale out of range");
     model.forest_ = cv::ml::RTrees::create();
     model.forest_->read(in["forest"]);
     if (model.forest_->empty() || model.forest_->getVarCount() != num_features(model.domain_))
       throw fail("the forest is missing or has the wrong number of features");
-    model.flat_ = std::make_shared<const FlatForest>(*model.forest_, FlatForest::inputs_of(in["forest"]));
+    model.flat_ =
+        std::make_shared<const FlatForest>(*model.forest_, FlatForest::inputs_of(in["forest"]));
   } catch (const cv::Exception& e) {
     throw fail(std::string("malformed model: ") + e.what());
   } catch (const std::invalid_argument& e) {
@@ -412,16 +445,19 @@ std::vector<LabelledImage> read_training_set(const fs::path& dir, SegmentationDo
   for (int row = 2; std::getline(in, line); ++row) {
     if (line.empty()) continue;
     const std::vector<std::string> cells = split_csv(line);
-    if (cells.size() != header.size()) throw DatasetError(manifest, "row " + std::to_string(row) + " has the wrong number of cells");
+    if (cells.size() != header.size())
+      throw DatasetError(manifest, "row " + std::to_string(row) + " has the wrong number of cells");
     if (cells[c_domain] != domain_name(domain)) continue;
     LabelledImage im;
     im.bgr = read_image(dir / cells[c_rgb], cv::IMREAD_COLOR);
     const cv::Mat labels = read_image(dir / cells[c_label], cv::IMREAD_GRAYSCALE);
-    if (labels.size() != im.bgr.size()) throw DatasetError(dir / cells[c_label], "size differs from its image");
+    if (labels.size() != im.bgr.size())
+      throw DatasetError(dir / cells[c_label], "size differs from its image");
     im.labels = to_training_labels(labels, domain);
     images.push_back(std::move(im));
   }
-  if (images.empty()) throw DatasetError(manifest, std::string("no ") + domain_name(domain) + " images");
+  if (images.empty())
+    throw DatasetError(manifest, std::string("no ") + domain_name(domain) + " images");
   return images;
 }
 

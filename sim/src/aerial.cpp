@@ -1,7 +1,5 @@
 #include "sim/aerial.hpp"
 
-#include "sim/rng.hpp"
-
 #include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
@@ -9,6 +7,7 @@
 #include <vector>
 
 #include "sim/renderer.hpp"
+#include "sim/rng.hpp"
 
 namespace sim {
 namespace {
@@ -25,8 +24,10 @@ void add_noise(cv::Mat& dem, float sigma_m, std::uint64_t seed) {
   for (int r = 0; r < dem.rows; ++r) {
     float* row = dem.ptr<float>(r);
     for (int c = 0; c < dem.cols; ++c) {
-      const auto i = static_cast<std::uint64_t>(r) * static_cast<std::uint64_t>(dem.cols) + static_cast<std::uint64_t>(c);
-      const double gauss = std::sqrt(-2.0 * std::log(unit(seed, 1, i))) * std::cos(kTwoPi * unit(seed, 2, i));
+      const auto i = static_cast<std::uint64_t>(r) * static_cast<std::uint64_t>(dem.cols) +
+                     static_cast<std::uint64_t>(c);
+      const double gauss =
+          std::sqrt(-2.0 * std::log(unit(seed, 1, i))) * std::cos(kTwoPi * unit(seed, 2, i));
       row[c] += static_cast<float>(sigma_m * gauss);
     }
   }
@@ -38,8 +39,10 @@ cv::Mat hole_mask(cv::Size size, float fraction, int radius, std::uint64_t seed)
   if (fraction <= 0.0f) return mask;
   for (int r = 0; r < size.height; ++r) {
     for (int c = 0; c < size.width; ++c) {
-      const auto i = static_cast<std::uint64_t>(r) * static_cast<std::uint64_t>(size.width) + static_cast<std::uint64_t>(c);
-      if (unit(seed, 3, i) < fraction) cv::circle(mask, {c, r}, radius, cv::Scalar(255), cv::FILLED);
+      const auto i = static_cast<std::uint64_t>(r) * static_cast<std::uint64_t>(size.width) +
+                     static_cast<std::uint64_t>(c);
+      if (unit(seed, 3, i) < fraction)
+        cv::circle(mask, {c, r}, radius, cv::Scalar(255), cv::FILLED);
     }
   }
   return mask;
@@ -60,13 +63,16 @@ void fill_holes(cv::Mat& dem, cv::Mat& mask) {
       for (int dr = -1; dr <= 1; ++dr) {
         for (int dc = -1; dc <= 1; ++dc) {
           const cv::Point q(p.x + dc, p.y + dr);
-          if (q.x < 0 || q.y < 0 || q.x >= dem.cols || q.y >= dem.rows || mask.at<std::uint8_t>(q)) continue;
+          if (q.x < 0 || q.y < 0 || q.x >= dem.cols || q.y >= dem.rows || mask.at<std::uint8_t>(q))
+            continue;
           sum += dem.at<float>(q);
           ++n;
         }
       }
-      if (n > 0) filled.emplace_back(p, sum / static_cast<float>(n));
-      else remaining.push_back(p);
+      if (n > 0)
+        filled.emplace_back(p, sum / static_cast<float>(n));
+      else
+        remaining.push_back(p);
     }
     if (filled.empty()) {  // no valid pixel at all
       for (const cv::Point& p : remaining) dem.at<float>(p) = 0.0f;
@@ -131,12 +137,15 @@ bool DemConfig::IsValid(std::string* why) const {
 
 cv::Mat photogrammetric_dem(const cv::Mat& height_m, const DemConfig& dem, std::uint64_t seed) {
   std::string why;
-  if (!dem.IsValid(&why)) throw std::invalid_argument("photogrammetric_dem: invalid DemConfig: " + why);
-  if (height_m.type() != CV_32F) throw std::invalid_argument("photogrammetric_dem: height_m must be CV_32F");
+  if (!dem.IsValid(&why))
+    throw std::invalid_argument("photogrammetric_dem: invalid DemConfig: " + why);
+  if (height_m.type() != CV_32F)
+    throw std::invalid_argument("photogrammetric_dem: height_m must be CV_32F");
   cv::Mat out = height_m.clone();
   if (!dem.photogrammetric || out.empty()) return out;
   if (dem.edge_smoothing_px > 0.0f) {  // dense matching blurs height steps (building edges)
-    cv::GaussianBlur(out, out, cv::Size(0, 0), dem.edge_smoothing_px, dem.edge_smoothing_px, cv::BORDER_REPLICATE);
+    cv::GaussianBlur(out, out, cv::Size(0, 0), dem.edge_smoothing_px, dem.edge_smoothing_px,
+                     cv::BORDER_REPLICATE);
   }
   add_noise(out, dem.noise_sigma_m, seed);
   cv::Mat mask = hole_mask(out.size(), dem.hole_fraction, dem.hole_radius_px, seed);
@@ -144,8 +153,8 @@ cv::Mat photogrammetric_dem(const cv::Mat& height_m, const DemConfig& dem, std::
   return out;
 }
 
-AerialProducts render_aerial(const FlatScene& scene, const Appearance& appearance, double resolution_m,
-                             const DemConfig& dem, std::uint64_t seed) {
+AerialProducts render_aerial(const FlatScene& scene, const Appearance& appearance,
+                             double resolution_m, const DemConfig& dem, std::uint64_t seed) {
   std::string why;
   if (!dem.IsValid(&why)) throw std::invalid_argument("render_aerial: invalid DemConfig: " + why);
   AerialProducts out;
@@ -163,11 +172,14 @@ cv::Mat aerial_overview(const AerialProducts& products) {
   double lo = 0.0, hi = 0.0;
   cv::minMaxLoc(products.dem_m, &lo, &hi);
   cv::Mat dem8, dem_colour;
-  products.dem_m.convertTo(dem8, CV_8U, 255.0 / std::max(hi - lo, 1e-3), -lo * 255.0 / std::max(hi - lo, 1e-3));
+  products.dem_m.convertTo(dem8, CV_8U, 255.0 / std::max(hi - lo, 1e-3),
+                           -lo * 255.0 / std::max(hi - lo, 1e-3));
   cv::applyColorMap(dem8, dem_colour, cv::COLORMAP_VIRIDIS);
   const cv::Mat gap(products.orthophoto.rows, 4, CV_8UC3, cv::Scalar(255, 255, 255));
   cv::Mat out;
-  cv::hconcat(std::vector<cv::Mat>{products.orthophoto, gap, dem_colour, gap, label_colours(products.labels)}, out);
+  cv::hconcat(std::vector<cv::Mat>{products.orthophoto, gap, dem_colour, gap,
+                                   label_colours(products.labels)},
+              out);
   return out;
 }
 

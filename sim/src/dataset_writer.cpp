@@ -5,8 +5,8 @@
 
 #include <algorithm>
 #include <cstdio>
-#include <iterator>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <stdexcept>
@@ -42,14 +42,17 @@ void put(std::vector<char>& buffer, T value) {
 }  // namespace
 
 bool in_pcd(const LidarScan& scan, const LidarPoint& p) {
-  return scan.return_mode != Hdl32eReturnMode::kDual || (p.returns & LidarPoint::kReturnStrongest) != 0;
+  return scan.return_mode != Hdl32eReturnMode::kDual ||
+         (p.returns & LidarPoint::kReturnStrongest) != 0;
 }
 
 void write_pcd(const fs::path& file, const LidarScan& scan) {
   std::ofstream out = open_output(file, std::ios::binary);
   std::size_t n = scan.points.size();
   if (scan.return_mode == Hdl32eReturnMode::kDual) {
-    n = static_cast<std::size_t>(std::count_if(scan.points.begin(), scan.points.end(), [&](const LidarPoint& p) { return in_pcd(scan, p); }));
+    n = static_cast<std::size_t>(
+        std::count_if(scan.points.begin(), scan.points.end(),
+                      [&](const LidarPoint& p) { return in_pcd(scan, p); }));
   }
   out << "# .PCD v0.7 - ugvreg HDL-32E revolution, lidar frame at each point's firing time\n"
       << "VERSION 0.7\nFIELDS x y z intensity ring time\nSIZE 4 4 4 4 2 4\nTYPE F F F F U F\n"
@@ -70,17 +73,20 @@ void write_pcd(const fs::path& file, const LidarScan& scan) {
   close_checked(out, file);
 }
 
-void write_semantickitti_labels(const fs::path& file, const LidarScan& scan, const MovingInstances* moving) {
+void write_semantickitti_labels(const fs::path& file, const LidarScan& scan,
+                                const MovingInstances* moving) {
   std::ofstream out = open_output(file, std::ios::binary);
   std::vector<char> buffer;
   buffer.reserve(scan.points.size() * 4);
   for (const LidarPoint& p : scan.points) {
     if (!in_pcd(scan, p)) continue;
     const std::uint32_t c = p.label & 0xFFFFu;
-    if (c >= static_cast<std::uint32_t>(kNumSemanticClasses)) fail(file, "a point of unknown class " + std::to_string(c));
+    if (c >= static_cast<std::uint32_t>(kNumSemanticClasses))
+      fail(file, "a point of unknown class " + std::to_string(c));
     std::uint32_t id = class_info(static_cast<SemanticClass>(c)).kitti_id;
     const std::uint32_t instance = p.label >> 16;
-    if (moving != nullptr && instance >= moving->first_instance && instance - moving->first_instance < moving->kitti_id.size()) {
+    if (moving != nullptr && instance >= moving->first_instance &&
+        instance - moving->first_instance < moving->kitti_id.size()) {
       id = moving->kitti_id[instance - moving->first_instance];
     }
     put(buffer, id | (p.label & 0xFFFF0000u));
@@ -91,10 +97,14 @@ void write_semantickitti_labels(const fs::path& file, const LidarScan& scan, con
 
 void write_semantickitti_yaml(const fs::path& file, bool moving_actors) {
   YAML::Emitter y;
-  y << YAML::Comment("SemanticKITTI ids of truth/labels/*.label (semantic-kitti.yaml's shape); learning_map: id -> ugvreg class");
+  y << YAML::Comment(
+      "SemanticKITTI ids of truth/labels/*.label (semantic-kitti.yaml's shape); learning_map: id "
+      "-> ugvreg class");
   y << YAML::BeginMap << YAML::Key << "name" << YAML::Value << "ugvreg";
   std::map<std::uint16_t, std::string_view> names;
-  for (int c = 0; c < kNumSemanticClasses; ++c) names.emplace(class_info(static_cast<SemanticClass>(c)).kitti_id, class_info(static_cast<SemanticClass>(c)).kitti_name);
+  for (int c = 0; c < kNumSemanticClasses; ++c)
+    names.emplace(class_info(static_cast<SemanticClass>(c)).kitti_id,
+                  class_info(static_cast<SemanticClass>(c)).kitti_name);
   // The actors' moving classes (semantic-kitti.yaml's ids, names and colours) and the ugvreg
   // class their geometry has.
   struct MovingClass {
@@ -103,9 +113,10 @@ void write_semantickitti_yaml(const fs::path& file, bool moving_actors) {
     int b, g, r;
     SemanticClass learning;
   };
-  static constexpr MovingClass kMoving[] = {{252, "moving-car", 245, 150, 100, SemanticClass::kVehicle},
-                                            {253, "moving-bicyclist", 200, 40, 255, SemanticClass::kObstacle},
-                                            {254, "moving-person", 30, 30, 255, SemanticClass::kObstacle}};
+  static constexpr MovingClass kMoving[] = {
+      {252, "moving-car", 245, 150, 100, SemanticClass::kVehicle},
+      {253, "moving-bicyclist", 200, 40, 255, SemanticClass::kObstacle},
+      {254, "moving-person", 30, 30, 255, SemanticClass::kObstacle}};
   const std::size_t num_moving = moving_actors ? std::size(kMoving) : 0;
   for (std::size_t k = 0; k < num_moving; ++k) names.emplace(kMoving[k].id, kMoving[k].name);
   auto moving_class = [&](std::uint16_t id) -> const MovingClass* {
@@ -118,15 +129,18 @@ void write_semantickitti_yaml(const fs::path& file, bool moving_actors) {
   y << YAML::EndMap << YAML::Key << "color_map" << YAML::Value << YAML::BeginMap;
   for (const auto& [id, name] : names) {
     if (const MovingClass* m = moving_class(id)) {
-      y << YAML::Key << id << YAML::Value << YAML::Flow << YAML::BeginSeq << m->b << m->g << m->r << YAML::EndSeq;
+      y << YAML::Key << id << YAML::Value << YAML::Flow << YAML::BeginSeq << m->b << m->g << m->r
+        << YAML::EndSeq;
       continue;
     }
     const KittiColour* k = kitti_colour(id);
     if (k == nullptr) fail(file, "no colour for SemanticKITTI id " + std::to_string(id));
-    y << YAML::Key << id << YAML::Value << YAML::Flow << YAML::BeginSeq << int{k->b} << int{k->g} << int{k->r} << YAML::EndSeq;
+    y << YAML::Key << id << YAML::Value << YAML::Flow << YAML::BeginSeq << int{k->b} << int{k->g}
+      << int{k->r} << YAML::EndSeq;
   }
   y << YAML::EndMap << YAML::Key << "learning_map" << YAML::Value << YAML::BeginMap;
-  for (const auto& [id, name] : names) {  // the first ugvreg class of each id (vegetation: the canopy)
+  for (const auto& [id, name] :
+       names) {  // the first ugvreg class of each id (vegetation: the canopy)
     if (const MovingClass* m = moving_class(id)) {
       y << YAML::Key << id << YAML::Value << static_cast<int>(m->learning);
       continue;
@@ -138,7 +152,8 @@ void write_semantickitti_yaml(const fs::path& file, bool moving_actors) {
       }
   }
   y << YAML::EndMap << YAML::Key << "learning_map_inv" << YAML::Value << YAML::BeginMap;
-  for (int c = 0; c < kNumSemanticClasses; ++c) y << YAML::Key << c << YAML::Value << class_info(static_cast<SemanticClass>(c)).kitti_id;
+  for (int c = 0; c < kNumSemanticClasses; ++c)
+    y << YAML::Key << c << YAML::Value << class_info(static_cast<SemanticClass>(c)).kitti_id;
   y << YAML::EndMap << YAML::Key << "learning_ignore" << YAML::Value << YAML::BeginMap;
   for (int c = 0; c < kNumSemanticClasses; ++c) y << YAML::Key << c << YAML::Value << (c == 0);
   y << YAML::EndMap << YAML::EndMap;
@@ -153,8 +168,8 @@ void write_tum(const fs::path& file, const std::vector<StampedPose3>& poses) {
   for (const StampedPose3& p : poses) {
     const Eigen::Quaterniond q(p.T.linear());
     const Eigen::Vector3d& t = p.T.translation();
-    std::snprintf(line, sizeof line, "%.6f %.4f %.4f %.4f %.7f %.7f %.7f %.7f\n", p.t_s, t.x(), t.y(), t.z(), q.x(),
-                  q.y(), q.z(), q.w());
+    std::snprintf(line, sizeof line, "%.6f %.4f %.4f %.4f %.7f %.7f %.7f %.7f\n", p.t_s, t.x(),
+                  t.y(), t.z(), q.x(), q.y(), q.z(), q.w());
     out << line;
   }
   close_checked(out, file);
@@ -199,7 +214,8 @@ DatasetWriter::DatasetWriter(fs::path out_dir) : out_dir_(std::move(out_dir)) {
   if (out_dir_.filename().empty()) out_dir_ = out_dir_.parent_path();
   const fs::path parent = out_dir_.parent_path().empty() ? fs::path(".") : out_dir_.parent_path();
   fs::create_directories(parent);
-  partial_dir_ = parent / ("." + out_dir_.filename().string() + ".partial-" + std::to_string(::getpid()));
+  partial_dir_ =
+      parent / ("." + out_dir_.filename().string() + ".partial-" + std::to_string(::getpid()));
   fs::remove_all(partial_dir_);
   fs::create_directories(partial_dir_);
 }
@@ -219,7 +235,8 @@ fs::path DatasetWriter::path(const fs::path& relative) const {
 
 void DatasetWriter::commit() {
   // Replace an existing dataset in two renames, so the destination is never half-written.
-  const fs::path old = out_dir_.parent_path() / ("." + out_dir_.filename().string() + ".old-" + std::to_string(::getpid()));
+  const fs::path old = out_dir_.parent_path() /
+                       ("." + out_dir_.filename().string() + ".old-" + std::to_string(::getpid()));
   const bool had_old = fs::exists(out_dir_);
   if (had_old) fs::rename(out_dir_, old);
   fs::rename(partial_dir_, out_dir_);

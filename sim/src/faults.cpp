@@ -4,9 +4,9 @@
 
 #include <algorithm>
 #include <array>
-#include <iterator>
 #include <cmath>
 #include <cstdio>
+#include <iterator>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -37,11 +37,14 @@ std::string fixed(double value, int decimals) {
 }
 
 bool is_slam_fault(FaultType t) { return t == FaultType::kSlamReset || t == FaultType::kSlamJump; }
-bool is_lidar_fault(FaultType t) { return t == FaultType::kLidarBlackout || t == FaultType::kLidarOcclusion; }
+bool is_lidar_fault(FaultType t) {
+  return t == FaultType::kLidarBlackout || t == FaultType::kLidarOcclusion;
+}
 
 // "faults[3] (lidar_blackout at 60 s)"
 std::string fault_name(const std::vector<Fault>& faults, std::size_t i) {
-  return "faults[" + std::to_string(i) + "] (" + fault_type_name(faults[i].type) + " at " + num(faults[i].t_s) + " s)";
+  return "faults[" + std::to_string(i) + "] (" + fault_type_name(faults[i].type) + " at " +
+         num(faults[i].t_s) + " s)";
 }
 
 // The kidnaps' indices in time order (ties: list order).
@@ -50,12 +53,14 @@ std::vector<std::size_t> kidnaps_in_time_order(const std::vector<Fault>& faults)
   for (std::size_t i = 0; i < faults.size(); ++i) {
     if (faults[i].type == FaultType::kKidnap) order.push_back(i);
   }
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return faults[a].t_s < faults[b].t_s; });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return faults[a].t_s < faults[b].t_s; });
   return order;
 }
 
 // A kidnap's route, or std::invalid_argument naming the fault's key.
-Route kidnap_route(const std::vector<Fault>& faults, std::size_t i, double speed_mps, double corner_radius_m) {
+Route kidnap_route(const std::vector<Fault>& faults, std::size_t i, double speed_mps,
+                   double corner_radius_m) {
   try {
     return Route(faults[i].waypoints_m, speed_mps, corner_radius_m);
   } catch (const std::invalid_argument& e) {
@@ -68,20 +73,24 @@ Route kidnap_route(const std::vector<Fault>& faults, std::size_t i, double speed
 struct Span {
   double start_s, end_s;
 };
-std::vector<Span> leg_spans(const std::vector<Fault>& faults, double first_route_s, double speed_mps,
-                            double corner_radius_m, std::vector<Route>* routes) {
+std::vector<Span> leg_spans(const std::vector<Fault>& faults, double first_route_s,
+                            double speed_mps, double corner_radius_m, std::vector<Route>* routes) {
   std::vector<Span> spans{{0.0, first_route_s}};
   for (const std::size_t i : kidnaps_in_time_order(faults)) {
     const Span& current = spans.back();
     const double t = faults[i].t_s;
     if (!(t > current.start_s + kFaultTimeTolerance_s)) {
-      throw std::invalid_argument(
-          "faults[" + std::to_string(i) + "].t_s: the kidnap at " + num(t) + " s must come after the start of the route being driven (" +
-          (spans.size() == 1 ? std::string("the mission's start, 0 s") : "the kidnap at " + num(current.start_s) + " s") + ")");
+      throw std::invalid_argument("faults[" + std::to_string(i) + "].t_s: the kidnap at " + num(t) +
+                                  " s must come after the start of the route being driven (" +
+                                  (spans.size() == 1
+                                       ? std::string("the mission's start, 0 s")
+                                       : "the kidnap at " + num(current.start_s) + " s") +
+                                  ")");
     }
     if (!(t <= current.end_s + kFaultTimeTolerance_s)) {
       throw std::invalid_argument("faults[" + std::to_string(i) + "].t_s: the kidnap at " + num(t) +
-                                  " s comes after the end of the route being driven (" + num(current.end_s) + " s)");
+                                  " s comes after the end of the route being driven (" +
+                                  num(current.end_s) + " s)");
     }
     Route route = kidnap_route(faults, i, speed_mps, corner_radius_m);
     spans.push_back({t, t + route.duration_s()});
@@ -94,19 +103,26 @@ std::vector<Span> leg_spans(const std::vector<Fault>& faults, double first_route
 
 const char* fault_type_name(FaultType type) {
   switch (type) {
-    case FaultType::kKidnap: return "kidnap";
-    case FaultType::kSlamReset: return "slam_reset";
-    case FaultType::kSlamJump: return "slam_jump";
-    case FaultType::kLidarBlackout: return "lidar_blackout";
-    case FaultType::kCameraBlackout: return "camera_blackout";
-    case FaultType::kLidarOcclusion: return "lidar_occlusion";
+    case FaultType::kKidnap:
+      return "kidnap";
+    case FaultType::kSlamReset:
+      return "slam_reset";
+    case FaultType::kSlamJump:
+      return "slam_jump";
+    case FaultType::kLidarBlackout:
+      return "lidar_blackout";
+    case FaultType::kCameraBlackout:
+      return "camera_blackout";
+    case FaultType::kLidarOcclusion:
+      return "lidar_occlusion";
   }
   return "?";
 }
 
 std::optional<FaultType> fault_type_from_name(const std::string& name) {
-  for (const FaultType t : {FaultType::kKidnap, FaultType::kSlamReset, FaultType::kSlamJump, FaultType::kLidarBlackout,
-                            FaultType::kCameraBlackout, FaultType::kLidarOcclusion}) {
+  for (const FaultType t :
+       {FaultType::kKidnap, FaultType::kSlamReset, FaultType::kSlamJump, FaultType::kLidarBlackout,
+        FaultType::kCameraBlackout, FaultType::kLidarOcclusion}) {
     if (name == fault_type_name(t)) return t;
   }
   return std::nullopt;
@@ -117,7 +133,8 @@ std::string fault_type_names() {
 }
 
 bool Fault::lasts() const {
-  return type == FaultType::kLidarBlackout || type == FaultType::kCameraBlackout || type == FaultType::kLidarOcclusion;
+  return type == FaultType::kLidarBlackout || type == FaultType::kCameraBlackout ||
+         type == FaultType::kLidarOcclusion;
 }
 
 bool Fault::hits(double t_frame_s) const {
@@ -132,29 +149,39 @@ bool Fault::IsValid(std::string* why, std::string* key) const {
     return false;
   };
   if (!std::isfinite(t_s) || t_s < 0.0) return fail("t_s", "must be a time >= 0 s");
-  if (lasts() && !(std::isfinite(duration_s) && duration_s > 0.0)) return fail("duration_s", "must be > 0 s");
+  if (lasts() && !(std::isfinite(duration_s) && duration_s > 0.0))
+    return fail("duration_s", "must be > 0 s");
   switch (type) {
     case FaultType::kKidnap:
-      if (waypoints_m.size() < 2) return fail("waypoints_m", "needs at least 2 waypoints (where the robot is put down, where it heads)");
+      if (waypoints_m.size() < 2)
+        return fail("waypoints_m",
+                    "needs at least 2 waypoints (where the robot is put down, where it heads)");
       if (waypoints_m.size() > kMaxRouteWaypoints)
-        return fail("waypoints_m", "has " + std::to_string(waypoints_m.size()) + " points, more than the limit of " +
+        return fail("waypoints_m", "has " + std::to_string(waypoints_m.size()) +
+                                       " points, more than the limit of " +
                                        std::to_string(kMaxRouteWaypoints));
       for (std::size_t j = 0; j < waypoints_m.size(); ++j) {
-        if (!waypoints_m[j].allFinite()) return fail("waypoints_m[" + std::to_string(j) + "]", "is not finite");
+        if (!waypoints_m[j].allFinite())
+          return fail("waypoints_m[" + std::to_string(j) + "]", "is not finite");
       }
       break;
     case FaultType::kSlamJump:
-      if (!(step_m >= 0.0 && step_m <= kMaxSlamJump_m)) return fail("step_m", "must be in [0, " + num(kMaxSlamJump_m) + "] m");
-      if (!(std::abs(direction_deg) <= 360.0)) return fail("direction_deg", "must be in [-360, 360] degrees");
+      if (!(step_m >= 0.0 && step_m <= kMaxSlamJump_m))
+        return fail("step_m", "must be in [0, " + num(kMaxSlamJump_m) + "] m");
+      if (!(std::abs(direction_deg) <= 360.0))
+        return fail("direction_deg", "must be in [-360, 360] degrees");
       if (!(std::abs(yaw_deg) <= 180.0)) return fail("yaw_deg", "must be in [-180, 180] degrees");
-      if (step_m == 0.0 && yaw_deg == 0.0) return fail("step_m", "and yaw_deg are both 0: a slam_jump needs a step or a turn");
+      if (step_m == 0.0 && yaw_deg == 0.0)
+        return fail("step_m", "and yaw_deg are both 0: a slam_jump needs a step or a turn");
       break;
     case FaultType::kLidarOcclusion:
-      if (!(std::abs(centre_deg) <= 360.0)) return fail("centre_deg", "must be in [-360, 360] degrees");
+      if (!(std::abs(centre_deg) <= 360.0))
+        return fail("centre_deg", "must be in [-360, 360] degrees");
       if (!(width_deg > 0.0 && width_deg <= kMaxOcclusionWidth_deg))
         return fail("width_deg", "must be in (0, " + num(kMaxOcclusionWidth_deg) + "] degrees");
       if (!(distance_m >= kMinOcclusionDistance_m && distance_m <= kMaxOcclusionDistance_m))
-        return fail("distance_m", "must be in [" + num(kMinOcclusionDistance_m) + ", " + num(kMaxOcclusionDistance_m) + "] m");
+        return fail("distance_m", "must be in [" + num(kMinOcclusionDistance_m) + ", " +
+                                      num(kMaxOcclusionDistance_m) + "] m");
       if (!(height_m > 0.0 && height_m <= kMaxOcclusionHeight_m))
         return fail("height_m", "must be in (0, " + num(kMaxOcclusionHeight_m) + "] m");
       break;
@@ -166,12 +193,15 @@ bool Fault::IsValid(std::string* why, std::string* key) const {
   return true;
 }
 
-std::vector<double> mission_frame_times(double duration_s, double period_s, std::size_t max_frames) {
-  if (!(period_s > 0.0) || !std::isfinite(duration_s)) throw std::invalid_argument("frames: bad duration or period");
+std::vector<double> mission_frame_times(double duration_s, double period_s,
+                                        std::size_t max_frames) {
+  if (!(period_s > 0.0) || !std::isfinite(duration_s))
+    throw std::invalid_argument("frames: bad duration or period");
   std::vector<double> times;
   for (double t = 0.0; t <= duration_s + 1e-9; t += period_s) {
     if (times.size() >= max_frames) {
-      throw std::invalid_argument("frames: the route gives more than the limit of " + std::to_string(max_frames) + " frames");
+      throw std::invalid_argument("frames: the route gives more than the limit of " +
+                                  std::to_string(max_frames) + " frames");
     }
     times.push_back(t);
   }
@@ -182,14 +212,19 @@ std::vector<double> mission_frame_times(double duration_s, double period_s, std:
 
 MissionMotion::MissionMotion(Route route) { legs_.push_back({0.0, std::move(route)}); }
 
-MissionMotion::MissionMotion(Route route, const std::vector<Fault>& faults, double speed_mps, double corner_radius_m) {
+MissionMotion::MissionMotion(Route route, const std::vector<Fault>& faults, double speed_mps,
+                             double corner_radius_m) {
   std::vector<Route> routes;
-  const std::vector<Span> spans = leg_spans(faults, route.duration_s(), speed_mps, corner_radius_m, &routes);
+  const std::vector<Span> spans =
+      leg_spans(faults, route.duration_s(), speed_mps, corner_radius_m, &routes);
   legs_.push_back({0.0, std::move(route)});
-  for (std::size_t k = 0; k < routes.size(); ++k) legs_.push_back({spans[k + 1].start_s, std::move(routes[k])});
+  for (std::size_t k = 0; k < routes.size(); ++k)
+    legs_.push_back({spans[k + 1].start_s, std::move(routes[k])});
 }
 
-double MissionMotion::duration_s() const { return legs_.back().start_s + legs_.back().route.duration_s(); }
+double MissionMotion::duration_s() const {
+  return legs_.back().start_s + legs_.back().route.duration_s();
+}
 
 double MissionMotion::length_m() const {
   double length = 0.0;
@@ -215,17 +250,20 @@ Pose2 MissionMotion::leg_pose(std::size_t leg, double t_s) const {
 
 // ---- The time line ----------------------------------------------------------------------------
 
-bool check_faults(const std::vector<Fault>& faults, double first_route_s, double speed_mps, double corner_radius_m,
-                  double frame_period_s, std::size_t max_frames, std::string* why) {
+bool check_faults(const std::vector<Fault>& faults, double first_route_s, double speed_mps,
+                  double corner_radius_m, double frame_period_s, std::size_t max_frames,
+                  std::string* why) {
   auto fail = [why](const std::string& m) {
     if (why) *why = m;
     return false;
   };
   if (faults.size() > kMaxFaults)
-    return fail("faults: " + std::to_string(faults.size()) + " faults, more than the limit of " + std::to_string(kMaxFaults));
+    return fail("faults: " + std::to_string(faults.size()) + " faults, more than the limit of " +
+                std::to_string(kMaxFaults));
   std::string sub, key;
   for (std::size_t i = 0; i < faults.size(); ++i) {
-    if (!faults[i].IsValid(&sub, &key)) return fail("faults[" + std::to_string(i) + "]." + key + " " + sub);
+    if (!faults[i].IsValid(&sub, &key))
+      return fail("faults[" + std::to_string(i) + "]." + key + " " + sub);
   }
   std::vector<Span> spans;
   std::vector<double> times;
@@ -238,48 +276,61 @@ bool check_faults(const std::vector<Fault>& faults, double first_route_s, double
   const double end_s = spans.back().end_s;
   for (std::size_t i = 0; i < faults.size(); ++i) {
     const Fault& f = faults[i];
-    const std::string at = "faults[" + std::to_string(i) + "].t_s: the " + fault_type_name(f.type) + " at " + num(f.t_s) + " s";
+    const std::string at = "faults[" + std::to_string(i) + "].t_s: the " + fault_type_name(f.type) +
+                           " at " + num(f.t_s) + " s";
     std::size_t first = 0, last = 0;
     if (!f.lasts()) {
-      if (!(f.t_s > kFaultTimeTolerance_s)) return fail(at + " must come after the mission's start (t_s > 0)");
+      if (!(f.t_s > kFaultTimeTolerance_s))
+        return fail(at + " must come after the mission's start (t_s > 0)");
       if (!fault_frames(f, times, &first, &last)) {
-        return fail(at + " comes after the last frame (" + num(times.back()) + " s; the mission ends at " + num(end_s) + " s)");
+        return fail(at + " comes after the last frame (" + num(times.back()) +
+                    " s; the mission ends at " + num(end_s) + " s)");
       }
       continue;
     }
     if (f.t_s + f.duration_s > end_s + kFaultTimeTolerance_s) {
-      return fail(at + " ends at " + num(f.t_s + f.duration_s) + " s, after the end of the mission (" + num(end_s) + " s)");
+      return fail(at + " ends at " + num(f.t_s + f.duration_s) +
+                  " s, after the end of the mission (" + num(end_s) + " s)");
     }
     if (!fault_frames(f, times, &first, &last)) {
-      return fail(at + " lasting " + num(f.duration_s) + " s covers no frame (frames every " + num(frame_period_s) + " s)");
+      return fail(at + " lasting " + num(f.duration_s) + " s covers no frame (frames every " +
+                  num(frame_period_s) + " s)");
     }
   }
   for (std::size_t i = 0; i < faults.size(); ++i) {
     for (std::size_t j = i + 1; j < faults.size(); ++j) {
       const Fault &a = faults[i], &b = faults[j];
-      if (is_slam_fault(a.type) && is_slam_fault(b.type) && std::abs(a.t_s - b.t_s) <= kFaultTimeTolerance_s) {
-        return fail(fault_name(faults, i) + " and " + fault_name(faults, j) + " are two SLAM faults at the same time");
+      if (is_slam_fault(a.type) && is_slam_fault(b.type) &&
+          std::abs(a.t_s - b.t_s) <= kFaultTimeTolerance_s) {
+        return fail(fault_name(faults, i) + " and " + fault_name(faults, j) +
+                    " are two SLAM faults at the same time");
       }
-      const bool same_sensor = (is_lidar_fault(a.type) && is_lidar_fault(b.type)) ||
-                               (a.type == FaultType::kCameraBlackout && b.type == FaultType::kCameraBlackout);
+      const bool same_sensor =
+          (is_lidar_fault(a.type) && is_lidar_fault(b.type)) ||
+          (a.type == FaultType::kCameraBlackout && b.type == FaultType::kCameraBlackout);
       if (same_sensor && a.t_s < b.t_s + b.duration_s - kFaultTimeTolerance_s &&
           b.t_s < a.t_s + a.duration_s - kFaultTimeTolerance_s) {
-        return fail(fault_name(faults, i) + " and " + fault_name(faults, j) + " overlap in time (" + num(a.t_s) + " to " +
-                    num(a.t_s + a.duration_s) + " s, " + num(b.t_s) + " to " + num(b.t_s + b.duration_s) + " s): one " +
-                    (a.type == FaultType::kCameraBlackout ? "camera" : "LiDAR") + " fault at a time");
+        return fail(fault_name(faults, i) + " and " + fault_name(faults, j) + " overlap in time (" +
+                    num(a.t_s) + " to " + num(a.t_s + a.duration_s) + " s, " + num(b.t_s) + " to " +
+                    num(b.t_s + b.duration_s) + " s): one " +
+                    (a.type == FaultType::kCameraBlackout ? "camera" : "LiDAR") +
+                    " fault at a time");
       }
     }
   }
   return true;
 }
 
-bool fault_frames(const Fault& fault, const std::vector<double>& frame_times, std::size_t* first, std::size_t* last) {
-  const auto begin = std::lower_bound(frame_times.begin(), frame_times.end(), fault.t_s - kFaultTimeTolerance_s);
+bool fault_frames(const Fault& fault, const std::vector<double>& frame_times, std::size_t* first,
+                  std::size_t* last) {
+  const auto begin =
+      std::lower_bound(frame_times.begin(), frame_times.end(), fault.t_s - kFaultTimeTolerance_s);
   if (begin == frame_times.end()) return false;
   const std::size_t a = static_cast<std::size_t>(begin - frame_times.begin());
   std::size_t b = a;
   if (fault.lasts()) {
-    const auto end = std::lower_bound(begin, frame_times.end(), fault.t_s + fault.duration_s - kFaultTimeTolerance_s);
+    const auto end = std::lower_bound(begin, frame_times.end(),
+                                      fault.t_s + fault.duration_s - kFaultTimeTolerance_s);
     if (end == begin) return false;
     b = static_cast<std::size_t>(end - frame_times.begin()) - 1;
   }
@@ -291,8 +342,8 @@ bool fault_frames(const Fault& fault, const std::vector<double>& frame_times, st
 // ---- SLAM and GPS -----------------------------------------------------------------------------
 
 std::vector<Pose2> simulate_slam(const MissionMotion& motion, const std::vector<double>& times_s,
-                                 const std::vector<Fault>& faults, const SlamDriftConfig& config, std::uint64_t seed,
-                                 std::vector<FaultRecord>* records) {
+                                 const std::vector<Fault>& faults, const SlamDriftConfig& config,
+                                 std::uint64_t seed, std::vector<FaultRecord>* records) {
   std::vector<Pose2> slam;
   if (times_s.empty()) return slam;
   // The knots between which increments are drawn: every frame time, and every fault time that
@@ -317,10 +368,12 @@ std::vector<Pose2> simulate_slam(const MissionMotion& motion, const std::vector<
     }
   }
   if (!between.empty()) {
-    std::stable_sort(between.begin(), between.end(), [](const Knot& a, const Knot& b) { return a.t_s < b.t_s; });
+    std::stable_sort(between.begin(), between.end(),
+                     [](const Knot& a, const Knot& b) { return a.t_s < b.t_s; });
     std::vector<Knot> merged;
     merged.reserve(knots.size() + between.size());
-    std::merge(knots.begin(), knots.end(), between.begin(), between.end(), std::back_inserter(merged),
+    std::merge(knots.begin(), knots.end(), between.begin(), between.end(),
+               std::back_inserter(merged),
                [](const Knot& a, const Knot& b) { return a.t_s < b.t_s; });
     knots = std::move(merged);
   }
@@ -335,15 +388,18 @@ std::vector<Pose2> simulate_slam(const MissionMotion& motion, const std::vector<
       const Pose2 truth_prev = motion.leg_pose(leg, knots[j - 1].t_s);
       const Pose2 truth = motion.leg_pose(leg, knots[j].t_s);
       const Eigen::Rotation2Dd R_prev(truth_prev.yaw_rad);
-      const Eigen::Vector2d delta_base = R_prev.inverse() * (truth.position_m - truth_prev.position_m);
+      const Eigen::Vector2d delta_base =
+          R_prev.inverse() * (truth.position_m - truth_prev.position_m);
       const double delta_yaw = wrap_pi(truth.yaw_rad - truth_prev.yaw_rad);
       const double dist = delta_base.norm();
-      const double heading_step = config.heading_walk_rad_per_sqrt_m * std::sqrt(dist) * rng.normal();
+      const double heading_step =
+          config.heading_walk_rad_per_sqrt_m * std::sqrt(dist) * rng.normal();
       const Eigen::Vector2d noise(rng.normal(), rng.normal());
       const Eigen::Vector2d measured = (1.0 + config.scale_error) * delta_base +
                                        config.position_noise_m_per_sqrt_m * std::sqrt(dist) * noise;
       estimate.position_m += Eigen::Rotation2Dd(estimate.yaw_rad) * measured;
-      estimate.yaw_rad = wrap_pi(estimate.yaw_rad + delta_yaw + heading_step);  // the walk accumulates
+      estimate.yaw_rad =
+          wrap_pi(estimate.yaw_rad + delta_yaw + heading_step);  // the walk accumulates
     }
     for (const std::size_t i : knots[j].faults) {
       const Fault& f = faults[i];
@@ -367,7 +423,8 @@ std::vector<Pose2> simulate_slam(const MissionMotion& motion, const std::vector<
   return slam;
 }
 
-std::vector<Eigen::Vector2d> simulate_gps(const MissionMotion& motion, const std::vector<double>& times_s,
+std::vector<Eigen::Vector2d> simulate_gps(const MissionMotion& motion,
+                                          const std::vector<double>& times_s,
                                           const GpsConfig& config, std::uint64_t seed) {
   std::vector<Eigen::Vector2d> fixes;
   fixes.reserve(times_s.size());
@@ -378,7 +435,8 @@ std::vector<Eigen::Vector2d> simulate_gps(const MissionMotion& motion, const std
   for (double t : times_s) {
     // First-order Gauss–Markov: stationary with standard deviation sigma_m.
     const double a = std::exp(-(t - t_prev) / config.correlation_time_s);
-    error = a * error + std::sqrt(1.0 - a * a) * config.sigma_m * Eigen::Vector2d(rng.normal(), rng.normal());
+    error = a * error +
+            std::sqrt(1.0 - a * a) * config.sigma_m * Eigen::Vector2d(rng.normal(), rng.normal());
     fixes.push_back(motion.at_time(t).position_m + error);
     t_prev = t;
   }
@@ -387,16 +445,21 @@ std::vector<Eigen::Vector2d> simulate_gps(const MissionMotion& motion, const std
 
 // ---- The truck alongside ----------------------------------------------------------------------
 
-std::size_t occlude_scan(LidarScan& scan, const Fault& occlusion, double lidar_height_m, const Hdl32eConfig& config,
-                         std::uint64_t seed, std::uint64_t revolution_index) {
-  if (occlusion.type != FaultType::kLidarOcclusion) throw std::invalid_argument("occlude_scan: not a lidar_occlusion fault");
+std::size_t occlude_scan(LidarScan& scan, const Fault& occlusion, double lidar_height_m,
+                         const Hdl32eConfig& config, std::uint64_t seed,
+                         std::uint64_t revolution_index) {
+  if (occlusion.type != FaultType::kLidarOcclusion)
+    throw std::invalid_argument("occlude_scan: not a lidar_occlusion fault");
   std::string why, key;
-  if (!occlusion.IsValid(&why, &key)) throw std::invalid_argument("occlude_scan: " + key + " " + why);
+  if (!occlusion.IsValid(&why, &key))
+    throw std::invalid_argument("occlude_scan: " + key + " " + why);
   if (!config.IsValid(&why)) throw std::invalid_argument("occlude_scan: Hdl32eConfig: " + why);
-  if (!std::isfinite(lidar_height_m)) throw std::invalid_argument("occlude_scan: the LiDAR's height is not finite");
+  if (!std::isfinite(lidar_height_m))
+    throw std::invalid_argument("occlude_scan: the LiDAR's height is not finite");
   const int num_firings = hdl32e_firings_per_revolution(config.rotation_hz);
   const std::array<float, kHdl32eNumLasers>& elevations = hdl32e_elevations_deg();
-  const double centre = radians(occlusion.centre_deg), half_width = radians(occlusion.width_deg) / 2.0;
+  const double centre = radians(occlusion.centre_deg),
+               half_width = radians(occlusion.width_deg) / 2.0;
   const double bottom_z = -lidar_height_m, top_z = occlusion.height_m - lidar_height_m;
   const double gain = static_cast<double>(config.intensity_gain) *
                       static_cast<double>(class_info(SemanticClass::kVehicle).reflectance);
@@ -415,36 +478,44 @@ std::size_t occlude_scan(LidarScan& scan, const Fault& occlusion, double lidar_h
     const double azimuth_rad = azimuth * (kPi / 18000.0);
     const double offset = wrap_pi(-azimuth_rad - centre);
     if (std::abs(offset) > half_width) {
-      out.insert(out.end(), in.begin() + static_cast<std::ptrdiff_t>(cursor), in.begin() + static_cast<std::ptrdiff_t>(end));
+      out.insert(out.end(), in.begin() + static_cast<std::ptrdiff_t>(cursor),
+                 in.begin() + static_cast<std::ptrdiff_t>(end));
       cursor = end;
       continue;
     }
-    const float cos_az = static_cast<float>(std::cos(azimuth_rad)), sin_az = static_cast<float>(std::sin(azimuth_rad));
+    const float cos_az = static_cast<float>(std::cos(azimuth_rad)),
+                sin_az = static_cast<float>(std::sin(azimuth_rad));
     for (int l = 0; l < kHdl32eNumLasers; ++l) {
       const std::uint16_t ring = hdl32e_ring(l);
       const LidarPoint* scene = cursor < end && in[cursor].ring == ring ? &in[cursor++] : nullptr;
-      const double elevation = radians(static_cast<double>(elevations[static_cast<std::size_t>(l)]));
-      const double cos_incidence = std::cos(elevation) * std::cos(offset);  // beam . the side's normal
+      const double elevation =
+          radians(static_cast<double>(elevations[static_cast<std::size_t>(l)]));
+      const double cos_incidence =
+          std::cos(elevation) * std::cos(offset);  // beam . the side's normal
       const double range_m = occlusion.distance_m / cos_incidence;
       const double z = range_m * std::sin(elevation);
       if (z < bottom_z || z > top_z || (scene && static_cast<double>(scene->range_m) <= range_m)) {
         if (scene) out.push_back(*scene);  // under or over the truck's side, or nearer than it
         continue;
       }
-      // The beam ends on the truck: its return, if the sensor model keeps one, replaces the scene's.
+      // The beam ends on the truck: its return, if the sensor model keeps one, replaces the
+      // scene's.
       Rng rng(hash_combine(stream, static_cast<std::uint64_t>(kHdl32eNumLasers * b + l)));
-      const double noisy_m = range_m + static_cast<double>(config.range_noise_sigma_m) * rng.normal();
+      const double noisy_m =
+          range_m + static_cast<double>(config.range_noise_sigma_m) * rng.normal();
       const double quantum = static_cast<double>(config.range_quantum_m);
       const double measured_m = quantum * std::floor(noisy_m / quantum + 0.5);
       const bool dropped = static_cast<double>(config.dropout_probability) > 0.0 &&
                            rng.uniform() < static_cast<double>(config.dropout_probability);
-      const double value = gain * cos_incidence / (1.0 + measured_m / static_cast<double>(config.intensity_falloff_m));
+      const double value = gain * cos_incidence /
+                           (1.0 + measured_m / static_cast<double>(config.intensity_falloff_m));
       if (dropped || !(noisy_m > 0.0) || measured_m < static_cast<double>(config.min_range_m) ||
-          measured_m > static_cast<double>(config.max_range_m) || value < static_cast<double>(config.min_intensity) ||
-          !(value > 0.0)) {
+          measured_m > static_cast<double>(config.max_range_m) ||
+          value < static_cast<double>(config.min_intensity) || !(value > 0.0)) {
         continue;
       }
-      const float cos_el = static_cast<float>(std::cos(elevation)), sin_el = static_cast<float>(std::sin(elevation));
+      const float cos_el = static_cast<float>(std::cos(elevation)),
+                  sin_el = static_cast<float>(std::sin(elevation));
       LidarPoint p{};
       p.range_m = static_cast<float>(measured_m);
       p.x = p.range_m * (cos_el * cos_az);
@@ -458,9 +529,11 @@ std::size_t occlude_scan(LidarScan& scan, const Fault& occlusion, double lidar_h
       out.push_back(p);
       ++truck;
     }
-    if (cursor != end) throw std::invalid_argument("occlude_scan: the scan's returns are not in firing order");
+    if (cursor != end)
+      throw std::invalid_argument("occlude_scan: the scan's returns are not in firing order");
   }
-  if (cursor != in.size()) throw std::invalid_argument("occlude_scan: the scan's returns are not on the firing grid");
+  if (cursor != in.size())
+    throw std::invalid_argument("occlude_scan: the scan's returns are not on the firing grid");
   scan.points = std::move(out);
   return truck;
 }
@@ -471,8 +544,8 @@ namespace {
 
 void emit_pose(YAML::Emitter& y, const char* key, const Pose2& p) {
   y << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginMap;
-  y << YAML::Key << "position_m" << YAML::Value << YAML::Flow << YAML::BeginSeq << fixed(p.position_m.x(), 4)
-    << fixed(p.position_m.y(), 4) << YAML::EndSeq;
+  y << YAML::Key << "position_m" << YAML::Value << YAML::Flow << YAML::BeginSeq
+    << fixed(p.position_m.x(), 4) << fixed(p.position_m.y(), 4) << YAML::EndSeq;
   y << YAML::Key << "heading_deg" << YAML::Value << fixed(degrees(p.yaw_rad), 3);
   y << YAML::EndMap;
 }
@@ -480,7 +553,8 @@ void emit_pose(YAML::Emitter& y, const char* key, const Pose2& p) {
 }  // namespace
 
 std::string faults_yaml(const std::vector<Fault>& faults, const std::vector<FaultRecord>& records) {
-  if (records.size() != faults.size()) throw std::invalid_argument("faults_yaml: one record per fault");
+  if (records.size() != faults.size())
+    throw std::invalid_argument("faults_yaml: one record per fault");
   YAML::Emitter y;
   y << YAML::BeginMap << YAML::Key << "format" << YAML::Value << "ugvreg-faults-1";
   y << YAML::Key << "faults" << YAML::Value;
@@ -529,7 +603,8 @@ std::string faults_yaml(const std::vector<Fault>& faults, const std::vector<Faul
     y << YAML::EndMap;
   }
   y << YAML::EndSeq << YAML::EndMap;
-  if (!y.good()) throw std::runtime_error(std::string("faults.yaml: YAML emitter error: ") + y.GetLastError());
+  if (!y.good())
+    throw std::runtime_error(std::string("faults.yaml: YAML emitter error: ") + y.GetLastError());
   return std::string(y.c_str()) + "\n";
 }
 

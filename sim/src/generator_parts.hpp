@@ -35,21 +35,41 @@ inline std::uint64_t splitmix64(std::uint64_t x) {
 }
 
 enum Stream : std::uint64_t {
-  kStreetsX = 1, kStreetsY, kBlockKind, kBlockLayout, kArcadePick, kStreetTree, kLawnTree,
-  kShrub, kTreeShape, kContainer, kVehicleSlot, kVehicleType, kRoadVariant,
+  kStreetsX = 1,
+  kStreetsY,
+  kBlockKind,
+  kBlockLayout,
+  kArcadePick,
+  kStreetTree,
+  kLawnTree,
+  kShrub,
+  kTreeShape,
+  kContainer,
+  kVehicleSlot,
+  kVehicleType,
+  kRoadVariant,
   // the organic layout's (appended: the grid's draws stay as they were)
-  kOrganicLattice, kOrganicEdges, kOrganicBlock, kOrganicBuilding, kOrganicParking, kOrganicTree, kOrganicCulDeSac,
+  kOrganicLattice,
+  kOrganicEdges,
+  kOrganicBlock,
+  kOrganicBuilding,
+  kOrganicParking,
+  kOrganicTree,
+  kOrganicCulDeSac,
 };
 
 class Rng {
  public:
   Rng(std::uint64_t seed, Stream stream, std::uint64_t index = 0)
-      : state_(splitmix64(splitmix64(seed) ^ splitmix64((static_cast<std::uint64_t>(stream) << 40) ^ index))) {}
+      : state_(splitmix64(splitmix64(seed) ^
+                          splitmix64((static_cast<std::uint64_t>(stream) << 40) ^ index))) {}
   std::uint64_t next() {
     state_ += 0x9E3779B97F4A7C15ull;
     return splitmix64(state_);
   }
-  float uniform() { return static_cast<float>(static_cast<double>(next() >> 11) * 0x1.0p-53); }  // [0, 1)
+  float uniform() {
+    return static_cast<float>(static_cast<double>(next() >> 11) * 0x1.0p-53);
+  }  // [0, 1)
   float uniform(float lo, float hi) { return lo + (hi - lo) * uniform(); }
   int below(int n) { return std::min(n - 1, static_cast<int>(uniform() * static_cast<float>(n))); }
   bool chance(float p) { return uniform() < p; }
@@ -73,23 +93,40 @@ struct MaterialSpec {
   float r, g, b;  // Kd
 };
 constexpr std::array<MaterialSpec, 34> kMaterials{{
-    {"road_asphalt", 0.18f, 0.18f, 0.19f},        {"road_worn", 0.30f, 0.29f, 0.28f},
-    {"road_patched", 0.13f, 0.13f, 0.14f},        {"sidewalk_paving", 0.55f, 0.53f, 0.50f},
-    {"sidewalk_concrete", 0.66f, 0.65f, 0.62f},   {"sidewalk_plaza", 0.62f, 0.50f, 0.40f},
-    {"sidewalk_kerb", 0.72f, 0.72f, 0.70f},       {"grass_lawn", 0.22f, 0.45f, 0.15f},
-    {"grass_meadow", 0.35f, 0.50f, 0.20f},        {"grass_dry", 0.48f, 0.50f, 0.26f},
-    {"building_brick", 0.50f, 0.24f, 0.17f},      {"building_concrete", 0.60f, 0.60f, 0.58f},
-    {"building_plaster", 0.82f, 0.77f, 0.64f},    {"building_glass", 0.22f, 0.30f, 0.36f},
-    {"building_roof_tar", 0.16f, 0.16f, 0.17f},   {"building_roof_gravel", 0.42f, 0.40f, 0.37f},
-    {"building_roof_tile", 0.55f, 0.25f, 0.18f},  {"tree_trunk_bark", 0.30f, 0.22f, 0.14f},
-    {"tree_canopy_oak", 0.16f, 0.34f, 0.10f},     {"tree_canopy_lime", 0.30f, 0.46f, 0.16f},
-    {"tree_canopy_pine", 0.10f, 0.24f, 0.12f},    {"shrub_boxwood", 0.14f, 0.36f, 0.12f},
-    {"shrub_privet", 0.22f, 0.42f, 0.16f},        {"vehicle_paint_red", 0.60f, 0.06f, 0.05f},
-    {"vehicle_paint_blue", 0.08f, 0.16f, 0.50f},  {"vehicle_paint_silver", 0.70f, 0.70f, 0.72f},
-    {"vehicle_paint_black", 0.04f, 0.04f, 0.05f}, {"vehicle_paint_white", 0.85f, 0.85f, 0.85f},
-    {"vehicle_glass", 0.08f, 0.10f, 0.12f},       {"vehicle_tyre", 0.03f, 0.03f, 0.03f},
-    {"obstacle_container_rust", 0.45f, 0.20f, 0.10f}, {"obstacle_container_blue", 0.10f, 0.25f, 0.45f},
-    {"obstacle_container_green", 0.15f, 0.35f, 0.20f}, {"road_marking_white", 0.85f, 0.85f, 0.82f},
+    {"road_asphalt", 0.18f, 0.18f, 0.19f},
+    {"road_worn", 0.30f, 0.29f, 0.28f},
+    {"road_patched", 0.13f, 0.13f, 0.14f},
+    {"sidewalk_paving", 0.55f, 0.53f, 0.50f},
+    {"sidewalk_concrete", 0.66f, 0.65f, 0.62f},
+    {"sidewalk_plaza", 0.62f, 0.50f, 0.40f},
+    {"sidewalk_kerb", 0.72f, 0.72f, 0.70f},
+    {"grass_lawn", 0.22f, 0.45f, 0.15f},
+    {"grass_meadow", 0.35f, 0.50f, 0.20f},
+    {"grass_dry", 0.48f, 0.50f, 0.26f},
+    {"building_brick", 0.50f, 0.24f, 0.17f},
+    {"building_concrete", 0.60f, 0.60f, 0.58f},
+    {"building_plaster", 0.82f, 0.77f, 0.64f},
+    {"building_glass", 0.22f, 0.30f, 0.36f},
+    {"building_roof_tar", 0.16f, 0.16f, 0.17f},
+    {"building_roof_gravel", 0.42f, 0.40f, 0.37f},
+    {"building_roof_tile", 0.55f, 0.25f, 0.18f},
+    {"tree_trunk_bark", 0.30f, 0.22f, 0.14f},
+    {"tree_canopy_oak", 0.16f, 0.34f, 0.10f},
+    {"tree_canopy_lime", 0.30f, 0.46f, 0.16f},
+    {"tree_canopy_pine", 0.10f, 0.24f, 0.12f},
+    {"shrub_boxwood", 0.14f, 0.36f, 0.12f},
+    {"shrub_privet", 0.22f, 0.42f, 0.16f},
+    {"vehicle_paint_red", 0.60f, 0.06f, 0.05f},
+    {"vehicle_paint_blue", 0.08f, 0.16f, 0.50f},
+    {"vehicle_paint_silver", 0.70f, 0.70f, 0.72f},
+    {"vehicle_paint_black", 0.04f, 0.04f, 0.05f},
+    {"vehicle_paint_white", 0.85f, 0.85f, 0.85f},
+    {"vehicle_glass", 0.08f, 0.10f, 0.12f},
+    {"vehicle_tyre", 0.03f, 0.03f, 0.03f},
+    {"obstacle_container_rust", 0.45f, 0.20f, 0.10f},
+    {"obstacle_container_blue", 0.10f, 0.25f, 0.45f},
+    {"obstacle_container_green", 0.15f, 0.35f, 0.20f},
+    {"road_marking_white", 0.85f, 0.85f, 0.82f},
 }};
 
 inline Material make_material(std::string_view name) {
@@ -112,7 +149,9 @@ inline Material make_material(std::string_view name) {
 class Builder {
  public:
   explicit Builder(Mesh& mesh) : mesh_(mesh) {}
-  std::uint16_t material(std::string_view name) { return mesh_.material_index(make_material(name)); }
+  std::uint16_t material(std::string_view name) {
+    return mesh_.material_index(make_material(name));
+  }
   int vertex(const Vector3f& p) {
     mesh_.vertices.push_back(p);
     return static_cast<int>(mesh_.vertices.size()) - 1;
@@ -124,7 +163,8 @@ class Builder {
   // Flips the triangle if its normal points against `outward`.
   void tri_facing(int a, int b, int c, const Vector3f& outward, std::uint16_t m) {
     const Vector3f& pa = mesh_.vertices[static_cast<std::size_t>(a)];
-    const Vector3f n = (mesh_.vertices[static_cast<std::size_t>(b)] - pa).cross(mesh_.vertices[static_cast<std::size_t>(c)] - pa);
+    const Vector3f n = (mesh_.vertices[static_cast<std::size_t>(b)] - pa)
+                           .cross(mesh_.vertices[static_cast<std::size_t>(c)] - pa);
     if (n.dot(outward) < 0.0f) std::swap(b, c);
     tri(a, b, c, m);
   }
@@ -132,7 +172,8 @@ class Builder {
     tri(a, b, c, m);
     tri(a, c, d, m);
   }
-  void quad(const Vector3f& a, const Vector3f& b, const Vector3f& c, const Vector3f& d, std::uint16_t m) {
+  void quad(const Vector3f& a, const Vector3f& b, const Vector3f& c, const Vector3f& d,
+            std::uint16_t m) {
     quad(vertex(a), vertex(b), vertex(c), vertex(d), m);
   }
   // A vertical wall over the segment a -> b; its outside is to the right of a -> b.
@@ -145,8 +186,10 @@ class Builder {
   void horizontal(const Box2& r, float z, bool up, std::uint16_t m) {
     const Vector3f p00(r.min().x(), r.min().y(), z), p10(r.max().x(), r.min().y(), z);
     const Vector3f p11(r.max().x(), r.max().y(), z), p01(r.min().x(), r.max().y(), z);
-    if (up) quad(p00, p10, p11, p01, m);
-    else quad(p00, p01, p11, p10, m);
+    if (up)
+      quad(p00, p10, p11, p01, m);
+    else
+      quad(p00, p01, p11, p10, m);
   }
   void box(const Vector3f& lo, const Vector3f& hi, std::uint16_t m, bool with_bottom = true) {
     const Vector2f a(lo.x(), lo.y()), b(hi.x(), lo.y()), c(hi.x(), hi.y()), d(lo.x(), hi.y());
@@ -158,9 +201,12 @@ class Builder {
     if (with_bottom) horizontal(Box2(a, c), lo.z(), false, m);
   }
   // A closed cylinder between centres c0 and c1.
-  void cylinder(const Vector3f& c0, const Vector3f& c1, float r, int sides, std::uint16_t m, bool caps) {
+  void cylinder(const Vector3f& c0, const Vector3f& c1, float r, int sides, std::uint16_t m,
+                bool caps) {
     const Vector3f axis = (c1 - c0).normalized();
-    const Vector3f u = (std::abs(axis.z()) < 0.9f ? axis.cross(Vector3f::UnitZ()) : axis.cross(Vector3f::UnitX())).normalized();
+    const Vector3f u =
+        (std::abs(axis.z()) < 0.9f ? axis.cross(Vector3f::UnitZ()) : axis.cross(Vector3f::UnitX()))
+            .normalized();
     const Vector3f v = axis.cross(u);
     const Vector3f centre = 0.5f * (c0 + c1);
     const int base = static_cast<int>(mesh_.vertices.size());
@@ -172,7 +218,8 @@ class Builder {
     }
     for (int k = 0; k < sides; ++k) {
       const int a0 = base + 2 * k, a1 = a0 + 1, b0 = base + 2 * ((k + 1) % sides), b1 = b0 + 1;
-      const Vector3f out = mesh_.vertices[static_cast<std::size_t>(a0)] + mesh_.vertices[static_cast<std::size_t>(b1)] - 2.0f * centre;
+      const Vector3f out = mesh_.vertices[static_cast<std::size_t>(a0)] +
+                           mesh_.vertices[static_cast<std::size_t>(b1)] - 2.0f * centre;
       tri_facing(a0, b0, b1, out, m);
       tri_facing(a0, b1, a1, out, m);
     }
@@ -186,11 +233,12 @@ class Builder {
   }
   // An ellipsoid (UV sphere) whose vertex radii are jittered by +-jitter (relative), flattened
   // where it would reach below floor_z.
-  void ellipsoid(const Vector3f& c, const Vector3f& radii, int segments, int rings, float jitter, float floor_z,
-                 Rng& rng, std::uint16_t m) {
+  void ellipsoid(const Vector3f& c, const Vector3f& radii, int segments, int rings, float jitter,
+                 float floor_z, Rng& rng, std::uint16_t m) {
     auto point = [&](float polar, float azimuth) {
       const float s = 1.0f + jitter * (2.0f * rng.uniform() - 1.0f);
-      const Vector3f unit(std::sin(polar) * std::cos(azimuth), std::sin(polar) * std::sin(azimuth), std::cos(polar));
+      const Vector3f unit(std::sin(polar) * std::cos(azimuth), std::sin(polar) * std::sin(azimuth),
+                          std::cos(polar));
       Vector3f p = c + s * radii.cwiseProduct(unit);
       p.z() = std::max(p.z(), floor_z);
       return vertex(p);
@@ -200,22 +248,29 @@ class Builder {
     for (int r = 1; r < rings; ++r) {
       ring_start.push_back(static_cast<int>(mesh_.vertices.size()));
       for (int k = 0; k < segments; ++k) {
-        point(kPi * static_cast<float>(r) / static_cast<float>(rings), 2.0f * kPi * static_cast<float>(k) / static_cast<float>(segments));
+        point(kPi * static_cast<float>(r) / static_cast<float>(rings),
+              2.0f * kPi * static_cast<float>(k) / static_cast<float>(segments));
       }
     }
     const int bottom = point(kPi, 0.0f);
-    auto at = [&](int r, int k) { return ring_start[static_cast<std::size_t>(r)] + (k % segments); };
+    auto at = [&](int r, int k) {
+      return ring_start[static_cast<std::size_t>(r)] + (k % segments);
+    };
     auto out = [&](int a, int b, int d) {
-      return mesh_.vertices[static_cast<std::size_t>(a)] + mesh_.vertices[static_cast<std::size_t>(b)] +
+      return mesh_.vertices[static_cast<std::size_t>(a)] +
+             mesh_.vertices[static_cast<std::size_t>(b)] +
              mesh_.vertices[static_cast<std::size_t>(d)] - 3.0f * c;
     };
     const int last = rings - 2;
     for (int k = 0; k < segments; ++k) {
       tri_facing(top, at(0, k), at(0, k + 1), out(top, at(0, k), at(0, k + 1)), m);
-      tri_facing(bottom, at(last, k), at(last, k + 1), out(bottom, at(last, k), at(last, k + 1)), m);
+      tri_facing(bottom, at(last, k), at(last, k + 1), out(bottom, at(last, k), at(last, k + 1)),
+                 m);
       for (int r = 0; r < last; ++r) {
-        tri_facing(at(r, k), at(r + 1, k), at(r + 1, k + 1), out(at(r, k), at(r + 1, k), at(r + 1, k + 1)), m);
-        tri_facing(at(r, k), at(r + 1, k + 1), at(r, k + 1), out(at(r, k), at(r + 1, k + 1), at(r, k + 1)), m);
+        tri_facing(at(r, k), at(r + 1, k), at(r + 1, k + 1),
+                   out(at(r, k), at(r + 1, k), at(r + 1, k + 1)), m);
+        tri_facing(at(r, k), at(r + 1, k + 1), at(r, k + 1),
+                   out(at(r, k), at(r + 1, k + 1), at(r, k + 1)), m);
       }
     }
   }
@@ -223,7 +278,6 @@ class Builder {
  private:
   Mesh& mesh_;
 };
-
 
 // ---------------------------------------------------------------------------------------------
 // Shared parts (defined in scene_generator.cpp)
@@ -240,10 +294,11 @@ struct Shrub {
   int kind;
 };
 
-Tree make_tree(const SceneGeneratorConfig& cfg, const Vector2f& p, std::uint64_t index, float max_radius);
+Tree make_tree(const SceneGeneratorConfig& cfg, const Vector2f& p, std::uint64_t index,
+               float max_radius);
 // Trees and shrubs standing on the raised ground (kerb height above the terrain).
-void build_vegetation(Builder& mb, const SceneGeneratorConfig& cfg, const Terrain& terrain, const std::vector<Tree>& trees,
-                      const std::vector<Shrub>& shrubs);
+void build_vegetation(Builder& mb, const SceneGeneratorConfig& cfg, const Terrain& terrain,
+                      const std::vector<Tree>& trees, const std::vector<Shrub>& shrubs);
 // The vehicle and container prototypes (object frames, origin on the ground).
 void add_prototypes(const SceneGeneratorConfig& cfg, Scene& scene);
 

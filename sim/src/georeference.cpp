@@ -31,8 +31,10 @@ struct Utm {
     const double n2 = n * n, n3 = n2 * n, n4 = n3 * n, n5 = n4 * n, n6 = n5 * n;
     A = a / (1.0 + n) * (1.0 + n2 / 4.0 + n4 / 64.0 + n6 / 256.0);  // Eq. (14)
     // Eq. (35): forward coefficients.
-    alpha[1] = n / 2 - 2 * n2 / 3 + 5 * n3 / 16 + 41 * n4 / 180 - 127 * n5 / 288 + 7891 * n6 / 37800;
-    alpha[2] = 13 * n2 / 48 - 3 * n3 / 5 + 557 * n4 / 1440 + 281 * n5 / 630 - 1983433 * n6 / 1935360;
+    alpha[1] =
+        n / 2 - 2 * n2 / 3 + 5 * n3 / 16 + 41 * n4 / 180 - 127 * n5 / 288 + 7891 * n6 / 37800;
+    alpha[2] =
+        13 * n2 / 48 - 3 * n3 / 5 + 557 * n4 / 1440 + 281 * n5 / 630 - 1983433 * n6 / 1935360;
     alpha[3] = 61 * n3 / 240 - 103 * n4 / 140 + 15061 * n5 / 26880 + 167603 * n6 / 181440;
     alpha[4] = 49561 * n4 / 161280 - 179 * n5 / 168 + 6601661 * n6 / 7257600;
     alpha[5] = 34729 * n5 / 80640 - 3418889 * n6 / 1995840;
@@ -55,7 +57,8 @@ struct Utm {
     double tau = tp;
     for (int i = 0; i < 8; ++i) {
       const double tpi = tau_prime(tau);
-      const double dtau = (tp - tpi) / ((1.0 - e * e) * std::hypot(1.0, tpi) * std::hypot(1.0, tau)) *
+      const double dtau = (tp - tpi) /
+                          ((1.0 - e * e) * std::hypot(1.0, tpi) * std::hypot(1.0, tau)) *
                           (1.0 + (1.0 - e * e) * tau * tau);
       tau += dtau;
       if (std::abs(dtau) < 1e-14 * std::max(1.0, std::abs(tau))) break;
@@ -70,7 +73,8 @@ const Utm& utm() {
 }
 
 void check_zone(int zone) {
-  if (zone < 1 || zone > 60) throw std::invalid_argument("UTM zone " + std::to_string(zone) + " is not in 1..60");
+  if (zone < 1 || zone > 60)
+    throw std::invalid_argument("UTM zone " + std::to_string(zone) + " is not in 1..60");
 }
 double central_meridian_deg(int zone) { return -183.0 + 6.0 * zone; }
 constexpr double kFalseEasting_m = 500000.0, kFalseNorthingSouth_m = 10000000.0;
@@ -109,7 +113,8 @@ void append(std::vector<char>& bytes, const T& v) {
   bytes.insert(bytes.end(), p, p + sizeof v);
 }
 
-std::vector<char> encode_geotiff(const cv::Mat& dem_m, const AerialGrid& grid, const GeoReference& geo) {
+std::vector<char> encode_geotiff(const cv::Mat& dem_m, const AerialGrid& grid,
+                                 const GeoReference& geo) {
   const auto w = static_cast<std::uint32_t>(dem_m.cols), h = static_cast<std::uint32_t>(dem_m.rows);
   const std::uint32_t image_bytes = w * h * 4;
   std::vector<char> bytes{'I', 'I', 42, 0};
@@ -119,24 +124,35 @@ std::vector<char> encode_geotiff(const cv::Mat& dem_m, const AerialGrid& grid, c
     bytes.insert(bytes.end(), row, row + static_cast<std::size_t>(w) * 4);
   }
   // GeoTIFF: pixel scale, the upper-left corner tie point (PixelIsArea), and the keys
-  // GTModelType = projected, GTRasterType = PixelIsArea, ProjectedCSType = EPSG, linear unit = metre.
+  // GTModelType = projected, GTRasterType = PixelIsArea, ProjectedCSType = EPSG, linear unit =
+  // metre.
   const auto scale_at = static_cast<std::uint32_t>(bytes.size());
   for (double v : {grid.resolution_m, grid.resolution_m, 0.0}) append(bytes, v);
   const auto tie_at = static_cast<std::uint32_t>(bytes.size());
-  for (double v : {0.0, 0.0, 0.0, geo.easting_origin_m + grid.origin_x_m, geo.northing_origin_m + grid.origin_y_m, 0.0})
+  for (double v : {0.0, 0.0, 0.0, geo.easting_origin_m + grid.origin_x_m,
+                   geo.northing_origin_m + grid.origin_y_m, 0.0})
     append(bytes, v);
   const auto keys_at = static_cast<std::uint32_t>(bytes.size());
-  const std::uint16_t keys[] = {1, 1, 0, 4, 1024, 0, 1, 1, 1025, 0, 1, 1,
-                                3072, 0, 1, static_cast<std::uint16_t>(geo.epsg), 3076, 0, 1, 9001};
+  const std::uint16_t keys[] = {1,    1, 0, 4,   1024, 0, 1, 1,
+                                1025, 0, 1, 1,   3072, 0, 1, static_cast<std::uint16_t>(geo.epsg),
+                                3076, 0, 1, 9001};
   for (std::uint16_t k : keys) append(bytes, k);
   if (bytes.size() % 2) bytes.push_back(0);  // IFDs start on a word boundary
 
   const TiffEntry entries[] = {
-      {256, kLong, 1, w},          {257, kLong, 1, h},       {258, kShort, 1, 32},  // float32
-      {259, kShort, 1, 1},         {262, kShort, 1, 1},      {273, kLong, 1, 8},    // no compression, grey, strip at 8
-      {277, kShort, 1, 1},         {278, kLong, 1, h},       {279, kLong, 1, image_bytes},
-      {284, kShort, 1, 1},         {339, kShort, 1, 3},                             // contiguous, IEEE float
-      {33550, kDouble, 3, scale_at}, {33922, kDouble, 6, tie_at},
+      {256, kLong, 1, w},
+      {257, kLong, 1, h},
+      {258, kShort, 1, 32},  // float32
+      {259, kShort, 1, 1},
+      {262, kShort, 1, 1},
+      {273, kLong, 1, 8},  // no compression, grey, strip at 8
+      {277, kShort, 1, 1},
+      {278, kLong, 1, h},
+      {279, kLong, 1, image_bytes},
+      {284, kShort, 1, 1},
+      {339, kShort, 1, 3},  // contiguous, IEEE float
+      {33550, kDouble, 3, scale_at},
+      {33922, kDouble, 6, tie_at},
       {34735, kShort, static_cast<std::uint32_t>(sizeof keys / sizeof keys[0]), keys_at}};
   const auto ifd_at = static_cast<std::uint32_t>(bytes.size());
   std::memcpy(bytes.data() + 4, &ifd_at, 4);
@@ -157,16 +173,22 @@ std::vector<char> encode_geotiff(const cv::Mat& dem_m, const AerialGrid& grid, c
 }
 
 void require_file(const fs::path& file) {
-  if (!fs::is_regular_file(file)) throw std::runtime_error(file.string() + ": raster not found (write it first)");
+  if (!fs::is_regular_file(file))
+    throw std::runtime_error(file.string() + ": raster not found (write it first)");
 }
 
 }  // namespace
 
 bool GeoReference::IsValid(std::string* why) const {
-  auto fail = [why](const char* m) { if (why) *why = m; return false; };
+  auto fail = [why](const char* m) {
+    if (why) *why = m;
+    return false;
+  };
   const bool north = epsg >= 32601 && epsg <= 32660, south = epsg >= 32701 && epsg <= 32760;
-  if (!north && !south) return fail("epsg must be a WGS 84 / UTM code (32601..32660, 32701..32760)");
-  if (!std::isfinite(easting_origin_m) || !std::isfinite(northing_origin_m)) return fail("origin must be finite");
+  if (!north && !south)
+    return fail("epsg must be a WGS 84 / UTM code (32601..32660, 32701..32760)");
+  if (!std::isfinite(easting_origin_m) || !std::isfinite(northing_origin_m))
+    return fail("origin must be finite");
   return true;
 }
 
@@ -193,42 +215,59 @@ Eigen::Vector2d wgs84_to_utm(const LatLon& p, int zone, bool north) {
   const Utm& u = utm();
   const double lambda = (p.lon_deg - central_meridian_deg(zone)) * kDeg;
   const double tau_p = u.tau_prime(std::tan(p.lat_deg * kDeg));
-  const double xi_p = std::atan2(tau_p, std::cos(lambda));                        // Eq. (10)
+  const double xi_p = std::atan2(tau_p, std::cos(lambda));  // Eq. (10)
   const double eta_p = std::asinh(std::sin(lambda) / std::hypot(tau_p, std::cos(lambda)));
-  double xi = xi_p, eta = eta_p;                                                   // Eq. (11)
+  double xi = xi_p, eta = eta_p;  // Eq. (11)
   for (int j = 1; j <= 6; ++j) {
     xi += u.alpha[j] * std::sin(2 * j * xi_p) * std::cosh(2 * j * eta_p);
     eta += u.alpha[j] * std::cos(2 * j * xi_p) * std::sinh(2 * j * eta_p);
   }
-  return {kFalseEasting_m + u.k0 * u.A * eta, (north ? 0.0 : kFalseNorthingSouth_m) + u.k0 * u.A * xi};
+  return {kFalseEasting_m + u.k0 * u.A * eta,
+          (north ? 0.0 : kFalseNorthingSouth_m) + u.k0 * u.A * xi};
 }
 
 LatLon map_to_wgs84(const Eigen::Vector2d& p_map, const GeoReference& geo) {
   check_geo(geo);
-  return utm_to_wgs84(geo.easting_origin_m + p_map.x(), geo.northing_origin_m + p_map.y(), geo.utm_zone(), geo.north());
+  return utm_to_wgs84(geo.easting_origin_m + p_map.x(), geo.northing_origin_m + p_map.y(),
+                      geo.utm_zone(), geo.north());
 }
 
 std::string crs_wkt(const GeoReference& geo) {
   check_geo(geo);
-  const std::string name = "WGS 84 / UTM zone " + std::to_string(geo.utm_zone()) + (geo.north() ? "N" : "S");
-  return "PROJCS[\"" + name + "\",GEOGCS[\"WGS 84\",DATUM[\"WGS_1984\",SPHEROID[\"WGS 84\",6378137,298.257223563,"
-         "AUTHORITY[\"EPSG\",\"7030\"]],AUTHORITY[\"EPSG\",\"6326\"]],PRIMEM[\"Greenwich\",0,AUTHORITY[\"EPSG\",\"8901\"]],"
-         "UNIT[\"degree\",0.0174532925199433,AUTHORITY[\"EPSG\",\"9122\"]],AUTHORITY[\"EPSG\",\"4326\"]],"
+  const std::string name =
+      "WGS 84 / UTM zone " + std::to_string(geo.utm_zone()) + (geo.north() ? "N" : "S");
+  return "PROJCS[\"" + name +
+         "\",GEOGCS[\"WGS 84\",DATUM[\"WGS_1984\",SPHEROID[\"WGS 84\",6378137,298.257223563,"
+         "AUTHORITY[\"EPSG\",\"7030\"]],AUTHORITY[\"EPSG\",\"6326\"]],PRIMEM[\"Greenwich\",0,"
+         "AUTHORITY[\"EPSG\",\"8901\"]],"
+         "UNIT[\"degree\",0.0174532925199433,AUTHORITY[\"EPSG\",\"9122\"]],AUTHORITY[\"EPSG\","
+         "\"4326\"]],"
          "PROJECTION[\"Transverse_Mercator\"],PARAMETER[\"latitude_of_origin\",0],"
-         "PARAMETER[\"central_meridian\"," + exact(central_meridian_deg(geo.utm_zone())) + "],"
+         "PARAMETER[\"central_meridian\"," +
+         exact(central_meridian_deg(geo.utm_zone())) +
+         "],"
          "PARAMETER[\"scale_factor\",0.9996],PARAMETER[\"false_easting\",500000],"
-         "PARAMETER[\"false_northing\"," + (geo.north() ? "0" : "10000000") + "],"
-         "UNIT[\"metre\",1,AUTHORITY[\"EPSG\",\"9001\"]],AXIS[\"Easting\",EAST],AXIS[\"Northing\",NORTH],"
-         "AUTHORITY[\"EPSG\",\"" + std::to_string(geo.epsg) + "\"]]";
+         "PARAMETER[\"false_northing\"," +
+         (geo.north() ? "0" : "10000000") +
+         "],"
+         "UNIT[\"metre\",1,AUTHORITY[\"EPSG\",\"9001\"]],AXIS[\"Easting\",EAST],AXIS[\"Northing\","
+         "NORTH],"
+         "AUTHORITY[\"EPSG\",\"" +
+         std::to_string(geo.epsg) + "\"]]";
 }
 
 std::array<double, 6> world_file_coefficients(const AerialGrid& grid, const GeoReference& geo) {
   const double res = grid.resolution_m;
-  return {res, 0.0, 0.0, -res, geo.easting_origin_m + grid.origin_x_m + 0.5 * res,
+  return {res,
+          0.0,
+          0.0,
+          -res,
+          geo.easting_origin_m + grid.origin_x_m + 0.5 * res,
           geo.northing_origin_m + grid.origin_y_m - 0.5 * res};
 }
 
-void write_geotiff_dem(const fs::path& tiff, const cv::Mat& dem_m, const AerialGrid& grid, const GeoReference& geo) {
+void write_geotiff_dem(const fs::path& tiff, const cv::Mat& dem_m, const AerialGrid& grid,
+                       const GeoReference& geo) {
   check_geo(geo);
   if (dem_m.type() != CV_32F || dem_m.cols != grid.width_px || dem_m.rows != grid.height_px)
     throw std::invalid_argument("write_geotiff_dem: the DEM must be CV_32F of the grid's size");
@@ -253,7 +292,8 @@ void write_geotiff_dem(const fs::path& tiff, const cv::Mat& dem_m, const AerialG
   }
 }
 
-void write_georeference(const fs::path& dataset_dir, const AerialGrid& grid, const GeoReference& geo) {
+void write_georeference(const fs::path& dataset_dir, const AerialGrid& grid,
+                        const GeoReference& geo) {
   check_geo(geo);
   const fs::path dem = dataset_dir / "sensor" / "aerial" / "dem.tiff";
   const fs::path rasters[] = {dataset_dir / "sensor" / "aerial" / "orthophoto.png", dem,
@@ -277,16 +317,17 @@ void write_georeference(const fs::path& dataset_dir, const AerialGrid& grid, con
     write_text(prj, wkt);
     // GDAL (and so QGIS) takes a PNG's CRS from its PAM sidecar, not from the .prj.
     if (r.extension() == ".png") {
-      write_text(r.string() + ".aux.xml", "<PAMDataset>\n  <SRS dataAxisToSRSAxisMapping=\"1,2\">" + crs_wkt(geo) +
-                                               "</SRS>\n</PAMDataset>\n");
+      write_text(r.string() + ".aux.xml", "<PAMDataset>\n  <SRS dataAxisToSRSAxisMapping=\"1,2\">" +
+                                              crs_wkt(geo) + "</SRS>\n</PAMDataset>\n");
     }
   }
 }
 
-void write_gps_wgs84(const fs::path& csv, const std::vector<double>& times_s, const std::vector<Eigen::Vector2d>& fixes_map,
-                     const GeoReference& geo) {
+void write_gps_wgs84(const fs::path& csv, const std::vector<double>& times_s,
+                     const std::vector<Eigen::Vector2d>& fixes_map, const GeoReference& geo) {
   check_geo(geo);
-  if (times_s.size() != fixes_map.size()) throw std::invalid_argument("write_gps_wgs84: times and fixes differ in size");
+  if (times_s.size() != fixes_map.size())
+    throw std::invalid_argument("write_gps_wgs84: times and fixes differ in size");
   std::string text = "t_s,lat_deg,lon_deg\n";
   char line[96];
   for (std::size_t i = 0; i < times_s.size(); ++i) {

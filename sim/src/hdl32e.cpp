@@ -1,16 +1,16 @@
 #include "sim/hdl32e.hpp"
 
-#include "sim/rng.hpp"
-
+#include <emmintrin.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
-#include <emmintrin.h>
 
 #include <algorithm>
 #include <cmath>
 #include <memory>
 #include <optional>
 #include <stdexcept>
+
+#include "sim/rng.hpp"
 
 namespace sim {
 namespace {
@@ -45,20 +45,38 @@ bool in_central_region(std::int32_t s) { return s >= -kCentralBound && s < kCent
 float normal_quantile_central(std::int32_t s) {
   const float q = (static_cast<float>(s) + 0.5f) * 0x1.0p-32f;
   const float r = q * q;
-  return (((((-3.969683028665376e+01f * r + 2.209460984245205e+02f) * r - 2.759285104469687e+02f) * r +
-            1.383577518672690e+02f) * r - 3.066479806614716e+01f) * r + 2.506628277459239e+00f) * q /
-         (((((-5.447609879822406e+01f * r + 1.615858368580409e+02f) * r - 1.556989798598866e+02f) * r +
-            6.680131188771972e+01f) * r - 1.328068155288572e+01f) * r + 1.0f);
+  return (((((-3.969683028665376e+01f * r + 2.209460984245205e+02f) * r - 2.759285104469687e+02f) *
+                r +
+            1.383577518672690e+02f) *
+               r -
+           3.066479806614716e+01f) *
+              r +
+          2.506628277459239e+00f) *
+         q /
+         (((((-5.447609879822406e+01f * r + 1.615858368580409e+02f) * r - 1.556989798598866e+02f) *
+                r +
+            6.680131188771972e+01f) *
+               r -
+           1.328068155288572e+01f) *
+              r +
+          1.0f);
 }
 
 float normal_quantile_tail(std::uint64_t h) {
   const bool upper = (h >> 63) != 0;
   const float p = static_cast<float>(uniform01(upper ? ~h : h));  // min(u, 1 - u), >= 2^-54
   const float q = std::sqrt(-2.0f * std::log(p));
-  const float x = (((((-7.784894002430293e-03f * q - 3.223964580411365e-01f) * q - 2.400758277161838e+00f) * q -
-                     2.549732539343734e+00f) * q + 4.374664141464968e+00f) * q + 2.938163982698783e+00f) /
-                  ((((7.784695709041462e-03f * q + 3.224671290700398e-01f) * q + 2.445134137142996e+00f) * q +
-                    3.754408661907416e+00f) * q + 1.0f);
+  const float x =
+      (((((-7.784894002430293e-03f * q - 3.223964580411365e-01f) * q - 2.400758277161838e+00f) * q -
+         2.549732539343734e+00f) *
+            q +
+        4.374664141464968e+00f) *
+           q +
+       2.938163982698783e+00f) /
+      ((((7.784695709041462e-03f * q + 3.224671290700398e-01f) * q + 2.445134137142996e+00f) * q +
+        3.754408661907416e+00f) *
+           q +
+       1.0f);
   return upper ? -x : x;
 }
 
@@ -85,15 +103,15 @@ inline void and_keep(std::int32_t* keep, __m128 mask) {
 struct Beam {
   float cos_el, sin_el;
   std::uint16_t ring;
-  double slot_s;                  // kHdl32eLaserSlot_s * (laser / 2), as hdl32e_laser_time_s
+  double slot_s;  // kHdl32eLaserSlot_s * (laser / 2), as hdl32e_laser_time_s
 };
 
 struct Firing {
   Eigen::Matrix3f R_world_lidar;
   Eigen::Vector3f origin_world;
-  float cos_az, sin_az;           // of the quantised packet azimuth
+  float cos_az, sin_az;  // of the quantised packet azimuth
   std::uint16_t azimuth_centideg;
-  double t_s;                     // kHdl32eFiringCycle_s * firing, as hdl32e_laser_time_s
+  double t_s;  // kHdl32eFiringCycle_s * firing, as hdl32e_laser_time_s
 };
 
 struct Revolution {
@@ -101,16 +119,16 @@ struct Revolution {
   const MovingRaycaster* moving;  // null when nothing moves
   double duration_s;              // of the revolution: ray time = time since start / duration
   const Hdl32eConfig* config;
-  std::uint64_t stream;           // hash of (seed, revolution_index)
-  float inv_quantum;              // 1 / range_quantum_m
-  float inv_falloff;              // 1 / intensity_falloff_m
-  const TriangleSurface* surfaces;  // raycaster->triangle_surfaces()
+  std::uint64_t stream;                                     // hash of (seed, revolution_index)
+  float inv_quantum;                                        // 1 / range_quantum_m
+  float inv_falloff;                                        // 1 / intensity_falloff_m
+  const TriangleSurface* surfaces;                          // raycaster->triangle_surfaces()
   std::array<float, kNumSemanticClasses> gain_reflectance;  // intensity_gain * reflectance
   std::array<Beam, kHdl32eNumLasers> beams;
   std::array<int, kHdl32eNumLasers> laser_of_ring;  // hdl32e_laser(ring)
   std::vector<Firing> firings;
-  bool own_surfaces;              // ChunkHits::own may be set (moving geometry or the beam model)
-  bool beam_model;                // sub-rays or a return mode other than the strongest
+  bool own_surfaces;  // ChunkHits::own may be set (moving geometry or the beam model)
+  bool beam_model;    // sub-rays or a return mode other than the strongest
   std::vector<std::array<float, 2>> sub_ray_offsets;  // beam model: (horizontal, vertical) rad
 };
 
@@ -151,7 +169,8 @@ std::vector<Firing> make_firings(const std::function<Eigen::Isometry3f(double)>&
 std::array<float, kNumSemanticClasses> make_gain_reflectance(float intensity_gain) {
   std::array<float, kNumSemanticClasses> table{};
   for (int k = 0; k < kNumSemanticClasses; ++k) {
-    table[static_cast<std::size_t>(k)] = intensity_gain * class_info(static_cast<SemanticClass>(k)).reflectance;
+    table[static_cast<std::size_t>(k)] =
+        intensity_gain * class_info(static_cast<SemanticClass>(k)).reflectance;
   }
   return table;
 }
@@ -205,20 +224,21 @@ struct ChunkHits {
   alignas(64) std::uint8_t own[kHdl32eNumLasers][kPacket];
   TriangleSurface surface[kHdl32eNumLasers][kPacket];
   alignas(64) float fraction[kHdl32eNumLasers][kPacket];  // the beam model's share of the energy
-  alignas(64) float dir_x[kHdl32eNumLasers][kPacket];  // unit, world frame
+  alignas(64) float dir_x[kHdl32eNumLasers][kPacket];     // unit, world frame
   alignas(64) float dir_y[kHdl32eNumLasers][kPacket];
   alignas(64) float dir_z[kHdl32eNumLasers][kPacket];
 };
 
 // Ray time in [0, 1] of laser l in each firing lane (MovingTriangles' window: the revolution).
 void ray_times(const Revolution& rev, const ChunkFirings& cf, int l, float* time01) {
-  for (int i = 0; i < kPacket; ++i) time01[i] = static_cast<float>((cf.t_s[i] + rev.beams[l].slot_s) / rev.duration_s);
+  for (int i = 0; i < kPacket; ++i)
+    time01[i] = static_cast<float>((cf.t_s[i] + rev.beams[l].slot_s) / rev.duration_s);
 }
 
 // The moving geometry in front of the static hits of packet `p` (laser l): where it is nearer,
 // its range and surface replace the static ones.
-void trace_moving(const Revolution& rev, const ChunkFirings& cf, int l, RayPacket16& p, float* range_m,
-                  std::uint8_t* own, TriangleSurface* surface) {
+void trace_moving(const Revolution& rev, const ChunkFirings& cf, int l, RayPacket16& p,
+                  float* range_m, std::uint8_t* own, TriangleSurface* surface) {
   alignas(64) float time01[kPacket];
   ray_times(rev, cf, l, time01);
   float tmax[kPacket];
@@ -228,7 +248,8 @@ void trace_moving(const Revolution& rev, const ChunkFirings& cf, int l, RayPacke
   rev.moving->intersect(p, time01, moving);
   std::copy(tmax, tmax + kPacket, p.tmax_m);
   for (int i = 0; i < kPacket; ++i) {
-    const bool nearer = moving[i].range_m >= 0.0f && (range_m[i] < 0.0f || moving[i].range_m < range_m[i]);
+    const bool nearer =
+        moving[i].range_m >= 0.0f && (range_m[i] < 0.0f || moving[i].range_m < range_m[i]);
     own[i] = nearer ? 1 : 0;
     if (nearer) {
       range_m[i] = moving[i].range_m;
@@ -257,7 +278,8 @@ void trace_packets(const Revolution& rev, const ChunkFirings& cf, int count, Chu
     rev.raycaster->intersect(p);
     std::copy(p.range_m, p.range_m + kPacket, hits.range_m[l]);
     std::copy(p.triangle, p.triangle + kPacket, hits.triangle[l]);
-    if (rev.moving != nullptr) trace_moving(rev, cf, l, p, hits.range_m[l], hits.own[l], hits.surface[l]);
+    if (rev.moving != nullptr)
+      trace_moving(rev, cf, l, p, hits.range_m[l], hits.own[l], hits.surface[l]);
   }
 }
 
@@ -268,18 +290,19 @@ void trace_single_rays(const Revolution& rev, const ChunkFirings& cf, int count,
       hits.dir_x[l][i] = d.x;
       hits.dir_y[l][i] = d.y;
       hits.dir_z[l][i] = d.z;
-      const auto hit = i < count ? rev.raycaster->intersect(Eigen::Vector3f(cf.origin[0][i], cf.origin[1][i],
-                                                                            cf.origin[2][i]),
-                                                            Eigen::Vector3f(d.x, d.y, d.z), rev.config->max_range_m)
-                                 : std::nullopt;
+      const auto hit = i < count
+                           ? rev.raycaster->intersect(
+                                 Eigen::Vector3f(cf.origin[0][i], cf.origin[1][i], cf.origin[2][i]),
+                                 Eigen::Vector3f(d.x, d.y, d.z), rev.config->max_range_m)
+                           : std::nullopt;
       hits.range_m[l][i] = hit ? hit->range_m : -1.0f;
       hits.triangle[l][i] = hit ? hit->triangle : 0u;
       hits.own[l][i] = 0;
       if (rev.moving != nullptr && i < count) {
         const float time01 = static_cast<float>((cf.t_s[i] + rev.beams[l].slot_s) / rev.duration_s);
-        const MovingHit m = rev.moving->intersect(Eigen::Vector3f(cf.origin[0][i], cf.origin[1][i], cf.origin[2][i]),
-                                                  Eigen::Vector3f(d.x, d.y, d.z),
-                                                  hit ? hit->range_m : rev.config->max_range_m, time01);
+        const MovingHit m = rev.moving->intersect(
+            Eigen::Vector3f(cf.origin[0][i], cf.origin[1][i], cf.origin[2][i]),
+            Eigen::Vector3f(d.x, d.y, d.z), hit ? hit->range_m : rev.config->max_range_m, time01);
         if (m.range_m >= 0.0f && (!hit || m.range_m < hit->range_m)) {
           hits.range_m[l][i] = m.range_m;
           hits.own[l][i] = 1;
@@ -304,13 +327,14 @@ constexpr int kChunkLanes = kHdl32eNumLasers * kPacket;
 
 // Standard normal draws z and drop-out decisions (keep = 0) of every ray of the chunk, from the
 // hash key of ray index 32 b + l.
-void draw_noise(const Revolution& rev, int b0, float (&z)[kHdl32eNumLasers][kPacket], ChunkReturns& out,
-                std::uint64_t salt = 0) {
+void draw_noise(const Revolution& rev, int b0, float (&z)[kHdl32eNumLasers][kPacket],
+                ChunkReturns& out, std::uint64_t salt = 0) {
   alignas(64) std::uint64_t key[kHdl32eNumLasers][kPacket];
   alignas(64) std::int32_t bits[kHdl32eNumLasers][kPacket];
   for (int l = 0; l < kHdl32eNumLasers; ++l) {
     for (int i = 0; i < kPacket; ++i) {
-      key[l][i] = splitmix64((rev.stream ^ salt) ^ static_cast<std::uint64_t>(kHdl32eNumLasers * (b0 + i) + l));
+      key[l][i] = splitmix64((rev.stream ^ salt) ^
+                             static_cast<std::uint64_t>(kHdl32eNumLasers * (b0 + i) + l));
       bits[l][i] = centred_bits(key[l][i]);
     }
   }
@@ -335,29 +359,35 @@ void draw_noise(const Revolution& rev, int b0, float (&z)[kHdl32eNumLasers][kPac
 
 // The measured range: Gaussian noise along the beam, then quantisation (round half up); no
 // return when nothing was hit or the result is out of [min_range_m, max_range_m].
-void measure_ranges(const Revolution& rev, const ChunkHits& hits, const float (&z)[kHdl32eNumLasers][kPacket],
-                    ChunkReturns& out) {
+void measure_ranges(const Revolution& rev, const ChunkHits& hits,
+                    const float (&z)[kHdl32eNumLasers][kPacket], ChunkReturns& out) {
   const float sigma_m = rev.config->range_noise_sigma_m, quantum_m = rev.config->range_quantum_m;
-  const float min_m = rev.config->min_range_m, max_m = rev.config->max_range_m, inv_quantum = rev.inv_quantum;
+  const float min_m = rev.config->min_range_m, max_m = rev.config->max_range_m,
+              inv_quantum = rev.inv_quantum;
   const float* truth = &hits.range_m[0][0];
   const float* zf = &z[0][0];
   float* range = &out.range_m[0][0];
   std::int32_t* keep = &out.keep[0][0];
-  const __m128 sigma = _mm_set1_ps(sigma_m), quantum = _mm_set1_ps(quantum_m), inv_q = _mm_set1_ps(inv_quantum);
-  const __m128 zero = _mm_setzero_ps(), half = _mm_set1_ps(0.5f), lo = _mm_set1_ps(min_m), hi = _mm_set1_ps(max_m);
+  const __m128 sigma = _mm_set1_ps(sigma_m), quantum = _mm_set1_ps(quantum_m),
+               inv_q = _mm_set1_ps(inv_quantum);
+  const __m128 zero = _mm_setzero_ps(), half = _mm_set1_ps(0.5f), lo = _mm_set1_ps(min_m),
+               hi = _mm_set1_ps(max_m);
   for (int r = 0; r < kChunkLanes; r += 4) {
     const __m128 true_m = _mm_load_ps(truth + r);
     const __m128 noisy_m = _mm_add_ps(true_m, _mm_mul_ps(sigma, _mm_load_ps(zf + r)));
-    const __m128 quantised_m = _mm_mul_ps(quantum, floor_nonnegative(_mm_add_ps(_mm_mul_ps(noisy_m, inv_q), half)));
+    const __m128 quantised_m =
+        _mm_mul_ps(quantum, floor_nonnegative(_mm_add_ps(_mm_mul_ps(noisy_m, inv_q), half)));
     _mm_store_ps(range + r, quantised_m);
-    and_keep(keep + r, _mm_and_ps(_mm_and_ps(_mm_cmpge_ps(true_m, zero), _mm_cmpgt_ps(noisy_m, zero)),
-                                  _mm_and_ps(_mm_cmpge_ps(quantised_m, lo), _mm_cmple_ps(quantised_m, hi))));
+    and_keep(keep + r,
+             _mm_and_ps(_mm_and_ps(_mm_cmpge_ps(true_m, zero), _mm_cmpgt_ps(noisy_m, zero)),
+                        _mm_and_ps(_mm_cmpge_ps(quantised_m, lo), _mm_cmple_ps(quantised_m, hi))));
   }
 }
 
 // Lambertian intensity I = gain * reflectance * |cos incidence| / (1 + range / falloff), rounded
 // and clamped to 255; no return below min_intensity. Also the truth label of each return.
-void model_intensity(const Revolution& rev, const ChunkHits& hits, ChunkReturns& out, bool use_fraction = false) {
+void model_intensity(const Revolution& rev, const ChunkHits& hits, ChunkReturns& out,
+                     bool use_fraction = false) {
   // Gather what each kept ray's triangle contributes (scattered loads, overlapped), ...
   static constexpr TriangleSurface kNoSurface{0.0f, 0.0f, 1.0f, 0, 0};
   alignas(64) float nx[kChunkLanes], ny[kChunkLanes], nz[kChunkLanes], gain[kChunkLanes];
@@ -368,14 +398,15 @@ void model_intensity(const Revolution& rev, const ChunkHits& hits, ChunkReturns&
   const TriangleSurface* own_surface = &hits.surface[0][0];
   const bool own_surfaces = rev.own_surfaces;
   for (int r = 0; r < kChunkLanes; ++r) {
-    const TriangleSurface* s = keep[r] == 0                    ? &kNoSurface
+    const TriangleSurface* s = keep[r] == 0                  ? &kNoSurface
                                : own_surfaces && own[r] != 0 ? own_surface + r
                                                              : rev.surfaces + triangle[r];
     nx[r] = s->normal_x;
     ny[r] = s->normal_y;
     nz[r] = s->normal_z;
     gain[r] = rev.gain_reflectance[s->semantic_class];
-    label[r] = static_cast<std::uint32_t>(s->semantic_class) | (static_cast<std::uint32_t>(s->instance) << 16);
+    label[r] = static_cast<std::uint32_t>(s->semantic_class) |
+               (static_cast<std::uint32_t>(s->instance) << 16);
   }
   if (use_fraction) {
     const float* fraction = &hits.fraction[0][0];
@@ -388,7 +419,8 @@ void model_intensity(const Revolution& rev, const ChunkHits& hits, ChunkReturns&
   const float* dz = &hits.dir_z[0][0];
   const float* range = &out.range_m[0][0];
   float* intensity = &out.intensity[0][0];
-  const __m128 one = _mm_set1_ps(1.0f), inv_f = _mm_set1_ps(inv_falloff), min_i = _mm_set1_ps(min_intensity);
+  const __m128 one = _mm_set1_ps(1.0f), inv_f = _mm_set1_ps(inv_falloff),
+               min_i = _mm_set1_ps(min_intensity);
   const __m128 zero = _mm_setzero_ps(), half = _mm_set1_ps(0.5f), max_i = _mm_set1_ps(255.0f);
   const __m128 sign = _mm_set1_ps(-0.0f);
   for (int r = 0; r < kChunkLanes; r += 4) {
@@ -407,8 +439,8 @@ void model_intensity(const Revolution& rev, const ChunkHits& hits, ChunkReturns&
 // firing-major, lasers in firing order. Every ray is written and kept by advancing `next`
 // (no unpredictable branch); once `size` points are written the rest go to a scratch point,
 // so nothing is written outside out[0 .. size).
-void write_points(const Revolution& rev, int b0, int count, const ChunkReturns& ret, LidarPoint* out,
-                  std::size_t size) {
+void write_points(const Revolution& rev, int b0, int count, const ChunkReturns& ret,
+                  LidarPoint* out, std::size_t size) {
   LidarPoint scratch;
   LidarPoint* next = out;
   LidarPoint* const end = out + size;
@@ -436,7 +468,8 @@ void write_points(const Revolution& rev, int b0, int count, const ChunkReturns& 
 
 // Traces firings b0 .. b0 + count - 1 and runs the sensor model on every ray; returns the
 // number of returns (the keep flags set).
-std::size_t simulate_chunk(const Revolution& rev, int b0, int count, Hdl32eTracing tracing, ChunkReturns& ret) {
+std::size_t simulate_chunk(const Revolution& rev, int b0, int count, Hdl32eTracing tracing,
+                           ChunkReturns& ret) {
   const ChunkFirings cf = gather_firings(rev, b0, count);
   ChunkHits hits;
   if (tracing == Hdl32eTracing::kPacket16) {
@@ -454,7 +487,6 @@ std::size_t simulate_chunk(const Revolution& rev, int b0, int count, Hdl32eTraci
   }
   return kept;
 }
-
 
 // ---- The beam model: sub-rays and return modes ----------------------------------------------
 
@@ -477,7 +509,8 @@ std::vector<std::array<float, 2>> make_sub_ray_offsets(const Hdl32eConfig& confi
   const double golden = kPi * (3.0 - std::sqrt(5.0));
   for (int j = 0; j < config.sub_rays; ++j) {
     const double rho = half_angle * std::sqrt((j + 0.5) / config.sub_rays), theta = golden * j;
-    offsets.push_back({static_cast<float>(rho * std::cos(theta)), static_cast<float>(rho * std::sin(theta))});
+    offsets.push_back(
+        {static_cast<float>(rho * std::cos(theta)), static_cast<float>(rho * std::sin(theta))});
   }
   return offsets;
 }
@@ -496,12 +529,15 @@ struct Candidate {
   float strength = 0.0f;
 };
 
-void simulate_chunk_beam(const Revolution& rev, int b0, int count, Hdl32eTracing tracing, BeamChunk& out) {
+void simulate_chunk_beam(const Revolution& rev, int b0, int count, Hdl32eTracing tracing,
+                         BeamChunk& out) {
   const ChunkFirings cf = gather_firings(rev, b0, count);
   const int n = static_cast<int>(rev.sub_ray_offsets.size());
   std::vector<SubHit> sub(static_cast<std::size_t>(n) * kChunkLanes);
   auto at = [&](int j, int l, int i) -> SubHit& {
-    return sub[(static_cast<std::size_t>(j) * kHdl32eNumLasers + static_cast<std::size_t>(l)) * kPacket + static_cast<std::size_t>(i)];
+    return sub[(static_cast<std::size_t>(j) * kHdl32eNumLasers + static_cast<std::size_t>(l)) *
+                   kPacket +
+               static_cast<std::size_t>(i)];
   };
   RayPacket16 p;
   for (int i = 0; i < kPacket; ++i) {
@@ -512,7 +548,8 @@ void simulate_chunk_beam(const Revolution& rev, int b0, int count, Hdl32eTracing
   std::copy(cf.origin[1], cf.origin[1] + kPacket, p.origin_y);
   std::copy(cf.origin[2], cf.origin[2] + kPacket, p.origin_z);
   for (int j = 0; j < n; ++j) {
-    const float h = rev.sub_ray_offsets[static_cast<std::size_t>(j)][0], v = rev.sub_ray_offsets[static_cast<std::size_t>(j)][1];
+    const float h = rev.sub_ray_offsets[static_cast<std::size_t>(j)][0],
+                v = rev.sub_ray_offsets[static_cast<std::size_t>(j)][1];
     for (int l = 0; l < kHdl32eNumLasers; ++l) {
       const Beam& beam = rev.beams[static_cast<std::size_t>(l)];
       for (int i = 0; i < kPacket; ++i) {
@@ -533,10 +570,12 @@ void simulate_chunk_beam(const Revolution& rev, int b0, int count, Hdl32eTracing
         rev.raycaster->intersect(p);
       } else {
         for (int i = 0; i < kPacket; ++i) {
-          const auto hit = i < count ? rev.raycaster->intersect(Eigen::Vector3f(p.origin_x[i], p.origin_y[i], p.origin_z[i]),
-                                                                Eigen::Vector3f(p.dir_x[i], p.dir_y[i], p.dir_z[i]),
-                                                                rev.config->max_range_m)
-                                     : std::nullopt;
+          const auto hit = i < count
+                               ? rev.raycaster->intersect(
+                                     Eigen::Vector3f(p.origin_x[i], p.origin_y[i], p.origin_z[i]),
+                                     Eigen::Vector3f(p.dir_x[i], p.dir_y[i], p.dir_z[i]),
+                                     rev.config->max_range_m)
+                               : std::nullopt;
           p.range_m[i] = hit ? hit->range_m : -1.0f;
           p.triangle[i] = hit ? hit->triangle : 0u;
         }
@@ -549,7 +588,9 @@ void simulate_chunk_beam(const Revolution& rev, int b0, int count, Hdl32eTracing
       for (int i = 0; i < kPacket; ++i) {
         SubHit& s = at(j, l, i);
         s.range_m = i < count ? range[i] : -1.0f;
-        s.surface = own[i] != 0 ? surface[i] : s.range_m >= 0.0f ? rev.surfaces[p.triangle[i]] : TriangleSurface{0, 0, 1, 0, 0};
+        s.surface = own[i] != 0         ? surface[i]
+                    : s.range_m >= 0.0f ? rev.surfaces[p.triangle[i]]
+                                        : TriangleSurface{0, 0, 1, 0, 0};
         s.dir = {p.dir_x[i], p.dir_y[i], p.dir_z[i]};
       }
     }
@@ -558,7 +599,8 @@ void simulate_chunk_beam(const Revolution& rev, int b0, int count, Hdl32eTracing
   // Per ray: the candidates, then the reported returns into two ChunkHits.
   ChunkHits a, b;
   const Hdl32eReturnMode mode = rev.config->return_mode;
-  alignas(64) std::uint8_t a_flags[kHdl32eNumLasers][kPacket] = {}, b_flags[kHdl32eNumLasers][kPacket] = {};
+  alignas(64) std::uint8_t a_flags[kHdl32eNumLasers][kPacket] = {},
+                           b_flags[kHdl32eNumLasers][kPacket] = {};
   for (int l = 0; l < kHdl32eNumLasers; ++l) {
     for (int i = 0; i < kPacket; ++i) {
       a.range_m[l][i] = b.range_m[l][i] = -1.0f;
@@ -596,9 +638,11 @@ void simulate_chunk_beam(const Revolution& rev, int b0, int count, Hdl32eTracing
         Candidate& c = cand[k];
         const SubHit& s = at(c.representative, l, i);
         const float range_m = c.range_sum_m / static_cast<float>(c.count);
-        const float cos_inc = std::abs(s.surface.normal_x * s.dir.x + s.surface.normal_y * s.dir.y + s.surface.normal_z * s.dir.z);
-        c.strength = static_cast<float>(c.count) / static_cast<float>(n) * rev.gain_reflectance[s.surface.semantic_class] *
-                     cos_inc / (1.0f + range_m * rev.inv_falloff);
+        const float cos_inc = std::abs(s.surface.normal_x * s.dir.x + s.surface.normal_y * s.dir.y +
+                                       s.surface.normal_z * s.dir.z);
+        c.strength = static_cast<float>(c.count) / static_cast<float>(n) *
+                     rev.gain_reflectance[s.surface.semantic_class] * cos_inc /
+                     (1.0f + range_m * rev.inv_falloff);
       }
       int strongest = 0;
       for (int k = 1; k < num; ++k) {
@@ -610,7 +654,8 @@ void simulate_chunk_beam(const Revolution& rev, int b0, int count, Hdl32eTracing
         if (k != strongest && (second < 0 || cand[k].strength > cand[second].strength)) second = k;
       }
       auto flags = [&](int k) {
-        return static_cast<std::uint8_t>((k == strongest ? LidarPoint::kReturnStrongest : 0) | (k == last ? LidarPoint::kReturnLast : 0));
+        return static_cast<std::uint8_t>((k == strongest ? LidarPoint::kReturnStrongest : 0) |
+                                         (k == last ? LidarPoint::kReturnLast : 0));
       };
       auto put = [&](ChunkHits& hitset, int k) {
         const Candidate& c = cand[k];
@@ -646,18 +691,21 @@ void simulate_chunk_beam(const Revolution& rev, int b0, int count, Hdl32eTracing
 std::size_t count_beam_returns(const BeamChunk& c, int count) {
   std::size_t kept = 0;
   for (int l = 0; l < kHdl32eNumLasers; ++l) {
-    for (int i = 0; i < count; ++i) kept += static_cast<std::size_t>(c.first.keep[l][i] + c.second.keep[l][i]);
+    for (int i = 0; i < count; ++i)
+      kept += static_cast<std::size_t>(c.first.keep[l][i] + c.second.keep[l][i]);
   }
   return kept;
 }
 
-void write_beam_points(const Revolution& rev, int b0, int count, const BeamChunk& c, LidarPoint* out) {
+void write_beam_points(const Revolution& rev, int b0, int count, const BeamChunk& c,
+                       LidarPoint* out) {
   for (int i = 0; i < count; ++i) {
     const Firing& f = rev.firings[static_cast<std::size_t>(b0 + i)];
     for (int l = 0; l < kHdl32eNumLasers; ++l) {
       const Beam& beam = rev.beams[static_cast<std::size_t>(l)];
       const Direction d = direction_lidar(beam, f.cos_az, f.sin_az);
-      for (const auto& [ret, flags] : {std::pair{&c.first, &c.first_flags}, {&c.second, &c.second_flags}}) {
+      for (const auto& [ret, flags] :
+           {std::pair{&c.first, &c.first_flags}, {&c.second, &c.second_flags}}) {
         if (ret->keep[l][i] == 0) continue;
         LidarPoint& p = *out++;
         const float range_m = ret->range_m[l][i];
@@ -691,15 +739,19 @@ bool Hdl32eConfig::IsValid(std::string* why) const {
   if (!(range_noise_sigma_m >= 0.0f) || !std::isfinite(range_noise_sigma_m)) {
     return fail("range_noise_sigma_m must be finite and >= 0");
   }
-  if (!(range_quantum_m > 0.0f) || !std::isfinite(range_quantum_m)) return fail("range_quantum_m must be > 0");
+  if (!(range_quantum_m > 0.0f) || !std::isfinite(range_quantum_m))
+    return fail("range_quantum_m must be > 0");
   if (!(dropout_probability >= 0.0f && dropout_probability < 1.0f)) {
     return fail("dropout_probability must be in [0, 1)");
   }
-  if (!(intensity_gain > 0.0f) || !std::isfinite(intensity_gain)) return fail("intensity_gain must be > 0");
+  if (!(intensity_gain > 0.0f) || !std::isfinite(intensity_gain))
+    return fail("intensity_gain must be > 0");
   if (!(intensity_falloff_m > 0.0f)) return fail("intensity_falloff_m must be > 0");
-  if (!(min_intensity >= 0.0f && min_intensity <= 255.0f)) return fail("min_intensity must be in [0, 255]");
+  if (!(min_intensity >= 0.0f && min_intensity <= 255.0f))
+    return fail("min_intensity must be in [0, 255]");
   if (!(sub_rays >= 1 && sub_rays <= kHdl32eMaxSubRays)) return fail("sub_rays must be in [1, 64]");
-  if (!(divergence_mrad > 0.0f && divergence_mrad <= 20.0f)) return fail("divergence_mrad must be in (0, 20]");
+  if (!(divergence_mrad > 0.0f && divergence_mrad <= 20.0f))
+    return fail("divergence_mrad must be in (0, 20]");
   return true;
 }
 
@@ -708,8 +760,8 @@ const std::array<float, kHdl32eNumLasers>& hdl32e_elevations_deg() { return kEle
 std::uint16_t hdl32e_ring(int laser) {
   // Rank by elevation, as the ROS driver's calibration does (ties cannot occur here).
   const float el = kElevationsDeg.at(static_cast<std::size_t>(laser));
-  return static_cast<std::uint16_t>(
-      std::count_if(kElevationsDeg.begin(), kElevationsDeg.end(), [el](float e) { return e < el; }));
+  return static_cast<std::uint16_t>(std::count_if(kElevationsDeg.begin(), kElevationsDeg.end(),
+                                                  [el](float e) { return e < el; }));
 }
 
 int hdl32e_laser(std::uint16_t ring) {
@@ -737,13 +789,16 @@ std::uint16_t hdl32e_azimuth_centideg(int firing, int firings_per_revolution) {
 }
 
 const char* hdl32e_return_mode_name(Hdl32eReturnMode mode) {
-  return mode == Hdl32eReturnMode::kStrongest ? "strongest" : mode == Hdl32eReturnMode::kLast ? "last" : "dual";
+  return mode == Hdl32eReturnMode::kStrongest ? "strongest"
+         : mode == Hdl32eReturnMode::kLast    ? "last"
+                                              : "dual";
 }
 
 LidarScan simulate_revolution(const Raycaster& raycaster,
                               const std::function<Eigen::Isometry3f(double t_s)>& T_world_lidar,
                               double t_start_s, const Hdl32eConfig& config, std::uint64_t seed,
-                              std::uint64_t revolution_index, Hdl32eTracing tracing, const MovingRaycaster* moving) {
+                              std::uint64_t revolution_index, Hdl32eTracing tracing,
+                              const MovingRaycaster* moving) {
   std::string why;
   if (!config.IsValid(&why)) throw std::runtime_error("Hdl32eConfig: " + why);
   const int num_firings = hdl32e_firings_per_revolution(config.rotation_hz);
@@ -772,30 +827,35 @@ LidarScan simulate_revolution(const Raycaster& raycaster,
   if (beam_model) {
     const std::unique_ptr<BeamChunk[]> chunks(new BeamChunk[static_cast<std::size_t>(num_chunks)]);
     std::vector<std::size_t> offset(static_cast<std::size_t>(num_chunks) + 1, 0);
-    tbb::parallel_for(tbb::blocked_range<int>(0, num_chunks), [&](const tbb::blocked_range<int>& r) {
-      const ScopedFlushDenormals ftz_daz;
-      for (int k = r.begin(); k < r.end(); ++k) {
-        simulate_chunk_beam(rev, k * kPacket, chunk_count(k), tracing, chunks[k]);
-        offset[static_cast<std::size_t>(k) + 1] = count_beam_returns(chunks[k], chunk_count(k));
-      }
-    });
+    tbb::parallel_for(
+        tbb::blocked_range<int>(0, num_chunks), [&](const tbb::blocked_range<int>& r) {
+          const ScopedFlushDenormals ftz_daz;
+          for (int k = r.begin(); k < r.end(); ++k) {
+            simulate_chunk_beam(rev, k * kPacket, chunk_count(k), tracing, chunks[k]);
+            offset[static_cast<std::size_t>(k) + 1] = count_beam_returns(chunks[k], chunk_count(k));
+          }
+        });
     for (std::size_t k = 1; k < offset.size(); ++k) offset[k] += offset[k - 1];
     scan.points.resize(offset.back());
-    tbb::parallel_for(tbb::blocked_range<int>(0, num_chunks), [&](const tbb::blocked_range<int>& r) {
-      for (int k = r.begin(); k < r.end(); ++k) {
-        write_beam_points(rev, k * kPacket, chunk_count(k), chunks[k], scan.points.data() + offset[static_cast<std::size_t>(k)]);
-      }
-    });
+    tbb::parallel_for(
+        tbb::blocked_range<int>(0, num_chunks), [&](const tbb::blocked_range<int>& r) {
+          for (int k = r.begin(); k < r.end(); ++k) {
+            write_beam_points(rev, k * kPacket, chunk_count(k), chunks[k],
+                              scan.points.data() + offset[static_cast<std::size_t>(k)]);
+          }
+        });
     return scan;
   }
 
   // Pass 1: trace and model every chunk; pass 2: write each chunk's returns at its offset.
-  const std::unique_ptr<ChunkReturns[]> returns(new ChunkReturns[static_cast<std::size_t>(num_chunks)]);
+  const std::unique_ptr<ChunkReturns[]> returns(
+      new ChunkReturns[static_cast<std::size_t>(num_chunks)]);
   std::vector<std::size_t> offset(static_cast<std::size_t>(num_chunks) + 1, 0);
   tbb::parallel_for(tbb::blocked_range<int>(0, num_chunks), [&](const tbb::blocked_range<int>& r) {
     const ScopedFlushDenormals ftz_daz;
     for (int k = r.begin(); k < r.end(); ++k) {
-      offset[static_cast<std::size_t>(k) + 1] = simulate_chunk(rev, k * kPacket, chunk_count(k), tracing, returns[k]);
+      offset[static_cast<std::size_t>(k) + 1] =
+          simulate_chunk(rev, k * kPacket, chunk_count(k), tracing, returns[k]);
     }
   });
   for (std::size_t k = 1; k < offset.size(); ++k) offset[k] += offset[k - 1];
@@ -803,8 +863,10 @@ LidarScan simulate_revolution(const Raycaster& raycaster,
   scan.points.resize(offset.back());
   tbb::parallel_for(tbb::blocked_range<int>(0, num_chunks), [&](const tbb::blocked_range<int>& r) {
     for (int k = r.begin(); k < r.end(); ++k) {
-      const std::size_t begin = offset[static_cast<std::size_t>(k)], end = offset[static_cast<std::size_t>(k) + 1];
-      write_points(rev, k * kPacket, chunk_count(k), returns[k], scan.points.data() + begin, end - begin);
+      const std::size_t begin = offset[static_cast<std::size_t>(k)],
+                        end = offset[static_cast<std::size_t>(k) + 1];
+      write_points(rev, k * kPacket, chunk_count(k), returns[k], scan.points.data() + begin,
+                   end - begin);
     }
   });
   return scan;

@@ -42,7 +42,9 @@ bool inside_polygon(const std::vector<Vector2f>& poly, const Vector2f& p) {
   for (std::size_t i = 0, j = poly.size() - 1; i < poly.size(); j = i++) {
     const Vector2f& a = poly[i];
     const Vector2f& b = poly[j];
-    if ((a.y() > p.y()) != (b.y() > p.y()) && p.x() < (b.x() - a.x()) * (p.y() - a.y()) / (b.y() - a.y()) + a.x()) in = !in;
+    if ((a.y() > p.y()) != (b.y() > p.y()) &&
+        p.x() < (b.x() - a.x()) * (p.y() - a.y()) / (b.y() - a.y()) + a.x())
+      in = !in;
   }
   return in;
 }
@@ -52,10 +54,14 @@ std::vector<Vector2f> clip_to_square(std::vector<Vector2f> poly, float size) {
   for (int side = 0; side < 4; ++side) {
     auto value = [&](const Vector2f& p) {  // >= 0 inside
       switch (side) {
-        case 0: return p.x();
-        case 1: return size - p.x();
-        case 2: return p.y();
-        default: return size - p.y();
+        case 0:
+          return p.x();
+        case 1:
+          return size - p.x();
+        case 2:
+          return p.y();
+        default:
+          return size - p.y();
       }
     };
     std::vector<Vector2f> out;
@@ -77,7 +83,8 @@ struct Rect {
   Vector2f origin, u, v;  // u, v unit, v = left of u
   float length = 0.0f, depth = 0.0f;
   std::array<Vector2f, 4> corners() const {
-    return {origin, origin + u * length, origin + u * length + v * depth, origin + v * depth};  // counter-clockwise
+    return {origin, origin + u * length, origin + u * length + v * depth,
+            origin + v * depth};  // counter-clockwise
   }
   Vector2f centre() const { return origin + 0.5f * (u * length + v * depth); }
   float sdf(const Vector2f& p) const {  // signed distance, negative inside
@@ -91,8 +98,14 @@ bool rects_overlap(const Rect& a, const Rect& b, float margin) {
   for (const Rect* r : {&a, &b}) {
     for (const Vector2f& axis : {r->u, r->v}) {
       float amin = kInf, amax = -kInf, bmin = kInf, bmax = -kInf;
-      for (const Vector2f& c : a.corners()) { amin = std::min(amin, c.dot(axis)); amax = std::max(amax, c.dot(axis)); }
-      for (const Vector2f& c : b.corners()) { bmin = std::min(bmin, c.dot(axis)); bmax = std::max(bmax, c.dot(axis)); }
+      for (const Vector2f& c : a.corners()) {
+        amin = std::min(amin, c.dot(axis));
+        amax = std::max(amax, c.dot(axis));
+      }
+      for (const Vector2f& c : b.corners()) {
+        bmin = std::min(bmin, c.dot(axis));
+        bmax = std::max(bmax, c.dot(axis));
+      }
       if (amax + margin <= bmin || bmax + margin <= amin) return false;
     }
   }
@@ -106,7 +119,7 @@ struct Net {
   std::vector<Vector2f> nodes;
   std::vector<std::array<int, 2>> pieces;
   std::vector<float> width;
-  std::vector<int> street;  // the lattice line or link it belongs to (material variant)
+  std::vector<int> street;        // the lattice line or link it belongs to (material variant)
   std::vector<Vector2f> circles;  // cul-de-sac turning circles (centres)
   std::vector<float> circle_radius;
   int add_node(const Vector2f& p) {
@@ -126,8 +139,10 @@ bool segments_cross(const Vector2f& a, const Vector2f& b, const Vector2f& c, con
   auto orient = [](const Vector2f& p, const Vector2f& q, const Vector2f& r) {
     return (q.x() - p.x()) * (r.y() - p.y()) - (q.y() - p.y()) * (r.x() - p.x());
   };
-  const float d1 = orient(c, d, a), d2 = orient(c, d, b), d3 = orient(a, b, c), d4 = orient(a, b, d);
-  return ((d1 > 0.0f) != (d2 > 0.0f)) && ((d3 > 0.0f) != (d4 > 0.0f)) && d1 != 0.0f && d2 != 0.0f && d3 != 0.0f && d4 != 0.0f;
+  const float d1 = orient(c, d, a), d2 = orient(c, d, b), d3 = orient(a, b, c),
+              d4 = orient(a, b, d);
+  return ((d1 > 0.0f) != (d2 > 0.0f)) && ((d3 > 0.0f) != (d4 > 0.0f)) && d1 != 0.0f && d2 != 0.0f &&
+         d3 != 0.0f && d4 != 0.0f;
 }
 
 struct Link {  // a lattice link before it is cut into pieces
@@ -145,7 +160,8 @@ Net make_network(const SceneGeneratorConfig& cfg) {
   Rng rng(cfg.seed, kOrganicLattice);
   const float angle = (rng.chance(0.5f) ? 1.0f : -1.0f) * rng.uniform(0.15f, 0.6f);
   const Eigen::Rotation2Df rot(angle);
-  const Vector2f centre = Vector2f::Constant(0.5f * cfg.size_m) + Vector2f(rng.uniform(-0.5f, 0.5f), rng.uniform(-0.5f, 0.5f)) * spacing;
+  const Vector2f centre = Vector2f::Constant(0.5f * cfg.size_m) +
+                          Vector2f(rng.uniform(-0.5f, 0.5f), rng.uniform(-0.5f, 0.5f)) * spacing;
   const int n = static_cast<int>(std::ceil(0.75f * cfg.size_m / spacing)) + 1;
   const int side = 2 * n + 1;
   Net net;
@@ -153,7 +169,9 @@ Net make_network(const SceneGeneratorConfig& cfg) {
   for (int j = -n; j <= n; ++j) {
     for (int i = -n; i <= n; ++i) {
       const Vector2f jitter(rng.uniform(-0.2f, 0.2f), rng.uniform(-0.2f, 0.2f));
-      net.add_node(centre + rot * ((Vector2f(static_cast<float>(i), static_cast<float>(j)) + jitter) * spacing));
+      net.add_node(
+          centre +
+          rot * ((Vector2f(static_cast<float>(i), static_cast<float>(j)) + jitter) * spacing));
     }
   }
   // Street widths per lattice line: avenues, streets, lanes.
@@ -167,28 +185,40 @@ Net make_network(const SceneGeneratorConfig& cfg) {
   std::vector<Link> links;
   for (int j = -n; j <= n; ++j) {
     for (int i = -n; i <= n; ++i) {
-      if (i < n) links.push_back({id(i, j), id(i + 1, j), line_width(static_cast<std::uint64_t>(j + n)), j + n});
-      if (j < n) links.push_back({id(i, j), id(i, j + 1), line_width(1000u + static_cast<std::uint64_t>(i + n)), 1000 + i + n});
+      if (i < n)
+        links.push_back(
+            {id(i, j), id(i + 1, j), line_width(static_cast<std::uint64_t>(j + n)), j + n});
+      if (j < n)
+        links.push_back({id(i, j), id(i, j + 1),
+                         line_width(1000u + static_cast<std::uint64_t>(i + n)), 1000 + i + n});
     }
   }
   // Removals (T-junctions and merged blocks), never leaving a node with fewer than 3 links.
   std::vector<int> degree(net.nodes.size(), 0);
-  for (const Link& l : links) { ++degree[static_cast<std::size_t>(l.a)]; ++degree[static_cast<std::size_t>(l.b)]; }
+  for (const Link& l : links) {
+    ++degree[static_cast<std::size_t>(l.a)];
+    ++degree[static_cast<std::size_t>(l.b)];
+  }
   std::vector<char> removed(links.size(), 0);
   for (std::size_t k = 0; k < links.size(); ++k) {
     Rng r(cfg.seed, kOrganicEdges, 100000 + k);
-    if (!r.chance(0.14f) || degree[static_cast<std::size_t>(links[k].a)] < 4 || degree[static_cast<std::size_t>(links[k].b)] < 4) continue;
+    if (!r.chance(0.14f) || degree[static_cast<std::size_t>(links[k].a)] < 4 ||
+        degree[static_cast<std::size_t>(links[k].b)] < 4)
+      continue;
     removed[k] = 1;
     --degree[static_cast<std::size_t>(links[k].a)];
     --degree[static_cast<std::size_t>(links[k].b)];
   }
   auto has = [&](int a, int b) {
     for (std::size_t k = 0; k < links.size(); ++k) {
-      if (!removed[k] && ((links[k].a == a && links[k].b == b) || (links[k].a == b && links[k].b == a))) return true;
+      if (!removed[k] &&
+          ((links[k].a == a && links[k].b == b) || (links[k].a == b && links[k].b == a)))
+        return true;
     }
     return false;
   };
-  // Diagonals across whole cells (Y-junctions, triangular blocks); their cells' sides stay straight.
+  // Diagonals across whole cells (Y-junctions, triangular blocks); their cells' sides stay
+  // straight.
   std::vector<char> straight(net.nodes.size(), 0);
   std::vector<Link> kept;
   for (std::size_t k = 0; k < links.size(); ++k) {
@@ -201,7 +231,8 @@ Net make_network(const SceneGeneratorConfig& cfg) {
       const int a = id(i, j), b = id(i + 1, j), c = id(i + 1, j + 1), d = id(i, j + 1);
       if (!has(a, b) || !has(b, c) || !has(c, d) || !has(d, a)) continue;
       const bool rising = r.chance(0.5f);
-      kept.push_back({rising ? a : b, rising ? c : d, std::max(5.5f, r.chance(0.5f) ? w : 0.75f * w), 2000 + id(i, j), true});
+      kept.push_back({rising ? a : b, rising ? c : d,
+                      std::max(5.5f, r.chance(0.5f) ? w : 0.75f * w), 2000 + id(i, j), true});
       for (const int q : {a, b, c, d}) straight[static_cast<std::size_t>(q)] = 1;
     }
   }
@@ -209,13 +240,18 @@ Net make_network(const SceneGeneratorConfig& cfg) {
   for (std::size_t k = 0; k < kept.size(); ++k) {
     Link& l = kept[k];
     Rng r(cfg.seed, kOrganicEdges, 300000 + k);
-    if (l.diagonal || straight[static_cast<std::size_t>(l.a)] || straight[static_cast<std::size_t>(l.b)] || !r.chance(0.5f)) continue;
-    const float len = (net.nodes[static_cast<std::size_t>(l.b)] - net.nodes[static_cast<std::size_t>(l.a)]).norm();
+    if (l.diagonal || straight[static_cast<std::size_t>(l.a)] ||
+        straight[static_cast<std::size_t>(l.b)] || !r.chance(0.5f))
+      continue;
+    const float len =
+        (net.nodes[static_cast<std::size_t>(l.b)] - net.nodes[static_cast<std::size_t>(l.a)])
+            .norm();
     l.sagitta = (r.chance(0.5f) ? 1.0f : -1.0f) * r.uniform(0.05f, 0.1f) * len;
   }
   // Cut into pieces; a bend that would cross another link is straightened.
   auto shape = [&](const Link& l) {
-    const Vector2f pa = net.nodes[static_cast<std::size_t>(l.a)], pb = net.nodes[static_cast<std::size_t>(l.b)];
+    const Vector2f pa = net.nodes[static_cast<std::size_t>(l.a)],
+                   pb = net.nodes[static_cast<std::size_t>(l.b)];
     std::vector<Vector2f> pts{pa};
     if (l.sagitta != 0.0f) {
       const Vector2f ctrl = 0.5f * (pa + pb) + left_of((pb - pa).normalized()) * (2.0f * l.sagitta);
@@ -261,30 +297,39 @@ Net make_network(const SceneGeneratorConfig& cfg) {
 std::vector<std::vector<Vector2f>> network_faces(const Net& net) {
   const std::size_t n = net.nodes.size();
   std::vector<std::vector<int>> out(n);  // half-edge ids 2k (a->b), 2k+1 (b->a), sorted by angle
-  auto from = [&](int h) { return net.pieces[static_cast<std::size_t>(h / 2)][static_cast<std::size_t>(h % 2)]; };
-  auto to = [&](int h) { return net.pieces[static_cast<std::size_t>(h / 2)][static_cast<std::size_t>(1 - h % 2)]; };
+  auto from = [&](int h) {
+    return net.pieces[static_cast<std::size_t>(h / 2)][static_cast<std::size_t>(h % 2)];
+  };
+  auto to = [&](int h) {
+    return net.pieces[static_cast<std::size_t>(h / 2)][static_cast<std::size_t>(1 - h % 2)];
+  };
   for (std::size_t k = 0; k < net.pieces.size(); ++k) {
     out[static_cast<std::size_t>(net.pieces[k][0])].push_back(static_cast<int>(2 * k));
     out[static_cast<std::size_t>(net.pieces[k][1])].push_back(static_cast<int>(2 * k + 1));
   }
   auto angle = [&](int h) {
-    const Vector2f d = net.nodes[static_cast<std::size_t>(to(h))] - net.nodes[static_cast<std::size_t>(from(h))];
+    const Vector2f d =
+        net.nodes[static_cast<std::size_t>(to(h))] - net.nodes[static_cast<std::size_t>(from(h))];
     return std::atan2(d.y(), d.x());
   };
-  for (auto& hs : out) std::sort(hs.begin(), hs.end(), [&](int x, int y) { return angle(x) < angle(y); });
+  for (auto& hs : out)
+    std::sort(hs.begin(), hs.end(), [&](int x, int y) { return angle(x) < angle(y); });
   std::vector<char> used(2 * net.pieces.size(), 0);
   std::vector<std::vector<Vector2f>> faces;
   for (std::size_t h0 = 0; h0 < used.size(); ++h0) {
     if (used[h0]) continue;
     std::vector<Vector2f> face;
     int h = static_cast<int>(h0);
-    for (std::size_t guard = 0; !used[static_cast<std::size_t>(h)] && guard < used.size(); ++guard) {
+    for (std::size_t guard = 0; !used[static_cast<std::size_t>(h)] && guard < used.size();
+         ++guard) {
       used[static_cast<std::size_t>(h)] = 1;
       face.push_back(net.nodes[static_cast<std::size_t>(from(h))]);
       const std::vector<int>& around = out[static_cast<std::size_t>(to(h))];
       const int twin = h ^ 1;
-      const std::size_t at = static_cast<std::size_t>(std::find(around.begin(), around.end(), twin) - around.begin());
-      h = around[(at + around.size() - 1) % around.size()];  // the next edge clockwise from the twin
+      const std::size_t at =
+          static_cast<std::size_t>(std::find(around.begin(), around.end(), twin) - around.begin());
+      h = around[(at + around.size() - 1) %
+                 around.size()];  // the next edge clockwise from the twin
     }
     if (face.size() >= 3 && polygon_area(face) > 0.0f) faces.push_back(std::move(face));
   }
@@ -301,7 +346,7 @@ struct Plan {
   std::vector<SiteBlock> blocks;
   std::vector<int> block_variant;
   std::vector<char> block_lawn;
-  std::vector<Rect> lots;                  // parking lots, at road level
+  std::vector<Rect> lots;                                // parking lots, at road level
   std::vector<std::pair<Vector2f, Vector2f>> footpaths;  // over park lawns, 2 m wide
   struct Building {
     Rect r;
@@ -309,7 +354,7 @@ struct Plan {
     int style, roof;
   };
   std::vector<Building> buildings;
-  std::vector<Vector2f> junctions;          // nodes where three or more streets meet
+  std::vector<Vector2f> junctions;  // nodes where three or more streets meet
   // The pieces within kReach (plus their half width and sidewalk) of each cell of a kCell grid
   // over the site, in increasing order, so that a field costs the same whatever the site's size.
   // Fields are clamped at kReach (every decision below compares them with a few metres).
@@ -322,11 +367,15 @@ struct Plan {
     index.assign(static_cast<std::size_t>(index_n * index_n), {});
     for (std::size_t k = 0; k < net.pieces.size(); ++k) {
       const float grow = kReach + 0.5f * net.width[k] + cfg.sidewalk_width_m;
-      const Vector2f lo = net.a(k).cwiseMin(net.b(k)) - Vector2f::Constant(grow), hi = net.a(k).cwiseMax(net.b(k)) + Vector2f::Constant(grow);
-      const int i0 = std::max(0, static_cast<int>(std::floor(lo.x() / kCell)) + 1), i1 = std::min(index_n - 1, static_cast<int>(std::floor(hi.x() / kCell)) + 1);
-      const int j0 = std::max(0, static_cast<int>(std::floor(lo.y() / kCell)) + 1), j1 = std::min(index_n - 1, static_cast<int>(std::floor(hi.y() / kCell)) + 1);
+      const Vector2f lo = net.a(k).cwiseMin(net.b(k)) - Vector2f::Constant(grow),
+                     hi = net.a(k).cwiseMax(net.b(k)) + Vector2f::Constant(grow);
+      const int i0 = std::max(0, static_cast<int>(std::floor(lo.x() / kCell)) + 1),
+                i1 = std::min(index_n - 1, static_cast<int>(std::floor(hi.x() / kCell)) + 1);
+      const int j0 = std::max(0, static_cast<int>(std::floor(lo.y() / kCell)) + 1),
+                j1 = std::min(index_n - 1, static_cast<int>(std::floor(hi.y() / kCell)) + 1);
       for (int j = j0; j <= j1; ++j) {
-        for (int i = i0; i <= i1; ++i) index[static_cast<std::size_t>(j * index_n + i)].push_back(static_cast<int>(k));
+        for (int i = i0; i <= i1; ++i)
+          index[static_cast<std::size_t>(j * index_n + i)].push_back(static_cast<int>(k));
       }
     }
   }
@@ -338,14 +387,18 @@ struct Plan {
     }
     const int i = std::clamp(static_cast<int>(std::floor(p.x() / kCell)) + 1, 0, index_n - 1);
     const int j = std::clamp(static_cast<int>(std::floor(p.y() / kCell)) + 1, 0, index_n - 1);
-    for (const int k : index[static_cast<std::size_t>(j * index_n + i)]) f(static_cast<std::size_t>(k));
+    for (const int k : index[static_cast<std::size_t>(j * index_n + i)])
+      f(static_cast<std::size_t>(k));
   }
 
   // Signed distance to the road surface (streets, turning circles, parking lots): < 0 on it.
   float road(const Vector2f& p) const {
     float f = kReach;
-    for_pieces_near(p, [&](std::size_t k) { f = std::min(f, segment_distance(p, net.a(k), net.b(k)) - 0.5f * net.width[k]); });
-    for (std::size_t k = 0; k < net.circles.size(); ++k) f = std::min(f, (p - net.circles[k]).norm() - net.circle_radius[k]);
+    for_pieces_near(p, [&](std::size_t k) {
+      f = std::min(f, segment_distance(p, net.a(k), net.b(k)) - 0.5f * net.width[k]);
+    });
+    for (std::size_t k = 0; k < net.circles.size(); ++k)
+      f = std::min(f, (p - net.circles[k]).norm() - net.circle_radius[k]);
     for (const Rect& r : lots) f = std::min(f, r.sdf(p));
     return f;
   }
@@ -353,8 +406,11 @@ struct Plan {
   float paved(const Vector2f& p) const {
     const float sw = cfg.sidewalk_width_m;
     float f = kReach;
-    for_pieces_near(p, [&](std::size_t k) { f = std::min(f, segment_distance(p, net.a(k), net.b(k)) - 0.5f * net.width[k] - sw); });
-    for (std::size_t k = 0; k < net.circles.size(); ++k) f = std::min(f, (p - net.circles[k]).norm() - net.circle_radius[k] - sw);
+    for_pieces_near(p, [&](std::size_t k) {
+      f = std::min(f, segment_distance(p, net.a(k), net.b(k)) - 0.5f * net.width[k] - sw);
+    });
+    for (std::size_t k = 0; k < net.circles.size(); ++k)
+      f = std::min(f, (p - net.circles[k]).norm() - net.circle_radius[k] - sw);
     return f;
   }
   // The piece whose road is nearest (the first of equals); for points near a road.
@@ -363,7 +419,10 @@ struct Plan {
     float d = kInf;
     for_pieces_near(p, [&](std::size_t k) {
       const float e = segment_distance(p, net.a(k), net.b(k)) - 0.5f * net.width[k];
-      if (e < d) { d = e; best = k; }
+      if (e < d) {
+        d = e;
+        best = k;
+      }
     });
     return best;
   }
@@ -387,10 +446,14 @@ struct Plan {
   bool fits(const Rect& r, int block, float paved_margin) const {
     const auto c = r.corners();
     std::vector<Vector2f> probes(c.begin(), c.end());
-    for (int k = 0; k < 4; ++k) probes.push_back(0.5f * (c[static_cast<std::size_t>(k)] + c[static_cast<std::size_t>((k + 1) % 4)]));
+    for (int k = 0; k < 4; ++k)
+      probes.push_back(0.5f *
+                       (c[static_cast<std::size_t>(k)] + c[static_cast<std::size_t>((k + 1) % 4)]));
     probes.push_back(r.centre());
     for (const Vector2f& p : probes) {
-      if (!inside_polygon(blocks[static_cast<std::size_t>(block)].polygon_m, p) || paved(p) < paved_margin) return false;
+      if (!inside_polygon(blocks[static_cast<std::size_t>(block)].polygon_m, p) ||
+          paved(p) < paved_margin)
+        return false;
       if (p.minCoeff() < 1.0f || p.maxCoeff() > cfg.size_m - 1.0f) return false;
     }
     for (const Rect& l : lots) {
@@ -421,11 +484,14 @@ void add_cul_de_sacs(Plan& plan) {
   std::vector<std::size_t> order(plan.blocks.size());
   std::iota(order.begin(), order.end(), 0);
   Rng rng(cfg.seed, kOrganicCulDeSac);
-  for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[static_cast<std::size_t>(rng.below(static_cast<int>(i)))]);
+  for (std::size_t i = order.size(); i > 1; --i)
+    std::swap(order[i - 1], order[static_cast<std::size_t>(rng.below(static_cast<int>(i)))]);
   int made = 0;
   for (const std::size_t k : order) {
     if (made >= cfg.num_cul_de_sacs) break;
-    if (plan.blocks[k].kind != SiteBlock::Kind::kBuilt || polygon_area(plan.blocks[k].polygon_m) < 1800.0f) continue;
+    if (plan.blocks[k].kind != SiteBlock::Kind::kBuilt ||
+        polygon_area(plan.blocks[k].polygon_m) < 1800.0f)
+      continue;
     const auto sides = plan.street_sides(static_cast<int>(k));
     if (sides.empty()) continue;
     const auto& s = *std::max_element(sides.begin(), sides.end(), [](const auto& x, const auto& y) {
@@ -442,8 +508,10 @@ void add_cul_de_sacs(Plan& plan) {
       if (!inside_polygon(plan.blocks[k].polygon_m, e)) break;
       float other = kInf;
       for (std::size_t q = 0; q < plan.net.pieces.size(); ++q) {
-        if (segment_distance(m, plan.net.a(q), plan.net.b(q)) < 0.5f) continue;  // the street it leaves
-        other = std::min(other, segment_distance(e, plan.net.a(q), plan.net.b(q)) - 0.5f * plan.net.width[q]);
+        if (segment_distance(m, plan.net.a(q), plan.net.b(q)) < 0.5f)
+          continue;  // the street it leaves
+        other = std::min(
+            other, segment_distance(e, plan.net.a(q), plan.net.b(q)) - 0.5f * plan.net.width[q]);
       }
       if (other < radius + 2.0f * cfg.sidewalk_width_m + 14.0f) break;
       depth = d;
@@ -525,7 +593,8 @@ void plan_buildings(Plan& plan, int block) {
       bd.r.v = left_of(u);
       bd.r.length = snap(std::min(rng.uniform(9.0f, 22.0f), std::max(8.0f, len - t + 2.0f)));
       bd.r.depth = snap(rng.uniform(8.0f, 15.0f));
-      bd.r.origin = a + u * t + bd.r.v * (0.5f * s[4] + cfg.sidewalk_width_m + rng.uniform(1.0f, 3.0f));
+      bd.r.origin =
+          a + u * t + bd.r.v * (0.5f * s[4] + cfg.sidewalk_width_m + rng.uniform(1.0f, 3.0f));
       const float hu = rng.uniform();
       bd.style = rng.below(3);
       bd.roof = rng.below(3);
@@ -533,15 +602,17 @@ void plan_buildings(Plan& plan, int block) {
         float lo = kInf, hi = -kInf;
         for (int j = 0; j <= 2; ++j) {
           for (int i = 0; i <= 2; ++i) {
-            const float z = plan.terrain.height(Vector2f(bd.r.origin + bd.r.u * (0.5f * static_cast<float>(i) * bd.r.length) +
-                                                         bd.r.v * (0.5f * static_cast<float>(j) * bd.r.depth)));
+            const float z = plan.terrain.height(
+                Vector2f(bd.r.origin + bd.r.u * (0.5f * static_cast<float>(i) * bd.r.length) +
+                         bd.r.v * (0.5f * static_cast<float>(j) * bd.r.depth)));
             lo = std::min(lo, z);
             hi = std::max(hi, z);
           }
         }
         bd.base_z = cfg.kerb_height_m + lo;
         bd.top_z = cfg.kerb_height_m + hi +
-                   snap(cfg.building_min_height_m + (cfg.building_max_height_m - cfg.building_min_height_m) * hu * hu);
+                   snap(cfg.building_min_height_m +
+                        (cfg.building_max_height_m - cfg.building_min_height_m) * hu * hu);
         plan.buildings.push_back(bd);
         t += bd.r.length + rng.uniform(2.0f, 6.0f);
       } else {
@@ -558,8 +629,8 @@ void plan_buildings(Plan& plan, int block) {
 
 struct Vert {
   Vector2f p;
-  float f;        // the field clipped by
-  bool on_cut;    // made by the cut (f = 0)
+  float f;      // the field clipped by
+  bool on_cut;  // made by the cut (f = 0)
 };
 
 // The part of polygon `poly` where field < 0 (keep_negative) or >= 0. A cut point on an edge is
@@ -583,7 +654,8 @@ std::vector<Vert> clip(const std::vector<Vert>& poly, bool keep_negative) {
 }
 
 std::string_view raised_material(const Plan& plan, const Vector2f& c, bool sidewalk) {
-  static constexpr std::array<std::string_view, 3> kGrass{"grass_lawn", "grass_meadow", "grass_dry"};
+  static constexpr std::array<std::string_view, 3> kGrass{"grass_lawn", "grass_meadow",
+                                                          "grass_dry"};
   const int b = plan.block_at(c);
   const int variant = b < 0 ? 0 : plan.block_variant[static_cast<std::size_t>(b)];
   if (sidewalk) return variant == 0 ? "sidewalk_concrete" : "sidewalk_paving";
@@ -591,12 +663,14 @@ std::string_view raised_material(const Plan& plan, const Vector2f& c, bool sidew
   const SiteBlock::Kind kind = plan.blocks[static_cast<std::size_t>(b)].kind;
   if (kind == SiteBlock::Kind::kPark && plan.footpath_distance(c) < 1.0f) return "sidewalk_paving";
   if (kind == SiteBlock::Kind::kPlaza) return "sidewalk_plaza";
-  if (kind == SiteBlock::Kind::kPark || plan.block_lawn[static_cast<std::size_t>(b)]) return kGrass[static_cast<std::size_t>(variant)];
+  if (kind == SiteBlock::Kind::kPark || plan.block_lawn[static_cast<std::size_t>(b)])
+    return kGrass[static_cast<std::size_t>(variant)];
   return "sidewalk_plaza";
 }
 
 void build_ground(Builder& mb, const Plan& plan) {
-  static constexpr std::array<std::string_view, 3> kRoads{"road_asphalt", "road_worn", "road_patched"};
+  static constexpr std::array<std::string_view, 3> kRoads{"road_asphalt", "road_worn",
+                                                          "road_patched"};
   const SceneGeneratorConfig& cfg = plan.cfg;
   const int n = std::max(1, static_cast<int>(std::ceil(cfg.size_m / cfg.ground_cell_m - 1e-4f)));
   const float cell = cfg.size_m / static_cast<float>(n);
@@ -610,11 +684,14 @@ void build_ground(Builder& mb, const Plan& plan) {
     }
   }
   const std::uint16_t kerb = mb.material("sidewalk_kerb");
-  auto z_at = [&](const Vector2f& p, bool raised) { return plan.terrain.height(p) + (raised ? cfg.kerb_height_m : 0.0f); };
+  auto z_at = [&](const Vector2f& p, bool raised) {
+    return plan.terrain.height(p) + (raised ? cfg.kerb_height_m : 0.0f);
+  };
   auto emit = [&](const std::vector<Vert>& poly, bool raised, std::uint16_t m) {
     if (poly.size() < 3) return;
     std::vector<int> ids;
-    for (const Vert& v : poly) ids.push_back(mb.vertex(Vector3f(v.p.x(), v.p.y(), z_at(v.p, raised))));
+    for (const Vert& v : poly)
+      ids.push_back(mb.vertex(Vector3f(v.p.x(), v.p.y(), z_at(v.p, raised))));
     for (std::size_t k = 1; k + 1 < ids.size(); ++k) mb.tri(ids[0], ids[k], ids[k + 1], m);
   };
   auto centroid = [](const std::vector<Vert>& poly) {
@@ -625,7 +702,8 @@ void build_ground(Builder& mb, const Plan& plan) {
   for (int j = 0; j < n; ++j) {
     for (int i = 0; i < n; ++i) {
       std::vector<Vert> square;
-      for (const auto& [di, dj] : std::array<std::pair<int, int>, 4>{{{0, 0}, {1, 0}, {1, 1}, {0, 1}}}) {
+      for (const auto& [di, dj] :
+           std::array<std::pair<int, int>, 4>{{{0, 0}, {1, 0}, {1, 1}, {0, 1}}}) {
         const std::size_t k = static_cast<std::size_t>((j + dj) * (n + 1) + i + di);
         square.push_back({Vector2f(coord(i + di), coord(j + dj)), road_f[k], false});
       }
@@ -634,8 +712,10 @@ void build_ground(Builder& mb, const Plan& plan) {
       if (road.size() >= 3) {
         const Vector2f c = centroid(road);
         std::string_view name = kRoads[0];
-        if (std::none_of(plan.lots.begin(), plan.lots.end(), [&](const Rect& r) { return r.sdf(c) < 0.0f; })) {
-          Rng rng(cfg.seed, kRoadVariant, 1000000u + static_cast<std::uint64_t>(plan.net.street[plan.nearest_piece(c)]));
+        if (std::none_of(plan.lots.begin(), plan.lots.end(),
+                         [&](const Rect& r) { return r.sdf(c) < 0.0f; })) {
+          Rng rng(cfg.seed, kRoadVariant,
+                  1000000u + static_cast<std::uint64_t>(plan.net.street[plan.nearest_piece(c)]));
           name = kRoads[static_cast<std::size_t>(rng.chance(0.5f) ? 0 : 1 + rng.below(2))];
         }
         emit(road, false, mb.material(name));
@@ -644,20 +724,25 @@ void build_ground(Builder& mb, const Plan& plan) {
           const Vert& a = road[k];
           const Vert& b = road[(k + 1) % road.size()];
           if (!a.on_cut || !b.on_cut || (a.p - b.p).norm() < 1e-5f) continue;
-          mb.quad(Vector3f(b.p.x(), b.p.y(), z_at(b.p, false)), Vector3f(a.p.x(), a.p.y(), z_at(a.p, false)),
-                  Vector3f(a.p.x(), a.p.y(), z_at(a.p, true)), Vector3f(b.p.x(), b.p.y(), z_at(b.p, true)), kerb);
+          mb.quad(Vector3f(b.p.x(), b.p.y(), z_at(b.p, false)),
+                  Vector3f(a.p.x(), a.p.y(), z_at(a.p, false)),
+                  Vector3f(a.p.x(), a.p.y(), z_at(a.p, true)),
+                  Vector3f(b.p.x(), b.p.y(), z_at(b.p, true)), kerb);
         }
       }
       // The raised part, split into sidewalk and the blocks' open ground.
       std::vector<Vert> raised = clip(square, false);
       if (raised.size() < 3) continue;
       for (Vert& v : raised) {
-        v.f = v.on_cut ? plan.paved(v.p) : paved_f[static_cast<std::size_t>(std::lround(v.p.y() / cell) * (n + 1) + std::lround(v.p.x() / cell))];
+        v.f = v.on_cut ? plan.paved(v.p)
+                       : paved_f[static_cast<std::size_t>(std::lround(v.p.y() / cell) * (n + 1) +
+                                                          std::lround(v.p.x() / cell))];
         v.on_cut = false;
       }
       for (const bool sidewalk : {true, false}) {
         const std::vector<Vert> part = clip(raised, sidewalk);
-        if (part.size() >= 3) emit(part, true, mb.material(raised_material(plan, centroid(part), sidewalk)));
+        if (part.size() >= 3)
+          emit(part, true, mb.material(raised_material(plan, centroid(part), sidewalk)));
       }
     }
   }
@@ -668,23 +753,28 @@ void build_ground(Builder& mb, const Plan& plan) {
       const Vector2f side = left_of((b - a).normalized()) * 0.06f;
       const std::array<Vector2f, 4> q{a - side, b - side, b + side, a + side};
       std::array<int, 4> ids{};
-      for (std::size_t k = 0; k < 4; ++k) ids[k] = mb.vertex(Vector3f(q[k].x(), q[k].y(), plan.terrain.height(q[k]) + 0.005f));
+      for (std::size_t k = 0; k < 4; ++k)
+        ids[k] = mb.vertex(Vector3f(q[k].x(), q[k].y(), plan.terrain.height(q[k]) + 0.005f));
       mb.quad(ids[0], ids[1], ids[2], ids[3], paint);
     };
     const int bays = static_cast<int>(std::lround(r.length / 2.5f));
     const bool two_rows = r.depth > 12.0f;
     for (int k = 0; k <= bays; ++k) {
-      const Vector2f a = r.origin + r.u * (2.5f * static_cast<float>(k) + (k == 0 ? 0.1f : k == bays ? -0.1f : 0.0f));
+      const Vector2f a = r.origin + r.u * (2.5f * static_cast<float>(k) + (k == 0      ? 0.1f
+                                                                           : k == bays ? -0.1f
+                                                                                       : 0.0f));
       line(a + r.v * 0.1f, a + r.v * 5.0f);
       if (two_rows) line(a + r.v * (r.depth - 5.0f), a + r.v * (r.depth - 0.1f));
     }
     line(r.origin + r.v * 5.0f, r.origin + r.v * 5.0f + r.u * r.length);
-    if (two_rows) line(r.origin + r.v * (r.depth - 5.0f), r.origin + r.v * (r.depth - 5.0f) + r.u * r.length);
+    if (two_rows)
+      line(r.origin + r.v * (r.depth - 5.0f), r.origin + r.v * (r.depth - 5.0f) + r.u * r.length);
   }
 }
 
 void facade(Builder& mb, const Plan::Building& b, const Vector2f& p, const Vector2f& q) {
-  static constexpr std::array<std::string_view, 3> kWalls{"building_brick", "building_plaster", "building_concrete"};
+  static constexpr std::array<std::string_view, 3> kWalls{"building_brick", "building_plaster",
+                                                          "building_concrete"};
   const std::uint16_t wall = mb.material(kWalls[static_cast<std::size_t>(b.style)]);
   if (b.style != 2) {
     mb.wall(p, q, b.base_z, b.top_z, wall);
@@ -698,10 +788,12 @@ void facade(Builder& mb, const Plan::Building& b, const Vector2f& p, const Vecto
 }
 
 void build_buildings(Builder& mb, const Plan& plan) {
-  static constexpr std::array<std::string_view, 3> kRoofs{"building_roof_tar", "building_roof_gravel", "building_roof_tile"};
+  static constexpr std::array<std::string_view, 3> kRoofs{
+      "building_roof_tar", "building_roof_gravel", "building_roof_tile"};
   for (const Plan::Building& b : plan.buildings) {
     const auto c = b.r.corners();
-    for (std::size_t k = 0; k < 4; ++k) facade(mb, b, c[k], c[(k + 1) % 4]);  // counter-clockwise: outside to the right
+    for (std::size_t k = 0; k < 4; ++k)
+      facade(mb, b, c[k], c[(k + 1) % 4]);  // counter-clockwise: outside to the right
     std::array<Vector3f, 4> top;
     for (std::size_t k = 0; k < 4; ++k) top[k] = Vector3f(c[k].x(), c[k].y(), b.top_z);
     mb.quad(top[0], top[1], top[2], top[3], mb.material(kRoofs[static_cast<std::size_t>(b.roof)]));
@@ -715,7 +807,8 @@ void plan_vegetation(const Plan& plan, std::vector<Tree>& trees, std::vector<Shr
   const SceneGeneratorConfig& cfg = plan.cfg;
   const float sw = cfg.sidewalk_width_m;
   auto near_junction = [&](const Vector2f& p, float r) {
-    return std::any_of(plan.junctions.begin(), plan.junctions.end(), [&](const Vector2f& j) { return (j - p).norm() < r; });
+    return std::any_of(plan.junctions.begin(), plan.junctions.end(),
+                       [&](const Vector2f& j) { return (j - p).norm() < r; });
   };
   // Street trees: both sides of every piece, in its sidewalk.
   for (std::size_t k = 0; k < plan.net.pieces.size(); ++k) {
@@ -726,12 +819,17 @@ void plan_vegetation(const Plan& plan, std::vector<Tree>& trees, std::vector<Shr
     const float off = 0.5f * plan.net.width[k] + std::min(1.2f, 0.5f * sw);
     for (const float side : {-1.0f, 1.0f}) {
       Rng rng(cfg.seed, kOrganicTree, 2 * k + (side > 0 ? 1 : 0));
-      for (float t = rng.uniform(0.3f, 1.0f) * cfg.street_tree_spacing_m; t < len; t += cfg.street_tree_spacing_m * rng.uniform(0.85f, 1.15f)) {
+      for (float t = rng.uniform(0.3f, 1.0f) * cfg.street_tree_spacing_m; t < len;
+           t += cfg.street_tree_spacing_m * rng.uniform(0.85f, 1.15f)) {
         const Vector2f p = a + u * t + left_of(u) * (side * off);
         if (rng.chance(0.15f) || p.minCoeff() < 1.5f || p.maxCoeff() > cfg.size_m - 1.5f) continue;
-        if (plan.road(p) < 0.6f || plan.paved(p) > -0.3f || near_junction(p, 0.5f * cfg.road_width_m + sw + 6.0f)) continue;
+        if (plan.road(p) < 0.6f || plan.paved(p) > -0.3f ||
+            near_junction(p, 0.5f * cfg.road_width_m + sw + 6.0f))
+          continue;
         const float room = plan.building_clearance(p) - 0.3f;
-        if (room < 1.5f || !std::none_of(trees.begin(), trees.end(), [&](const Tree& q) { return (q.p - p).norm() < 6.0f; })) continue;
+        if (room < 1.5f || !std::none_of(trees.begin(), trees.end(),
+                                         [&](const Tree& q) { return (q.p - p).norm() < 6.0f; }))
+          continue;
         trees.push_back(make_tree(cfg, p, trees.size(), room));
       }
     }
@@ -745,13 +843,19 @@ void plan_vegetation(const Plan& plan, std::vector<Tree>& trees, std::vector<Shr
     for (const Vector2f& p : blk.polygon_m) box.extend(p);
     const float ha = polygon_area(blk.polygon_m) / 10000.0f;
     Rng rng(cfg.seed, kOrganicTree, 1000000 + k);
-    const int num_trees = static_cast<int>(std::round(ha * cfg.lawn_tree_density_per_ha * (plaza ? 0.5f : 1.0f)));
+    const int num_trees =
+        static_cast<int>(std::round(ha * cfg.lawn_tree_density_per_ha * (plaza ? 0.5f : 1.0f)));
     for (int n = 0, tries = 0; n < num_trees && tries < 30 * num_trees; ++tries) {
-      const Vector2f p(rng.uniform(box.min().x(), box.max().x()), rng.uniform(box.min().y(), box.max().y()));
+      const Vector2f p(rng.uniform(box.min().x(), box.max().x()),
+                       rng.uniform(box.min().y(), box.max().y()));
       Tree t = make_tree(cfg, p, 100000 + trees.size(), 3.5f);
-      if (!inside_polygon(blk.polygon_m, p) || plan.paved(p) < 1.5f || plan.road(p) < 2.0f || plan.footpath_distance(p) < 2.0f) continue;
+      if (!inside_polygon(blk.polygon_m, p) || plan.paved(p) < 1.5f || plan.road(p) < 2.0f ||
+          plan.footpath_distance(p) < 2.0f)
+        continue;
       if (plan.building_clearance(p) < t.canopy_radius_m + 0.5f ||
-          std::any_of(trees.begin(), trees.end(), [&](const Tree& q) { return (q.p - p).norm() < 0.8f * (t.canopy_radius_m + q.canopy_radius_m); })) {
+          std::any_of(trees.begin(), trees.end(), [&](const Tree& q) {
+            return (q.p - p).norm() < 0.8f * (t.canopy_radius_m + q.canopy_radius_m);
+          })) {
         continue;
       }
       trees.push_back(t);
@@ -760,20 +864,28 @@ void plan_vegetation(const Plan& plan, std::vector<Tree>& trees, std::vector<Shr
     if (plaza) continue;
     const int num_shrubs = static_cast<int>(std::round(ha * cfg.shrub_density_per_ha));
     for (int n = 0, tries = 0; n < num_shrubs && tries < 30 * num_shrubs; ++tries) {
-      const Vector2f p(rng.uniform(box.min().x(), box.max().x()), rng.uniform(box.min().y(), box.max().y()));
+      const Vector2f p(rng.uniform(box.min().x(), box.max().x()),
+                       rng.uniform(box.min().y(), box.max().y()));
       const float r = rng.uniform(0.6f, 1.3f);
-      const Shrub s{p, Vector3f(r, r * rng.uniform(0.7f, 1.3f), rng.uniform(0.5f, 1.0f)), rng.below(2)};
-      if (!inside_polygon(blk.polygon_m, p) || plan.paved(p) < r + 0.5f || plan.road(p) < r + 1.0f || plan.footpath_distance(p) < r + 1.0f) continue;
-      if (plan.building_clearance(p) < r + 0.3f || std::any_of(trees.begin(), trees.end(), [&](const Tree& q) { return (q.p - p).norm() < r + 0.6f; })) continue;
+      const Shrub s{p, Vector3f(r, r * rng.uniform(0.7f, 1.3f), rng.uniform(0.5f, 1.0f)),
+                    rng.below(2)};
+      if (!inside_polygon(blk.polygon_m, p) || plan.paved(p) < r + 0.5f ||
+          plan.road(p) < r + 1.0f || plan.footpath_distance(p) < r + 1.0f)
+        continue;
+      if (plan.building_clearance(p) < r + 0.3f ||
+          std::any_of(trees.begin(), trees.end(),
+                      [&](const Tree& q) { return (q.p - p).norm() < r + 0.6f; }))
+        continue;
       shrubs.push_back(s);
       ++n;
     }
   }
 }
 
-SceneObject vehicle(const SceneGeneratorConfig& cfg, std::uint64_t index, const Vector2f& p, const Vector2f& dir, int& cars, int& vans,
-                    bool allow_van) {
-  static constexpr std::array<std::string_view, 4> kCars{"car_red", "car_blue", "car_silver", "car_black"};
+SceneObject vehicle(const SceneGeneratorConfig& cfg, std::uint64_t index, const Vector2f& p,
+                    const Vector2f& dir, int& cars, int& vans, bool allow_van) {
+  static constexpr std::array<std::string_view, 4> kCars{"car_red", "car_blue", "car_silver",
+                                                         "car_black"};
   Rng type(cfg.seed, kVehicleType, index);
   const bool van = allow_van && type.chance(0.2f);
   SceneObject o;
@@ -784,11 +896,14 @@ SceneObject vehicle(const SceneGeneratorConfig& cfg, std::uint64_t index, const 
   return o;
 }
 
-void place_objects(const Plan& plan, const std::vector<Tree>& trees, const std::vector<Shrub>& shrubs, Scene& scene) {
+void place_objects(const Plan& plan, const std::vector<Tree>& trees,
+                   const std::vector<Shrub>& shrubs, Scene& scene) {
   const SceneGeneratorConfig& cfg = plan.cfg;
   int cars = 0, vans = 0;
   // At the right-hand road edge of the streets (not lanes), clear of junctions, wholly on the road.
-  struct Slot { Vector2f p, dir; };
+  struct Slot {
+    Vector2f p, dir;
+  };
   std::vector<Slot> slots;
   for (std::size_t k = 0; k < plan.net.pieces.size(); ++k) {
     if (plan.net.width[k] < cfg.road_width_m - 0.01f) continue;
@@ -803,11 +918,15 @@ void place_objects(const Plan& plan, const std::vector<Tree>& trees, const std::
         for (const float s : {-2.7f, 2.7f}) {
           for (const float l : {-1.0f, 1.0f}) ok = ok && plan.road(p + u * s + right * l) < -0.1f;
         }
-        ok = ok && std::none_of(plan.junctions.begin(), plan.junctions.end(), [&](const Vector2f& j) {
-          return (j - p).norm() < 0.5f * plan.net.width[k] + cfg.road_width_m + cfg.sidewalk_width_m + 1.0f;
-        });
-        ok = ok && std::none_of(plan.lots.begin(), plan.lots.end(), [&](const Rect& r) { return r.sdf(p) < 3.0f; });
-        ok = ok && std::none_of(plan.net.circles.begin(), plan.net.circles.end(), [&](const Vector2f& c) { return (c - p).norm() < 10.0f; });
+        ok = ok &&
+             std::none_of(plan.junctions.begin(), plan.junctions.end(), [&](const Vector2f& j) {
+               return (j - p).norm() <
+                      0.5f * plan.net.width[k] + cfg.road_width_m + cfg.sidewalk_width_m + 1.0f;
+             });
+        ok = ok && std::none_of(plan.lots.begin(), plan.lots.end(),
+                                [&](const Rect& r) { return r.sdf(p) < 3.0f; });
+        ok = ok && std::none_of(plan.net.circles.begin(), plan.net.circles.end(),
+                                [&](const Vector2f& c) { return (c - p).norm() < 10.0f; });
         if (ok) slots.push_back({p, u * dir});
       }
     }
@@ -815,11 +934,14 @@ void place_objects(const Plan& plan, const std::vector<Tree>& trees, const std::
   std::vector<std::size_t> order(slots.size());
   std::iota(order.begin(), order.end(), 0);
   Rng rng(cfg.seed, kVehicleSlot);
-  for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[static_cast<std::size_t>(rng.below(static_cast<int>(i)))]);
+  for (std::size_t i = order.size(); i > 1; --i)
+    std::swap(order[i - 1], order[static_cast<std::size_t>(rng.below(static_cast<int>(i)))]);
   std::vector<Vector2f> taken;
   for (const std::size_t i : order) {
     if (static_cast<int>(taken.size()) >= cfg.num_vehicles) break;
-    if (std::any_of(taken.begin(), taken.end(), [&](const Vector2f& q) { return (q - slots[i].p).norm() < 6.5f; })) continue;
+    if (std::any_of(taken.begin(), taken.end(),
+                    [&](const Vector2f& q) { return (q - slots[i].p).norm() < 6.5f; }))
+      continue;
     taken.push_back(slots[i].p);
     scene.objects.push_back(vehicle(cfg, taken.size(), slots[i].p, slots[i].dir, cars, vans, true));
   }
@@ -833,26 +955,37 @@ void place_objects(const Plan& plan, const std::vector<Tree>& trees, const std::
       for (int b = 0; b < bays; ++b) {
         if (!bay.chance(0.6f)) continue;
         const Vector2f p = r.origin + r.u * (2.5f * (static_cast<float>(b) + 0.5f)) + r.v * row;
-        scene.objects.push_back(vehicle(cfg, 100000 + 64 * k + static_cast<std::uint64_t>(b) + (row > 3.0f ? 32u : 0u), p,
-                                        row > 3.0f ? r.v : Vector2f(-r.v), cars, vans, false));
+        scene.objects.push_back(
+            vehicle(cfg, 100000 + 64 * k + static_cast<std::uint64_t>(b) + (row > 3.0f ? 32u : 0u),
+                    p, row > 3.0f ? r.v : Vector2f(-r.v), cars, vans, false));
       }
     }
   }
   // Containers on the open ground of built blocks, clear of everything.
-  static constexpr std::array<std::string_view, 3> kContainers{"container_rust", "container_blue", "container_green"};
+  static constexpr std::array<std::string_view, 3> kContainers{"container_rust", "container_blue",
+                                                               "container_green"};
   Rng crng(cfg.seed, kContainer);
   std::vector<Vector2f> placed;
   const float radius = 3.3f;
-  for (int tries = 0; static_cast<int>(placed.size()) < cfg.num_containers && tries < 400 * std::max(1, cfg.num_containers); ++tries) {
-    const Vector2f p(crng.uniform(radius, cfg.size_m - radius), crng.uniform(radius, cfg.size_m - radius));
+  for (int tries = 0; static_cast<int>(placed.size()) < cfg.num_containers &&
+                      tries < 400 * std::max(1, cfg.num_containers);
+       ++tries) {
+    const Vector2f p(crng.uniform(radius, cfg.size_m - radius),
+                     crng.uniform(radius, cfg.size_m - radius));
     const float yaw = crng.uniform(0.0f, kPi);
     const int paint = crng.below(3);
     const int b = plan.block_at(p);
     if (b < 0 || plan.blocks[static_cast<std::size_t>(b)].kind != SiteBlock::Kind::kBuilt) continue;
-    if (plan.paved(p) < radius + 0.5f || plan.road(p) < radius + 1.0f || plan.building_clearance(p) < radius + 0.5f) continue;
-    if (std::any_of(trees.begin(), trees.end(), [&](const Tree& t) { return (t.p - p).norm() < radius + t.canopy_radius_m + 0.3f; }) ||
-        std::any_of(shrubs.begin(), shrubs.end(), [&](const Shrub& s) { return (s.p - p).norm() < radius + s.radii.x(); }) ||
-        std::any_of(placed.begin(), placed.end(), [&](const Vector2f& q) { return (q - p).norm() < 2.0f * radius + 1.0f; })) {
+    if (plan.paved(p) < radius + 0.5f || plan.road(p) < radius + 1.0f ||
+        plan.building_clearance(p) < radius + 0.5f)
+      continue;
+    if (std::any_of(
+            trees.begin(), trees.end(),
+            [&](const Tree& t) { return (t.p - p).norm() < radius + t.canopy_radius_m + 0.3f; }) ||
+        std::any_of(shrubs.begin(), shrubs.end(),
+                    [&](const Shrub& s) { return (s.p - p).norm() < radius + s.radii.x(); }) ||
+        std::any_of(placed.begin(), placed.end(),
+                    [&](const Vector2f& q) { return (q - p).norm() < 2.0f * radius + 1.0f; })) {
       continue;
     }
     placed.push_back(p);
@@ -865,7 +998,8 @@ void place_objects(const Plan& plan, const std::vector<Tree>& trees, const std::
   }
 }
 
-// The robot's graph: the pieces clipped to the site inset by half a road, its largest connected part.
+// The robot's graph: the pieces clipped to the site inset by half a road, its largest connected
+// part.
 StreetNetwork route_graph(const SceneGeneratorConfig& cfg, const Net& net) {
   const float lo = 0.5f * cfg.road_width_m, hi = cfg.size_m - lo;
   StreetNetwork out;
@@ -888,14 +1022,17 @@ StreetNetwork route_graph(const SceneGeneratorConfig& cfg, const Net& net) {
     float t0 = 0.0f, t1 = 1.0f;  // Liang–Barsky
     bool empty = false;
     for (int axis = 0; axis < 2 && !empty; ++axis) {
-      for (const auto& [edge, sign] : std::array<std::pair<float, float>, 2>{{{lo, 1.0f}, {hi, -1.0f}}}) {
+      for (const auto& [edge, sign] :
+           std::array<std::pair<float, float>, 2>{{{lo, 1.0f}, {hi, -1.0f}}}) {
         const float p = -sign * d[axis], q = sign * (a[axis] - edge);
         if (std::abs(p) < 1e-9f) {
           if (q < 0.0f) empty = true;
         } else {
           const float r = q / p;
-          if (p < 0.0f) t0 = std::max(t0, r);
-          else t1 = std::min(t1, r);
+          if (p < 0.0f)
+            t0 = std::max(t0, r);
+          else
+            t1 = std::min(t1, r);
         }
       }
     }
@@ -930,7 +1067,10 @@ StreetNetwork route_graph(const SceneGeneratorConfig& cfg, const Net& net) {
         }
       }
     }
-    if (size > best_size) { best_size = size; best = static_cast<int>(c); }
+    if (size > best_size) {
+      best_size = size;
+      best = static_cast<int>(c);
+    }
     ++c;
   }
   std::vector<int> remap(out.nodes_m.size(), -1);
@@ -944,7 +1084,8 @@ StreetNetwork route_graph(const SceneGeneratorConfig& cfg, const Net& net) {
   out.nodes_m = std::move(nodes);
   for (std::size_t k = 0; k < edges.size(); ++k) {
     if (remap[static_cast<std::size_t>(edges[k].first)] < 0) continue;
-    out.edges.emplace_back(remap[static_cast<std::size_t>(edges[k].first)], remap[static_cast<std::size_t>(edges[k].second)]);
+    out.edges.emplace_back(remap[static_cast<std::size_t>(edges[k].first)],
+                           remap[static_cast<std::size_t>(edges[k].second)]);
     out.edge_width_m.push_back(widths[k]);
   }
   return out;
@@ -964,9 +1105,12 @@ GeneratedSite generate_organic(const SceneGeneratorConfig& cfg, const Terrain& t
     Rng rng(cfg.seed, kOrganicBlock, k);
     const float u = rng.uniform();
     SiteBlock::Kind& kind = plan.blocks[k].kind;
-    if (u < cfg.park_fraction) kind = SiteBlock::Kind::kPark;
-    else if (u < cfg.park_fraction + cfg.plaza_fraction) kind = SiteBlock::Kind::kPlaza;
-    else if (u < cfg.park_fraction + cfg.plaza_fraction + cfg.parking_fraction) kind = SiteBlock::Kind::kParking;
+    if (u < cfg.park_fraction)
+      kind = SiteBlock::Kind::kPark;
+    else if (u < cfg.park_fraction + cfg.plaza_fraction)
+      kind = SiteBlock::Kind::kPlaza;
+    else if (u < cfg.park_fraction + cfg.plaza_fraction + cfg.parking_fraction)
+      kind = SiteBlock::Kind::kParking;
     plan.block_lawn.push_back(rng.chance(cfg.lawn_fraction));
     plan.block_variant.push_back(rng.below(3));
   }
@@ -978,10 +1122,15 @@ GeneratedSite generate_organic(const SceneGeneratorConfig& cfg, const Terrain& t
   if (plan.blocks.size() >= 6) {
     std::size_t next = 1;  // the largest stays as drawn
     for (const auto& [kind, wanted] : std::array<std::pair<SiteBlock::Kind, float>, 3>{
-             {{SiteBlock::Kind::kParking, cfg.parking_fraction}, {SiteBlock::Kind::kPark, cfg.park_fraction}, {SiteBlock::Kind::kPlaza, cfg.plaza_fraction}}}) {
+             {{SiteBlock::Kind::kParking, cfg.parking_fraction},
+              {SiteBlock::Kind::kPark, cfg.park_fraction},
+              {SiteBlock::Kind::kPlaza, cfg.plaza_fraction}}}) {
       const SiteBlock::Kind k = kind;
-      if (wanted <= 0.0f || std::any_of(plan.blocks.begin(), plan.blocks.end(), [k](const SiteBlock& b) { return b.kind == k; })) continue;
-      while (next < by_area.size() && plan.blocks[by_area[next]].kind != SiteBlock::Kind::kBuilt) ++next;
+      if (wanted <= 0.0f || std::any_of(plan.blocks.begin(), plan.blocks.end(),
+                                        [k](const SiteBlock& b) { return b.kind == k; }))
+        continue;
+      while (next < by_area.size() && plan.blocks[by_area[next]].kind != SiteBlock::Kind::kBuilt)
+        ++next;
       if (next < by_area.size()) plan.blocks[by_area[next++]].kind = kind;
     }
   }
@@ -989,7 +1138,10 @@ GeneratedSite generate_organic(const SceneGeneratorConfig& cfg, const Terrain& t
   plan.build_index();
   {
     std::vector<int> degree(plan.net.nodes.size(), 0);
-    for (const auto& p : plan.net.pieces) { ++degree[static_cast<std::size_t>(p[0])]; ++degree[static_cast<std::size_t>(p[1])]; }
+    for (const auto& p : plan.net.pieces) {
+      ++degree[static_cast<std::size_t>(p[0])];
+      ++degree[static_cast<std::size_t>(p[1])];
+    }
     for (std::size_t v = 0; v < degree.size(); ++v) {
       if (degree[v] >= 3) plan.junctions.push_back(plan.net.nodes[v]);
     }
@@ -1001,7 +1153,8 @@ GeneratedSite generate_organic(const SceneGeneratorConfig& cfg, const Terrain& t
   }
   for (std::size_t k = 0; k < plan.blocks.size(); ++k) {
     const SiteBlock::Kind kind = plan.blocks[k].kind;
-    if (kind == SiteBlock::Kind::kBuilt || kind == SiteBlock::Kind::kParking) plan_buildings(plan, static_cast<int>(k));
+    if (kind == SiteBlock::Kind::kBuilt || kind == SiteBlock::Kind::kParking)
+      plan_buildings(plan, static_cast<int>(k));
   }
   std::vector<Tree> trees;
   std::vector<Shrub> shrubs;

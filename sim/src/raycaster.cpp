@@ -29,7 +29,8 @@ struct EmbreeErrors {
     auto* self = static_cast<EmbreeErrors*>(user);
     std::lock_guard<std::mutex> lock(self->mutex);
     if (self->code.load() != RTC_ERROR_NONE) return;
-    self->message = "code " + std::to_string(static_cast<int>(error)) + " (" + (text != nullptr ? text : "no message") + ")";
+    self->message = "code " + std::to_string(static_cast<int>(error)) + " (" +
+                    (text != nullptr ? text : "no message") + ")";
     self->code.store(static_cast<int>(error));
   }
   void check(const char* call) {
@@ -48,7 +49,7 @@ struct Raycaster::Impl {
   std::vector<SemanticClass> triangle_class;
   std::vector<std::uint16_t> triangle_instance;
   std::vector<Eigen::Vector3f> triangle_albedo;
-  std::vector<Eigen::Vector3f> triangle_normal;  // unit, from the vertex winding
+  std::vector<Eigen::Vector3f> triangle_normal;   // unit, from the vertex winding
   std::vector<TriangleSurface> triangle_surface;  // normal, class and instance, packed
 
   EmbreeErrors errors;  // the device's; check() after each Embree call that can fail
@@ -67,13 +68,15 @@ const char* pinned_isa() { return __builtin_cpu_supports("avx2") ? "avx2" : "sse
 
 void validate(const FlatScene& s) {
   const std::size_t n = s.triangles.size();
-  if (s.triangle_class.size() != n || s.triangle_albedo.size() != n || s.triangle_instance.size() != n) {
+  if (s.triangle_class.size() != n || s.triangle_albedo.size() != n ||
+      s.triangle_instance.size() != n) {
     throw std::runtime_error("Raycaster: FlatScene per-triangle arrays differ in size from its " +
                              std::to_string(n) + " triangles");
   }
   for (std::size_t v = 0; v < s.vertices.size(); ++v) {
     if (!s.vertices[v].allFinite()) {
-      throw std::runtime_error("Raycaster: FlatScene vertex " + std::to_string(v) + " is not finite");
+      throw std::runtime_error("Raycaster: FlatScene vertex " + std::to_string(v) +
+                               " is not finite");
     }
   }
   const int num_vertices = static_cast<int>(s.vertices.size());
@@ -116,13 +119,15 @@ void attach_triangles(RTCDevice device, RTCScene scene, const FlatScene& s) {
 
 }  // namespace
 
-Raycaster::Raycaster(const FlatScene& scene, const RaycasterOptions& options) : impl_(std::make_unique<Impl>()) {
+Raycaster::Raycaster(const FlatScene& scene, const RaycasterOptions& options)
+    : impl_(std::make_unique<Impl>()) {
   validate(scene);
   Impl& im = *impl_;
   im.isa = pinned_isa();
   im.device = rtcNewDevice((std::string("isa=") + im.isa).c_str());
   if (im.device == nullptr) {
-    throw std::runtime_error(std::string("Embree: rtcNewDevice(isa=") + im.isa + ") failed, error " +
+    throw std::runtime_error(std::string("Embree: rtcNewDevice(isa=") + im.isa +
+                             ") failed, error " +
                              std::to_string(static_cast<int>(rtcGetDeviceError(nullptr))));
   }
   rtcSetDeviceErrorFunction(im.device, &EmbreeErrors::record, &im.errors);
@@ -139,19 +144,22 @@ Raycaster::Raycaster(const FlatScene& scene, const RaycasterOptions& options) : 
   im.triangle_instance = scene.triangle_instance;
   im.triangle_albedo = scene.triangle_albedo;
   im.triangle_normal.reserve(scene.triangles.size());
-  for (const Eigen::Vector3i& tri : scene.triangles) im.triangle_normal.push_back(unit_normal(scene, tri));
+  for (const Eigen::Vector3i& tri : scene.triangles)
+    im.triangle_normal.push_back(unit_normal(scene, tri));
   im.triangle_surface.resize(scene.triangles.size());
   for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
     const Eigen::Vector3f& n = im.triangle_normal[t];
-    im.triangle_surface[t] = {n.x(), n.y(), n.z(), static_cast<std::uint16_t>(scene.triangle_class[t]),
+    im.triangle_surface[t] = {n.x(), n.y(), n.z(),
+                              static_cast<std::uint16_t>(scene.triangle_class[t]),
                               scene.triangle_instance[t]};
   }
 }
 
 Raycaster::~Raycaster() = default;
 
-std::optional<RayHit> Raycaster::intersect(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction,
-                                           float tmax_m, float tmin_m) const {
+std::optional<RayHit> Raycaster::intersect(const Eigen::Vector3f& origin,
+                                           const Eigen::Vector3f& direction, float tmax_m,
+                                           float tmin_m) const {
   if (!origin.allFinite() || !direction.allFinite() || !(tmax_m >= tmin_m) || !(tmin_m >= 0.0f)) {
     return std::nullopt;
   }
@@ -208,8 +216,8 @@ bool fill_half(const RayPacket16& p, int h, RTCRayHit8& rh, int* valid) {
     const __m128 tfar = _mm_load_ps(p.tmax_m + i);
     _mm_store_ps(rh.ray.tfar + q, tfar);
     ok = _mm_and_ps(ok, _mm_cmpge_ps(tfar, _mm_setzero_ps()));
-    const __m128i inactive = _mm_cmpeq_epi32(_mm_load_si128(reinterpret_cast<const __m128i*>(p.active + i)),
-                                             _mm_setzero_si128());
+    const __m128i inactive = _mm_cmpeq_epi32(
+        _mm_load_si128(reinterpret_cast<const __m128i*>(p.active + i)), _mm_setzero_si128());
     const __m128i lane_valid = _mm_andnot_si128(inactive, _mm_castps_si128(ok));
     _mm_store_si128(reinterpret_cast<__m128i*>(valid + q), lane_valid);
     any |= _mm_movemask_epi8(lane_valid);
@@ -233,8 +241,9 @@ void read_half(const RTCRayHit8& rh, const int* valid, int h, RayPacket16& p) {
   for (int q = 0; q < kHalf; q += 4) {
     const int i = h * kHalf + q;
     const __m128i geom = _mm_load_si128(reinterpret_cast<const __m128i*>(rh.hit.geomID + q));
-    const __m128i hit = _mm_andnot_si128(_mm_cmpeq_epi32(geom, invalid_id),
-                                         _mm_load_si128(reinterpret_cast<const __m128i*>(valid + q)));
+    const __m128i hit =
+        _mm_andnot_si128(_mm_cmpeq_epi32(geom, invalid_id),
+                         _mm_load_si128(reinterpret_cast<const __m128i*>(valid + q)));
     const __m128 hit_ps = _mm_castsi128_ps(hit);
     _mm_store_ps(p.range_m + i, _mm_or_ps(_mm_and_ps(hit_ps, _mm_load_ps(rh.ray.tfar + q)),
                                           _mm_andnot_ps(hit_ps, _mm_set1_ps(-1.0f))));
@@ -262,11 +271,21 @@ void Raycaster::intersect(RayPacket16& p) const {
 }
 
 std::size_t Raycaster::num_triangles() const { return impl_->triangle_class.size(); }
-SemanticClass Raycaster::triangle_class(std::uint32_t t) const { return impl_->triangle_class.at(t); }
-std::uint16_t Raycaster::triangle_instance(std::uint32_t t) const { return impl_->triangle_instance.at(t); }
-const Eigen::Vector3f& Raycaster::triangle_albedo(std::uint32_t t) const { return impl_->triangle_albedo.at(t); }
-Eigen::Vector3f Raycaster::triangle_normal(std::uint32_t t) const { return impl_->triangle_normal.at(t); }
-const TriangleSurface* Raycaster::triangle_surfaces() const { return impl_->triangle_surface.data(); }
+SemanticClass Raycaster::triangle_class(std::uint32_t t) const {
+  return impl_->triangle_class.at(t);
+}
+std::uint16_t Raycaster::triangle_instance(std::uint32_t t) const {
+  return impl_->triangle_instance.at(t);
+}
+const Eigen::Vector3f& Raycaster::triangle_albedo(std::uint32_t t) const {
+  return impl_->triangle_albedo.at(t);
+}
+Eigen::Vector3f Raycaster::triangle_normal(std::uint32_t t) const {
+  return impl_->triangle_normal.at(t);
+}
+const TriangleSurface* Raycaster::triangle_surfaces() const {
+  return impl_->triangle_surface.data();
+}
 const char* Raycaster::isa() const { return impl_->isa; }
 
 // ---- MovingRaycaster -----------------------------------------------------------------------
@@ -287,7 +306,8 @@ struct MovingRaycaster::Impl {
 MovingRaycaster::MovingRaycaster() : impl_(std::make_unique<Impl>()) {
   Impl& im = *impl_;
   im.device = rtcNewDevice((std::string("isa=") + pinned_isa()).c_str());
-  if (im.device == nullptr) throw std::runtime_error("Embree: rtcNewDevice failed for the moving geometry");
+  if (im.device == nullptr)
+    throw std::runtime_error("Embree: rtcNewDevice failed for the moving geometry");
   rtcSetDeviceErrorFunction(im.device, &EmbreeErrors::record, &im.errors);
 }
 
@@ -297,9 +317,10 @@ bool MovingRaycaster::empty() const { return impl_->scene == nullptr; }
 
 void MovingRaycaster::commit(const MovingTriangles& m) {
   const std::size_t n = m.triangles.size();
-  if (m.time_steps < 2 || m.time_steps > 129) throw std::runtime_error("MovingRaycaster: time_steps must be in [2, 129]");
-  if (m.vertices.size() != static_cast<std::size_t>(m.time_steps) * m.num_vertices || m.semantic_class.size() != n ||
-      m.instance.size() != n) {
+  if (m.time_steps < 2 || m.time_steps > 129)
+    throw std::runtime_error("MovingRaycaster: time_steps must be in [2, 129]");
+  if (m.vertices.size() != static_cast<std::size_t>(m.time_steps) * m.num_vertices ||
+      m.semantic_class.size() != n || m.instance.size() != n) {
     throw std::runtime_error("MovingRaycaster: MovingTriangles arrays differ in size");
   }
   for (const Eigen::Vector3f& v : m.vertices) {
@@ -319,16 +340,18 @@ void MovingRaycaster::commit(const MovingTriangles& m) {
   RTCGeometry geom = rtcNewGeometry(im.device, RTC_GEOMETRY_TYPE_TRIANGLE);
   rtcSetGeometryTimeStepCount(geom, static_cast<unsigned>(m.time_steps));
   for (int k = 0; k < m.time_steps; ++k) {
-    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, static_cast<unsigned>(k),
-                                                          RTC_FORMAT_FLOAT3, 3 * sizeof(float), m.num_vertices));
+    auto* v = static_cast<float*>(
+        rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, static_cast<unsigned>(k),
+                                RTC_FORMAT_FLOAT3, 3 * sizeof(float), m.num_vertices));
     if (v == nullptr) continue;
-    const Eigen::Vector3f* snapshot = m.vertices.data() + static_cast<std::size_t>(k) * m.num_vertices;
+    const Eigen::Vector3f* snapshot =
+        m.vertices.data() + static_cast<std::size_t>(k) * m.num_vertices;
     for (std::size_t i = 0; i < m.num_vertices; ++i) {
       for (int c = 0; c < 3; ++c) v[3 * i + c] = snapshot[i][c];
     }
   }
-  auto* idx = static_cast<unsigned*>(
-      rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), n));
+  auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+      geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), n));
   if (idx != nullptr) {
     for (std::size_t t = 0; t < n; ++t) {
       for (int c = 0; c < 3; ++c) idx[3 * t + c] = static_cast<unsigned>(m.triangles[t][c]);
@@ -341,13 +364,14 @@ void MovingRaycaster::commit(const MovingTriangles& m) {
   im.scene = scene;
   im.check("committing the moving geometry");
   im.surface.resize(n);
-  for (std::size_t t = 0; t < n; ++t) im.surface[t] = {0.0f, 0.0f, 1.0f, m.semantic_class[t], m.instance[t]};
+  for (std::size_t t = 0; t < n; ++t)
+    im.surface[t] = {0.0f, 0.0f, 1.0f, m.semantic_class[t], m.instance[t]};
 }
 
 namespace {
 
-TriangleSurface moving_surface(const std::vector<TriangleSurface>& surfaces, unsigned prim, float ng_x, float ng_y,
-                               float ng_z) {
+TriangleSurface moving_surface(const std::vector<TriangleSurface>& surfaces, unsigned prim,
+                               float ng_x, float ng_y, float ng_z) {
   TriangleSurface s = surfaces[prim];
   const float norm = std::sqrt(ng_x * ng_x + ng_y * ng_y + ng_z * ng_z);
   if (norm > 0.0f) {
@@ -360,10 +384,12 @@ TriangleSurface moving_surface(const std::vector<TriangleSurface>& surfaces, uns
 
 }  // namespace
 
-MovingHit MovingRaycaster::intersect(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction, float tmax_m,
+MovingHit MovingRaycaster::intersect(const Eigen::Vector3f& origin,
+                                     const Eigen::Vector3f& direction, float tmax_m,
                                      float time01) const {
   MovingHit out;
-  if (impl_->scene == nullptr || !origin.allFinite() || !direction.allFinite() || !(tmax_m >= 0.0f)) return out;
+  if (impl_->scene == nullptr || !origin.allFinite() || !direction.allFinite() || !(tmax_m >= 0.0f))
+    return out;
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   RTCRayHit rh;
@@ -385,7 +411,8 @@ MovingHit MovingRaycaster::intersect(const Eigen::Vector3f& origin, const Eigen:
   impl_->check("rtcIntersect1 (moving)");
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return out;
   out.range_m = rh.ray.tfar;
-  out.surface = moving_surface(impl_->surface, rh.hit.primID, rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
+  out.surface =
+      moving_surface(impl_->surface, rh.hit.primID, rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
   return out;
 }
 
@@ -415,8 +442,9 @@ void MovingRaycaster::intersect(const RayPacket16& p, const float* time01, Movin
       rh.ray.flags[j] = 0;
       rh.hit.geomID[j] = RTC_INVALID_GEOMETRY_ID;
       rh.hit.instID[0][j] = RTC_INVALID_GEOMETRY_ID;
-      const bool ok = p.active[i] != 0 && std::isfinite(p.origin_x[i]) && std::isfinite(p.origin_y[i]) &&
-                      std::isfinite(p.origin_z[i]) && std::isfinite(p.dir_x[i]) && std::isfinite(p.dir_y[i]) &&
+      const bool ok = p.active[i] != 0 && std::isfinite(p.origin_x[i]) &&
+                      std::isfinite(p.origin_y[i]) && std::isfinite(p.origin_z[i]) &&
+                      std::isfinite(p.dir_x[i]) && std::isfinite(p.dir_y[i]) &&
                       std::isfinite(p.dir_z[i]) && p.tmax_m[i] >= 0.0f;
       valid[j] = ok ? -1 : 0;
       any = any || ok;
@@ -428,7 +456,8 @@ void MovingRaycaster::intersect(const RayPacket16& p, const float* time01, Movin
       if (valid[j] == 0 || rh.hit.geomID[j] == RTC_INVALID_GEOMETRY_ID) continue;
       MovingHit& out = hits[h * kHalf + j];
       out.range_m = rh.ray.tfar[j];
-      out.surface = moving_surface(impl_->surface, rh.hit.primID[j], rh.hit.Ng_x[j], rh.hit.Ng_y[j], rh.hit.Ng_z[j]);
+      out.surface = moving_surface(impl_->surface, rh.hit.primID[j], rh.hit.Ng_x[j], rh.hit.Ng_y[j],
+                                   rh.hit.Ng_z[j]);
     }
   }
 }

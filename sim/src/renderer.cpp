@@ -2,9 +2,12 @@
 
 #include "sim/rng.hpp"
 
+// osmesa.h brings gl.h, which glext.h needs first: keep this order.
+// clang-format off
 #define GL_GLEXT_PROTOTYPES 1
 #include <GL/osmesa.h>
 #include <GL/glext.h>
+// clang-format on
 
 #include <algorithm>
 #include <array>
@@ -91,9 +94,10 @@ void main() {
 // every 8-pixel SIMD block: per-class branches made each pixel pay for all materials, and a shader
 // that may discard loses the early depth test (only the winter vegetation may discard). Classes
 // that cover few pixels share the M_MISC program and its branches (each program costs ~50 ms of
-// LLVM compilation per Renderer when the Mesa shader cache is cold). All materials share one tileable noise texture (R 0.125 m,
-// G 0.5 m, B 2 m, A 0.0625 m lattices at the fine scale; ×25 at the coarse scale); a material that
-// does not read the coarse scale gets no second lookup (dead code).
+// LLVM compilation per Renderer when the Mesa shader cache is cold). All materials share one
+// tileable noise texture (R 0.125 m, G 0.5 m, B 2 m, A 0.0625 m lattices at the fine scale; ×25 at
+// the coarse scale); a material that does not read the coarse scale gets no second lookup (dead
+// code).
 constexpr const char* kSurfaceFs = R"(
 in vec3 v_pos;
 in vec3 v_normal;
@@ -292,12 +296,23 @@ struct Vertex {
 // roofs (triangles facing up), walls into those lit by the sun and those turned away from it
 // (the same shader as kWall without the shadow lookup: their sun term is 0 anyway); classes that
 // cover few pixels share kMisc.
-enum Material : int { kMisc, kRoad, kSidewalk, kGrass, kWall, kWallAway, kRoof, kVegetation, kNumMaterials };
-constexpr std::array<const char*, kNumMaterials> kMaterialMacros{"M_MISC", "M_ROAD", "M_SIDEWALK", "M_GRASS",
-                                                                  "M_WALL", "M_WALL_AWAY", "M_ROOF", "M_VEGETATION"};
+enum Material : int {
+  kMisc,
+  kRoad,
+  kSidewalk,
+  kGrass,
+  kWall,
+  kWallAway,
+  kRoof,
+  kVegetation,
+  kNumMaterials
+};
+constexpr std::array<const char*, kNumMaterials> kMaterialMacros{
+    "M_MISC", "M_ROAD", "M_SIDEWALK", "M_GRASS", "M_WALL", "M_WALL_AWAY", "M_ROOF", "M_VEGETATION"};
 // Colour-pass order: what stands on the ground first (it hides the ground far more often than the
 // ground hides it), so the early depth test skips most shading of hidden surfaces.
-constexpr std::array<int, kNumMaterials> kDrawOrder{kMisc, kVegetation, kWall, kWallAway, kRoof, kSidewalk, kRoad, kGrass};
+constexpr std::array<int, kNumMaterials> kDrawOrder{kMisc, kVegetation, kWall, kWallAway,
+                                                    kRoof, kSidewalk,   kRoad, kGrass};
 
 // Triangles are grouped by material and by the xy cell of their centroid so views draw only
 // cells in the frustum, one program per material.
@@ -330,10 +345,15 @@ struct Geometry {
   Eigen::AlignedBox3f box;
 };
 
-bool is_vegetation(SemanticClass c) { return c == SemanticClass::kTreeCanopy || c == SemanticClass::kShrub; }
-bool is_ground(int material) { return material == kRoad || material == kSidewalk || material == kGrass; }
+bool is_vegetation(SemanticClass c) {
+  return c == SemanticClass::kTreeCanopy || c == SemanticClass::kShrub;
+}
+bool is_ground(int material) {
+  return material == kRoad || material == kSidewalk || material == kGrass;
+}
 
-// Vegetation crowns: the connected components (through shared vertices) of the vegetation triangles.
+// Vegetation crowns: the connected components (through shared vertices) of the vegetation
+// triangles.
 struct Crowns {
   std::vector<int> of_triangle;  // crown id, -1 for other classes
   std::vector<Eigen::AlignedBox3f> box;
@@ -344,12 +364,15 @@ Crowns vegetation_crowns(const FlatScene& s) {
   std::vector<int> parent(s.vertices.size());
   for (std::size_t v = 0; v < parent.size(); ++v) parent[v] = static_cast<int>(v);
   auto root = [&parent](int v) {
-    while (parent[static_cast<std::size_t>(v)] != v) v = parent[static_cast<std::size_t>(v)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(v)])];
+    while (parent[static_cast<std::size_t>(v)] != v)
+      v = parent[static_cast<std::size_t>(v)] =
+          parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(v)])];
     return v;
   };
   for (std::size_t t = 0; t < s.triangles.size(); ++t) {
     if (!is_vegetation(s.triangle_class[t])) continue;
-    for (int k = 1; k < 3; ++k) parent[static_cast<std::size_t>(root(s.triangles[t][k]))] = root(s.triangles[t][0]);
+    for (int k = 1; k < 3; ++k)
+      parent[static_cast<std::size_t>(root(s.triangles[t][k]))] = root(s.triangles[t][0]);
   }
   Crowns c;
   c.of_triangle.assign(s.triangles.size(), -1);
@@ -364,27 +387,38 @@ Crowns vegetation_crowns(const FlatScene& s) {
     }
     c.of_triangle[t] = id;
     ++c.num_triangles[static_cast<std::size_t>(id)];
-    for (int k = 0; k < 3; ++k) c.box[static_cast<std::size_t>(id)].extend(s.vertices[static_cast<std::size_t>(s.triangles[t][k])]);
+    for (int k = 0; k < 3; ++k)
+      c.box[static_cast<std::size_t>(id)].extend(
+          s.vertices[static_cast<std::size_t>(s.triangles[t][k])]);
   }
   return c;
 }
 
-int material_of(SemanticClass c, const Eigen::Vector3f& flat_normal, const Eigen::Vector3f& sun_dir) {
+int material_of(SemanticClass c, const Eigen::Vector3f& flat_normal,
+                const Eigen::Vector3f& sun_dir) {
   switch (c) {
-    case SemanticClass::kRoad: return kRoad;
-    case SemanticClass::kSidewalk: return kSidewalk;
-    case SemanticClass::kGrass: return kGrass;
+    case SemanticClass::kRoad:
+      return kRoad;
+    case SemanticClass::kSidewalk:
+      return kSidewalk;
+    case SemanticClass::kGrass:
+      return kGrass;
     case SemanticClass::kBuilding:
-      return std::abs(flat_normal.z()) > 0.7f ? kRoof : flat_normal.dot(sun_dir) > 0.0f ? kWall : kWallAway;
+      return std::abs(flat_normal.z()) > 0.7f  ? kRoof
+             : flat_normal.dot(sun_dir) > 0.0f ? kWall
+                                               : kWallAway;
     case SemanticClass::kTreeCanopy:
-    case SemanticClass::kShrub: return kVegetation;
-    default: return kMisc;
+    case SemanticClass::kShrub:
+      return kVegetation;
+    default:
+      return kMisc;
   }
 }
 
 Eigen::Vector3f triangle_normal(const FlatScene& s, std::size_t t, bool unit) {
   const Eigen::Vector3i& tri = s.triangles[t];
-  const Eigen::Vector3f n = (s.vertices[tri[1]] - s.vertices[tri[0]]).cross(s.vertices[tri[2]] - s.vertices[tri[0]]);
+  const Eigen::Vector3f n =
+      (s.vertices[tri[1]] - s.vertices[tri[0]]).cross(s.vertices[tri[2]] - s.vertices[tri[0]]);
   if (!unit) return n;
   const float len = n.norm();
   return len > 0.0f ? Eigen::Vector3f(n / len) : Eigen::Vector3f::UnitZ();
@@ -398,14 +432,16 @@ std::vector<Eigen::Vector3f> vegetation_normals(const FlatScene& s) {
     const Eigen::Vector3f nt = triangle_normal(s, t, false);
     for (int k = 0; k < 3; ++k) n[static_cast<std::size_t>(s.triangles[t][k])] += nt;
   }
-  for (Eigen::Vector3f& v : n) v = v.norm() > 0.0f ? Eigen::Vector3f(v.normalized()) : Eigen::Vector3f::UnitZ();
+  for (Eigen::Vector3f& v : n)
+    v = v.norm() > 0.0f ? Eigen::Vector3f(v.normalized()) : Eigen::Vector3f::UnitZ();
   return n;
 }
 
 // Triangle order: by material, then by the xy cell of the centroid (of the crown's box for
 // vegetation, so a crown lies in one cell and has one level of detail) (counting sort), so each
 // (material, cell) is an index range; cell_start has kNumMaterials·nx·ny + 1 entries.
-std::vector<std::uint32_t> triangles_by_cell(const FlatScene& s, const Crowns& crowns, const Eigen::AlignedBox3f& box,
+std::vector<std::uint32_t> triangles_by_cell(const FlatScene& s, const Crowns& crowns,
+                                             const Eigen::AlignedBox3f& box,
                                              const Eigen::Vector3f& sun_dir,
                                              std::vector<std::size_t>& cell_start) {
   const Eigen::Vector3f lo = box.min();
@@ -416,8 +452,10 @@ std::vector<std::uint32_t> triangles_by_cell(const FlatScene& s, const Crowns& c
   for (std::size_t t = 0; t < s.triangles.size(); ++t) {
     const Eigen::Vector3i& tri = s.triangles[t];
     const int crown = crowns.of_triangle[t];
-    const Eigen::Vector3f c = crown >= 0 ? crowns.box[static_cast<std::size_t>(crown)].center()
-                                         : Eigen::Vector3f((s.vertices[tri[0]] + s.vertices[tri[1]] + s.vertices[tri[2]]) / 3.0f);
+    const Eigen::Vector3f c =
+        crown >= 0 ? crowns.box[static_cast<std::size_t>(crown)].center()
+                   : Eigen::Vector3f(
+                         (s.vertices[tri[0]] + s.vertices[tri[1]] + s.vertices[tri[2]]) / 3.0f);
     const int ix = std::clamp(static_cast<int>((c.x() - lo.x()) / kCellSize_m), 0, nx - 1);
     const int iy = std::clamp(static_cast<int>((c.y() - lo.y()) / kCellSize_m), 0, ny - 1);
     const int material = material_of(s.triangle_class[t], triangle_normal(s, t, true), sun_dir);
@@ -427,11 +465,14 @@ std::vector<std::uint32_t> triangles_by_cell(const FlatScene& s, const Crowns& c
   for (std::size_t k = 1; k < cell_start.size(); ++k) cell_start[k] += cell_start[k - 1];
   std::vector<std::uint32_t> order(s.triangles.size());
   std::vector<std::size_t> next(cell_start.begin(), cell_start.end() - 1);
-  for (std::size_t t = 0; t < s.triangles.size(); ++t) order[next[static_cast<std::size_t>(cell[t])]++] = static_cast<std::uint32_t>(t);
+  for (std::size_t t = 0; t < s.triangles.size(); ++t)
+    order[next[static_cast<std::size_t>(cell[t])]++] = static_cast<std::uint32_t>(t);
   return order;
 }
 
-bool same_vertex(const Vertex& a, const Vertex& b) { return std::memcmp(&a, &b, sizeof(Vertex)) == 0; }
+bool same_vertex(const Vertex& a, const Vertex& b) {
+  return std::memcmp(&a, &b, sizeof(Vertex)) == 0;
+}
 static_assert(sizeof(Vertex) == 40, "Vertex must be tightly packed for same_vertex");
 
 // Appends vertices so that corners agreeing in position, normal, albedo and class share one; the
@@ -458,8 +499,12 @@ class VertexPool {
   std::vector<std::uint32_t> first_, next_;
 };
 
-Vertex make_vertex(const Eigen::Vector3f& p, const Eigen::Vector3f& n, const Eigen::Vector3f& a, SemanticClass c) {
-  return {{p.x(), p.y(), p.z()}, {n.x(), n.y(), n.z()}, {a.x(), a.y(), a.z()}, static_cast<std::uint32_t>(c)};
+Vertex make_vertex(const Eigen::Vector3f& p, const Eigen::Vector3f& n, const Eigen::Vector3f& a,
+                   SemanticClass c) {
+  return {{p.x(), p.y(), p.z()},
+          {n.x(), n.y(), n.z()},
+          {a.x(), a.y(), a.z()},
+          static_cast<std::uint32_t>(c)};
 }
 
 // Vertex clustering (Rossignac & Borrel 1993) of the vegetation triangles `tris` of one cell.
@@ -470,8 +515,10 @@ struct Clusters {
 };
 
 // Lattice cell of p in the crown's box, or -1 - vertex where the crown is kept as it is.
-std::int64_t cluster_key(const Crowns& crowns, int crown, const Eigen::Vector3f& p, std::size_t vertex) {
-  if (crowns.num_triangles[static_cast<std::size_t>(crown)] < kLodMinTriangles) return -1 - static_cast<std::int64_t>(vertex);
+std::int64_t cluster_key(const Crowns& crowns, int crown, const Eigen::Vector3f& p,
+                         std::size_t vertex) {
+  if (crowns.num_triangles[static_cast<std::size_t>(crown)] < kLodMinTriangles)
+    return -1 - static_cast<std::int64_t>(vertex);
   const Eigen::AlignedBox3f& box = crowns.box[static_cast<std::size_t>(crown)];
   std::int64_t key = crown;
   for (int i = 0; i < 3; ++i) {
@@ -487,8 +534,9 @@ std::int64_t cluster_key(const Crowns& crowns, int crown, const Eigen::Vector3f&
 // Edges between cluster vertices ~θ = 2/kLodLattice rad apart on the unit sphere run on average
 // θ²/12 inside it: the vertices are lifted by that, so the silhouette keeps its area.
 constexpr float kChordLift = 1.0f / (1.0f - 1.0f / (3.0f * kLodLattice * kLodLattice));
-Clusters cluster_crowns(const FlatScene& s, const Crowns& crowns, const std::vector<Eigen::Vector3f>& smooth,
-                        const std::uint32_t* tris, std::size_t n) {
+Clusters cluster_crowns(const FlatScene& s, const Crowns& crowns,
+                        const std::vector<Eigen::Vector3f>& smooth, const std::uint32_t* tris,
+                        std::size_t n) {
   Clusters c;
   c.of_vertex.assign(s.vertices.size(), Clusters::kUnset);
   std::map<std::int64_t, std::uint32_t> of_key;
@@ -503,7 +551,8 @@ Clusters cluster_crowns(const FlatScene& s, const Crowns& crowns, const std::vec
       const auto vi = static_cast<std::size_t>(s.triangles[tris[i]][k]);
       if (c.of_vertex[vi] != Clusters::kUnset) continue;
       const Eigen::Vector3f& p = s.vertices[vi];
-      const auto [it, added] = of_key.emplace(cluster_key(crowns, crown, p, vi), static_cast<std::uint32_t>(count.size()));
+      const auto [it, added] = of_key.emplace(cluster_key(crowns, crown, p, vi),
+                                              static_cast<std::uint32_t>(count.size()));
       if (added) {
         sum_q.emplace_back(Eigen::Vector3f::Zero());
         sum_r.push_back(0.0f);
@@ -521,10 +570,12 @@ Clusters cluster_crowns(const FlatScene& s, const Crowns& crowns, const std::vec
     }
   }
   for (std::size_t j = 0; j < count.size(); ++j) {
-    c.normal[j] = c.normal[j].norm() > 0.0f ? Eigen::Vector3f(c.normal[j].normalized()) : Eigen::Vector3f::UnitZ();
+    c.normal[j] = c.normal[j].norm() > 0.0f ? Eigen::Vector3f(c.normal[j].normalized())
+                                            : Eigen::Vector3f::UnitZ();
     if (count[j] == 1 || sum_q[j].norm() == 0.0f) continue;
     const Eigen::AlignedBox3f& box = crowns.box[static_cast<std::size_t>(crown_of[j])];
-    const Eigen::Vector3f q = sum_q[j].normalized() * (kChordLift * sum_r[j] / static_cast<float>(count[j]));
+    const Eigen::Vector3f q =
+        sum_q[j].normalized() * (kChordLift * sum_r[j] / static_cast<float>(count[j]));
     c.position[j] = box.center() + q.cwiseProduct(0.5f * box.sizes());
   }
   return c;
@@ -532,20 +583,24 @@ Clusters cluster_crowns(const FlatScene& s, const Crowns& crowns, const std::vec
 
 // Appends the far level of detail of one cell's vegetation triangles: clustered corners;
 // triangles whose corners share a cluster, and repeats, vanish.
-void append_far_vegetation(const FlatScene& s, const Crowns& crowns, const std::vector<Eigen::Vector3f>& smooth,
-                           const std::uint32_t* tris, std::size_t n, Geometry& g, Eigen::AlignedBox3f& cell_box) {
+void append_far_vegetation(const FlatScene& s, const Crowns& crowns,
+                           const std::vector<Eigen::Vector3f>& smooth, const std::uint32_t* tris,
+                           std::size_t n, Geometry& g, Eigen::AlignedBox3f& cell_box) {
   const Clusters c = cluster_crowns(s, crowns, smooth, tris, n);
   VertexPool pool(g.vertices, c.position.size());
   std::set<std::array<std::uint32_t, 3>> emitted;
   for (std::size_t i = 0; i < n; ++i) {
     const std::size_t t = tris[i];
     std::array<std::uint32_t, 3> q{};
-    for (int k = 0; k < 3; ++k) q[static_cast<std::size_t>(k)] = c.of_vertex[static_cast<std::size_t>(s.triangles[t][k])];
+    for (int k = 0; k < 3; ++k)
+      q[static_cast<std::size_t>(k)] = c.of_vertex[static_cast<std::size_t>(s.triangles[t][k])];
     if (q[0] == q[1] || q[1] == q[2] || q[0] == q[2]) continue;
-    std::rotate(q.begin(), std::min_element(q.begin(), q.end()), q.end());  // same winding, canonical start
+    std::rotate(q.begin(), std::min_element(q.begin(), q.end()),
+                q.end());  // same winding, canonical start
     if (!emitted.insert(q).second) continue;
     for (const std::uint32_t j : q) {
-      g.indices.push_back(pool.add(j, make_vertex(c.position[j], c.normal[j], s.triangle_albedo[t], s.triangle_class[t])));
+      g.indices.push_back(pool.add(
+          j, make_vertex(c.position[j], c.normal[j], s.triangle_albedo[t], s.triangle_class[t])));
       cell_box.extend(c.position[j]);
     }
   }
@@ -558,7 +613,8 @@ Geometry build_geometry(const FlatScene& scene, const Eigen::Vector3f& sun_dir) 
   const std::vector<Eigen::Vector3f> smooth = vegetation_normals(scene);
   const Crowns crowns = vegetation_crowns(scene);
   std::vector<std::size_t> cell_start;
-  const std::vector<std::uint32_t> order = triangles_by_cell(scene, crowns, g.box, sun_dir, cell_start);
+  const std::vector<std::uint32_t> order =
+      triangles_by_cell(scene, crowns, g.box, sun_dir, cell_start);
   VertexPool pool(g.vertices, scene.vertices.size());
   g.indices.reserve(3 * order.size());
   std::vector<std::size_t> order_first;  // per cell, into `order`
@@ -573,7 +629,9 @@ Geometry build_geometry(const FlatScene& scene, const Eigen::Vector3f& sun_dir) 
       for (int c = 0; c < 3; ++c) {
         const auto vi = static_cast<std::size_t>(scene.triangles[t][c]);
         const Eigen::Vector3f& n = is_vegetation(scene.triangle_class[t]) ? smooth[vi] : flat;
-        g.indices.push_back(pool.add(vi, make_vertex(scene.vertices[vi], n, scene.triangle_albedo[t], scene.triangle_class[t])));
+        g.indices.push_back(pool.add(
+            vi,
+            make_vertex(scene.vertices[vi], n, scene.triangle_albedo[t], scene.triangle_class[t])));
         cell.box.extend(scene.vertices[vi]);
       }
     }
@@ -584,11 +642,13 @@ Geometry build_geometry(const FlatScene& scene, const Eigen::Vector3f& sun_dir) 
     g.cells.push_back(cell);
     order_first.push_back(cell_start[k]);
   }
-  for (std::size_t k = 0; k < g.cells.size(); ++k) {  // far ranges after all full ones, so those stay contiguous
+  for (std::size_t k = 0; k < g.cells.size();
+       ++k) {  // far ranges after all full ones, so those stay contiguous
     Cell& cell = g.cells[k];
     if (cell.material != kVegetation) continue;
     cell.far_first = g.indices.size();
-    append_far_vegetation(scene, crowns, smooth, &order[order_first[k]], static_cast<std::size_t>(cell.count / 3), g, cell.box);
+    append_far_vegetation(scene, crowns, smooth, &order[order_first[k]],
+                          static_cast<std::size_t>(cell.count / 3), g, cell.box);
     cell.far_count = static_cast<GLsizei>(g.indices.size() - cell.far_first);
   }
   return g;
@@ -617,14 +677,16 @@ std::vector<std::uint8_t> noise_texels(std::uint64_t seed) {
   for (int k = 0; k < 4; ++k) {
     const int cells = kNoiseCells[static_cast<std::size_t>(k)];
     auto lattice = [&](int i, int j) {
-      const std::uint64_t key = (static_cast<std::uint64_t>(k) << 40) ^ (static_cast<std::uint64_t>((i + cells) % cells) << 20) ^
+      const std::uint64_t key = (static_cast<std::uint64_t>(k) << 40) ^
+                                (static_cast<std::uint64_t>((i + cells) % cells) << 20) ^
                                 static_cast<std::uint64_t>((j + cells) % cells);
       return static_cast<float>(splitmix64(splitmix64(seed) ^ key) >> 40) * 0x1.0p-24f;
     };
     const float scale = static_cast<float>(cells) / kNoiseSize;
     for (int y = 0; y < kNoiseSize; ++y) {
       for (int x = 0; x < kNoiseSize; ++x) {
-        const float fx = (static_cast<float>(x) + 0.5f) * scale, fy = (static_cast<float>(y) + 0.5f) * scale;
+        const float fx = (static_cast<float>(x) + 0.5f) * scale,
+                    fy = (static_cast<float>(y) + 0.5f) * scale;
         const int i = static_cast<int>(fx), j = static_cast<int>(fy);
         float u = fx - static_cast<float>(i), v = fy - static_cast<float>(j);
         u = u * u * (3.0f - 2.0f * u);
@@ -632,7 +694,8 @@ std::vector<std::uint8_t> noise_texels(std::uint64_t seed) {
         const float top = lattice(i, j) * (1.0f - u) + lattice(i + 1, j) * u;
         const float bottom = lattice(i, j + 1) * (1.0f - u) + lattice(i + 1, j + 1) * u;
         const float value = top * (1.0f - v) + bottom * v;
-        texels[static_cast<std::size_t>(4 * (y * kNoiseSize + x) + k)] = static_cast<std::uint8_t>(value * 255.0f + 0.5f);
+        texels[static_cast<std::size_t>(4 * (y * kNoiseSize + x) + k)] =
+            static_cast<std::uint8_t>(value * 255.0f + 0.5f);
       }
     }
   }
@@ -697,12 +760,18 @@ Lighting make_lighting(const Appearance& a) {
   Lighting l;
   const double az = a.sun_azimuth_deg * kPi / 180.0;
   const double el = a.sun_elevation_deg * kPi / 180.0;
-  l.sun_dir_world = Eigen::Vector3d(std::sin(az) * std::cos(el), std::cos(az) * std::cos(el), std::sin(el)).cast<float>();
+  l.sun_dir_world =
+      Eigen::Vector3d(std::sin(az) * std::cos(el), std::cos(az) * std::cos(el), std::sin(el))
+          .cast<float>();
   const bool winter = a.season == Season::kWinter;
   const float direct = 1.0f - a.overcast;
   const float diffuse = 1.0f + 1.4f * a.overcast;
-  l.sun_colour = (winter ? Eigen::Vector3f(0.80f, 0.80f, 0.84f) : Eigen::Vector3f(1.05f, 0.98f, 0.88f)) * direct;
-  l.sky_ambient = (winter ? Eigen::Vector3f(0.36f, 0.37f, 0.40f) : Eigen::Vector3f(0.30f, 0.34f, 0.42f)) * diffuse;
+  l.sun_colour =
+      (winter ? Eigen::Vector3f(0.80f, 0.80f, 0.84f) : Eigen::Vector3f(1.05f, 0.98f, 0.88f)) *
+      direct;
+  l.sky_ambient =
+      (winter ? Eigen::Vector3f(0.36f, 0.37f, 0.40f) : Eigen::Vector3f(0.30f, 0.34f, 0.42f)) *
+      diffuse;
   l.ground_ambient = 0.45f * l.sky_ambient;
   const Eigen::Vector3f grey(0.72f, 0.74f, 0.77f);
   const float cloud = std::max(a.overcast, winter ? 0.5f : 0.0f);
@@ -714,8 +783,10 @@ Lighting make_lighting(const Appearance& a) {
 }
 
 // World -> light clip space: an orthographic view along the sun direction fitted to `box`.
-Eigen::Matrix4f light_clip_from_world(const Eigen::Vector3f& sun_dir, const Eigen::AlignedBox3f& box) {
-  const Eigen::Vector3f helper = std::abs(sun_dir.z()) < 0.99f ? Eigen::Vector3f::UnitZ() : Eigen::Vector3f::UnitY();
+Eigen::Matrix4f light_clip_from_world(const Eigen::Vector3f& sun_dir,
+                                      const Eigen::AlignedBox3f& box) {
+  const Eigen::Vector3f helper =
+      std::abs(sun_dir.z()) < 0.99f ? Eigen::Vector3f::UnitZ() : Eigen::Vector3f::UnitY();
   const Eigen::Vector3f right = helper.cross(sun_dir).normalized();
   const Eigen::Vector3f up = sun_dir.cross(right);
   Eigen::Matrix3f R;
@@ -723,7 +794,8 @@ Eigen::Matrix4f light_clip_from_world(const Eigen::Vector3f& sun_dir, const Eige
   R.row(1) = up;
   R.row(2) = sun_dir;
   Eigen::AlignedBox3f light_box;
-  for (int k = 0; k < 8; ++k) light_box.extend(R * box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(k)));
+  for (int k = 0; k < 8; ++k)
+    light_box.extend(R * box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(k)));
   const Eigen::Vector3f lo = light_box.min() - Eigen::Vector3f::Constant(1.0f);
   const Eigen::Vector3f hi = light_box.max() + Eigen::Vector3f::Constant(1.0f);
   Eigen::Matrix4f M = Eigen::Matrix4f::Identity();
@@ -749,8 +821,10 @@ Eigen::Matrix4d camera_projection(const PinholeCamera& cam, double near_m, doubl
   return P;
 }
 
-// World -> clip for a north-up tile whose north-west corner is (west_m, north_m); higher z is nearer.
-Eigen::Matrix4f ortho_projection(double west_m, double north_m, double res_m, int w, int h, double z_lo, double z_hi) {
+// World -> clip for a north-up tile whose north-west corner is (west_m, north_m); higher z is
+// nearer.
+Eigen::Matrix4f ortho_projection(double west_m, double north_m, double res_m, int w, int h,
+                                 double z_lo, double z_hi) {
   Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
   M(0, 0) = 2.0 / (res_m * w);
   M(0, 3) = -2.0 * west_m / (res_m * w) - 1.0;
@@ -776,15 +850,16 @@ Target make_target(int w, int h) {
   glBindFramebuffer(GL_FRAMEBUFFER, t.fbo);
   glGenRenderbuffers(4, t.buffers.data());
   const std::array<GLenum, 4> formats{GL_RGBA8, GL_R8UI, GL_R32F, GL_DEPTH_COMPONENT32F};
-  const std::array<GLenum, 4> slots{GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2,
-                                    GL_DEPTH_ATTACHMENT};
+  const std::array<GLenum, 4> slots{GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1,
+                                    GL_COLOR_ATTACHMENT2, GL_DEPTH_ATTACHMENT};
   for (int i = 0; i < 4; ++i) {
     glBindRenderbuffer(GL_RENDERBUFFER, t.buffers[i]);
     glRenderbufferStorage(GL_RENDERBUFFER, formats[i], w, h);
     glFramebufferRenderbuffer(GL_FRAMEBUFFER, slots[i], GL_RENDERBUFFER, t.buffers[i]);
   }
   if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
-    throw std::runtime_error("Renderer: incomplete framebuffer " + std::to_string(w) + "x" + std::to_string(h));
+    throw std::runtime_error("Renderer: incomplete framebuffer " + std::to_string(w) + "x" +
+                             std::to_string(h));
   }
   return t;
 }
@@ -792,7 +867,8 @@ Target make_target(int w, int h) {
 void select_outputs(bool colour, bool truth) {
   const GLenum none = GL_NONE;
   const std::array<GLenum, 3> bufs{colour ? GLenum{GL_COLOR_ATTACHMENT0} : none,
-                                   truth ? GLenum{GL_COLOR_ATTACHMENT1} : none, truth ? GLenum{GL_COLOR_ATTACHMENT2} : none};
+                                   truth ? GLenum{GL_COLOR_ATTACHMENT1} : none,
+                                   truth ? GLenum{GL_COLOR_ATTACHMENT2} : none};
   glDrawBuffers(3, bufs.data());
 }
 
@@ -815,14 +891,16 @@ bool Appearance::IsValid(std::string* why) const {
     if (why) *why = msg;
     return false;
   };
-  if (season != Season::kSummer && season != Season::kAutumn && season != Season::kWinter) return fail("unknown season");
+  if (season != Season::kSummer && season != Season::kAutumn && season != Season::kWinter)
+    return fail("unknown season");
   if (!std::isfinite(sun_azimuth_deg) || sun_azimuth_deg < 0.0f || sun_azimuth_deg >= 360.0f) {
     return fail("sun_azimuth_deg must be in [0, 360)");
   }
   if (!std::isfinite(sun_elevation_deg) || sun_elevation_deg <= 0.0f || sun_elevation_deg > 90.0f) {
     return fail("sun_elevation_deg must be in (0, 90]");
   }
-  if (!std::isfinite(overcast) || overcast < 0.0f || overcast > 1.0f) return fail("overcast must be in [0, 1]");
+  if (!std::isfinite(overcast) || overcast < 0.0f || overcast > 1.0f)
+    return fail("overcast must be in [0, 1]");
   for (int i = 0; i < 3; ++i) {
     if (!std::isfinite(colour_gain[i]) || colour_gain[i] <= 0.0f || colour_gain[i] > 4.0f) {
       return fail("colour_gain components must be in (0, 4]");
@@ -843,7 +921,8 @@ PinholeCamera PinholeCamera::from_hfov(int width_px, int height_px, double hfov_
 
 struct Renderer::Impl {
   OSMesaContext context = nullptr;
-  std::array<unsigned char, 4 * 8 * 8> context_buffer{};  // the context's own (unused) colour buffer
+  std::array<unsigned char, 4 * 8 * 8>
+      context_buffer{};  // the context's own (unused) colour buffer
   Lighting lighting;
   bool see_through = false;
   std::vector<Cell> cells;
@@ -855,9 +934,9 @@ struct Renderer::Impl {
   GLuint label = 0, shadow = 0, sky = 0, ground = 0;
   GLuint shadow_fbo = 0, shadow_tex = 0, ground_tex = 0;
   GLint max_size = 0;
-  std::map<std::pair<int, int>, Target> targets;  // one framebuffer per size, reused
+  std::map<std::pair<int, int>, Target> targets;       // one framebuffer per size, reused
   std::vector<std::pair<float, std::size_t>> visible;  // (distance, cell), per frame
-  std::vector<const void*> draw_first;               // byte offsets into the index buffer
+  std::vector<const void*> draw_first;                 // byte offsets into the index buffer
   std::vector<GLsizei> draw_count;
 
   Impl(const FlatScene& scene, const Appearance& appearance);
@@ -870,23 +949,38 @@ struct Renderer::Impl {
   void render_shadow_map();
   void bake_ground(const Eigen::Matrix4f& light_clip, float offset_m);
   Target& target(int w, int h);
-  void draw_scene(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector3f* eye = nullptr, int material = -1);
-  void draw_views(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector4f& value_row, bool ortho,
-                  const Eigen::Vector3f& eye, bool with_sky);
+  void draw_scene(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector3f* eye = nullptr,
+                  int material = -1);
+  void draw_views(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector4f& value_row,
+                  bool ortho, const Eigen::Vector3f& eye, bool with_sky);
   void read_outputs(int w, int h, cv::Mat& rgb, cv::Mat& labels, cv::Mat& value);
   void draw_moving();
 };
 
 Renderer::Impl::Impl(const FlatScene& scene, const Appearance& appearance) {
   std::string why;
-  if (!appearance.IsValid(&why)) throw std::invalid_argument("Renderer: invalid Appearance: " + why);
+  if (!appearance.IsValid(&why))
+    throw std::invalid_argument("Renderer: invalid Appearance: " + why);
   lighting = make_lighting(appearance);
   see_through = appearance.season == Season::kWinter;
-  const std::array<int, 15> attribs{OSMESA_FORMAT, OSMESA_RGBA, OSMESA_DEPTH_BITS, 0, OSMESA_STENCIL_BITS, 0,
-                                    OSMESA_PROFILE, OSMESA_CORE_PROFILE, OSMESA_CONTEXT_MAJOR_VERSION, 3,
-                                    OSMESA_CONTEXT_MINOR_VERSION, 3, 0, 0, 0};
+  const std::array<int, 15> attribs{OSMESA_FORMAT,
+                                    OSMESA_RGBA,
+                                    OSMESA_DEPTH_BITS,
+                                    0,
+                                    OSMESA_STENCIL_BITS,
+                                    0,
+                                    OSMESA_PROFILE,
+                                    OSMESA_CORE_PROFILE,
+                                    OSMESA_CONTEXT_MAJOR_VERSION,
+                                    3,
+                                    OSMESA_CONTEXT_MINOR_VERSION,
+                                    3,
+                                    0,
+                                    0,
+                                    0};
   context = OSMesaCreateContextAttribs(attribs.data(), nullptr);
-  if (!context) throw std::runtime_error("Renderer: OSMesaCreateContextAttribs failed (OpenGL 3.3 core)");
+  if (!context)
+    throw std::runtime_error("Renderer: OSMesaCreateContextAttribs failed (OpenGL 3.3 core)");
   make_current();
   GLint viewport_max[2] = {0, 0};
   glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &max_size);
@@ -934,36 +1028,46 @@ void Renderer::Impl::upload(const Geometry& g) {
   glBindVertexArray(vao);
   glGenBuffers(1, &vbo);
   glBindBuffer(GL_ARRAY_BUFFER, vbo);
-  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(g.vertices.size() * sizeof(Vertex)), g.vertices.data(),
-               GL_STATIC_DRAW);
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(g.vertices.size() * sizeof(Vertex)),
+               g.vertices.data(), GL_STATIC_DRAW);
   glGenBuffers(1, &ibo);
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo);  // part of the VAO's state
-  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(g.indices.size() * sizeof(std::uint32_t)),
-               g.indices.data(), GL_STATIC_DRAW);
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER,
+               static_cast<GLsizeiptr>(g.indices.size() * sizeof(std::uint32_t)), g.indices.data(),
+               GL_STATIC_DRAW);
   const auto stride = static_cast<GLsizei>(sizeof(Vertex));
   glEnableVertexAttribArray(0);
-  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<const void*>(offsetof(Vertex, position)));
+  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, stride,
+                        reinterpret_cast<const void*>(offsetof(Vertex, position)));
   glEnableVertexAttribArray(1);
-  glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<const void*>(offsetof(Vertex, normal)));
+  glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, stride,
+                        reinterpret_cast<const void*>(offsetof(Vertex, normal)));
   glEnableVertexAttribArray(2);
-  glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<const void*>(offsetof(Vertex, albedo)));
+  glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, stride,
+                        reinterpret_cast<const void*>(offsetof(Vertex, albedo)));
   glEnableVertexAttribArray(3);
-  glVertexAttribIPointer(3, 1, GL_UNSIGNED_INT, stride, reinterpret_cast<const void*>(offsetof(Vertex, semantic_class)));
+  glVertexAttribIPointer(3, 1, GL_UNSIGNED_INT, stride,
+                         reinterpret_cast<const void*>(offsetof(Vertex, semantic_class)));
 }
 
 // The surface program of one material: kSurfaceFs with its compile-time constants.
 // The scene vertex shader; with the sun's visibility per vertex for SHADOWS == 3.
 std::string scene_vs(bool vertex_sun) {
-  return std::string("#version 330 core\n#define VERTEX_SUN ") + (vertex_sun ? "1\n" : "0\n") + (vertex_sun ? kSunFs : "") + kSceneVs;
+  return std::string("#version 330 core\n#define VERTEX_SUN ") + (vertex_sun ? "1\n" : "0\n") +
+         (vertex_sun ? kSunFs : "") + kSceneVs;
 }
 
 // shadows: 0 none, 1 the shadow map per pixel, 2 the baked ground visibility, 3 per vertex.
 std::string surface_source(int material, const Appearance& appearance, int shadows) {
   std::string names;
-  for (int m = 0; m < kNumMaterials; ++m) names += "#define " + std::string(kMaterialMacros[static_cast<std::size_t>(m)]) + " " + std::to_string(m) + "\n";
-  return "#version 330 core\n" + names + "#define MATERIAL " + std::to_string(material == kWallAway ? kWall : material) + "\n#define SEASON " +
-         std::to_string(static_cast<int>(appearance.season)) + "\n#define SHADOWS " + std::to_string(shadows) +
-         "\n#define SEE_THROUGH " + (appearance.season == Season::kWinter ? "1" : "0") + "\n" + kSunFs + kSurfaceFs;
+  for (int m = 0; m < kNumMaterials; ++m)
+    names += "#define " + std::string(kMaterialMacros[static_cast<std::size_t>(m)]) + " " +
+             std::to_string(m) + "\n";
+  return "#version 330 core\n" + names + "#define MATERIAL " +
+         std::to_string(material == kWallAway ? kWall : material) + "\n#define SEASON " +
+         std::to_string(static_cast<int>(appearance.season)) + "\n#define SHADOWS " +
+         std::to_string(shadows) + "\n#define SEE_THROUGH " +
+         (appearance.season == Season::kWinter ? "1" : "0") + "\n" + kSunFs + kSurfaceFs;
 }
 
 void Renderer::Impl::setup_programs(const Appearance& appearance) {
@@ -977,13 +1081,18 @@ void Renderer::Impl::setup_programs(const Appearance& appearance) {
   for (int m = 0; m < kNumMaterials; ++m) {
     if (!present[static_cast<std::size_t>(m)]) continue;
     GLuint& program = surface[static_cast<std::size_t>(m)];
-    const int shadows = is_ground(m) ? 2 : lighting.shadow_strength <= 0.0f || m == kWallAway ? 0 : m == kVegetation ? 3 : 1;
-    program = link_program(scene_vs(shadows == 3).c_str(), surface_source(m, appearance, shadows).c_str());
+    const int shadows = is_ground(m)                                         ? 2
+                        : lighting.shadow_strength <= 0.0f || m == kWallAway ? 0
+                        : m == kVegetation                                   ? 3
+                                                                             : 1;
+    program = link_program(scene_vs(shadows == 3).c_str(),
+                           surface_source(m, appearance, shadows).c_str());
     set_surface_constants(program, appearance);
   }
   const std::string vs = scene_vs(false);
   label = link_program(vs.c_str(), kLabelFs);
-  ground = link_program(vs.c_str(), (std::string("#version 330 core\n") + kSunFs + kGroundFs).c_str());
+  ground =
+      link_program(vs.c_str(), (std::string("#version 330 core\n") + kSunFs + kGroundFs).c_str());
   shadow = link_program(vs.c_str(), variant(kShadowFs).c_str());
   sky = link_program(kSkyVs, kSkyFs);
   setup_noise(appearance.texture_seed);
@@ -998,7 +1107,8 @@ void Renderer::Impl::setup_programs(const Appearance& appearance) {
 void Renderer::Impl::set_surface_constants(GLuint program, const Appearance& appearance) {
   const Lighting& l = lighting;
   glUseProgram(program);
-  glUniform1ui(uniform(program, "u_seed"), static_cast<GLuint>(splitmix64(appearance.texture_seed) >> 32));
+  glUniform1ui(uniform(program, "u_seed"),
+               static_cast<GLuint>(splitmix64(appearance.texture_seed) >> 32));
   set_vec3(program, "u_sun_dir", l.sun_dir_world);
   set_vec3(program, "u_sun_colour", l.sun_colour);
   set_vec3(program, "u_sky_ambient", l.sky_ambient);
@@ -1016,7 +1126,8 @@ void Renderer::Impl::setup_noise(std::uint64_t texture_seed) {
   glGenTextures(1, &noise_tex);
   glActiveTexture(GL_TEXTURE1);
   glBindTexture(GL_TEXTURE_2D, noise_tex);
-  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, kNoiseSize, kNoiseSize, 0, GL_RGBA, GL_UNSIGNED_BYTE, texels.data());
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, kNoiseSize, kNoiseSize, 0, GL_RGBA, GL_UNSIGNED_BYTE,
+               texels.data());
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
@@ -1033,7 +1144,8 @@ void Renderer::Impl::render_shadow_map() {
   glGenTextures(1, &shadow_tex);
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D, shadow_tex);
-  glTexImage2D(GL_TEXTURE_2D, 0, GL_DEPTH_COMPONENT32F, size, size, 0, GL_DEPTH_COMPONENT, GL_FLOAT, nullptr);
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_DEPTH_COMPONENT32F, size, size, 0, GL_DEPTH_COMPONENT, GL_FLOAT,
+               nullptr);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
@@ -1048,7 +1160,9 @@ void Renderer::Impl::render_shadow_map() {
   if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
     throw std::runtime_error("Renderer: incomplete shadow-map framebuffer");
   }
-  const Eigen::Matrix4f light_clip = light_clip_from_world(lighting.sun_dir_world, box.isEmpty() ? Eigen::AlignedBox3f(Eigen::Vector3f::Zero(), Eigen::Vector3f::Ones()) : box);
+  const Eigen::Matrix4f light_clip = light_clip_from_world(
+      lighting.sun_dir_world,
+      box.isEmpty() ? Eigen::AlignedBox3f(Eigen::Vector3f::Zero(), Eigen::Vector3f::Ones()) : box);
   glViewport(0, 0, size, size);
   const GLfloat far_depth = 1.0f;
   glClearBufferfv(GL_DEPTH, 0, &far_depth);
@@ -1066,7 +1180,9 @@ void Renderer::Impl::render_shadow_map() {
     draw_scene(light_clip);
     glDisable(GL_POLYGON_OFFSET_FILL);
   }
-  const float texel_m = (light_clip.block<1, 3>(0, 0).norm() > 0.0f) ? 2.0f / light_clip.block<1, 3>(0, 0).norm() / static_cast<float>(size) : 0.1f;
+  const float texel_m = (light_clip.block<1, 3>(0, 0).norm() > 0.0f)
+                            ? 2.0f / light_clip.block<1, 3>(0, 0).norm() / static_cast<float>(size)
+                            : 0.1f;
   for (GLuint program : surface) {
     if (program == 0) continue;
     glUseProgram(program);
@@ -1079,14 +1195,18 @@ void Renderer::Impl::render_shadow_map() {
 
 // Texels that no ground covers (depth 1) take a covered neighbour's value, so that a bilinear
 // lookup beside a wall's foot does not mix in the cleared value under the building.
-void extend_into_uncovered(std::vector<std::uint32_t>& value, const std::vector<float>& depth, int w, int h) {
+void extend_into_uncovered(std::vector<std::uint32_t>& value, const std::vector<float>& depth,
+                           int w, int h) {
   const std::vector<std::uint32_t> src = value;
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
       if (depth[static_cast<std::size_t>(y * w + x)] < 1.0f) continue;
-      for (const auto& [dx, dy] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {-1, -1}, {1, -1}, {-1, 1}}) {
+      for (const auto& [dx, dy] :
+           {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {-1, -1}, {1, -1}, {-1, 1}}) {
         const int nx = x + dx, ny = y + dy;
-        if (nx < 0 || ny < 0 || nx >= w || ny >= h || depth[static_cast<std::size_t>(ny * w + nx)] >= 1.0f) continue;
+        if (nx < 0 || ny < 0 || nx >= w || ny >= h ||
+            depth[static_cast<std::size_t>(ny * w + nx)] >= 1.0f)
+          continue;
         value[static_cast<std::size_t>(y * w + x)] = src[static_cast<std::size_t>(ny * w + nx)];
         break;
       }
@@ -1101,16 +1221,20 @@ void extend_into_uncovered(std::vector<std::uint32_t>& value, const std::vector<
 // (which costs llvmpipe several times more) and a noise lookup. The ground is a height field, so
 // one value per xy is exact at texel scale (curb faces take the value beside them).
 void Renderer::Impl::bake_ground(const Eigen::Matrix4f& light_clip, float offset_m) {
-  const Eigen::AlignedBox3f b = box.isEmpty() ? Eigen::AlignedBox3f(Eigen::Vector3f::Zero(), Eigen::Vector3f::Ones()) : box;
-  const float texel_m = std::max(0.2f, std::max(b.sizes().x(), b.sizes().y()) / static_cast<float>(max_size));
+  const Eigen::AlignedBox3f b =
+      box.isEmpty() ? Eigen::AlignedBox3f(Eigen::Vector3f::Zero(), Eigen::Vector3f::Ones()) : box;
+  const float texel_m =
+      std::max(0.2f, std::max(b.sizes().x(), b.sizes().y()) / static_cast<float>(max_size));
   const int w = std::clamp(static_cast<int>(std::ceil(b.sizes().x() / texel_m)), 1, max_size);
   const int h = std::clamp(static_cast<int>(std::ceil(b.sizes().y() / texel_m)), 1, max_size);
   glGenTextures(1, &ground_tex);
   glActiveTexture(GL_TEXTURE2);
   glBindTexture(GL_TEXTURE_2D, ground_tex);
   glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
-  for (const GLenum filter : {GL_TEXTURE_MIN_FILTER, GL_TEXTURE_MAG_FILTER}) glTexParameteri(GL_TEXTURE_2D, filter, GL_LINEAR);
-  for (const GLenum wrap : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T}) glTexParameteri(GL_TEXTURE_2D, wrap, GL_CLAMP_TO_EDGE);
+  for (const GLenum filter : {GL_TEXTURE_MIN_FILTER, GL_TEXTURE_MAG_FILTER})
+    glTexParameteri(GL_TEXTURE_2D, filter, GL_LINEAR);
+  for (const GLenum wrap : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T})
+    glTexParameteri(GL_TEXTURE_2D, wrap, GL_CLAMP_TO_EDGE);
   GLuint fbo = 0, depth_rb = 0;
   glGenFramebuffers(1, &fbo);
   glBindFramebuffer(GL_FRAMEBUFFER, fbo);
@@ -1122,7 +1246,8 @@ void Renderer::Impl::bake_ground(const Eigen::Matrix4f& light_clip, float offset
   const GLenum colour = GL_COLOR_ATTACHMENT0;
   glDrawBuffers(1, &colour);
   // World -> clip: x, y onto the texture (row 0 = south), higher z nearer.
-  const float sx = 1.0f / (texel_m * static_cast<float>(w)), sy = 1.0f / (texel_m * static_cast<float>(h));
+  const float sx = 1.0f / (texel_m * static_cast<float>(w)),
+              sy = 1.0f / (texel_m * static_cast<float>(h));
   Eigen::Matrix4f clip = Eigen::Matrix4f::Identity();
   clip(0, 0) = 2.0f * sx;
   clip(0, 3) = -2.0f * sx * b.min().x() - 1.0f;
@@ -1150,7 +1275,8 @@ void Renderer::Impl::bake_ground(const Eigen::Matrix4f& light_clip, float offset
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D, shadow_tex);
   for (const int m : {kRoad, kSidewalk, kGrass}) draw_scene(clip, nullptr, m);
-  std::vector<std::uint32_t> value(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));  // RGBA8 texels
+  std::vector<std::uint32_t> value(static_cast<std::size_t>(w) *
+                                   static_cast<std::size_t>(h));  // RGBA8 texels
   std::vector<float> depth(value.size());
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
   glReadBuffer(GL_COLOR_ATTACHMENT0);
@@ -1180,7 +1306,8 @@ Target& Renderer::Impl::target(int w, int h) {
 // Draws the cells of `material` (all when -1) inside the view volume in one glMultiDrawElements
 // call. A perspective view gives its `eye`: nearest cells first (early depth rejection saves
 // shading), vegetation beyond kLodDistance_m at the far level of detail.
-void Renderer::Impl::draw_scene(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector3f* eye, int material) {
+void Renderer::Impl::draw_scene(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector3f* eye,
+                                int material) {
   visible.clear();
   for (std::size_t k = 0; k < cells.size(); ++k) {
     if (material >= 0 && cells[k].material != material) continue;
@@ -1212,7 +1339,8 @@ void Renderer::Impl::draw_scene(const Eigen::Matrix4f& clip_from_world, const Ei
 
 // Colour, labels and value into the bound target. In winter the labels/value come from a
 // separate pass without the see-through discard, so they never depend on the appearance.
-void Renderer::Impl::draw_views(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector4f& value_row, bool ortho,
+void Renderer::Impl::draw_views(const Eigen::Matrix4f& clip_from_world,
+                                const Eigen::Vector4f& value_row, bool ortho,
                                 const Eigen::Vector3f& eye, bool with_sky) {
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_LESS);
@@ -1294,17 +1422,23 @@ Renderer::Renderer(const FlatScene& scene, const Appearance& appearance)
 
 Renderer::~Renderer() = default;
 
-CameraImage Renderer::render_camera(const Eigen::Isometry3d& T_world_camera, const PinholeCamera& cam) {
-  if (cam.width_px <= 0 || cam.height_px <= 0 || cam.width_px > impl_->max_size || cam.height_px > impl_->max_size ||
-      !(cam.fx_px > 0.0) || !(cam.fy_px > 0.0) || !std::isfinite(cam.cx_px) || !std::isfinite(cam.cy_px)) {
+CameraImage Renderer::render_camera(const Eigen::Isometry3d& T_world_camera,
+                                    const PinholeCamera& cam) {
+  if (cam.width_px <= 0 || cam.height_px <= 0 || cam.width_px > impl_->max_size ||
+      cam.height_px > impl_->max_size || !(cam.fx_px > 0.0) || !(cam.fy_px > 0.0) ||
+      !std::isfinite(cam.cx_px) || !std::isfinite(cam.cy_px)) {
     throw std::invalid_argument("Renderer::render_camera: invalid PinholeCamera");
   }
-  if (!T_world_camera.matrix().allFinite()) throw std::invalid_argument("Renderer::render_camera: non-finite pose");
+  if (!T_world_camera.matrix().allFinite())
+    throw std::invalid_argument("Renderer::render_camera: non-finite pose");
   impl_->make_current();
   const Eigen::Vector3d eye = T_world_camera.translation();
   double far_m = 1.0;
   for (int k = 0; k < 8; ++k) {
-    const Eigen::Vector3d corner = impl_->box.isEmpty() ? eye : impl_->box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(k)).cast<double>();
+    const Eigen::Vector3d corner =
+        impl_->box.isEmpty()
+            ? eye
+            : impl_->box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(k)).cast<double>();
     far_m = std::max(far_m, (corner - eye).norm() + 1.0);
   }
   const Eigen::Matrix4d T_camera_world = T_world_camera.inverse().matrix();
@@ -1316,11 +1450,15 @@ CameraImage Renderer::render_camera(const Eigen::Isometry3d& T_world_camera, con
   glUseProgram(impl_->sky);
   const Eigen::Matrix3f R = T_world_camera.linear().cast<float>();
   Eigen::Matrix3f K_inv = Eigen::Matrix3f::Identity();
-  K_inv.row(0) << static_cast<float>(1.0 / cam.fx_px), 0.0f, static_cast<float>(-cam.cx_px / cam.fx_px);
-  K_inv.row(1) << 0.0f, static_cast<float>(1.0 / cam.fy_px), static_cast<float>(-cam.cy_px / cam.fy_px);
+  K_inv.row(0) << static_cast<float>(1.0 / cam.fx_px), 0.0f,
+      static_cast<float>(-cam.cx_px / cam.fx_px);
+  K_inv.row(1) << 0.0f, static_cast<float>(1.0 / cam.fy_px),
+      static_cast<float>(-cam.cy_px / cam.fy_px);
   const Eigen::Matrix3f world_from_pixel = R * K_inv;
-  glUniformMatrix3fv(uniform(impl_->sky, "u_world_from_pixel"), 1, GL_FALSE, world_from_pixel.data());
-  glUniform2f(uniform(impl_->sky, "u_viewport_px"), static_cast<float>(cam.width_px), static_cast<float>(cam.height_px));
+  glUniformMatrix3fv(uniform(impl_->sky, "u_world_from_pixel"), 1, GL_FALSE,
+                     world_from_pixel.data());
+  glUniform2f(uniform(impl_->sky, "u_viewport_px"), static_cast<float>(cam.width_px),
+              static_cast<float>(cam.height_px));
   impl_->draw_views(clip, T_camera_world.row(2).cast<float>(), false, eye.cast<float>(), true);
   CameraImage out;
   impl_->read_outputs(cam.width_px, cam.height_px, out.rgb, out.labels, out.depth_m);
@@ -1335,8 +1473,9 @@ void Renderer::set_moving(const FlatScene& moving) {
   for (std::size_t t = 0; t < moving.triangles.size(); ++t) {
     const Eigen::Vector3f n = triangle_normal(moving, t, true);
     for (int c = 0; c < 3; ++c) {
-      vertices.push_back(make_vertex(moving.vertices[static_cast<std::size_t>(moving.triangles[t][c])], n,
-                                     moving.triangle_albedo[t], moving.triangle_class[t]));
+      vertices.push_back(
+          make_vertex(moving.vertices[static_cast<std::size_t>(moving.triangles[t][c])], n,
+                      moving.triangle_albedo[t], moving.triangle_class[t]));
     }
   }
   if (im.moving_vao == 0) {
@@ -1346,23 +1485,28 @@ void Renderer::set_moving(const FlatScene& moving) {
     glBindBuffer(GL_ARRAY_BUFFER, im.moving_vbo);
     const auto stride = static_cast<GLsizei>(sizeof(Vertex));
     glEnableVertexAttribArray(0);
-    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<const void*>(offsetof(Vertex, position)));
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, stride,
+                          reinterpret_cast<const void*>(offsetof(Vertex, position)));
     glEnableVertexAttribArray(1);
-    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<const void*>(offsetof(Vertex, normal)));
+    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, stride,
+                          reinterpret_cast<const void*>(offsetof(Vertex, normal)));
     glEnableVertexAttribArray(2);
-    glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<const void*>(offsetof(Vertex, albedo)));
+    glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, stride,
+                          reinterpret_cast<const void*>(offsetof(Vertex, albedo)));
     glEnableVertexAttribArray(3);
-    glVertexAttribIPointer(3, 1, GL_UNSIGNED_INT, stride, reinterpret_cast<const void*>(offsetof(Vertex, semantic_class)));
+    glVertexAttribIPointer(3, 1, GL_UNSIGNED_INT, stride,
+                           reinterpret_cast<const void*>(offsetof(Vertex, semantic_class)));
   }
   glBindVertexArray(im.moving_vao);
   glBindBuffer(GL_ARRAY_BUFFER, im.moving_vbo);
-  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(Vertex)), vertices.data(), GL_DYNAMIC_DRAW);
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(Vertex)),
+               vertices.data(), GL_DYNAMIC_DRAW);
   im.moving_vertices = static_cast<GLsizei>(vertices.size());
 }
 
 Renderer::Ortho Renderer::render_ortho(const AerialGrid& grid) {
-  if (grid.width_px <= 0 || grid.height_px <= 0 || !(grid.resolution_m > 0.0) || !std::isfinite(grid.origin_x_m) ||
-      !std::isfinite(grid.origin_y_m)) {
+  if (grid.width_px <= 0 || grid.height_px <= 0 || !(grid.resolution_m > 0.0) ||
+      !std::isfinite(grid.origin_x_m) || !std::isfinite(grid.origin_y_m)) {
     throw std::invalid_argument("Renderer::render_ortho: invalid AerialGrid");
   }
   impl_->make_current();
@@ -1378,13 +1522,14 @@ Renderer::Ortho Renderer::render_ortho(const AerialGrid& grid) {
       const int w = std::min(tile, grid.width_px - c0);
       const int h = std::min(tile, grid.height_px - r0);
       const Eigen::Matrix4f clip = ortho_projection(grid.origin_x_m + c0 * grid.resolution_m,
-                                                    grid.origin_y_m - r0 * grid.resolution_m, grid.resolution_m, w, h,
-                                                    z_lo, z_hi);
+                                                    grid.origin_y_m - r0 * grid.resolution_m,
+                                                    grid.resolution_m, w, h, z_lo, z_hi);
       Target& t = impl_->target(w, h);
       glBindFramebuffer(GL_FRAMEBUFFER, t.fbo);
       glViewport(0, 0, w, h);
       clear_target(Eigen::Vector3f::Zero());
-      impl_->draw_views(clip, Eigen::Vector4f(0.0f, 0.0f, 1.0f, 0.0f), true, Eigen::Vector3f::Zero(), false);
+      impl_->draw_views(clip, Eigen::Vector4f(0.0f, 0.0f, 1.0f, 0.0f), true,
+                        Eigen::Vector3f::Zero(), false);
       cv::Mat rgb, labels, height;
       impl_->read_outputs(w, h, rgb, labels, height);
       const cv::Rect roi(c0, r0, w, h);

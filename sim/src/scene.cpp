@@ -17,7 +17,8 @@ void Mesh::append(const Mesh& other, const Eigen::Isometry3f& T_this_other) {
   vertices.reserve(vertices.size() + other.vertices.size());
   for (const Eigen::Vector3f& v : other.vertices) vertices.push_back(T_this_other * v);
   std::vector<std::uint16_t> remap(other.materials.size());
-  for (std::size_t i = 0; i < other.materials.size(); ++i) remap[i] = material_index(other.materials[i]);
+  for (std::size_t i = 0; i < other.materials.size(); ++i)
+    remap[i] = material_index(other.materials[i]);
   triangles.reserve(triangles.size() + other.triangles.size());
   triangle_material.reserve(triangle_material.size() + other.triangles.size());
   for (std::size_t t = 0; t < other.triangles.size(); ++t) {
@@ -35,7 +36,8 @@ Eigen::Isometry3f SceneObject::T_world_object() const {
 
 Eigen::Isometry3f Scene::T_world_object(const SceneObject& o) const {
   if (terrain.flat()) return o.T_world_object();
-  return terrain.frame_on_surface(o.position_m.cast<double>(), static_cast<double>(o.yaw_rad)).cast<float>();
+  return terrain.frame_on_surface(o.position_m.cast<double>(), static_cast<double>(o.yaw_rad))
+      .cast<float>();
 }
 
 const Mesh& Scene::object_mesh(const std::string& name) const {
@@ -68,7 +70,8 @@ FlatScene flatten(const Scene& scene) {
   append_flat(flat, scene.static_mesh, Eigen::Isometry3f::Identity(), 0);
   for (std::size_t k = 0; k < scene.objects.size(); ++k) {
     const SceneObject& o = scene.objects[k];
-    append_flat(flat, scene.object_mesh(o.mesh), scene.T_world_object(o), static_cast<std::uint16_t>(k + 1));
+    append_flat(flat, scene.object_mesh(o.mesh), scene.T_world_object(o),
+                static_cast<std::uint16_t>(k + 1));
   }
   return flat;
 }

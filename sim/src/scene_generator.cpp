@@ -23,8 +23,12 @@ struct Axis {
   float half_road = 4.0f;
   float size = 200.0f;
   int num_lots() const { return static_cast<int>(centres.size()) + 1; }
-  float lot_lo(int k) const { return k == 0 ? 0.0f : centres[static_cast<std::size_t>(k - 1)] + half_road; }
-  float lot_hi(int k) const { return k == num_lots() - 1 ? size : centres[static_cast<std::size_t>(k)] - half_road; }
+  float lot_lo(int k) const {
+    return k == 0 ? 0.0f : centres[static_cast<std::size_t>(k - 1)] + half_road;
+  }
+  float lot_hi(int k) const {
+    return k == num_lots() - 1 ? size : centres[static_cast<std::size_t>(k)] - half_road;
+  }
   int road_at(float v) const {  // street index whose road strip contains v, or -1
     for (std::size_t i = 0; i < centres.size(); ++i) {
       if (std::abs(v - centres[i]) < half_road) return static_cast<int>(i);
@@ -48,7 +52,8 @@ Axis make_axis(const SceneGeneratorConfig& cfg, Rng rng) {
     const float n = static_cast<float>(blocks.size());
     const float scale_now = (cfg.size_m - n * w) / (total - n * w);
     const float scale_next = (cfg.size_m - (n + 1.0f) * w) / (total + w + next - (n + 1.0f) * w);
-    if (std::abs(std::log(scale_next)) >= std::abs(std::log(scale_now)) || scale_next <= 0.0f) break;
+    if (std::abs(std::log(scale_next)) >= std::abs(std::log(scale_now)) || scale_next <= 0.0f)
+      break;
     blocks.push_back(next);
     total += w + next;
   }
@@ -68,8 +73,8 @@ Axis make_axis(const SceneGeneratorConfig& cfg, Rng rng) {
 }
 
 struct Block {
-  Box2 area;       // between road edges (or the site's edge)
-  Box2 interior;   // inside the sidewalks
+  Box2 area;                   // between road edges (or the site's edge)
+  Box2 interior;               // inside the sidewalks
   std::array<bool, 4> road{};  // road along the west, east, south, north side
   bool park = false;           // lawn with trees, no buildings
   bool lawn = false;           // open ground is grass (else paved plaza)
@@ -83,7 +88,7 @@ std::vector<Block> make_blocks(const SceneGeneratorConfig& cfg, const Axis& ax, 
     for (int i = 0; i < ax.num_lots(); ++i) {
       Block b;
       b.area = Box2(Vector2f(ax.lot_lo(i), ay.lot_lo(j)), Vector2f(ax.lot_hi(i), ay.lot_hi(j)));
-      b.road = {i > 0, i < ax.num_lots() - 1, j > 0, j < ay.num_lots() - 1};
+      b.road = {i > 0, i<ax.num_lots() - 1, j> 0, j < ay.num_lots() - 1};
       b.interior = Box2(b.area.min() + Vector2f(b.road[0] ? sw : 0.0f, b.road[2] ? sw : 0.0f),
                         b.area.max() - Vector2f(b.road[1] ? sw : 0.0f, b.road[3] ? sw : 0.0f));
       Rng rng(cfg.seed, kBlockKind, blocks.size());
@@ -96,8 +101,10 @@ std::vector<Block> make_blocks(const SceneGeneratorConfig& cfg, const Axis& ax, 
   // At least one park and one block of buildings where there are two blocks.
   if (blocks.size() >= 2) {
     Rng rng(cfg.seed, kBlockKind, 1u << 20);
-    const bool any_park = std::any_of(blocks.begin(), blocks.end(), [](const Block& b) { return b.park; });
-    const bool any_built = std::any_of(blocks.begin(), blocks.end(), [](const Block& b) { return !b.park; });
+    const bool any_park =
+        std::any_of(blocks.begin(), blocks.end(), [](const Block& b) { return b.park; });
+    const bool any_built =
+        std::any_of(blocks.begin(), blocks.end(), [](const Block& b) { return !b.park; });
     Block& pick = blocks[static_cast<std::size_t>(rng.below(static_cast<int>(blocks.size())))];
     if (!any_park) pick.park = pick.lawn = true;
     if (!any_built && pick.interior.sizes().minCoeff() >= 10.0f) pick.park = false;
@@ -111,17 +118,22 @@ std::vector<Block> make_blocks(const SceneGeneratorConfig& cfg, const Axis& ax, 
 // 2×2, courtyards 8 of 3×3.
 
 struct BuildingPlan {
-  std::vector<float> xs, ys;     // cell edges, world m
-  std::vector<char> occupied;    // row-major, (xs.size()-1) per row
-  std::vector<char> open;        // ground storey open on pillars
+  std::vector<float> xs, ys;   // cell edges, world m
+  std::vector<char> occupied;  // row-major, (xs.size()-1) per row
+  std::vector<char> open;      // ground storey open on pillars
   float base_z = 0.0f, top_z = 0.0f;
   int block = 0;
-  int style = 0;                 // wall material: 0 brick, 1 plaster, 2 concrete + glass bands
+  int style = 0;  // wall material: 0 brick, 1 plaster, 2 concrete + glass bands
   int roof = 0;
-  Box2 box() const { return Box2(Vector2f(xs.front(), ys.front()), Vector2f(xs.back(), ys.back())); }
+  Box2 box() const {
+    return Box2(Vector2f(xs.front(), ys.front()), Vector2f(xs.back(), ys.back()));
+  }
   int nx() const { return static_cast<int>(xs.size()) - 1; }
   int ny() const { return static_cast<int>(ys.size()) - 1; }
-  bool occ(int i, int j) const { return i >= 0 && j >= 0 && i < nx() && j < ny() && occupied[static_cast<std::size_t>(j * nx() + i)]; }
+  bool occ(int i, int j) const {
+    return i >= 0 && j >= 0 && i < nx() && j < ny() &&
+           occupied[static_cast<std::size_t>(j * nx() + i)];
+  }
   bool opn(int i, int j) const { return occ(i, j) && open[static_cast<std::size_t>(j * nx() + i)]; }
 };
 
@@ -152,7 +164,8 @@ BuildingPlan plan_building(const SceneGeneratorConfig& cfg, const Box2& fp, int 
   b.block = block;
   b.base_z = cfg.kerb_height_m;
   const float t = rng.uniform();
-  b.top_z = b.base_z + snap(cfg.building_min_height_m + (cfg.building_max_height_m - cfg.building_min_height_m) * t * t);
+  b.top_z = b.base_z + snap(cfg.building_min_height_m +
+                            (cfg.building_max_height_m - cfg.building_min_height_m) * t * t);
   b.style = rng.below(3);
   b.roof = rng.below(3);
   const float x0 = fp.min().x(), y0 = fp.min().y(), x1 = fp.max().x(), y1 = fp.max().y();
@@ -181,13 +194,16 @@ Arcade make_arcade(const SceneGeneratorConfig& cfg, BuildingPlan& b, int side) {
   const int spans = std::max(2, static_cast<int>(std::round(fp.sizes()[along] / 4.0f)));
   std::vector<float> run, across;
   for (int k = 0; k <= spans; ++k) {
-    run.push_back(fp.min()[along] + fp.sizes()[along] * static_cast<float>(k) / static_cast<float>(spans));
+    run.push_back(fp.min()[along] +
+                  fp.sizes()[along] * static_cast<float>(k) / static_cast<float>(spans));
   }
   const float lo = fp.min()[1 - along], hi = fp.max()[1 - along];
   const bool at_low = side == 0 || side == 2;
   across = {lo, at_low ? lo + depth : hi - depth, hi};
-  if (along == 0) set_grid(b, run, across);
-  else set_grid(b, across, run);
+  if (along == 0)
+    set_grid(b, run, across);
+  else
+    set_grid(b, across, run);
   for (int j = 0; j < b.ny(); ++j) {
     for (int i = 0; i < b.nx(); ++i) {
       const int a = along == 0 ? j : i;  // index across the arcade
@@ -204,8 +220,10 @@ Arcade make_arcade(const SceneGeneratorConfig& cfg, BuildingPlan& b, int side) {
   arcade.passage_a_m = a;
   arcade.passage_b_m = c;
   Box2 area = fp;
-  if (at_low) area.max()[1 - along] = lo + depth;
-  else area.min()[1 - along] = hi - depth;
+  if (at_low)
+    area.max()[1 - along] = lo + depth;
+  else
+    area.min()[1 - along] = hi - depth;
   arcade.area_m = area;
   arcade.floor_z_m = b.base_z;
   arcade.clear_height_m = cfg.arcade_clear_height_m;
@@ -215,8 +233,9 @@ Arcade make_arcade(const SceneGeneratorConfig& cfg, BuildingPlan& b, int side) {
 
 // The side of block `blk` with a road that is nearest to `fp`, or south when none has one.
 int street_side(const Block& blk, const Box2& fp) {
-  const std::array<float, 4> gap{fp.min().x() - blk.area.min().x(), blk.area.max().x() - fp.max().x(),
-                                 fp.min().y() - blk.area.min().y(), blk.area.max().y() - fp.max().y()};
+  const std::array<float, 4> gap{
+      fp.min().x() - blk.area.min().x(), blk.area.max().x() - fp.max().x(),
+      fp.min().y() - blk.area.min().y(), blk.area.max().y() - fp.max().y()};
   int best = 2;
   float best_gap = std::numeric_limits<float>::infinity();
   for (int s = 0; s < 4; ++s) {
@@ -243,8 +262,10 @@ Buildings plan_buildings(const SceneGeneratorConfig& cfg, const std::vector<Bloc
     std::vector<Box2> lots;
     split_lot(blocks[k].interior, 0, rng, lots);
     for (const Box2& lot : lots) {
-      const Vector2f lo(snap(lot.min().x() + rng.uniform(1.0f, 4.0f)), snap(lot.min().y() + rng.uniform(1.0f, 4.0f)));
-      const Vector2f hi(snap(lot.max().x() - rng.uniform(1.0f, 4.0f)), snap(lot.max().y() - rng.uniform(1.0f, 4.0f)));
+      const Vector2f lo(snap(lot.min().x() + rng.uniform(1.0f, 4.0f)),
+                        snap(lot.min().y() + rng.uniform(1.0f, 4.0f)));
+      const Vector2f hi(snap(lot.max().x() - rng.uniform(1.0f, 4.0f)),
+                        snap(lot.max().y() - rng.uniform(1.0f, 4.0f)));
       if ((hi - lo).minCoeff() < 6.0f) continue;
       out.plans.push_back(plan_building(cfg, Box2(lo, hi), static_cast<int>(k), rng));
     }
@@ -253,12 +274,14 @@ Buildings plan_buildings(const SceneGeneratorConfig& cfg, const std::vector<Bloc
   std::vector<std::size_t> order(out.plans.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
   Rng rng(cfg.seed, kArcadePick);
-  for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[static_cast<std::size_t>(rng.below(static_cast<int>(i)))]);
+  for (std::size_t i = order.size(); i > 1; --i)
+    std::swap(order[i - 1], order[static_cast<std::size_t>(rng.below(static_cast<int>(i)))]);
   for (std::size_t i : order) {
     if (static_cast<int>(out.arcades.size()) >= cfg.num_arcades) break;
     BuildingPlan& b = out.plans[i];
     if (b.box().sizes().minCoeff() < 10.0f) continue;
-    out.arcades.push_back(make_arcade(cfg, b, street_side(blocks[static_cast<std::size_t>(b.block)], b.box())));
+    out.arcades.push_back(
+        make_arcade(cfg, b, street_side(blocks[static_cast<std::size_t>(b.block)], b.box())));
   }
   return out;
 }
@@ -272,7 +295,9 @@ void place_on_terrain(const Terrain& terrain, Buildings& bs) {
     float lo = std::numeric_limits<float>::infinity(), hi = -lo;
     for (int j = 0; j <= 4; ++j) {
       for (int i = 0; i <= 4; ++i) {
-        const Vector2f p = fp.min() + fp.sizes().cwiseProduct(Vector2f(0.25f * static_cast<float>(i), 0.25f * static_cast<float>(j)));
+        const Vector2f p =
+            fp.min() + fp.sizes().cwiseProduct(
+                           Vector2f(0.25f * static_cast<float>(i), 0.25f * static_cast<float>(j)));
         lo = std::min(lo, terrain.height(p));
         hi = std::max(hi, terrain.height(p));
       }
@@ -289,8 +314,10 @@ void place_on_terrain(const Terrain& terrain, Buildings& bs) {
 }
 
 // Walls of a building between z0 and z1, in the building's style (glass bands per 3 m storey).
-void facade(Builder& mb, const BuildingPlan& b, const Vector2f& p, const Vector2f& q, float z0, float z1) {
-  static constexpr std::array<std::string_view, 3> kWalls{"building_brick", "building_plaster", "building_concrete"};
+void facade(Builder& mb, const BuildingPlan& b, const Vector2f& p, const Vector2f& q, float z0,
+            float z1) {
+  static constexpr std::array<std::string_view, 3> kWalls{"building_brick", "building_plaster",
+                                                          "building_concrete"};
   const std::uint16_t wall = mb.material(kWalls[static_cast<std::size_t>(b.style)]);
   if (b.style != 2) {
     mb.wall(p, q, z0, z1, wall);
@@ -304,28 +331,33 @@ void facade(Builder& mb, const BuildingPlan& b, const Vector2f& p, const Vector2
 }
 
 void build_building(Builder& mb, const BuildingPlan& b, float clear_height_m) {
-  static constexpr std::array<std::string_view, 3> kRoofs{"building_roof_tar", "building_roof_gravel", "building_roof_tile"};
+  static constexpr std::array<std::string_view, 3> kRoofs{
+      "building_roof_tar", "building_roof_gravel", "building_roof_tile"};
   const std::uint16_t roof = mb.material(kRoofs[static_cast<std::size_t>(b.roof)]);
   const std::uint16_t concrete = mb.material("building_concrete");
   const float z_open = b.base_z + clear_height_m;
   for (int j = 0; j < b.ny(); ++j) {
     for (int i = 0; i < b.nx(); ++i) {
       if (!b.occ(i, j)) continue;
-      const float x0 = b.xs[static_cast<std::size_t>(i)], x1 = b.xs[static_cast<std::size_t>(i + 1)];
-      const float y0 = b.ys[static_cast<std::size_t>(j)], y1 = b.ys[static_cast<std::size_t>(j + 1)];
+      const float x0 = b.xs[static_cast<std::size_t>(i)],
+                  x1 = b.xs[static_cast<std::size_t>(i + 1)];
+      const float y0 = b.ys[static_cast<std::size_t>(j)],
+                  y1 = b.ys[static_cast<std::size_t>(j + 1)];
       const Box2 cell(Vector2f(x0, y0), Vector2f(x1, y1));
       mb.horizontal(cell, b.top_z, true, roof);
       if (b.opn(i, j)) mb.horizontal(cell, z_open, false, concrete);
       // Sides W, E, S, N; each wall runs so that its outside is to its right.
       const std::array<std::array<int, 2>, 4> nb{{{i - 1, j}, {i + 1, j}, {i, j - 1}, {i, j + 1}}};
       const std::array<std::array<Vector2f, 2>, 4> edge{{{Vector2f(x0, y1), Vector2f(x0, y0)},
-                                                        {Vector2f(x1, y0), Vector2f(x1, y1)},
-                                                        {Vector2f(x0, y0), Vector2f(x1, y0)},
-                                                        {Vector2f(x1, y1), Vector2f(x0, y1)}}};
+                                                         {Vector2f(x1, y0), Vector2f(x1, y1)},
+                                                         {Vector2f(x0, y0), Vector2f(x1, y0)},
+                                                         {Vector2f(x1, y1), Vector2f(x0, y1)}}};
       for (std::size_t s = 0; s < 4; ++s) {
         const auto [ni, nj] = nb[s];
-        if (!b.occ(ni, nj)) facade(mb, b, edge[s][0], edge[s][1], b.opn(i, j) ? z_open : b.base_z, b.top_z);
-        else if (b.opn(ni, nj) && !b.opn(i, j)) facade(mb, b, edge[s][0], edge[s][1], b.base_z, z_open);
+        if (!b.occ(ni, nj))
+          facade(mb, b, edge[s][0], edge[s][1], b.opn(i, j) ? z_open : b.base_z, b.top_z);
+        else if (b.opn(ni, nj) && !b.opn(i, j))
+          facade(mb, b, edge[s][0], edge[s][1], b.base_z, z_open);
       }
     }
   }
@@ -341,7 +373,8 @@ void build_building(Builder& mb, const BuildingPlan& b, float clear_height_m) {
       }
       if (!any_open || any_closed) continue;
       const Vector3f c(b.xs[static_cast<std::size_t>(i)], b.ys[static_cast<std::size_t>(j)], 0.0f);
-      mb.box(c + Vector3f(-0.2f, -0.2f, b.base_z), c + Vector3f(0.2f, 0.2f, z_open), concrete, false);
+      mb.box(c + Vector3f(-0.2f, -0.2f, b.base_z), c + Vector3f(0.2f, 0.2f, z_open), concrete,
+             false);
     }
   }
 }
@@ -356,17 +389,22 @@ std::vector<float> grid_lines(std::vector<float> cuts, float size, float max_cel
   cuts.push_back(size);
   for (float& c : cuts) c = std::clamp(c, 0.0f, size);
   std::sort(cuts.begin(), cuts.end());
-  cuts.erase(std::unique(cuts.begin(), cuts.end(), [](float a, float b) { return b - a < 1e-3f; }), cuts.end());
+  cuts.erase(std::unique(cuts.begin(), cuts.end(), [](float a, float b) { return b - a < 1e-3f; }),
+             cuts.end());
   std::vector<float> lines;
   for (std::size_t k = 0; k + 1 < cuts.size(); ++k) {
-    const int n = std::max(1, static_cast<int>(std::ceil((cuts[k + 1] - cuts[k]) / max_cell - 1e-4f)));
-    for (int s = 0; s < n; ++s) lines.push_back(cuts[k] + (cuts[k + 1] - cuts[k]) * static_cast<float>(s) / static_cast<float>(n));
+    const int n =
+        std::max(1, static_cast<int>(std::ceil((cuts[k + 1] - cuts[k]) / max_cell - 1e-4f)));
+    for (int s = 0; s < n; ++s)
+      lines.push_back(cuts[k] +
+                      (cuts[k + 1] - cuts[k]) * static_cast<float>(s) / static_cast<float>(n));
   }
   lines.push_back(cuts.back());
   return lines;
 }
 
-std::vector<float> cuts_along(const Axis& axis, float sidewalk_m, const std::vector<Arcade>& arcades, int dim) {
+std::vector<float> cuts_along(const Axis& axis, float sidewalk_m,
+                              const std::vector<Arcade>& arcades, int dim) {
   std::vector<float> cuts;
   for (const float c : axis.centres) {
     for (const float d : {axis.half_road, axis.half_road + sidewalk_m}) {
@@ -392,18 +430,22 @@ struct GroundContext {
 
 // The material of the ground at cell centre p; `raised` tells whether it is off the road.
 std::string_view ground_material(const GroundContext& g, const Vector2f& p, bool& raised) {
-  static constexpr std::array<std::string_view, 3> kRoads{"road_asphalt", "road_worn", "road_patched"};
-  static constexpr std::array<std::string_view, 3> kGrass{"grass_lawn", "grass_meadow", "grass_dry"};
+  static constexpr std::array<std::string_view, 3> kRoads{"road_asphalt", "road_worn",
+                                                          "road_patched"};
+  static constexpr std::array<std::string_view, 3> kGrass{"grass_lawn", "grass_meadow",
+                                                          "grass_dry"};
   const int rx = g.ax.road_at(p.x()), ry = g.ay.road_at(p.y());
   raised = rx < 0 && ry < 0;
   if (rx >= 0 && ry >= 0) return kRoads[0];  // intersection
   if (rx >= 0 || ry >= 0) {                  // a street segment: variant per segment
-    const std::uint64_t id = rx >= 0 ? static_cast<std::uint64_t>(rx * 1000 + g.ay.lot_at(p.y()))
-                                     : static_cast<std::uint64_t>(500000 + ry * 1000 + g.ax.lot_at(p.x()));
+    const std::uint64_t id =
+        rx >= 0 ? static_cast<std::uint64_t>(rx * 1000 + g.ay.lot_at(p.y()))
+                : static_cast<std::uint64_t>(500000 + ry * 1000 + g.ax.lot_at(p.x()));
     Rng rng(g.cfg.seed, kRoadVariant, id);
     return kRoads[static_cast<std::size_t>(rng.chance(0.5f) ? 0 : 1 + rng.below(2))];
   }
-  const Block& b = g.blocks[static_cast<std::size_t>(g.ay.lot_at(p.y()) * g.ax.num_lots() + g.ax.lot_at(p.x()))];
+  const Block& b =
+      g.blocks[static_cast<std::size_t>(g.ay.lot_at(p.y()) * g.ax.num_lots() + g.ax.lot_at(p.x()))];
   if (!b.interior.contains(p)) return b.variant == 0 ? "sidewalk_concrete" : "sidewalk_paving";
   for (const Arcade& a : g.arcades) {
     if (a.area_m.contains(p)) return "sidewalk_paving";
@@ -413,8 +455,10 @@ std::string_view ground_material(const GroundContext& g, const Vector2f& p, bool
 }
 
 void build_ground(Builder& mb, const GroundContext& g) {
-  const std::vector<float> xs = grid_lines(cuts_along(g.ax, g.cfg.sidewalk_width_m, g.arcades, 0), g.cfg.size_m, g.cfg.ground_cell_m);
-  const std::vector<float> ys = grid_lines(cuts_along(g.ay, g.cfg.sidewalk_width_m, g.arcades, 1), g.cfg.size_m, g.cfg.ground_cell_m);
+  const std::vector<float> xs = grid_lines(cuts_along(g.ax, g.cfg.sidewalk_width_m, g.arcades, 0),
+                                           g.cfg.size_m, g.cfg.ground_cell_m);
+  const std::vector<float> ys = grid_lines(cuts_along(g.ay, g.cfg.sidewalk_width_m, g.arcades, 1),
+                                           g.cfg.size_m, g.cfg.ground_cell_m);
   const int nx = static_cast<int>(xs.size()) - 1, ny = static_cast<int>(ys.size()) - 1;
   std::vector<int> ids(static_cast<std::size_t>((nx + 1) * (ny + 1) * 2), -1);
   auto vid = [&](int i, int j, bool raised) {
@@ -429,12 +473,14 @@ void build_ground(Builder& mb, const GroundContext& g) {
   std::vector<char> level(static_cast<std::size_t>(nx * ny));
   for (int j = 0; j < ny; ++j) {
     for (int i = 0; i < nx; ++i) {
-      const Vector2f c(0.5f * (xs[static_cast<std::size_t>(i)] + xs[static_cast<std::size_t>(i + 1)]),
-                       0.5f * (ys[static_cast<std::size_t>(j)] + ys[static_cast<std::size_t>(j + 1)]));
+      const Vector2f c(
+          0.5f * (xs[static_cast<std::size_t>(i)] + xs[static_cast<std::size_t>(i + 1)]),
+          0.5f * (ys[static_cast<std::size_t>(j)] + ys[static_cast<std::size_t>(j + 1)]));
       bool raised = false;
       const std::uint16_t m = mb.material(ground_material(g, c, raised));
       level[static_cast<std::size_t>(j * nx + i)] = raised;
-      mb.quad(vid(i, j, raised), vid(i + 1, j, raised), vid(i + 1, j + 1, raised), vid(i, j + 1, raised), m);
+      mb.quad(vid(i, j, raised), vid(i + 1, j, raised), vid(i + 1, j + 1, raised),
+              vid(i, j + 1, raised), m);
     }
   }
   // Kerb faces, facing the road.
@@ -444,21 +490,22 @@ void build_ground(Builder& mb, const GroundContext& g) {
     for (int i = 0; i + 1 < nx; ++i) {
       if (lv(i, j) == lv(i + 1, j)) continue;
       const int ja = lv(i, j) ? j : j + 1, jb = lv(i, j) ? j + 1 : j;  // outside to the right
-      mb.quad(vid(i + 1, ja, false), vid(i + 1, jb, false), vid(i + 1, jb, true), vid(i + 1, ja, true), kerb);
+      mb.quad(vid(i + 1, ja, false), vid(i + 1, jb, false), vid(i + 1, jb, true),
+              vid(i + 1, ja, true), kerb);
     }
   }
   for (int j = 0; j + 1 < ny; ++j) {
     for (int i = 0; i < nx; ++i) {
       if (lv(i, j) == lv(i, j + 1)) continue;
       const int ia = lv(i, j) ? i + 1 : i, ib = lv(i, j) ? i : i + 1;
-      mb.quad(vid(ia, j + 1, false), vid(ib, j + 1, false), vid(ib, j + 1, true), vid(ia, j + 1, true), kerb);
+      mb.quad(vid(ia, j + 1, false), vid(ib, j + 1, false), vid(ib, j + 1, true),
+              vid(ia, j + 1, true), kerb);
     }
   }
 }
 
 // ---------------------------------------------------------------------------------------------
 // Vegetation
-
 
 // Room for a canopy at p: the distance to the nearest building and to the site's edge.
 float clearance(const Vector2f& p, const Buildings& bs) {
@@ -467,11 +514,11 @@ float clearance(const Vector2f& p, const Buildings& bs) {
   return d;
 }
 
-
 // Trees along both sides of every street, 1.2 m from the kerb, clear of intersections.
-// `along` holds the streets' centre coordinates (x when centres_are_x), `across` the crossing streets.
-void plan_street_trees(const SceneGeneratorConfig& cfg, const Axis& along, const Axis& across, bool centres_are_x,
-                       const Buildings& bs, std::vector<Tree>& trees) {
+// `along` holds the streets' centre coordinates (x when centres_are_x), `across` the crossing
+// streets.
+void plan_street_trees(const SceneGeneratorConfig& cfg, const Axis& along, const Axis& across,
+                       bool centres_are_x, const Buildings& bs, std::vector<Tree>& trees) {
   const float off = along.half_road + std::min(1.2f, 0.5f * cfg.sidewalk_width_m);
   for (std::size_t s = 0; s < along.centres.size(); ++s) {
     for (const float side : {-1.0f, 1.0f}) {
@@ -479,9 +526,10 @@ void plan_street_trees(const SceneGeneratorConfig& cfg, const Axis& along, const
       for (float t = rng.uniform(0.3f, 1.0f) * cfg.street_tree_spacing_m; t < cfg.size_m - 1.5f;
            t += cfg.street_tree_spacing_m * rng.uniform(0.85f, 1.15f)) {
         const bool skip = rng.chance(0.15f);
-        const bool near_crossing = std::any_of(across.centres.begin(), across.centres.end(), [&](float c) {
-          return std::abs(t - c) < across.half_road + cfg.sidewalk_width_m + 1.5f;
-        });
+        const bool near_crossing =
+            std::any_of(across.centres.begin(), across.centres.end(), [&](float c) {
+              return std::abs(t - c) < across.half_road + cfg.sidewalk_width_m + 1.5f;
+            });
         if (skip || near_crossing || t < 1.5f) continue;
         const float c = along.centres[s] + side * off;
         const Vector2f p = centres_are_x ? Vector2f(c, t) : Vector2f(t, c);
@@ -494,33 +542,42 @@ void plan_street_trees(const SceneGeneratorConfig& cfg, const Axis& along, const
 }
 
 bool free_of_trees(const Vector2f& p, float r, const std::vector<Tree>& trees, float factor) {
-  return std::none_of(trees.begin(), trees.end(),
-                      [&](const Tree& t) { return (t.p - p).norm() < factor * (r + t.canopy_radius_m); });
+  return std::none_of(trees.begin(), trees.end(), [&](const Tree& t) {
+    return (t.p - p).norm() < factor * (r + t.canopy_radius_m);
+  });
 }
 
-void plan_lawn_vegetation(const SceneGeneratorConfig& cfg, const std::vector<Block>& blocks, const Buildings& bs,
-                          std::vector<Tree>& trees, std::vector<Shrub>& shrubs) {
+void plan_lawn_vegetation(const SceneGeneratorConfig& cfg, const std::vector<Block>& blocks,
+                          const Buildings& bs, std::vector<Tree>& trees,
+                          std::vector<Shrub>& shrubs) {
   for (std::size_t k = 0; k < blocks.size(); ++k) {
     if (!blocks[k].lawn) continue;
-    const Box2 area(blocks[k].interior.min() + Vector2f(1.5f, 1.5f), blocks[k].interior.max() - Vector2f(1.5f, 1.5f));
+    const Box2 area(blocks[k].interior.min() + Vector2f(1.5f, 1.5f),
+                    blocks[k].interior.max() - Vector2f(1.5f, 1.5f));
     if (area.isEmpty()) continue;
     const float ha = area.volume() / 10000.0f;
     Rng rng(cfg.seed, kLawnTree, k);
     const int num_trees = static_cast<int>(std::round(ha * cfg.lawn_tree_density_per_ha));
     for (int n = 0, tries = 0; n < num_trees && tries < 30 * num_trees; ++tries) {
-      const Vector2f p(rng.uniform(area.min().x(), area.max().x()), rng.uniform(area.min().y(), area.max().y()));
+      const Vector2f p(rng.uniform(area.min().x(), area.max().x()),
+                       rng.uniform(area.min().y(), area.max().y()));
       Tree t = make_tree(cfg, p, 100000 + trees.size(), 3.5f);
-      if (clearance(p, bs) < t.canopy_radius_m + 0.5f || !free_of_trees(p, t.canopy_radius_m, trees, 0.8f)) continue;
+      if (clearance(p, bs) < t.canopy_radius_m + 0.5f ||
+          !free_of_trees(p, t.canopy_radius_m, trees, 0.8f))
+        continue;
       trees.push_back(t);
       ++n;
     }
     Rng srng(cfg.seed, kShrub, k);
     const int num_shrubs = static_cast<int>(std::round(ha * cfg.shrub_density_per_ha));
     for (int n = 0, tries = 0; n < num_shrubs && tries < 30 * num_shrubs; ++tries) {
-      const Vector2f p(srng.uniform(area.min().x(), area.max().x()), srng.uniform(area.min().y(), area.max().y()));
+      const Vector2f p(srng.uniform(area.min().x(), area.max().x()),
+                       srng.uniform(area.min().y(), area.max().y()));
       const float r = srng.uniform(0.6f, 1.3f);
-      const Shrub s{p, Vector3f(r, r * srng.uniform(0.7f, 1.3f), srng.uniform(0.5f, 1.0f)), srng.below(2)};
-      const bool near_trunk = std::any_of(trees.begin(), trees.end(), [&](const Tree& t) { return (t.p - p).norm() < r + 0.6f; });
+      const Shrub s{p, Vector3f(r, r * srng.uniform(0.7f, 1.3f), srng.uniform(0.5f, 1.0f)),
+                    srng.below(2)};
+      const bool near_trunk = std::any_of(
+          trees.begin(), trees.end(), [&](const Tree& t) { return (t.p - p).norm() < r + 0.6f; });
       if (clearance(p, bs) < r + 0.3f || near_trunk) continue;
       shrubs.push_back(s);
       ++n;
@@ -546,26 +603,30 @@ std::vector<Slot> parking_slots(const SceneGeneratorConfig& cfg, const StreetNet
     ++degree[static_cast<std::size_t>(b)];
   }
   for (const auto& [a, b] : streets.edges) {
-    const Vector2f pa = streets.nodes_m[static_cast<std::size_t>(a)], pb = streets.nodes_m[static_cast<std::size_t>(b)];
+    const Vector2f pa = streets.nodes_m[static_cast<std::size_t>(a)],
+                   pb = streets.nodes_m[static_cast<std::size_t>(b)];
     const float len = (pb - pa).norm();
     const float s0 = degree[static_cast<std::size_t>(a)] > 1 ? clear_crossing : 1.0f;
     const float s1 = len - (degree[static_cast<std::size_t>(b)] > 1 ? clear_crossing : 1.0f);
     const int n = static_cast<int>(std::floor((s1 - s0) / 7.0f));
     const Vector2f u = (pb - pa) / len;
     for (const float dir : {1.0f, -1.0f}) {
-      for (int k = 0; k < n; ++k) slots.push_back({pa + u * (s0 + 3.5f + 7.0f * static_cast<float>(k)), dir * u});
+      for (int k = 0; k < n; ++k)
+        slots.push_back({pa + u * (s0 + 3.5f + 7.0f * static_cast<float>(k)), dir * u});
     }
   }
   return slots;
 }
 
 void place_vehicles(const SceneGeneratorConfig& cfg, const StreetNetwork& streets, Scene& scene) {
-  static constexpr std::array<std::string_view, 4> kCars{"car_red", "car_blue", "car_silver", "car_black"};
+  static constexpr std::array<std::string_view, 4> kCars{"car_red", "car_blue", "car_silver",
+                                                         "car_black"};
   std::vector<Slot> slots = parking_slots(cfg, streets);
   std::vector<std::size_t> order(slots.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
   Rng rng(cfg.seed, kVehicleSlot);
-  for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[static_cast<std::size_t>(rng.below(static_cast<int>(i)))]);
+  for (std::size_t i = order.size(); i > 1; --i)
+    std::swap(order[i - 1], order[static_cast<std::size_t>(rng.below(static_cast<int>(i)))]);
   order.resize(std::min(order.size(), static_cast<std::size_t>(cfg.num_vehicles)));
   std::sort(order.begin(), order.end());
   int cars = 0, vans = 0;
@@ -586,9 +647,11 @@ void place_vehicles(const SceneGeneratorConfig& cfg, const StreetNetwork& street
 
 // Containers on open ground inside blocks of buildings (parks as a fallback), clear of
 // buildings, trees and shrubs.
-void place_containers(const SceneGeneratorConfig& cfg, const std::vector<Block>& blocks, const Buildings& bs,
-                      const std::vector<Tree>& trees, const std::vector<Shrub>& shrubs, Scene& scene) {
-  static constexpr std::array<std::string_view, 3> kContainers{"container_rust", "container_blue", "container_green"};
+void place_containers(const SceneGeneratorConfig& cfg, const std::vector<Block>& blocks,
+                      const Buildings& bs, const std::vector<Tree>& trees,
+                      const std::vector<Shrub>& shrubs, Scene& scene) {
+  static constexpr std::array<std::string_view, 3> kContainers{"container_rust", "container_blue",
+                                                               "container_green"};
   std::vector<std::size_t> candidates;
   for (const bool park : {false, true}) {
     for (std::size_t k = 0; k < blocks.size(); ++k) {
@@ -598,17 +661,25 @@ void place_containers(const SceneGeneratorConfig& cfg, const std::vector<Block>&
   Rng rng(cfg.seed, kContainer);
   std::vector<std::pair<Vector2f, float>> placed;  // centre, radius of its bounding circle
   const float r = 3.3f;
-  for (int tries = 0; static_cast<int>(placed.size()) < cfg.num_containers && tries < 200 * std::max(1, cfg.num_containers); ++tries) {
+  for (int tries = 0; static_cast<int>(placed.size()) < cfg.num_containers &&
+                      tries < 200 * std::max(1, cfg.num_containers);
+       ++tries) {
     const Block& b = blocks[candidates[static_cast<std::size_t>(tries / 50) % candidates.size()]];
     const Box2 area(b.interior.min() + Vector2f(r, r), b.interior.max() - Vector2f(r, r));
     if (area.isEmpty()) continue;
-    const Vector2f p(rng.uniform(area.min().x(), area.max().x()), rng.uniform(area.min().y(), area.max().y()));
+    const Vector2f p(rng.uniform(area.min().x(), area.max().x()),
+                     rng.uniform(area.min().y(), area.max().y()));
     const float yaw = rng.chance(0.5f) ? 0.0f : 0.5f * kPi;
     const int paint = rng.below(3);
-    const bool blocked = clearance(p, bs) < r + 0.5f ||
-                         std::any_of(trees.begin(), trees.end(), [&](const Tree& t) { return (t.p - p).norm() < r + t.canopy_radius_m + 0.3f; }) ||
-                         std::any_of(shrubs.begin(), shrubs.end(), [&](const Shrub& s) { return (s.p - p).norm() < r + s.radii.x(); }) ||
-                         std::any_of(placed.begin(), placed.end(), [&](const auto& c) { return (c.first - p).norm() < 2.0f * r + 1.0f; });
+    const bool blocked =
+        clearance(p, bs) < r + 0.5f ||
+        std::any_of(
+            trees.begin(), trees.end(),
+            [&](const Tree& t) { return (t.p - p).norm() < r + t.canopy_radius_m + 0.3f; }) ||
+        std::any_of(shrubs.begin(), shrubs.end(),
+                    [&](const Shrub& s) { return (s.p - p).norm() < r + s.radii.x(); }) ||
+        std::any_of(placed.begin(), placed.end(),
+                    [&](const auto& c) { return (c.first - p).norm() < 2.0f * r + 1.0f; });
     if (blocked) continue;
     placed.emplace_back(p, r);
     SceneObject o;
@@ -620,7 +691,6 @@ void place_containers(const SceneGeneratorConfig& cfg, const std::vector<Block>&
   }
 }
 
-
 // ---------------------------------------------------------------------------------------------
 // The street graph: intersections (i, j) first, then the street ends, road_width / 2 inside the
 // site; edges join consecutive nodes along each street.
@@ -630,7 +700,9 @@ StreetNetwork make_streets(const SceneGeneratorConfig& cfg, const Axis& ax, cons
   net.road_width_m = cfg.road_width_m;
   const int nx = static_cast<int>(ax.centres.size()), ny = static_cast<int>(ay.centres.size());
   for (int j = 0; j < ny; ++j) {
-    for (int i = 0; i < nx; ++i) net.nodes_m.emplace_back(ax.centres[static_cast<std::size_t>(i)], ay.centres[static_cast<std::size_t>(j)]);
+    for (int i = 0; i < nx; ++i)
+      net.nodes_m.emplace_back(ax.centres[static_cast<std::size_t>(i)],
+                               ay.centres[static_cast<std::size_t>(j)]);
   }
   const float inset = 0.5f * cfg.road_width_m;
   auto add_street = [&](std::vector<int> chain, const Vector2f& start, const Vector2f& end) {
@@ -638,7 +710,8 @@ StreetNetwork make_streets(const SceneGeneratorConfig& cfg, const Axis& ax, cons
     chain.insert(chain.begin(), static_cast<int>(net.nodes_m.size()) - 1);
     net.nodes_m.push_back(end);
     chain.push_back(static_cast<int>(net.nodes_m.size()) - 1);
-    for (std::size_t k = 0; k + 1 < chain.size(); ++k) net.edges.emplace_back(chain[k], chain[k + 1]);
+    for (std::size_t k = 0; k + 1 < chain.size(); ++k)
+      net.edges.emplace_back(chain[k], chain[k + 1]);
   };
   for (int i = 0; i < nx; ++i) {  // streets running north
     std::vector<int> chain;
@@ -664,7 +737,8 @@ bool check(bool ok, const char* message, std::string* why) {
 
 namespace gen {
 
-Tree make_tree(const SceneGeneratorConfig& cfg, const Vector2f& p, std::uint64_t index, float max_radius) {
+Tree make_tree(const SceneGeneratorConfig& cfg, const Vector2f& p, std::uint64_t index,
+               float max_radius) {
   Rng rng(cfg.seed, kTreeShape, index);
   Tree t;
   t.p = p;
@@ -676,9 +750,10 @@ Tree make_tree(const SceneGeneratorConfig& cfg, const Vector2f& p, std::uint64_t
   return t;
 }
 
-void build_vegetation(Builder& mb, const SceneGeneratorConfig& cfg, const Terrain& terrain, const std::vector<Tree>& trees,
-                      const std::vector<Shrub>& shrubs) {
-  static constexpr std::array<std::string_view, 3> kCanopies{"tree_canopy_oak", "tree_canopy_lime", "tree_canopy_pine"};
+void build_vegetation(Builder& mb, const SceneGeneratorConfig& cfg, const Terrain& terrain,
+                      const std::vector<Tree>& trees, const std::vector<Shrub>& shrubs) {
+  static constexpr std::array<std::string_view, 3> kCanopies{"tree_canopy_oak", "tree_canopy_lime",
+                                                             "tree_canopy_pine"};
   static constexpr std::array<std::string_view, 2> kShrubs{"shrub_boxwood", "shrub_privet"};
   const std::uint16_t bark = mb.material("tree_trunk_bark");
   for (std::size_t k = 0; k < trees.size(); ++k) {
@@ -686,19 +761,23 @@ void build_vegetation(Builder& mb, const SceneGeneratorConfig& cfg, const Terrai
     const float z0 = cfg.kerb_height_m + terrain.height(t.p);
     const Vector3f base(t.p.x(), t.p.y(), z0);
     // The canopy's centre, high enough that its (jittered) bottom is >= 2.6 m above the ground.
-    const float h = std::max(t.trunk_height_m + 0.8f * t.canopy_half_height_m, 2.6f + 1.07f * t.canopy_half_height_m);
-    mb.cylinder(base, base + Vector3f(0.0f, 0.0f, h), t.trunk_radius_m, 8, bark, false);  // up to the centre
+    const float h = std::max(t.trunk_height_m + 0.8f * t.canopy_half_height_m,
+                             2.6f + 1.07f * t.canopy_half_height_m);
+    mb.cylinder(base, base + Vector3f(0.0f, 0.0f, h), t.trunk_radius_m, 8, bark,
+                false);  // up to the centre
     Rng rng(cfg.seed, kTreeShape, 1000000 + k);
     const Vector3f centre = base + Vector3f(0.0f, 0.0f, h);
-    mb.ellipsoid(centre, Vector3f(t.canopy_radius_m, t.canopy_radius_m, t.canopy_half_height_m), cfg.canopy_segments,
-                 cfg.canopy_rings, 0.06f, z0, rng, mb.material(kCanopies[static_cast<std::size_t>(t.kind)]));
+    mb.ellipsoid(centre, Vector3f(t.canopy_radius_m, t.canopy_radius_m, t.canopy_half_height_m),
+                 cfg.canopy_segments, cfg.canopy_rings, 0.06f, z0, rng,
+                 mb.material(kCanopies[static_cast<std::size_t>(t.kind)]));
   }
   for (std::size_t k = 0; k < shrubs.size(); ++k) {
     const Shrub& s = shrubs[k];
     const float z0 = cfg.kerb_height_m + terrain.height(s.p);
     Rng rng(cfg.seed, kShrub, 1000000 + k);
     const Vector3f centre(s.p.x(), s.p.y(), z0 + 0.8f * s.radii.z());
-    mb.ellipsoid(centre, s.radii, 12, 7, 0.1f, z0 + 0.02f, rng, mb.material(kShrubs[static_cast<std::size_t>(s.kind)]));
+    mb.ellipsoid(centre, s.radii, 12, 7, 0.1f, z0 + 0.02f, rng,
+                 mb.material(kShrubs[static_cast<std::size_t>(s.kind)]));
   }
 }
 
@@ -711,13 +790,15 @@ namespace {
 Mesh vehicle_mesh(bool van, std::string_view paint) {
   Mesh mesh;
   Builder mb(mesh);
-  const std::uint16_t body = mb.material(paint), glass = mb.material("vehicle_glass"), tyre = mb.material("vehicle_tyre");
+  const std::uint16_t body = mb.material(paint), glass = mb.material("vehicle_glass"),
+                      tyre = mb.material("vehicle_tyre");
   const float hl = van ? 2.65f : 2.2f, hw = van ? 1.0f : 0.9f, wheel_r = van ? 0.36f : 0.32f;
   const float wheel_x = van ? 1.8f : 1.35f;
   for (const float sx : {-1.0f, 1.0f}) {
     for (const float sy : {-1.0f, 1.0f}) {
       const Vector3f c(sx * wheel_x, sy * (hw - 0.12f), wheel_r);
-      mb.cylinder(c - Vector3f(0.0f, 0.11f, 0.0f), c + Vector3f(0.0f, 0.11f, 0.0f), wheel_r, 12, tyre, true);
+      mb.cylinder(c - Vector3f(0.0f, 0.11f, 0.0f), c + Vector3f(0.0f, 0.11f, 0.0f), wheel_r, 12,
+                  tyre, true);
     }
   }
   if (van) {
@@ -736,7 +817,8 @@ Mesh vehicle_mesh(bool van, std::string_view paint) {
 Mesh container_mesh(std::string_view paint, float floor_z) {
   Mesh mesh;
   Builder mb(mesh);
-  mb.box(Vector3f(-3.03f, -1.22f, floor_z), Vector3f(3.03f, 1.22f, floor_z + 2.59f), mb.material(paint), false);
+  mb.box(Vector3f(-3.03f, -1.22f, floor_z), Vector3f(3.03f, 1.22f, floor_z + 2.59f),
+         mb.material(paint), false);
   return mesh;
 }
 
@@ -748,9 +830,12 @@ void add_prototypes(const SceneGeneratorConfig& cfg, Scene& scene) {
   scene.object_meshes.emplace_back("car_silver", vehicle_mesh(false, "vehicle_paint_silver"));
   scene.object_meshes.emplace_back("car_black", vehicle_mesh(false, "vehicle_paint_black"));
   scene.object_meshes.emplace_back("van_white", vehicle_mesh(true, "vehicle_paint_white"));
-  scene.object_meshes.emplace_back("container_rust", container_mesh("obstacle_container_rust", cfg.kerb_height_m));
-  scene.object_meshes.emplace_back("container_blue", container_mesh("obstacle_container_blue", cfg.kerb_height_m));
-  scene.object_meshes.emplace_back("container_green", container_mesh("obstacle_container_green", cfg.kerb_height_m));
+  scene.object_meshes.emplace_back("container_rust",
+                                   container_mesh("obstacle_container_rust", cfg.kerb_height_m));
+  scene.object_meshes.emplace_back("container_blue",
+                                   container_mesh("obstacle_container_blue", cfg.kerb_height_m));
+  scene.object_meshes.emplace_back("container_green",
+                                   container_mesh("obstacle_container_green", cfg.kerb_height_m));
 }
 
 }  // namespace gen
@@ -758,7 +843,8 @@ void add_prototypes(const SceneGeneratorConfig& cfg, Scene& scene) {
 float distance_to_centre_line(const StreetNetwork& streets, const Eigen::Vector2f& p_world) {
   float best = std::numeric_limits<float>::infinity();
   for (const auto& [a, b] : streets.edges) {
-    const Vector2f pa = streets.nodes_m[static_cast<std::size_t>(a)], pb = streets.nodes_m[static_cast<std::size_t>(b)];
+    const Vector2f pa = streets.nodes_m[static_cast<std::size_t>(a)],
+                   pb = streets.nodes_m[static_cast<std::size_t>(b)];
     const Vector2f d = pb - pa;
     const float len2 = d.squaredNorm();
     const float t = len2 > 0.0f ? std::clamp((p_world - pa).dot(d) / len2, 0.0f, 1.0f) : 0.0f;
@@ -770,7 +856,8 @@ float distance_to_centre_line(const StreetNetwork& streets, const Eigen::Vector2
 bool is_drivable(const StreetNetwork& streets, const Eigen::Vector2f& p_world, float margin_m) {
   for (std::size_t k = 0; k < streets.edges.size(); ++k) {
     const auto [a, b] = streets.edges[k];
-    const Vector2f pa = streets.nodes_m[static_cast<std::size_t>(a)], pb = streets.nodes_m[static_cast<std::size_t>(b)];
+    const Vector2f pa = streets.nodes_m[static_cast<std::size_t>(a)],
+                   pb = streets.nodes_m[static_cast<std::size_t>(b)];
     const Vector2f d = pb - pa;
     const float len2 = d.squaredNorm();
     const float t = len2 > 0.0f ? std::clamp((p_world - pa).dot(d) / len2, 0.0f, 1.0f) : 0.0f;
@@ -785,26 +872,39 @@ bool SceneGeneratorConfig::IsValid(std::string* why) const {
          check(in(road_width_m, 2.0f, 40.0f), "road_width_m must be in [2, 40]", why) &&
          check(in(sidewalk_width_m, 0.5f, 10.0f), "sidewalk_width_m must be in [0.5, 10]", why) &&
          check(in(kerb_height_m, 0.0f, 0.5f), "kerb_height_m must be in [0, 0.5]", why) &&
-         check(in(block_min_m, 2.0f * sidewalk_width_m + 4.0f, 1000.0f), "block_min_m must be >= 2 sidewalks + 4 m", why) &&
-         check(in(block_max_m, block_min_m, 1000.0f), "block_max_m must be in [block_min_m, 1000]", why) &&
-         check(size_m >= block_min_m + road_width_m, "size_m must hold one block and one road", why) &&
-         check(in(park_fraction, 0.0f, 1.0f) && in(lawn_fraction, 0.0f, 1.0f), "fractions must be in [0, 1]", why) &&
-         check(in(building_min_height_m, 2.5f, 500.0f), "building_min_height_m must be in [2.5, 500]", why) &&
-         check(in(building_max_height_m, building_min_height_m, 500.0f), "building_max_height_m must be >= the minimum", why) &&
+         check(in(block_min_m, 2.0f * sidewalk_width_m + 4.0f, 1000.0f),
+               "block_min_m must be >= 2 sidewalks + 4 m", why) &&
+         check(in(block_max_m, block_min_m, 1000.0f), "block_max_m must be in [block_min_m, 1000]",
+               why) &&
+         check(size_m >= block_min_m + road_width_m, "size_m must hold one block and one road",
+               why) &&
+         check(in(park_fraction, 0.0f, 1.0f) && in(lawn_fraction, 0.0f, 1.0f),
+               "fractions must be in [0, 1]", why) &&
+         check(in(building_min_height_m, 2.5f, 500.0f),
+               "building_min_height_m must be in [2.5, 500]", why) &&
+         check(in(building_max_height_m, building_min_height_m, 500.0f),
+               "building_max_height_m must be >= the minimum", why) &&
          check(num_arcades >= 0 && num_arcades <= 1000, "num_arcades must be in [0, 1000]", why) &&
-         check(in(arcade_clear_height_m, 2.0f, 10.0f), "arcade_clear_height_m must be in [2, 10]", why) &&
-         check(in(street_tree_spacing_m, 4.0f, 1000.0f), "street_tree_spacing_m must be >= 4", why) &&
-         check(in(lawn_tree_density_per_ha, 0.0f, 400.0f) && in(shrub_density_per_ha, 0.0f, 2000.0f),
-               "densities must be in [0, 400] trees/ha and [0, 2000] shrubs/ha", why) &&
-         check(canopy_segments >= 6 && canopy_segments <= 128 && canopy_rings >= 4 && canopy_rings <= 128,
+         check(in(arcade_clear_height_m, 2.0f, 10.0f), "arcade_clear_height_m must be in [2, 10]",
+               why) &&
+         check(in(street_tree_spacing_m, 4.0f, 1000.0f), "street_tree_spacing_m must be >= 4",
+               why) &&
+         check(
+             in(lawn_tree_density_per_ha, 0.0f, 400.0f) && in(shrub_density_per_ha, 0.0f, 2000.0f),
+             "densities must be in [0, 400] trees/ha and [0, 2000] shrubs/ha", why) &&
+         check(canopy_segments >= 6 && canopy_segments <= 128 && canopy_rings >= 4 &&
+                   canopy_rings <= 128,
                "canopy_segments must be in [6, 128] and canopy_rings in [4, 128]", why) &&
-         check(num_vehicles >= 0 && num_vehicles <= 100000 && num_containers >= 0 && num_containers <= 10000,
+         check(num_vehicles >= 0 && num_vehicles <= 100000 && num_containers >= 0 &&
+                   num_containers <= 10000,
                "num_vehicles / num_containers out of range", why) &&
          check(in(ground_cell_m, 0.1f, 50.0f) && size_m / ground_cell_m <= 4000.0f,
                "ground_cell_m must be in [0.1, 50] with at most 4000 cells per side", why) &&
          check(in(max_grade, 0.0f, 0.3f), "max_grade must be in [0, 0.3]", why) &&
-         check(in(parking_fraction, 0.0f, 1.0f) && in(plaza_fraction, 0.0f, 1.0f), "fractions must be in [0, 1]", why) &&
-         check(num_cul_de_sacs >= 0 && num_cul_de_sacs <= 1000, "num_cul_de_sacs must be in [0, 1000]", why) &&
+         check(in(parking_fraction, 0.0f, 1.0f) && in(plaza_fraction, 0.0f, 1.0f),
+               "fractions must be in [0, 1]", why) &&
+         check(num_cul_de_sacs >= 0 && num_cul_de_sacs <= 1000,
+               "num_cul_de_sacs must be in [0, 1000]", why) &&
          check(layout == SiteLayout::kGrid || (size_m <= 2000.0f && road_width_m >= 5.0f),
                "the organic layout needs size_m <= 2000 and road_width_m >= 5", why);
 }

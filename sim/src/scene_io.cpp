@@ -29,14 +29,16 @@ constexpr double kPi = 3.14159265358979323846;
 // tinyobjloader's multi-line messages as one line.
 std::string one_line(std::string text) {
   for (char& ch : text) ch = ch == '\n' ? ';' : ch;
-  while (!text.empty() && (text.back() == ';' || text.back() == ' ' || text.back() == '.')) text.pop_back();
+  while (!text.empty() && (text.back() == ';' || text.back() == ' ' || text.back() == '.'))
+    text.pop_back();
   return text;
 }
 
 // ---------------------------------------------------------------------------------------------
 // OBJ reading
 
-constexpr std::size_t kMaxFaceVertices = 256;  // a polygon's corners (tinyobjloader triangulates it)
+constexpr std::size_t kMaxFaceVertices =
+    256;  // a polygon's corners (tinyobjloader triangulates it)
 
 std::string mib(std::uintmax_t bytes) { return std::to_string(bytes >> 20) + " MiB"; }
 
@@ -48,7 +50,8 @@ void check_input_file(const fs::path& file, std::uintmax_t max_bytes) {
   if (!fs::is_regular_file(status)) fail(file, "is not a regular file");
   const std::uintmax_t bytes = fs::file_size(file, ec);
   if (ec) fail(file, "cannot read its size: " + ec.message());
-  if (bytes > max_bytes) fail(file, "is " + std::to_string(bytes) + " bytes, more than the limit of " + mib(max_bytes));
+  if (bytes > max_bytes)
+    fail(file, "is " + std::to_string(bytes) + " bytes, more than the limit of " + mib(max_bytes));
 }
 
 // What tinyobjloader does not check, line by line: it reads unparsable numbers as 0 and has no
@@ -61,7 +64,8 @@ void check_obj_lines(const fs::path& obj) {
   for (int line_no = 1; std::getline(in, line); ++line_no) {
     const auto starts = [&line](const char* word) {
       const std::size_t n = std::char_traits<char>::length(word);
-      return line.size() > n && line.compare(0, n, word) == 0 && (line[n] == ' ' || line[n] == '\t');
+      return line.size() > n && line.compare(0, n, word) == 0 &&
+             (line[n] == ' ' || line[n] == '\t');
     };
     if (starts("f")) {
       std::istringstream tokens(line.substr(2));
@@ -79,8 +83,8 @@ void check_obj_lines(const fs::path& obj) {
         const fs::path mtl = obj.parent_path() / name;
         std::error_code ec;
         if (fs::is_regular_file(mtl, ec) && fs::file_size(mtl, ec) > kMaxMtlFileBytes) {
-          fail(mtl, "is more than the limit of " + mib(kMaxMtlFileBytes) + " (named by " + obj.string() + " line " +
-                        std::to_string(line_no) + ")");
+          fail(mtl, "is more than the limit of " + mib(kMaxMtlFileBytes) + " (named by " +
+                        obj.string() + " line " + std::to_string(line_no) + ")");
         }
       }
       continue;
@@ -119,7 +123,8 @@ void append_shape_triangles(const fs::path& obj, const tinyobj::shape_t& shape,
   const tinyobj::mesh_t& m = shape.mesh;
   std::size_t offset = 0;
   for (std::size_t f = 0; f < m.num_face_vertices.size(); ++f) {
-    if (m.num_face_vertices[f] != 3) fail(obj, "shape '" + shape.name + "': face is not a triangle");
+    if (m.num_face_vertices[f] != 3)
+      fail(obj, "shape '" + shape.name + "': face is not a triangle");
     Eigen::Vector3i tri;
     for (int k = 0; k < 3; ++k) {
       const int v = m.indices[offset + static_cast<std::size_t>(k)].vertex_index;
@@ -152,8 +157,8 @@ std::string fixed4(double value) {
 bool is_safe_name(const std::string& name) {
   if (name.empty()) return false;
   for (const char ch : name) {
-    const bool ok = (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') ||
-                    ch == '_' || ch == '-' || ch == '.';
+    const bool ok = (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') ||
+                    (ch >= '0' && ch <= '9') || ch == '_' || ch == '-' || ch == '.';
     if (!ok) return false;
   }
   return true;
@@ -168,9 +173,11 @@ void write_text(const fs::path& file, const std::string& text) {
 }
 
 std::string mtl_text(const Mesh& mesh, const fs::path& obj) {
-  std::string text = "# ugvreg materials: name prefix = semantic class, Kd = albedo (docs/SCENES.md)\n";
+  std::string text =
+      "# ugvreg materials: name prefix = semantic class, Kd = albedo (docs/SCENES.md)\n";
   for (const Material& m : mesh.materials) {
-    if (!is_safe_name(m.name)) fail(obj, "material name '" + m.name + "' must use only [A-Za-z0-9_.-]");
+    if (!is_safe_name(m.name))
+      fail(obj, "material name '" + m.name + "' must use only [A-Za-z0-9_.-]");
     if (!m.albedo.allFinite()) fail(obj, "material '" + m.name + "' has a non-finite albedo");
     text += "newmtl " + m.name + "\nKd " + fixed4(m.albedo.x()) + " " + fixed4(m.albedo.y()) + " " +
             fixed4(m.albedo.z()) + "\n";
@@ -190,8 +197,10 @@ std::string obj_text(const Mesh& mesh, const fs::path& obj) {
   int current = -1;
   for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
     const int material = mesh.triangle_material[t];
-    if (material >= static_cast<int>(mesh.materials.size())) fail(obj, "triangle material out of range");
-    if (material != current) text += "usemtl " + mesh.materials[static_cast<std::size_t>(material)].name + "\n";
+    if (material >= static_cast<int>(mesh.materials.size()))
+      fail(obj, "triangle material out of range");
+    if (material != current)
+      text += "usemtl " + mesh.materials[static_cast<std::size_t>(material)].name + "\n";
     current = material;
     const Eigen::Vector3i& tri = mesh.triangles[t];
     if (tri.minCoeff() < 0 || tri.maxCoeff() >= static_cast<int>(mesh.vertices.size())) {
@@ -208,19 +217,23 @@ std::string obj_text(const Mesh& mesh, const fs::path& obj) {
 
 struct YamlContext {
   fs::path file;
-  [[noreturn]] void fail_at(const YAML::Node& node, const std::string& key, const std::string& problem) const {
+  [[noreturn]] void fail_at(const YAML::Node& node, const std::string& key,
+                            const std::string& problem) const {
     std::string where;
-    if (node.IsDefined() && node.Mark().line >= 0) where = " (line " + std::to_string(node.Mark().line + 1) + ")";
+    if (node.IsDefined() && node.Mark().line >= 0)
+      where = " (line " + std::to_string(node.Mark().line + 1) + ")";
     fail(file, "'" + key + "': " + problem + where);
   }
   // Every key a plain string, known and given once (yaml-cpp keeps the first of duplicates
   // silently), every required key present.
-  void check_keys(const YAML::Node& map, const std::string& key, const std::set<std::string>& allowed,
+  void check_keys(const YAML::Node& map, const std::string& key,
+                  const std::set<std::string>& allowed,
                   const std::set<std::string>& required) const {
     if (!map.IsMap()) fail_at(map, key.empty() ? "(top level)" : key, "must be a map");
     std::set<std::string> seen;
     for (const auto& kv : map) {
-      if (!kv.first.IsScalar()) fail_at(kv.first, key.empty() ? "(top level)" : key, "has a key that is not a string");
+      if (!kv.first.IsScalar())
+        fail_at(kv.first, key.empty() ? "(top level)" : key, "has a key that is not a string");
       const std::string name = kv.first.Scalar();
       const std::string full = key.empty() ? name : key + "." + name;  // key "" = top level
       if (!allowed.count(name)) fail_at(kv.first, full, "unknown key");
@@ -232,13 +245,15 @@ struct YamlContext {
   }
   double number(const YAML::Node& node, const std::string& key) const {
     double value = 0.0;
-    if (!node.IsScalar() || !YAML::convert<double>::decode(node, value)) fail_at(node, key, "must be a number");
+    if (!node.IsScalar() || !YAML::convert<double>::decode(node, value))
+      fail_at(node, key, "must be a number");
     if (!std::isfinite(value)) fail_at(node, key, "must be finite");
     return value;
   }
   int integer(const YAML::Node& node, const std::string& key) const {
     int value = 0;
-    if (!node.IsScalar() || !YAML::convert<int>::decode(node, value)) fail_at(node, key, "must be an integer");
+    if (!node.IsScalar() || !YAML::convert<int>::decode(node, value))
+      fail_at(node, key, "must be an integer");
     return value;
   }
   std::string string(const YAML::Node& node, const std::string& key) const {
@@ -246,9 +261,11 @@ struct YamlContext {
     return node.Scalar();
   }
   std::vector<double> numbers(const YAML::Node& node, const std::string& key, std::size_t n) const {
-    if (!node.IsSequence() || node.size() != n) fail_at(node, key, "must be a list of " + std::to_string(n) + " numbers");
+    if (!node.IsSequence() || node.size() != n)
+      fail_at(node, key, "must be a list of " + std::to_string(n) + " numbers");
     std::vector<double> out;
-    for (std::size_t i = 0; i < n; ++i) out.push_back(number(node[i], key + "[" + std::to_string(i) + "]"));
+    for (std::size_t i = 0; i < n; ++i)
+      out.push_back(number(node[i], key + "[" + std::to_string(i) + "]"));
     return out;
   }
 };
@@ -273,12 +290,14 @@ std::string xy(double x, double y) {
 
 std::string box_text(const Eigen::AlignedBox2f& b) {
   char text[160];
-  std::snprintf(text, sizeof text, "[%g, %g] x [%g, %g]", b.min().x(), b.max().x(), b.min().y(), b.max().y());
+  std::snprintf(text, sizeof text, "[%g, %g] x [%g, %g]", b.min().x(), b.max().x(), b.min().y(),
+                b.max().y());
   return text;
 }
 
 Eigen::AlignedBox2f grown(const Eigen::AlignedBox2f& b, float margin) {
-  return Eigen::AlignedBox2f(b.min() - Eigen::Vector2f::Constant(margin), b.max() + Eigen::Vector2f::Constant(margin));
+  return Eigen::AlignedBox2f(b.min() - Eigen::Vector2f::Constant(margin),
+                             b.max() + Eigen::Vector2f::Constant(margin));
 }
 
 // The limits of bounds_m (scene_io.hpp), or "" when it keeps them.
@@ -291,14 +310,16 @@ std::string bounds_problem(double xmin, double ymin, double xmax, double ymax) {
   }
   if (xmax - xmin > kMaxSiteSize_m || ymax - ymin > kMaxSiteSize_m) {
     return "the site is " + std::to_string(xmax - xmin) + " m x " + std::to_string(ymax - ymin) +
-           " m, more than the limit of " + std::to_string(static_cast<int>(kMaxSiteSize_m)) + " m a side";
+           " m, more than the limit of " + std::to_string(static_cast<int>(kMaxSiteSize_m)) +
+           " m a side";
   }
   return "";
 }
 
 Eigen::AlignedBox2f read_bounds(const YamlContext& ctx, const YAML::Node& node) {
   const std::vector<double> b = ctx.numbers(node, "bounds_m", 4);
-  if (!(b[0] < b[2] && b[1] < b[3])) ctx.fail_at(node, "bounds_m", "needs xmin < xmax and ymin < ymax");
+  if (!(b[0] < b[2] && b[1] < b[3]))
+    ctx.fail_at(node, "bounds_m", "needs xmin < xmax and ymin < ymax");
   const std::string problem = bounds_problem(b[0], b[1], b[2], b[3]);
   if (!problem.empty()) ctx.fail_at(node, "bounds_m", problem);
   return Eigen::AlignedBox2f(Eigen::Vector2f(static_cast<float>(b[0]), static_cast<float>(b[1])),
@@ -306,46 +327,56 @@ Eigen::AlignedBox2f read_bounds(const YamlContext& ctx, const YAML::Node& node) 
 }
 
 std::vector<std::string> read_static(const YamlContext& ctx, const YAML::Node& node) {
-  if (!node.IsSequence() || node.size() == 0) ctx.fail_at(node, "static", "must be a non-empty list of .obj files");
+  if (!node.IsSequence() || node.size() == 0)
+    ctx.fail_at(node, "static", "must be a non-empty list of .obj files");
   std::vector<std::string> files;
-  for (std::size_t i = 0; i < node.size(); ++i) files.push_back(ctx.string(node[i], "static[" + std::to_string(i) + "]"));
+  for (std::size_t i = 0; i < node.size(); ++i)
+    files.push_back(ctx.string(node[i], "static[" + std::to_string(i) + "]"));
   return files;
 }
 
-std::vector<std::pair<std::string, std::string>> read_object_meshes(const YamlContext& ctx, const YAML::Node& node) {
+std::vector<std::pair<std::string, std::string>> read_object_meshes(const YamlContext& ctx,
+                                                                    const YAML::Node& node) {
   std::vector<std::pair<std::string, std::string>> meshes;
   if (!node.IsDefined()) return meshes;
   if (!node.IsMap()) ctx.fail_at(node, "object_meshes", "must be a map of name: file.obj");
   std::set<std::string> names;
   for (const auto& kv : node) {
     const std::string name = ctx.string(kv.first, "object_meshes");
-    if (!names.insert(name).second) ctx.fail_at(kv.first, "object_meshes." + name, "duplicate mesh name");
+    if (!names.insert(name).second)
+      ctx.fail_at(kv.first, "object_meshes." + name, "duplicate mesh name");
     meshes.emplace_back(name, ctx.string(kv.second, "object_meshes." + name));
   }
   return meshes;
 }
 
 std::vector<SceneObject> read_objects(const YamlContext& ctx, const YAML::Node& node,
-                                      const std::set<std::string>& mesh_names, const Eigen::AlignedBox2f& bounds) {
+                                      const std::set<std::string>& mesh_names,
+                                      const Eigen::AlignedBox2f& bounds) {
   std::vector<SceneObject> objects;
   if (!node.IsDefined()) return objects;
   if (!node.IsSequence()) ctx.fail_at(node, "objects", "must be a list");
   // Instance numbers are 16-bit (FlatScene::triangle_instance), 0 being the static mesh.
-  if (node.size() > kMaxSceneObjects) ctx.fail_at(node, "objects", "more than " + std::to_string(kMaxSceneObjects) + " objects");
+  if (node.size() > kMaxSceneObjects)
+    ctx.fail_at(node, "objects", "more than " + std::to_string(kMaxSceneObjects) + " objects");
   std::set<std::string> ids;
   for (std::size_t i = 0; i < node.size(); ++i) {
     const std::string key = "objects[" + std::to_string(i) + "]";
     const YAML::Node o = node[i];
-    ctx.check_keys(o, key, {"id", "mesh", "position_m", "yaw_deg"}, {"id", "mesh", "position_m", "yaw_deg"});
+    ctx.check_keys(o, key, {"id", "mesh", "position_m", "yaw_deg"},
+                   {"id", "mesh", "position_m", "yaw_deg"});
     SceneObject obj;
     obj.id = ctx.string(o["id"], key + ".id");
-    if (!ids.insert(obj.id).second) ctx.fail_at(o["id"], key + ".id", "duplicate object id '" + obj.id + "'");
+    if (!ids.insert(obj.id).second)
+      ctx.fail_at(o["id"], key + ".id", "duplicate object id '" + obj.id + "'");
     obj.mesh = ctx.string(o["mesh"], key + ".mesh");
-    if (!mesh_names.count(obj.mesh)) ctx.fail_at(o["mesh"], key + ".mesh", "unknown mesh '" + obj.mesh + "'");
+    if (!mesh_names.count(obj.mesh))
+      ctx.fail_at(o["mesh"], key + ".mesh", "unknown mesh '" + obj.mesh + "'");
     const std::vector<double> p = ctx.numbers(o["position_m"], key + ".position_m", 2);
     obj.position_m = Eigen::Vector2f(static_cast<float>(p[0]), static_cast<float>(p[1]));
     if (!bounds.contains(obj.position_m)) {
-      ctx.fail_at(o["position_m"], key + ".position_m", xy(p[0], p[1]) + " lies outside bounds_m " + box_text(bounds));
+      ctx.fail_at(o["position_m"], key + ".position_m",
+                  xy(p[0], p[1]) + " lies outside bounds_m " + box_text(bounds));
     }
     obj.yaw_rad = static_cast<float>(ctx.number(o["yaw_deg"], key + ".yaw_deg") * kPi / 180.0);
     objects.push_back(obj);
@@ -353,8 +384,10 @@ std::vector<SceneObject> read_objects(const YamlContext& ctx, const YAML::Node& 
   return objects;
 }
 
-StreetNetwork read_streets(const YamlContext& ctx, const YAML::Node& node, const Eigen::AlignedBox2f& bounds) {
-  ctx.check_keys(node, "streets", {"road_width_m", "nodes_m", "edges", "edge_width_m"}, {"road_width_m", "nodes_m", "edges"});
+StreetNetwork read_streets(const YamlContext& ctx, const YAML::Node& node,
+                           const Eigen::AlignedBox2f& bounds) {
+  ctx.check_keys(node, "streets", {"road_width_m", "nodes_m", "edges", "edge_width_m"},
+                 {"road_width_m", "nodes_m", "edges"});
   StreetNetwork streets;
   const double road_width_m = ctx.number(node["road_width_m"], "streets.road_width_m");
   if (!(road_width_m > 0.0 && road_width_m <= kMaxRoadWidth_m)) {
@@ -369,8 +402,10 @@ StreetNetwork read_streets(const YamlContext& ctx, const YAML::Node& node, const
     const std::vector<double> p = ctx.numbers(nodes[i], key, 2);
     streets.nodes_m.emplace_back(static_cast<float>(p[0]), static_cast<float>(p[1]));
     if (!grown(bounds, kMaxOutsideSite_m).contains(streets.nodes_m.back())) {
-      ctx.fail_at(nodes[i], key, xy(p[0], p[1]) + " lies more than " + std::to_string(static_cast<int>(kMaxOutsideSite_m)) +
-                                     " m outside bounds_m " + box_text(bounds));
+      ctx.fail_at(nodes[i], key,
+                  xy(p[0], p[1]) + " lies more than " +
+                      std::to_string(static_cast<int>(kMaxOutsideSite_m)) + " m outside bounds_m " +
+                      box_text(bounds));
     }
   }
   const YAML::Node edges = node["edges"];
@@ -378,20 +413,27 @@ StreetNetwork read_streets(const YamlContext& ctx, const YAML::Node& node, const
   const int n = static_cast<int>(streets.nodes_m.size());
   for (std::size_t i = 0; i < edges.size(); ++i) {
     const std::string key = "streets.edges[" + std::to_string(i) + "]";
-    if (!edges[i].IsSequence() || edges[i].size() != 2) ctx.fail_at(edges[i], key, "must be [i, j]");
+    if (!edges[i].IsSequence() || edges[i].size() != 2)
+      ctx.fail_at(edges[i], key, "must be [i, j]");
     const int a = ctx.integer(edges[i][0], key);
     const int b = ctx.integer(edges[i][1], key);
-    if (a < 0 || b < 0 || a >= n || b >= n || a == b) ctx.fail_at(edges[i], key, "needs two different node indices");
-    if (!((streets.nodes_m[static_cast<std::size_t>(a)] - streets.nodes_m[static_cast<std::size_t>(b)]).norm() >= 0.01f)) {
+    if (a < 0 || b < 0 || a >= n || b >= n || a == b)
+      ctx.fail_at(edges[i], key, "needs two different node indices");
+    if (!((streets.nodes_m[static_cast<std::size_t>(a)] -
+           streets.nodes_m[static_cast<std::size_t>(b)])
+              .norm() >= 0.01f)) {
       ctx.fail_at(edges[i], key, "joins two nodes less than 1 cm apart");
     }
     streets.edges.emplace_back(a, b);
   }
   if (node["edge_width_m"].IsDefined()) {
-    const std::vector<double> w = ctx.numbers(node["edge_width_m"], "streets.edge_width_m", streets.edges.size());
+    const std::vector<double> w =
+        ctx.numbers(node["edge_width_m"], "streets.edge_width_m", streets.edges.size());
     for (const double v : w) {
       if (!(v > 0.0 && v <= kMaxRoadWidth_m)) {
-        ctx.fail_at(node["edge_width_m"], "streets.edge_width_m", "every width must be in (0, " + std::to_string(static_cast<int>(kMaxRoadWidth_m)) + " m]");
+        ctx.fail_at(node["edge_width_m"], "streets.edge_width_m",
+                    "every width must be in (0, " +
+                        std::to_string(static_cast<int>(kMaxRoadWidth_m)) + " m]");
       }
       streets.edge_width_m.push_back(static_cast<float>(v));
     }
@@ -411,14 +453,17 @@ struct SceneYaml {
 
 // terrain: a list of [amplitude_m, kx_per_m, ky_per_m, phase_rad] waves (terrain.hpp).
 Terrain read_terrain(const YamlContext& ctx, const YAML::Node& node) {
-  if (!node.IsSequence()) ctx.fail_at(node, "terrain", "must be a list of [amplitude_m, kx_per_m, ky_per_m, phase_rad]");
+  if (!node.IsSequence())
+    ctx.fail_at(node, "terrain", "must be a list of [amplitude_m, kx_per_m, ky_per_m, phase_rad]");
   if (node.size() > 64) ctx.fail_at(node, "terrain", "has more than the limit of 64 waves");
   Terrain t;
   for (std::size_t i = 0; i < node.size(); ++i) {
     const std::string key = "terrain[" + std::to_string(i) + "]";
     const std::vector<double> v = ctx.numbers(node[i], key, 4);
-    if (!(std::abs(v[0]) <= 100.0 && std::abs(v[1]) <= 10.0 && std::abs(v[2]) <= 10.0 && std::abs(v[3]) <= 1000.0)) {
-      ctx.fail_at(node[i], key, "out of range (|amplitude_m| <= 100, |k| <= 10 per m, |phase_rad| <= 1000)");
+    if (!(std::abs(v[0]) <= 100.0 && std::abs(v[1]) <= 10.0 && std::abs(v[2]) <= 10.0 &&
+          std::abs(v[3]) <= 1000.0)) {
+      ctx.fail_at(node[i], key,
+                  "out of range (|amplitude_m| <= 100, |k| <= 10 per m, |phase_rad| <= 1000)");
     }
     t.waves.push_back({v[0], Eigen::Vector2d(v[1], v[2]), v[3]});
   }
@@ -428,7 +473,8 @@ Terrain read_terrain(const YamlContext& ctx, const YAML::Node& node) {
 SceneYaml read_scene_yaml(const fs::path& file) {
   const YamlContext ctx{file};
   const YAML::Node root = parse_yaml(file);
-  ctx.check_keys(root, "", {"format", "bounds_m", "static", "object_meshes", "objects", "streets", "terrain"},
+  ctx.check_keys(root, "",
+                 {"format", "bounds_m", "static", "object_meshes", "objects", "streets", "terrain"},
                  {"format", "bounds_m", "static"});
   if (ctx.string(root["format"], "format") != kFormat) {
     ctx.fail_at(root["format"], "format", std::string("must be ") + kFormat);
@@ -456,26 +502,27 @@ std::string scene_yaml_text(const Scene& scene, const StreetNetwork* streets,
   YAML::Emitter y;
   y << YAML::Comment("ugvreg scene, format described in docs/SCENES.md") << YAML::BeginMap;
   y << YAML::Key << "format" << YAML::Value << kFormat;
-  y << YAML::Key << "bounds_m" << YAML::Value << YAML::Flow << YAML::BeginSeq << fixed4(lo.x()) << fixed4(lo.y())
-    << fixed4(hi.x()) << fixed4(hi.y()) << YAML::EndSeq;
-  y << YAML::Key << "static" << YAML::Value << YAML::Flow << YAML::BeginSeq << YAML::DoubleQuoted << "static.obj"
-    << YAML::EndSeq;
+  y << YAML::Key << "bounds_m" << YAML::Value << YAML::Flow << YAML::BeginSeq << fixed4(lo.x())
+    << fixed4(lo.y()) << fixed4(hi.x()) << fixed4(hi.y()) << YAML::EndSeq;
+  y << YAML::Key << "static" << YAML::Value << YAML::Flow << YAML::BeginSeq << YAML::DoubleQuoted
+    << "static.obj" << YAML::EndSeq;
   y << YAML::Key << "object_meshes" << YAML::Value;
   if (scene.object_meshes.empty()) y << YAML::Flow;
   y << YAML::BeginMap;
   for (std::size_t i = 0; i < scene.object_meshes.size(); ++i) {
-    y << YAML::Key << YAML::DoubleQuoted << scene.object_meshes[i].first << YAML::Value << YAML::DoubleQuoted
-      << mesh_files[i];
+    y << YAML::Key << YAML::DoubleQuoted << scene.object_meshes[i].first << YAML::Value
+      << YAML::DoubleQuoted << mesh_files[i];
   }
   y << YAML::EndMap;
   y << YAML::Key << "objects" << YAML::Value;
   if (scene.objects.empty()) y << YAML::Flow;
   y << YAML::BeginSeq;
   for (const SceneObject& o : scene.objects) {
-    y << YAML::Flow << YAML::BeginMap << YAML::Key << "id" << YAML::Value << YAML::DoubleQuoted << o.id << YAML::Key
-      << "mesh" << YAML::Value << YAML::DoubleQuoted << o.mesh << YAML::Key << "position_m" << YAML::Value << YAML::Flow
-      << YAML::BeginSeq << fixed4(o.position_m.x()) << fixed4(o.position_m.y()) << YAML::EndSeq << YAML::Key
-      << "yaw_deg" << YAML::Value << fixed4(static_cast<double>(o.yaw_rad) * 180.0 / kPi) << YAML::EndMap;
+    y << YAML::Flow << YAML::BeginMap << YAML::Key << "id" << YAML::Value << YAML::DoubleQuoted
+      << o.id << YAML::Key << "mesh" << YAML::Value << YAML::DoubleQuoted << o.mesh << YAML::Key
+      << "position_m" << YAML::Value << YAML::Flow << YAML::BeginSeq << fixed4(o.position_m.x())
+      << fixed4(o.position_m.y()) << YAML::EndSeq << YAML::Key << "yaw_deg" << YAML::Value
+      << fixed4(static_cast<double>(o.yaw_rad) * 180.0 / kPi) << YAML::EndMap;
   }
   y << YAML::EndSeq;
   if (streets != nullptr) {
@@ -491,7 +538,8 @@ std::string scene_yaml_text(const Scene& scene, const StreetNetwork* streets,
     y << YAML::Key << "edges" << YAML::Value;
     if (streets->edges.empty()) y << YAML::Flow;
     y << YAML::BeginSeq;
-    for (const auto& [a, b] : streets->edges) y << YAML::Flow << YAML::BeginSeq << a << b << YAML::EndSeq;
+    for (const auto& [a, b] : streets->edges)
+      y << YAML::Flow << YAML::BeginSeq << a << b << YAML::EndSeq;
     y << YAML::EndSeq;
     if (!streets->edge_width_m.empty()) {
       y << YAML::Key << "edge_width_m" << YAML::Value << YAML::Flow << YAML::BeginSeq;
@@ -500,7 +548,8 @@ std::string scene_yaml_text(const Scene& scene, const StreetNetwork* streets,
     }
     y << YAML::EndMap;
   }
-  if (!scene.terrain.flat()) {  // waves with 12 significant digits: the height field reads back exactly enough
+  if (!scene.terrain.flat()) {  // waves with 12 significant digits: the height field reads back
+                                // exactly enough
     y << YAML::Key << "terrain" << YAML::Value << YAML::BeginSeq;
     for (const TerrainWave& w : scene.terrain.waves) {
       char text[4][40];
@@ -518,39 +567,50 @@ std::string scene_yaml_text(const Scene& scene, const StreetNetwork* streets,
 }
 
 void check_savable(const Scene& scene, const StreetNetwork* streets, const fs::path& dir) {
-  if (scene.bounds_m.isEmpty() || !scene.bounds_m.min().allFinite() || !scene.bounds_m.max().allFinite()) {
+  if (scene.bounds_m.isEmpty() || !scene.bounds_m.min().allFinite() ||
+      !scene.bounds_m.max().allFinite()) {
     fail(dir, "scene bounds are empty or not finite");
   }
   // What load_scene would refuse is not written.
   const Eigen::Vector2f lo = scene.bounds_m.min(), hi = scene.bounds_m.max();
   const std::string problem = bounds_problem(lo.x(), lo.y(), hi.x(), hi.y());
   if (!problem.empty()) fail(dir, "scene bounds: " + problem);
-  if (scene.objects.size() > kMaxSceneObjects) fail(dir, "more than " + std::to_string(kMaxSceneObjects) + " objects");
+  if (scene.objects.size() > kMaxSceneObjects)
+    fail(dir, "more than " + std::to_string(kMaxSceneObjects) + " objects");
   std::set<std::string> names, ids;
   for (const auto& [name, mesh] : scene.object_meshes) {
-    if (!is_safe_name(name)) fail(dir, "object mesh name '" + name + "' must use only [A-Za-z0-9_.-]");
+    if (!is_safe_name(name))
+      fail(dir, "object mesh name '" + name + "' must use only [A-Za-z0-9_.-]");
     if (!names.insert(name).second) fail(dir, "duplicate object mesh name '" + name + "'");
   }
   for (const SceneObject& o : scene.objects) {
     if (!is_safe_name(o.id)) fail(dir, "object id '" + o.id + "' must use only [A-Za-z0-9_.-]");
     if (!ids.insert(o.id).second) fail(dir, "duplicate object id '" + o.id + "'");
     if (!names.count(o.mesh)) fail(dir, "object '" + o.id + "' uses unknown mesh '" + o.mesh + "'");
-    if (!o.position_m.allFinite() || !std::isfinite(o.yaw_rad)) fail(dir, "object '" + o.id + "' has a non-finite pose");
-    if (!scene.bounds_m.contains(o.position_m)) fail(dir, "object '" + o.id + "' lies outside the scene bounds");
+    if (!o.position_m.allFinite() || !std::isfinite(o.yaw_rad))
+      fail(dir, "object '" + o.id + "' has a non-finite pose");
+    if (!scene.bounds_m.contains(o.position_m))
+      fail(dir, "object '" + o.id + "' lies outside the scene bounds");
   }
   if (streets == nullptr) return;
   if (!(streets->road_width_m > 0.0f && streets->road_width_m <= kMaxRoadWidth_m)) {
-    fail(dir, "street road width must be in (0, " + std::to_string(static_cast<int>(kMaxRoadWidth_m)) + "]");
+    fail(dir, "street road width must be in (0, " +
+                  std::to_string(static_cast<int>(kMaxRoadWidth_m)) + "]");
   }
   const int n = static_cast<int>(streets->nodes_m.size());
   for (const Eigen::Vector2f& p : streets->nodes_m) {
     if (!p.allFinite()) fail(dir, "street node is not finite");
-    if (!grown(scene.bounds_m, kMaxOutsideSite_m).contains(p)) fail(dir, "a street node lies far outside the scene bounds");
+    if (!grown(scene.bounds_m, kMaxOutsideSite_m).contains(p))
+      fail(dir, "a street node lies far outside the scene bounds");
   }
   for (const auto& [a, b] : streets->edges) {
-    if (a < 0 || b < 0 || a >= n || b >= n || a == b) fail(dir, "street edge has invalid node indices");
-    if (!((streets->nodes_m[static_cast<std::size_t>(a)] - streets->nodes_m[static_cast<std::size_t>(b)]).norm() >= 0.01f)) {
-      fail(dir, "street edge " + std::to_string(a) + "-" + std::to_string(b) + " joins nodes less than 1 cm apart");
+    if (a < 0 || b < 0 || a >= n || b >= n || a == b)
+      fail(dir, "street edge has invalid node indices");
+    if (!((streets->nodes_m[static_cast<std::size_t>(a)] -
+           streets->nodes_m[static_cast<std::size_t>(b)])
+              .norm() >= 0.01f)) {
+      fail(dir, "street edge " + std::to_string(a) + "-" + std::to_string(b) +
+                    " joins nodes less than 1 cm apart");
     }
   }
 }
@@ -568,8 +628,8 @@ void write_scene_files(const Scene& scene, const StreetNetwork* streets, const f
 
 fs::path unique_sibling(const fs::path& dir, const char* what) {
   static std::atomic<unsigned> counter{0};
-  return dir.parent_path() / ("." + dir.filename().string() + "." + what + "-" + std::to_string(::getpid()) + "-" +
-                              std::to_string(counter++));
+  return dir.parent_path() / ("." + dir.filename().string() + "." + what + "-" +
+                              std::to_string(::getpid()) + "-" + std::to_string(counter++));
 }
 
 // Replaces `dir` by the finished `tmp`; on failure `dir` is left as it was.
@@ -625,25 +685,31 @@ Mesh load_obj(const fs::path& obj) {
   config.vertex_color = false;
   config.mtl_search_path = obj.parent_path().empty() ? "." : obj.parent_path().string();
   tinyobj::ObjReader reader;
-  if (!reader.ParseFromFile(obj.string(), config)) fail(obj, "parse error: " + one_line(reader.Error()));
+  if (!reader.ParseFromFile(obj.string(), config))
+    fail(obj, "parse error: " + one_line(reader.Error()));
   // Every warning of tinyobjloader means data it skipped: missing .mtl or material, bad face.
   if (!reader.Warning().empty()) fail(obj, "broken data: " + one_line(reader.Warning()));
   const tinyobj::attrib_t& attrib = reader.GetAttrib();
   if (reader.GetMaterials().size() > 65535) fail(obj, "more than 65535 materials");
   if (attrib.vertices.size() / 3 > kMaxSceneVertices) {
-    fail(obj, std::to_string(attrib.vertices.size() / 3) + " vertices, more than the limit of " + std::to_string(kMaxSceneVertices));
+    fail(obj, std::to_string(attrib.vertices.size() / 3) + " vertices, more than the limit of " +
+                  std::to_string(kMaxSceneVertices));
   }
   std::size_t faces = 0;
-  for (const tinyobj::shape_t& shape : reader.GetShapes()) faces += shape.mesh.num_face_vertices.size();
+  for (const tinyobj::shape_t& shape : reader.GetShapes())
+    faces += shape.mesh.num_face_vertices.size();
   if (faces > kMaxSceneTriangles) {
-    fail(obj, std::to_string(faces) + " triangles, more than the limit of " + std::to_string(kMaxSceneTriangles));
+    fail(obj, std::to_string(faces) + " triangles, more than the limit of " +
+                  std::to_string(kMaxSceneTriangles));
   }
   Mesh mesh;
   for (std::size_t i = 0; i + 2 < attrib.vertices.size(); i += 3) {
     mesh.vertices.emplace_back(attrib.vertices[i], attrib.vertices[i + 1], attrib.vertices[i + 2]);
-    if (!mesh.vertices.back().allFinite()) fail(obj, "vertex " + std::to_string(i / 3 + 1) + " is not finite");
+    if (!mesh.vertices.back().allFinite())
+      fail(obj, "vertex " + std::to_string(i / 3 + 1) + " is not finite");
   }
-  for (const tinyobj::material_t& m : reader.GetMaterials()) mesh.materials.push_back(convert_material(obj, m));
+  for (const tinyobj::material_t& m : reader.GetMaterials())
+    mesh.materials.push_back(convert_material(obj, m));
   for (const tinyobj::shape_t& shape : reader.GetShapes()) {
     append_shape_triangles(obj, shape, mesh.vertices.size(), mesh.materials.size(), mesh);
   }
@@ -652,7 +718,8 @@ Mesh load_obj(const fs::path& obj) {
 }
 
 void write_obj(const Mesh& mesh, const fs::path& obj) {
-  if (mesh.triangle_material.size() != mesh.triangles.size()) fail(obj, "mesh needs one material per triangle");
+  if (mesh.triangle_material.size() != mesh.triangles.size())
+    fail(obj, "mesh needs one material per triangle");
   fs::path mtl = obj;
   mtl.replace_extension(".mtl");
   const std::string obj_content = obj_text(mesh, obj);
@@ -671,23 +738,29 @@ Scene load_scene(const fs::path& scene_yaml) {
   // extent); objects are small; and the whole, once every object is placed, stays countable.
   const Eigen::Vector2f margin = Eigen::Vector2f::Constant(kMaxOutsideSite_m);
   const Eigen::AlignedBox3f static_box(
-      Eigen::Vector3f(parsed.bounds_m.min().x() - margin.x(), parsed.bounds_m.min().y() - margin.y(), -kMaxOutsideSite_m),
-      Eigen::Vector3f(parsed.bounds_m.max().x() + margin.x(), parsed.bounds_m.max().y() + margin.y(), kMaxOutsideSite_m));
-  const Eigen::AlignedBox3f object_box(Eigen::Vector3f::Constant(-kMaxObjectExtent_m), Eigen::Vector3f::Constant(kMaxObjectExtent_m));
+      Eigen::Vector3f(parsed.bounds_m.min().x() - margin.x(),
+                      parsed.bounds_m.min().y() - margin.y(), -kMaxOutsideSite_m),
+      Eigen::Vector3f(parsed.bounds_m.max().x() + margin.x(),
+                      parsed.bounds_m.max().y() + margin.y(), kMaxOutsideSite_m));
+  const Eigen::AlignedBox3f object_box(Eigen::Vector3f::Constant(-kMaxObjectExtent_m),
+                                       Eigen::Vector3f::Constant(kMaxObjectExtent_m));
   for (std::size_t i = 0; i < parsed.static_files.size(); ++i) {
     const std::string key = "static[" + std::to_string(i) + "]";
     const fs::path obj = base / parsed.static_files[i];
     Mesh mesh = load_obj_for(scene_yaml, key, obj);
     check_vertices_inside(scene_yaml, key, obj, mesh.vertices, 0, static_box,
-                          "more than " + metres(kMaxOutsideSite_m) + " outside bounds_m (or |z| > " + metres(kMaxOutsideSite_m) + ")");
+                          "more than " + metres(kMaxOutsideSite_m) +
+                              " outside bounds_m (or |z| > " + metres(kMaxOutsideSite_m) + ")");
     if (scene.static_mesh.triangles.size() + mesh.triangles.size() > kMaxSceneTriangles ||
         scene.static_mesh.vertices.size() + mesh.vertices.size() > kMaxSceneVertices) {
-      fail(scene_yaml, "'" + key + "': the static meshes have more than the limit of " + std::to_string(kMaxSceneTriangles) +
-                           " triangles or " + std::to_string(kMaxSceneVertices) + " vertices");
+      fail(scene_yaml, "'" + key + "': the static meshes have more than the limit of " +
+                           std::to_string(kMaxSceneTriangles) + " triangles or " +
+                           std::to_string(kMaxSceneVertices) + " vertices");
     }
     scene.static_mesh.append(mesh);
   }
-  if (scene.static_mesh.materials.size() > 65535) fail(scene_yaml, "static meshes use more than 65535 materials");
+  if (scene.static_mesh.materials.size() > 65535)
+    fail(scene_yaml, "static meshes use more than 65535 materials");
   for (const auto& [name, file] : parsed.object_meshes) {
     const std::string key = "object_meshes." + name;
     Mesh mesh = load_obj_for(scene_yaml, key, base / file);
@@ -696,15 +769,16 @@ Scene load_scene(const fs::path& scene_yaml) {
     scene.object_meshes.emplace_back(name, std::move(mesh));
   }
   // The flattened scene: static + one copy of its mesh per object.
-  std::size_t triangles = scene.static_mesh.triangles.size(), vertices = scene.static_mesh.vertices.size();
+  std::size_t triangles = scene.static_mesh.triangles.size(),
+              vertices = scene.static_mesh.vertices.size();
   for (const SceneObject& o : parsed.objects) {
     const Mesh& m = scene.object_mesh(o.mesh);
     triangles += m.triangles.size();
     vertices += m.vertices.size();
     if (triangles > kMaxSceneTriangles || vertices > kMaxSceneVertices) {
       fail(scene_yaml, "'objects': with every object placed the scene has more than the limit of " +
-                           std::to_string(kMaxSceneTriangles) + " triangles or " + std::to_string(kMaxSceneVertices) +
-                           " vertices");
+                           std::to_string(kMaxSceneTriangles) + " triangles or " +
+                           std::to_string(kMaxSceneVertices) + " vertices");
     }
   }
   scene.objects = parsed.objects;
@@ -715,7 +789,9 @@ std::optional<StreetNetwork> load_streets(const fs::path& scene_yaml) {
   return read_scene_yaml(scene_yaml).streets;
 }
 
-Eigen::AlignedBox2f load_scene_bounds(const fs::path& scene_yaml) { return read_scene_yaml(scene_yaml).bounds_m; }
+Eigen::AlignedBox2f load_scene_bounds(const fs::path& scene_yaml) {
+  return read_scene_yaml(scene_yaml).bounds_m;
+}
 
 void save_scene(const Scene& scene, const StreetNetwork* streets, const fs::path& dir_in) {
   fs::path dir = fs::absolute(dir_in).lexically_normal();

@@ -13,14 +13,15 @@ constexpr std::array<ClassInfo, kNumSemanticClasses> kClasses{{
     {SemanticClass::kBuilding, "building", 70, 70, 70, 0.35f, 50, "building"},
     {SemanticClass::kTreeCanopy, "tree_canopy", 107, 142, 35, 0.50f, 70, "vegetation"},
     {SemanticClass::kTreeTrunk, "tree_trunk", 120, 80, 40, 0.30f, 71, "trunk"},
-    {SemanticClass::kShrub, "shrub", 60, 180, 60, 0.45f, 70, "vegetation"},  // SemanticKITTI has no shrub
+    {SemanticClass::kShrub, "shrub", 60, 180, 60, 0.45f, 70,
+     "vegetation"},  // SemanticKITTI has no shrub
     {SemanticClass::kVehicle, "vehicle", 0, 0, 142, 0.60f, 10, "car"},
     {SemanticClass::kObstacle, "obstacle", 220, 160, 0, 0.55f, 99, "other-object"},
 }};
 
-constexpr KittiColour kKittiColours[] = {{0, 0, 0, 0},      {10, 245, 150, 100}, {40, 255, 0, 255},
-                                         {48, 75, 0, 75},   {50, 0, 200, 255},   {70, 0, 175, 0},
-                                         {71, 0, 60, 135},  {72, 80, 240, 150},  {99, 255, 255, 50}};
+constexpr KittiColour kKittiColours[] = {{0, 0, 0, 0},     {10, 245, 150, 100}, {40, 255, 0, 255},
+                                         {48, 75, 0, 75},  {50, 0, 200, 255},   {70, 0, 175, 0},
+                                         {71, 0, 60, 135}, {72, 80, 240, 150},  {99, 255, 255, 50}};
 
 }  // namespace
 
@@ -35,7 +36,8 @@ const KittiColour* kitti_colour(std::uint16_t kitti_id) {
 std::optional<SemanticClass> class_from_material_name(std::string_view material_name) {
   // Longest match first is unnecessary: no class name is a prefix of another.
   for (const ClassInfo& info : kClasses) {
-    if (info.id != SemanticClass::kUnlabeled && material_name.substr(0, info.name.size()) == info.name) {
+    if (info.id != SemanticClass::kUnlabeled &&
+        material_name.substr(0, info.name.size()) == info.name) {
       return info.id;
     }
   }

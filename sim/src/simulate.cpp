@@ -3,8 +3,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cctype>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -48,7 +48,8 @@ std::string num(double v) {
 double SimulationConfig::planned_route_length_m() const {
   if (waypoints_m.empty()) return street_route_length_m;
   double length = 0.0;
-  for (std::size_t i = 0; i + 1 < waypoints_m.size(); ++i) length += (waypoints_m[i + 1] - waypoints_m[i]).norm();
+  for (std::size_t i = 0; i + 1 < waypoints_m.size(); ++i)
+    length += (waypoints_m[i + 1] - waypoints_m[i]).norm();
   return length;
 }
 
@@ -58,7 +59,8 @@ double SimulationConfig::planned_duration_s() const {
   for (const Fault& f : faults) {
     if (f.type != FaultType::kKidnap || !(f.t_s >= last_kidnap_s)) continue;
     double length = 0.0;
-    for (std::size_t i = 0; i + 1 < f.waypoints_m.size(); ++i) length += (f.waypoints_m[i + 1] - f.waypoints_m[i]).norm();
+    for (std::size_t i = 0; i + 1 < f.waypoints_m.size(); ++i)
+      length += (f.waypoints_m[i + 1] - f.waypoints_m[i]).norm();
     last_kidnap_s = f.t_s;
     duration_s = f.t_s + length / speed_mps;
   }
@@ -72,76 +74,96 @@ std::size_t SimulationConfig::planned_frames() const {
 }
 
 bool SimulationConfig::fits_site(const Eigen::AlignedBox2f& site_m, std::string* why) const {
-  auto fail = [why](const std::string& m) { if (why) *why = m; return false; };
-  if (site_m.isEmpty() || !site_m.min().allFinite() || !site_m.max().allFinite()) return fail("the site is empty");
-  const std::string site = "[" + num(site_m.min().x()) + ", " + num(site_m.max().x()) + "] x [" + num(site_m.min().y()) +
-                           ", " + num(site_m.max().y()) + "]";
+  auto fail = [why](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (site_m.isEmpty() || !site_m.min().allFinite() || !site_m.max().allFinite())
+    return fail("the site is empty");
+  const std::string site = "[" + num(site_m.min().x()) + ", " + num(site_m.max().x()) + "] x [" +
+                           num(site_m.min().y()) + ", " + num(site_m.max().y()) + "]";
   for (std::size_t i = 0; i < waypoints_m.size(); ++i) {
     const Eigen::Vector2d& p = waypoints_m[i];
     if (!site_m.cast<double>().contains(p)) {
-      return fail("route.waypoints_m[" + std::to_string(i) + "] (" + num(p.x()) + ", " + num(p.y()) +
-                  ") lies outside the site " + site);
+      return fail("route.waypoints_m[" + std::to_string(i) + "] (" + num(p.x()) + ", " +
+                  num(p.y()) + ") lies outside the site " + site);
     }
   }
   for (std::size_t k = 0; k < faults.size(); ++k) {
     for (std::size_t i = 0; i < faults[k].waypoints_m.size(); ++i) {
       const Eigen::Vector2d& p = faults[k].waypoints_m[i];
       if (!site_m.cast<double>().contains(p)) {
-        return fail("faults[" + std::to_string(k) + "].waypoints_m[" + std::to_string(i) + "] (" + num(p.x()) + ", " +
-                    num(p.y()) + ") lies outside the site " + site);
+        return fail("faults[" + std::to_string(k) + "].waypoints_m[" + std::to_string(i) + "] (" +
+                    num(p.x()) + ", " + num(p.y()) + ") lies outside the site " + site);
       }
     }
   }
-  const double side_px = std::ceil(static_cast<double>(site_m.sizes().maxCoeff()) / aerial_resolution_m - 1e-6);
+  const double side_px =
+      std::ceil(static_cast<double>(site_m.sizes().maxCoeff()) / aerial_resolution_m - 1e-6);
   if (!(side_px <= kMaxMapSide_px)) {
-    return fail("aerial.resolution_m: the site " + site + " at " + num(aerial_resolution_m) + " m/px is a map of " +
-                num(side_px) + " px a side, more than the limit of " + std::to_string(kMaxMapSide_px) +
-                " (use a coarser resolution_m)");
+    return fail("aerial.resolution_m: the site " + site + " at " + num(aerial_resolution_m) +
+                " m/px is a map of " + num(side_px) + " px a side, more than the limit of " +
+                std::to_string(kMaxMapSide_px) + " (use a coarser resolution_m)");
   }
   return true;
 }
 
 bool SimulationConfig::IsValid(std::string* why) const {
-  auto fail = [why](const std::string& m) { if (why) *why = m; return false; };
+  auto fail = [why](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
   std::string sub;
   if (scene_file.empty() && !generator.IsValid(&sub)) return fail("scene.generate: " + sub);
   if (scene_file.empty() && generator.num_vehicles > kMaxGeneratedVehicles)
-    return fail("scene.generate.num_vehicles must be in [0, " + std::to_string(kMaxGeneratedVehicles) + "]");
+    return fail("scene.generate.num_vehicles must be in [0, " +
+                std::to_string(kMaxGeneratedVehicles) + "]");
   if (scene_file.empty() && generator.num_containers > kMaxGeneratedContainers)
-    return fail("scene.generate.num_containers must be in [0, " + std::to_string(kMaxGeneratedContainers) + "]");
-  if (waypoints_m.empty() && !(street_route_length_m > 0.0 && street_route_length_m <= kMaxRouteLength_m))
+    return fail("scene.generate.num_containers must be in [0, " +
+                std::to_string(kMaxGeneratedContainers) + "]");
+  if (waypoints_m.empty() &&
+      !(street_route_length_m > 0.0 && street_route_length_m <= kMaxRouteLength_m))
     return fail("route.streets.length_m must be in (0, " + num(kMaxRouteLength_m) + "]");
   if (waypoints_m.size() > kMaxRouteWaypoints)
-    return fail("route.waypoints_m has " + std::to_string(waypoints_m.size()) + " waypoints, more than the limit of " +
-                std::to_string(kMaxRouteWaypoints));
+    return fail("route.waypoints_m has " + std::to_string(waypoints_m.size()) +
+                " waypoints, more than the limit of " + std::to_string(kMaxRouteWaypoints));
   for (std::size_t i = 0; i < waypoints_m.size(); ++i) {
-    if (!waypoints_m[i].allFinite()) return fail("route.waypoints_m[" + std::to_string(i) + "] is not finite");
+    if (!waypoints_m[i].allFinite())
+      return fail("route.waypoints_m[" + std::to_string(i) + "] is not finite");
   }
   if (!waypoints_m.empty() && !(planned_route_length_m() <= kMaxRouteLength_m))
-    return fail("route.waypoints_m: the route is " + num(planned_route_length_m()) + " m long, more than the limit of " +
-                num(kMaxRouteLength_m) + " m");
+    return fail("route.waypoints_m: the route is " + num(planned_route_length_m()) +
+                " m long, more than the limit of " + num(kMaxRouteLength_m) + " m");
   if (!(speed_mps > 0.0 && speed_mps <= 10.0)) return fail("route.speed_mps must be in (0, 10]");
   if (!(corner_radius_m >= 0.0 && corner_radius_m <= kMaxCornerRadius_m))
     return fail("route.corner_radius_m must be in [0, " + num(kMaxCornerRadius_m) + "]");
-  if (!(frame_period_s >= 0.05 && frame_period_s <= 60.0)) return fail("frames.period_s must be in [0.05, 60]");
+  if (!(frame_period_s >= 0.05 && frame_period_s <= 60.0))
+    return fail("frames.period_s must be in [0.05, 60]");
   if (faults.size() > kMaxFaults)
-    return fail("faults: " + std::to_string(faults.size()) + " faults, more than the limit of " + std::to_string(kMaxFaults));
+    return fail("faults: " + std::to_string(faults.size()) + " faults, more than the limit of " +
+                std::to_string(kMaxFaults));
   std::size_t all_waypoints = waypoints_m.size();
   for (std::size_t i = 0; i < faults.size(); ++i) {
     std::string key;
-    if (!faults[i].IsValid(&sub, &key)) return fail("faults[" + std::to_string(i) + "]." + key + " " + sub);
+    if (!faults[i].IsValid(&sub, &key))
+      return fail("faults[" + std::to_string(i) + "]." + key + " " + sub);
     all_waypoints += faults[i].waypoints_m.size();
   }
   if (all_waypoints > kMaxRouteWaypoints)
     return fail("faults: the route and the kidnaps' routes have " + std::to_string(all_waypoints) +
                 " waypoints, more than the limit of " + std::to_string(kMaxRouteWaypoints));
-  const bool kidnapped = std::any_of(faults.begin(), faults.end(), [](const Fault& f) { return f.type == FaultType::kKidnap; });
+  const bool kidnapped = std::any_of(faults.begin(), faults.end(),
+                                     [](const Fault& f) { return f.type == FaultType::kKidnap; });
   if (planned_frames() > kMaxFrames && !kidnapped)
-    return fail("frames: the route gives " + std::to_string(planned_frames()) + " frames (" + num(planned_route_length_m()) +
-                " m / route.speed_mps / frames.period_s + 1), more than the limit of " + std::to_string(kMaxFrames));
+    return fail("frames: the route gives " + std::to_string(planned_frames()) + " frames (" +
+                num(planned_route_length_m()) +
+                " m / route.speed_mps / frames.period_s + 1), more than the limit of " +
+                std::to_string(kMaxFrames));
   if (planned_frames() > kMaxFrames)
-    return fail("frames: the mission gives " + std::to_string(planned_frames()) + " frames (" + num(planned_duration_s()) +
-                " s with the kidnaps' routes / frames.period_s + 1), more than the limit of " + std::to_string(kMaxFrames));
+    return fail("frames: the mission gives " + std::to_string(planned_frames()) + " frames (" +
+                num(planned_duration_s()) +
+                " s with the kidnaps' routes / frames.period_s + 1), more than the limit of " +
+                std::to_string(kMaxFrames));
   if (!faults.empty()) {
     double first_route_s = street_route_length_m / speed_mps;
     if (!waypoints_m.empty()) {
@@ -151,40 +173,54 @@ bool SimulationConfig::IsValid(std::string* why) const {
         return fail(std::string("route.waypoints_m: ") + e.what());
       }
     }
-    if (!check_faults(faults, first_route_s, speed_mps, corner_radius_m, frame_period_s, kMaxFrames, &sub)) return fail(sub);
+    if (!check_faults(faults, first_route_s, speed_mps, corner_radius_m, frame_period_s, kMaxFrames,
+                      &sub))
+      return fail(sub);
   }
   if (!lidar.IsValid(&sub)) return fail("lidar: " + sub);
   if (!(lidar.max_range_m <= kMaxLidarRange_m))
-    return fail("lidar.max_range_m must be <= " + num(kMaxLidarRange_m) + " (an HDL-32E packet's range field: 65535 x 2 mm)");
+    return fail("lidar.max_range_m must be <= " + num(kMaxLidarRange_m) +
+                " (an HDL-32E packet's range field: 65535 x 2 mm)");
   if (!(lidar.range_noise_sigma_m <= kMaxRangeNoise_m))
     return fail("lidar.range_noise_sigma_m must be in [0, " + num(kMaxRangeNoise_m) + "]");
   if (!slam.IsValid(&sub)) return fail("slam: " + sub);
   if (!gps.IsValid(&sub)) return fail("gps: " + sub);
   if (!dem.IsValid(&sub)) return fail("aerial.dem: " + sub);
-  if (!(aerial_resolution_m >= 0.05 && aerial_resolution_m <= 5.0)) return fail("aerial.resolution_m must be in [0.05, 5]");
+  if (!(aerial_resolution_m >= 0.05 && aerial_resolution_m <= 5.0))
+    return fail("aerial.resolution_m must be in [0.05, 5]");
   if (!flight_appearance.IsValid(&sub)) return fail("flight: " + sub);
   if (!mission_appearance.IsValid(&sub)) return fail("mission: " + sub);
   if (!changes.IsValid(&sub)) return fail("changes: " + sub);
   if (changes.add_count > kMaxAddedObstacles)
     return fail("changes.add must be in [0, " + std::to_string(kMaxAddedObstacles) + "]");
-  if (changes.move_count > static_cast<int>(kMaxSceneObjects) || changes.remove_count > static_cast<int>(kMaxSceneObjects))
-    return fail("changes.move and changes.remove must be in [0, " + std::to_string(kMaxSceneObjects) + "]");
+  if (changes.move_count > static_cast<int>(kMaxSceneObjects) ||
+      changes.remove_count > static_cast<int>(kMaxSceneObjects))
+    return fail("changes.move and changes.remove must be in [0, " +
+                std::to_string(kMaxSceneObjects) + "]");
   if (changes.remove_ids.size() > kMaxSceneObjects)
-    return fail("changes.remove_ids has more than " + std::to_string(kMaxSceneObjects) + " entries");
+    return fail("changes.remove_ids has more than " + std::to_string(kMaxSceneObjects) +
+                " entries");
   if (!georeference.IsValid(&sub)) return fail("georeference: " + sub);
   if (!actors.IsValid(&sub)) return fail("actors." + sub);
-  if (write_scans_all && !lidar_continuous) return fail("lidar.scans_all needs lidar.continuous: true");
+  if (write_scans_all && !lidar_continuous)
+    return fail("lidar.scans_all needs lidar.continuous: true");
   if (lidar_continuous && frame_period_s < hdl32e_revolution_duration_s(lidar.rotation_hz))
-    return fail("lidar.continuous: frames.period_s must be at least one revolution (1 / lidar.rotation_hz)");
+    return fail(
+        "lidar.continuous: frames.period_s must be at least one revolution (1 / "
+        "lidar.rotation_hz)");
   const PinholeCamera& k = robot.camera;
-  const std::string sides = "[" + std::to_string(kMinImageSide_px) + ", " + std::to_string(kMaxImageSide_px) + "]";
-  if (k.width_px < kMinImageSide_px || k.width_px > kMaxImageSide_px) return fail("camera.width_px must be in " + sides);
-  if (k.height_px < kMinImageSide_px || k.height_px > kMaxImageSide_px) return fail("camera.height_px must be in " + sides);
-  if (!(k.fx_px > 0) || !(k.fy_px > 0) || !std::isfinite(k.fx_px) || !std::isfinite(k.fy_px) || !std::isfinite(k.cx_px) ||
-      !std::isfinite(k.cy_px))
+  const std::string sides =
+      "[" + std::to_string(kMinImageSide_px) + ", " + std::to_string(kMaxImageSide_px) + "]";
+  if (k.width_px < kMinImageSide_px || k.width_px > kMaxImageSide_px)
+    return fail("camera.width_px must be in " + sides);
+  if (k.height_px < kMinImageSide_px || k.height_px > kMaxImageSide_px)
+    return fail("camera.height_px must be in " + sides);
+  if (!(k.fx_px > 0) || !(k.fy_px > 0) || !std::isfinite(k.fx_px) || !std::isfinite(k.fy_px) ||
+      !std::isfinite(k.cx_px) || !std::isfinite(k.cy_px))
     return fail("camera intrinsics out of range (fx_px, fy_px > 0, all finite)");
   if (scene_file.empty()) {
-    const Eigen::AlignedBox2f site(Eigen::Vector2f::Zero(), Eigen::Vector2f::Constant(generator.size_m));
+    const Eigen::AlignedBox2f site(Eigen::Vector2f::Zero(),
+                                   Eigen::Vector2f::Constant(generator.size_m));
     if (!fits_site(site, &sub)) return fail(sub);
   }
   return true;
@@ -205,10 +241,13 @@ SceneAndStreets load_or_generate(const SimulationConfig& config) {
   return {load_scene(config.scene_file), load_streets(config.scene_file)};
 }
 
-std::vector<Eigen::Vector2d> plan_route(const SimulationConfig& config, const std::optional<StreetNetwork>& streets) {
+std::vector<Eigen::Vector2d> plan_route(const SimulationConfig& config,
+                                        const std::optional<StreetNetwork>& streets) {
   if (!config.waypoints_m.empty()) return config.waypoints_m;
-  if (!streets) throw std::invalid_argument("route: the scene has no street network; give route.waypoints_m");
-  return random_street_route(streets->nodes_m, streets->edges, config.street_route_length_m, config.route_seed);
+  if (!streets)
+    throw std::invalid_argument("route: the scene has no street network; give route.waypoints_m");
+  return random_street_route(streets->nodes_m, streets->edges, config.street_route_length_m,
+                             config.route_seed);
 }
 
 // Height of the ground under xy (the robot drives on roads on the terrain and on raised ground a
@@ -216,8 +255,9 @@ std::vector<Eigen::Vector2d> plan_route(const SimulationConfig& config, const st
 double ground_z(const Raycaster& raycaster, const Terrain& terrain, const Eigen::Vector2d& xy) {
   const double h = terrain.height(xy);
   const float top = static_cast<float>(h) + 0.5f;
-  const auto hit = raycaster.intersect(Eigen::Vector3f(static_cast<float>(xy.x()), static_cast<float>(xy.y()), top),
-                                       Eigen::Vector3f(0.0f, 0.0f, -1.0f), 2.0f);
+  const auto hit = raycaster.intersect(
+      Eigen::Vector3f(static_cast<float>(xy.x()), static_cast<float>(xy.y()), top),
+      Eigen::Vector3f(0.0f, 0.0f, -1.0f), 2.0f);
   return hit ? static_cast<double>(top) - hit->range_m : h;
 }
 
@@ -234,11 +274,13 @@ std::string fixed(double value, int decimals) {
 void emit_string(YAML::Emitter& y, const std::string& s) {
   bool plain = !s.empty() && (std::isalpha(static_cast<unsigned char>(s[0])) || s[0] == '_');
   for (const char ch : s) {
-    plain = plain && (std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-' || ch == '.');
+    plain = plain &&
+            (std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-' || ch == '.');
   }
   std::string lower;
   for (const char ch : s) lower += static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-  for (const char* word : {"true", "false", "yes", "no", "on", "off", "y", "n", "null", "nan", "inf"}) {
+  for (const char* word :
+       {"true", "false", "yes", "no", "on", "off", "y", "n", "null", "nan", "inf"}) {
     plain = plain && lower != word;
   }
   if (!plain) y << YAML::DoubleQuoted;
@@ -246,17 +288,19 @@ void emit_string(YAML::Emitter& y, const std::string& s) {
 }
 
 std::string emitted(const YAML::Emitter& y, const char* file) {
-  if (!y.good()) throw std::runtime_error(std::string(file) + ": YAML emitter error: " + y.GetLastError());
+  if (!y.good())
+    throw std::runtime_error(std::string(file) + ": YAML emitter error: " + y.GetLastError());
   return std::string(y.c_str()) + "\n";
 }
 
 void emit_transform(YAML::Emitter& y, const char* name, const Eigen::Isometry3d& T) {
   const Eigen::Quaterniond q(T.linear());
   y << YAML::Key << name << YAML::Value << YAML::Flow << YAML::BeginMap;
-  y << YAML::Key << "translation_m" << YAML::Value << YAML::Flow << YAML::BeginSeq << fixed(T.translation().x(), 4)
-    << fixed(T.translation().y(), 4) << fixed(T.translation().z(), 4) << YAML::EndSeq;
-  y << YAML::Key << "rotation_xyzw" << YAML::Value << YAML::Flow << YAML::BeginSeq << fixed(q.x(), 7) << fixed(q.y(), 7)
-    << fixed(q.z(), 7) << fixed(q.w(), 7) << YAML::EndSeq;
+  y << YAML::Key << "translation_m" << YAML::Value << YAML::Flow << YAML::BeginSeq
+    << fixed(T.translation().x(), 4) << fixed(T.translation().y(), 4)
+    << fixed(T.translation().z(), 4) << YAML::EndSeq;
+  y << YAML::Key << "rotation_xyzw" << YAML::Value << YAML::Flow << YAML::BeginSeq
+    << fixed(q.x(), 7) << fixed(q.y(), 7) << fixed(q.z(), 7) << fixed(q.w(), 7) << YAML::EndSeq;
   y << YAML::EndMap;
 }
 
@@ -269,13 +313,17 @@ std::string calibration_yaml(const SimulationConfig& config) {
     emit_transform(y, "T_base_camera", config.robot.T_base_camera);
     y << YAML::Key << "camera" << YAML::Value << YAML::Flow << YAML::BeginMap;
     y << YAML::Key << "model" << YAML::Value << "pinhole";
-    y << YAML::Key << "width_px" << YAML::Value << k.width_px << YAML::Key << "height_px" << YAML::Value << k.height_px;
-    y << YAML::Key << "fx_px" << YAML::Value << fixed(k.fx_px, 4) << YAML::Key << "fy_px" << YAML::Value << fixed(k.fy_px, 4);
-    y << YAML::Key << "cx_px" << YAML::Value << fixed(k.cx_px, 4) << YAML::Key << "cy_px" << YAML::Value << fixed(k.cy_px, 4);
+    y << YAML::Key << "width_px" << YAML::Value << k.width_px << YAML::Key << "height_px"
+      << YAML::Value << k.height_px;
+    y << YAML::Key << "fx_px" << YAML::Value << fixed(k.fx_px, 4) << YAML::Key << "fy_px"
+      << YAML::Value << fixed(k.fy_px, 4);
+    y << YAML::Key << "cx_px" << YAML::Value << fixed(k.cx_px, 4) << YAML::Key << "cy_px"
+      << YAML::Value << fixed(k.cy_px, 4);
     y << YAML::EndMap;
   }
-  y << YAML::Key << "lidar" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "model" << YAML::Value
-    << "HDL-32E" << YAML::Key << "rotation_hz" << YAML::Value << num(config.lidar.rotation_hz) << YAML::EndMap;
+  y << YAML::Key << "lidar" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "model"
+    << YAML::Value << "HDL-32E" << YAML::Key << "rotation_hz" << YAML::Value
+    << num(config.lidar.rotation_hz) << YAML::EndMap;
   y << YAML::EndMap;
   return emitted(y, "calibration.yaml");
 }
@@ -285,7 +333,9 @@ const char* season_name(Season s) {
 }
 
 const char* change_kind_name(SceneChange::Kind k) {
-  return k == SceneChange::Kind::kMoved ? "moved" : k == SceneChange::Kind::kRemoved ? "removed" : "added";
+  return k == SceneChange::Kind::kMoved     ? "moved"
+         : k == SceneChange::Kind::kRemoved ? "removed"
+                                            : "added";
 }
 
 void emit_appearance(YAML::Emitter& y, const char* key, const Appearance& a) {
@@ -294,8 +344,9 @@ void emit_appearance(YAML::Emitter& y, const char* key, const Appearance& a) {
   y << YAML::Key << "sun_azimuth_deg" << YAML::Value << fixed(a.sun_azimuth_deg, 1);
   y << YAML::Key << "sun_elevation_deg" << YAML::Value << fixed(a.sun_elevation_deg, 1);
   y << YAML::Key << "overcast" << YAML::Value << fixed(a.overcast, 2);
-  y << YAML::Key << "colour_gain" << YAML::Value << YAML::Flow << YAML::BeginSeq << fixed(a.colour_gain.x(), 3)
-    << fixed(a.colour_gain.y(), 3) << fixed(a.colour_gain.z(), 3) << YAML::EndSeq;
+  y << YAML::Key << "colour_gain" << YAML::Value << YAML::Flow << YAML::BeginSeq
+    << fixed(a.colour_gain.x(), 3) << fixed(a.colour_gain.y(), 3) << fixed(a.colour_gain.z(), 3)
+    << YAML::EndSeq;
   y << YAML::EndMap;
 }
 
@@ -313,10 +364,10 @@ std::string changes_yaml(const SimulationConfig& config, const std::vector<Scene
     emit_string(y, c.id);
     y << YAML::Key << "mesh" << YAML::Value;
     emit_string(y, c.mesh);
-    y << YAML::Key << "from_m" << YAML::Value << YAML::Flow << YAML::BeginSeq << fixed(c.from_m.x(), 3)
-      << fixed(c.from_m.y(), 3) << YAML::EndSeq;
-    y << YAML::Key << "to_m" << YAML::Value << YAML::Flow << YAML::BeginSeq << fixed(c.to_m.x(), 3) << fixed(c.to_m.y(), 3)
-      << YAML::EndSeq;
+    y << YAML::Key << "from_m" << YAML::Value << YAML::Flow << YAML::BeginSeq
+      << fixed(c.from_m.x(), 3) << fixed(c.from_m.y(), 3) << YAML::EndSeq;
+    y << YAML::Key << "to_m" << YAML::Value << YAML::Flow << YAML::BeginSeq << fixed(c.to_m.x(), 3)
+      << fixed(c.to_m.y(), 3) << YAML::EndSeq;
     y << YAML::Key << "yaw_deg" << YAML::Value << fixed(c.yaw_rad * 180.0 / M_PI, 2);
     y << YAML::EndMap;
   }
@@ -362,12 +413,16 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   report("scene", 0, 1);
   const SceneAndStreets base = load_or_generate(config);
   if (!config.fits_site(base.scene.bounds_m, &why)) {
-    throw std::invalid_argument(why + (config.scene_file.empty() ? "" : " (bounds_m of " + config.scene_file.string() + ")"));
+    throw std::invalid_argument(why + (config.scene_file.empty()
+                                           ? ""
+                                           : " (bounds_m of " + config.scene_file.string() + ")"));
   }
-  const ChangedScene mission = apply_structural_changes(base.scene, config.changes, base.streets ? &*base.streets : nullptr);
+  const ChangedScene mission =
+      apply_structural_changes(base.scene, config.changes, base.streets ? &*base.streets : nullptr);
   if (mission.scene.objects.size() > kMaxSceneObjects) {
     throw std::invalid_argument("scene: " + std::to_string(mission.scene.objects.size()) +
-                                " objects after the changes, more than the limit of " + std::to_string(kMaxSceneObjects));
+                                " objects after the changes, more than the limit of " +
+                                std::to_string(kMaxSceneObjects));
   }
   const FlatScene flight_flat = flatten(base.scene);
   const FlatScene mission_flat = flatten(mission.scene);
@@ -378,8 +433,9 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
 
   // The UAV flight's products (T0).
   report("aerial", 0, 1);
-  const AerialProducts aerial = render_aerial(flight_flat, config.flight_appearance, config.aerial_resolution_m,
-                                              config.dem, hash_combine(config.seed, 0xAE01));
+  const AerialProducts aerial =
+      render_aerial(flight_flat, config.flight_appearance, config.aerial_resolution_m, config.dem,
+                    hash_combine(config.seed, 0xAE01));
   write_image(out.path("sensor/aerial/orthophoto.png"), aerial.orthophoto);
   write_image(out.path("sensor/aerial/dem.tiff"), aerial.dem_m);
   write_map_yaml(out.path("sensor/aerial/map.yaml"), aerial.grid);
@@ -390,15 +446,17 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
 
   // The mission (T1): the route, and after each kidnap the kidnap's route (faults.hpp).
   const Route route(plan_route(config, base.streets), config.speed_mps, config.corner_radius_m);
-  if (!check_faults(config.faults, route.duration_s(), config.speed_mps, config.corner_radius_m, config.frame_period_s,
-                    kMaxFrames, &why)) {
-    throw std::invalid_argument(why + (config.waypoints_m.empty() ? " (with the driven street route of " +
-                                                                        num(route.length_m()) + " m)"
-                                                                  : ""));
+  if (!check_faults(config.faults, route.duration_s(), config.speed_mps, config.corner_radius_m,
+                    config.frame_period_s, kMaxFrames, &why)) {
+    throw std::invalid_argument(
+        why + (config.waypoints_m.empty()
+                   ? " (with the driven street route of " + num(route.length_m()) + " m)"
+                   : ""));
   }
   const MissionMotion motion(route, config.faults, config.speed_mps, config.corner_radius_m);
   summary.route_length_m = motion.length_m();
-  std::vector<double> times = mission_frame_times(motion.duration_s(), config.frame_period_s, kMaxFrames);
+  std::vector<double> times =
+      mission_frame_times(motion.duration_s(), config.frame_period_s, kMaxFrames);
   // The continuous stream: frame k is revolution round(t_k / revolution), its time that
   // revolution's start, so that the frames are a subset of the stream.
   const double revolution_s = hdl32e_revolution_duration_s(config.lidar.rotation_hz);
@@ -411,7 +469,8 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   }
   auto T_world_base = [&](double t) {
     const Pose2 pose = motion.at_time(t);
-    return to_isometry3(pose, ground_z(raycaster, base.scene.terrain, pose.position_m), base.scene.terrain.gradient(pose.position_m));
+    return to_isometry3(pose, ground_z(raycaster, base.scene.terrain, pose.position_m),
+                        base.scene.terrain.gradient(pose.position_m));
   };
   auto active = [&](FaultType type, double t) -> const Fault* {
     for (const Fault& f : config.faults) {
@@ -421,7 +480,8 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   };
   std::vector<FaultRecord> records(config.faults.size());
   for (std::size_t i = 0; i < config.faults.size(); ++i) {
-    fault_frames(config.faults[i], times, &records[i].first_frame, &records[i].last_frame);  // check_faults: there is one
+    fault_frames(config.faults[i], times, &records[i].first_frame,
+                 &records[i].last_frame);  // check_faults: there is one
     if (config.faults[i].type == FaultType::kKidnap) {
       const std::size_t leg = motion.leg_at(config.faults[i].t_s);
       records[i].before = motion.leg_pose(leg - 1, config.faults[i].t_s);
@@ -435,26 +495,38 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   std::optional<Actors> actors;
   MovingInstances moving_instances;
   if (config.actors.any()) {
-    if (!base.streets) throw std::invalid_argument("actors: the scene has no streets for them (a scene file without streets)");
-    actors.emplace(config.actors, *base.streets, config.generator.sidewalk_width_m, motion.duration_s() + 1.0,
-                   hash_combine(config.seed, 0xAC7025), static_cast<std::uint16_t>(mission.scene.objects.size() + 1),
-                   [&raycaster, &base](const Eigen::Vector2d& xy) { return ground_z(raycaster, base.scene.terrain, xy); });
+    if (!base.streets)
+      throw std::invalid_argument(
+          "actors: the scene has no streets for them (a scene file without streets)");
+    actors.emplace(config.actors, *base.streets, config.generator.sidewalk_width_m,
+                   motion.duration_s() + 1.0, hash_combine(config.seed, 0xAC7025),
+                   static_cast<std::uint16_t>(mission.scene.objects.size() + 1),
+                   [&raycaster, &base](const Eigen::Vector2d& xy) {
+                     return ground_z(raycaster, base.scene.terrain, xy);
+                   });
     moving_instances.first_instance = actors->first_instance();
-    for (std::size_t a = 0; a < actors->size(); ++a) moving_instances.kitti_id.push_back(actor_kitti_id(actors->kind(a)));
+    for (std::size_t a = 0; a < actors->size(); ++a)
+      moving_instances.kitti_id.push_back(actor_kitti_id(actors->kind(a)));
   }
   MovingRaycaster moving;
   // One revolution starting at t0 (noise stream `index`), with the actors where they are at
   // each firing's time and the occlusion fault applied; *occluded gets the truck's points.
   auto lidar_scan = [&](double t_rev, std::uint64_t index, std::size_t* occluded) {
-    auto T_world_lidar = [&](double t) { return Eigen::Isometry3f((T_world_base(t) * config.robot.T_base_lidar).cast<float>()); };
+    auto T_world_lidar = [&](double t) {
+      return Eigen::Isometry3f((T_world_base(t) * config.robot.T_base_lidar).cast<float>());
+    };
     if (actors) {
       const Eigen::Vector2d centre = T_world_lidar(t_rev).translation().head<2>().cast<double>();
-      moving.commit(actors->moving_triangles(t_rev, t_rev + revolution_s, 5, centre, config.lidar.max_range_m));
+      moving.commit(actors->moving_triangles(t_rev, t_rev + revolution_s, 5, centre,
+                                             config.lidar.max_range_m));
     }
-    LidarScan scan = simulate_revolution(raycaster, T_world_lidar, t_rev, config.lidar, config.seed, index,
-                                         Hdl32eTracing::kPacket16, actors ? &moving : nullptr);
+    LidarScan scan =
+        simulate_revolution(raycaster, T_world_lidar, t_rev, config.lidar, config.seed, index,
+                            Hdl32eTracing::kPacket16, actors ? &moving : nullptr);
     if (const Fault* occlusion = active(FaultType::kLidarOcclusion, t_rev)) {
-      const std::size_t n = occlude_scan(scan, *occlusion, config.robot.T_base_lidar.translation().z(), config.lidar, config.seed, index);
+      const std::size_t n =
+          occlude_scan(scan, *occlusion, config.robot.T_base_lidar.translation().z(), config.lidar,
+                       config.seed, index);
       if (occluded != nullptr) *occluded += n;
     }
     return scan;
@@ -491,20 +563,23 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
           const std::string all = "scans_all/" + frame_name(r) + ".pcd";
           write_pcd(out.path("sensor/" + all), scan);
           char row[96];
-          std::snprintf(row, sizeof row, "%llu,%.6f,%s\n", static_cast<unsigned long long>(r), t_rev, all.c_str());
+          std::snprintf(row, sizeof row, "%llu,%.6f,%s\n", static_cast<unsigned long long>(r),
+                        t_rev, all.c_str());
           scans_all_csv << row;
         }
         if (!frame) continue;
         scan_name = "scans/" + name + ".pcd";
         write_pcd(out.path("sensor/" + scan_name), scan);
-        write_semantickitti_labels(out.path("truth/labels/" + name + ".label"), scan, actors ? &moving_instances : nullptr);
+        write_semantickitti_labels(out.path("truth/labels/" + name + ".label"), scan,
+                                   actors ? &moving_instances : nullptr);
         summary.num_points += scan.points.size();
       }
     } else if (!active(FaultType::kLidarBlackout, t_k)) {
       const LidarScan scan = lidar_scan(t_k, k, occluded);
       scan_name = "scans/" + name + ".pcd";
       write_pcd(out.path("sensor/" + scan_name), scan);
-      write_semantickitti_labels(out.path("truth/labels/" + name + ".label"), scan, actors ? &moving_instances : nullptr);
+      write_semantickitti_labels(out.path("truth/labels/" + name + ".label"), scan,
+                                 actors ? &moving_instances : nullptr);
       if (pcap) pcap->write(scan, config.lidar.rotation_hz);
       summary.num_points += scan.points.size();
     }
@@ -516,22 +591,25 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
         char row[200];
         std::snprintf(row, sizeof row, "%zu,%.6f,%u,%s,%u,%.3f,%.3f,%.3f,%.4f,%.3f\n", k, t_k,
                       static_cast<unsigned>(actors->instance(a)), actor_kind_name(actors->kind(a)),
-                      static_cast<unsigned>(actor_kitti_id(actors->kind(a))), T.translation().x(), T.translation().y(),
-                      T.translation().z(), actors->pose(a, t_k).yaw_rad, actors->speed_mps(a));
+                      static_cast<unsigned>(actor_kitti_id(actors->kind(a))), T.translation().x(),
+                      T.translation().y(), T.translation().z(), actors->pose(a, t_k).yaw_rad,
+                      actors->speed_mps(a));
         actors_csv << row;
       }
     }
     std::string image_name;  // empty without a camera or in a camera_blackout
     if (camera && !active(FaultType::kCameraBlackout, t_k)) {
       if (actors) camera->set_moving(actors->flat_at(t_k));
-      const CameraImage image = camera->render_camera(T_wb * config.robot.T_base_camera, config.robot.camera);
+      const CameraImage image =
+          camera->render_camera(T_wb * config.robot.T_base_camera, config.robot.camera);
       image_name = "images/" + name + ".png";
       write_image(out.path("sensor/" + image_name), image.rgb);
       write_image(out.path("truth/images/" + name + "_label.png"), image.labels);
       write_image(out.path("truth/images/" + name + "_depth.tiff"), image.depth_m);
     }
     char row[160];
-    std::snprintf(row, sizeof row, "%zu,%.6f,%s,%s\n", k, t_k, scan_name.c_str(), image_name.c_str());
+    std::snprintf(row, sizeof row, "%zu,%.6f,%s,%s\n", k, t_k, scan_name.c_str(),
+                  image_name.c_str());
     frames_csv << row;
   }
   if (pcap) pcap->close();
@@ -540,9 +618,10 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
 
   // Trajectories: GPS-free SLAM (sensor), truth and GPS (truth).
   report("write", 0, 1);
-  const std::vector<Pose2> slam =
-      simulate_slam(motion, times, config.faults, config.slam, hash_combine(config.seed, 0x51A), &records);
-  const std::vector<Eigen::Vector2d> gps = simulate_gps(motion, times, config.gps, hash_combine(config.seed, 0x695));
+  const std::vector<Pose2> slam = simulate_slam(motion, times, config.faults, config.slam,
+                                                hash_combine(config.seed, 0x51A), &records);
+  const std::vector<Eigen::Vector2d> gps =
+      simulate_gps(motion, times, config.gps, hash_combine(config.seed, 0x695));
   std::vector<StampedPose3> slam_poses, gps_fixes;
   for (std::size_t k = 0; k < times.size(); ++k) {
     slam_poses.push_back({times[k], to_isometry3(slam[k])});
@@ -561,10 +640,12 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   if (actors) write_text(out.path("truth/actors.csv"), actors_csv.str());
   if (config.write_scans_all) write_text(out.path("sensor/scans_all.csv"), scans_all_csv.str());
   write_text(out.path("truth/faults.yaml"), faults_yaml(config.faults, records));
-  write_text(out.path("dataset.yaml"), dataset_yaml(config, times.size(), motion.length_m(), summary.num_triangles));
+  write_text(out.path("dataset.yaml"),
+             dataset_yaml(config, times.size(), motion.length_m(), summary.num_triangles));
   out.commit();
   report("write", 1, 1);
-  summary.seconds_total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  summary.seconds_total =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;
 }
 

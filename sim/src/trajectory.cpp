@@ -36,7 +36,8 @@ Eigen::Isometry3d to_isometry3(const Pose2& pose, double z_m) {
   return T;
 }
 
-Eigen::Isometry3d to_isometry3(const Pose2& pose, double z_m, const Eigen::Vector2d& ground_gradient) {
+Eigen::Isometry3d to_isometry3(const Pose2& pose, double z_m,
+                               const Eigen::Vector2d& ground_gradient) {
   if (ground_gradient.isZero(0.0)) return to_isometry3(pose, z_m);
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = rotation_on_slope(ground_gradient, pose.yaw_rad);
@@ -47,17 +48,20 @@ Eigen::Isometry3d to_isometry3(const Pose2& pose, double z_m, const Eigen::Vecto
 Route::Route(std::vector<Eigen::Vector2d> waypoints_m, double speed_mps, double corner_radius_m)
     : speed_mps_(speed_mps) {
   if (waypoints_m.size() > kMaxRouteWaypoints) {
-    throw std::invalid_argument("a route has at most " + std::to_string(kMaxRouteWaypoints) + " waypoints, not " +
-                                std::to_string(waypoints_m.size()));
+    throw std::invalid_argument("a route has at most " + std::to_string(kMaxRouteWaypoints) +
+                                " waypoints, not " + std::to_string(waypoints_m.size()));
   }
   const std::vector<Eigen::Vector2d> w = distinct(std::move(waypoints_m));
   if (w.size() < 2) throw std::invalid_argument("a route needs at least two distinct waypoints");
-  if (!(speed_mps > 0.0 && speed_mps < 50.0)) throw std::invalid_argument("route speed must be in (0, 50) m/s");
-  if (!(corner_radius_m >= 0.0) || !std::isfinite(corner_radius_m)) throw std::invalid_argument("corner radius must be finite and >= 0");
+  if (!(speed_mps > 0.0 && speed_mps < 50.0))
+    throw std::invalid_argument("route speed must be in (0, 50) m/s");
+  if (!(corner_radius_m >= 0.0) || !std::isfinite(corner_radius_m))
+    throw std::invalid_argument("corner radius must be finite and >= 0");
   double polyline_m = 0.0;
   for (std::size_t i = 0; i + 1 < w.size(); ++i) polyline_m += (w[i + 1] - w[i]).norm();
   if (!(polyline_m <= kMaxRouteLength_m)) {
-    throw std::invalid_argument("a route is at most " + std::to_string(static_cast<int>(kMaxRouteLength_m)) +
+    throw std::invalid_argument("a route is at most " +
+                                std::to_string(static_cast<int>(kMaxRouteLength_m)) +
                                 " m long, this one " + std::to_string(polyline_m) + " m");
   }
 
@@ -74,8 +78,10 @@ Route::Route(std::vector<Eigen::Vector2d> waypoints_m, double speed_mps, double 
       const Eigen::Vector2d next_dir = (w[i + 2] - w[i + 1]).normalized();
       const double turn = wrap_pi(std::atan2(next_dir.y(), next_dir.x()) - yaw);
       if (std::abs(turn) > 1e-6 && std::abs(turn) < M_PI - 1e-3) {
-        const double max_tangent = 0.5 * std::min((w[i + 1] - w[i]).norm(), (w[i + 2] - w[i + 1]).norm());
-        const double radius = std::min(corner_radius_m, max_tangent / std::tan(std::abs(turn) / 2.0));
+        const double max_tangent =
+            0.5 * std::min((w[i + 1] - w[i]).norm(), (w[i + 2] - w[i + 1]).norm());
+        const double radius =
+            std::min(corner_radius_m, max_tangent / std::tan(std::abs(turn) / 2.0));
         const double tangent = radius * std::tan(std::abs(turn) / 2.0);
         segment_end = w[i + 1] - tangent * dir;
         if (radius > 1e-6) {
@@ -107,7 +113,8 @@ Pose2 Route::at_distance(double s_m) const {
   if (pieces_.empty()) return {};
   s_m = std::clamp(s_m, 0.0, length_m_);
   const auto it = std::upper_bound(piece_start_m_.begin(), piece_start_m_.end(), s_m);
-  const std::size_t k = static_cast<std::size_t>(std::max<std::ptrdiff_t>(0, it - piece_start_m_.begin() - 1));
+  const std::size_t k =
+      static_cast<std::size_t>(std::max<std::ptrdiff_t>(0, it - piece_start_m_.begin() - 1));
   const Piece& p = pieces_[k];
   const double ds = std::min(s_m - piece_start_m_[k], p.length_m);
   Pose2 pose;
@@ -137,11 +144,13 @@ std::vector<Eigen::Vector2d> random_street_route(const std::vector<Eigen::Vector
   const int n = static_cast<int>(nodes_m.size());
   std::vector<std::vector<int>> adjacent(static_cast<std::size_t>(n));
   for (const auto& [a, b] : edges) {
-    if (a < 0 || b < 0 || a >= n || b >= n || a == b) throw std::invalid_argument("street graph has an invalid edge");
-    const Eigen::Vector2f d = nodes_m[static_cast<std::size_t>(a)] - nodes_m[static_cast<std::size_t>(b)];
+    if (a < 0 || b < 0 || a >= n || b >= n || a == b)
+      throw std::invalid_argument("street graph has an invalid edge");
+    const Eigen::Vector2f d =
+        nodes_m[static_cast<std::size_t>(a)] - nodes_m[static_cast<std::size_t>(b)];
     if (!d.allFinite() || !(d.norm() >= 0.01f)) {
-      throw std::invalid_argument("street graph edge " + std::to_string(a) + "-" + std::to_string(b) +
-                                  " is shorter than 1 cm or not finite");
+      throw std::invalid_argument("street graph edge " + std::to_string(a) + "-" +
+                                  std::to_string(b) + " is shorter than 1 cm or not finite");
     }
     adjacent[static_cast<std::size_t>(a)].push_back(b);
     adjacent[static_cast<std::size_t>(b)].push_back(a);
@@ -181,10 +190,15 @@ std::vector<Eigen::Vector2d> random_street_route(const std::vector<Eigen::Vector
 }
 
 bool SlamDriftConfig::IsValid(std::string* why) const {
-  auto fail = [why](const char* m) { if (why) *why = m; return false; };
+  auto fail = [why](const char* m) {
+    if (why) *why = m;
+    return false;
+  };
   if (!(std::abs(scale_error) < 0.5)) return fail("slam scale_error must be in (-0.5, 0.5)");
-  if (!(heading_walk_rad_per_sqrt_m >= 0.0 && heading_walk_rad_per_sqrt_m < 1.0)) return fail("slam heading_walk_rad_per_sqrt_m must be in [0, 1)");
-  if (!(position_noise_m_per_sqrt_m >= 0.0 && position_noise_m_per_sqrt_m < 10.0)) return fail("slam position_noise_m_per_sqrt_m must be in [0, 10)");
+  if (!(heading_walk_rad_per_sqrt_m >= 0.0 && heading_walk_rad_per_sqrt_m < 1.0))
+    return fail("slam heading_walk_rad_per_sqrt_m must be in [0, 1)");
+  if (!(position_noise_m_per_sqrt_m >= 0.0 && position_noise_m_per_sqrt_m < 10.0))
+    return fail("slam position_noise_m_per_sqrt_m must be in [0, 10)");
   return true;
 }
 
@@ -194,7 +208,10 @@ std::vector<Pose2> simulate_slam(const Route& route, const std::vector<double>& 
 }
 
 bool GpsConfig::IsValid(std::string* why) const {
-  auto fail = [why](const char* m) { if (why) *why = m; return false; };
+  auto fail = [why](const char* m) {
+    if (why) *why = m;
+    return false;
+  };
   if (!(sigma_m >= 0.0 && sigma_m < 100.0)) return fail("gps sigma_m must be in [0, 100)");
   if (!(correlation_time_s > 0.0)) return fail("gps correlation_time_s must be > 0");
   return true;

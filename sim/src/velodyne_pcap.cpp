@@ -8,11 +8,14 @@ namespace sim {
 namespace {
 
 constexpr std::size_t kEthernetBytes = 14, kIpv4Bytes = 20, kUdpBytes = 8;
-constexpr std::size_t kFrameBytes = kEthernetBytes + kIpv4Bytes + kUdpBytes + kVelodynePayloadBytes;  // 1248
+constexpr std::size_t kFrameBytes =
+    kEthernetBytes + kIpv4Bytes + kUdpBytes + kVelodynePayloadBytes;  // 1248
 constexpr std::uint8_t kSourceIp[4] = {192, 168, 1, 201};
 constexpr std::uint8_t kBroadcastIp[4] = {255, 255, 255, 255};
-constexpr std::uint8_t kSourceMac[6] = {0x60, 0x76, 0x88, 0x00, 0x00, 0x01};  // Velodyne's OUI 60:76:88
-constexpr std::uint8_t kReturnModeStrongest = 0x37, kReturnModeLast = 0x38, kReturnModeDual = 0x39, kProductHdl32e = 0x21;
+constexpr std::uint8_t kSourceMac[6] = {0x60, 0x76, 0x88,
+                                        0x00, 0x00, 0x01};  // Velodyne's OUI 60:76:88
+constexpr std::uint8_t kReturnModeStrongest = 0x37, kReturnModeLast = 0x38, kReturnModeDual = 0x39,
+                       kProductHdl32e = 0x21;
 
 void put_le16(std::uint8_t* p, std::uint32_t v) {
   p[0] = static_cast<std::uint8_t>(v);
@@ -29,7 +32,8 @@ void put_be16(std::uint8_t* p, std::uint32_t v) {
 
 // RFC 1071 ones' complement sum of big-endian 16-bit words (odd length padded with zero).
 std::uint32_t ones_sum(const std::uint8_t* p, std::size_t n, std::uint32_t sum = 0) {
-  for (std::size_t i = 0; i + 1 < n; i += 2) sum += static_cast<std::uint32_t>(p[i] << 8 | p[i + 1]);
+  for (std::size_t i = 0; i + 1 < n; i += 2)
+    sum += static_cast<std::uint32_t>(p[i] << 8 | p[i + 1]);
   if (n % 2 == 1) sum += static_cast<std::uint32_t>(p[n - 1] << 8);
   return sum;
 }
@@ -40,7 +44,8 @@ std::uint16_t fold(std::uint32_t sum) {
 
 // Mission time -> (Unix seconds, microseconds), rounded to the microsecond.
 void unix_time(double t_s, std::uint32_t& sec, std::uint32_t& usec) {
-  const auto us = static_cast<std::int64_t>(std::llround(t_s * 1e6)) + kVelodynePcapEpochUnix_s * 1000000;
+  const auto us =
+      static_cast<std::int64_t>(std::llround(t_s * 1e6)) + kVelodynePcapEpochUnix_s * 1000000;
   sec = static_cast<std::uint32_t>(us / 1000000);
   usec = static_cast<std::uint32_t>(us % 1000000);
 }
@@ -102,10 +107,10 @@ VelodynePcapWriter::VelodynePcapWriter(const std::filesystem::path& pcap) : path
   put_le32(header, 0xA1B2C3D4u);  // microsecond timestamps, written little-endian
   put_le16(header + 4, 2);
   put_le16(header + 6, 4);
-  put_le32(header + 8, 0);        // thiszone: UTC
-  put_le32(header + 12, 0);       // sigfigs
-  put_le32(header + 16, 65535);   // snaplen
-  put_le32(header + 20, 1);       // LINKTYPE_ETHERNET
+  put_le32(header + 8, 0);       // thiszone: UTC
+  put_le32(header + 12, 0);      // sigfigs
+  put_le32(header + 16, 65535);  // snaplen
+  put_le32(header + 20, 1);      // LINKTYPE_ETHERNET
   out_.write(reinterpret_cast<const char*>(header), sizeof header);
   if (!out_) throw std::runtime_error(pcap.string() + ": write failed");
   pending_.reserve(kVelodyneBlocksPerPacket);
@@ -120,14 +125,19 @@ VelodynePcapWriter::~VelodynePcapWriter() {
 
 void VelodynePcapWriter::write(const LidarScan& scan, double rotation_hz) {
   if (closed_) throw std::invalid_argument(path_.string() + ": write() after close()");
-  if (!(rotation_hz >= 5.0 && rotation_hz <= 20.0)) throw std::invalid_argument("rotation_hz must be in [5, 20]");
+  if (!(rotation_hz >= 5.0 && rotation_hz <= 20.0))
+    throw std::invalid_argument("rotation_hz must be in [5, 20]");
   const int num_firings = hdl32e_firings_per_revolution(rotation_hz);
   const bool dual = scan.return_mode == Hdl32eReturnMode::kDual;
-  if (mode_set_ && dual != dual_) throw std::invalid_argument(path_.string() + ": a scan of another return mode than the capture's");
+  if (mode_set_ && dual != dual_)
+    throw std::invalid_argument(path_.string() +
+                                ": a scan of another return mode than the capture's");
   if (!mode_set_) {
     mode_set_ = true;
     dual_ = dual;
-    return_mode_byte_ = dual ? kReturnModeDual : scan.return_mode == Hdl32eReturnMode::kLast ? kReturnModeLast : kReturnModeStrongest;
+    return_mode_byte_ = dual                                          ? kReturnModeDual
+                        : scan.return_mode == Hdl32eReturnMode::kLast ? kReturnModeLast
+                                                                      : kReturnModeStrongest;
     pending_.reserve(static_cast<std::size_t>(firings_per_packet()));
   }
 
@@ -147,15 +157,21 @@ void VelodynePcapWriter::write(const LidarScan& scan, double rotation_hz) {
     auto where = [i] { return "point " + std::to_string(i) + ": "; };  // only for an error
     if (p.ring >= kHdl32eNumLasers) throw std::invalid_argument(where() + "ring out of 0..31");
     const int laser = laser_of_ring[p.ring];
-    const double b_real = (static_cast<double>(p.time_s) - hdl32e_laser_time_s(0, laser)) / kHdl32eFiringCycle_s;
-    const long b = std::abs(b_real) < 1e9 ? static_cast<long>(std::floor(b_real + 0.5)) : -1;  // NaN: -1
-    if (!std::isfinite(b_real) || b < 0 || b >= num_firings || std::abs(b_real - static_cast<double>(b)) > 0.25)
-      throw std::invalid_argument(where() + "time_s is not on the firing grid of " + std::to_string(rotation_hz) + " Hz");
+    const double b_real =
+        (static_cast<double>(p.time_s) - hdl32e_laser_time_s(0, laser)) / kHdl32eFiringCycle_s;
+    const long b =
+        std::abs(b_real) < 1e9 ? static_cast<long>(std::floor(b_real + 0.5)) : -1;  // NaN: -1
+    if (!std::isfinite(b_real) || b < 0 || b >= num_firings ||
+        std::abs(b_real - static_cast<double>(b)) > 0.25)
+      throw std::invalid_argument(where() + "time_s is not on the firing grid of " +
+                                  std::to_string(rotation_hz) + " Hz");
     Firing& f = grid[static_cast<std::size_t>(b)];
     if (p.azimuth_centideg != f.azimuth_centideg)
-      throw std::invalid_argument(where() + "azimuth disagrees with its firing's (wrong rotation_hz?)");
+      throw std::invalid_argument(where() +
+                                  "azimuth disagrees with its firing's (wrong rotation_hz?)");
     const double units = static_cast<double>(p.range_m) / kVelodyneDistanceUnit_m;
-    if (!(units >= 0.5 && units < 65535.5)) throw std::invalid_argument(where() + "range not encodable in 2 mm units");
+    if (!(units >= 0.5 && units < 65535.5))
+      throw std::invalid_argument(where() + "range not encodable in 2 mm units");
     const auto l = static_cast<std::size_t>(laser);
     const auto d = static_cast<std::uint16_t>(units + 0.5);  // in [0.5, 65535.5): round half up
     if (!dual) {
@@ -163,11 +179,13 @@ void VelodynePcapWriter::write(const LidarScan& scan, double rotation_hz) {
       f.distance[l] = d;
       f.intensity[l] = encode_intensity(p.intensity);
     } else if ((p.returns & LidarPoint::kReturnLast) != 0) {
-      if (f.last_distance[l] != 0) throw std::invalid_argument(where() + "two last returns of one (firing, laser)");
+      if (f.last_distance[l] != 0)
+        throw std::invalid_argument(where() + "two last returns of one (firing, laser)");
       f.last_distance[l] = d;
       f.last_intensity[l] = encode_intensity(p.intensity);
     } else {
-      if (f.distance[l] != 0) throw std::invalid_argument(where() + "two strongest returns of one (firing, laser)");
+      if (f.distance[l] != 0)
+        throw std::invalid_argument(where() + "two strongest returns of one (firing, laser)");
       f.distance[l] = d;
       f.intensity[l] = encode_intensity(p.intensity);
     }
@@ -187,7 +205,8 @@ void VelodynePcapWriter::write(const LidarScan& scan, double rotation_hz) {
   }
   // A revolution that does not follow the last one in time (frames sampled from a longer run)
   // starts a new packet, so that every packet's firings are consecutive.
-  if (!pending_.empty() && std::abs(grid[0].t_s - (pending_.back().t_s + kHdl32eFiringCycle_s)) > 0.5e-6) {
+  if (!pending_.empty() &&
+      std::abs(grid[0].t_s - (pending_.back().t_s + kHdl32eFiringCycle_s)) > 0.5e-6) {
     pad_and_emit();
   }
   if (num_firings > 1) {
@@ -212,8 +231,10 @@ void VelodynePcapWriter::emit_packet() {
     block[1] = 0xEE;
     put_le16(block + 2, f.azimuth_centideg);
     for (int l = 0; l < kHdl32eNumLasers; ++l) {
-      put_le16(block + 4 + 3 * l, (last_block ? f.last_distance : f.distance)[static_cast<std::size_t>(l)]);
-      block[4 + 3 * l + 2] = (last_block ? f.last_intensity : f.intensity)[static_cast<std::size_t>(l)];
+      put_le16(block + 4 + 3 * l,
+               (last_block ? f.last_distance : f.distance)[static_cast<std::size_t>(l)]);
+      block[4 + 3 * l + 2] =
+          (last_block ? f.last_intensity : f.intensity)[static_cast<std::size_t>(l)];
     }
   }
   put_le32(payload + 1200, us_past_hour(pending_.front().t_s));
@@ -229,8 +250,11 @@ void VelodynePcapWriter::emit_packet() {
   put_le32(record + 8, static_cast<std::uint32_t>(kFrameBytes));
   put_le32(record + 12, static_cast<std::uint32_t>(kFrameBytes));
   out_.write(reinterpret_cast<const char*>(record), sizeof record);
-  out_.write(reinterpret_cast<const char*>(frame.data()), static_cast<std::streamsize>(frame.size()));
-  if (!out_) throw std::runtime_error(path_.string() + ": write failed at packet " + std::to_string(packets_));
+  out_.write(reinterpret_cast<const char*>(frame.data()),
+             static_cast<std::streamsize>(frame.size()));
+  if (!out_)
+    throw std::runtime_error(path_.string() + ": write failed at packet " +
+                             std::to_string(packets_));
   pending_.clear();
   ++packets_;
 }
@@ -240,7 +264,8 @@ void VelodynePcapWriter::pad_and_emit() {
   while (static_cast<int>(pending_.size()) < firings_per_packet()) {
     Firing pad;
     pad.t_s = pending_.back().t_s + kHdl32eFiringCycle_s;
-    pad.azimuth_centideg = static_cast<std::uint16_t>((pending_.back().azimuth_centideg + last_azimuth_step_) % 36000);
+    pad.azimuth_centideg =
+        static_cast<std::uint16_t>((pending_.back().azimuth_centideg + last_azimuth_step_) % 36000);
     pending_.push_back(pad);
   }
   emit_packet();

@@ -1,4 +1,5 @@
-// Fuzz target: localizer::read_calibration, the robot's mounts and camera (sensor/calibration.yaml).
+// Fuzz target: localizer::read_calibration, the robot's mounts and camera
+// (sensor/calibration.yaml).
 #include <cmath>
 
 #include "fuzz_common.hpp"
@@ -16,8 +17,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (c.camera) {
       const localizer::PinholeIntrinsics& k = *c.camera;
       ugvreg_fuzz::check(k.width_px > 0 && k.height_px > 0 && k.fx_px > 0 && k.fy_px > 0 &&
-                             std::isfinite(k.fx_px) && std::isfinite(k.fy_px) && std::isfinite(k.cx_px) &&
-                             std::isfinite(k.cy_px),
+                             std::isfinite(k.fx_px) && std::isfinite(k.fy_px) &&
+                             std::isfinite(k.cx_px) && std::isfinite(k.cy_px),
                          "camera intrinsics in range");
     }
   });

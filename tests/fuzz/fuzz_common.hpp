@@ -1,6 +1,7 @@
 #pragma once
 // What every fuzz target shares (docs/RELIABILITY.md "Fuzzing"): a per-process scratch folder
-// for the readers that take paths (the input is written to a file there, created once), and the rule that tells a finding from a rejected input.
+// for the readers that take paths (the input is written to a file there, created once), and the
+// rule that tells a finding from a rejected input.
 //
 // A target calls its reader inside guarded<Documented>(...):
 //   - returns, or throws Documented (the reader's documented error type): fine;
@@ -38,10 +39,10 @@ namespace ugvreg_fuzz {
 // Shared with replay_main.cpp. In libFuzzer builds `replay` stays false.
 struct State {
   bool replay = false;
-  std::string finding;                        // set by finding() in replay mode, cleared by the driver
-  std::map<std::string, std::string> notes;   // raw/undocumented exception type -> first what()
-  std::string last_note;                      // the note of the last input, cleared by the driver
-  bool rejected = false;                      // the last input was rejected as documented
+  std::string finding;  // set by finding() in replay mode, cleared by the driver
+  std::map<std::string, std::string> notes;  // raw/undocumented exception type -> first what()
+  std::string last_note;                     // the note of the last input, cleared by the driver
+  bool rejected = false;                     // the last input was rejected as documented
 };
 inline State& state() {
   static State s;
@@ -86,7 +87,8 @@ inline void note(const std::string& kind, const std::string& what) {
     if (const char* notes = std::getenv("UGVREG_FUZZ_NOTES")) {
       if (std::FILE* f = std::fopen(notes, "a")) {
         std::string line = kind + "\t" + what;
-        for (std::size_t i = kind.size() + 1; i < line.size(); ++i) line[i] = line[i] == '\n' || line[i] == '\t' ? ' ' : line[i];
+        for (std::size_t i = kind.size() + 1; i < line.size(); ++i)
+          line[i] = line[i] == '\n' || line[i] == '\t' ? ' ' : line[i];
         std::fprintf(f, "%s\n", line.c_str());
         std::fclose(f);
       }
@@ -106,7 +108,9 @@ inline void check(bool ok, const std::string& what) {
 
 template <typename Documented, typename F>
 int guarded(F&& read) {
-  auto documented = [](const std::exception& e) { return dynamic_cast<const Documented*>(&e) != nullptr; };
+  auto documented = [](const std::exception& e) {
+    return dynamic_cast<const Documented*>(&e) != nullptr;
+  };
   try {
     read();
   } catch (const YAML::Exception& e) {  // before Documented, which may be std::runtime_error itself
@@ -144,7 +148,7 @@ class ScratchDir {
     // $TMPDIR, else /dev/shm (memory: inputs never reach the disk), else /tmp.
     const char* tmp = std::getenv("TMPDIR");
     std::error_code ec;
-    const std::filesystem::path base = tmp != nullptr && *tmp != '\0'                 ? tmp
+    const std::filesystem::path base = tmp != nullptr && *tmp != '\0'                  ? tmp
                                        : std::filesystem::is_directory("/dev/shm", ec) ? "/dev/shm"
                                                                                        : "/tmp";
     dir_ = base / ("ugvreg-fuzz-" + name + "-" + std::to_string(::getpid()));
@@ -166,7 +170,8 @@ class ScratchDir {
 // Overwrites `file` in place (no truncation to 0 first: ext4 flushes a file that is truncated to
 // 0 and rewritten on close, which would make every input a disk write). False if it cannot be
 // opened (e.g. a folder of that name).
-inline bool try_write_file(const std::filesystem::path& file, const std::uint8_t* data, std::size_t size) {
+inline bool try_write_file(const std::filesystem::path& file, const std::uint8_t* data,
+                           std::size_t size) {
   const int fd = ::open(file.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
   if (fd < 0) return false;
   std::size_t done = 0;
@@ -179,7 +184,8 @@ inline bool try_write_file(const std::filesystem::path& file, const std::uint8_t
   return true;
 }
 
-inline void write_file(const std::filesystem::path& file, const std::uint8_t* data, std::size_t size) {
+inline void write_file(const std::filesystem::path& file, const std::uint8_t* data,
+                       std::size_t size) {
   if (!try_write_file(file, data, size)) {
     std::perror(file.c_str());
     std::abort();  // the harness itself is broken, not the reader

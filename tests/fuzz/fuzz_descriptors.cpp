@@ -14,8 +14,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       return;
     }
     const std::size_t bytes = d->size() * static_cast<std::size_t>(localizer::kDescriptorStride);
-    ugvreg_fuzz::check(d->range.size() == bytes && d->label.size() == bytes, "range/label hold size() * stride bytes");
-    ugvreg_fuzz::check(d->passed.empty() || d->passed.size() == bytes, "passed is empty or size() * stride bytes");
-    ugvreg_fuzz::check(d->num_lines >= 1 && d->num_lines <= localizer::kDescriptorStride, "num_lines in [1, stride]");
+    ugvreg_fuzz::check(d->range.size() == bytes && d->label.size() == bytes,
+                       "range/label hold size() * stride bytes");
+    ugvreg_fuzz::check(d->passed.empty() || d->passed.size() == bytes,
+                       "passed is empty or size() * stride bytes");
+    ugvreg_fuzz::check(d->num_lines >= 1 && d->num_lines <= localizer::kDescriptorStride,
+                       "num_lines in [1, stride]");
   });
 }

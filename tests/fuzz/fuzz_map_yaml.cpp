@@ -9,9 +9,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::filesystem::path& file = input.write(data, size);
   return ugvreg_fuzz::guarded<localizer::DatasetError>([&] {
     const localizer::MapGrid g = localizer::read_map_grid(file);
-    ugvreg_fuzz::check(std::isfinite(g.resolution_m) && g.resolution_m > 0.0, "resolution_m finite and > 0");
+    ugvreg_fuzz::check(std::isfinite(g.resolution_m) && g.resolution_m > 0.0,
+                       "resolution_m finite and > 0");
     ugvreg_fuzz::check(std::isfinite(g.origin_x_m) && std::isfinite(g.origin_y_m), "finite origin");
-    ugvreg_fuzz::check(g.width_px > 0 && g.height_px > 0 && g.width_px <= 100000 && g.height_px <= 100000,
-                       "width_px/height_px in (0, 100000]");
+    ugvreg_fuzz::check(
+        g.width_px > 0 && g.height_px > 0 && g.width_px <= 100000 && g.height_px <= 100000,
+        "width_px/height_px in (0, 100000]");
   });
 }

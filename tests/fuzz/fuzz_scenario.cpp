@@ -8,6 +8,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   return ugvreg_fuzz::guarded<ugvreg::ConfigError>([&] {
     const ugvreg::Scenario s = ugvreg::load_scenario(file);
     std::string why;
-    ugvreg_fuzz::check(s.simulation.IsValid(&why) && s.localizer.IsValid(&why), "a loaded scenario is valid");
+    ugvreg_fuzz::check(s.simulation.IsValid(&why) && s.localizer.IsValid(&why),
+                       "a loaded scenario is valid");
   });
 }

@@ -15,8 +15,8 @@ bool safe_relative_path(std::string_view name) {
   if (name.empty() || name.size() > 64 || name.front() == '/' || name.back() == '/') return false;
   int slashes = 0;
   for (const char ch : name) {
-    const bool ok = (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') || ch == '_' ||
-                    ch == '-' || ch == '.' || ch == '/';
+    const bool ok = (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') ||
+                    (ch >= '0' && ch <= '9') || ch == '_' || ch == '-' || ch == '.' || ch == '/';
     if (!ok) return false;
     slashes += ch == '/';
   }
@@ -36,7 +36,8 @@ void unpack(std::string_view input, const std::filesystem::path& dir) {
     std::error_code ec;
     std::filesystem::create_directories(file.parent_path(), ec);
     // A part that collides with an earlier one ("objects" after "objects/car.obj") is dropped.
-    if (ec || !ugvreg_fuzz::try_write_file(file, reinterpret_cast<const std::uint8_t*>(input.data()) + begin, end - begin))
+    if (ec || !ugvreg_fuzz::try_write_file(
+                  file, reinterpret_cast<const std::uint8_t*>(input.data()) + begin, end - begin))
       return;
     ++files;
   };
@@ -69,7 +70,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     std::vector<const sim::Mesh*> meshes{&scene.static_mesh};
     for (const auto& [name, mesh] : scene.object_meshes) meshes.push_back(&mesh);
     for (const sim::Mesh* m : meshes) {
-      ugvreg_fuzz::check(m->triangle_material.size() == m->triangles.size(), "one material per triangle");
+      ugvreg_fuzz::check(m->triangle_material.size() == m->triangles.size(),
+                         "one material per triangle");
       for (std::size_t t = 0; t < m->triangles.size(); ++t) {
         const Eigen::Vector3i& tri = m->triangles[t];
         if (tri.minCoeff() < 0 || tri.maxCoeff() >= static_cast<int>(m->vertices.size()) ||

@@ -11,7 +11,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const std::vector<localizer::StampedPose> poses = localizer::read_tum(file);
     for (std::size_t i = 0; i < poses.size(); ++i) {
       const localizer::StampedPose& p = poses[i];
-      ugvreg_fuzz::check(std::isfinite(p.t_s) && p.T.matrix().allFinite(), "finite times and poses");
+      ugvreg_fuzz::check(std::isfinite(p.t_s) && p.T.matrix().allFinite(),
+                         "finite times and poses");
       ugvreg_fuzz::check(i == 0 || p.t_s > poses[i - 1].t_s, "increasing timestamps");
       ugvreg_fuzz::check(p.T.linear().isUnitary(1e-6), "rotations are orthonormal");
     }

@@ -74,10 +74,18 @@ void* checked_alloc_nothrow(std::size_t n, std::size_t align) noexcept {
 
 void* operator new(std::size_t n) { return checked_alloc(n, 0); }
 void* operator new[](std::size_t n) { return checked_alloc(n, 0); }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept { return checked_alloc_nothrow(n, 0); }
-void* operator new[](std::size_t n, const std::nothrow_t&) noexcept { return checked_alloc_nothrow(n, 0); }
-void* operator new(std::size_t n, std::align_val_t a) { return checked_alloc(n, static_cast<std::size_t>(a)); }
-void* operator new[](std::size_t n, std::align_val_t a) { return checked_alloc(n, static_cast<std::size_t>(a)); }
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
+  return checked_alloc_nothrow(n, 0);
+}
+void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
+  return checked_alloc_nothrow(n, 0);
+}
+void* operator new(std::size_t n, std::align_val_t a) {
+  return checked_alloc(n, static_cast<std::size_t>(a));
+}
+void* operator new[](std::size_t n, std::align_val_t a) {
+  return checked_alloc(n, static_cast<std::size_t>(a));
+}
 void* operator new(std::size_t n, std::align_val_t a, const std::nothrow_t&) noexcept {
   return checked_alloc_nothrow(n, static_cast<std::size_t>(a));
 }
@@ -165,16 +173,50 @@ std::uint64_t fnv1a(const std::string& s, std::uint64_t h = 0xCBF29CE484222325ul
   return h;
 }
 
-const char* const kNumbers[] = {"0", "-1", "1", "-0", "2", "3", "255", "256", "65535", "65536", "36000",
-                                "2147483647", "2147483648", "-2147483649", "4294967295", "4294967296",
-                                "9223372036854775807", "18446744073709551615", "18446744073709551616",
-                                "4611686018427387904", "99999999999", "1e308", "1e39", "-1e39", "1e-320",
-                                "nan", "inf", "-inf", "0x10", "1.5", "0.0001", "1e9", "-1e9", ""};
-const std::uint64_t kIntegers[] = {0, 1, 2, 0x7F, 0x80, 0xFF, 0x100, 0x7FFF, 0x8000, 0xFFFF, 0x10000,
-                                   0x7FFFFFFF, 0x80000000, 0xFFFFFFFF, 1ull << 28, (1ull << 28) + 1,
-                                   1ull << 32, 1ull << 62, ~0ull, 1206, 1248, 2368, 36000, 262144, 262145};
-const std::uint8_t kBytes[] = {0, 1, 0x7F, 0x80, 0xFF, '0', '9', '-', '.', ' ', '\t', '\n', '\r', ',', ':',
-                               '[', ']', '{', '}', '#', '"', '\'', '&', '*', '!', '|', '>', 'e', 'x'};
+const char* const kNumbers[] = {"0",
+                                "-1",
+                                "1",
+                                "-0",
+                                "2",
+                                "3",
+                                "255",
+                                "256",
+                                "65535",
+                                "65536",
+                                "36000",
+                                "2147483647",
+                                "2147483648",
+                                "-2147483649",
+                                "4294967295",
+                                "4294967296",
+                                "9223372036854775807",
+                                "18446744073709551615",
+                                "18446744073709551616",
+                                "4611686018427387904",
+                                "99999999999",
+                                "1e308",
+                                "1e39",
+                                "-1e39",
+                                "1e-320",
+                                "nan",
+                                "inf",
+                                "-inf",
+                                "0x10",
+                                "1.5",
+                                "0.0001",
+                                "1e9",
+                                "-1e9",
+                                ""};
+const std::uint64_t kIntegers[] = {0,          1,          2,          0x7F,
+                                   0x80,       0xFF,       0x100,      0x7FFF,
+                                   0x8000,     0xFFFF,     0x10000,    0x7FFFFFFF,
+                                   0x80000000, 0xFFFFFFFF, 1ull << 28, (1ull << 28) + 1,
+                                   1ull << 32, 1ull << 62, ~0ull,      1206,
+                                   1248,       2368,       36000,      262144,
+                                   262145};
+const std::uint8_t kBytes[] = {0,    1,    0x7F, 0x80, 0xFF, '0', '9', '-', '.', ' ',
+                               '\t', '\n', '\r', ',',  ':',  '[', ']', '{', '}', '#',
+                               '"',  '\'', '&',  '*',  '!',  '|', '>', 'e', 'x'};
 
 struct Mutator {
   const std::vector<Bytes>* corpus;
@@ -204,7 +246,9 @@ struct Mutator {
         if (n > 0) b[rng.below(n)] ^= static_cast<std::uint8_t>(1u << rng.below(8));
         break;
       case 1:  // byte set
-        if (n > 0) b[rng.below(n)] = rng.below(2) ? pick(rng, kBytes) : static_cast<std::uint8_t>(rng.next());
+        if (n > 0)
+          b[rng.below(n)] =
+              rng.below(2) ? pick(rng, kBytes) : static_cast<std::uint8_t>(rng.next());
         break;
       case 2: {  // an interesting integer of 1, 2, 4 or 8 bytes, little or big endian
         const std::size_t width = std::size_t{1} << rng.below(4);
@@ -229,7 +273,8 @@ struct Mutator {
         while (begin > 0 && is_number_char(b[begin - 1])) --begin;
         while (end < n && is_number_char(b[end])) ++end;
         const char* s = pick(rng, kNumbers);
-        b.erase(b.begin() + static_cast<std::ptrdiff_t>(begin), b.begin() + static_cast<std::ptrdiff_t>(end));
+        b.erase(b.begin() + static_cast<std::ptrdiff_t>(begin),
+                b.begin() + static_cast<std::ptrdiff_t>(end));
         b.insert(b.begin() + static_cast<std::ptrdiff_t>(begin), s, s + std::strlen(s));
         break;
       }
@@ -239,13 +284,16 @@ struct Mutator {
       case 5: {  // deletion of a chunk
         if (n == 0) break;
         const std::size_t at = rng.below(n), len = 1 + rng.below(std::min<std::size_t>(64, n - at));
-        b.erase(b.begin() + static_cast<std::ptrdiff_t>(at), b.begin() + static_cast<std::ptrdiff_t>(at + len));
+        b.erase(b.begin() + static_cast<std::ptrdiff_t>(at),
+                b.begin() + static_cast<std::ptrdiff_t>(at + len));
         break;
       }
       case 6: {  // duplication of a chunk, inserted anywhere
         if (n == 0) break;
-        const std::size_t at = rng.below(n), len = 1 + rng.below(std::min<std::size_t>(256, n - at));
-        const Bytes chunk(b.begin() + static_cast<std::ptrdiff_t>(at), b.begin() + static_cast<std::ptrdiff_t>(at + len));
+        const std::size_t at = rng.below(n),
+                          len = 1 + rng.below(std::min<std::size_t>(256, n - at));
+        const Bytes chunk(b.begin() + static_cast<std::ptrdiff_t>(at),
+                          b.begin() + static_cast<std::ptrdiff_t>(at + len));
         const std::size_t to = rng.below(n + 1);
         b.insert(b.begin() + static_cast<std::ptrdiff_t>(to), chunk.begin(), chunk.end());
         break;
@@ -256,7 +304,8 @@ struct Mutator {
         if (!dict->empty()) {
           token = (*dict)[rng.below(dict->size())];
         } else {
-          for (std::size_t i = 0, len = 1 + rng.below(8); i < len; ++i) token.push_back(static_cast<std::uint8_t>(rng.next()));
+          for (std::size_t i = 0, len = 1 + rng.below(8); i < len; ++i)
+            token.push_back(static_cast<std::uint8_t>(rng.next()));
         }
         const std::size_t at = rng.below(n + 1);
         if (rng.below(2) == 0) {
@@ -279,10 +328,14 @@ struct Mutator {
         for (std::size_t i = 0; i < n; ++i)
           if (b[i] == '\n' && i + 1 < n) starts.push_back(i + 1);
         const std::size_t line = rng.below(starts.size());
-        const std::size_t begin = starts[line], end = line + 1 < starts.size() ? starts[line + 1] : n;
-        const Bytes text(b.begin() + static_cast<std::ptrdiff_t>(begin), b.begin() + static_cast<std::ptrdiff_t>(end));
+        const std::size_t begin = starts[line],
+                          end = line + 1 < starts.size() ? starts[line + 1] : n;
+        const Bytes text(b.begin() + static_cast<std::ptrdiff_t>(begin),
+                         b.begin() + static_cast<std::ptrdiff_t>(end));
         const std::size_t op = rng.below(3);
-        if (op != 1) b.erase(b.begin() + static_cast<std::ptrdiff_t>(begin), b.begin() + static_cast<std::ptrdiff_t>(end));
+        if (op != 1)
+          b.erase(b.begin() + static_cast<std::ptrdiff_t>(begin),
+                  b.begin() + static_cast<std::ptrdiff_t>(end));
         if (op != 0) {
           const std::size_t to = starts[rng.below(starts.size())];
           const std::size_t where = std::min(to, b.size());
@@ -331,7 +384,9 @@ std::vector<Bytes> read_dict(const fs::path& file) {
   }
   for (std::string line; std::getline(in, line);) {
     const std::size_t q = line.find('"');
-    if (line.empty() || line[0] == '#' || q == std::string::npos || line.back() != '"' || line.size() < q + 2) continue;
+    if (line.empty() || line[0] == '#' || q == std::string::npos || line.back() != '"' ||
+        line.size() < q + 2)
+      continue;
     Bytes token;
     for (std::size_t i = q + 1; i + 1 < line.size(); ++i) {
       if (line[i] == '\\' && i + 2 < line.size()) {
@@ -369,10 +424,11 @@ struct Outcome {
 };
 
 [[noreturn]] void usage(const char* argv0) {
-  std::fprintf(stderr,
-               "usage: %s [--mutations N] [--seed S] [--dict FILE] [--pending FILE] [--regressions DIR]...\n"
-               "          [--artifacts DIR] [--timeout-s T] PATH...\n",
-               argv0);
+  std::fprintf(
+      stderr,
+      "usage: %s [--mutations N] [--seed S] [--dict FILE] [--pending FILE] [--regressions DIR]...\n"
+      "          [--artifacts DIR] [--timeout-s T] PATH...\n",
+      argv0);
   std::exit(2);
 }
 
@@ -389,15 +445,24 @@ int main(int argc, char** argv) {
       if (i + 1 >= argc) usage(argv[0]);
       return argv[++i];
     };
-    if (a == "--mutations") mutations = std::stoul(value());
-    else if (a == "--seed") seed = std::stoull(value());
-    else if (a == "--dict") dict_file = value();
-    else if (a == "--pending") pending_file = value();
-    else if (a == "--regressions") regression_paths.emplace_back(value());
-    else if (a == "--artifacts") artifacts = value();
-    else if (a == "--timeout-s") timeout_s = std::stoul(value());
-    else if (a.rfind("--", 0) == 0) usage(argv[0]);
-    else corpus_paths.emplace_back(a);
+    if (a == "--mutations")
+      mutations = std::stoul(value());
+    else if (a == "--seed")
+      seed = std::stoull(value());
+    else if (a == "--dict")
+      dict_file = value();
+    else if (a == "--pending")
+      pending_file = value();
+    else if (a == "--regressions")
+      regression_paths.emplace_back(value());
+    else if (a == "--artifacts")
+      artifacts = value();
+    else if (a == "--timeout-s")
+      timeout_s = std::stoul(value());
+    else if (a.rfind("--", 0) == 0)
+      usage(argv[0]);
+    else
+      corpus_paths.emplace_back(a);
   }
   const std::string target = fs::path(argv[0]).filename().string();
   if (corpus_paths.empty()) usage(argv[0]);
@@ -419,7 +484,8 @@ int main(int argc, char** argv) {
   std::vector<Bytes> corpus;
   for (const fs::path& f : corpus_files) corpus.push_back(read_bytes(f));
   const std::vector<Bytes> dict = dict_file.empty() ? std::vector<Bytes>{} : read_dict(dict_file);
-  const std::vector<std::string> pending = pending_file.empty() ? std::vector<std::string>{} : read_pending(pending_file);
+  const std::vector<std::string> pending =
+      pending_file.empty() ? std::vector<std::string>{} : read_pending(pending_file);
   std::size_t max_len = 4096;
   for (const Bytes& b : corpus) max_len = std::max(max_len, 2 * b.size());
   const Mutator mutator{&corpus, &dict, max_len};
@@ -427,7 +493,8 @@ int main(int argc, char** argv) {
   // Findings are kept; crashes leave their input here.
   const fs::path artifact_dir = artifacts / target;
   fs::create_directories(artifact_dir);
-  std::snprintf(g_crash_file, sizeof g_crash_file, "%s", (artifact_dir / "crash-or-timeout.bin").c_str());
+  std::snprintf(g_crash_file, sizeof g_crash_file, "%s",
+                (artifact_dir / "crash-or-timeout.bin").c_str());
   // On an alternate stack, so that a stack overflow is reported too.
   static char alt_stack[1 << 16];
   stack_t ss{};
@@ -437,7 +504,8 @@ int main(int argc, char** argv) {
   struct sigaction sa {};
   sa.sa_handler = on_signal;
   sa.sa_flags = SA_ONSTACK;
-  for (int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT, SIGALRM}) ::sigaction(sig, &sa, nullptr);
+  for (int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT, SIGALRM})
+    ::sigaction(sig, &sa, nullptr);
   if (__sanitizer_set_death_callback != nullptr) __sanitizer_set_death_callback(on_sanitizer_death);
   const char* limit_mb = std::getenv("UGVREG_FUZZ_MALLOC_LIMIT_MB");
   g_malloc_limit = static_cast<std::size_t>(limit_mb != nullptr ? std::atoll(limit_mb) : 256) << 20;
@@ -477,15 +545,20 @@ int main(int argc, char** argv) {
     if (o.count++ == 0) {
       o.first_input = name;
       if (what.find("bad_alloc") != std::string::npos && g_refused != 0) {
-        o.detail = "a single allocation of " + std::to_string(g_refused.load()) + " bytes, over the limit of " +
-                   std::to_string(g_malloc_limit.load() >> 20) + " MiB; ";
+        o.detail = "a single allocation of " + std::to_string(g_refused.load()) +
+                   " bytes, over the limit of " + std::to_string(g_malloc_limit.load() >> 20) +
+                   " MiB; ";
       }
-      o.pending = !is_regression && std::any_of(pending.begin(), pending.end(), [&](const std::string& p) {
-        return st.finding.find(p) != std::string::npos;
-      });
-      o.saved_as = (artifact_dir / ((o.pending ? "pending-" : "finding-") + std::to_string(findings.size()) + ".bin")).string();
-      std::ofstream(o.saved_as, std::ios::binary).write(reinterpret_cast<const char*>(input.data()),
-                                                        static_cast<std::streamsize>(input.size()));
+      o.pending =
+          !is_regression && std::any_of(pending.begin(), pending.end(), [&](const std::string& p) {
+            return st.finding.find(p) != std::string::npos;
+          });
+      o.saved_as = (artifact_dir / ((o.pending ? "pending-" : "finding-") +
+                                    std::to_string(findings.size()) + ".bin"))
+                       .string();
+      std::ofstream(o.saved_as, std::ios::binary)
+          .write(reinterpret_cast<const char*>(input.data()),
+                 static_cast<std::streamsize>(input.size()));
     }
     if (is_regression) ++regression_failures;
   };
@@ -493,7 +566,8 @@ int main(int argc, char** argv) {
   for (std::size_t f = 0; f < corpus.size(); ++f) run(corpus[f], corpus_files[f].string(), false);
   for (const fs::path& f : regression_files) run(read_bytes(f), f.string(), true);
   for (std::size_t f = 0; f < corpus.size(); ++f) {
-    const std::uint64_t file_seed = fnv1a(corpus_files[f].filename().string(), fnv1a(std::to_string(seed)));
+    const std::uint64_t file_seed =
+        fnv1a(corpus_files[f].filename().string(), fnv1a(std::to_string(seed)));
     for (std::size_t m = 0; m < mutations; ++m) {
       Rng rng{file_seed ^ (0xD1B54A32D192ED03ull * (m + 1))};
       Bytes input = corpus[f];
@@ -501,25 +575,30 @@ int main(int argc, char** argv) {
       run(input, corpus_files[f].string() + " mutation " + std::to_string(m), false);
     }
   }
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
-  std::printf("%s: %zu corpus files, %zu regression files, %zu mutations each (seed %llu): %zu inputs in %.1f s\n",
-              target.c_str(), corpus.size(), regression_files.size(), mutations, static_cast<unsigned long long>(seed),
-              runs, seconds);
+  std::printf(
+      "%s: %zu corpus files, %zu regression files, %zu mutations each (seed %llu): %zu inputs in "
+      "%.1f s\n",
+      target.c_str(), corpus.size(), regression_files.size(), mutations,
+      static_cast<unsigned long long>(seed), runs, seconds);
   std::size_t noted = 0, found = 0;
   for (const auto& [kind, o] : notes) noted += o.count;
   for (const auto& [what, o] : findings) found += o.count;
-  std::printf("  accepted %zu, rejected as documented %zu, undocumented exception let through %zu, findings %zu\n",
-              accepted, rejected, noted, found);
+  std::printf(
+      "  accepted %zu, rejected as documented %zu, undocumented exception let through %zu, "
+      "findings %zu\n",
+      accepted, rejected, noted, found);
   for (const auto& [kind, o] : notes) {
-    std::printf("  note: %s let through by %zu inputs (first: %s: %s)\n", kind.c_str(), o.count, o.first_input.c_str(),
-                ugvreg_fuzz::state().notes[kind].c_str());
+    std::printf("  note: %s let through by %zu inputs (first: %s: %s)\n", kind.c_str(), o.count,
+                o.first_input.c_str(), ugvreg_fuzz::state().notes[kind].c_str());
   }
   int status = 0;
   for (const auto& [what, o] : findings) {
     std::printf("  %s: %s\n    %zu inputs, first: %s (%ssaved as %s)\n",
-                o.pending ? "PENDING (known, listed in --pending, not fixed yet)" : "FINDING", what.c_str(), o.count,
-                o.first_input.c_str(), o.detail.c_str(), o.saved_as.c_str());
+                o.pending ? "PENDING (known, listed in --pending, not fixed yet)" : "FINDING",
+                what.c_str(), o.count, o.first_input.c_str(), o.detail.c_str(), o.saved_as.c_str());
     if (!o.pending) status = 1;
   }
   if (regression_failures > 0) {
@@ -527,8 +606,14 @@ int main(int argc, char** argv) {
     status = 1;
   }
   for (const std::string& p : pending) {
-    const bool seen = std::any_of(findings.begin(), findings.end(), [&](const auto& kv) { return kv.first.find(p) != std::string::npos; });
-    if (!seen) std::printf("  pending finding not seen in this run (fixed? then move its reproducer to regressions/): %s\n", p.c_str());
+    const bool seen = std::any_of(findings.begin(), findings.end(), [&](const auto& kv) {
+      return kv.first.find(p) != std::string::npos;
+    });
+    if (!seen)
+      std::printf(
+          "  pending finding not seen in this run (fixed? then move its reproducer to "
+          "regressions/): %s\n",
+          p.c_str());
   }
   std::printf("  %s\n", status == 0 ? "OK" : "FAILED");
   std::fflush(stdout);

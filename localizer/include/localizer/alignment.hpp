@@ -4,11 +4,10 @@
 // minimal samples of two correspondences and a closed-form Procrustes (Umeyama) fit. Scattered
 // wrong predictions in ambiguous places fall out as outliers.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace localizer {
 
@@ -24,27 +23,30 @@ struct Similarity2 {
 // Least-squares fit dst ~ T(src) (Umeyama 1991, in 2D closed form); proper rotations only.
 // nullopt if degenerate: fewer than 2 points, sizes differ, non-finite input, coincident
 // source points, or (with scale) coincident destination points.
-std::optional<Similarity2> umeyama_2d(const std::vector<Eigen::Vector2d>& src, const std::vector<Eigen::Vector2d>& dst,
-                                      bool with_scale);
+std::optional<Similarity2> umeyama_2d(const std::vector<Eigen::Vector2d>& src,
+                                      const std::vector<Eigen::Vector2d>& dst, bool with_scale);
 
 struct RansacConfig {
-  int iterations = 400;                   // minimal samples drawn
-  double inlier_threshold_m = 6.0;        // |T(src) - dst| below this is an inlier (dst units)
-  int min_inliers = 3;                    // fewer -> converged = false
-  bool with_scale = false;                // similarity for monocular SLAM (docs/METHOD.md decision: rigid)
-  double min_sample_separation_m = 5.0;   // both points of a sample at least this far apart (src units)
-  double residual_floor_m = 1.0;          // added as variance to the residual covariance (dst units)
+  int iterations = 400;             // minimal samples drawn
+  double inlier_threshold_m = 6.0;  // |T(src) - dst| below this is an inlier (dst units)
+  int min_inliers = 3;              // fewer -> converged = false
+  bool with_scale = false;  // similarity for monocular SLAM (docs/METHOD.md decision: rigid)
+  double min_sample_separation_m =
+      5.0;                        // both points of a sample at least this far apart (src units)
+  double residual_floor_m = 1.0;  // added as variance to the residual covariance (dst units)
 };
 
 struct RansacResult {
   bool converged = false;
   Similarity2 T_dst_src;
   std::vector<int> inliers;  // indices, ascending
-  Eigen::Matrix2d residual_covariance = Eigen::Matrix2d::Identity();  // of inlier residuals + floor^2 I
+  Eigen::Matrix2d residual_covariance =
+      Eigen::Matrix2d::Identity();  // of inlier residuals + floor^2 I
 };
 
 // Deterministic for a seed. Throws std::runtime_error if src and dst differ in size.
-RansacResult ransac_align(const std::vector<Eigen::Vector2d>& src, const std::vector<Eigen::Vector2d>& dst,
-                          const RansacConfig& config, std::uint64_t seed);
+RansacResult ransac_align(const std::vector<Eigen::Vector2d>& src,
+                          const std::vector<Eigen::Vector2d>& dst, const RansacConfig& config,
+                          std::uint64_t seed);
 
 }  // namespace localizer

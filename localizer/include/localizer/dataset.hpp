@@ -58,7 +58,7 @@ struct Calibration {
   Eigen::Isometry3d T_base_lidar = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_base_camera = Eigen::Isometry3d::Identity();
   std::optional<PinholeIntrinsics> camera;  // absent: the robot has no camera
-  std::optional<double> lidar_rotation_hz;    // lidar.rotation_hz; absent without a lidar section
+  std::optional<double> lidar_rotation_hz;  // lidar.rotation_hz; absent without a lidar section
 };
 
 struct Frame {
@@ -113,7 +113,8 @@ class Dataset {
   // Live mode (docs/DATASET.md, "Live mode"): a dataset that a robot's logger or `ugvreg replay`
   // is still writing. The map side and calibration.yaml are read and checked as by open();
   // frames.csv and slam.txt may be missing or hold no frame yet. A last line without its newline
-  // is not written yet, and a frame is there once its frames.csv row and its slam.txt pose both are.
+  // is not written yet, and a frame is there once its frames.csv row and its slam.txt pose both
+  // are.
   static Dataset open_growing(const std::filesystem::path& dir);
   // Live mode: reads what has been appended to frames.csv and slam.txt since the last call (only
   // that: the cost of a call does not grow with the mission) and appends the frames that have

@@ -11,11 +11,10 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 namespace localizer {
 
@@ -29,8 +28,9 @@ struct DescriptorConfig {
 
 inline constexpr int kDescriptorStride = 64;        // lines padded to 64 bytes
 inline constexpr std::uint8_t kInvalidRange = 255;  // no obstacle within max range
-inline constexpr std::uint8_t kInvalidLabel = 255;  // no obstacle, or no label (outside the camera view)
-inline constexpr std::uint8_t kMaxValidRange = 254; // quantised ranges are capped here
+inline constexpr std::uint8_t kInvalidLabel =
+    255;  // no obstacle, or no label (outside the camera view)
+inline constexpr std::uint8_t kMaxValidRange = 254;  // quantised ranges are capped here
 
 // One descriptor. range[i] = round(distance_m / range_quantum_m) (capped at kMaxValidRange)
 // to the point where line i enters the first obstacle cell, or kInvalidRange; label[i] is that
@@ -54,8 +54,9 @@ struct Descriptor {
 // cannot see from near, such as a tree crown above a LiDAR's field of view.
 // Throws std::runtime_error on an invalid config, wrong types/sizes, a negative or non-finite
 // visibility distance, or a bad centre.
-Descriptor compute_descriptor(const cv::Mat& obstacles, const cv::Mat& labels, cv::Point2d center_px,
-                              const DescriptorConfig& config, const cv::Mat& visible_from_m = cv::Mat());
+Descriptor compute_descriptor(const cv::Mat& obstacles, const cv::Mat& labels,
+                              cv::Point2d center_px, const DescriptorConfig& config,
+                              const cv::Mat& visible_from_m = cv::Mat());
 
 // Descriptors of all pixels where `traversable` is non-zero, in row-major order; each pixel is
 // described from its centre (identical to compute_descriptor at pixel + (0.5, 0.5)).
@@ -73,7 +74,9 @@ struct MapDescriptors {
   std::size_t size() const { return pixels.size(); }
   const std::uint8_t* range_of(std::size_t p) const { return range.data() + p * kDescriptorStride; }
   const std::uint8_t* label_of(std::size_t p) const { return label.data() + p * kDescriptorStride; }
-  const std::uint8_t* passed_of(std::size_t p) const { return passed.data() + p * kDescriptorStride; }
+  const std::uint8_t* passed_of(std::size_t p) const {
+    return passed.data() + p * kDescriptorStride;
+  }
 };
 
 // Parallel over pixels (TBB); the output does not depend on the thread count.

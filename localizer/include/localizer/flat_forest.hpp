@@ -64,7 +64,8 @@ class FlatForest {
   void predict_block(RowFn row, std::size_t count, float* out) const;
   template <typename RowFn>
   void predict_parallel(RowFn row, std::size_t count, float* out) const;
-  int predict_missing(const float* sample) const;  // one sample with a missing value, no substitutes
+  int predict_missing(
+      const float* sample) const;  // one sample with a missing value, no substitutes
 
   int num_vars_ = 0;
   int num_classes_ = 0;
@@ -72,7 +73,7 @@ class FlatForest {
   // side by side; indices relative to the tree's first node. A leaf's threshold is its class
   // index, its variable the padding one (always 0, so it goes "left"), its left child itself.
   std::vector<float> threshold_;
-  std::vector<std::uint16_t> var_;          // variable * 16: its row in a group's sample block
+  std::vector<std::uint16_t> var_;  // variable * 16: its row in a group's sample block
   std::vector<std::uint32_t> left_;
   std::vector<std::uint8_t> default_left_;  // a missing value goes left (defaultDir < 0)
   std::vector<std::uint32_t> tree_offset_;  // first node of each tree

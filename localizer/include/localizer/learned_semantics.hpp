@@ -28,7 +28,8 @@ cv::Mat refine_aerial_labels(const cv::Mat& segmented, const cv::Mat& ground, do
 
 // The class of each point's pixel in `match_labels` (the camera image's size): nearest pixel of
 // the pinhole projection with the calibration; kUnknownClass behind or outside the image.
-std::vector<std::uint8_t> project_labels(const Calibration& calibration, const PointCloud& cloud, const cv::Mat& match_labels);
+std::vector<std::uint8_t> project_labels(const Calibration& calibration, const PointCloud& cloud,
+                                         const cv::Mat& match_labels);
 
 struct LearnedSemanticsConfig {
   DemGroundConfig dem_ground;  // the ground region used for the refinement
@@ -38,15 +39,18 @@ struct LearnedSemanticsConfig {
 // Thread safety: the calls are const and keep no state; concurrent calls are safe.
 class LearnedSemantics final : public SemanticSource {
  public:
-  LearnedSemantics(SegmenterModel aerial, SegmenterModel ground, LearnedSemanticsConfig config = {});
+  LearnedSemantics(SegmenterModel aerial, SegmenterModel ground,
+                   LearnedSemanticsConfig config = {});
   // MODEL_DIR/aerial.yml and MODEL_DIR/ground.yml (`ugvreg train-segmenter`); throws
   // std::runtime_error naming the file.
-  static std::unique_ptr<LearnedSemantics> load(const std::filesystem::path& model_dir, LearnedSemanticsConfig config = {});
+  static std::unique_ptr<LearnedSemantics> load(const std::filesystem::path& model_dir,
+                                                LearnedSemanticsConfig config = {});
 
   cv::Mat aerial_labels(const AerialMap& map) const override;
   // Segments only what it needs: the pixels the wanted points project to and the bottom
   // quarter of the image (the surface); the labels equal those of image_labels() there.
-  FrameLabels frame_labels(const SensorFrame& frame, const Calibration& calibration, const std::vector<int>& wanted) const override;
+  FrameLabels frame_labels(const SensorFrame& frame, const Calibration& calibration,
+                           const std::vector<int>& wanted) const override;
 
   // MatchClass per pixel of a camera image (kUnknownClass for sky); empty for an empty image.
   cv::Mat image_labels(const cv::Mat& image) const;

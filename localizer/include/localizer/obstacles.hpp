@@ -10,28 +10,29 @@
 namespace localizer {
 
 struct DemGroundConfig {
-  double edge_step_m = 0.5;       // a pixel is an edge if its height differs this much from a 4-neighbour
-  double grow_step_m = 0.25;      // region growing joins 4-neighbours closer than this in height
-  int min_region_px = 12;         // obstacle specks smaller than this inside the ground become ground
-  double edge_band_px = 4.0;      // foot-of-the-step search beyond the grown region; 0 = off
+  double edge_step_m =
+      0.5;  // a pixel is an edge if its height differs this much from a 4-neighbour
+  double grow_step_m = 0.25;  // region growing joins 4-neighbours closer than this in height
+  int min_region_px = 12;     // obstacle specks smaller than this inside the ground become ground
+  double edge_band_px = 4.0;  // foot-of-the-step search beyond the grown region; 0 = off
 };
 
 // The ground region of a DEM (CV_32F, metres): seeded at the pixel farthest from any edge and
 // grown over 4-neighbours whose height differs by less than grow_step_m (§IV-B). Returns CV_8U,
 // 255 = ground (traversable), 0 = obstacle.
-// Decision (docs/METHOD.md; the paper leaves the DEM's blur open): photogrammetry smooths every height step over
-// a few pixels, so growing over small steps stops about a metre short of each wall and canopy
-// edge. A step blurred by a symmetric kernel is convex below its true edge and concave above,
-// so within edge_band_px of where it stopped the region grows on over pixels of positive
+// Decision (docs/METHOD.md; the paper leaves the DEM's blur open): photogrammetry smooths every
+// height step over a few pixels, so growing over small steps stops about a metre short of each wall
+// and canopy edge. A step blurred by a symmetric kernel is convex below its true edge and concave
+// above, so within edge_band_px of where it stopped the region grows on over pixels of positive
 // Laplacian (of the DEM smoothed with sigma = 1 px): its zero crossing is the edge, as in the
 // Marr-Hildreth detector. (Narrow ridges, concave across, come out a pixel wider.)
 cv::Mat dem_ground_region(const cv::Mat& dem_m, const DemGroundConfig& config = {});
 
 struct ScanObstacleConfig {
-  double cell_m = 0.1;          // xy rounding before the triangulation
-  double step_m = 0.2;          // obstacle if higher than a Delaunay neighbour by more than this
-  double max_range_m = 40.0;    // points farther away (in xy) are ignored
-  double min_range_m = 1.0;     // the robot's own body
+  double cell_m = 0.1;        // xy rounding before the triangulation
+  double step_m = 0.2;        // obstacle if higher than a Delaunay neighbour by more than this
+  double max_range_m = 40.0;  // points farther away (in xy) are ignored
+  double min_range_m = 1.0;   // the robot's own body
 };
 
 // Indices into `points_lidar` of obstacle points, ascending. Points are rounded to cell_m in
@@ -50,10 +51,13 @@ std::vector<int> scan_obstacles(const std::vector<Eigen::Vector3f>& points_lidar
 struct ScanGrid {
   cv::Mat obstacles;
   cv::Mat labels;
-  cv::Mat lowest_z_m;     // CV_32F, per cell the lowest obstacle point's z (LiDAR frame); +inf where none
+  cv::Mat
+      lowest_z_m;  // CV_32F, per cell the lowest obstacle point's z (LiDAR frame); +inf where none
   cv::Point2d center_px;  // continuous pixel coordinates of the LiDAR origin
 };
-ScanGrid rasterize_scan(const std::vector<Eigen::Vector3f>& points_lidar, const std::vector<int>& obstacle_indices,
-                        const std::vector<std::uint8_t>& point_labels, double resolution_m, int half_size_px);
+ScanGrid rasterize_scan(const std::vector<Eigen::Vector3f>& points_lidar,
+                        const std::vector<int>& obstacle_indices,
+                        const std::vector<std::uint8_t>& point_labels, double resolution_m,
+                        int half_size_px);
 
 }  // namespace localizer

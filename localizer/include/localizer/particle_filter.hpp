@@ -2,7 +2,8 @@
 // The particle filter of paper §III-C, in continuous pixel coordinates of the map grid
 // (x = column, y = row, pixel centres at +0.5).
 //   motion:   y_t = y_{t-1} + (x~_t - x~_{t-1}) + u,  u uniform in a disc of radius lambda
-//             (docs/METHOD.md decision: the paper's U[0, lambda] per coordinate would add +lambda/2 bias)
+//             (docs/METHOD.md decision: the paper's U[0, lambda] per coordinate would add +lambda/2
+//             bias)
 //   weight:   w ∝ S(y) * N(y; x~_t, sigma^2 Sigma)   (S's normaliser sum_p S(p) cancels)
 //   estimate: x̄_t = sum_i w_i y_i
 // Resampling is systematic (low variance) and deferred: update() leaves the normalised
@@ -10,19 +11,18 @@
 // update() resamples first. Every random draw is a function of (seed, step, particle), so a
 // seed reproduces a run exactly. Not thread-safe; one filter per thread.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <functional>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include <Eigen/Core>
-#include <opencv2/core.hpp>
-
 namespace localizer {
 
 struct Gaussian2 {
-  Eigen::Vector2d mean = Eigen::Vector2d::Zero();          // px
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();            // px
   Eigen::Matrix2d covariance = Eigen::Matrix2d::Identity();  // px^2, symmetric positive definite
 };
 
@@ -57,8 +57,8 @@ class ParticleFilter {
   void update(const std::function<double(const Eigen::Vector2d&)>& likelihood_at,
               const std::optional<Gaussian2>& prior);
 
-  Eigen::Vector2d estimate() const;  // sum_i w_i y_i; zero before initialisation
-  double spread_px() const;          // weighted RMS distance of the particles to estimate()
+  Eigen::Vector2d estimate() const;      // sum_i w_i y_i; zero before initialisation
+  double spread_px() const;              // weighted RMS distance of the particles to estimate()
   double effective_sample_size() const;  // 1 / sum_i w_i^2
   const std::vector<Eigen::Vector2d>& particles() const { return particles_; }
   const std::vector<double>& weights() const { return weights_; }  // normalised

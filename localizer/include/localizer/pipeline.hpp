@@ -31,14 +31,17 @@
 namespace localizer {
 
 enum class Method { kRange, kRangeSemantic };
-enum class TrackerKind { kGrid, kPaper };  // grid_tracker.hpp; the paper's RANSAC prior + particle filter
+enum class TrackerKind {
+  kGrid,
+  kPaper
+};  // grid_tracker.hpp; the paper's RANSAC prior + particle filter
 
 struct LocalizerConfig {
   Method method = Method::kRangeSemantic;
   // Descriptors and scoring (§III-A).
   DescriptorConfig descriptor;
   ScoreConfig score;
-  bool surface_gating = true;   // zero S on the other surface type (road vs grass), semantic only
+  bool surface_gating = true;  // zero S on the other surface type (road vs grass), semantic only
   // Semantic only: map tree crowns the LiDAR passes under (semantics.hpp); crown_base_m below
   // the LiDAR's height (e.g. 0) turns it off. The LiDAR's height comes from the calibration's
   // T_base_lidar, the base frame's origin being on the ground.
@@ -78,9 +81,9 @@ struct FrameObservation {
   std::size_t best = 0;                  // argmax of the scores (ties: lowest index)
   Eigen::Vector2d prediction_map{0, 0};  // x̂_t: centre of the best pixel, map metres
   float best_score = 0.0f;
-  double heading_rad = 0.0;              // from the best shift at x̂_t
+  double heading_rad = 0.0;  // from the best shift at x̂_t
   int obstacle_points = 0;
-  int valid_labels = 0;                  // v of the UGV descriptor
+  int valid_labels = 0;  // v of the UGV descriptor
   std::optional<Surface> surface;
   double seconds_scoring = 0.0;
   double seconds_frame = 0.0;
@@ -89,8 +92,8 @@ struct FrameObservation {
 // The aerial side, computed once per map (and cached on disk).
 struct MapModel {
   MapGrid grid;
-  cv::Mat ground;          // CV_8U, 255 = traversable (DEM ground region)
-  cv::Mat labels;          // CV_8U MatchClass per pixel after the corrections; empty for RANGE
+  cv::Mat ground;  // CV_8U, 255 = traversable (DEM ground region)
+  cv::Mat labels;  // CV_8U MatchClass per pixel after the corrections; empty for RANGE
   MapDescriptors descriptors;
   cv::Mat index_of_pixel;  // CV_32S, index into descriptors or -1
   // Semantic only: per descriptor pixel, whether surface gating keeps its score on road / on grass.
@@ -102,13 +105,14 @@ struct MapModel {
 // The map side for `config.method` (semantics required for kRangeSemantic). Throws
 // DatasetError naming map.dem_file for a DEM with too little ground, std::invalid_argument for
 // an invalid config.
-MapModel build_map_model(const AerialMap& map, const Calibration& calibration, const LocalizerConfig& config,
-                         const SemanticSource* semantics);
+MapModel build_map_model(const AerialMap& map, const Calibration& calibration,
+                         const LocalizerConfig& config, const SemanticSource* semantics);
 
 // One frame's observation (§III-A). A frame without a scan gives has_scan = false. `wanted`
 // (Tracker::wanted_pixels): score only these pixels; nullptr: all of them.
-FrameObservation observe_frame(const MapModel& map, const Calibration& calibration, const SensorFrame& frame,
-                               const LocalizerConfig& config, const SemanticSource* semantics,
+FrameObservation observe_frame(const MapModel& map, const Calibration& calibration,
+                               const SensorFrame& frame, const LocalizerConfig& config,
+                               const SemanticSource* semantics,
                                const std::vector<std::uint32_t>* wanted = nullptr);
 
 struct Observations {
@@ -138,17 +142,17 @@ struct FrameResult {
   Estimate estimate;
   // The paper tracker's internals (zero for the grid tracker).
   bool has_prior = false;
-  Eigen::Vector2d prior_map{0, 0};       // x̃_t
+  Eigen::Vector2d prior_map{0, 0};  // x̃_t
   int prior_inliers = 0;
-  Eigen::Vector2d estimate_map{0, 0};    // = estimate.position_map (x̄_t for the paper tracker)
-  double spread_m = 0.0;                 // particle spread (grid: sqrt of the covariance's trace)
-  bool relocalized = false;              // particles redrawn from the prior (relocalize_sigmas)
+  Eigen::Vector2d estimate_map{0, 0};  // = estimate.position_map (x̄_t for the paper tracker)
+  double spread_m = 0.0;               // particle spread (grid: sqrt of the covariance's trace)
+  bool relocalized = false;            // particles redrawn from the prior (relocalize_sigmas)
 };
 
 struct LocalizationResult {
   std::vector<FrameResult> frames;  // one per Observations::frames entry
   std::vector<StampedPose> online;  // T_map_base, online estimates (RANGE / RANGE-SEMANTIC)
-  std::vector<StampedPose> full;    // T_map_base, whole trajectory fit (…-FULL); empty if it failed
+  std::vector<StampedPose> full;  // T_map_base, whole trajectory fit (…-FULL); empty if it failed
   int full_inliers = 0;
   double seconds = 0.0;
 };
@@ -165,15 +169,19 @@ class Tracker {
   virtual FrameResult step(const FrameObservation& observation, const StampedPose& slam) = 0;
   // The FULL fit on what the tracker has seen so far, applied to `slam` (every frame's SLAM
   // pose); empty if it does not converge. `inliers` (optional) receives its inlier count.
-  virtual std::vector<StampedPose> full(const std::vector<StampedPose>& slam, int* inliers) const = 0;
+  virtual std::vector<StampedPose> full(const std::vector<StampedPose>& slam,
+                                        int* inliers) const = 0;
 };
 // config.tracker's tracker over `map` (kept by reference: it must outlive the tracker).
-std::unique_ptr<Tracker> make_tracker(const MapModel& map, const LocalizerConfig& config, std::uint64_t seed);
-std::unique_ptr<Tracker> make_grid_tracker(const MapModel& map, const LocalizerConfig& config);  // grid_tracker.cpp
+std::unique_ptr<Tracker> make_tracker(const MapModel& map, const LocalizerConfig& config,
+                                      std::uint64_t seed);
+std::unique_ptr<Tracker> make_grid_tracker(const MapModel& map,
+                                           const LocalizerConfig& config);  // grid_tracker.cpp
 
 // The seed-independent part over a whole dataset: build_map_model, then observe_frame for each
 // frame. progress(done, total) is called after each frame.
-Observations observe(const Dataset& dataset, const LocalizerConfig& config, const SemanticSource* semantics,
+Observations observe(const Dataset& dataset, const LocalizerConfig& config,
+                     const SemanticSource* semantics,
                      const std::function<void(std::size_t, std::size_t)>& progress = {});
 
 // The seeded part: config.tracker's tracker stepped through the frames, then the FULL fit.

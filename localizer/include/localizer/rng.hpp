@@ -3,10 +3,9 @@
 // (seed, stream, counter), so results do not depend on thread count or scheduling, and the
 // distributions are written out here (std:: distributions are implementation-defined).
 
+#include <Eigen/Core>
 #include <cmath>
 #include <cstdint>
-
-#include <Eigen/Core>
 
 namespace localizer {
 

@@ -48,17 +48,20 @@ struct PixelScore {
 };
 
 // Plain loops, obviously correct: the oracle for the fast paths.
-std::vector<PixelScore> score_reference(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config);
+std::vector<PixelScore> score_reference(const MapDescriptors& map, const Descriptor& ugv,
+                                        const ScoreConfig& config);
 
 // Fast (table lookups + SIMD, TBB over pixels); bit-identical to score_reference.
-std::vector<PixelScore> score_map(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config);
+std::vector<PixelScore> score_map(const MapDescriptors& map, const Descriptor& ugv,
+                                  const ScoreConfig& config);
 
 // score_map at the pixels `at` only (indices into map.pixels, strictly ascending): the others
 // are {kNotScored, 0}. What a tracker that keeps only a window of the map needs (pipeline.hpp,
 // Tracker::wanted_pixels). Bit-identical to score_map where scored; std::runtime_error on
 // indices out of order or range.
 inline constexpr float kNotScored = -1.0f;
-std::vector<PixelScore> score_map_at(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
+std::vector<PixelScore> score_map_at(const MapDescriptors& map, const Descriptor& ugv,
+                                     const ScoreConfig& config,
                                      const std::vector<std::uint32_t>& at);
 
 struct BestScore {
@@ -76,12 +79,13 @@ enum class ScoreKernel { kAuto, kPortable, kAvx2 };
 bool avx2_available();
 // score_map with a chosen kernel (tests: the portable path must equal the AVX2 path).
 // kAvx2 on a CPU without AVX2 throws std::runtime_error.
-std::vector<PixelScore> score_map_with(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
-                                       ScoreKernel kernel);
-std::vector<PixelScore> score_map_at_with(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
+std::vector<PixelScore> score_map_with(const MapDescriptors& map, const Descriptor& ugv,
+                                       const ScoreConfig& config, ScoreKernel kernel);
+std::vector<PixelScore> score_map_at_with(const MapDescriptors& map, const Descriptor& ugv,
+                                          const ScoreConfig& config,
                                           const std::vector<std::uint32_t>& at, ScoreKernel kernel);
-BestScore best_score_with(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
-                          ScoreKernel kernel);
+BestScore best_score_with(const MapDescriptors& map, const Descriptor& ugv,
+                          const ScoreConfig& config, ScoreKernel kernel);
 }  // namespace detail
 
 }  // namespace localizer

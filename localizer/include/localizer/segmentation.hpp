@@ -25,7 +25,7 @@ enum class SegmentationDomain { kAerial, kGround };
 // The segmenter's classes: MatchClass values (1..6), plus two that only the segmenter knows.
 inline constexpr std::uint8_t kSkyLabel = 0;      // ground images: sky / nothing (-> kUnknownClass)
 inline constexpr std::uint8_t kShadowLabel = 10;  // aerial: shadowed ground, resolved by the DEM
-inline constexpr std::uint8_t kIgnoreLabel = 255; // training pixels without a usable label
+inline constexpr std::uint8_t kIgnoreLabel = 255;  // training pixels without a usable label
 
 // Training label of a dataset class id (docs/DATASET.md; 10 = the export's shadow class):
 // MatchClass for 1..9, kShadowLabel for 10 (aerial only), kSkyLabel for 0 on the ground and
@@ -39,12 +39,12 @@ struct SegmenterConfig {
   int num_trees = 40;
   int max_depth = 16;
   int min_sample_count = 4;
-  int active_var_count = 4;       // features tried per split
+  int active_var_count = 4;  // features tried per split
   // Output smoothing: majority over a square window (px, odd); 1 = none.
   int mode_window_px = 5;
   // Ground images are segmented at this scale (features and labels), labels upsampled back.
   double ground_scale = 0.5;
-  std::uint64_t seed = 1;         // pixel sampling and the forest's RNG
+  std::uint64_t seed = 1;  // pixel sampling and the forest's RNG
 
   bool IsValid(std::string* why = nullptr) const;
 };
@@ -82,7 +82,8 @@ class SegmenterModel {
   // The features are still computed over the whole (downscaled) image, as segment() does, so the
   // answers are bit-identical. Throws std::invalid_argument for an image that is not CV_8UC3 or a
   // pixel outside it. Repeated pixels are fine.
-  std::vector<std::uint8_t> segment_at(const cv::Mat& bgr, const std::vector<cv::Point>& pixels) const;
+  std::vector<std::uint8_t> segment_at(const cv::Mat& bgr,
+                                       const std::vector<cv::Point>& pixels) const;
 
   // Versioned file (YAML via cv::FileStorage, header `format: ugvreg-segmenter-2`).
   // Both throw std::runtime_error naming the file.
@@ -108,6 +109,7 @@ cv::Mat mode_filter(const cv::Mat& labels, int window_px);
 
 // Reads a training export (docs/SEGMENTATION.md: manifest.csv + images) for one domain, labels
 // mapped with training_label(). Throws std::runtime_error naming the file on malformed input.
-std::vector<LabelledImage> read_training_set(const std::filesystem::path& dir, SegmentationDomain domain);
+std::vector<LabelledImage> read_training_set(const std::filesystem::path& dir,
+                                             SegmentationDomain domain);
 
 }  // namespace localizer

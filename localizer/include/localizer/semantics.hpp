@@ -17,7 +17,14 @@ namespace localizer {
 
 // The classes the descriptors match on, coarser than the dataset's class table
 // (docs/DATASET.md): what a segmentation can tell apart from the air and from the ground.
-enum class MatchClass : std::uint8_t { kRoad = 1, kGround = 2, kGrass = 3, kBuilding = 4, kVegetation = 5, kObject = 6 };
+enum class MatchClass : std::uint8_t {
+  kRoad = 1,
+  kGround = 2,
+  kGrass = 3,
+  kBuilding = 4,
+  kVegetation = 5,
+  kObject = 6
+};
 inline constexpr std::uint8_t kUnknownClass = 255;
 // Dataset class id -> MatchClass value (kUnknownClass for 0 = unlabeled and unknown ids).
 std::uint8_t match_class(std::uint8_t dataset_class);
@@ -52,7 +59,8 @@ class OracleSemantics final : public SemanticSource {
  public:
   explicit OracleSemantics(std::filesystem::path dataset_dir) : dir_(std::move(dataset_dir)) {}
   cv::Mat aerial_labels(const AerialMap& map) const override;
-  FrameLabels frame_labels(const SensorFrame& frame, const Calibration& calibration, const std::vector<int>& wanted) const override;
+  FrameLabels frame_labels(const SensorFrame& frame, const Calibration& calibration,
+                           const std::vector<int>& wanted) const override;
 
  private:
   std::filesystem::path dir_;
@@ -63,12 +71,13 @@ class OracleSemantics final : public SemanticSource {
 // with (road/ground -> building, grass -> vegetation), and the reverse off obstacles
 // (building -> road, vegetation -> grass). Unknown stays unknown; objects are left alone.
 std::uint8_t correct_label(std::uint8_t match_label, bool on_obstacle);
-// The aerial version. Decision (docs/METHOD.md; the paper leaves it open): a DEM's smoothed height steps make
-// obstacles a pixel or two wider than their true footprint, and those halo pixels look like the
-// ground around them; a traversable label on an obstacle therefore first takes the class of
-// the nearest non-traversable-labelled pixel of that obstacle within `halo_px`, and only then
+// The aerial version. Decision (docs/METHOD.md; the paper leaves it open): a DEM's smoothed height
+// steps make obstacles a pixel or two wider than their true footprint, and those halo pixels look
+// like the ground around them; a traversable label on an obstacle therefore first takes the class
+// of the nearest non-traversable-labelled pixel of that obstacle within `halo_px`, and only then
 // the fixed rule above. `ground` is CV_8U, non-zero = not an obstacle.
-cv::Mat correct_aerial_labels(const cv::Mat& match_labels, const cv::Mat& ground, double halo_px = 4.0);
+cv::Mat correct_aerial_labels(const cv::Mat& match_labels, const cv::Mat& ground,
+                              double halo_px = 4.0);
 
 // What a LiDAR on the robot sees of the map's obstacles. Decision (the paper is silent; measured
 // in docs/RESULTS.md): from the air a tree is its crown, but a LiDAR `lidar_height_m` above the
@@ -85,8 +94,9 @@ struct CanopyConfig {
 // CV_32F distances for descriptor.hpp's visible_from_m. dem_m: CV_32F metres; ground: CV_8U,
 // non-zero = traversable (the DEM ground region); match_labels: CV_8U MatchClass per pixel.
 // The height above ground is the DEM minus the height of the nearest ground pixel.
-cv::Mat canopy_visible_from_m(const cv::Mat& dem_m, const cv::Mat& ground, const cv::Mat& match_labels,
-                              double lidar_height_m, const CanopyConfig& config = {});
+cv::Mat canopy_visible_from_m(const cv::Mat& dem_m, const cv::Mat& ground,
+                              const cv::Mat& match_labels, double lidar_height_m,
+                              const CanopyConfig& config = {});
 
 // The UGV side of the same model: an obstacle cell of a scan grid whose lowest point stands
 // higher than crown_base_m above the ground (lidar_height_m below the LiDAR) has nothing under it
@@ -102,6 +112,7 @@ std::vector<bool> in_camera_view(const Calibration& calibration, const PointClou
 // Surface type from a label image (MatchClass or dataset ids mapped): mode of the bottom
 // `fraction` of the rows over road/ground vs grass pixels; nullopt when neither is present.
 inline constexpr double kSurfaceBottomFraction = 0.25;
-std::optional<Surface> surface_from_labels(const cv::Mat& match_labels, double bottom_fraction = kSurfaceBottomFraction);
+std::optional<Surface> surface_from_labels(const cv::Mat& match_labels,
+                                           double bottom_fraction = kSurfaceBottomFraction);
 
 }  // namespace localizer

@@ -1,6 +1,6 @@
 #pragma once
-// Reads Velodyne HDL-32E captures (pcap or pcapng files of the sensor's UDP data packets) into LiDAR
-// revolutions, the first step of converting a real robot's log to a dataset (docs/INTEROP.md,
+// Reads Velodyne HDL-32E captures (pcap or pcapng files of the sensor's UDP data packets) into
+// LiDAR revolutions, the first step of converting a real robot's log to a dataset (docs/INTEROP.md,
 // docs/DATASET.md "Converting real logs"). Independent of the simulator: the beam table is the
 // sensor's own (HDL-32E user manual / the ROS driver's 32db.yaml), duplicated here.
 //
@@ -27,12 +27,12 @@ struct VelodynePcapOptions {
 // One revolution: the blocks between two azimuth wrap-arounds (the first and last revolution of
 // a capture are usually partial: compare num_firings with 1 / (rotation_hz * 46.08 us)).
 struct VelodyneRevolution {
-  double t_start_s = 0.0;  // capture clock (s since the Unix epoch) of the first firing
-  int num_firings = 0;     // blocks in this revolution, with or without returns
-  PointCloud cloud;        // LiDAR frame; ring and intensity filled (one per point)
-  std::vector<float> time_s;                     // per point, since t_start_s (firing + laser slot)
-  std::vector<std::uint16_t> azimuth_centideg;   // per point, the block azimuth
-  std::vector<float> range_m;                    // per point
+  double t_start_s = 0.0;     // capture clock (s since the Unix epoch) of the first firing
+  int num_firings = 0;        // blocks in this revolution, with or without returns
+  PointCloud cloud;           // LiDAR frame; ring and intensity filled (one per point)
+  std::vector<float> time_s;  // per point, since t_start_s (firing + laser slot)
+  std::vector<std::uint16_t> azimuth_centideg;  // per point, the block azimuth
+  std::vector<float> range_m;                   // per point
   // Per point, which return of its beam it is: kStrongest, kLast or both. The return-mode byte
   // of its packet decides: 0x38 (last) gives kLast, 0x39 (dual) kStrongest for the odd block,
   // kLast for the even one and both where the two blocks agree, anything else kStrongest.
@@ -48,12 +48,13 @@ struct VelodyneRevolution {
 // earlier); the 1.152 us laser slots are added per point. Dual-return packets (return mode 0x39)
 // hold 6 firings of two blocks each (the even one the last return, the odd one the strongest, both
 // with the firing's azimuth; block pair j fired 46.08 us * (5 - j) before the record time): a
-// beam whose two blocks agree gives one point, else one per non-empty block, the strongest first. Throws DatasetError naming the file,
-// the byte offset or packet number and the problem for: a missing file, a bad magic, a link type
-// other than Ethernet, a truncated header, record or block, a pcapng block whose lengths are
-// malformed or disagree, a packet on an undescribed interface, a data packet whose payload is
-// not 1206 bytes, a block flag other than FF EE, or a dual-return block pair whose azimuths differ. Non-IPv4, non-UDP and other-port packets
-// and pcapng blocks other than packets are skipped.
+// beam whose two blocks agree gives one point, else one per non-empty block, the strongest first.
+// Throws DatasetError naming the file, the byte offset or packet number and the problem for: a
+// missing file, a bad magic, a link type other than Ethernet, a truncated header, record or block,
+// a pcapng block whose lengths are malformed or disagree, a packet on an undescribed interface, a
+// data packet whose payload is not 1206 bytes, a block flag other than FF EE, or a dual-return
+// block pair whose azimuths differ. Non-IPv4, non-UDP and other-port packets and pcapng blocks
+// other than packets are skipped.
 std::vector<VelodyneRevolution> read_velodyne_pcap(const std::filesystem::path& pcap,
                                                    const VelodynePcapOptions& options = {});
 

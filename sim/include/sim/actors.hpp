@@ -34,7 +34,7 @@ struct ActorConfig {
   int vehicles = 0;
   int cyclists = 0;
   int pedestrians = 0;
-  double vehicle_speed_mps = 8.0;     // each actor's speed: this x U(0.8, 1.2)
+  double vehicle_speed_mps = 8.0;  // each actor's speed: this x U(0.8, 1.2)
   double cyclist_speed_mps = 4.5;
   double pedestrian_speed_mps = 1.4;
 
@@ -42,9 +42,9 @@ struct ActorConfig {
   bool IsValid(std::string* why) const;  // counts in [0, kMaxActorsPerKind], speeds in (0, 30]
 };
 
-const char* actor_kind_name(ActorKind kind);       // "vehicle", "cyclist", "pedestrian"
-SemanticClass actor_class(ActorKind kind);          // kVehicle; kObstacle for cyclists and pedestrians
-std::uint16_t actor_kitti_id(ActorKind kind);       // 252, 253, 254
+const char* actor_kind_name(ActorKind kind);   // "vehicle", "cyclist", "pedestrian"
+SemanticClass actor_class(ActorKind kind);     // kVehicle; kObstacle for cyclists and pedestrians
+std::uint16_t actor_kitti_id(ActorKind kind);  // 252, 253, 254
 
 class Actors {
  public:
@@ -53,8 +53,8 @@ class Actors {
   // first_instance + 1, ... in the order vehicles, cyclists, pedestrians. Deterministic in seed.
   // Throws std::invalid_argument for an invalid config, a street graph without edges, or
   // instance ids past 65535.
-  Actors(const ActorConfig& config, const StreetNetwork& streets, float sidewalk_width_m, double duration_s,
-         std::uint64_t seed, std::uint16_t first_instance,
+  Actors(const ActorConfig& config, const StreetNetwork& streets, float sidewalk_width_m,
+         double duration_s, std::uint64_t seed, std::uint16_t first_instance,
          std::function<double(const Eigen::Vector2d&)> ground_z);
 
   std::size_t size() const { return actors_.size(); }
@@ -65,14 +65,14 @@ class Actors {
   // The actor of an instance id, or -1 when it is no actor's.
   int actor_of_instance(std::uint32_t instance) const;
 
-  Pose2 pose(std::size_t a, double t_s) const;                   // xy and heading at t_s
+  Pose2 pose(std::size_t a, double t_s) const;                       // xy and heading at t_s
   Eigen::Isometry3f T_world_actor(std::size_t a, double t_s) const;  // on the ground, yaw only
-  const Mesh& mesh(std::size_t a) const;                           // in the actor frame (x forward, z up)
+  const Mesh& mesh(std::size_t a) const;  // in the actor frame (x forward, z up)
 
   // The actors within radius_m of centre_m at t0_s (plus their travel), `time_steps` snapshots
   // evenly spaced over [t0_s, t1_s], world frame, for a MovingRaycaster.
-  MovingTriangles moving_triangles(double t0_s, double t1_s, int time_steps, const Eigen::Vector2d& centre_m,
-                                   double radius_m) const;
+  MovingTriangles moving_triangles(double t0_s, double t1_s, int time_steps,
+                                   const Eigen::Vector2d& centre_m, double radius_m) const;
   // Every actor at t_s as world-frame triangles (the camera's view of them).
   FlatScene flat_at(double t_s) const;
 

@@ -29,11 +29,11 @@ struct AerialGrid {
 // How the DEM departs from the true top surface, modelled on photogrammetric (dense matching)
 // surface models: smoothed height steps, noise, small holes filled by interpolation.
 struct DemConfig {
-  bool photogrammetric = true;    // false: the exact rendered top surface
-  float edge_smoothing_px = 1.5f; // Gaussian sigma applied to the height (px); 0 = none
-  float noise_sigma_m = 0.05f;    // white height noise (m)
-  float hole_fraction = 0.002f;   // fraction of pixels that seed a hole, [0, 0.2]
-  int hole_radius_px = 2;         // holes are discs of this radius, filled by interpolation
+  bool photogrammetric = true;     // false: the exact rendered top surface
+  float edge_smoothing_px = 1.5f;  // Gaussian sigma applied to the height (px); 0 = none
+  float noise_sigma_m = 0.05f;     // white height noise (m)
+  float hole_fraction = 0.002f;    // fraction of pixels that seed a hole, [0, 0.2]
+  int hole_radius_px = 2;          // holes are discs of this radius, filled by interpolation
 
   bool IsValid(std::string* why = nullptr) const;
 };
@@ -47,8 +47,9 @@ struct AerialProducts {
 
 // Renders the scene's bounds at `resolution_m`. Deterministic for given inputs and seed (the seed
 // drives DEM noise and holes). Throws std::invalid_argument for an invalid config or appearance.
-AerialProducts render_aerial(const FlatScene& scene, const Appearance& appearance, double resolution_m,
-                             const DemConfig& dem = {}, std::uint64_t seed = 1);
+AerialProducts render_aerial(const FlatScene& scene, const Appearance& appearance,
+                             double resolution_m, const DemConfig& dem = {},
+                             std::uint64_t seed = 1);
 
 // Applies the photogrammetric DEM model to an exact height map (deterministic from the seed).
 cv::Mat photogrammetric_dem(const cv::Mat& height_m, const DemConfig& dem, std::uint64_t seed);
@@ -56,7 +57,8 @@ cv::Mat photogrammetric_dem(const cv::Mat& height_m, const DemConfig& dem, std::
 // Class ids (CV_8U) in the class table's colours (CV_8UC3, BGR); white for unknown ids.
 cv::Mat label_colours(const cv::Mat& labels);
 
-// Orthophoto | DEM (colour-mapped) | label map side by side (CV_8UC3, BGR), for a person to look at.
+// Orthophoto | DEM (colour-mapped) | label map side by side (CV_8UC3, BGR), for a person to look
+// at.
 cv::Mat aerial_overview(const AerialProducts& products);
 
 }  // namespace sim

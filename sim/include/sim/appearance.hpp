@@ -18,7 +18,7 @@ struct Appearance {
   float sun_elevation_deg = 45.0f;  // above the horizon, (0, 90]
   float overcast = 0.0f;            // 0 clear sky .. 1 fully diffuse light, no shadows
   Eigen::Vector3f colour_gain{1.0f, 1.0f, 1.0f};  // per-channel RGB camera gain, (0, 4]
-  std::uint64_t texture_seed = 1;   // shifts the procedural textures
+  std::uint64_t texture_seed = 1;                 // shifts the procedural textures
 
   // False (with the reason in *why when given) for out-of-range or non-finite values.
   bool IsValid(std::string* why = nullptr) const;

@@ -17,9 +17,9 @@ namespace sim {
 struct StructuralChangeConfig {
   // Random changes, drawn from the seed among the objects (or free ground) inside `region_m`.
   int move_count = 0;
-  float move_distance_m = 5.0f;   // moved objects shift this far along their own heading (±)
+  float move_distance_m = 5.0f;  // moved objects shift this far along their own heading (±)
   int remove_count = 0;
-  int add_count = 0;              // new obstacles on open ground off the roads
+  int add_count = 0;                            // new obstacles on open ground off the roads
   std::optional<Eigen::AlignedBox2f> region_m;  // default: the whole site
   // Explicit changes, applied before the random ones.
   std::vector<std::string> remove_ids;
@@ -49,6 +49,7 @@ struct ChangedScene {
 ChangedScene apply_structural_changes(const Scene& before, const StructuralChangeConfig& config,
                                       const StreetNetwork* streets);
 
-std::string changes_to_yaml(const std::vector<SceneChange>& changes, const std::string& appearance_summary);
+std::string changes_to_yaml(const std::vector<SceneChange>& changes,
+                            const std::string& appearance_summary);
 
 }  // namespace sim

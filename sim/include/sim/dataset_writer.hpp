@@ -23,7 +23,8 @@ struct StampedPose3 {
 // Standard-format writers; each throws std::runtime_error naming the file on failure.
 // Binary PCD of the scan's points; of a kDual scan only the strongest returns (pcd_points).
 void write_pcd(const std::filesystem::path& file, const LidarScan& scan);
-// Whether point i of `scan` goes into its PCD (and .label): all but the second returns of a kDual scan.
+// Whether point i of `scan` goes into its PCD (and .label): all but the second returns of a kDual
+// scan.
 bool in_pcd(const LidarScan& scan, const LidarPoint& p);
 
 // The SemanticKITTI class ids of instances that are moving actors: instances first_instance ..

@@ -8,18 +8,18 @@
 #include <Eigen/Core>
 #include <array>
 #include <filesystem>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "sim/aerial.hpp"
 
 namespace sim {
 
 struct GeoReference {
-  int epsg = 32617;                     // WGS 84 / UTM zone 17N (Blacksburg, VA, like the paper's site)
-  double easting_origin_m = 552000.0;   // map (0, 0) in the CRS (near Virginia Tech: 37.2251 N, 80.4138 W)
+  int epsg = 32617;  // WGS 84 / UTM zone 17N (Blacksburg, VA, like the paper's site)
+  double easting_origin_m =
+      552000.0;  // map (0, 0) in the CRS (near Virginia Tech: 37.2251 N, 80.4138 W)
   double northing_origin_m = 4120000.0;
 
   bool IsValid(std::string* why = nullptr) const;  // a WGS 84 / UTM EPSG code, finite origin
@@ -50,15 +50,16 @@ std::array<double, 6> world_file_coefficients(const AerialGrid& grid, const GeoR
 // ModelTiepoint (upper-left corner, PixelIsArea) and a GeoKeyDirectory naming the EPSG code;
 // OpenCV still reads it. Atomic (temp file + rename). Throws std::invalid_argument for a bad
 // matrix, std::runtime_error naming the file on I/O errors.
-void write_geotiff_dem(const std::filesystem::path& tiff, const cv::Mat& dem_m, const AerialGrid& grid,
-                       const GeoReference& geo);
+void write_geotiff_dem(const std::filesystem::path& tiff, const cv::Mat& dem_m,
+                       const AerialGrid& grid, const GeoReference& geo);
 
 // For sensor/aerial/orthophoto.png, sensor/aerial/dem.tiff and truth/aerial/labels.png under
 // `dataset_dir` (all three must exist): a world file (.pgw / .tfw) and a .prj beside each, a
 // GDAL PAM sidecar (.png.aux.xml, the CRS) beside each PNG, and dem.tiff re-encoded in place as a
 // GeoTIFF (same pixels). Throws std::runtime_error naming the
 // file for a missing raster, a DEM that is not CV_32F of the grid's size, or an I/O error.
-void write_georeference(const std::filesystem::path& dataset_dir, const AerialGrid& grid, const GeoReference& geo);
+void write_georeference(const std::filesystem::path& dataset_dir, const AerialGrid& grid,
+                        const GeoReference& geo);
 
 // CSV "t_s,lat_deg,lon_deg" (9 decimals, ~0.1 mm), one row per fix given in the map frame.
 // Throws std::invalid_argument if the sizes differ, std::runtime_error on I/O errors.

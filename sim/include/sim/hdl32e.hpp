@@ -49,14 +49,14 @@ inline constexpr int kHdl32eMaxSubRays = 64;
 
 struct Hdl32eConfig {
   // Spin.
-  double rotation_hz = 10.0;           // 5..20 (driver default 600 RPM)
+  double rotation_hz = 10.0;  // 5..20 (driver default 600 RPM)
   // Range.
-  float max_range_m = 100.0f;          // measured ranges beyond: no return
-  float min_range_m = 0.05f;           // measured ranges below: no return (blocked beam)
-  float range_noise_sigma_m = 0.01f;   // Gaussian, along the beam, before quantisation
-  float range_quantum_m = 0.002f;      // round to the nearest multiple (packet unit: 2 mm)
+  float max_range_m = 100.0f;         // measured ranges beyond: no return
+  float min_range_m = 0.05f;          // measured ranges below: no return (blocked beam)
+  float range_noise_sigma_m = 0.01f;  // Gaussian, along the beam, before quantisation
+  float range_quantum_m = 0.002f;     // round to the nearest multiple (packet unit: 2 mm)
   // Drop-outs.
-  float dropout_probability = 0.0f;    // per ray, independent of the scene, in [0, 1)
+  float dropout_probability = 0.0f;  // per ray, independent of the scene, in [0, 1)
   // Intensity (0..255): I = intensity_gain * reflectance * |cos(incidence)|
   //                         / (1 + range_m / intensity_falloff_m), rounded, clamped to 255;
   // reflectance = class_info(class).reflectance. I < min_intensity (dark, grazing): no return.
@@ -68,8 +68,8 @@ struct Hdl32eConfig {
   // 1/N of the energy; those hitting within kHdl32eReturnSeparation_m of each other form one
   // return (mean range; intensity scaled by the share of rays), and return_mode picks which
   // returns are reported (docs/SCENARIOS.md "The LiDAR's stream and beam").
-  int sub_rays = 1;                    // 1..kHdl32eMaxSubRays
-  float divergence_mrad = 2.0f;        // full angle, (0, 20]; assumed (the VLS-128 manual: 3.0 x 1.5)
+  int sub_rays = 1;              // 1..kHdl32eMaxSubRays
+  float divergence_mrad = 2.0f;  // full angle, (0, 20]; assumed (the VLS-128 manual: 3.0 x 1.5)
   Hdl32eReturnMode return_mode = Hdl32eReturnMode::kStrongest;
 
   // False (and the reason in *why, if given) when a value is out of range or not finite.
@@ -77,13 +77,13 @@ struct Hdl32eConfig {
 };
 
 struct LidarPoint {
-  float x, y, z;                    // metres, LiDAR frame at this point's firing time
-  float intensity;                  // 0..255, integer-valued
-  std::uint16_t ring;               // elevation rank, 0 = lowest (-30.67 deg), as the ROS driver
-  float time_s;                     // since LidarScan::t_start_s (firing + laser slot)
-  std::uint16_t azimuth_centideg;   // packet azimuth of the firing, 0..35999
-  float range_m;                    // measured: noisy, quantised
-  std::uint32_t label;              // truth: SemanticClass | (instance << 16), SemanticKITTI style
+  float x, y, z;                   // metres, LiDAR frame at this point's firing time
+  float intensity;                 // 0..255, integer-valued
+  std::uint16_t ring;              // elevation rank, 0 = lowest (-30.67 deg), as the ROS driver
+  float time_s;                    // since LidarScan::t_start_s (firing + laser slot)
+  std::uint16_t azimuth_centideg;  // packet azimuth of the firing, 0..35999
+  float range_m;                   // measured: noisy, quantised
+  std::uint32_t label;             // truth: SemanticClass | (instance << 16), SemanticKITTI style
   std::uint8_t returns = kReturnStrongest | kReturnLast;  // which of its beam's returns this is
 
   static constexpr std::uint8_t kReturnStrongest = 1;  // the strongest return of its beam
@@ -92,23 +92,25 @@ struct LidarPoint {
 };
 
 struct LidarScan {
-  double t_start_s = 0.0;           // time of firing 0
-  std::vector<LidarPoint> points;   // firing-major, lasers in firing order; no-returns omitted
+  double t_start_s = 0.0;          // time of firing 0
+  std::vector<LidarPoint> points;  // firing-major, lasers in firing order; no-returns omitted
   // kDual: up to two points per beam (the strongest first; `returns` says which is which); the
   // frame's PCD holds those flagged kReturnStrongest, the pcap both (dataset_writer.hpp).
   Hdl32eReturnMode return_mode = Hdl32eReturnMode::kStrongest;
 };
 
-// The beam table. Elevations in degrees, indexed by laser id (= firing order), as docs/METHOD.md lists them.
+// The beam table. Elevations in degrees, indexed by laser id (= firing order), as docs/METHOD.md
+// lists them.
 const std::array<float, kHdl32eNumLasers>& hdl32e_elevations_deg();
-std::uint16_t hdl32e_ring(int laser);         // laser id -> ring (elevation rank)
-int hdl32e_laser(std::uint16_t ring);          // ring -> laser id
+std::uint16_t hdl32e_ring(int laser);  // laser id -> ring (elevation rank)
+int hdl32e_laser(std::uint16_t ring);  // ring -> laser id
 
 // Firings per revolution = round(1 / (rotation_hz * 46.08 us)): 2170 at 10 Hz.
 int hdl32e_firings_per_revolution(double rotation_hz);
 // One revolution lasts firings * 46.08 us (99.994 ms at 10 Hz); step t_start_s by it.
 double hdl32e_revolution_duration_s(double rotation_hz);
-// Time of laser `laser` in firing `firing` since the revolution start: 46.08 b + 1.152 floor(l/2) us.
+// Time of laser `laser` in firing `firing` since the revolution start: 46.08 b + 1.152 floor(l/2)
+// us.
 double hdl32e_laser_time_s(int firing, int laser);
 // Azimuth of firing b: uniform in time, 360 deg * b / firings, rounded to 0.01 deg.
 std::uint16_t hdl32e_azimuth_centideg(int firing, int firings_per_revolution);

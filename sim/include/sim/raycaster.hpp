@@ -13,8 +13,8 @@
 namespace sim {
 
 struct RayHit {
-  float range_m = 0.0f;            // distance along the (unit) direction
-  std::uint32_t triangle = 0;      // index into FlatScene::triangles
+  float range_m = 0.0f;                            // distance along the (unit) direction
+  std::uint32_t triangle = 0;                      // index into FlatScene::triangles
   Eigen::Vector3f normal_world{0.0f, 0.0f, 1.0f};  // unit geometric normal, facing the ray origin
 };
 
@@ -87,18 +87,20 @@ class Raycaster {
 // `time_steps` snapshots of every vertex, evenly spaced over the window, between which Embree's
 // motion blur interpolates linearly; a ray's time is its place in the window, in [0, 1].
 struct MovingTriangles {
-  int time_steps = 2;                          // >= 2
-  std::size_t num_vertices = 0;                // per snapshot
-  std::vector<Eigen::Vector3f> vertices;       // time_steps * num_vertices, snapshot-major
+  int time_steps = 2;                     // >= 2
+  std::size_t num_vertices = 0;           // per snapshot
+  std::vector<Eigen::Vector3f> vertices;  // time_steps * num_vertices, snapshot-major
   std::vector<Eigen::Vector3i> triangles;
-  std::vector<std::uint16_t> semantic_class;   // per triangle, static_cast<std::uint16_t>(SemanticClass)
-  std::vector<std::uint16_t> instance;         // per triangle
+  std::vector<std::uint16_t>
+      semantic_class;                   // per triangle, static_cast<std::uint16_t>(SemanticClass)
+  std::vector<std::uint16_t> instance;  // per triangle
 };
 
 // A hit on a MovingTriangles: the surface at the ray's time.
 struct MovingHit {
-  float range_m = -1.0f;                       // < 0: no hit
-  TriangleSurface surface{0.0f, 0.0f, 1.0f, 0, 0};  // unit geometric normal (not oriented) at the ray's time
+  float range_m = -1.0f;  // < 0: no hit
+  TriangleSurface surface{0.0f, 0.0f, 1.0f, 0,
+                          0};  // unit geometric normal (not oriented) at the ray's time
 };
 
 // Ray queries against MovingTriangles (an Embree scene with motion blur), rebuilt by commit()

@@ -17,7 +17,7 @@ namespace sim {
 // Pinhole intrinsics, OpenCV convention: camera frame x right, y down, z forward; pixel (u, v)
 // integer coordinates are pixel centres, u = fx·x/z + cx, v = fy·y/z + cy.
 struct PinholeCamera {
-  int width_px = 688;   // Prosilica GT2750C (2750 × 2200) scaled by 1/4
+  int width_px = 688;  // Prosilica GT2750C (2750 × 2200) scaled by 1/4
   int height_px = 550;
   double fx_px = 344.0;  // defaults: 90° horizontal field of view
   double fy_px = 344.0;
@@ -37,9 +37,10 @@ struct CameraImage {
 // Owns an OSMesa context and the scene uploaded once into vertex buffers; per frame only uniforms
 // change. Camera views draw tree crowns and shrubs farther than 35 m as coarser meshes (built at
 // upload, same class and material): their label outlines stay within ~1 px of the full geometry's
-// that the LiDAR traces; ortho views and shadows always use the full geometry. Not thread-safe: use one Renderer per thread. LP_NUM_THREADS (llvmpipe's worker count)
-// is read from the environment when the process creates its first context.
-// Throws std::runtime_error if no OpenGL 3.3 core context can be created.
+// that the LiDAR traces; ortho views and shadows always use the full geometry. Not thread-safe: use
+// one Renderer per thread. LP_NUM_THREADS (llvmpipe's worker count) is read from the environment
+// when the process creates its first context. Throws std::runtime_error if no OpenGL 3.3 core
+// context can be created.
 class Renderer {
  public:
   Renderer(const FlatScene& scene, const Appearance& appearance);

@@ -29,7 +29,7 @@ class Rng {
   std::uint64_t next() { return splitmix64(state_++); }
   double uniform() { return to_unit(next()); }
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
-  double normal() {  // Box–Muller
+  double normal() {                     // Box–Muller
     const double u1 = 1.0 - uniform();  // (0, 1]
     const double u2 = uniform();
     return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);

@@ -14,16 +14,19 @@ namespace sim {
 
 // Limits of a scene (docs/SCENES.md "Limits"): a file beyond them is an error naming the file,
 // the key and the limit, before anything large is allocated.
-inline constexpr float kMaxSiteSize_m = 5000.0f;                 // bounds_m: each side
-inline constexpr float kMaxSiteCoordinate_m = 10000.0f;          // |bounds_m values| (floats keep 1 mm there)
-inline constexpr float kMaxOutsideSite_m = 1000.0f;              // static vertices: within bounds_m grown by this, |z| <= this
-inline constexpr float kMaxObjectExtent_m = 100.0f;              // object-mesh vertices: |x|, |y|, |z| <= this (object frame)
-inline constexpr float kMaxRoadWidth_m = 100.0f;                 // streets.road_width_m
-inline constexpr std::size_t kMaxSceneObjects = 65534;           // objects (16-bit instance ids, 0 = static)
-inline constexpr std::size_t kMaxSceneTriangles = 50000000;      // static + every placed object
+inline constexpr float kMaxSiteSize_m = 5000.0f;  // bounds_m: each side
+inline constexpr float kMaxSiteCoordinate_m =
+    10000.0f;  // |bounds_m values| (floats keep 1 mm there)
+inline constexpr float kMaxOutsideSite_m =
+    1000.0f;  // static vertices: within bounds_m grown by this, |z| <= this
+inline constexpr float kMaxObjectExtent_m =
+    100.0f;  // object-mesh vertices: |x|, |y|, |z| <= this (object frame)
+inline constexpr float kMaxRoadWidth_m = 100.0f;        // streets.road_width_m
+inline constexpr std::size_t kMaxSceneObjects = 65534;  // objects (16-bit instance ids, 0 = static)
+inline constexpr std::size_t kMaxSceneTriangles = 50000000;  // static + every placed object
 inline constexpr std::size_t kMaxSceneVertices = 50000000;
-inline constexpr std::uintmax_t kMaxObjFileBytes = 2ull << 30;   // one .obj (2 GiB)
-inline constexpr std::uintmax_t kMaxMtlFileBytes = 16ull << 20;  // one .mtl (16 MiB)
+inline constexpr std::uintmax_t kMaxObjFileBytes = 2ull << 30;     // one .obj (2 GiB)
+inline constexpr std::uintmax_t kMaxMtlFileBytes = 16ull << 20;    // one .mtl (16 MiB)
 inline constexpr std::uintmax_t kMaxSceneYamlBytes = 64ull << 20;  // scene.yaml (64 MiB)
 
 // Reads a triangulated mesh; the .mtl is looked up beside the .obj. Every material's name must

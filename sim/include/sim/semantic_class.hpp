@@ -27,10 +27,10 @@ inline constexpr int kNumSemanticClasses = 10;
 
 struct ClassInfo {
   SemanticClass id;
-  std::string_view name;        // also the MTL material name prefix that selects the class
-  std::uint8_t r, g, b;         // colour of the class in label visualisations
-  float reflectance;            // diffuse LiDAR reflectance in [0, 1] (905 nm)
-  std::uint16_t kitti_id;       // SemanticKITTI class id in .label files (several classes may share one)
+  std::string_view name;   // also the MTL material name prefix that selects the class
+  std::uint8_t r, g, b;    // colour of the class in label visualisations
+  float reflectance;       // diffuse LiDAR reflectance in [0, 1] (905 nm)
+  std::uint16_t kitti_id;  // SemanticKITTI class id in .label files (several classes may share one)
   std::string_view kitti_name;  // and its semantic-kitti.yaml name
 };
 

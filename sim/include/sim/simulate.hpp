@@ -26,16 +26,18 @@ namespace sim {
 // Limits of one simulation (docs/SCENARIOS.md "Limits"; the route's in trajectory.hpp, the
 // scene's in scene_io.hpp): they bound its time, memory and output. SimulationConfig::IsValid and
 // simulate() refuse anything beyond them.
-inline constexpr std::size_t kMaxFrames = 100000;      // localisation frames (route / speed / period + 1)
-inline constexpr int kMaxMapSide_px = 16384;           // aerial map: site size / resolution_m, each side
-inline constexpr int kMinImageSide_px = 16;            // camera width_px, height_px
+inline constexpr std::size_t kMaxFrames =
+    100000;                                   // localisation frames (route / speed / period + 1)
+inline constexpr int kMaxMapSide_px = 16384;  // aerial map: site size / resolution_m, each side
+inline constexpr int kMinImageSide_px = 16;   // camera width_px, height_px
 inline constexpr int kMaxImageSide_px = 8192;
 inline constexpr float kMaxLidarRange_m = 130.0f;      // an HDL-32E packet's range: 65535 x 2 mm
 inline constexpr float kMaxRangeNoise_m = 1.0f;        // lidar range_noise_sigma_m
 inline constexpr double kMaxCornerRadius_m = 100.0;    // route corner_radius_m
 inline constexpr int kMaxGeneratedVehicles = 10000;    // scene.generate num_vehicles
 inline constexpr int kMaxGeneratedContainers = 10000;  // scene.generate num_containers
-inline constexpr int kMaxAddedObstacles = 10000;       // changes.add (objects: kMaxSceneObjects, scene_io.hpp)
+inline constexpr int kMaxAddedObstacles =
+    10000;  // changes.add (objects: kMaxSceneObjects, scene_io.hpp)
 
 // Husky-like robot: LiDAR on a mast, camera looking forward (calibration.yaml).
 struct RobotConfig {
@@ -44,8 +46,9 @@ struct RobotConfig {
   PinholeCamera camera = PinholeCamera::from_hfov(688, 550, 90.0);
   bool render_camera = true;
 
-  static Eigen::Isometry3d default_T_base_lidar();   // 0.85 m above the base, level
-  static Eigen::Isometry3d default_T_base_camera();  // 0.35 m forward, 0.70 m up, optical axis = base +x
+  static Eigen::Isometry3d default_T_base_lidar();  // 0.85 m above the base, level
+  static Eigen::Isometry3d
+  default_T_base_camera();  // 0.35 m forward, 0.70 m up, optical axis = base +x
 };
 
 struct SimulationConfig {

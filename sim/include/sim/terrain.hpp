@@ -23,13 +23,16 @@ struct Terrain {
   bool flat() const { return waves.empty(); }
   // height(p) = sum of amplitude * sin(k . p + phase).
   double height(const Eigen::Vector2d& p_m) const;
-  float height(const Eigen::Vector2f& p_m) const { return static_cast<float>(height(Eigen::Vector2d(p_m.cast<double>()))); }
+  float height(const Eigen::Vector2f& p_m) const {
+    return static_cast<float>(height(Eigen::Vector2d(p_m.cast<double>())));
+  }
   Eigen::Vector2d gradient(const Eigen::Vector2d& p_m) const;  // dz/dx, dz/dy
   // The largest grade |gradient| can reach anywhere: sum of amplitude * |k| (an upper bound).
   double max_grade() const;
   // A frame on the surface at xy: origin on the terrain, z along its normal, x along the
   // heading `yaw_rad` projected onto the surface. For flat terrain exactly the yaw rotation.
-  Eigen::Isometry3d frame_on_surface(const Eigen::Vector2d& p_m, double yaw_rad, double z_offset_m = 0.0) const;
+  Eigen::Isometry3d frame_on_surface(const Eigen::Vector2d& p_m, double yaw_rad,
+                                     double z_offset_m = 0.0) const;
 };
 
 // Three waves of wavelength 0.5 to 1.2 site sizes in seeded directions, scaled so that the grade

@@ -24,7 +24,8 @@ Eigen::Isometry3d to_isometry3(const Pose2& pose, double z_m = 0.0);
 // The base standing at `pose`, z_m, on ground whose gradient (dz/dx, dz/dy) is `ground_gradient`:
 // pitched and rolled with it (terrain.hpp rotation_on_slope: pitch = -atan(g . heading), roll =
 // atan((g . left) cos(pitch))); exactly to_isometry3(pose, z_m) on level ground.
-Eigen::Isometry3d to_isometry3(const Pose2& pose, double z_m, const Eigen::Vector2d& ground_gradient);
+Eigen::Isometry3d to_isometry3(const Pose2& pose, double z_m,
+                               const Eigen::Vector2d& ground_gradient);
 
 // A polyline route whose corners are rounded by circular arcs, driven at constant speed.
 // Heading follows the path tangent, so it is continuous.
@@ -60,7 +61,7 @@ std::vector<Eigen::Vector2d> random_street_route(const std::vector<Eigen::Vector
                                                  double length_m, std::uint64_t seed);
 
 struct SlamDriftConfig {
-  double scale_error = 0.01;                 // relative odometry scale error (0.01 = +1 %)
+  double scale_error = 0.01;                   // relative odometry scale error (0.01 = +1 %)
   double heading_walk_rad_per_sqrt_m = 0.002;  // random-walk heading drift per √metre driven
   double position_noise_m_per_sqrt_m = 0.01;   // white position noise per √metre driven
   bool IsValid(std::string* why) const;
@@ -72,8 +73,8 @@ std::vector<Pose2> simulate_slam(const Route& route, const std::vector<double>& 
                                  const SlamDriftConfig& config, std::uint64_t seed);
 
 struct GpsConfig {
-  double sigma_m = 2.5;             // standard deviation of the horizontal error, per axis
-  double correlation_time_s = 60.0; // first-order Gauss–Markov error
+  double sigma_m = 2.5;              // standard deviation of the horizontal error, per axis
+  double correlation_time_s = 60.0;  // first-order Gauss–Markov error
   bool IsValid(std::string* why) const;
 };
 

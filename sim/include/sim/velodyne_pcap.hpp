@@ -60,11 +60,13 @@ class VelodynePcapWriter {
 
   std::size_t packets_written() const { return packets_; }
   // Firings per packet: 12, or 6 in dual-return mode.
-  int firings_per_packet() const { return dual_ ? kVelodyneBlocksPerPacket / 2 : kVelodyneBlocksPerPacket; }
+  int firings_per_packet() const {
+    return dual_ ? kVelodyneBlocksPerPacket / 2 : kVelodyneBlocksPerPacket;
+  }
 
  private:
   struct Firing {
-    double t_s = 0.0;                // mission time of the firing (laser 0)
+    double t_s = 0.0;  // mission time of the firing (laser 0)
     std::uint16_t azimuth_centideg = 0;
     std::array<std::uint16_t, kHdl32eNumLasers> distance{};  // 2 mm units, 0 = no return
     std::array<std::uint8_t, kHdl32eNumLasers> intensity{};
@@ -77,12 +79,12 @@ class VelodynePcapWriter {
   void pad_and_emit();  // completes the pending packet with empty firings
 
   std::filesystem::path path_;
-  std::vector<char> buffer_;         // the stream's buffer: 1 MiB, few write calls for a long capture
+  std::vector<char> buffer_;  // the stream's buffer: 1 MiB, few write calls for a long capture
   std::ofstream out_;
-  std::vector<Firing> pending_;      // < 12 firings waiting for their packet
+  std::vector<Firing> pending_;  // < 12 firings waiting for their packet
   std::size_t packets_ = 0;
   std::uint16_t ip_id_ = 0;
-  int last_azimuth_step_ = 0;        // centideg, to pad the final packet
+  int last_azimuth_step_ = 0;  // centideg, to pad the final packet
   bool closed_ = false;
   bool mode_set_ = false, dual_ = false;
   std::uint8_t return_mode_byte_ = 0x37;
