@@ -47,6 +47,7 @@ ugvreg_add_test(test_flat_forest localizer opencv_imgproc opencv_ml)
 ugvreg_add_test(test_dataset sim localizer opencv_imgcodecs)
 ugvreg_add_test(test_pcap sim localizer)
 ugvreg_add_test(test_georeference sim opencv_imgcodecs)
+ugvreg_add_test(test_common sim localizer)  # ugvreg_common: the shared streams and constants
 ugvreg_add_test(test_faults sim localizer yaml-cpp TBB::tbb)
 ugvreg_add_test(test_real_log localizer opencv_imgcodecs opencv_imgproc)
 ugvreg_add_test(test_cli sim localizer opencv_imgcodecs)
