@@ -3,11 +3,24 @@
 // rotated, offset frame. No dataset and no descriptors: what is checked is the online part of
 // the method, the RANSAC + Procrustes prior, the particle filter that follows it, the
 // re-localization when the two disagree, and the FULL fit.
+//
+// Then the whole localizer (Dataset, Localizer: descriptors, scoring, both trackers, FULL) on the
+// small simulated dataset committed in tests/data/pipeline/ (its README says how it was made):
+// the estimates lie near the truth once a fix forms, and they equal the committed golden file,
+// a guard that refactors change no result.
 #include <Eigen/Geometry>
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
 #include <vector>
 
+#include "localizer/dataset.hpp"
+#include "localizer/localizer.hpp"
 #include "localizer/pipeline.hpp"
 
 using namespace localizer;
@@ -195,4 +208,177 @@ TEST_CASE("track: one SLAM pose per frame", "[pipeline]") {
   std::vector<StampedPose> slam = slam_of(poses);
   slam.pop_back();
   CHECK_THROWS_AS(track(observations(peaks, poses), slam, config(), 1), std::invalid_argument);
+}
+
+namespace {
+
+namespace fs = std::filesystem;
+
+const fs::path kFixture = fs::path(UGVREG_TEST_DATA_DIR) / "pipeline";
+
+// One tracker's run over the fixture: the streaming Localizer as `ugvreg localize` drives it
+// (RANGE, the library's defaults, no descriptor cache, seed 1).
+struct FixtureRun {
+  std::vector<FrameResult> online;
+  std::vector<StampedPose> full;
+  int full_inliers = 0;
+};
+
+FixtureRun run_fixture(TrackerKind tracker) {
+  const Dataset dataset = Dataset::open(kFixture / "dataset");
+  LocalizerConfig config;
+  config.method = Method::kRange;
+  config.tracker = tracker;
+  Localizer localizer(dataset.aerial(), dataset.calibration(), config, nullptr, 1);
+  FixtureRun run;
+  for (std::size_t k = 0; k < dataset.frames().size(); ++k)
+    run.online.push_back(localizer.process(dataset.load_frame(k, false)));
+  run.full = localizer.full(&run.full_inliers);
+  return run;
+}
+
+std::vector<TruePose> fixture_truth() {
+  std::vector<TruePose> poses;
+  for (const StampedPose& p : read_tum(kFixture / "dataset" / "truth" / "poses.txt"))
+    poses.push_back({p.T.translation().head<2>(), yaw_of(p.T)});
+  return poses;
+}
+
+double yaw_error_deg(double yaw_rad, double truth_rad) {
+  return std::abs(std::remainder(yaw_rad - truth_rad, 2 * kPi)) * 180.0 / kPi;
+}
+
+// golden.csv: one line per tracker, track (online or full) and frame.
+struct GoldenRow {
+  std::string tracker, track;
+  int index = 0;
+  std::string status;  // online only ("-" for full)
+  double x_m = 0, y_m = 0, yaw_rad = 0;
+};
+
+std::vector<GoldenRow> rows_of(const std::string& tracker, const FixtureRun& run) {
+  std::vector<GoldenRow> rows;
+  for (std::size_t k = 0; k < run.online.size(); ++k) {
+    const Estimate& e = run.online[k].estimate;
+    rows.push_back({tracker, "online", static_cast<int>(k), status_name(e.status),
+                    e.position_map.x(), e.position_map.y(), e.yaw_rad});
+  }
+  for (std::size_t k = 0; k < run.full.size(); ++k) {
+    const Eigen::Isometry3d& T = run.full[k].T;
+    rows.push_back({tracker, "full", static_cast<int>(k), "-", T.translation().x(),
+                    T.translation().y(), yaw_of(T)});
+  }
+  return rows;
+}
+
+std::string line_of(const GoldenRow& r) {
+  char buffer[256];
+  std::snprintf(buffer, sizeof buffer, "%s,%s,%d,%s,%.17g,%.17g,%.17g", r.tracker.c_str(),
+                r.track.c_str(), r.index, r.status.c_str(), r.x_m, r.y_m, r.yaw_rad);
+  return buffer;
+}
+
+std::vector<GoldenRow> read_golden(const fs::path& file) {
+  std::ifstream in(file);
+  REQUIRE(in);
+  std::vector<GoldenRow> rows;
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    std::stringstream s(line);
+    GoldenRow r;
+    std::string index, x, y, yaw;
+    std::getline(s, r.tracker, ',');
+    std::getline(s, r.track, ',');
+    std::getline(s, index, ',');
+    std::getline(s, r.status, ',');
+    std::getline(s, x, ',');
+    std::getline(s, y, ',');
+    std::getline(s, yaw, ',');
+    r.index = std::stoi(index);
+    r.x_m = std::stod(x);
+    r.y_m = std::stod(y);
+    r.yaw_rad = std::stod(yaw);
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+}  // namespace
+
+TEST_CASE("the committed fixture: the grid tracker's estimates lie within 1.5 m of the truth",
+          "[pipeline][fixture]") {
+  const std::vector<TruePose> truth = fixture_truth();
+  const FixtureRun run = run_fixture(TrackerKind::kGrid);
+  REQUIRE(run.online.size() == truth.size());
+  int tracking = 0;
+  for (std::size_t k = 0; k < truth.size(); ++k) {
+    INFO("frame " << k);
+    const Estimate& e = run.online[k].estimate;
+    if (e.status != TrackStatus::kTracking) continue;
+    ++tracking;
+    CHECK(error_m(e.position_map, truth[k]) < 1.5);
+    CHECK(yaw_error_deg(e.yaw_rad, truth[k].yaw_rad) < 3.0);
+  }
+  CHECK(tracking >= 6);  // a fix within the first four frames, kept to the end
+  CHECK(run.online.back().estimate.status == TrackStatus::kTracking);
+  REQUIRE(run.full.size() == truth.size());
+  for (std::size_t k = 0; k < truth.size(); ++k) {
+    INFO("frame " << k);
+    CHECK(error_m(run.full[k].T.translation().head<2>(), truth[k]) < 1.5);
+  }
+}
+
+TEST_CASE(
+    "the committed fixture: the paper tracker is within 1.5 m of the truth once its prior forms",
+    "[pipeline][fixture]") {
+  const std::vector<TruePose> truth = fixture_truth();
+  const FixtureRun run = run_fixture(TrackerKind::kPaper);
+  REQUIRE(run.online.size() == truth.size());
+  for (std::size_t k = 0; k < truth.size(); ++k) {
+    INFO("frame " << k);
+    const FrameResult& f = run.online[k];
+    CHECK(f.has_prior == (k >= 3));  // min_frames_for_prior 3, 3 m between frames
+    if (!f.has_prior) continue;
+    CHECK(error_m(f.prior_map, truth[k]) < 1.5);
+    CHECK(error_m(f.estimate.position_map, truth[k]) < 1.5);
+    // A straight drive pins the heading less well than the position.
+    CHECK(yaw_error_deg(f.estimate.yaw_rad, truth[k].yaw_rad) < 15.0);
+  }
+  REQUIRE(run.full.size() == truth.size());
+  for (std::size_t k = 0; k < truth.size(); ++k) {
+    INFO("frame " << k);
+    CHECK(error_m(run.full[k].T.translation().head<2>(), truth[k]) < 1.5);
+  }
+}
+
+// The golden file holds both trackers' online estimates and FULL fits as this code computed
+// them when it was committed. Any change to a result fails here, however small. Refresh it
+// (tests/data/pipeline/README.md) only for a change that is meant to change results, and say
+// so in the commit: UGVREG_REFRESH_GOLDEN=1 build/tests/test_pipeline "[golden]" rewrites it
+// and fails, so that a refresh never passes unnoticed.
+TEST_CASE("the committed fixture: both trackers give the committed golden estimates",
+          "[pipeline][fixture][golden]") {
+  std::vector<GoldenRow> rows = rows_of("grid", run_fixture(TrackerKind::kGrid));
+  for (const GoldenRow& r : rows_of("paper", run_fixture(TrackerKind::kPaper))) rows.push_back(r);
+  const fs::path golden = kFixture / "golden.csv";
+  if (std::getenv("UGVREG_REFRESH_GOLDEN") != nullptr) {
+    std::ofstream out(golden);
+    out << "tracker,track,index,status,x_m,y_m,yaw_rad\n";
+    for (const GoldenRow& r : rows) out << line_of(r) << '\n';
+    FAIL("UGVREG_REFRESH_GOLDEN: rewrote " << golden << "; review `git diff` and commit it");
+  }
+  const std::vector<GoldenRow> expected = read_golden(golden);
+  REQUIRE(rows.size() == expected.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    INFO("computed " << line_of(rows[i]) << "\ngolden   " << line_of(expected[i]));
+    CHECK(rows[i].tracker == expected[i].tracker);
+    CHECK(rows[i].track == expected[i].track);
+    CHECK(rows[i].index == expected[i].index);
+    CHECK(rows[i].status == expected[i].status);
+    CHECK(rows[i].x_m == Approx(expected[i].x_m).margin(1e-9).epsilon(0));
+    CHECK(rows[i].y_m == Approx(expected[i].y_m).margin(1e-9).epsilon(0));
+    CHECK(rows[i].yaw_rad == Approx(expected[i].yaw_rad).margin(1e-9).epsilon(0));
+  }
 }
