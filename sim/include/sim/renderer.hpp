@@ -39,8 +39,9 @@ struct CameraImage {
 // upload, same class and material): their label outlines stay within ~1 px of the full geometry's
 // that the LiDAR traces; ortho views and shadows always use the full geometry. Not thread-safe: use
 // one Renderer per thread. LP_NUM_THREADS (llvmpipe's worker count) is read from the environment
-// when the process creates its first context. Throws std::runtime_error if no OpenGL 3.3 core
-// context can be created.
+// when the process creates its first context. Throws ugvreg::ConfigError for an invalid Appearance
+// (and, from render_camera/render_ortho, for an invalid camera, pose or grid), std::runtime_error
+// if no OpenGL 3.3 core context can be created.
 class Renderer {
  public:
   Renderer(const FlatScene& scene, const Appearance& appearance);
