@@ -35,6 +35,10 @@ ugvreg_set_warnings(ugvreg_report)
 
 add_executable(ugvreg
   ugvreg.cpp
+  cmd_simulate.cpp
+  cmd_evaluate.cpp
+  cmd_pcap.cpp
+  cmd_run.cpp
   cmd_mcap.cpp
   scenario_yaml.cpp
   run_command.cpp

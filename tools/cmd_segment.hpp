@@ -2,7 +2,7 @@
 // The segmentation commands of `ugvreg` (docs/SEGMENTATION.md): export-training,
 // train-segmenter, segment-eval. Each command is a function that throws on error; the CLI11
 // callbacks registered by add_segment_commands() run it and end the parse with CLI::Success,
-// or print `ugvreg: error: ...` and end it with exit code 1.
+// or print `ugvreg: error: ...` and end it with exit code 1 (run_command, command.hpp).
 
 #include <CLI/CLI.hpp>
 #include <cstdint>
@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "command.hpp"
 #include "localizer/segmentation.hpp"
 
 namespace ugvreg {
@@ -34,21 +35,6 @@ struct SegmentEvalArgs {
   int every = 1;           // evaluate every n-th camera frame
   bool overwrite = false;  // replace an existing --out file
 };
-
-// Runs a throwing command inside a CLI11 callback: ends the parse with CLI::Success, or prints
-// `ugvreg: error: ...` and ends it with the command's exit code (1 for an exception).
-template <class F>
-void run_command(F&& f) {
-  int rc = 1;
-  try {
-    rc = f();
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "ugvreg: error: %s\n", e.what());
-    throw CLI::RuntimeError(1);
-  }
-  if (rc != 0) throw CLI::RuntimeError(rc);
-  throw CLI::Success();
-}
 
 int cmd_export_training(const ExportTrainingArgs& args);
 int cmd_train_segmenter(const TrainSegmenterArgs& args);
