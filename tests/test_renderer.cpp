@@ -9,6 +9,8 @@
 #include "sim/raycaster.hpp"
 #include "sim/renderer.hpp"
 #include "sim/scene_generator.hpp"
+#include "ugvreg/check.hpp"
+#include "ugvreg/constants.hpp"
 
 // Mesa 22.3 never frees the per-buffer objects OSMesaMakeCurrent allocates (~200 B per context);
 // keep LeakSanitizer to our own allocations in -DUGVREG_SANITIZE=ON builds.
@@ -261,14 +263,25 @@ static void check_classes_agree(const Agreement& g, double min_fraction, int min
   }
 }
 
-TEST_CASE("Aerial labels agree with an Embree top-down raycast (analytic town)", "[renderer]") {
-  const sim::FlatScene scene = small_town_scene();
+// The scene's exact aerial products (no photogrammetric DEM model) at 0.34 m/px and their
+// agreement with the raycast, whose labels and heights must agree at >= 99 % of all pixels.
+struct ExactAerial {
+  sim::AerialProducts products;
+  Agreement agreement;
+};
+static ExactAerial exact_aerial_agreement(const sim::FlatScene& scene) {
   sim::DemConfig exact;
   exact.photogrammetric = false;
-  const sim::AerialProducts a = sim::render_aerial(scene, {}, 0.34, exact, 1);
-  const Agreement g = raycast_agreement(scene, a);
-  CHECK(g.labels >= 0.99);
-  CHECK(g.heights >= 0.99);
+  ExactAerial out;
+  out.products = sim::render_aerial(scene, {}, 0.34, exact, 1);
+  out.agreement = raycast_agreement(scene, out.products);
+  CHECK(out.agreement.labels >= 0.99);
+  CHECK(out.agreement.heights >= 0.99);
+  return out;
+}
+
+TEST_CASE("Aerial labels agree with an Embree top-down raycast (analytic town)", "[renderer]") {
+  const auto [a, g] = exact_aerial_agreement(small_town_scene());
   check_classes_agree(g, 0.98, 50);
   CHECK(cv::countNonZero(a.labels == static_cast<int>(SemanticClass::kTreeCanopy)) > 200);
   CHECK(cv::countNonZero(a.labels == static_cast<int>(SemanticClass::kVehicle)) > 50);
@@ -278,13 +291,7 @@ TEST_CASE("Aerial labels agree with an Embree top-down raycast (generated site)"
   sim::SceneGeneratorConfig config;
   config.size_m = 100.0f;
   config.seed = 3;
-  const sim::FlatScene scene = sim::flatten(sim::generate_scene(config).scene);
-  sim::DemConfig exact;
-  exact.photogrammetric = false;
-  const sim::AerialProducts a = sim::render_aerial(scene, {}, 0.34, exact, 1);
-  const Agreement g = raycast_agreement(scene, a);
-  CHECK(g.labels >= 0.99);
-  CHECK(g.heights >= 0.99);
+  const auto [a, g] = exact_aerial_agreement(sim::flatten(sim::generate_scene(config).scene));
   for (const SemanticClass c :
        {SemanticClass::kRoad, SemanticClass::kBuilding, SemanticClass::kTreeCanopy}) {
     CHECK(cv::countNonZero(a.labels == static_cast<int>(c)) > 500);
@@ -414,7 +421,7 @@ TEST_CASE("A projected 3D point lands on the pixel that sees it", "[renderer]") 
 static void add_crown(sim::Mesh& mesh, const Eigen::Vector3f& centre, const Eigen::Vector3f& radii,
                       int segments, int rings, const sim::Material& m) {
   const int base = static_cast<int>(mesh.vertices.size());
-  const float pi = 3.14159265f;
+  const float pi = ugvreg::kPiF;
   mesh.vertices.push_back(centre + Eigen::Vector3f(0, 0, radii.z()));
   for (int r = 1; r < rings; ++r) {
     for (int k = 0; k < segments; ++k) {
@@ -642,7 +649,9 @@ TEST_CASE("Invalid appearance, DEM config and camera are rejected", "[renderer]"
   a = {};
   a.season = static_cast<sim::Season>(7);
   CHECK_FALSE(a.IsValid(&why));
-  CHECK_THROWS_AS(sim::Renderer(box_building_scene(), a), std::invalid_argument);
+  CHECK_THROWS_AS(sim::Renderer(box_building_scene(), a), ugvreg::ConfigError);
+  CHECK_THROWS_WITH(sim::Renderer(box_building_scene(), a),
+                    "Renderer: invalid Appearance: unknown season");
 
   sim::DemConfig d;
   CHECK(d.IsValid(&why));
@@ -657,9 +666,9 @@ TEST_CASE("Invalid appearance, DEM config and camera are rejected", "[renderer]"
   sim::Renderer r(box_building_scene(), {});
   sim::PinholeCamera cam = sim::PinholeCamera::from_hfov(32, 24, 90.0);
   cam.fx_px = std::nan("");
-  CHECK_THROWS_AS(r.render_camera(Eigen::Isometry3d::Identity(), cam), std::invalid_argument);
+  CHECK_THROWS_AS(r.render_camera(Eigen::Isometry3d::Identity(), cam), ugvreg::ConfigError);
   sim::AerialGrid g;
-  CHECK_THROWS_AS(r.render_ortho(g), std::invalid_argument);
+  CHECK_THROWS_AS(r.render_ortho(g), ugvreg::ConfigError);
 }
 
 TEST_CASE("Aerial overview places the three products side by side", "[renderer]") {

@@ -6,12 +6,11 @@
 #include <array>
 #include <cmath>
 
-#include "sim/rng.hpp"
+#include "ugvreg/constants.hpp"
+#include "ugvreg/rng.hpp"
 
 namespace sim::render {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // Channel k of the noise texture has kNoiseCells[k] lattice cells per side.
 constexpr std::array<int, 4> kNoiseCells{64, 16, 4, 128};
@@ -20,8 +19,8 @@ constexpr std::array<int, 4> kNoiseCells{64, 16, 4, 128};
 
 Lighting make_lighting(const Appearance& a) {
   Lighting l;
-  const double az = a.sun_azimuth_deg * kPi / 180.0;
-  const double el = a.sun_elevation_deg * kPi / 180.0;
+  const double az = ugvreg::deg_to_rad(a.sun_azimuth_deg);
+  const double el = ugvreg::deg_to_rad(a.sun_elevation_deg);
   l.sun_dir_world =
       Eigen::Vector3d(std::sin(az) * std::cos(el), std::cos(az) * std::cos(el), std::sin(el))
           .cast<float>();
@@ -52,7 +51,8 @@ std::vector<std::uint8_t> noise_texels(std::uint64_t seed) {
       const std::uint64_t key = (static_cast<std::uint64_t>(k) << 40) ^
                                 (static_cast<std::uint64_t>((i + cells) % cells) << 20) ^
                                 static_cast<std::uint64_t>((j + cells) % cells);
-      return static_cast<float>(splitmix64(splitmix64(seed) ^ key) >> 40) * 0x1.0p-24f;
+      return static_cast<float>(ugvreg::splitmix64(ugvreg::splitmix64(seed) ^ key) >> 40) *
+             0x1.0p-24f;
     };
     const float scale = static_cast<float>(cells) / kNoiseSize;
     for (int y = 0; y < kNoiseSize; ++y) {

@@ -3,6 +3,8 @@
 
 #include <cmath>
 
+#include "ugvreg/constants.hpp"
+
 namespace sim::render {
 
 bool in_frustum(const Eigen::Matrix4f& clip_from_world, const Eigen::AlignedBox3f& box) {
@@ -69,15 +71,12 @@ Eigen::Matrix4f ortho_projection(double west_m, double north_m, double res_m, in
 }  // namespace sim::render
 
 namespace sim {
-namespace {
-constexpr double kPi = 3.14159265358979323846;
-}  // namespace
 
 PinholeCamera PinholeCamera::from_hfov(int width_px, int height_px, double hfov_deg) {
   PinholeCamera c;
   c.width_px = width_px;
   c.height_px = height_px;
-  c.fx_px = c.fy_px = 0.5 * width_px / std::tan(0.5 * hfov_deg * kPi / 180.0);
+  c.fx_px = c.fy_px = 0.5 * width_px / std::tan(ugvreg::deg_to_rad(0.5 * hfov_deg));
   c.cx_px = 0.5 * width_px - 0.5;
   c.cy_px = 0.5 * height_px - 0.5;
   return c;

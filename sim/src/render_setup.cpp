@@ -8,8 +8,8 @@
 
 #include "render_impl.hpp"
 #include "render_shaders.hpp"
-#include "sim/rng.hpp"
 #include "ugvreg/check.hpp"
+#include "ugvreg/rng.hpp"
 
 namespace sim {
 using namespace render;  // NOLINT(build/namespaces): the renderer's internals, in this file only
@@ -109,7 +109,7 @@ void Renderer::Impl::set_surface_constants(GLuint program, const Appearance& app
   const Lighting& l = lighting;
   glUseProgram(program);
   glUniform1ui(uniform(program, "u_seed"),
-               static_cast<GLuint>(splitmix64(appearance.texture_seed) >> 32));
+               static_cast<GLuint>(ugvreg::splitmix64(appearance.texture_seed) >> 32));
   set_vec3(program, "u_sun_dir", l.sun_dir_world);
   set_vec3(program, "u_sun_colour", l.sun_colour);
   set_vec3(program, "u_sky_ambient", l.sky_ambient);
