@@ -22,7 +22,8 @@ add_dependencies(ugvreg_tools ugvreg_git_commit)
 # lz4 for compressed chunks. The localizer does not depend on it.
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
-add_library(ugvreg_mcap STATIC mcap.cpp ros_msgs.cpp)
+add_library(ugvreg_mcap STATIC mcap_compression.cpp mcap_reader.cpp mcap_records.cpp mcap_scan.cpp mcap_writer.cpp
+  ros_cdr.cpp ros_msgs.cpp ros_schemas.cpp)
 target_include_directories(ugvreg_mcap PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ugvreg_mcap PRIVATE PkgConfig::ZSTD PkgConfig::LZ4)
 ugvreg_set_warnings(ugvreg_mcap)

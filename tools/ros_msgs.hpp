@@ -5,79 +5,19 @@
 // as rosbag2 writes them into a bag (the type's .msg text, then each dependency after a line of
 // 80 '=' and "MSG: pkg/Type"). Decoders check every length against the message before they
 // allocate and throw CdrError naming the field and the byte; nothing here prints.
+//   ros_cdr.hpp/.cpp   the CDR writer and reader
+//   ros_schemas.cpp    the ros2msg schema texts
+//   ros_msgs.cpp       each message's fields, once, for both the encoder and the decoder
 
 #include <array>
 #include <cstdint>
-#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "ros_cdr.hpp"
+
 namespace ugvreg::ros {
-
-class CdrError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
-// --- CDR ------------------------------------------------------------------------------------
-class CdrWriter {
- public:
-  CdrWriter();  // writes the CDR_LE encapsulation header
-  void u8(std::uint8_t v) { buf_.push_back(static_cast<char>(v)); }
-  void i8(std::int8_t v) { u8(static_cast<std::uint8_t>(v)); }
-  void boolean(bool v) { u8(v ? 1 : 0); }
-  void u16(std::uint16_t v) { put(v); }
-  void u32(std::uint32_t v) { put(v); }
-  void i32(std::int32_t v) { put(v); }
-  void u64(std::uint64_t v) { put(v); }
-  void f32(float v) { put(v); }
-  void f64(double v) { put(v); }
-  void string(std::string_view s);                  // uint32 length with the NUL, bytes, NUL
-  void bytes(std::string_view data);                // uint8[]: uint32 count, bytes
-  void f64_array(const double* v, std::size_t n);   // fixed array: no count
-  void f64_sequence(const std::vector<double>& v);  // float64[]: uint32 count, values
-  void sequence_length(std::size_t n) { u32(static_cast<std::uint32_t>(n)); }
-  std::string take() { return std::move(buf_); }
-
- private:
-  void align(std::size_t n);
-  template <class T>
-  void put(T v);
-  std::string buf_;
-};
-
-class CdrReader {
- public:
-  explicit CdrReader(std::string_view message);  // checks the encapsulation header
-  std::uint8_t u8(const char* field);
-  std::int8_t i8(const char* field) { return static_cast<std::int8_t>(u8(field)); }
-  bool boolean(const char* field);
-  std::uint16_t u16(const char* field) { return get<std::uint16_t>(field); }
-  std::uint32_t u32(const char* field) { return get<std::uint32_t>(field); }
-  std::int32_t i32(const char* field) { return get<std::int32_t>(field); }
-  std::uint64_t u64(const char* field) { return get<std::uint64_t>(field); }
-  float f32(const char* field) { return get<float>(field); }
-  double f64(const char* field) { return get<double>(field); }
-  std::string string(const char* field);
-  std::string_view bytes(const char* field);  // uint8[]; a view into the message
-  void f64_array(double* v, std::size_t n, const char* field);
-  std::vector<double> f64_sequence(const char* field);
-  // A sequence's element count, checked against the bytes left (each element >= min_bytes).
-  std::uint32_t sequence_length(const char* field, std::size_t min_bytes);
-  bool little_endian() const { return little_; }
-  std::size_t remaining() const { return data_.size() - pos_; }
-
- private:
-  void align(std::size_t n, const char* field);
-  std::string_view take(std::size_t n, const char* field);
-  template <class T>
-  T get(const char* field);
-  [[noreturn]] void fail(const char* field, const std::string& problem) const;
-  std::string_view data_;
-  std::size_t pos_ = 4;
-  bool little_ = true;
-};
 
 // --- messages -------------------------------------------------------------------------------
 struct Time {
