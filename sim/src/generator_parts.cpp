@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
+#include <string>
 #include <string_view>
 
 namespace sim::gen {
@@ -108,6 +110,74 @@ void add_prototypes(const SceneGeneratorConfig& cfg, Scene& scene) {
                                    container_mesh("obstacle_container_blue", cfg.kerb_height_m));
   scene.object_meshes.emplace_back("container_green",
                                    container_mesh("obstacle_container_green", cfg.kerb_height_m));
+}
+
+std::string_view road_material(std::uint64_t seed, std::uint64_t segment) {
+  Rng rng(seed, kRoadVariant, segment);
+  return kRoadMaterials[static_cast<std::size_t>(rng.chance(0.5f) ? 0 : 1 + rng.below(2))];
+}
+
+void facade(Builder& mb, int style, float base_z, const Vector2f& p, const Vector2f& q, float z0,
+            float z1) {
+  const std::uint16_t wall = mb.material(kWallMaterials[static_cast<std::size_t>(style)]);
+  if (style != 2) {
+    mb.wall(p, q, z0, z1, wall);
+    return;
+  }
+  const std::uint16_t glass = mb.material("building_glass");
+  for (float s = base_z; s < z1; s += 3.0f) {
+    mb.wall(p, q, std::max(z0, s), std::min(z1, s + 1.1f), wall);
+    mb.wall(p, q, std::max(z0, s + 1.1f), std::min(z1, s + 3.0f), glass);
+  }
+}
+
+Shrub draw_shrub(Rng& rng, const Box2& area) {
+  const Vector2f p = uniform_point(rng, area);
+  const float r = rng.uniform(0.6f, 1.3f);
+  return Shrub{p, Vector3f(r, r * rng.uniform(0.7f, 1.3f), rng.uniform(0.5f, 1.0f)), rng.below(2)};
+}
+
+bool free_of_trees(const Vector2f& p, float r, const std::vector<Tree>& trees, float factor) {
+  return std::none_of(trees.begin(), trees.end(), [&](const Tree& t) {
+    return (t.p - p).norm() < factor * (r + t.canopy_radius_m);
+  });
+}
+
+bool near_a_trunk(const Vector2f& p, float r, const std::vector<Tree>& trees) {
+  return std::any_of(trees.begin(), trees.end(),
+                     [&](const Tree& t) { return (t.p - p).norm() < r + 0.6f; });
+}
+
+bool clear_of_vegetation(const Vector2f& p, float r, const std::vector<Tree>& trees,
+                         const std::vector<Shrub>& shrubs) {
+  return std::none_of(
+             trees.begin(), trees.end(),
+             [&](const Tree& t) { return (t.p - p).norm() < r + t.canopy_radius_m + 0.3f; }) &&
+         std::none_of(shrubs.begin(), shrubs.end(),
+                      [&](const Shrub& s) { return (s.p - p).norm() < r + s.radii.x(); });
+}
+
+SceneObject vehicle(const SceneGeneratorConfig& cfg, std::uint64_t index, const Vector2f& p,
+                    const Vector2f& dir, int& cars, int& vans, bool allow_van) {
+  static constexpr std::array<std::string_view, 4> kCars{"car_red", "car_blue", "car_silver",
+                                                         "car_black"};
+  Rng type(cfg.seed, kVehicleType, index);
+  const bool van = allow_van && type.chance(0.2f);
+  SceneObject o;
+  o.id = van ? "van_" + std::to_string(vans++) : "car_" + std::to_string(cars++);
+  o.mesh = van ? "van_white" : std::string(kCars[static_cast<std::size_t>(type.below(4))]);
+  o.position_m = p;
+  o.yaw_rad = std::atan2(dir.y(), dir.x());
+  return o;
+}
+
+SceneObject container(std::size_t index, int paint, const Vector2f& p, float yaw_rad) {
+  SceneObject o;
+  o.id = "container_" + std::to_string(index);
+  o.mesh = std::string(kContainerMeshes[static_cast<std::size_t>(paint)]);
+  o.position_m = p;
+  o.yaw_rad = yaw_rad;
+  return o;
 }
 
 }  // namespace sim::gen

@@ -142,12 +142,7 @@ Buildings plan_buildings(const SceneGeneratorConfig& cfg, const std::vector<Bloc
     }
   }
   // Arcades: on the first num_arcades buildings (in a seeded order) at least 10 m a side.
-  std::vector<std::size_t> order(out.plans.size());
-  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  Rng rng(cfg.seed, kArcadePick);
-  for (std::size_t i = order.size(); i > 1; --i)
-    std::swap(order[i - 1], order[static_cast<std::size_t>(rng.below(static_cast<int>(i)))]);
-  for (std::size_t i : order) {
+  for (std::size_t i : shuffled_indices(out.plans.size(), Rng(cfg.seed, kArcadePick))) {
     if (static_cast<int>(out.arcades.size()) >= cfg.num_arcades) break;
     BuildingPlan& b = out.plans[i];
     if (b.box().sizes().minCoeff() < 10.0f) continue;
@@ -184,31 +179,8 @@ void place_on_terrain(const Terrain& terrain, Buildings& bs) {
   }
 }
 
-namespace {
-
-// Walls of a building between z0 and z1, in the building's style (glass bands per 3 m storey).
-void facade(Builder& mb, const BuildingPlan& b, const Vector2f& p, const Vector2f& q, float z0,
-            float z1) {
-  static constexpr std::array<std::string_view, 3> kWalls{"building_brick", "building_plaster",
-                                                          "building_concrete"};
-  const std::uint16_t wall = mb.material(kWalls[static_cast<std::size_t>(b.style)]);
-  if (b.style != 2) {
-    mb.wall(p, q, z0, z1, wall);
-    return;
-  }
-  const std::uint16_t glass = mb.material("building_glass");
-  for (float s = b.base_z; s < z1; s += 3.0f) {
-    mb.wall(p, q, std::max(z0, s), std::min(z1, s + 1.1f), wall);
-    mb.wall(p, q, std::max(z0, s + 1.1f), std::min(z1, s + 3.0f), glass);
-  }
-}
-
-}  // namespace
-
 void build_building(Builder& mb, const BuildingPlan& b, float clear_height_m) {
-  static constexpr std::array<std::string_view, 3> kRoofs{
-      "building_roof_tar", "building_roof_gravel", "building_roof_tile"};
-  const std::uint16_t roof = mb.material(kRoofs[static_cast<std::size_t>(b.roof)]);
+  const std::uint16_t roof = mb.material(kRoofMaterials[static_cast<std::size_t>(b.roof)]);
   const std::uint16_t concrete = mb.material("building_concrete");
   const float z_open = b.base_z + clear_height_m;
   for (int j = 0; j < b.ny(); ++j) {
@@ -230,9 +202,10 @@ void build_building(Builder& mb, const BuildingPlan& b, float clear_height_m) {
       for (std::size_t s = 0; s < 4; ++s) {
         const auto [ni, nj] = nb[s];
         if (!b.occ(ni, nj))
-          facade(mb, b, edge[s][0], edge[s][1], b.opn(i, j) ? z_open : b.base_z, b.top_z);
+          facade(mb, b.style, b.base_z, edge[s][0], edge[s][1], b.opn(i, j) ? z_open : b.base_z,
+                 b.top_z);
         else if (b.opn(ni, nj) && !b.opn(i, j))
-          facade(mb, b, edge[s][0], edge[s][1], b.base_z, z_open);
+          facade(mb, b.style, b.base_z, edge[s][0], edge[s][1], b.base_z, z_open);
       }
     }
   }

@@ -49,19 +49,14 @@ std::vector<float> cuts_along(const Axis& axis, float sidewalk_m,
 
 // The material of the ground at cell centre p; `raised` tells whether it is off the road.
 std::string_view ground_material(const GroundContext& g, const Vector2f& p, bool& raised) {
-  static constexpr std::array<std::string_view, 3> kRoads{"road_asphalt", "road_worn",
-                                                          "road_patched"};
-  static constexpr std::array<std::string_view, 3> kGrass{"grass_lawn", "grass_meadow",
-                                                          "grass_dry"};
   const int rx = g.ax.road_at(p.x()), ry = g.ay.road_at(p.y());
   raised = rx < 0 && ry < 0;
-  if (rx >= 0 && ry >= 0) return kRoads[0];  // intersection
-  if (rx >= 0 || ry >= 0) {                  // a street segment: variant per segment
+  if (rx >= 0 && ry >= 0) return kRoadMaterials[0];  // intersection
+  if (rx >= 0 || ry >= 0) {                          // a street segment: variant per segment
     const std::uint64_t id =
         rx >= 0 ? static_cast<std::uint64_t>(rx * 1000 + g.ay.lot_at(p.y()))
                 : static_cast<std::uint64_t>(500000 + ry * 1000 + g.ax.lot_at(p.x()));
-    Rng rng(g.cfg.seed, kRoadVariant, id);
-    return kRoads[static_cast<std::size_t>(rng.chance(0.5f) ? 0 : 1 + rng.below(2))];
+    return road_material(g.cfg.seed, id);
   }
   const Block& b =
       g.blocks[static_cast<std::size_t>(g.ay.lot_at(p.y()) * g.ax.num_lots() + g.ax.lot_at(p.x()))];
@@ -69,7 +64,7 @@ std::string_view ground_material(const GroundContext& g, const Vector2f& p, bool
   for (const Arcade& a : g.arcades) {
     if (a.area_m.contains(p)) return "sidewalk_paving";
   }
-  if (b.lawn) return kGrass[static_cast<std::size_t>(b.variant)];
+  if (b.lawn) return kGrassMaterials[static_cast<std::size_t>(b.variant)];
   return "sidewalk_plaza";
 }
 

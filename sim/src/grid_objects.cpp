@@ -44,28 +44,17 @@ std::vector<Slot> parking_slots(const SceneGeneratorConfig& cfg, const StreetNet
 }  // namespace
 
 void place_vehicles(const SceneGeneratorConfig& cfg, const StreetNetwork& streets, Scene& scene) {
-  static constexpr std::array<std::string_view, 4> kCars{"car_red", "car_blue", "car_silver",
-                                                         "car_black"};
   std::vector<Slot> slots = parking_slots(cfg, streets);
-  std::vector<std::size_t> order(slots.size());
-  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  Rng rng(cfg.seed, kVehicleSlot);
-  for (std::size_t i = order.size(); i > 1; --i)
-    std::swap(order[i - 1], order[static_cast<std::size_t>(rng.below(static_cast<int>(i)))]);
+  std::vector<std::size_t> order = shuffled_indices(slots.size(), Rng(cfg.seed, kVehicleSlot));
   order.resize(std::min(order.size(), static_cast<std::size_t>(cfg.num_vehicles)));
   std::sort(order.begin(), order.end());
   int cars = 0, vans = 0;
   for (std::size_t k = 0; k < order.size(); ++k) {
-    Rng type(cfg.seed, kVehicleType, k);
-    const bool van = type.chance(0.2f);
     const Slot& s = slots[order[k]];
-    const float half_width = van ? 1.0f : 0.9f;
+    SceneObject o = vehicle(cfg, k, s.p, s.dir, cars, vans, true);
+    const float half_width = is_van(o) ? 1.0f : 0.9f;
     const Vector2f right(s.dir.y(), -s.dir.x());
-    SceneObject o;
-    o.id = van ? "van_" + std::to_string(vans++) : "car_" + std::to_string(cars++);
-    o.mesh = van ? "van_white" : std::string(kCars[static_cast<std::size_t>(type.below(4))]);
     o.position_m = s.p + right * (0.5f * cfg.road_width_m - half_width - 0.25f);
-    o.yaw_rad = std::atan2(s.dir.y(), s.dir.x());
     scene.objects.push_back(o);
   }
 }
@@ -75,8 +64,6 @@ void place_vehicles(const SceneGeneratorConfig& cfg, const StreetNetwork& street
 void place_containers(const SceneGeneratorConfig& cfg, const std::vector<Block>& blocks,
                       const Buildings& bs, const std::vector<Tree>& trees,
                       const std::vector<Shrub>& shrubs, Scene& scene) {
-  static constexpr std::array<std::string_view, 3> kContainers{"container_rust", "container_blue",
-                                                               "container_green"};
   std::vector<std::size_t> candidates;
   for (const bool park : {false, true}) {
     for (std::size_t k = 0; k < blocks.size(); ++k) {
@@ -92,27 +79,16 @@ void place_containers(const SceneGeneratorConfig& cfg, const std::vector<Block>&
     const Block& b = blocks[candidates[static_cast<std::size_t>(tries / 50) % candidates.size()]];
     const Box2 area(b.interior.min() + Vector2f(r, r), b.interior.max() - Vector2f(r, r));
     if (area.isEmpty()) continue;
-    const Vector2f p(rng.uniform(area.min().x(), area.max().x()),
-                     rng.uniform(area.min().y(), area.max().y()));
+    const Vector2f p = uniform_point(rng, area);
     const float yaw = rng.chance(0.5f) ? 0.0f : 0.5f * kPi;
     const int paint = rng.below(3);
-    const bool blocked =
-        clearance(p, bs) < r + 0.5f ||
-        std::any_of(
-            trees.begin(), trees.end(),
-            [&](const Tree& t) { return (t.p - p).norm() < r + t.canopy_radius_m + 0.3f; }) ||
-        std::any_of(shrubs.begin(), shrubs.end(),
-                    [&](const Shrub& s) { return (s.p - p).norm() < r + s.radii.x(); }) ||
-        std::any_of(placed.begin(), placed.end(),
-                    [&](const auto& c) { return (c.first - p).norm() < 2.0f * r + 1.0f; });
+    const bool blocked = clearance(p, bs) < r + 0.5f || !clear_of_vegetation(p, r, trees, shrubs) ||
+                         std::any_of(placed.begin(), placed.end(), [&](const auto& c) {
+                           return (c.first - p).norm() < 2.0f * r + 1.0f;
+                         });
     if (blocked) continue;
     placed.emplace_back(p, r);
-    SceneObject o;
-    o.id = "container_" + std::to_string(placed.size() - 1);
-    o.mesh = std::string(kContainers[static_cast<std::size_t>(paint)]);
-    o.position_m = p;
-    o.yaw_rad = yaw;
-    scene.objects.push_back(o);
+    scene.objects.push_back(container(placed.size() - 1, paint, p, yaw));
   }
 }
 

@@ -42,16 +42,6 @@ void plan_street_trees(const SceneGeneratorConfig& cfg, const Axis& along, const
   }
 }
 
-namespace {
-
-bool free_of_trees(const Vector2f& p, float r, const std::vector<Tree>& trees, float factor) {
-  return std::none_of(trees.begin(), trees.end(), [&](const Tree& t) {
-    return (t.p - p).norm() < factor * (r + t.canopy_radius_m);
-  });
-}
-
-}  // namespace
-
 void plan_lawn_vegetation(const SceneGeneratorConfig& cfg, const std::vector<Block>& blocks,
                           const Buildings& bs, std::vector<Tree>& trees,
                           std::vector<Shrub>& shrubs) {
@@ -64,8 +54,7 @@ void plan_lawn_vegetation(const SceneGeneratorConfig& cfg, const std::vector<Blo
     Rng rng(cfg.seed, kLawnTree, k);
     const int num_trees = static_cast<int>(std::round(ha * cfg.lawn_tree_density_per_ha));
     for (int n = 0, tries = 0; n < num_trees && tries < 30 * num_trees; ++tries) {
-      const Vector2f p(rng.uniform(area.min().x(), area.max().x()),
-                       rng.uniform(area.min().y(), area.max().y()));
+      const Vector2f p = uniform_point(rng, area);
       Tree t = make_tree(cfg, p, 100000 + trees.size(), 3.5f);
       if (clearance(p, bs) < t.canopy_radius_m + 0.5f ||
           !free_of_trees(p, t.canopy_radius_m, trees, 0.8f))
@@ -76,14 +65,9 @@ void plan_lawn_vegetation(const SceneGeneratorConfig& cfg, const std::vector<Blo
     Rng srng(cfg.seed, kShrub, k);
     const int num_shrubs = static_cast<int>(std::round(ha * cfg.shrub_density_per_ha));
     for (int n = 0, tries = 0; n < num_shrubs && tries < 30 * num_shrubs; ++tries) {
-      const Vector2f p(srng.uniform(area.min().x(), area.max().x()),
-                       srng.uniform(area.min().y(), area.max().y()));
-      const float r = srng.uniform(0.6f, 1.3f);
-      const Shrub s{p, Vector3f(r, r * srng.uniform(0.7f, 1.3f), srng.uniform(0.5f, 1.0f)),
-                    srng.below(2)};
-      const bool near_trunk = std::any_of(
-          trees.begin(), trees.end(), [&](const Tree& t) { return (t.p - p).norm() < r + 0.6f; });
-      if (clearance(p, bs) < r + 0.3f || near_trunk) continue;
+      const Shrub s = draw_shrub(srng, area);
+      const float r = s.radii.x();
+      if (clearance(s.p, bs) < r + 0.3f || near_a_trunk(s.p, r, trees)) continue;
       shrubs.push_back(s);
       ++n;
     }

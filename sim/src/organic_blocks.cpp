@@ -14,13 +14,9 @@ namespace sim::gen::organic {
 
 void add_cul_de_sacs(Plan& plan) {
   const SceneGeneratorConfig& cfg = plan.cfg;
-  std::vector<std::size_t> order(plan.blocks.size());
-  std::iota(order.begin(), order.end(), 0);
-  Rng rng(cfg.seed, kOrganicCulDeSac);
-  for (std::size_t i = order.size(); i > 1; --i)
-    std::swap(order[i - 1], order[static_cast<std::size_t>(rng.below(static_cast<int>(i)))]);
   int made = 0;
-  for (const std::size_t k : order) {
+  for (const std::size_t k :
+       shuffled_indices(plan.blocks.size(), Rng(cfg.seed, kOrganicCulDeSac))) {
     if (made >= cfg.num_cul_de_sacs) break;
     if (plan.blocks[k].kind != SiteBlock::Kind::kBuilt ||
         polygon_area(plan.blocks[k].polygon_m) < 1800.0f)
@@ -155,35 +151,16 @@ void plan_buildings(Plan& plan, int block) {
   }
 }
 
-namespace {
-
-void facade(Builder& mb, const Plan::Building& b, const Vector2f& p, const Vector2f& q) {
-  static constexpr std::array<std::string_view, 3> kWalls{"building_brick", "building_plaster",
-                                                          "building_concrete"};
-  const std::uint16_t wall = mb.material(kWalls[static_cast<std::size_t>(b.style)]);
-  if (b.style != 2) {
-    mb.wall(p, q, b.base_z, b.top_z, wall);
-    return;
-  }
-  const std::uint16_t glass = mb.material("building_glass");
-  for (float s = b.base_z; s < b.top_z; s += 3.0f) {
-    mb.wall(p, q, s, std::min(b.top_z, s + 1.1f), wall);
-    mb.wall(p, q, std::min(b.top_z, s + 1.1f), std::min(b.top_z, s + 3.0f), glass);
-  }
-}
-
-}  // namespace
-
 void build_buildings(Builder& mb, const Plan& plan) {
-  static constexpr std::array<std::string_view, 3> kRoofs{
-      "building_roof_tar", "building_roof_gravel", "building_roof_tile"};
   for (const Plan::Building& b : plan.buildings) {
     const auto c = b.r.corners();
     for (std::size_t k = 0; k < 4; ++k)
-      facade(mb, b, c[k], c[(k + 1) % 4]);  // counter-clockwise: outside to the right
+      facade(mb, b.style, b.base_z, c[k], c[(k + 1) % 4], b.base_z,
+             b.top_z);  // counter-clockwise: outside to the right
     std::array<Vector3f, 4> top;
     for (std::size_t k = 0; k < 4; ++k) top[k] = Vector3f(c[k].x(), c[k].y(), b.top_z);
-    mb.quad(top[0], top[1], top[2], top[3], mb.material(kRoofs[static_cast<std::size_t>(b.roof)]));
+    mb.quad(top[0], top[1], top[2], top[3],
+            mb.material(kRoofMaterials[static_cast<std::size_t>(b.roof)]));
   }
 }
 

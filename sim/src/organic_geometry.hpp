@@ -17,13 +17,6 @@ inline constexpr float kInf = std::numeric_limits<float>::infinity();
 
 inline Vector2f left_of(const Vector2f& u) { return {-u.y(), u.x()}; }
 
-inline float segment_distance(const Vector2f& p, const Vector2f& a, const Vector2f& b) {
-  const Vector2f d = b - a;
-  const float len2 = d.squaredNorm();
-  const float t = len2 > 0.0f ? std::clamp((p - a).dot(d) / len2, 0.0f, 1.0f) : 0.0f;
-  return (p - (a + t * d)).norm();
-}
-
 inline float polygon_area(const std::vector<Vector2f>& poly) {
   float a = 0.0f;
   for (std::size_t i = 0; i < poly.size(); ++i) {

@@ -40,25 +40,21 @@ std::vector<Vert> clip(const std::vector<Vert>& poly, bool keep_negative) {
 }
 
 std::string_view raised_material(const Plan& plan, const Vector2f& c, bool sidewalk) {
-  static constexpr std::array<std::string_view, 3> kGrass{"grass_lawn", "grass_meadow",
-                                                          "grass_dry"};
   const int b = plan.block_at(c);
   const int variant = b < 0 ? 0 : plan.block_variant[static_cast<std::size_t>(b)];
   if (sidewalk) return variant == 0 ? "sidewalk_concrete" : "sidewalk_paving";
-  if (b < 0) return kGrass[0];
+  if (b < 0) return kGrassMaterials[0];
   const SiteBlock::Kind kind = plan.blocks[static_cast<std::size_t>(b)].kind;
   if (kind == SiteBlock::Kind::kPark && plan.footpath_distance(c) < 1.0f) return "sidewalk_paving";
   if (kind == SiteBlock::Kind::kPlaza) return "sidewalk_plaza";
   if (kind == SiteBlock::Kind::kPark || plan.block_lawn[static_cast<std::size_t>(b)])
-    return kGrass[static_cast<std::size_t>(variant)];
+    return kGrassMaterials[static_cast<std::size_t>(variant)];
   return "sidewalk_plaza";
 }
 
 }  // namespace
 
 void build_ground(Builder& mb, const Plan& plan) {
-  static constexpr std::array<std::string_view, 3> kRoads{"road_asphalt", "road_worn",
-                                                          "road_patched"};
   const SceneGeneratorConfig& cfg = plan.cfg;
   const int n = std::max(1, static_cast<int>(std::ceil(cfg.size_m / cfg.ground_cell_m - 1e-4f)));
   const float cell = cfg.size_m / static_cast<float>(n);
@@ -99,12 +95,11 @@ void build_ground(Builder& mb, const Plan& plan) {
       const std::vector<Vert> road = clip(square, true);
       if (road.size() >= 3) {
         const Vector2f c = centroid(road);
-        std::string_view name = kRoads[0];
+        std::string_view name = kRoadMaterials[0];
         if (std::none_of(plan.lots.begin(), plan.lots.end(),
                          [&](const Rect& r) { return r.sdf(c) < 0.0f; })) {
-          Rng rng(cfg.seed, kRoadVariant,
-                  1000000u + static_cast<std::uint64_t>(plan.net.street[plan.nearest_piece(c)]));
-          name = kRoads[static_cast<std::size_t>(rng.chance(0.5f) ? 0 : 1 + rng.below(2))];
+          name = road_material(cfg.seed, 1000000u + static_cast<std::uint64_t>(
+                                                        plan.net.street[plan.nearest_piece(c)]));
         }
         emit(road, false, mb.material(name));
         // Kerb faces along the cut, facing the road (the road polygon runs counter-clockwise).

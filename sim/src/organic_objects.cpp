@@ -56,59 +56,32 @@ void plan_vegetation(const Plan& plan, std::vector<Tree>& trees, std::vector<Shr
     const int num_trees =
         static_cast<int>(std::round(ha * cfg.lawn_tree_density_per_ha * (plaza ? 0.5f : 1.0f)));
     for (int n = 0, tries = 0; n < num_trees && tries < 30 * num_trees; ++tries) {
-      const Vector2f p(rng.uniform(box.min().x(), box.max().x()),
-                       rng.uniform(box.min().y(), box.max().y()));
+      const Vector2f p = uniform_point(rng, box);
       Tree t = make_tree(cfg, p, 100000 + trees.size(), 3.5f);
       if (!inside_polygon(blk.polygon_m, p) || plan.paved(p) < 1.5f || plan.road(p) < 2.0f ||
           plan.footpath_distance(p) < 2.0f)
         continue;
       if (plan.building_clearance(p) < t.canopy_radius_m + 0.5f ||
-          std::any_of(trees.begin(), trees.end(), [&](const Tree& q) {
-            return (q.p - p).norm() < 0.8f * (t.canopy_radius_m + q.canopy_radius_m);
-          })) {
+          !free_of_trees(p, t.canopy_radius_m, trees, 0.8f))
         continue;
-      }
       trees.push_back(t);
       ++n;
     }
     if (plaza) continue;
     const int num_shrubs = static_cast<int>(std::round(ha * cfg.shrub_density_per_ha));
     for (int n = 0, tries = 0; n < num_shrubs && tries < 30 * num_shrubs; ++tries) {
-      const Vector2f p(rng.uniform(box.min().x(), box.max().x()),
-                       rng.uniform(box.min().y(), box.max().y()));
-      const float r = rng.uniform(0.6f, 1.3f);
-      const Shrub s{p, Vector3f(r, r * rng.uniform(0.7f, 1.3f), rng.uniform(0.5f, 1.0f)),
-                    rng.below(2)};
+      const Shrub s = draw_shrub(rng, box);
+      const Vector2f& p = s.p;
+      const float r = s.radii.x();
       if (!inside_polygon(blk.polygon_m, p) || plan.paved(p) < r + 0.5f ||
           plan.road(p) < r + 1.0f || plan.footpath_distance(p) < r + 1.0f)
         continue;
-      if (plan.building_clearance(p) < r + 0.3f ||
-          std::any_of(trees.begin(), trees.end(),
-                      [&](const Tree& q) { return (q.p - p).norm() < r + 0.6f; }))
-        continue;
+      if (plan.building_clearance(p) < r + 0.3f || near_a_trunk(p, r, trees)) continue;
       shrubs.push_back(s);
       ++n;
     }
   }
 }
-
-namespace {
-
-SceneObject vehicle(const SceneGeneratorConfig& cfg, std::uint64_t index, const Vector2f& p,
-                    const Vector2f& dir, int& cars, int& vans, bool allow_van) {
-  static constexpr std::array<std::string_view, 4> kCars{"car_red", "car_blue", "car_silver",
-                                                         "car_black"};
-  Rng type(cfg.seed, kVehicleType, index);
-  const bool van = allow_van && type.chance(0.2f);
-  SceneObject o;
-  o.id = van ? "van_" + std::to_string(vans++) : "car_" + std::to_string(cars++);
-  o.mesh = van ? "van_white" : std::string(kCars[static_cast<std::size_t>(type.below(4))]);
-  o.position_m = p;
-  o.yaw_rad = std::atan2(dir.y(), dir.x());
-  return o;
-}
-
-}  // namespace
 
 void place_objects(const Plan& plan, const std::vector<Tree>& trees,
                    const std::vector<Shrub>& shrubs, Scene& scene) {
@@ -145,13 +118,8 @@ void place_objects(const Plan& plan, const std::vector<Tree>& trees,
       }
     }
   }
-  std::vector<std::size_t> order(slots.size());
-  std::iota(order.begin(), order.end(), 0);
-  Rng rng(cfg.seed, kVehicleSlot);
-  for (std::size_t i = order.size(); i > 1; --i)
-    std::swap(order[i - 1], order[static_cast<std::size_t>(rng.below(static_cast<int>(i)))]);
   std::vector<Vector2f> taken;
-  for (const std::size_t i : order) {
+  for (const std::size_t i : shuffled_indices(slots.size(), Rng(cfg.seed, kVehicleSlot))) {
     if (static_cast<int>(taken.size()) >= cfg.num_vehicles) break;
     if (std::any_of(taken.begin(), taken.end(),
                     [&](const Vector2f& q) { return (q - slots[i].p).norm() < 6.5f; }))
@@ -176,8 +144,6 @@ void place_objects(const Plan& plan, const std::vector<Tree>& trees,
     }
   }
   // Containers on the open ground of built blocks, clear of everything.
-  static constexpr std::array<std::string_view, 3> kContainers{"container_rust", "container_blue",
-                                                               "container_green"};
   Rng crng(cfg.seed, kContainer);
   std::vector<Vector2f> placed;
   const float radius = 3.3f;
@@ -193,22 +159,13 @@ void place_objects(const Plan& plan, const std::vector<Tree>& trees,
     if (plan.paved(p) < radius + 0.5f || plan.road(p) < radius + 1.0f ||
         plan.building_clearance(p) < radius + 0.5f)
       continue;
-    if (std::any_of(
-            trees.begin(), trees.end(),
-            [&](const Tree& t) { return (t.p - p).norm() < radius + t.canopy_radius_m + 0.3f; }) ||
-        std::any_of(shrubs.begin(), shrubs.end(),
-                    [&](const Shrub& s) { return (s.p - p).norm() < radius + s.radii.x(); }) ||
+    if (!clear_of_vegetation(p, radius, trees, shrubs) ||
         std::any_of(placed.begin(), placed.end(),
                     [&](const Vector2f& q) { return (q - p).norm() < 2.0f * radius + 1.0f; })) {
       continue;
     }
     placed.push_back(p);
-    SceneObject o;
-    o.id = "container_" + std::to_string(placed.size() - 1);
-    o.mesh = std::string(kContainers[static_cast<std::size_t>(paint)]);
-    o.position_m = p;
-    o.yaw_rad = yaw;
-    scene.objects.push_back(o);
+    scene.objects.push_back(container(placed.size() - 1, paint, p, yaw));
   }
 }
 

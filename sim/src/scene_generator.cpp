@@ -28,10 +28,7 @@ float distance_to_centre_line(const StreetNetwork& streets, const Eigen::Vector2
   for (const auto& [a, b] : streets.edges) {
     const Vector2f pa = streets.nodes_m[static_cast<std::size_t>(a)],
                    pb = streets.nodes_m[static_cast<std::size_t>(b)];
-    const Vector2f d = pb - pa;
-    const float len2 = d.squaredNorm();
-    const float t = len2 > 0.0f ? std::clamp((p_world - pa).dot(d) / len2, 0.0f, 1.0f) : 0.0f;
-    best = std::min(best, (p_world - (pa + t * d)).norm());
+    best = std::min(best, gen::segment_distance(p_world, pa, pb));
   }
   return best;
 }
@@ -41,10 +38,8 @@ bool is_drivable(const StreetNetwork& streets, const Eigen::Vector2f& p_world, f
     const auto [a, b] = streets.edges[k];
     const Vector2f pa = streets.nodes_m[static_cast<std::size_t>(a)],
                    pb = streets.nodes_m[static_cast<std::size_t>(b)];
-    const Vector2f d = pb - pa;
-    const float len2 = d.squaredNorm();
-    const float t = len2 > 0.0f ? std::clamp((p_world - pa).dot(d) / len2, 0.0f, 1.0f) : 0.0f;
-    if ((p_world - (pa + t * d)).norm() <= 0.5f * streets.width_of(k) - margin_m) return true;
+    if (gen::segment_distance(p_world, pa, pb) <= 0.5f * streets.width_of(k) - margin_m)
+      return true;
   }
   return false;
 }
