@@ -4,6 +4,8 @@ add_library(sim
   src/scene.cpp
   src/terrain.cpp
   src/scene_io.cpp
+  src/obj_io.cpp
+  src/scene_yaml.cpp
   src/scene_generator.cpp
   src/generator_parts.cpp
   src/grid_site.cpp
