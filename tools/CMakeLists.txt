@@ -41,6 +41,14 @@ add_executable(ugvreg
   cmd_pcap.cpp
   cmd_run.cpp
   cmd_mcap.cpp
+  cmd_export_mcap.cpp
+  cmd_import_mcap.cpp
+  bag_common.cpp
+  bag_export_files.cpp
+  bag_import_cloud.cpp
+  bag_import_image.cpp
+  bag_import_index.cpp
+  bag_import_topics.cpp
   scenario_yaml.cpp
   run_command.cpp
   run_prepare.cpp
@@ -54,4 +62,4 @@ add_executable(ugvreg
 target_link_libraries(ugvreg PRIVATE ugvreg_report ugvreg_tools ugvreg_mcap sim localizer yaml-cpp CLI11::CLI11 nlohmann_json::nlohmann_json
   opencv_core opencv_imgcodecs opencv_imgproc opencv_calib3d)
 ugvreg_set_warnings(ugvreg)
-set_source_files_properties(cmd_mcap.cpp PROPERTIES COMPILE_DEFINITIONS UGVREG_VERSION="${PROJECT_VERSION}")
+set_source_files_properties(cmd_export_mcap.cpp PROPERTIES COMPILE_DEFINITIONS UGVREG_VERSION="${PROJECT_VERSION}")
