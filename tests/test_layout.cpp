@@ -17,6 +17,7 @@
 #include "sim/scene_io.hpp"
 #include "sim/terrain.hpp"
 #include "sim/trajectory.hpp"
+#include "ugvreg/constants.hpp"
 
 namespace fs = std::filesystem;
 using Eigen::Vector2d;
@@ -40,7 +41,7 @@ double axis_aligned_share(const sim::StreetNetwork& s) {
   for (const auto& [a, b] : s.edges) {
     const Vector2f d =
         s.nodes_m[static_cast<std::size_t>(b)] - s.nodes_m[static_cast<std::size_t>(a)];
-    const double bearing = std::fmod(std::atan2(d.y(), d.x()) * 180.0 / M_PI + 360.0, 90.0);
+    const double bearing = std::fmod(ugvreg::rad_to_deg(std::atan2(d.y(), d.x())) + 360.0, 90.0);
     total += d.norm();
     if (bearing < 5.0 || bearing > 85.0) aligned += d.norm();
   }
@@ -83,7 +84,7 @@ TEST_CASE("an organic site has non-axis-aligned streets and irregular blocks") {
       const Vector2f u = (b.polygon_m[(i + 1) % n] - b.polygon_m[i]).normalized();
       const Vector2f v = (b.polygon_m[(i + n - 1) % n] - b.polygon_m[i]).normalized();
       const double angle =
-          std::acos(std::clamp(static_cast<double>(u.dot(v)), -1.0, 1.0)) * 180.0 / M_PI;
+          ugvreg::rad_to_deg(std::acos(std::clamp(static_cast<double>(u.dot(v)), -1.0, 1.0)));
       odd_angle |= std::abs(angle - 90.0) > 10.0 && std::abs(angle - 180.0) > 10.0;
     }
     if (odd_angle || n > 4) ++irregular;
@@ -212,9 +213,9 @@ TEST_CASE("the grid layout on relief: roads on the terrain, a kerb above it off 
 
 TEST_CASE("the base's pitch and roll are the terrain's gradient along and across the heading") {
   sim::Terrain t;
-  t.waves.push_back({2.0, Vector2d(2.0 * M_PI / 150.0, 0.0), 0.3});
-  t.waves.push_back({1.0, Vector2d(0.0, 2.0 * M_PI / 90.0), 1.1});
-  for (const Vector2d p : {Vector2d(10.0, 20.0), Vector2d(-40.0, 75.0), Vector2d(130.0, 5.0)}) {
+  t.waves.push_back({2.0, Vector2d(ugvreg::kTwoPi / 150.0, 0.0), 0.3});
+  t.waves.push_back({1.0, Vector2d(0.0, ugvreg::kTwoPi / 90.0), 1.1});
+  for (const Vector2d& p : {Vector2d(10.0, 20.0), Vector2d(-40.0, 75.0), Vector2d(130.0, 5.0)}) {
     // The gradient is the height's derivative.
     const double e = 1e-4;
     const Vector2d g = t.gradient(p);
@@ -243,7 +244,7 @@ TEST_CASE("the base's pitch and roll are the terrain's gradient along and across
       const Eigen::Vector3d x = T.linear().col(0), z = T.linear().col(2);
       CHECK(x.z() / x.head<2>().norm() == Approx(g.dot(u)).margin(1e-12));
       CHECK((z - Eigen::Vector3d(-g.x(), -g.y(), 1.0).normalized()).norm() < 1e-12);
-      CHECK(std::abs(std::atan2(x.y(), x.x()) - std::remainder(yaw, 2 * M_PI)) < 1e-9);
+      CHECK(std::abs(std::atan2(x.y(), x.x()) - std::remainder(yaw, ugvreg::kTwoPi)) < 1e-9);
       CHECK(T.translation().z() == Approx(t.height(p)));
     }
   }
@@ -340,7 +341,7 @@ TEST_CASE("a scene file keeps the terrain and the street widths") {
   const auto streets = sim::load_streets(dir / "scene.yaml");
   fs::remove_all(dir);
   REQUIRE(back.terrain.waves.size() == site.scene.terrain.waves.size());
-  for (const Vector2d p : {Vector2d(5.0, 7.0), Vector2d(100.0, 60.0)}) {
+  for (const Vector2d& p : {Vector2d(5.0, 7.0), Vector2d(100.0, 60.0)}) {
     CHECK(back.terrain.height(p) == Approx(site.scene.terrain.height(p)).margin(1e-9));
   }
   REQUIRE(streets);

@@ -12,6 +12,7 @@
 
 #include "sim/scene_generator.hpp"
 #include "sim/scene_io.hpp"
+#include "ugvreg/check.hpp"
 
 namespace fs = std::filesystem;
 using Eigen::Vector2f;
@@ -144,7 +145,9 @@ TEST_CASE("the default generator config is valid and bad ones are refused") {
   c = {};
   c.canopy_segments = 2;
   CHECK_FALSE(c.IsValid(nullptr));
-  CHECK_THROWS_AS(sim::generate_scene(c), std::invalid_argument);
+  CHECK_THROWS_AS(sim::generate_scene(c), ugvreg::ConfigError);
+  CHECK_THROWS_WITH(sim::generate_scene(c),
+                    Catch::Contains("SceneGeneratorConfig: canopy_segments must be in [6, 128]"));
 }
 
 TEST_CASE("distance_to_centre_line and is_drivable on a hand-made network") {

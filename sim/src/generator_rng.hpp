@@ -4,17 +4,11 @@
 // (portable, unlike std::uniform_real_distribution). Every published scene depends on these
 // draws to the bit: a new feature appends a Stream, it never reuses or reorders one.
 
-#include <algorithm>
 #include <cstdint>
 
-namespace sim::gen {
+#include "ugvreg/rng.hpp"
 
-inline std::uint64_t splitmix64(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
+namespace sim::gen {
 
 enum Stream : std::uint64_t {
   kStreetsX = 1,
@@ -40,24 +34,24 @@ enum Stream : std::uint64_t {
   kOrganicCulDeSac,
 };
 
+// One stream: a float view of ugvreg::Rng::splitmix opened at the mix of (seed, stream, index).
+// uniform() is the double draw rounded to float (it can round up to 1), below() maps that float
+// (ugvreg::Rng::below_float), and uniform(lo, hi) and chance() are float arithmetic on it: the
+// draws every generated scene was made with, so none of them may change.
 class Rng {
  public:
   Rng(std::uint64_t seed, Stream stream, std::uint64_t index = 0)
-      : state_(splitmix64(splitmix64(seed) ^
-                          splitmix64((static_cast<std::uint64_t>(stream) << 40) ^ index))) {}
-  std::uint64_t next() {
-    state_ += 0x9E3779B97F4A7C15ull;
-    return splitmix64(state_);
-  }
-  float uniform() {
-    return static_cast<float>(static_cast<double>(next() >> 11) * 0x1.0p-53);
-  }  // [0, 1)
+      : s_(ugvreg::Rng::splitmix(ugvreg::splitmix64(
+            ugvreg::splitmix64(seed) ^
+            ugvreg::splitmix64((static_cast<std::uint64_t>(stream) << 40) ^ index)))) {}
+  std::uint64_t next() { return s_.next(); }
+  float uniform() { return s_.uniform_float(); }
   float uniform(float lo, float hi) { return lo + (hi - lo) * uniform(); }
-  int below(int n) { return std::min(n - 1, static_cast<int>(uniform() * static_cast<float>(n))); }
+  int below(int n) { return s_.below_float(n); }
   bool chance(float p) { return uniform() < p; }
 
  private:
-  std::uint64_t state_;
+  ugvreg::Rng s_;
 };
 
 }  // namespace sim::gen

@@ -80,7 +80,7 @@ void place_containers(const SceneGeneratorConfig& cfg, const std::vector<Block>&
     const Box2 area(b.interior.min() + Vector2f(r, r), b.interior.max() - Vector2f(r, r));
     if (area.isEmpty()) continue;
     const Vector2f p = uniform_point(rng, area);
-    const float yaw = rng.chance(0.5f) ? 0.0f : 0.5f * kPi;
+    const float yaw = rng.chance(0.5f) ? 0.0f : 0.5f * kPiF;
     const int paint = rng.below(3);
     const bool blocked = clearance(p, bs) < r + 0.5f || !clear_of_vegetation(p, r, trees, shrubs) ||
                          std::any_of(placed.begin(), placed.end(), [&](const auto& c) {

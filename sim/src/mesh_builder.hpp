@@ -15,13 +15,14 @@
 
 #include "generator_rng.hpp"
 #include "sim/scene.hpp"
+#include "ugvreg/constants.hpp"
 
 namespace sim::gen {
 
 using Eigen::Vector2f;
 using Eigen::Vector3f;
 using Box2 = Eigen::AlignedBox2f;
-constexpr float kPi = 3.14159265f;
+using ugvreg::kPiF;
 
 // ---------------------------------------------------------------------------------------------
 // Materials: several variants per class, so renderers get colour variety.
@@ -149,7 +150,7 @@ class Builder {
     const Vector3f centre = 0.5f * (c0 + c1);
     const int base = static_cast<int>(mesh_.vertices.size());
     for (int k = 0; k < sides; ++k) {
-      const float t = 2.0f * kPi * static_cast<float>(k) / static_cast<float>(sides);
+      const float t = 2.0f * kPiF * static_cast<float>(k) / static_cast<float>(sides);
       const Vector3f offset = r * (std::cos(t) * u + std::sin(t) * v);
       vertex(c0 + offset);
       vertex(c1 + offset);
@@ -186,11 +187,11 @@ class Builder {
     for (int r = 1; r < rings; ++r) {
       ring_start.push_back(static_cast<int>(mesh_.vertices.size()));
       for (int k = 0; k < segments; ++k) {
-        point(kPi * static_cast<float>(r) / static_cast<float>(rings),
-              2.0f * kPi * static_cast<float>(k) / static_cast<float>(segments));
+        point(kPiF * static_cast<float>(r) / static_cast<float>(rings),
+              2.0f * kPiF * static_cast<float>(k) / static_cast<float>(segments));
       }
     }
-    const int bottom = point(kPi, 0.0f);
+    const int bottom = point(kPiF, 0.0f);
     auto at = [&](int r, int k) {
       return ring_start[static_cast<std::size_t>(r)] + (k % segments);
     };

@@ -152,7 +152,7 @@ void place_objects(const Plan& plan, const std::vector<Tree>& trees,
        ++tries) {
     const Vector2f p(crng.uniform(radius, cfg.size_m - radius),
                      crng.uniform(radius, cfg.size_m - radius));
-    const float yaw = crng.uniform(0.0f, kPi);
+    const float yaw = crng.uniform(0.0f, kPiF);
     const int paint = crng.below(3);
     const int b = plan.block_at(p);
     if (b < 0 || plan.blocks[static_cast<std::size_t>(b)].kind != SiteBlock::Kind::kBuilt) continue;

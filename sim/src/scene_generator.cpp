@@ -7,9 +7,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <stdexcept>
+#include <string>
 
 #include "generator_parts.hpp"
+#include "ugvreg/check.hpp"
 
 namespace sim {
 namespace {
@@ -88,8 +89,7 @@ bool SceneGeneratorConfig::IsValid(std::string* why) const {
 }
 
 GeneratedSite generate_scene(const SceneGeneratorConfig& cfg) {
-  std::string why;
-  if (!cfg.IsValid(&why)) throw std::invalid_argument("SceneGeneratorConfig: " + why);
+  ugvreg::validate(cfg, "SceneGeneratorConfig");
   const Terrain terrain = make_terrain(cfg.seed, cfg.max_grade, cfg.size_m);
   if (cfg.layout == SiteLayout::kOrganic) return gen::generate_organic(cfg, terrain);
   return gen::generate_grid(cfg, terrain);

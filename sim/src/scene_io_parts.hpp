@@ -17,12 +17,12 @@
 #include <vector>
 
 #include "sim/scene_io.hpp"
+#include "ugvreg/constants.hpp"
 
 namespace sim::io {
 namespace fs = std::filesystem;
 
 inline constexpr const char* kFormat = "ugvreg-scene-1";
-inline constexpr double kPi = 3.14159265358979323846;
 
 [[noreturn]] inline void fail(const fs::path& file, const std::string& problem) {
   throw std::runtime_error(file.string() + ": " + problem);

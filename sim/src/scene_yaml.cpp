@@ -159,7 +159,8 @@ std::vector<SceneObject> read_objects(const YamlContext& ctx, const YAML::Node& 
       ctx.fail_at(o["position_m"], key + ".position_m",
                   xy(p[0], p[1]) + " lies outside bounds_m " + box_text(bounds));
     }
-    obj.yaw_rad = static_cast<float>(ctx.number(o["yaw_deg"], key + ".yaw_deg") * kPi / 180.0);
+    obj.yaw_rad =
+        static_cast<float>(ugvreg::deg_to_rad(ctx.number(o["yaw_deg"], key + ".yaw_deg")));
     objects.push_back(obj);
   }
   return objects;
@@ -295,7 +296,7 @@ std::string scene_yaml_text(const Scene& scene, const StreetNetwork* streets,
       << o.id << YAML::Key << "mesh" << YAML::Value << YAML::DoubleQuoted << o.mesh << YAML::Key
       << "position_m" << YAML::Value << YAML::Flow << YAML::BeginSeq << fixed4(o.position_m.x())
       << fixed4(o.position_m.y()) << YAML::EndSeq << YAML::Key << "yaw_deg" << YAML::Value
-      << fixed4(static_cast<double>(o.yaw_rad) * 180.0 / kPi) << YAML::EndMap;
+      << fixed4(ugvreg::rad_to_deg(static_cast<double>(o.yaw_rad))) << YAML::EndMap;
   }
   y << YAML::EndSeq;
   if (streets != nullptr) {

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "sim/rng.hpp"
+#include "ugvreg/constants.hpp"
 
 namespace sim {
 
@@ -55,10 +56,10 @@ Terrain make_terrain(std::uint64_t seed, double max_grade, double size_m) {
   for (int k = 0; k < 3; ++k) {
     TerrainWave w;
     const double wavelength = size_m * rng.uniform(0.5, 1.2);
-    const double direction = rng.uniform(0.0, 2.0 * M_PI);
+    const double direction = rng.uniform(0.0, ugvreg::kTwoPi);
     w.wavenumber_per_m =
-        (2.0 * M_PI / wavelength) * Eigen::Vector2d(std::cos(direction), std::sin(direction));
-    w.phase_rad = rng.uniform(0.0, 2.0 * M_PI);
+        (ugvreg::kTwoPi / wavelength) * Eigen::Vector2d(std::cos(direction), std::sin(direction));
+    w.phase_rad = rng.uniform(0.0, ugvreg::kTwoPi);
     w.amplitude_m = rng.uniform(0.5, 1.0);
     bound += w.amplitude_m * w.wavenumber_per_m.norm();
     t.waves.push_back(w);

@@ -103,7 +103,8 @@ struct GeneratedSite {
 };
 
 // Deterministic in config.seed (counter-based random numbers, no global state); thread-safe.
-// Throws std::invalid_argument when !config.IsValid().
+// Throws ugvreg::ConfigError ("SceneGeneratorConfig: " and the broken rule) when
+// !config.IsValid().
 GeneratedSite generate_scene(const SceneGeneratorConfig& config = {});
 
 }  // namespace sim
