@@ -57,6 +57,11 @@ struct Renderer::Impl {
                   int material = -1);
   void draw_views(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector4f& value_row,
                   bool ortho, const Eigen::Vector3f& eye, bool with_sky);
+  void draw_truth(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector4f& value_row,
+                  bool ortho, const Eigen::Vector3f& eye);
+  void draw_surfaces(const Eigen::Matrix4f& clip_from_world, const Eigen::Vector4f& value_row,
+                     bool ortho, const Eigen::Vector3f& eye);
+  void draw_sky();
   void read_outputs(int w, int h, cv::Mat& rgb, cv::Mat& labels, cv::Mat& value);
   void draw_moving();
 };

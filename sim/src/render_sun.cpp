@@ -50,6 +50,24 @@ Eigen::Matrix4f ground_clip_from_world(const Eigen::AlignedBox3f& b, float sx, f
   return clip;
 }
 
+// A framebuffer, bound, that draws into `colour_tex` (w x h) with a depth renderbuffer of its own.
+struct BakeTarget {
+  GLuint fbo = 0, depth_rb = 0;
+};
+BakeTarget bind_bake_target(GLuint colour_tex, int w, int h) {
+  BakeTarget t;
+  glGenFramebuffers(1, &t.fbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, t.fbo);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, colour_tex, 0);
+  glGenRenderbuffers(1, &t.depth_rb);
+  glBindRenderbuffer(GL_RENDERBUFFER, t.depth_rb);
+  glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, w, h);
+  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, t.depth_rb);
+  const GLenum colour = GL_COLOR_ATTACHMENT0;
+  glDrawBuffers(1, &colour);
+  return t;
+}
+
 // The bound w x h bake's RGBA8 texels, extended into the texels no ground covers.
 std::vector<std::uint32_t> read_ground_texels(int w, int h) {
   std::vector<std::uint32_t> value(static_cast<std::size_t>(w) *
@@ -120,13 +138,13 @@ void Renderer::Impl::render_shadow_map() {
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
 }
 
-// The ground's sun visibility and coarse noise seen from above (kGroundFs in
-// render_shaders.cpp), once per Renderer,
-// into a world-xy RGBA8 texture of >= 0.2 m texels (at 0.1 m, like the shadow map's, the bake
-// took 250 ms per Renderer and the frame was slower from cache misses): the ground programs
-// (most of a street frame's pixels) read it with one lookup instead of a depth-compare lookup
-// (which costs llvmpipe several times more) and a noise lookup. The ground is a height field, so
-// one value per xy is exact at texel scale (curb faces take the value beside them).
+// The ground's sun visibility and coarse noise seen from above (kGroundFs, render_shaders.cpp),
+// once per Renderer, into a world-xy RGBA8 texture of >= 0.2 m texels (at 0.1 m, like the shadow
+// map's, the bake took 250 ms per Renderer and the frame was slower from cache misses): the
+// ground programs (most of a street frame's pixels) read it with one lookup instead of a
+// depth-compare lookup (which costs llvmpipe several times more) and a noise lookup. The ground
+// is a height field, so one value per xy is exact at texel scale (curb faces take the value
+// beside them).
 void Renderer::Impl::bake_ground(const Eigen::Matrix4f& light_clip, float offset_m) {
   const Eigen::AlignedBox3f b =
       box.isEmpty() ? Eigen::AlignedBox3f(Eigen::Vector3f::Zero(), Eigen::Vector3f::Ones()) : box;
@@ -139,16 +157,7 @@ void Renderer::Impl::bake_ground(const Eigen::Matrix4f& light_clip, float offset
   glBindTexture(GL_TEXTURE_2D, ground_tex);
   glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
   set_sampling(GL_LINEAR, GL_CLAMP_TO_EDGE);
-  GLuint fbo = 0, depth_rb = 0;
-  glGenFramebuffers(1, &fbo);
-  glBindFramebuffer(GL_FRAMEBUFFER, fbo);
-  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, ground_tex, 0);
-  glGenRenderbuffers(1, &depth_rb);
-  glBindRenderbuffer(GL_RENDERBUFFER, depth_rb);
-  glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, w, h);
-  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth_rb);
-  const GLenum colour = GL_COLOR_ATTACHMENT0;
-  glDrawBuffers(1, &colour);
+  const BakeTarget bake = bind_bake_target(ground_tex, w, h);
   const float sx = 1.0f / (texel_m * static_cast<float>(w)),
               sy = 1.0f / (texel_m * static_cast<float>(h));
   const Eigen::Matrix4f clip = ground_clip_from_world(b, sx, sy);
@@ -173,8 +182,8 @@ void Renderer::Impl::bake_ground(const Eigen::Matrix4f& light_clip, float offset
   for (const int m : {kRoad, kSidewalk, kGrass}) draw_scene(clip, nullptr, m);
   const std::vector<std::uint32_t> value = read_ground_texels(w, h);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
-  glDeleteFramebuffers(1, &fbo);
-  glDeleteRenderbuffers(1, &depth_rb);
+  glDeleteFramebuffers(1, &bake.fbo);
+  glDeleteRenderbuffers(1, &bake.depth_rb);
   glActiveTexture(GL_TEXTURE2);
   glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, value.data());
   glActiveTexture(GL_TEXTURE0);

@@ -79,18 +79,34 @@ void Renderer::Impl::draw_views(const Eigen::Matrix4f& clip_from_world,
   glCullFace(GL_BACK);
   glEnable(GL_CULL_FACE);
   if (see_through) {
-    select_outputs(false, true);
-    glUseProgram(label);
-    set_mat4(label, "u_clip_from_world", clip_from_world);
-    glUniform4fv(uniform(label, "u_value_row"), 1, value_row.data());
-    draw_scene(clip_from_world, ortho ? nullptr : &eye);
-    if (!ortho) draw_moving();
-    const GLfloat far_depth = 1.0f;
-    glClearBufferfv(GL_DEPTH, 0, &far_depth);
+    draw_truth(clip_from_world, value_row, ortho, eye);
     select_outputs(true, false);
   } else {
     select_outputs(true, true);
   }
+  draw_surfaces(clip_from_world, value_row, ortho, eye);
+  glDisable(GL_CULL_FACE);
+  if (with_sky) draw_sky();
+}
+
+// Labels and value only (the label program), then the depth cleared for the colour pass.
+void Renderer::Impl::draw_truth(const Eigen::Matrix4f& clip_from_world,
+                                const Eigen::Vector4f& value_row, bool ortho,
+                                const Eigen::Vector3f& eye) {
+  select_outputs(false, true);
+  glUseProgram(label);
+  set_mat4(label, "u_clip_from_world", clip_from_world);
+  glUniform4fv(uniform(label, "u_value_row"), 1, value_row.data());
+  draw_scene(clip_from_world, ortho ? nullptr : &eye);
+  if (!ortho) draw_moving();
+  const GLfloat far_depth = 1.0f;
+  glClearBufferfv(GL_DEPTH, 0, &far_depth);
+}
+
+// Every material's cells with its surface program, in kDrawOrder; the moving actors with kMisc.
+void Renderer::Impl::draw_surfaces(const Eigen::Matrix4f& clip_from_world,
+                                   const Eigen::Vector4f& value_row, bool ortho,
+                                   const Eigen::Vector3f& eye) {
   glActiveTexture(GL_TEXTURE1);
   glBindTexture(GL_TEXTURE_2D, noise_tex);
   glActiveTexture(GL_TEXTURE2);
@@ -112,17 +128,18 @@ void Renderer::Impl::draw_views(const Eigen::Matrix4f& clip_from_world,
     if (m == kMisc && !ortho) draw_moving();
     if (holes) glEnable(GL_CULL_FACE);
   }
-  glDisable(GL_CULL_FACE);
-  if (with_sky) {  // after the scene, only where nothing was drawn (depth still 1); colour only
-    select_outputs(true, false);
-    glDepthFunc(GL_LEQUAL);
-    glDepthMask(GL_FALSE);
-    glUseProgram(sky);
-    glBindVertexArray(vao);
-    glDrawArrays(GL_TRIANGLES, 0, 3);
-    glDepthMask(GL_TRUE);
-    glDepthFunc(GL_LESS);
-  }
+}
+
+// After the scene, only where nothing was drawn (depth still 1); colour only.
+void Renderer::Impl::draw_sky() {
+  select_outputs(true, false);
+  glDepthFunc(GL_LEQUAL);
+  glDepthMask(GL_FALSE);
+  glUseProgram(sky);
+  glBindVertexArray(vao);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  glDepthMask(GL_TRUE);
+  glDepthFunc(GL_LESS);
 }
 
 void Renderer::Impl::draw_moving() {
