@@ -1,57 +1,18 @@
 #pragma once
 // Test helpers for the tests that run the `ugvreg` program (UGVREG_EXE): run it with stdout and
-// stderr apart, write and read small files, and take a snapshot of a folder tree to show that a
-// command left it as it was.
+// stderr apart (command.hpp, which also reads and writes small files), and take a snapshot of a
+// folder tree to show that a command left it as it was.
 
 #include <sys/stat.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
-#include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <sstream>
 #include <string>
 
+#include "command.hpp"
+
 namespace cli {
-
-namespace fs = std::filesystem;
-
-struct Streams {
-  int exit_code = -1;
-  std::string out, err;
-};
-
-inline std::string read_text(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return buffer.str();
-}
-
-inline fs::path write(const fs::path& file, const std::string& text) {
-  fs::create_directories(file.parent_path());
-  std::ofstream(file, std::ios::binary) << text;
-  return file;
-}
-
-// A shell command line, stdout and stderr apart.
-inline Streams run_command(const std::string& line) {
-  const fs::path err_file =
-      fs::temp_directory_path() / ("ugvreg_cli_stderr_" + std::to_string(::getpid()) + ".txt");
-  const std::string command = "{ " + line + "; } 2>" + err_file.string();
-  Streams r;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return r;
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof buffer, pipe)) r.out += buffer;
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.err = read_text(err_file);
-  fs::remove(err_file);
-  return r;
-}
 
 // `ugvreg ARGS` (ARGS is shell text: quote paths).
 inline Streams run(const std::string& args) {

@@ -14,10 +14,13 @@
 #include <string>
 #include <vector>
 
+#include "temp_dir.hpp"
+#include "ugvreg/constants.hpp"
+
 namespace hand_log {
 namespace fs = std::filesystem;
 
-constexpr double kPi = 3.14159265358979323846;
+using ugvreg::kPi;
 constexpr double kRes_m = 0.34;
 constexpr int kSize_px = 150;  // 51 m square; map x east [0, 51], y north [0, 51]
 constexpr double kLidarHeight_m = 0.85;
@@ -145,10 +148,7 @@ inline fs::path assemble(const fs::path& dir) {
 // The log assembled in a fresh temporary folder, removed at the end of the scope.
 struct Scratch {
   fs::path dir;
-  Scratch(const std::string& test, const std::string& name)
-      : dir(fs::temp_directory_path() /
-            ("ugvreg_" + test + "_" + name + "_" + std::to_string(::getpid()))) {
-    fs::remove_all(dir);
+  Scratch(const std::string& test, const std::string& name) : dir(temp_path(test + "_" + name)) {
     assemble(dir);
   }
   ~Scratch() { fs::remove_all(dir); }

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <vector>
 
+#include "flat_scene.hpp"
 #include "sim/actors.hpp"
 #include "sim/hdl32e.hpp"
 #include "sim/raycaster.hpp"
@@ -24,19 +25,6 @@ using sim::ActorConfig;
 using sim::Actors;
 using sim::FlatScene;
 using sim::SemanticClass;
-
-void add_quad(FlatScene& s, const Vector3f& a, const Vector3f& b, const Vector3f& c,
-              const Vector3f& d, SemanticClass cls) {
-  const int base = static_cast<int>(s.vertices.size());
-  s.vertices.insert(s.vertices.end(), {a, b, c, d});
-  s.triangles.emplace_back(base, base + 1, base + 2);
-  s.triangles.emplace_back(base, base + 2, base + 3);
-  for (int k = 0; k < 2; ++k) {
-    s.triangle_class.push_back(cls);
-    s.triangle_instance.push_back(0);
-    s.triangle_albedo.emplace_back(0.5f, 0.5f, 0.5f);
-  }
-}
 
 // Flat ground z = 0 over [-200, 200]^2.
 FlatScene ground() {

@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "cli.hpp"
+#include "flat_map.hpp"
 #include "localizer/dataset.hpp"
 #include "sim/simulate.hpp"
 #include "temp_dir.hpp"
@@ -21,66 +23,25 @@ namespace fs = std::filesystem;
 
 namespace {
 
+using cli::read_text;
+using cli::write;
+
+// stdout and stderr together.
 struct Result {
   int exit_code;
   std::string output;
 };
 
 Result run(const std::string& args) {
-  const std::string command = std::string(UGVREG_EXE) + " " + args + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  REQUIRE(pipe != nullptr);
-  std::string output;
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof buffer, pipe)) output += buffer;
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+  const cli::Streams r = cli::run(args + " 2>&1");
+  return {r.exit_code, r.out};
 }
 
-fs::path scratch(const std::string& name) {
-  const fs::path p =
-      fs::temp_directory_path() / ("ugvreg_test_cli_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(p);
-  return p;
-}
-
-fs::path write(const fs::path& file, const std::string& text) {
-  fs::create_directories(file.parent_path());
-  std::ofstream(file) << text;
-  return file;
-}
-
-std::string read_text(const fs::path& file) {
-  std::ifstream in(file);
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return buffer.str();
-}
-
-// Like run(), with stdout and stderr apart: error messages belong on stderr.
-struct Streams {
-  int exit_code;
-  std::string out, err;
-};
-
-Streams run_apart(const std::string& args) {
-  const fs::path err_file =
-      fs::temp_directory_path() / ("ugvreg_test_cli_stderr_" + std::to_string(::getpid()) + ".txt");
-  const std::string command = std::string(UGVREG_EXE) + " " + args + " 2>" + err_file.string();
-  FILE* pipe = popen(command.c_str(), "r");
-  REQUIRE(pipe != nullptr);
-  std::string out;
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof buffer, pipe)) out += buffer;
-  const int status = pclose(pipe);
-  const std::string err = read_text(err_file);
-  fs::remove(err_file);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out, err};
-}
+fs::path scratch(const std::string& name) { return temp_path("test_cli_" + name); }
 
 // A non-zero exit, and stderr holding every one of `expected`.
 void check_refused(const std::string& args, const std::vector<std::string>& expected) {
-  const Streams r = run_apart(args);
+  const cli::Streams r = cli::run(args);
   INFO("ugvreg " << args << "\nexit " << r.exit_code << "\nstdout: " << r.out
                  << "\nstderr: " << r.err);
   CHECK(r.exit_code != 0);
@@ -89,18 +50,10 @@ void check_refused(const std::string& args, const std::vector<std::string>& expe
 
 // A hand-made minimal dataset: flat DEM, one frame whose scan is `pcd`.
 void write_minimal_dataset(const fs::path& d, const std::string& pcd) {
-  write(d / "sensor/aerial/map.yaml",
-        "format: ugvreg-map-1\nresolution_m: 0.5\norigin_x_m: 0\norigin_y_m: 20\nwidth_px: "
-        "40\nheight_px: 40\n");
-  write(d / "sensor/calibration.yaml",
-        "format: ugvreg-calibration-1\nT_base_lidar: {translation_m: [0, 0, 0.8], rotation_xyzw: "
-        "[0, 0, 0, 1]}\n");
+  write_flat_map_side(d);
   write(d / "sensor/frames.csv", "index,t_s,scan,image\n0,0.0,scans/000000.pcd,\n");
   write(d / "sensor/slam.txt", "0 0 0 0 0 0 0 1\n");
   write(d / "sensor/scans/000000.pcd", pcd);
-  cv::imwrite((d / "sensor/aerial/orthophoto.png").string(),
-              cv::Mat(40, 40, CV_8UC3, cv::Scalar(90, 90, 90)));
-  cv::imwrite((d / "sensor/aerial/dem.tiff").string(), cv::Mat(40, 40, CV_32F, cv::Scalar(0.0f)));
 }
 
 // The number after "key": in the object of `variant` in metrics.json's "variants".

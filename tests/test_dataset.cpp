@@ -13,13 +13,13 @@
 #include <functional>
 #include <iterator>
 #include <limits>
-#include <list>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "command.hpp"
 #include "localizer/dataset.hpp"
 #include "sim/dataset_writer.hpp"
 #include "sim/semantic_class.hpp"
@@ -47,27 +47,10 @@ sim::SimulationConfig tiny_config() {
   return c;
 }
 
-// A scratch folder named after the test and the process, removed when the program exits.
-fs::path temp_dir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() /
-                     ("ugvreg_test_dataset_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(p);
-  static std::list<RemoveAtExit> cleanup;  // a list: its elements never move
-  cleanup.push_back(RemoveAtExit{p});
-  return p;
-}
-
-std::string bytes(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
 }  // namespace
 
 TEST_CASE("a simulated dataset reads back through the localizer's reader") {
-  const fs::path dir = temp_dir("roundtrip");
+  const fs::path dir = temp_path("test_dataset_roundtrip");
   const sim::SimulationSummary summary = sim::simulate(tiny_config(), dir);
   REQUIRE(summary.num_frames >= 4);
 
@@ -95,8 +78,8 @@ TEST_CASE("a simulated dataset reads back through the localizer's reader") {
   CHECK(points == summary.num_points);
   CHECK(fs::exists(dir / "truth/aerial/labels.png"));
   CHECK(fs::exists(dir / "truth/aerial/overview.png"));
-  CHECK(bytes(dir / "truth/changes.yaml").find("kind: moved") != std::string::npos);
-  CHECK(bytes(dir / "truth/changes.yaml").find("kind: added") != std::string::npos);
+  CHECK(cli::read_text(dir / "truth/changes.yaml").find("kind: moved") != std::string::npos);
+  CHECK(cli::read_text(dir / "truth/changes.yaml").find("kind: added") != std::string::npos);
   // No partial folders are left beside the dataset.
   for (const auto& e : fs::directory_iterator(dir.parent_path()))
     CHECK(e.path().filename().string().find(".ugvreg_test_dataset_roundtrip.partial") ==
@@ -104,7 +87,7 @@ TEST_CASE("a simulated dataset reads back through the localizer's reader") {
 }
 
 TEST_CASE("LiDAR points projected with the calibration see the class of their own true label") {
-  const fs::path dir = temp_dir("projection");
+  const fs::path dir = temp_path("test_dataset_projection");
   sim::SimulationConfig c = tiny_config();
   c.robot.camera = sim::PinholeCamera::from_hfov(344, 275, 90.0);
   c.lidar.range_noise_sigma_m = 0.0f;
@@ -144,7 +127,7 @@ TEST_CASE("LiDAR points projected with the calibration see the class of their ow
 }
 
 TEST_CASE("same scenario and seed give a byte-identical dataset for 1 and 2 threads") {
-  const fs::path a = temp_dir("threads1"), b = temp_dir("threads2");
+  const fs::path a = temp_path("test_dataset_threads1"), b = temp_path("test_dataset_threads2");
   {
     tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
     sim::simulate(tiny_config(), a);
@@ -159,20 +142,21 @@ TEST_CASE("same scenario and seed give a byte-identical dataset for 1 and 2 thre
     const fs::path rel = fs::relative(e.path(), a);
     INFO(rel);
     REQUIRE(fs::exists(b / rel));
-    CHECK(bytes(e.path()) == bytes(b / rel));
+    CHECK(cli::read_text(e.path()) == cli::read_text(b / rel));
     ++files;
   }
   CHECK(files > 10);
   // A different seed changes the scans.
-  const fs::path c = temp_dir("seed");
+  const fs::path c = temp_path("test_dataset_seed");
   sim::SimulationConfig other = tiny_config();
   other.seed = 4;
   sim::simulate(other, c);
-  CHECK(bytes(a / "sensor/scans/000000.pcd") != bytes(c / "sensor/scans/000000.pcd"));
+  CHECK(cli::read_text(a / "sensor/scans/000000.pcd") !=
+        cli::read_text(c / "sensor/scans/000000.pcd"));
 }
 
 TEST_CASE("a failing simulation leaves nothing behind") {
-  const fs::path dir = temp_dir("failing");
+  const fs::path dir = temp_path("test_dataset_failing");
   sim::SimulationConfig c = tiny_config();
   c.scene_file = fs::path(UGVREG_TEST_DATA_DIR) / "does_not_exist" / "scene.yaml";
   CHECK_THROWS(sim::simulate(c, dir));
@@ -184,7 +168,7 @@ TEST_CASE("a failing simulation leaves nothing behind") {
 }
 
 TEST_CASE("the PCD writer and reader agree field by field") {
-  const fs::path dir = temp_dir("pcd");
+  const fs::path dir = temp_path("test_dataset_pcd");
   fs::create_directories(dir);
   sim::LidarScan scan;
   scan.points.push_back({1.5f, -2.25f, 0.125f, 77.0f, 3, 0.0125f, 100, 2.0f, 4});
@@ -199,7 +183,7 @@ TEST_CASE("the PCD writer and reader agree field by field") {
 }
 
 TEST_CASE("malformed dataset files give errors naming the file") {
-  const fs::path dir = temp_dir("malformed");
+  const fs::path dir = temp_path("test_dataset_malformed");
   fs::create_directories(dir);
   auto write = [&dir](const char* name, const std::string& text) {
     std::ofstream(dir / name, std::ios::binary) << text;
@@ -252,7 +236,7 @@ namespace {
 // A scratch folder for the test cases below, removed when the program exits.
 const fs::path& scratch() {
   static const fs::path dir = [] {
-    const fs::path d = temp_dir("hostile");
+    const fs::path d = temp_path("test_dataset_hostile");
     fs::create_directories(d);
     return d;
   }();
@@ -855,7 +839,7 @@ TEST_CASE("a missing scan names frames.csv's line, an image must have the camera
 // --- Names, limits and the YAML the simulator writes (docs/SCENARIOS.md "Limits") -------------
 
 TEST_CASE("a scenario name with YAML syntax and a newline round-trips through dataset.yaml") {
-  const fs::path dir = temp_dir("odd_name");
+  const fs::path dir = temp_path("test_dataset_odd_name");
   sim::SimulationConfig c = tiny_config();
   c.name = "site A: run #1 'quoted' \"double\"\n- second line: {x} [y] & *z %";
   sim::simulate(c, dir);
@@ -874,16 +858,16 @@ TEST_CASE("a scenario name with YAML syntax and a newline round-trips through da
   CHECK(changes["structural"].size() == 2);  // one moved, one added
   CHECK(localizer::Dataset::open(dir).frames().size() == meta["frames"].as<std::size_t>());
   // An ordinary name stays a plain word, as before the emitter.
-  const fs::path plain = temp_dir("plain_name");
+  const fs::path plain = temp_path("test_dataset_plain_name");
   sim::simulate(tiny_config(), plain);
-  CHECK(bytes(plain / "dataset.yaml")
+  CHECK(cli::read_text(plain / "dataset.yaml")
             .rfind("format: ugvreg-dataset-1\nscenario: tiny\nseed: 3\nframes: ", 0) == 0);
   c.robot.render_camera = false;  // only dataset.yaml matters below
   c.street_route_length_m = 2.0;
   for (const char* word : {"true", "null", "123", "-", ""}) {
     c.name = word;
     INFO(word);
-    const fs::path d = temp_dir("word_name");
+    const fs::path d = temp_path("test_dataset_word_name");
     sim::simulate(c, d);
     CHECK(YAML::LoadFile((d / "dataset.yaml").string())["scenario"].as<std::string>() == word);
   }
@@ -891,9 +875,9 @@ TEST_CASE("a scenario name with YAML syntax and a newline round-trips through da
 
 TEST_CASE("object ids that need quoting survive truth/changes.yaml") {
   // The courtyard with its car renamed to an id full of YAML syntax, removed by the changes.
-  const fs::path site = temp_dir("odd_id_scene");
+  const fs::path site = temp_path("test_dataset_odd_id_scene");
   fs::copy(fs::path(UGVREG_SOURCE_DIR) / "scenes" / "courtyard", site, fs::copy_options::recursive);
-  std::string yaml = bytes(site / "scene.yaml");
+  std::string yaml = cli::read_text(site / "scene.yaml");
   yaml.replace(yaml.find("id: \"car_0\""), 11, "id: \"car: #0 'x'\"");
   std::ofstream(site / "scene.yaml", std::ios::trunc) << yaml;
   sim::SimulationConfig c = tiny_config();
@@ -901,7 +885,7 @@ TEST_CASE("object ids that need quoting survive truth/changes.yaml") {
   c.waypoints_m = {{3.0, 3.5}, {20.0, 3.5}};
   c.changes = {};
   c.changes.remove_ids = {"car: #0 'x'"};
-  const fs::path dir = temp_dir("odd_id");
+  const fs::path dir = temp_path("test_dataset_odd_id");
   sim::simulate(c, dir);
   const YAML::Node changes = YAML::LoadFile((dir / "truth/changes.yaml").string());
   REQUIRE(changes["structural"].size() == 1);
@@ -973,7 +957,7 @@ TEST_CASE(
     std::string why;
     CHECK_FALSE(c.IsValid(&why));
     CHECK_THAT(why, Catch::Contains(k.key));
-    const fs::path dir = temp_dir("limits");
+    const fs::path dir = temp_path("test_dataset_limits");
     CHECK_THROWS_WITH(sim::simulate(c, dir), Catch::Contains(k.key));
     CHECK_FALSE(fs::exists(dir));
   }
@@ -1005,7 +989,7 @@ TEST_CASE("waypoints outside a scene file's bounds are refused naming the waypoi
   c.changes = {};
   std::string why;
   CHECK(c.IsValid(&why));  // the site is known only once the scene file is read
-  const fs::path dir = temp_dir("off_scene");
+  const fs::path dir = temp_path("test_dataset_off_scene");
   CHECK_THROWS_WITH(
       sim::simulate(c, dir),
       Catch::Contains("route.waypoints_m[1] (30, 3.5) lies outside the site [0, 24] x [0, 24]") &&

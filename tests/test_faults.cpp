@@ -10,12 +10,12 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
-#include <list>
 #include <map>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "command.hpp"
 #include "localizer/dataset.hpp"
 #include "localizer/velodyne_pcap.hpp"
 #include "sim/faults.hpp"
@@ -23,13 +23,14 @@
 #include "sim/simulate.hpp"
 #include "sim/velodyne_pcap.hpp"
 #include "temp_dir.hpp"
+#include "ugvreg/constants.hpp"
 
 namespace fs = std::filesystem;
 using Eigen::Vector2d;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using ugvreg::kPi;
 double deg(double d) { return d * kPi / 180.0; }
 double wrap(double a) { return std::atan2(std::sin(a), std::cos(a)); }
 
@@ -99,25 +100,9 @@ sim::Pose2 compose(const sim::Pose2& a, const sim::Pose2& b) {
   return r;
 }
 
-fs::path temp_dir(const std::string& name) {
-  const fs::path p =
-      fs::temp_directory_path() / ("ugvreg_test_faults_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(p);
-  static std::list<RemoveAtExit> cleanup;
-  cleanup.push_back(RemoveAtExit{p});
-  return p;
-}
-
-std::string bytes(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
 std::vector<std::vector<std::string>> csv_rows(const fs::path& file) {
   std::vector<std::vector<std::string>> rows;
-  std::istringstream in(bytes(file));
+  std::istringstream in(cli::read_text(file));
   std::string line;
   std::getline(in, line);  // header
   while (std::getline(in, line)) {
@@ -134,7 +119,7 @@ std::vector<std::vector<std::string>> csv_rows(const fs::path& file) {
 // TUM lines as (t, x, y, z, qx, qy, qz, qw).
 std::vector<std::vector<double>> tum(const fs::path& file) {
   std::vector<std::vector<double>> out;
-  std::istringstream in(bytes(file));
+  std::istringstream in(cli::read_text(file));
   std::string line;
   while (std::getline(in, line)) {
     if (line.empty() || line[0] == '#') continue;
@@ -495,7 +480,7 @@ TEST_CASE(
   CHECK(box > 20);
   CHECK(ground_in_sector > 100);
   // The occluded scan is still on the HDL-32E's firing grid: the packet writer takes it.
-  const fs::path pcap = temp_dir("occluded_pcap");
+  const fs::path pcap = temp_path("test_faults_occluded_pcap");
   fs::create_directories(pcap);
   sim::VelodynePcapWriter writer(pcap / "x.pcap");
   CHECK_NOTHROW(writer.write(scan, config.rotation_hz));
@@ -619,7 +604,7 @@ sim::SimulationConfig courtyard_with_faults() {
 }  // namespace
 
 TEST_CASE("a dataset with every fault: frames.csv, scans, pcap, poses and truth/faults.yaml") {
-  const fs::path dir = temp_dir("all");
+  const fs::path dir = temp_path("test_faults_all");
   const sim::SimulationConfig config = courtyard_with_faults();
   std::string why;
   REQUIRE(config.IsValid(&why));
@@ -671,7 +656,8 @@ TEST_CASE("a dataset with every fault: frames.csv, scans, pcap, poses and truth/
   auto truck_returns = [&](std::size_t k) {
     char name[32];
     std::snprintf(name, sizeof name, "%06zu", k);
-    const std::string labels = bytes(dir / "truth/labels" / (std::string(name) + ".label"));
+    const std::string labels =
+        cli::read_text(dir / "truth/labels" / (std::string(name) + ".label"));
     std::size_t n = 0;
     for (std::size_t i = 0; i + 4 <= labels.size(); i += 4) {
       std::uint32_t v = 0;
@@ -747,13 +733,13 @@ TEST_CASE("a dataset with every fault: frames.csv, scans, pcap, poses and truth/
   sim::SimulationConfig plain = config;
   plain.faults.clear();
   plain.waypoints_m = {{3.0, 3.5}, {6.0, 3.5}};
-  const fs::path plain_dir = temp_dir("plain");
+  const fs::path plain_dir = temp_path("test_faults_plain");
   sim::simulate(plain, plain_dir);
-  CHECK(bytes(plain_dir / "truth/faults.yaml") == "format: ugvreg-faults-1\nfaults: []\n");
+  CHECK(cli::read_text(plain_dir / "truth/faults.yaml") == "format: ugvreg-faults-1\nfaults: []\n");
 }
 
 TEST_CASE("the same faults and seed give a byte-identical dataset for 1 and 2 threads") {
-  const fs::path a = temp_dir("threads1"), b = temp_dir("threads2");
+  const fs::path a = temp_path("test_faults_threads1"), b = temp_path("test_faults_threads2");
   sim::SimulationConfig config = courtyard_with_faults();
   config.lidar.range_noise_sigma_m = 0.03f;  // the truck's returns draw noise too
   config.lidar.dropout_probability = 0.1f;
@@ -771,7 +757,7 @@ TEST_CASE("the same faults and seed give a byte-identical dataset for 1 and 2 th
     const fs::path rel = fs::relative(e.path(), a);
     INFO(rel);
     REQUIRE(fs::exists(b / rel));
-    CHECK(bytes(e.path()) == bytes(b / rel));
+    CHECK(cli::read_text(e.path()) == cli::read_text(b / rel));
     ++files;
   }
   std::size_t files_b = 0;
@@ -789,7 +775,7 @@ TEST_CASE("simulate refuses a fault beyond the driven route before writing anyth
       why,
       Catch::Contains(
           "faults[0].t_s: the lidar_blackout at 10 s ends at 15 s, after the end of the mission"));
-  const fs::path dir = temp_dir("refused");
+  const fs::path dir = temp_path("test_faults_refused");
   CHECK_THROWS_WITH(sim::simulate(config, dir), Catch::Contains("faults[0].t_s"));
   CHECK_FALSE(fs::exists(dir));
   // A kidnap waypoint outside the site is named like the route's.

@@ -6,7 +6,6 @@
 // borders and corners, for odd image sizes, mode windows 1, 3, 5 and both domains.
 
 #include <tbb/global_control.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <catch2/catch.hpp>
@@ -30,9 +29,7 @@ using namespace localizer;
 namespace {
 
 const fs::path& scratch() {
-  static const fs::path dir =
-      fs::temp_directory_path() / ("ugvreg_test_flat_forest_" + std::to_string(::getpid()));
-  static const RemoveAtExit remove{dir};
+  static const fs::path dir = temp_path("test_flat_forest");
   fs::create_directories(dir);
   return dir;
 }

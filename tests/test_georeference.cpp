@@ -1,6 +1,5 @@
 // Georeferenced rasters: world files, .prj, the GeoTIFF DEM (read back by OpenCV and by
 // gdalinfo when installed), the UTM inverse against GDAL-computed fixtures, and GPS as lat/lon.
-#include <unistd.h>
 
 #include <algorithm>
 #include <catch2/catch.hpp>
@@ -13,6 +12,7 @@
 #include <sstream>
 #include <string>
 
+#include "command.hpp"
 #include "sim/georeference.hpp"
 #include "temp_dir.hpp"
 
@@ -20,22 +20,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string run(const std::string& command) {
-  std::string out;
-  if (FILE* p = ::popen(command.c_str(), "r")) {
-    char buf[512];
-    while (std::fgets(buf, sizeof buf, p) != nullptr) out += buf;
-    ::pclose(p);
-  }
-  return out;
-}
-
-std::string slurp(const fs::path& f) {
-  std::ifstream in(f);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+// stdout of a shell command line.
+std::string run(const std::string& command) { return cli::run_command(command).out; }
 
 // A 40 x 30 grid at 0.5 m, north-west corner at map (10, 20), with distinct pixel values.
 struct Fixture {
@@ -47,7 +33,7 @@ struct Fixture {
 
 Fixture make_dataset() {
   Fixture f;
-  f.dir = fs::temp_directory_path() / ("ugvreg_test_geo_" + std::to_string(::getpid()));
+  f.dir = temp_path("test_geo");
   fs::create_directories(f.dir / "sensor" / "aerial");
   fs::create_directories(f.dir / "truth" / "aerial");
   f.grid.resolution_m = 0.5;
@@ -69,7 +55,6 @@ Fixture make_dataset() {
 
 const Fixture& dataset() {
   static const Fixture f = make_dataset();
-  static const RemoveAtExit cleanup{f.dir};
   return f;
 }
 
@@ -96,7 +81,7 @@ TEST_CASE("world files hold the exact pixel size and upper-left pixel centre") {
   }
   for (const char* name :
        {"sensor/aerial/orthophoto.prj", "sensor/aerial/dem.prj", "truth/aerial/labels.prj"}) {
-    const std::string wkt = slurp(f.dir / name);
+    const std::string wkt = cli::read_text(f.dir / name);
     CHECK(wkt.find("PROJCS[\"WGS 84 / UTM zone 17N\"") == 0);
     CHECK(wkt.find("PARAMETER[\"central_meridian\",-81]") != std::string::npos);
     CHECK(wkt.find("AUTHORITY[\"EPSG\",\"32617\"]]") != std::string::npos);
@@ -193,8 +178,7 @@ TEST_CASE("GPS fixes are written as latitude and longitude") {
 }
 
 TEST_CASE("write_georeference names a missing raster or a wrong DEM") {
-  const fs::path dir =
-      fs::temp_directory_path() / ("ugvreg_test_geo_bad_" + std::to_string(::getpid()));
+  const fs::path dir = temp_path("test_geo_bad");
   fs::create_directories(dir / "sensor" / "aerial");
   fs::create_directories(dir / "truth" / "aerial");
   sim::AerialGrid grid;

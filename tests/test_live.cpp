@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "cli.hpp"
+#include "flat_map.hpp"
 #include "live.hpp"
 #include "localizer/dataset.hpp"
 #include "temp_dir.hpp"
@@ -34,9 +35,7 @@ using json = nlohmann::json;
 
 namespace {
 
-const fs::path kRoot =
-    fs::temp_directory_path() / ("ugvreg_test_live_" + std::to_string(::getpid()));
-const RemoveAtExit kCleanup{kRoot};
+const fs::path kRoot = temp_path("test_live");
 
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
 
@@ -50,20 +49,6 @@ fs::path scratch(const std::string& name) {
 // --- Growing files by hand ---------------------------------------------------------------
 void append(const fs::path& file, const std::string& text) {
   std::ofstream(file, std::ios::binary | std::ios::app) << text;
-}
-
-// The map side of a hand-made dataset (flat DEM); frames.csv and slam.txt are left to the test.
-fs::path map_side(const fs::path& d) {
-  write(d / "sensor/aerial/map.yaml",
-        "format: ugvreg-map-1\nresolution_m: 0.5\norigin_x_m: 0\norigin_y_m: 20\nwidth_px: "
-        "40\nheight_px: 40\n");
-  write(d / "sensor/calibration.yaml",
-        "format: ugvreg-calibration-1\nT_base_lidar: {translation_m: [0, 0, 0.8], rotation_xyzw: "
-        "[0, 0, 0, 1]}\n");
-  cv::imwrite((d / "sensor/aerial/orthophoto.png").string(),
-              cv::Mat(40, 40, CV_8UC3, cv::Scalar(90, 90, 90)));
-  cv::imwrite((d / "sensor/aerial/dem.tiff").string(), cv::Mat(40, 40, CV_32F, cv::Scalar(0.0f)));
-  return d;
 }
 
 // --- The program, in the background ------------------------------------------------------
@@ -240,7 +225,7 @@ TEST_CASE(
 }
 
 TEST_CASE("Dataset::refresh: a frame counts once its row and its pose are written whole") {
-  const fs::path d = map_side(scratch("growing"));
+  const fs::path d = write_flat_map_side(scratch("growing"));
   const fs::path csv = d / "sensor/frames.csv", slam = d / "sensor/slam.txt";
   // No frames.csv, no slam.txt yet: the map side opens, with no frame.
   localizer::Dataset ds = localizer::Dataset::open_growing(d);
@@ -324,7 +309,7 @@ TEST_CASE("Dataset::refresh: a frame counts once its row and its pose are writte
     CHECK_THROWS_AS(batch.refresh(), std::logic_error);
   }
   SECTION("a header that is not frames.csv's is an error") {
-    const fs::path e = map_side(scratch("growing_bad_header"));
+    const fs::path e = write_flat_map_side(scratch("growing_bad_header"));
     write(e / "sensor/frames.csv", "idx,t\n");
     CHECK_THROWS_WITH(localizer::Dataset::open_growing(e),
                       Catch::Contains("frames.csv") && Catch::Contains("header"));
@@ -332,7 +317,7 @@ TEST_CASE("Dataset::refresh: a frame counts once its row and its pose are writte
 }
 
 TEST_CASE("Dataset::open is unchanged: a frames.csv without frames is still an error") {
-  const fs::path d = map_side(scratch("batch_no_frames"));
+  const fs::path d = write_flat_map_side(scratch("batch_no_frames"));
   write(d / "sensor/frames.csv", "index,t_s,scan,image\n");
   write(d / "sensor/slam.txt", "");
   CHECK_THROWS_WITH(localizer::Dataset::open(d),
@@ -628,7 +613,7 @@ TEST_CASE("replay and localize --follow refuse bad input up front and write noth
   CHECK(r.err.find("line 7: path '../000005.pcd' lies outside sensor/") != std::string::npos);
   CHECK_FALSE(fs::exists(live));
   // --follow where no frame ever comes: an error after the idle time, and no output.
-  const fs::path empty = map_side(d / "empty");
+  const fs::path empty = write_flat_map_side(d / "empty");
   write(empty / "sensor/frames.csv", "index,t_s,scan,image\n");
   r = cli::run("localize --follow --method range --cache '' --idle-timeout 0.5 --dataset " +
                q(empty) + " --out " + q(d / "est"));

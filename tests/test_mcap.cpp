@@ -25,11 +25,23 @@ using cli::write;
 
 namespace {
 
-const fs::path kRoot =
-    fs::temp_directory_path() / ("ugvreg_test_mcap_" + std::to_string(::getpid()));
-const RemoveAtExit kCleanup{kRoot};
+const fs::path kRoot = temp_path("test_mcap");
 
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+
+// `ugvreg simulate` of a tiny scenario (60 m site, 3 waypoints, small camera): DIR/tiny.yaml,
+// dataset DIR/ds.
+void simulate_tiny(const fs::path& dir) {
+  const fs::path scenario = write(
+      dir / "tiny.yaml",
+      "format: ugvreg-scenario-1\nname: tiny\nseed: 1\n"
+      "scene:\n  generate: {seed: 7, size_m: 60, num_vehicles: 4, num_containers: 1}\n"
+      "route:\n  waypoints_m: [[14, 30], [30, 30], [30, 42]]\n  speed_mps: 2.0\nframes: {period_s: "
+      "1.0}\n"
+      "camera: {width_px: 160, height_px: 120, hfov_deg: 90}\nlocalizer: {num_particles: 200}\n");
+  REQUIRE(cli::run("simulate --scenario " + q(scenario) + " --out " + q(dir / "ds")).exit_code ==
+          0);
+}
 
 // --- a byte-level CDR writer of the test's own (XCDR1 little-endian, as rosbag2 records) ------
 struct Cdr {
@@ -381,15 +393,7 @@ TEST_CASE(
     "export-mcap then import-mcap gives back the dataset: scans, images, trajectories, "
     "localization") {
   const fs::path dir = kRoot / "roundtrip";
-  const fs::path scenario = write(
-      dir / "tiny.yaml",
-      "format: ugvreg-scenario-1\nname: tiny\nseed: 1\n"
-      "scene:\n  generate: {seed: 7, size_m: 60, num_vehicles: 4, num_containers: 1}\n"
-      "route:\n  waypoints_m: [[14, 30], [30, 30], [30, 42]]\n  speed_mps: 2.0\nframes: {period_s: "
-      "1.0}\n"
-      "camera: {width_px: 160, height_px: 120, hfov_deg: 90}\nlocalizer: {num_particles: 200}\n");
-  REQUIRE(cli::run("simulate --scenario " + q(scenario) + " --out " + q(dir / "ds")).exit_code ==
-          0);
+  simulate_tiny(dir);
   const fs::path estimates =
       write(dir / "estimates.csv",
             "index,t_s,status,x_m,y_m,yaw_rad,cov_xx_m2,cov_xy_m2,cov_yy_m2,yaw_sigma_rad\n"
@@ -612,15 +616,7 @@ TEST_CASE(
     "truth/labels/*.label hold SemanticKITTI ids, truth/labels.yaml their table, and the oracle "
     "reads them") {
   const fs::path dir = kRoot / "labels";
-  const fs::path scenario = write(
-      dir / "tiny.yaml",
-      "format: ugvreg-scenario-1\nname: tiny\nseed: 1\n"
-      "scene:\n  generate: {seed: 7, size_m: 60, num_vehicles: 4, num_containers: 1}\n"
-      "route:\n  waypoints_m: [[14, 30], [30, 30], [30, 42]]\n  speed_mps: 2.0\nframes: {period_s: "
-      "1.0}\n"
-      "camera: {width_px: 160, height_px: 120, hfov_deg: 90}\nlocalizer: {num_particles: 200}\n");
-  REQUIRE(cli::run("simulate --scenario " + q(scenario) + " --out " + q(dir / "ds")).exit_code ==
-          0);
+  simulate_tiny(dir);
   const std::map<std::uint32_t, std::string> kitti = {
       {0, "unlabeled"},   {10, "car"},   {40, "road"},    {48, "sidewalk"},    {50, "building"},
       {70, "vegetation"}, {71, "trunk"}, {72, "terrain"}, {99, "other-object"}};

@@ -19,9 +19,7 @@ using ugvreg::OutputFolder;
 
 namespace {
 
-const fs::path kRoot =
-    fs::temp_directory_path() / ("ugvreg_test_output_" + std::to_string(::getpid()));
-const RemoveAtExit kCleanup{kRoot};
+const fs::path kRoot = temp_path("test_output");
 
 fs::path fresh(const std::string& name) {
   const fs::path p = kRoot / name;

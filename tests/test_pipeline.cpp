@@ -22,12 +22,13 @@
 #include "localizer/dataset.hpp"
 #include "localizer/localizer.hpp"
 #include "localizer/pipeline.hpp"
+#include "ugvreg/constants.hpp"
 
 using namespace localizer;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using ugvreg::kPi;
 constexpr double kRes_m = 0.5;
 constexpr int kSize_px = 120;  // 60 m square: map x east [0, 60], y north [0, 60]
 

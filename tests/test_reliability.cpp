@@ -33,9 +33,7 @@ using cli::write;
 
 namespace {
 
-const fs::path kRoot =
-    fs::temp_directory_path() / ("ugvreg_test_reliability_" + std::to_string(::getpid()));
-const RemoveAtExit kCleanup{kRoot};
+const fs::path kRoot = temp_path("test_reliability");
 
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
 

@@ -1,6 +1,5 @@
 // The report's figure parts and page (tools/figure.hpp, pictures.hpp, report.hpp): what can be
 // checked without a browser. tests/report_check/run.sh loads a whole report in Chromium.
-#include <unistd.h>
 
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -114,9 +113,8 @@ TEST_CASE("class legend: exactly the classes present, each swatch in its class c
 }
 
 TEST_CASE("map labels picture: its legend lists exactly the classes of either panel") {
-  const std::filesystem::path dir =
-      std::filesystem::temp_directory_path() / ("ugvreg_test_report_" + std::to_string(::getpid()));
-  const RemoveAtExit cleanup{dir};
+  const ScopedTempDir scratch("test_report");
+  const std::filesystem::path& dir = scratch.path;
   std::filesystem::create_directories(
       dir / "truth/aerial");                    // no sensor/aerial/map.yaml: panels without axes
   cv::Mat match(30, 40, CV_8U, cv::Scalar(1));  // MatchClass 1 (road)

@@ -2,8 +2,6 @@
 // merging independent of how seeds were split into shards, comparisons, the gate's verdicts, and
 // the expansion of a sweep file. The engines themselves run in tests/test_sweep.sh.
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -185,10 +183,7 @@ TEST_CASE(
 
 TEST_CASE(
     "a sweep file expands into its grid's Cartesian product and overrides reach the scenario") {
-  const fs::path dir =
-      fs::temp_directory_path() / ("ugvreg_test_sweep_" + std::to_string(::getpid()));
-  static const RemoveAtExit cleanup{dir};
-  fs::create_directories(dir);
+  const fs::path dir = empty_temp_dir("test_sweep");
   const fs::path scenario = dir / "s.yaml";
   std::ofstream(scenario)
       << "format: ugvreg-scenario-1\nname: s\nseed: 1\nscene:\n  file: scene/scene.yaml\n"

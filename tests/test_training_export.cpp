@@ -1,8 +1,6 @@
 // The segmentation training export: the documented files, consistent sizes, label ranges, and
 // the shadow labelling rule on crafted renders.
 
-#include <unistd.h>
-
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +10,7 @@
 
 #include "sim/semantic_class.hpp"
 #include "sim/training_export.hpp"
+#include "temp_dir.hpp"
 
 namespace fs = std::filesystem;
 
@@ -33,9 +32,7 @@ double max_value(const cv::Mat& m) {
 }  // namespace
 
 TEST_CASE("a tiny export writes the documented files with consistent sizes and labels") {
-  const fs::path out =
-      fs::temp_directory_path() / ("ugvreg_test_export_" + std::to_string(::getpid()));
-  fs::remove_all(out);
+  const fs::path out = temp_path("test_export");
   sim::TrainingExportConfig config;
   config.scene_seeds = {101};
   config.size_m = 80.0f;
@@ -121,8 +118,7 @@ TEST_CASE("shadow labels: ground classes darker than their overcast render") {
 TEST_CASE("invalid export configs are rejected before anything is written") {
   sim::TrainingExportConfig config;
   config.scene_seeds.clear();
-  const fs::path out =
-      fs::temp_directory_path() / ("ugvreg_test_export_bad_" + std::to_string(::getpid()));
+  const fs::path out = temp_path("test_export_bad");
   CHECK_THROWS_AS(sim::export_training(config, out), std::invalid_argument);
   config.scene_seeds = {1};
   config.shadow_ratio = 1.5;
