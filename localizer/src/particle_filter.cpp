@@ -44,8 +44,8 @@ void ParticleFilter::init_uniform(const std::vector<cv::Point>& traversable_pixe
   const std::uint64_t step = step_++;
   particles_.resize(static_cast<std::size_t>(config_.num_particles));
   for (std::size_t i = 0; i < particles_.size(); ++i) {
-    Rng rng(hash_key(seed_, step, i));
-    const cv::Point& p = pixels_[rng.below(pixels_.size())];
+    auto rng = ugvreg::Rng::keyed(hash_key(seed_, step, i));
+    const cv::Point& p = pixels_[rng.below_scaled(pixels_.size())];
     particles_[i] = Eigen::Vector2d(p.x + rng.uniform(), p.y + rng.uniform());
   }
   set_uniform_weights();
@@ -62,7 +62,7 @@ void ParticleFilter::init_gaussian(const Gaussian2& prior) {
   const std::uint64_t step = step_++;
   particles_.resize(static_cast<std::size_t>(config_.num_particles));
   for (std::size_t i = 0; i < particles_.size(); ++i) {
-    Rng rng(hash_key(seed_, step, i));
+    auto rng = ugvreg::Rng::keyed(hash_key(seed_, step, i));
     const Eigen::Vector2d z(rng.normal(), rng.normal());
     particles_[i] = prior.mean + L * z;
   }
@@ -76,8 +76,9 @@ void ParticleFilter::predict(const Eigen::Vector2d& prior_displacement_px) {
   resample_if_pending();
   const std::uint64_t step = step_++;
   for (std::size_t i = 0; i < particles_.size(); ++i) {
-    Rng rng(hash_key(seed_, step, i));
-    particles_[i] += prior_displacement_px + rng.in_disc(config_.lambda_px);  // Eq. (6), disc noise
+    auto rng = ugvreg::Rng::keyed(hash_key(seed_, step, i));
+    particles_[i] +=
+        prior_displacement_px + in_disc(rng, config_.lambda_px);  // Eq. (6), disc noise
   }
 }
 
@@ -130,7 +131,7 @@ void ParticleFilter::resample_if_pending() {
   const std::uint64_t step = step_++;
   const std::size_t n = particles_.size();
   if (n == 0) return;
-  Rng rng(hash_key(seed_, step, ~std::uint64_t{0}));
+  auto rng = ugvreg::Rng::keyed(hash_key(seed_, step, ~std::uint64_t{0}));
   const double u0 = rng.uniform() / static_cast<double>(n);
   std::vector<Eigen::Vector2d> next(n);
   double cumulative = weights_[0];

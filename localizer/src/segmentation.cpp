@@ -15,6 +15,7 @@
 #include "localizer/flat_forest.hpp"
 #include "localizer/rng.hpp"
 #include "localizer/semantics.hpp"
+#include "ugvreg/check.hpp"
 
 namespace localizer {
 namespace fs = std::filesystem;
@@ -24,7 +25,7 @@ namespace {
 constexpr const char* kFormat = "ugvreg-segmenter-2";
 
 double unit_hash(std::uint64_t seed, std::uint64_t a, std::uint64_t b) {
-  return static_cast<double>(splitmix64(splitmix64(seed ^ splitmix64(a)) + b) >> 11) * 0x1.0p-53;
+  return to_unit(splitmix64(splitmix64(seed ^ splitmix64(a)) + b));
 }
 
 cv::Mat box(const cv::Mat& m, int k) {
@@ -191,8 +192,7 @@ cv::Mat mode_filter(const cv::Mat& labels, int window_px) {
 
 SegmenterModel SegmenterModel::train(const std::vector<LabelledImage>& images_in,
                                      SegmentationDomain domain, const SegmenterConfig& config) {
-  std::string why;
-  if (!config.IsValid(&why)) throw std::invalid_argument("segmenter config: " + why);
+  ugvreg::validate(config, "segmenter config");
   if (images_in.empty()) throw std::invalid_argument("segmenter: no training images");
   std::vector<LabelledImage> images;
   for (const LabelledImage& im : images_in) {

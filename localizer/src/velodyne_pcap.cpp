@@ -10,29 +10,25 @@
 #include <string>
 #include <system_error>
 
+#include "ugvreg/constants.hpp"
+#include "ugvreg/hdl32e.hpp"
+
 namespace localizer {
 namespace fs = std::filesystem;
 
 namespace {
 
-// HDL-32E packet constants (HDL-32E user manual, "Data packet format").
-constexpr int kLasers = 32;
+// HDL-32E packet constants (HDL-32E user manual, "Data packet format"). The beam table and the
+// firing timing are the sensor's (ugvreg/hdl32e.hpp); the packet layout is this reader's own.
+using ugvreg::hdl32e::kElevationsDeg;
+using ugvreg::hdl32e::kFiringCycle_s;
+using ugvreg::hdl32e::kLaserSlot_s;
+constexpr int kLasers = ugvreg::hdl32e::kNumLasers;
 constexpr int kBlocks = 12;
 constexpr std::size_t kBlockBytes = 4 + 3 * kLasers;  // flag, azimuth, 32 x (distance, intensity)
 constexpr std::size_t kPayloadBytes = kBlocks * kBlockBytes + 6;  // + timestamp + 2 factory bytes
 constexpr double kDistanceUnit_m = 0.002;
-constexpr double kFiringCycle_s = 46.080e-6;
-constexpr double kLaserSlot_s = 1.152e-6;
-constexpr double kPi = 3.14159265358979323846;
 constexpr std::uint8_t kReturnModeLast = 0x38, kReturnModeDual = 0x39;  // the payload's byte 1204
-
-// Vertical corrections in laser id order, degrees: the HDL-32E manual's table, equal to the ROS
-// driver's 32db.yaml (and to the simulator's sim::hdl32e_elevations_deg(), which we may not use).
-constexpr std::array<float, kLasers> kElevationsDeg{
-    -30.67f, -9.33f, -29.33f, -8.00f, -28.00f, -6.67f, -26.67f, -5.33f,
-    -25.33f, -4.00f, -24.00f, -2.67f, -22.67f, -1.33f, -21.33f, 0.00f,
-    -20.00f, 1.33f,  -18.67f, 2.67f,  -17.33f, 4.00f,  -16.00f, 5.33f,
-    -14.67f, 6.67f,  -13.33f, 8.00f,  -12.00f, 9.33f,  -10.67f, 10.67f};
 
 struct Beam {
   float cos_el, sin_el;
@@ -41,15 +37,10 @@ struct Beam {
 
 std::array<Beam, kLasers> make_beams() {
   std::array<Beam, kLasers> beams{};
-  for (int l = 0; l < kLasers; ++l) {
-    const double el =
-        static_cast<double>(kElevationsDeg[static_cast<std::size_t>(l)]) * kPi / 180.0;
-    const auto ring = std::count_if(kElevationsDeg.begin(), kElevationsDeg.end(), [&](float e) {
-      return e < kElevationsDeg[static_cast<std::size_t>(l)];
-    });
-    beams[static_cast<std::size_t>(l)] = {static_cast<float>(std::cos(el)),
-                                          static_cast<float>(std::sin(el)),
-                                          static_cast<std::uint16_t>(ring)};
+  for (std::size_t l = 0; l < beams.size(); ++l) {
+    const double el = ugvreg::deg_to_rad(static_cast<double>(kElevationsDeg[l]));
+    beams[l] = {static_cast<float>(std::cos(el)), static_cast<float>(std::sin(el)),
+                ugvreg::hdl32e::kRingOfLaser[l]};
   }
   return beams;
 }
@@ -458,7 +449,7 @@ class RevolutionAssembler {
     previous_azimuth_ = azimuth;
     if (current_.num_firings++ == 0) current_.t_start_s = t_firing_s;
     if (last != nullptr) current_.dual = true;
-    const double a = azimuth * (kPi / 18000.0);
+    const double a = azimuth * ugvreg::kRadPerCentidegree;
     const float cos_a = static_cast<float>(std::cos(a)), sin_a = static_cast<float>(std::sin(a));
     for (int l = 0; l < kLasers; ++l) {
       const unsigned char* m = block + 4 + 3 * l;
@@ -503,8 +494,6 @@ class RevolutionAssembler {
 };
 
 }  // namespace
-
-const std::array<float, 32>& hdl32e_elevations_deg() { return kElevationsDeg; }
 
 std::vector<VelodyneRevolution> read_velodyne_pcap(const fs::path& pcap,
                                                    const VelodynePcapOptions& options) {

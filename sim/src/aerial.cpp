@@ -8,6 +8,8 @@
 
 #include "sim/renderer.hpp"
 #include "sim/rng.hpp"
+#include "ugvreg/check.hpp"
+#include "ugvreg/constants.hpp"
 
 namespace sim {
 namespace {
@@ -20,14 +22,13 @@ double unit(std::uint64_t seed, std::uint64_t stream, std::uint64_t index) {
 
 void add_noise(cv::Mat& dem, float sigma_m, std::uint64_t seed) {
   if (sigma_m <= 0.0f) return;
-  constexpr double kTwoPi = 6.28318530717958647692;
   for (int r = 0; r < dem.rows; ++r) {
     float* row = dem.ptr<float>(r);
     for (int c = 0; c < dem.cols; ++c) {
       const auto i = static_cast<std::uint64_t>(r) * static_cast<std::uint64_t>(dem.cols) +
                      static_cast<std::uint64_t>(c);
-      const double gauss =
-          std::sqrt(-2.0 * std::log(unit(seed, 1, i))) * std::cos(kTwoPi * unit(seed, 2, i));
+      const double gauss = std::sqrt(-2.0 * std::log(unit(seed, 1, i))) *
+                           std::cos(ugvreg::kTwoPi * unit(seed, 2, i));
       row[c] += static_cast<float>(sigma_m * gauss);
     }
   }
@@ -136,9 +137,7 @@ bool DemConfig::IsValid(std::string* why) const {
 }
 
 cv::Mat photogrammetric_dem(const cv::Mat& height_m, const DemConfig& dem, std::uint64_t seed) {
-  std::string why;
-  if (!dem.IsValid(&why))
-    throw std::invalid_argument("photogrammetric_dem: invalid DemConfig: " + why);
+  ugvreg::validate(dem, "photogrammetric_dem: invalid DemConfig");
   if (height_m.type() != CV_32F)
     throw std::invalid_argument("photogrammetric_dem: height_m must be CV_32F");
   cv::Mat out = height_m.clone();
@@ -155,8 +154,7 @@ cv::Mat photogrammetric_dem(const cv::Mat& height_m, const DemConfig& dem, std::
 
 AerialProducts render_aerial(const FlatScene& scene, const Appearance& appearance,
                              double resolution_m, const DemConfig& dem, std::uint64_t seed) {
-  std::string why;
-  if (!dem.IsValid(&why)) throw std::invalid_argument("render_aerial: invalid DemConfig: " + why);
+  ugvreg::validate(dem, "render_aerial: invalid DemConfig");
   AerialProducts out;
   out.grid = AerialGrid::covering(scene.bounds_m, resolution_m);
   Renderer renderer(scene, appearance);

@@ -161,11 +161,11 @@ void write_semantickitti_yaml(const fs::path& file, bool moving_actors) {
   write_text(file, std::string(y.c_str()) + "\n");
 }
 
-void write_tum(const fs::path& file, const std::vector<StampedPose3>& poses) {
+void write_tum(const fs::path& file, const std::vector<StampedPose>& poses) {
   std::ofstream out = open_output(file);
   out << "# t x y z qx qy qz qw\n";
   char line[256];
-  for (const StampedPose3& p : poses) {
+  for (const StampedPose& p : poses) {
     const Eigen::Quaterniond q(p.T.linear());
     const Eigen::Vector3d& t = p.T.translation();
     std::snprintf(line, sizeof line, "%.6f %.4f %.4f %.4f %.7f %.7f %.7f %.7f\n", p.t_s, t.x(),

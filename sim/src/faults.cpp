@@ -13,16 +13,15 @@
 
 #include "sim/rng.hpp"
 #include "sim/semantic_class.hpp"
+#include "ugvreg/check.hpp"
+#include "ugvreg/constants.hpp"
 
 namespace sim {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr std::size_t kNone = std::numeric_limits<std::size_t>::max();
 
 double wrap_pi(double a) { return std::atan2(std::sin(a), std::cos(a)); }
-double radians(double deg) { return deg * kPi / 180.0; }
-double degrees(double rad) { return rad * 180.0 / kPi; }
 
 std::string num(double v) {
   std::ostringstream text;
@@ -407,9 +406,9 @@ std::vector<Pose2> simulate_slam(const MissionMotion& motion, const std::vector<
       if (f.type == FaultType::kSlamReset) {
         estimate = Pose2{};
       } else if (f.type == FaultType::kSlamJump) {
-        const double direction = estimate.yaw_rad + radians(f.direction_deg);
+        const double direction = estimate.yaw_rad + ugvreg::deg_to_rad(f.direction_deg);
         estimate.position_m += f.step_m * Eigen::Vector2d(std::cos(direction), std::sin(direction));
-        estimate.yaw_rad = wrap_pi(estimate.yaw_rad + radians(f.yaw_deg));
+        estimate.yaw_rad = wrap_pi(estimate.yaw_rad + ugvreg::deg_to_rad(f.yaw_deg));
       } else {
         continue;  // a kidnap: SLAM does not notice
       }
@@ -453,13 +452,13 @@ std::size_t occlude_scan(LidarScan& scan, const Fault& occlusion, double lidar_h
   std::string why, key;
   if (!occlusion.IsValid(&why, &key))
     throw std::invalid_argument("occlude_scan: " + key + " " + why);
-  if (!config.IsValid(&why)) throw std::invalid_argument("occlude_scan: Hdl32eConfig: " + why);
+  ugvreg::validate(config, "occlude_scan: Hdl32eConfig");
   if (!std::isfinite(lidar_height_m))
     throw std::invalid_argument("occlude_scan: the LiDAR's height is not finite");
   const int num_firings = hdl32e_firings_per_revolution(config.rotation_hz);
   const std::array<float, kHdl32eNumLasers>& elevations = hdl32e_elevations_deg();
-  const double centre = radians(occlusion.centre_deg),
-               half_width = radians(occlusion.width_deg) / 2.0;
+  const double centre = ugvreg::deg_to_rad(occlusion.centre_deg),
+               half_width = ugvreg::deg_to_rad(occlusion.width_deg) / 2.0;
   const double bottom_z = -lidar_height_m, top_z = occlusion.height_m - lidar_height_m;
   const double gain = static_cast<double>(config.intensity_gain) *
                       static_cast<double>(class_info(SemanticClass::kVehicle).reflectance);
@@ -475,7 +474,7 @@ std::size_t occlude_scan(LidarScan& scan, const Fault& occlusion, double lidar_h
     std::size_t end = cursor;  // the scene's returns of firing b: in[cursor, end)
     while (end < in.size() && in[end].azimuth_centideg == azimuth) ++end;
     // The packet azimuth turns clockwise; the sector is counter-clockwise from +x.
-    const double azimuth_rad = azimuth * (kPi / 18000.0);
+    const double azimuth_rad = azimuth * ugvreg::kRadPerCentidegree;
     const double offset = wrap_pi(-azimuth_rad - centre);
     if (std::abs(offset) > half_width) {
       out.insert(out.end(), in.begin() + static_cast<std::ptrdiff_t>(cursor),
@@ -489,7 +488,7 @@ std::size_t occlude_scan(LidarScan& scan, const Fault& occlusion, double lidar_h
       const std::uint16_t ring = hdl32e_ring(l);
       const LidarPoint* scene = cursor < end && in[cursor].ring == ring ? &in[cursor++] : nullptr;
       const double elevation =
-          radians(static_cast<double>(elevations[static_cast<std::size_t>(l)]));
+          ugvreg::deg_to_rad(static_cast<double>(elevations[static_cast<std::size_t>(l)]));
       const double cos_incidence =
           std::cos(elevation) * std::cos(offset);  // beam . the side's normal
       const double range_m = occlusion.distance_m / cos_incidence;
@@ -546,7 +545,7 @@ void emit_pose(YAML::Emitter& y, const char* key, const Pose2& p) {
   y << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginMap;
   y << YAML::Key << "position_m" << YAML::Value << YAML::Flow << YAML::BeginSeq
     << fixed(p.position_m.x(), 4) << fixed(p.position_m.y(), 4) << YAML::EndSeq;
-  y << YAML::Key << "heading_deg" << YAML::Value << fixed(degrees(p.yaw_rad), 3);
+  y << YAML::Key << "heading_deg" << YAML::Value << fixed(ugvreg::rad_to_deg(p.yaw_rad), 3);
   y << YAML::EndMap;
 }
 

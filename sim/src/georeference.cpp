@@ -11,13 +11,15 @@
 #include <opencv2/imgcodecs.hpp>
 #include <stdexcept>
 
+#include "ugvreg/check.hpp"
+#include "ugvreg/constants.hpp"
+
 namespace sim {
 namespace fs = std::filesystem;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180.0;
+constexpr double kDeg = ugvreg::kRadPerDegree;
 
 // ---- Transverse Mercator, Krueger series to n^6 (Karney, J. Geodesy 85:475, 2011) ----------
 
@@ -86,10 +88,7 @@ std::string exact(double v) {
   return std::string(buf, r.ptr);
 }
 
-void check_geo(const GeoReference& geo) {
-  std::string why;
-  if (!geo.IsValid(&why)) throw std::invalid_argument("GeoReference: " + why);
-}
+void check_geo(const GeoReference& geo) { ugvreg::validate(geo, "GeoReference"); }
 
 void write_text(const fs::path& file, const std::string& text) {
   std::ofstream out(file, std::ios::trunc);

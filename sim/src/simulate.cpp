@@ -15,6 +15,7 @@
 #include "sim/rng.hpp"
 #include "sim/scene_io.hpp"
 #include "sim/velodyne_pcap.hpp"
+#include "ugvreg/constants.hpp"
 
 namespace sim {
 namespace fs = std::filesystem;
@@ -368,7 +369,7 @@ std::string changes_yaml(const SimulationConfig& config, const std::vector<Scene
       << fixed(c.from_m.x(), 3) << fixed(c.from_m.y(), 3) << YAML::EndSeq;
     y << YAML::Key << "to_m" << YAML::Value << YAML::Flow << YAML::BeginSeq << fixed(c.to_m.x(), 3)
       << fixed(c.to_m.y(), 3) << YAML::EndSeq;
-    y << YAML::Key << "yaw_deg" << YAML::Value << fixed(c.yaw_rad * 180.0 / M_PI, 2);
+    y << YAML::Key << "yaw_deg" << YAML::Value << fixed(ugvreg::rad_to_deg(c.yaw_rad), 2);
     y << YAML::EndMap;
   }
   y << YAML::EndSeq << YAML::EndMap;
@@ -540,7 +541,7 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   std::ostringstream frames_csv, actors_csv;
   frames_csv << "index,t_s,scan,image\n";
   actors_csv << "frame,t_s,instance,kind,kitti_id,x_m,y_m,z_m,yaw_rad,speed_mps\n";
-  std::vector<StampedPose3> truth_poses;
+  std::vector<StampedPose> truth_poses;
   for (std::size_t k = 0; k < times.size(); ++k) {
     report("frames", k, times.size());
     const std::string name = frame_name(k);
@@ -622,7 +623,7 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
                                                 hash_combine(config.seed, 0x51A), &records);
   const std::vector<Eigen::Vector2d> gps =
       simulate_gps(motion, times, config.gps, hash_combine(config.seed, 0x695));
-  std::vector<StampedPose3> slam_poses, gps_fixes;
+  std::vector<StampedPose> slam_poses, gps_fixes;
   for (std::size_t k = 0; k < times.size(); ++k) {
     slam_poses.push_back({times[k], to_isometry3(slam[k])});
     Eigen::Isometry3d G = Eigen::Isometry3d::Identity();

@@ -14,6 +14,8 @@
 #include "sim/rng.hpp"
 #include "sim/semantic_class.hpp"
 #include "sim/simulate.hpp"
+#include "ugvreg/check.hpp"
+#include "ugvreg/constants.hpp"
 
 namespace sim {
 namespace fs = std::filesystem;
@@ -218,7 +220,7 @@ std::optional<Eigen::Isometry3d> lawn_camera_pose(const TrainingExportConfig& co
   for (int attempt = 0; attempt < 400; ++attempt) {
     const Eigen::Vector3f p(static_cast<float>(rng.uniform(2.0, config.size_m - 2.0)),
                             static_cast<float>(rng.uniform(2.0, config.size_m - 2.0)), 0.0f);
-    const double yaw = rng.uniform(0.0, 2.0 * M_PI);
+    const double yaw = rng.uniform(0.0, ugvreg::kTwoPi);
     const auto down = raycaster.intersect(p + Eigen::Vector3f(0.0f, 0.0f, 60.0f),
                                           Eigen::Vector3f(0.0f, 0.0f, -1.0f), 70.0f);
     if (!down || std::abs(60.0f - down->range_m) > 0.2f ||
@@ -226,7 +228,7 @@ std::optional<Eigen::Isometry3d> lawn_camera_pose(const TrainingExportConfig& co
       continue;
     bool clear = true;
     for (int k = 0; k < 16 && clear; ++k) {
-      const float a = static_cast<float>(k * M_PI / 8.0);
+      const float a = static_cast<float>(k * ugvreg::kPi / 8.0);
       clear = !raycaster.intersect(p + Eigen::Vector3f(0.0f, 0.0f, 0.5f),
                                    Eigen::Vector3f(std::cos(a), std::sin(a), 0.0f), 2.0f);
     }
@@ -280,8 +282,7 @@ TrainingExportSummary export_training(
     const TrainingExportConfig& config, const fs::path& out_dir,
     const std::function<void(const TrainingExportProgress&)>& progress) {
   const auto t0 = std::chrono::steady_clock::now();
-  std::string why;
-  if (!config.IsValid(&why)) throw std::invalid_argument("training export: " + why);
+  ugvreg::validate(config, "training export");
   auto report = [&progress](const char* stage, std::size_t done, std::size_t total) {
     if (progress) progress({stage, done, total});
   };

@@ -4,6 +4,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "ugvreg/hdl32e.hpp"
+
 namespace sim {
 namespace {
 
@@ -141,11 +143,6 @@ void VelodynePcapWriter::write(const LidarScan& scan, double rotation_hz) {
     pending_.reserve(static_cast<std::size_t>(firings_per_packet()));
   }
 
-  static const std::array<int, kHdl32eNumLasers> laser_of_ring = [] {
-    std::array<int, kHdl32eNumLasers> table{};
-    for (int l = 0; l < kHdl32eNumLasers; ++l) table[hdl32e_ring(l)] = l;
-    return table;
-  }();
   // The full firing grid, no-returns included (the scan omits them).
   std::vector<Firing> grid(static_cast<std::size_t>(num_firings));
   for (int b = 0; b < num_firings; ++b) {
@@ -156,7 +153,7 @@ void VelodynePcapWriter::write(const LidarScan& scan, double rotation_hz) {
     const LidarPoint& p = scan.points[i];
     auto where = [i] { return "point " + std::to_string(i) + ": "; };  // only for an error
     if (p.ring >= kHdl32eNumLasers) throw std::invalid_argument(where() + "ring out of 0..31");
-    const int laser = laser_of_ring[p.ring];
+    const int laser = ugvreg::hdl32e::kLaserOfRing[p.ring];
     const double b_real =
         (static_cast<double>(p.time_s) - hdl32e_laser_time_s(0, laser)) / kHdl32eFiringCycle_s;
     const long b =

@@ -1,8 +1,9 @@
 #pragma once
 // Reads Velodyne HDL-32E captures (pcap or pcapng files of the sensor's UDP data packets) into
 // LiDAR revolutions, the first step of converting a real robot's log to a dataset (docs/INTEROP.md,
-// docs/DATASET.md "Converting real logs"). Independent of the simulator: the beam table is the
-// sensor's own (HDL-32E user manual / the ROS driver's 32db.yaml), duplicated here.
+// docs/DATASET.md "Converting real logs"). Independent of the simulator: the beam table and the
+// firing timing are the sensor's published ones (ugvreg/hdl32e.hpp, shared with the simulator as
+// a fact about the sensor, not as simulator code); the packet decoding is this reader's own.
 //
 // Decoding follows the ROS velodyne_pointcloud driver (rawdata.cc) for the HDL-32E, all of whose
 // calibration corrections are 0: a return of distance r (2 mm units) from laser l with
@@ -10,7 +11,6 @@
 //     x = r cos(w_l) cos(a),   y = -r cos(w_l) sin(a),   z = r sin(w_l)
 // in the LiDAR frame (x forward, y left, z up); ring = rank of w_l, 0 = lowest beam.
 
-#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <vector>
@@ -57,9 +57,6 @@ struct VelodyneRevolution {
 // other than packets are skipped.
 std::vector<VelodyneRevolution> read_velodyne_pcap(const std::filesystem::path& pcap,
                                                    const VelodynePcapOptions& options = {});
-
-// The HDL-32E beam elevations in laser id (firing) order, degrees.
-const std::array<float, 32>& hdl32e_elevations_deg();
 
 // Writes a revolution as a binary PCD with the dataset's scan fields (x y z intensity ring
 // time; docs/DATASET.md): of a dual-return revolution only the strongest returns. Throws

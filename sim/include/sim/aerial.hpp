@@ -14,6 +14,11 @@ namespace sim {
 
 // A north-up raster. Row 0 is the north edge; pixel (c, r) has its centre at
 // (origin_x_m + (c + 0.5)·resolution_m, origin_y_m − (r + 0.5)·resolution_m) in the world.
+// The localizer's localizer::MapGrid is the same convention, read back from the dataset's
+// aerial/map.yaml. Two types on purpose: each is its side's form of that file and carries that
+// side's behaviour (here covering(), how the simulator sizes its map; there the continuous
+// pixel <-> map conversions for any map a robot brings); the file (docs/DATASET.md) is the
+// contract and test_dataset's round trip checks that both sides agree.
 struct AerialGrid {
   double resolution_m = 0.34;  // pixel size (the paper's UAV map: 0.34 m/px)
   double origin_x_m = 0.0;     // west edge

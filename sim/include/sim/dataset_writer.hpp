@@ -12,13 +12,11 @@
 
 #include "sim/aerial.hpp"
 #include "sim/hdl32e.hpp"
+#include "ugvreg/stamped_pose.hpp"
 
 namespace sim {
 
-struct StampedPose3 {
-  double t_s = 0.0;
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-};
+using ugvreg::StampedPose;  // a TUM line: the localizer's type too (ugvreg/stamped_pose.hpp)
 
 // Standard-format writers; each throws std::runtime_error naming the file on failure.
 // Binary PCD of the scan's points; of a kDual scan only the strongest returns (pcd_points).
@@ -41,7 +39,7 @@ void write_semantickitti_labels(const std::filesystem::path& file, const LidarSc
 // learning_map (SemanticKITTI id -> ugvreg class), learning_map_inv, learning_ignore; with
 // `moving_actors` also SemanticKITTI's moving-car, moving-bicyclist and moving-person (252-254).
 void write_semantickitti_yaml(const std::filesystem::path& file, bool moving_actors = false);
-void write_tum(const std::filesystem::path& file, const std::vector<StampedPose3>& poses);
+void write_tum(const std::filesystem::path& file, const std::vector<StampedPose>& poses);
 void write_map_yaml(const std::filesystem::path& file, const AerialGrid& grid);  // yaml-cpp emitter
 void write_image(const std::filesystem::path& file, const cv::Mat& image);  // PNG or float TIFF
 void write_text(const std::filesystem::path& file, const std::string& text);

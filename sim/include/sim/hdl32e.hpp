@@ -27,12 +27,14 @@
 #include <vector>
 
 #include "sim/raycaster.hpp"
+#include "ugvreg/hdl32e.hpp"
 
 namespace sim {
 
-inline constexpr int kHdl32eNumLasers = 32;
-inline constexpr double kHdl32eFiringCycle_s = 46.080e-6;  // all 32 lasers, one firing
-inline constexpr double kHdl32eLaserSlot_s = 1.152e-6;     // lasers fire in pairs, one slot each
+// The sensor's published facts (ugvreg/hdl32e.hpp), under the simulator's names.
+inline constexpr int kHdl32eNumLasers = ugvreg::hdl32e::kNumLasers;
+inline constexpr double kHdl32eFiringCycle_s = ugvreg::hdl32e::kFiringCycle_s;  // one firing
+inline constexpr double kHdl32eLaserSlot_s = ugvreg::hdl32e::kLaserSlot_s;  // lasers fire in pairs
 
 // Which returns a beam reports (the packet's return-mode byte: docs/INTEROP.md).
 enum class Hdl32eReturnMode : std::uint8_t {
@@ -99,8 +101,8 @@ struct LidarScan {
   Hdl32eReturnMode return_mode = Hdl32eReturnMode::kStrongest;
 };
 
-// The beam table. Elevations in degrees, indexed by laser id (= firing order), as docs/METHOD.md
-// lists them.
+// The beam table (ugvreg::hdl32e's). Elevations in degrees, indexed by laser id (= firing order),
+// as docs/METHOD.md lists them.
 const std::array<float, kHdl32eNumLasers>& hdl32e_elevations_deg();
 std::uint16_t hdl32e_ring(int laser);  // laser id -> ring (elevation rank)
 int hdl32e_laser(std::uint16_t ring);  // ring -> laser id
