@@ -21,6 +21,7 @@
 
 #include "command.hpp"
 #include "localizer/dataset.hpp"
+#include "same_files.hpp"
 #include "sim/dataset_writer.hpp"
 #include "sim/semantic_class.hpp"
 #include "sim/simulate.hpp"
@@ -136,15 +137,7 @@ TEST_CASE("same scenario and seed give a byte-identical dataset for 1 and 2 thre
     tbb::global_control two(tbb::global_control::max_allowed_parallelism, 2);
     sim::simulate(tiny_config(), b);
   }
-  std::size_t files = 0;
-  for (const auto& e : fs::recursive_directory_iterator(a)) {
-    if (!e.is_regular_file()) continue;
-    const fs::path rel = fs::relative(e.path(), a);
-    INFO(rel);
-    REQUIRE(fs::exists(b / rel));
-    CHECK(cli::read_text(e.path()) == cli::read_text(b / rel));
-    ++files;
-  }
+  const std::size_t files = check_same_files(a, b);
   CHECK(files > 10);
   // A different seed changes the scans.
   const fs::path c = temp_path("test_dataset_seed");

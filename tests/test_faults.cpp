@@ -18,6 +18,7 @@
 #include "command.hpp"
 #include "localizer/dataset.hpp"
 #include "localizer/velodyne_pcap.hpp"
+#include "same_files.hpp"
 #include "sim/faults.hpp"
 #include "sim/raycaster.hpp"
 #include "sim/simulate.hpp"
@@ -751,15 +752,7 @@ TEST_CASE("the same faults and seed give a byte-identical dataset for 1 and 2 th
     tbb::global_control two(tbb::global_control::max_allowed_parallelism, 2);
     sim::simulate(config, b);
   }
-  std::size_t files = 0;
-  for (const auto& e : fs::recursive_directory_iterator(a)) {
-    if (!e.is_regular_file()) continue;
-    const fs::path rel = fs::relative(e.path(), a);
-    INFO(rel);
-    REQUIRE(fs::exists(b / rel));
-    CHECK(cli::read_text(e.path()) == cli::read_text(b / rel));
-    ++files;
-  }
+  const std::size_t files = check_same_files(a, b);
   std::size_t files_b = 0;
   for (const auto& e : fs::recursive_directory_iterator(b)) files_b += e.is_regular_file();
   CHECK(files == files_b);
