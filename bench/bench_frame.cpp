@@ -240,12 +240,12 @@ int main(int argc, char** argv) {
   const double warm_ms = ms_since(t0);
   fs::remove_all(cache);
 
-  DescriptorConfig dcfg = config.descriptor;
-  dcfg.resolution_m = map.grid.resolution_m;
+  const DescriptorConfig& dcfg = config.descriptor;
+  const double resolution_m = map.grid.resolution_m;
   ScoreConfig scfg = config.score;
   scfg.use_semantics = semantic;
   const double lidar_z = dataset.calibration().T_base_lidar.translation().z();
-  const int half = static_cast<int>(std::ceil(dcfg.max_range_m / dcfg.resolution_m)) + 2;
+  const int half = static_cast<int>(std::ceil(dcfg.max_range_m / resolution_m)) + 2;
 
   LocalizerConfig grid_config = config, paper_config = config;
   grid_config.tracker = TrackerKind::kGrid;
@@ -295,10 +295,9 @@ int main(int argc, char** argv) {
     }
     t = Mark{};
     {
-      ScanGrid g =
-          rasterize_scan(frame.scan->points, obstacles, fast_labels, dcfg.resolution_m, half);
+      ScanGrid g = rasterize_scan(frame.scan->points, obstacles, fast_labels, resolution_m, half);
       if (semantic) label_crowns(g, lidar_z, config.canopy);
-      (void)compute_descriptor(g.obstacles, g.labels, g.center_px, dcfg);
+      (void)compute_descriptor(g.obstacles, g.labels, g.center_px, resolution_m, dcfg);
     }
     const double descriptor_ms = ms_since(t);
     if (timed) {
@@ -339,11 +338,11 @@ int main(int argc, char** argv) {
     }
     const double ref_labels_ms = ms_since(t);
     t = Mark{};
-    ScanGrid grid_scan = rasterize_scan(ref_frame.scan->points, ref_obstacles, obstacle_labels,
-                                        dcfg.resolution_m, half);
+    ScanGrid grid_scan =
+        rasterize_scan(ref_frame.scan->points, ref_obstacles, obstacle_labels, resolution_m, half);
     if (semantic) label_crowns(grid_scan, lidar_z, config.canopy);
-    const Descriptor ugv =
-        compute_descriptor(grid_scan.obstacles, grid_scan.labels, grid_scan.center_px, dcfg);
+    const Descriptor ugv = compute_descriptor(grid_scan.obstacles, grid_scan.labels,
+                                              grid_scan.center_px, resolution_m, dcfg);
     const double ref_descriptor_ms = ms_since(t);
     t = Mark{};
     const std::vector<PixelScore> scores = score_map(map.descriptors, ugv, scfg);

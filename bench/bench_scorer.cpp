@@ -17,6 +17,7 @@ namespace {
 struct Fixture {
   cv::Mat obstacles, labels, traversable;
   DescriptorConfig config;
+  double resolution_m = 0.34;  // the default map's
   MapDescriptors map, crowned;
   Descriptor ugv;
 
@@ -32,13 +33,15 @@ struct Fixture {
       labels(r).setTo(static_cast<int>(rng.below(7)));
     }
     traversable = obstacles == 0;
-    map = compute_map_descriptors(obstacles, labels, traversable, config);
+    map = compute_map_descriptors(obstacles, labels, traversable, resolution_m, config);
     cv::Mat visible_from(obstacles.size(), CV_32F, cv::Scalar(0.0f));
     visible_from.setTo(16.8f, labels == 5);
-    crowned = compute_map_descriptors(obstacles, labels, traversable, config, visible_from);
+    crowned =
+        compute_map_descriptors(obstacles, labels, traversable, resolution_m, config, visible_from);
     // The UGV: a map pixel's view, turned by 17 lines, labels only in a 120 degree camera view.
     const cv::Point p = map.pixels[map.size() / 2];
-    const Descriptor seen = compute_descriptor(obstacles, labels, {p.x + 0.5, p.y + 0.5}, config);
+    const Descriptor seen =
+        compute_descriptor(obstacles, labels, {p.x + 0.5, p.y + 0.5}, resolution_m, config);
     ugv = seen;
     for (int i = 0; i < config.num_lines; ++i) {
       ugv.range[i] = seen.range[(i + 17) % config.num_lines];
@@ -106,7 +109,7 @@ void BM_MapDescriptors2Threads(benchmark::State& state) {
   tbb::global_control two(tbb::global_control::max_allowed_parallelism, 2);
   for (auto _ : state)
     benchmark::DoNotOptimize(
-        compute_map_descriptors(f.obstacles, f.labels, f.traversable, f.config));
+        compute_map_descriptors(f.obstacles, f.labels, f.traversable, f.resolution_m, f.config));
   set_counters(state);
 }
 

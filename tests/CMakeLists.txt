@@ -34,6 +34,7 @@ ugvreg_add_test(test_training_export sim opencv_imgcodecs)
 # Localizer
 ugvreg_add_test(test_descriptor localizer)
 ugvreg_add_test(test_scorer localizer)
+ugvreg_add_test(test_cache_key localizer opencv_imgproc)
 ugvreg_add_test(test_alignment localizer)
 ugvreg_add_test(test_particle_filter localizer)
 ugvreg_add_test(test_obstacles localizer)

@@ -13,6 +13,7 @@
 #include "localizer/descriptor.hpp"
 #include "localizer/rng.hpp"
 #include "localizer/scorer.hpp"
+#include "ugvreg/check.hpp"
 
 using namespace localizer;
 namespace fs = std::filesystem;
@@ -39,9 +40,11 @@ struct Room {
   Room() { obstacles(cv::Rect(2, 2, 197, 197)).setTo(0); }
 };
 
+constexpr double kRoomResolution_m = 0.2;  // 197 free cells = 39.4 m across
+constexpr double kMapResolution_m = 0.34;  // the default map's
+
 DescriptorConfig room_config() {
   DescriptorConfig c;
-  c.resolution_m = 0.2;  // 197 free cells = 39.4 m across
   c.max_range_m = 40.0;
   c.range_quantum_m = 0.2;
   return c;
@@ -50,11 +53,12 @@ DescriptorConfig room_config() {
 void check_room(cv::Point2d center) {
   const Room room;
   const DescriptorConfig config = room_config();
-  const Descriptor d = compute_descriptor(room.obstacles, room.labels, center, config);
+  const Descriptor d =
+      compute_descriptor(room.obstacles, room.labels, center, kRoomResolution_m, config);
   REQUIRE(d.num_lines == 60);
   for (int i = 0; i < 60; ++i) {
     const double theta = kTwoPi * i / 60.0;
-    const double expected_m = distance_to_box(center, theta, 2.0, 199.0) * config.resolution_m;
+    const double expected_m = distance_to_box(center, theta, 2.0, 199.0) * kRoomResolution_m;
     INFO("line " << i << " expected " << expected_m << " m");
     if (expected_m > config.max_range_m) {
       CHECK(d.range[i] == kInvalidRange);
@@ -82,7 +86,7 @@ TEST_CASE("descriptor facing a single wall", "[descriptor]") {
   labels.colRange(300, 302).setTo(7);
   DescriptorConfig config = room_config();  // 40 m = 200 px
   const cv::Point2d center(250.5, 250.5);   // wall face at 49.5 px east
-  const Descriptor d = compute_descriptor(obstacles, labels, center, config);
+  const Descriptor d = compute_descriptor(obstacles, labels, center, kRoomResolution_m, config);
   for (int i = 0; i < 60; ++i) {
     const double c = std::cos(kTwoPi * i / 60.0);
     const bool hits = c > 0.0 && 49.5 / c <= 200.0;
@@ -96,7 +100,8 @@ TEST_CASE("descriptor facing a single wall", "[descriptor]") {
     }
   }
   // Without a label grid the ranges are the same and every label is invalid.
-  const Descriptor unlabeled = compute_descriptor(obstacles, cv::Mat(), center, config);
+  const Descriptor unlabeled =
+      compute_descriptor(obstacles, cv::Mat(), center, kRoomResolution_m, config);
   CHECK(unlabeled.range == d.range);
   for (int i = 0; i < 60; ++i) CHECK(unlabeled.label[i] == kInvalidLabel);
 }
@@ -130,46 +135,51 @@ TEST_CASE("an obstacle not visible from near lets lines pass until they are far 
   DescriptorConfig config = room_config();
   config.range_quantum_m = 0.1;
   const Descriptor through =
-      compute_descriptor(obstacles, labels, {50.5, 50.5}, config, visible_from);
+      compute_descriptor(obstacles, labels, {50.5, 50.5}, kRoomResolution_m, config, visible_from);
   CHECK(through.range[0] == 59);  // passed under the crown, stopped at the wall
   CHECK(through.label[0] == 4);
   CHECK(through.passed[0] == 19);              // where it passed into the crown
   CHECK(through.passed[30] == kInvalidRange);  // line 30 (west) passes nothing
   // Without the visibility grid the crown stops the line.
-  const Descriptor plain = compute_descriptor(obstacles, labels, {50.5, 50.5}, config);
+  const Descriptor plain =
+      compute_descriptor(obstacles, labels, {50.5, 50.5}, kRoomResolution_m, config);
   CHECK(plain.range[0] == 19);
   CHECK(plain.label[0] == 5);
   CHECK(plain.passed[0] == kInvalidRange);
   // From 3.9 m west of the crown it is far enough to be seen.
-  const Descriptor far = compute_descriptor(obstacles, labels, {40.5, 50.5}, config, visible_from);
+  const Descriptor far =
+      compute_descriptor(obstacles, labels, {40.5, 50.5}, kRoomResolution_m, config, visible_from);
   CHECK(far.range[0] == 39);
   CHECK(far.label[0] == 5);
   CHECK(far.passed[0] == kInvalidRange);
   // The map path agrees with compute_descriptor at every pixel centre.
-  const MapDescriptors map =
-      compute_map_descriptors(obstacles, labels, obstacles == 0, config, visible_from);
+  const MapDescriptors map = compute_map_descriptors(obstacles, labels, obstacles == 0,
+                                                     kRoomResolution_m, config, visible_from);
   for (std::size_t p = 0; p < map.size(); p += 13) {
     const cv::Point px = map.pixels[p];
-    const Descriptor d =
-        compute_descriptor(obstacles, labels, {px.x + 0.5, px.y + 0.5}, config, visible_from);
+    const Descriptor d = compute_descriptor(obstacles, labels, {px.x + 0.5, px.y + 0.5},
+                                            kRoomResolution_m, config, visible_from);
     for (int i = 0; i < config.num_lines; ++i) {
       REQUIRE(d.range[i] == map.range_of(p)[i]);
       REQUIRE(d.label[i] == map.label_of(p)[i]);
       REQUIRE(d.passed[i] == map.passed_of(p)[i]);
     }
   }
-  CHECK(compute_map_descriptors(obstacles, labels, obstacles == 0, config).passed.empty());
+  CHECK(compute_map_descriptors(obstacles, labels, obstacles == 0, kRoomResolution_m, config)
+            .passed.empty());
   // Bad visibility grids are rejected.
   cv::Mat bad = visible_from.clone();
   bad.at<float>(3, 3) = std::nanf("");
-  CHECK_THROWS_AS(compute_descriptor(obstacles, labels, {50.5, 50.5}, config, bad),
-                  std::runtime_error);
-  bad.at<float>(3, 3) = -1.0f;
-  CHECK_THROWS_AS(compute_descriptor(obstacles, labels, {50.5, 50.5}, config, bad),
-                  std::runtime_error);
   CHECK_THROWS_AS(
-      compute_descriptor(obstacles, labels, {50.5, 50.5}, config, cv::Mat(10, 10, CV_32F, 0.0f)),
+      compute_descriptor(obstacles, labels, {50.5, 50.5}, kRoomResolution_m, config, bad),
       std::runtime_error);
+  bad.at<float>(3, 3) = -1.0f;
+  CHECK_THROWS_AS(
+      compute_descriptor(obstacles, labels, {50.5, 50.5}, kRoomResolution_m, config, bad),
+      std::runtime_error);
+  CHECK_THROWS_AS(compute_descriptor(obstacles, labels, {50.5, 50.5}, kRoomResolution_m, config,
+                                     cv::Mat(10, 10, CV_32F, 0.0f)),
+                  std::runtime_error);
 }
 
 TEST_CASE("line 15 points north (row decreases), line 0 east", "[descriptor]") {
@@ -178,7 +188,8 @@ TEST_CASE("line 15 points north (row decreases), line 0 east", "[descriptor]") {
   obstacles.at<std::uint8_t>(50, 60) = 1;  // east: entered at x = 60
   DescriptorConfig config = room_config();
   config.range_quantum_m = 0.1;
-  const Descriptor d = compute_descriptor(obstacles, cv::Mat(), {50.5, 50.5}, config);
+  const Descriptor d =
+      compute_descriptor(obstacles, cv::Mat(), {50.5, 50.5}, kRoomResolution_m, config);
   CHECK(d.range[15] == 59);  // 29.5 px * 0.2 m = 5.9 m
   CHECK(d.range[0] == 19);   // 9.5 px * 0.2 m = 1.9 m
   CHECK(d.range[30] == kInvalidRange);
@@ -188,23 +199,32 @@ TEST_CASE("line 15 points north (row decreases), line 0 east", "[descriptor]") {
 TEST_CASE("lines leaving the grid are invalid, and config and inputs are validated",
           "[descriptor]") {
   const cv::Mat empty_grid(50, 50, CV_8U, cv::Scalar(0));
-  const Descriptor d = compute_descriptor(empty_grid, cv::Mat(), {25.0, 25.0}, room_config());
+  const Descriptor d =
+      compute_descriptor(empty_grid, cv::Mat(), {25.0, 25.0}, kRoomResolution_m, room_config());
   for (int i = 0; i < 60; ++i) CHECK(d.range[i] == kInvalidRange);
   DescriptorConfig bad = room_config();
   bad.num_lines = 65;
   std::string why;
   CHECK_FALSE(bad.IsValid(&why));
-  CHECK_THROWS_AS(compute_descriptor(empty_grid, cv::Mat(), {25.0, 25.0}, bad), std::runtime_error);
-  CHECK_THROWS_AS(compute_descriptor(empty_grid, cv::Mat(), {50.0, 25.0}, room_config()),
-                  std::runtime_error);
-  CHECK_THROWS_AS(compute_descriptor(empty_grid, cv::Mat(), {NAN, 25.0}, room_config()),
-                  std::runtime_error);
+  CHECK_THROWS_AS(compute_descriptor(empty_grid, cv::Mat(), {25.0, 25.0}, kRoomResolution_m, bad),
+                  ugvreg::ConfigError);
+  // The resolution is the grid's, checked with it: > 0 and at most 10000 cells of max range.
+  CHECK_THROWS_AS(compute_descriptor(empty_grid, cv::Mat(), {25.0, 25.0}, 0.0, room_config()),
+                  ugvreg::ConfigError);
+  CHECK_THROWS_AS(compute_descriptor(empty_grid, cv::Mat(), {25.0, 25.0}, 0.001, room_config()),
+                  ugvreg::ConfigError);
   CHECK_THROWS_AS(
-      compute_descriptor(cv::Mat(50, 50, CV_32F), cv::Mat(), {25.0, 25.0}, room_config()),
+      compute_descriptor(empty_grid, cv::Mat(), {50.0, 25.0}, kRoomResolution_m, room_config()),
       std::runtime_error);
   CHECK_THROWS_AS(
-      compute_descriptor(empty_grid, cv::Mat(40, 50, CV_8U), {25.0, 25.0}, room_config()),
+      compute_descriptor(empty_grid, cv::Mat(), {NAN, 25.0}, kRoomResolution_m, room_config()),
       std::runtime_error);
+  CHECK_THROWS_AS(compute_descriptor(cv::Mat(50, 50, CV_32F), cv::Mat(), {25.0, 25.0},
+                                     kRoomResolution_m, room_config()),
+                  std::runtime_error);
+  CHECK_THROWS_AS(compute_descriptor(empty_grid, cv::Mat(40, 50, CV_8U), {25.0, 25.0},
+                                     kRoomResolution_m, room_config()),
+                  std::runtime_error);
 }
 
 namespace {
@@ -236,9 +256,10 @@ TEST_CASE("map descriptors equal compute_descriptor at pixel centres, for any th
   MapDescriptors one;
   {
     tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 1);
-    one = compute_map_descriptors(m.obstacles, m.labels, traversable, config);
+    one = compute_map_descriptors(m.obstacles, m.labels, traversable, kMapResolution_m, config);
   }
-  const MapDescriptors all = compute_map_descriptors(m.obstacles, m.labels, traversable, config);
+  const MapDescriptors all =
+      compute_map_descriptors(m.obstacles, m.labels, traversable, kMapResolution_m, config);
   REQUIRE(one.size() == static_cast<std::size_t>(cv::countNonZero(traversable)));
   CHECK(one.pixels == all.pixels);
   CHECK(one.range == all.range);
@@ -246,8 +267,8 @@ TEST_CASE("map descriptors equal compute_descriptor at pixel centres, for any th
   int hits = 0;
   for (std::size_t p = 0; p < one.size(); p += 7) {
     const cv::Point px = one.pixels[p];
-    const Descriptor d =
-        compute_descriptor(m.obstacles, m.labels, {px.x + 0.5, px.y + 0.5}, config);
+    const Descriptor d = compute_descriptor(m.obstacles, m.labels, {px.x + 0.5, px.y + 0.5},
+                                            kMapResolution_m, config);
     for (int i = 0; i < config.num_lines; ++i) {
       REQUIRE(d.range[i] == one.range_of(p)[i]);
       REQUIRE(d.label[i] == one.label_of(p)[i]);
@@ -307,7 +328,8 @@ TEST_CASE("UGV grid of the scene rotated by k*6 deg: the best shift is k", "[des
       labels(180, 180, CV_8U, cv::Scalar(kInvalidLabel));
   rasterise(scene, &obstacles, &labels);
   const DescriptorConfig config;
-  const MapDescriptors map = compute_map_descriptors(obstacles, labels, obstacles == 0, config);
+  const MapDescriptors map =
+      compute_map_descriptors(obstacles, labels, obstacles == 0, kMapResolution_m, config);
   // A free pixel near the middle of the map.
   std::size_t index = 0;
   double best_d = 1e9;
@@ -331,7 +353,8 @@ TEST_CASE("UGV grid of the scene rotated by k*6 deg: the best shift is k", "[des
     cv::Mat ugv_obstacles(241, 241, CV_8U, cv::Scalar(0)),
         ugv_labels(241, 241, CV_8U, cv::Scalar(kInvalidLabel));
     rasterise(local, &ugv_obstacles, &ugv_labels);
-    const Descriptor ugv = compute_descriptor(ugv_obstacles, ugv_labels, {120.5, 120.5}, config);
+    const Descriptor ugv =
+        compute_descriptor(ugv_obstacles, ugv_labels, {120.5, 120.5}, kMapResolution_m, config);
     for (bool sem : {false, true}) {
       ScoreConfig sc;
       sc.use_semantics = sem;
@@ -356,8 +379,9 @@ TEST_CASE("map descriptors survive their file with passed ranges, and bad files 
       fs::temp_directory_path() / ("ugvreg_test_descriptor_file_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   for (bool crowns : {false, true}) {
-    const MapDescriptors map = compute_map_descriptors(obstacles, labels, obstacles == 0, config,
-                                                       crowns ? visible_from : cv::Mat());
+    const MapDescriptors map =
+        compute_map_descriptors(obstacles, labels, obstacles == 0, kRoomResolution_m, config,
+                                crowns ? visible_from : cv::Mat());
     REQUIRE(map.passed.empty() == !crowns);
     if (crowns)
       REQUIRE(std::count_if(map.passed.begin(), map.passed.end(),

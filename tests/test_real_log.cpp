@@ -79,7 +79,7 @@ bool same_descriptors(const localizer::MapDescriptors& a, const localizer::MapDe
 class CraftedSemantics final : public localizer::SemanticSource {
  public:
   std::optional<localizer::Surface> under_robot;
-  cv::Mat aerial_labels(const localizer::AerialMap& map) const override {
+  cv::Mat aerial_labels(const localizer::AerialMap& map, const cv::Mat& /*ground*/) const override {
     const cv::Mat& dem = map.dem_m;
     cv::Mat labels(dem.size(), CV_8U);
     for (int r = 0; r < dem.rows; ++r)

@@ -6,10 +6,17 @@
 
 #include "localizer/rng.hpp"
 #include "localizer/scorer.hpp"
+#include "ugvreg/check.hpp"
 
 using namespace localizer;
 
 namespace {
+
+// The loops below name the paper's gamma = N / v by weight 0.
+void set_weighting(ScoreConfig& c, double weight) {
+  c.semantic_weighting = weight == 0.0 ? SemanticWeighting::kPaper : SemanticWeighting::kFixed;
+  if (weight != 0.0) c.semantic_weight = weight;
+}
 
 // Ranges in 0..200 or invalid; labels in 0..3 or invalid; padding filled with garbage.
 std::uint8_t random_range(Rng& rng, double p_invalid) {
@@ -88,14 +95,14 @@ TEST_CASE("a map pixel equal to the UGV descriptor shifted by k scores N + gamma
   m.num_lines = 60;
   for (int k : {0, 1, 17, 59}) append_shifted(ugv, k, &m);
   ScoreConfig config;
-  config.semantic_weight = 0.0;  // the paper's gamma = N / v
+  config.semantic_weighting = SemanticWeighting::kPaper;  // the paper's gamma = N / v
   const auto ref = score_reference(m, ugv, config);
   const int ks[] = {0, 1, 17, 59};
   for (std::size_t p = 0; p < 4; ++p) {
     CHECK(ref[p].shift == ks[p]);
     CHECK(ref[p].score == 120.0f);  // 60 range matches + (60 / v) * v label matches
   }
-  config.semantic_weight = 1.0;  // the default: each label match counts one
+  config.semantic_weighting = SemanticWeighting::kFixed;  // the default: gamma = 1
   const auto unit = score_map(m, ugv, config);
   for (std::size_t p = 0; p < 4; ++p) {
     CHECK(unit[p].shift == ks[p]);
@@ -123,7 +130,7 @@ TEST_CASE("quantised thresholds: |a - b| < round(d_th / quantum), and invalid on
     }
   }
   const ScoreConfig config;  // 4 m / 0.2 m = 20 units
-  REQUIRE(config.threshold_q() == 20);
+  REQUIRE(config.threshold_q(DescriptorConfig{}.range_quantum_m) == 20);
   const auto s = score_map(m, ugv, config);
   CHECK(s[0].score == 0.0f);
   CHECK(s[1].score == 1.0f);
@@ -154,7 +161,7 @@ TEST_CASE("score_map equals score_reference bit for bit, AVX2 and portable kerne
           for (double weight : {0.0, 1.0, 2.5}) {  // 0: the paper's N / v
             ScoreConfig config;
             config.use_semantics = sem;
-            config.semantic_weight = weight;
+            set_weighting(config, weight);
             config.passed_threshold_m = 0.6 + weight;  // 3, 8 and 16 range units
             INFO("lines " << lines << " passed " << with_passed << " p_invalid_label "
                           << p_invalid_label << " semantics " << sem << " weight " << weight);
@@ -278,8 +285,12 @@ TEST_CASE("a fixed semantic weight gamma scores s = cr + gamma cs", "[scorer]") 
   const auto s = score_reference(m, ugv, config);
   CHECK(s[0].shift == 7);
   CHECK(s[0].score == Approx(60.0 + 1.5 * v));
-  config.semantic_weight = 0.0;
+  config.semantic_weighting = SemanticWeighting::kPaper;  // reads no semantic_weight
   CHECK(score_reference(m, ugv, config)[0].score == Approx(120.0));
+  config.semantic_weight = 0.0;
+  CHECK(config.IsValid(nullptr));
+  config.semantic_weighting = SemanticWeighting::kFixed;
+  CHECK_FALSE(config.IsValid(nullptr));  // 0 is no longer a hidden name for N / v
   config.semantic_weight = -1.0;
   CHECK_FALSE(config.IsValid(nullptr));
 }
@@ -349,21 +360,28 @@ TEST_CASE("best_score equals the brute-force argmax (ties: lowest index)", "[sco
 TEST_CASE("scorer rejects inconsistent inputs", "[scorer]") {
   MapDescriptors m = random_map(10, 60, 1);
   const Descriptor ugv = random_ugv(59, 1, 0.5);
-  CHECK_THROWS_AS(score_map(m, ugv, ScoreConfig{}), std::runtime_error);
+  CHECK_THROWS_AS(score_map(m, ugv, ScoreConfig{}), ugvreg::ConfigError);
+  Descriptor finer = random_ugv(60, 1, 0.5);
+  finer.range_quantum_m = 0.1;  // the map's is 0.2 m
+  CHECK_THROWS_AS(score_map(m, finer, ScoreConfig{}), ugvreg::ConfigError);
   m.range.pop_back();
   CHECK_THROWS_AS(score_reference(m, random_ugv(60, 1, 0.5), ScoreConfig{}), std::runtime_error);
   ScoreConfig bad;
   bad.range_threshold_m = 0.0;
   CHECK_FALSE(bad.IsValid(nullptr));
   CHECK_THROWS_AS(best_score(random_map(10, 60, 1), random_ugv(60, 1, 0.5), bad),
-                  std::runtime_error);
+                  ugvreg::ConfigError);
   CHECK_THROWS_AS(best_score(random_map(0, 60, 1), random_ugv(60, 1, 0.5), ScoreConfig{}),
                   std::runtime_error);
   ScoreConfig bad_passed;
   bad_passed.passed_threshold_m = std::nan("");
   CHECK_FALSE(bad_passed.IsValid(nullptr));
-  bad_passed.passed_threshold_m = 0.05;  // rounds to 0 range units
-  CHECK_FALSE(bad_passed.IsValid(nullptr));
+  bad_passed.passed_threshold_m = 0.05;  // rounds to 0 units of a 0.2 m quantum, 1 of 0.05 m
+  CHECK(bad_passed.IsValid(nullptr));
+  CHECK_FALSE(bad_passed.fits_quantum(0.2));
+  CHECK(bad_passed.fits_quantum(0.05));
+  CHECK_THROWS_AS(score_map(random_map(10, 60, 1), random_ugv(60, 1, 0.5), bad_passed),
+                  ugvreg::ConfigError);
 }
 
 namespace {
@@ -382,14 +400,15 @@ struct OracleScore {
 OracleScore oracle(const MapDescriptors& map, std::size_t p, const Descriptor& ugv,
                    const ScoreConfig& c) {
   const int n = ugv.num_lines;
-  const double q = c.range_quantum_m, eps = 1e-9;
+  const double q = map.range_quantum_m, eps = 1e-9;
   auto open = [](std::uint8_t r) { return r == 255; };
   auto metres = [q](std::uint8_t r) { return r * q; };
   int v = 0;
   for (int i = 0; i < n; ++i) v += ugv.label[i] != 255;
-  const double gamma = !c.use_semantics || v == 0
-                           ? 0.0
-                           : (c.semantic_weight > 0.0 ? c.semantic_weight : double(n) / v);
+  const double gamma =
+      !c.use_semantics || v == 0
+          ? 0.0
+          : (c.semantic_weighting == SemanticWeighting::kFixed ? c.semantic_weight : double(n) / v);
   OracleScore best{-1.0, 0};
   for (int k = 0; k < n; ++k) {
     int cr = 0, cs = 0;
@@ -426,7 +445,7 @@ TEST_CASE("score_map agrees with the equations written out independently in metr
             for (double weight : {0.0, 1.0, 0.5, 2.25}) {
               ScoreConfig config;
               config.use_semantics = sem;
-              config.semantic_weight = weight;
+              set_weighting(config, weight);
               config.range_threshold_m = d_th;
               config.passed_threshold_m = weight == 0.5 ? 0.6 : 1.0;
               INFO("lines " << lines << " passed " << with_passed << " p_invalid_label "

@@ -341,7 +341,9 @@ TEST_CASE("LearnedSemantics labels a crafted dataset's map, points and surface")
       SegmenterModel::train({aerial_train}, SegmentationDomain::kAerial, cfg),
       SegmenterModel::train(two_class_training_set(), SegmentationDomain::kGround, cfg));
 
-  const cv::Mat map_labels = semantics.aerial_labels(dataset.aerial());
+  const cv::Mat map_labels = correct_aerial_labels(
+      semantics.aerial_labels(dataset.aerial(), dem_ground_region(dataset.aerial().dem_m)),
+      dem_ground_region(dataset.aerial().dem_m), LocalizerConfig{}.label_halo_px);
   REQUIRE(map_labels.size() == cv::Size(96, 96));
   CHECK(map_labels.at<std::uint8_t>(48, 48) == kBuilding);
   CHECK(agreement(map_labels(cv::Rect(0, 0, 30, 30)), aerial.labels(cv::Rect(0, 0, 30, 30))) > 0.9);
@@ -385,13 +387,14 @@ TEST_CASE("measure: descriptor agreement at the true pose", "[.][measure]") {
     source = std::make_unique<OracleSemantics>(dataset_dir);
   const AerialMap& map = dataset.aerial();
   const cv::Mat ground = dem_ground_region(map.dem_m);
-  const cv::Mat map_labels = correct_aerial_labels(source->aerial_labels(dataset.aerial()), ground);
+  const cv::Mat map_labels = correct_aerial_labels(source->aerial_labels(dataset.aerial(), ground),
+                                                   ground, LocalizerConfig{}.label_halo_px);
   CanopyConfig canopy;  // UGVREG_CROWN_BASE=0 measures without the canopy model
   if (const char* base = std::getenv("UGVREG_CROWN_BASE")) canopy.crown_base_m = std::atof(base);
   const cv::Mat visible_from = canopy_visible_from_m(
       map.dem_m, ground, map_labels, dataset.calibration().T_base_lidar.translation().z(), canopy);
   DescriptorConfig dcfg;
-  dcfg.resolution_m = map.grid.resolution_m;
+  const double resolution_m = map.grid.resolution_m;
   const int threshold_q =
       static_cast<int>(std::lround(ScoreConfig{}.range_threshold_m / dcfg.range_quantum_m));
   const int n = dcfg.num_lines;
@@ -403,8 +406,8 @@ TEST_CASE("measure: descriptor agreement at the true pose", "[.][measure]") {
     });
     REQUIRE(t != truth.end());
     const Eigen::Vector2d px = map.grid.map_to_pixel(t->T.translation().head<2>());
-    const Descriptor at_truth =
-        compute_descriptor(255 - ground, map_labels, {px.x(), px.y()}, dcfg, visible_from);
+    const Descriptor at_truth = compute_descriptor(255 - ground, map_labels, {px.x(), px.y()},
+                                                   resolution_m, dcfg, visible_from);
     const SensorFrame frame = dataset.load_frame(k);
     const PointCloud& cloud = *frame.scan;
     const std::vector<int> obstacles = scan_obstacles(cloud.points);
@@ -412,10 +415,11 @@ TEST_CASE("measure: descriptor agreement at the true pose", "[.][measure]") {
     std::vector<std::uint8_t> obstacle_labels;
     for (std::uint8_t l : labels.points) obstacle_labels.push_back(correct_label(l, true));
     ScanGrid grid =
-        rasterize_scan(cloud.points, obstacles, obstacle_labels, dcfg.resolution_m,
-                       static_cast<int>(std::ceil(dcfg.max_range_m / dcfg.resolution_m)) + 2);
+        rasterize_scan(cloud.points, obstacles, obstacle_labels, resolution_m,
+                       static_cast<int>(std::ceil(dcfg.max_range_m / resolution_m)) + 2);
     label_crowns(grid, dataset.calibration().T_base_lidar.translation().z(), canopy);
-    const Descriptor ugv = compute_descriptor(grid.obstacles, grid.labels, grid.center_px, dcfg);
+    const Descriptor ugv =
+        compute_descriptor(grid.obstacles, grid.labels, grid.center_px, resolution_m, dcfg);
     int best_shift = 0, best = -1;
     for (int shift = 0; shift < n;
          ++shift) {  // the scorer's convention: UGV line i vs map line i + shift

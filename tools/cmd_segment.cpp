@@ -9,6 +9,7 @@
 #include "localizer/dataset.hpp"
 #include "localizer/learned_semantics.hpp"
 #include "localizer/obstacles.hpp"
+#include "localizer/pipeline.hpp"
 #include "localizer/semantics.hpp"
 #include "output.hpp"
 #include "sim/dataset_writer.hpp"
@@ -154,8 +155,9 @@ int cmd_segment_eval(const SegmentEvalArgs& a) {
   const cv::Mat ground = localizer::dem_ground_region(map.dem_m);
   // The pipeline passes every source's map labels through correct_aerial_labels(), the oracle's
   // too: `oracle` is what perfect labels become there, the fair reference for refined labels.
-  const cv::Mat oracle = localizer::correct_aerial_labels(truth_aerial, ground);
-  const cv::Mat refined = localizer::refine_aerial_labels(segmented, ground);
+  const double halo_px = localizer::LocalizerConfig{}.label_halo_px;
+  const cv::Mat oracle = localizer::correct_aerial_labels(truth_aerial, ground, halo_px);
+  const cv::Mat refined = localizer::refine_aerial_labels(segmented, ground, halo_px);
   IouTable before, after, after_vs_oracle, oracle_vs_truth;
   before.add(localizer::segmenter_to_match(segmented), truth_aerial);
   after.add(refined, truth_aerial);

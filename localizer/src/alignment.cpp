@@ -90,6 +90,24 @@ std::optional<Similarity2> umeyama_2d(const std::vector<Eigen::Vector2d>& src,
   return fit_subset(src, dst, all, with_scale);
 }
 
+bool RansacConfig::IsValid(std::string* why) const {
+  auto fail = [why](const char* msg) {
+    if (why != nullptr) *why = msg;
+    return false;
+  };
+  if (!(iterations >= 1 && iterations <= 1000000))
+    return fail("iterations must be in [1, 1000000]");
+  if (!(inlier_threshold_m > 0.0) || !std::isfinite(inlier_threshold_m))
+    return fail("inlier_threshold_m must be > 0");
+  if (!(min_inliers >= 2 && min_inliers <= 100000))
+    return fail("min_inliers must be in [2, 100000]");
+  if (!(min_sample_separation_m >= 0.0) || !std::isfinite(min_sample_separation_m))
+    return fail("min_sample_separation_m must be >= 0");
+  if (!(residual_floor_m >= 0.0) || !std::isfinite(residual_floor_m))
+    return fail("residual_floor_m must be >= 0");
+  return true;
+}
+
 RansacResult ransac_align(const std::vector<Eigen::Vector2d>& src,
                           const std::vector<Eigen::Vector2d>& dst, const RansacConfig& config,
                           std::uint64_t seed) {

@@ -15,8 +15,12 @@
 #include <fstream>
 #include <limits>
 #include <stdexcept>
+#include <type_traits>
+#include <utility>
 
 #include "localizer/rng.hpp"
+#include "ugvreg/check.hpp"
+#include "ugvreg/field_count.hpp"
 
 namespace localizer {
 
@@ -27,12 +31,8 @@ bool DescriptorConfig::IsValid(std::string* why) const {
   };
   if (num_lines < 1 || num_lines > kDescriptorStride) return fail("num_lines must be in 1..64");
   if (!(max_range_m > 0.0) || !std::isfinite(max_range_m)) return fail("max_range_m must be > 0");
-  if (!(resolution_m > 0.0) || !std::isfinite(resolution_m))
-    return fail("resolution_m must be > 0");
   if (!(range_quantum_m > 0.0) || !std::isfinite(range_quantum_m))
     return fail("range_quantum_m must be > 0");
-  if (max_range_m / resolution_m > 1.0e4)
-    return fail("max_range_m / resolution_m must be <= 10000 cells");
   return true;
 }
 
@@ -58,7 +58,7 @@ std::uint8_t quantise(double distance_m, double quantum_m) {
 // Amanatides-Woo traversal from (fx, fy) in [0,1)^2 of cell (0,0) along angle `angle_rad`
 // (counter-clockwise from +x, row axis pointing south), every cell entered at t <= max_t (px).
 std::vector<LineStep> trace_line(double fx, double fy, double angle_rad, double max_t,
-                                 const DescriptorConfig& config) {
+                                 double resolution_m, const DescriptorConfig& config) {
   const double dx = std::cos(angle_rad), dy = -std::sin(angle_rad);
   const double inf = std::numeric_limits<double>::infinity();
   const int step_c = dx > 0.0 ? 1 : -1, step_r = dy > 0.0 ? 1 : -1;
@@ -83,7 +83,7 @@ std::vector<LineStep> trace_line(double fx, double fy, double angle_rad, double 
     LineStep s;
     s.dc = c;
     s.dr = r;
-    s.range_q = quantise(t * config.resolution_m, config.range_quantum_m);
+    s.range_q = quantise(t * resolution_m, config.range_quantum_m);
     steps.push_back(s);
   }
   return steps;
@@ -115,15 +115,15 @@ struct Tracer {
   std::vector<std::vector<LineStep>> lines;
 
   Tracer(const cv::Mat& obstacles, const cv::Mat& labels_in, const cv::Mat& visible_from_m,
-         double fx, double fy, const DescriptorConfig& config)
+         double fx, double fy, double resolution_m, const DescriptorConfig& config)
       : labels(labels_in) {
-    const double max_t = config.max_range_m / config.resolution_m;
+    const double max_t = config.max_range_m / resolution_m;
     border = static_cast<int>(std::ceil(max_t)) + 2;
     padded = pad_grid(obstacles, visible_from_m, border, config.range_quantum_m);
     const auto stride = static_cast<std::ptrdiff_t>(padded.step[0]);
     for (int i = 0; i < config.num_lines; ++i) {
       const double angle = kTwoPi * i / config.num_lines;
-      lines.push_back(trace_line(fx, fy, angle, max_t, config));
+      lines.push_back(trace_line(fx, fy, angle, max_t, resolution_m, config));
       for (LineStep& s : lines.back()) s.offset = s.dr * stride + s.dc;
     }
   }
@@ -155,10 +155,13 @@ struct Tracer {
 };
 
 void check_inputs(const cv::Mat& obstacles, const cv::Mat& labels, const cv::Mat& visible_from_m,
-                  const DescriptorConfig& config, const char* where) {
-  std::string why;
-  if (!config.IsValid(&why))
-    throw std::runtime_error(std::string(where) + ": invalid DescriptorConfig: " + why);
+                  double resolution_m, const DescriptorConfig& config, const char* where) {
+  ugvreg::validate(config, std::string(where) + ": DescriptorConfig");
+  if (!(resolution_m > 0.0) || !std::isfinite(resolution_m) ||
+      config.max_range_m / resolution_m > 1.0e4)
+    throw ugvreg::ConfigError(std::string(where) +
+                              ": resolution_m must be > 0 and max_range_m / resolution_m at most "
+                              "10000 cells");
   if (obstacles.empty() || obstacles.type() != CV_8UC1)
     throw std::runtime_error(std::string(where) +
                              ": obstacle grid must be a non-empty CV_8UC1 image");
@@ -178,17 +181,18 @@ void check_inputs(const cv::Mat& obstacles, const cv::Mat& labels, const cv::Mat
 }  // namespace
 
 Descriptor compute_descriptor(const cv::Mat& obstacles, const cv::Mat& labels,
-                              cv::Point2d center_px, const DescriptorConfig& config,
-                              const cv::Mat& visible_from_m) {
-  check_inputs(obstacles, labels, visible_from_m, config, "compute_descriptor");
+                              cv::Point2d center_px, double resolution_m,
+                              const DescriptorConfig& config, const cv::Mat& visible_from_m) {
+  check_inputs(obstacles, labels, visible_from_m, resolution_m, config, "compute_descriptor");
   if (!(center_px.x >= 0.0 && center_px.x < obstacles.cols && center_px.y >= 0.0 &&
         center_px.y < obstacles.rows))
     throw std::runtime_error("compute_descriptor: centre lies outside the grid (or is NaN)");
   const double c0 = std::floor(center_px.x), r0 = std::floor(center_px.y);
   const Tracer tracer(obstacles, labels, visible_from_m, center_px.x - c0, center_px.y - r0,
-                      config);
+                      resolution_m, config);
   Descriptor d;
   d.num_lines = config.num_lines;
+  d.range_quantum_m = config.range_quantum_m;
   d.range.fill(0);  // padding: 0 never matches a map's padding kInvalidRange
   d.label.fill(kInvalidLabel);
   d.passed.fill(kInvalidRange);
@@ -198,14 +202,16 @@ Descriptor compute_descriptor(const cv::Mat& obstacles, const cv::Mat& labels,
 }
 
 MapDescriptors compute_map_descriptors(const cv::Mat& obstacles, const cv::Mat& labels,
-                                       const cv::Mat& traversable, const DescriptorConfig& config,
+                                       const cv::Mat& traversable, double resolution_m,
+                                       const DescriptorConfig& config,
                                        const cv::Mat& visible_from_m) {
-  check_inputs(obstacles, labels, visible_from_m, config, "compute_map_descriptors");
+  check_inputs(obstacles, labels, visible_from_m, resolution_m, config, "compute_map_descriptors");
   if (traversable.type() != CV_8UC1 || traversable.size() != obstacles.size())
     throw std::runtime_error(
         "compute_map_descriptors: traversable mask must be CV_8UC1 of the obstacle grid's size");
   MapDescriptors out;
   out.num_lines = config.num_lines;
+  out.range_quantum_m = config.range_quantum_m;
   for (int r = 0; r < traversable.rows; ++r) {
     const std::uint8_t* row = traversable.ptr<std::uint8_t>(r);
     for (int c = 0; c < traversable.cols; ++c)
@@ -215,7 +221,7 @@ MapDescriptors compute_map_descriptors(const cv::Mat& obstacles, const cv::Mat& 
   out.label.assign(out.pixels.size() * kDescriptorStride, kInvalidLabel);
   if (!visible_from_m.empty())
     out.passed.assign(out.pixels.size() * kDescriptorStride, kInvalidRange);
-  const Tracer tracer(obstacles, labels, visible_from_m, 0.5, 0.5,
+  const Tracer tracer(obstacles, labels, visible_from_m, 0.5, 0.5, resolution_m,
                       config);  // every pixel from its centre
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out.pixels.size(), 256),
                     [&](const tbb::blocked_range<std::size_t>& block) {
@@ -227,6 +233,49 @@ MapDescriptors compute_map_descriptors(const cv::Mat& obstacles, const cv::Mat& 
                       }
                     });
   return out;
+}
+
+// --- The descriptor cache's key -----------------------------------------------------------
+namespace {
+
+struct KeyHash {
+  std::uint64_t h = 0xCBF29CE484222325ull;
+  void add(const void* data, std::size_t n) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (std::size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 0x100000001B3ull;
+  }
+  template <typename T>
+  void value(const T& v) {
+    static_assert(std::is_arithmetic_v<T>, "hash plain numbers only (no padding bytes)");
+    add(&v, sizeof v);
+  }
+  void mat(const cv::Mat& m) {
+    if (m.empty()) return add("empty", 5);
+    const cv::Mat c = m.isContinuous() ? m : m.clone();
+    const int dims[3] = {c.rows, c.cols, c.type()};
+    add(dims, sizeof dims);
+    add(c.data, c.total() * c.elemSize());
+  }
+};
+
+}  // namespace
+
+std::uint64_t map_descriptors_key(const cv::Mat& obstacles, const cv::Mat& labels,
+                                  const cv::Mat& traversable, double resolution_m,
+                                  const DescriptorConfig& config, const cv::Mat& visible_from_m) {
+  static_assert(ugvreg::field_count<DescriptorConfig>() == 3,
+                "DescriptorConfig changed: hash every field below, then update this count");
+  KeyHash h;
+  h.add("UGVDESC4", 8);  // the key's own version: change it when what is hashed changes
+  h.mat(obstacles);
+  h.mat(labels);
+  h.mat(traversable);
+  h.mat(visible_from_m);
+  h.value(resolution_m);
+  h.value(config.num_lines);
+  h.value(config.max_range_m);
+  h.value(config.range_quantum_m);
+  return h.h;
 }
 
 // --- The map descriptors' file (the localizer's cache) -----------------------------------

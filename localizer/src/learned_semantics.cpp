@@ -2,6 +2,9 @@
 
 #include <cmath>
 #include <opencv2/imgproc.hpp>
+#include <stdexcept>
+
+#include "ugvreg/check.hpp"
 
 namespace localizer {
 namespace fs = std::filesystem;
@@ -63,7 +66,7 @@ void resolve_ground_shadows(const cv::Mat& segmented, const cv::Mat& ground, cv:
 
 }  // namespace
 
-cv::Mat refine_aerial_labels(const cv::Mat& segmented, const cv::Mat& ground, double halo_px) {
+cv::Mat resolve_aerial_shadows(const cv::Mat& segmented, const cv::Mat& ground) {
   CV_Assert(segmented.type() == CV_8U && ground.type() == CV_8U &&
             segmented.size() == ground.size());
   cv::Mat labels = segmenter_to_match(segmented);
@@ -73,7 +76,11 @@ cv::Mat refine_aerial_labels(const cv::Mat& segmented, const cv::Mat& ground, do
       if (segmented.at<std::uint8_t>(r, c) == kShadowLabel && ground.at<std::uint8_t>(r, c) == 0)
         labels.at<std::uint8_t>(r, c) = kBuildingClass;
   resolve_ground_shadows(segmented, ground, labels);
-  return correct_aerial_labels(labels, ground, halo_px);
+  return labels;
+}
+
+cv::Mat refine_aerial_labels(const cv::Mat& segmented, const cv::Mat& ground, double halo_px) {
+  return correct_aerial_labels(resolve_aerial_shadows(segmented, ground), ground, halo_px);
 }
 
 namespace {
@@ -107,25 +114,20 @@ std::vector<std::uint8_t> project_labels(const Calibration& calibration, const P
   return labels;
 }
 
-LearnedSemantics::LearnedSemantics(SegmenterModel aerial, SegmenterModel ground,
-                                   LearnedSemanticsConfig config)
-    : aerial_(std::move(aerial)), ground_(std::move(ground)), config_(config) {
-  if (aerial_.domain() != SegmentationDomain::kAerial ||
-      ground_.domain() != SegmentationDomain::kGround)
-    throw std::invalid_argument(
-        "LearnedSemantics: needs an aerial and a ground model, in that order");
+LearnedSemantics::LearnedSemantics(SegmenterModel aerial, SegmenterModel ground)
+    : aerial_(std::move(aerial)), ground_(std::move(ground)) {
+  UGVREG_EXPECTS(aerial_.domain() == SegmentationDomain::kAerial &&
+                     ground_.domain() == SegmentationDomain::kGround,
+                 "LearnedSemantics needs an aerial and a ground model, in that order");
 }
 
-std::unique_ptr<LearnedSemantics> LearnedSemantics::load(const fs::path& model_dir,
-                                                         LearnedSemanticsConfig config) {
+std::unique_ptr<LearnedSemantics> LearnedSemantics::load(const fs::path& model_dir) {
   return std::make_unique<LearnedSemantics>(SegmenterModel::load(model_dir / "aerial.yml"),
-                                            SegmenterModel::load(model_dir / "ground.yml"), config);
+                                            SegmenterModel::load(model_dir / "ground.yml"));
 }
 
-cv::Mat LearnedSemantics::aerial_labels(const AerialMap& map) const {
-  const cv::Mat segmented = aerial_.segment(map.orthophoto);
-  return refine_aerial_labels(segmented, dem_ground_region(map.dem_m, config_.dem_ground),
-                              config_.halo_px);
+cv::Mat LearnedSemantics::aerial_labels(const AerialMap& map, const cv::Mat& ground) const {
+  return resolve_aerial_shadows(aerial_.segment(map.orthophoto), ground);
 }
 
 cv::Mat LearnedSemantics::image_labels(const cv::Mat& image) const {
@@ -134,14 +136,13 @@ cv::Mat LearnedSemantics::image_labels(const cv::Mat& image) const {
 
 FrameLabels LearnedSemantics::frame_labels(const SensorFrame& frame, const Calibration& calibration,
                                            const std::vector<int>& wanted) const {
-  if (!frame.scan)
-    throw std::invalid_argument("LearnedSemantics::frame_labels: the frame has no scan");
+  UGVREG_EXPECTS(frame.scan.has_value(), "LearnedSemantics: the frame has no scan");
   FrameLabels out;
   out.points.assign(wanted.size(), kUnknownClass);
   if (frame.image.empty()) return out;
   if (calibration.camera && (frame.image.cols != calibration.camera->width_px ||
                              frame.image.rows != calibration.camera->height_px))
-    throw std::invalid_argument(
+    throw ugvreg::ConfigError(
         "LearnedSemantics::frame_labels: the image's size differs from the calibration's camera");
   // The pixels to label: where the wanted points land, then the bottom quarter
   // (surface_from_labels).

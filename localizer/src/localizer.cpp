@@ -1,6 +1,8 @@
 #include "localizer/localizer.hpp"
 
-#include <stdexcept>
+#include <string>
+
+#include "ugvreg/check.hpp"
 
 namespace localizer {
 
@@ -14,9 +16,9 @@ Localizer::Localizer(const AerialMap& map, const Calibration& calibration,
       tracker_(make_tracker(*map_, config, seed)) {}
 
 FrameResult Localizer::process(const SensorFrame& frame, bool score_everywhere) {
-  if (!slam_.empty() && !(frame.t_s > last_.t_s))
-    throw std::invalid_argument("Localizer::process: frame " + std::to_string(frame.index) +
-                                " is not after the previous one");
+  UGVREG_EXPECTS(
+      slam_.empty() || frame.t_s > last_.t_s,
+      "Localizer: frame " + std::to_string(frame.index) + " is not after the previous one");
   last_ = observe_frame(*map_, calibration_, frame, config_, semantics_,
                         score_everywhere ? nullptr : tracker_->wanted_pixels());
   slam_.push_back(frame.slam);

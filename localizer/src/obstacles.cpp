@@ -10,6 +10,7 @@
 #include <unordered_map>
 
 #include "localizer/delaunay.hpp"
+#include "ugvreg/check.hpp"
 
 namespace localizer {
 namespace {
@@ -75,9 +76,37 @@ void extend_to_step_foot(const cv::Mat& dem, double band_px, cv::Mat& ground) {
 
 }  // namespace
 
+bool DemGroundConfig::IsValid(std::string* why) const {
+  auto fail = [why](const char* msg) {
+    if (why != nullptr) *why = msg;
+    return false;
+  };
+  if (!(edge_step_m > 0.0) || !std::isfinite(edge_step_m)) return fail("edge_step_m must be > 0");
+  if (!(grow_step_m > 0.0) || !std::isfinite(grow_step_m)) return fail("grow_step_m must be > 0");
+  if (min_region_px < 0) return fail("min_region_px must be >= 0");
+  if (!(edge_band_px >= 0.0 && edge_band_px <= 1000.0))
+    return fail("edge_band_px must be in [0, 1000]");
+  return true;
+}
+
+bool ScanObstacleConfig::IsValid(std::string* why) const {
+  auto fail = [why](const char* msg) {
+    if (why != nullptr) *why = msg;
+    return false;
+  };
+  if (!(cell_m > 0.0) || !std::isfinite(cell_m)) return fail("cell_m must be > 0");
+  if (!(step_m > 0.0) || !std::isfinite(step_m)) return fail("step_m must be > 0");
+  if (!(max_range_m > 0.0) || !std::isfinite(max_range_m)) return fail("max_range_m must be > 0");
+  if (!(max_range_m / cell_m < 0.5 * kMaxLatticeCoordinate))
+    return fail("max_range_m / cell_m must be below 2^22");
+  if (!(min_range_m >= 0.0 && min_range_m < max_range_m))
+    return fail("min_range_m must be in [0, max_range_m)");
+  return true;
+}
+
 cv::Mat dem_ground_region(const cv::Mat& dem_m, const DemGroundConfig& config) {
-  if (dem_m.empty() || dem_m.type() != CV_32F)
-    throw std::invalid_argument("dem_ground_region needs a CV_32F DEM");
+  ugvreg::validate(config, "dem_ground_region: DemGroundConfig");
+  UGVREG_EXPECTS(!dem_m.empty() && dem_m.type() == CV_32F, "needs a CV_32F DEM");
   // Seed: the pixel farthest from any edge (largest open area, almost surely ground).
   const cv::Mat edges = edge_map(dem_m, config.edge_step_m);
   cv::Mat distance;
@@ -107,9 +136,9 @@ cv::Mat dem_ground_region(const cv::Mat& dem_m, const DemGroundConfig& config) {
 
 std::vector<int> scan_obstacles(const std::vector<Eigen::Vector3f>& points_lidar,
                                 const ScanObstacleConfig& config) {
-  if (!(config.cell_m > 0.0) || !(config.max_range_m / config.cell_m < 0.5 * kMaxLatticeCoordinate))
-    throw std::invalid_argument(
-        "scan_obstacles: cell_m must be > 0 and max_range_m / cell_m below 2^22");
+  UGVREG_EXPECTS(
+      config.cell_m > 0.0 && config.max_range_m / config.cell_m < 0.5 * kMaxLatticeCoordinate,
+      "cell_m must be > 0 and max_range_m / cell_m below 2^22");
   // 1. Round xy to the cell size; keep the highest point per cell. Cells are found through a
   //    dense index over the square of side 2 max_range_m (a hash where that would be large).
   const double r2_max = config.max_range_m * config.max_range_m,
@@ -176,8 +205,8 @@ ScanGrid rasterize_scan(const std::vector<Eigen::Vector3f>& points_lidar,
   grid.lowest_z_m = cv::Mat(size, size, CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
   grid.center_px = cv::Point2d(half_size_px + 0.5, half_size_px + 0.5);
   const bool with_labels = !point_labels.empty();
-  if (with_labels && point_labels.size() != obstacle_indices.size())
-    throw std::invalid_argument("rasterize_scan: one label per obstacle point");
+  UGVREG_EXPECTS(!with_labels || point_labels.size() == obstacle_indices.size(),
+                 "one label per obstacle point");
   std::unordered_map<int, std::array<int, 16>> votes;  // per cell: counts of labels < 16
   for (std::size_t k = 0; k < obstacle_indices.size(); ++k) {
     const Eigen::Vector3f& p = points_lidar[static_cast<std::size_t>(obstacle_indices[k])];

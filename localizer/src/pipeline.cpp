@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cmath>
 
+#include "ugvreg/check.hpp"
+
 namespace localizer {
 namespace fs = std::filesystem;
 
@@ -15,20 +17,28 @@ bool LocalizerConfig::IsValid(std::string* why) const {
     return false;
   };
   std::string sub;
+  if (method != Method::kRange && method != Method::kRangeSemantic)
+    return fail("method must be range or range-semantic");
+  if (tracker != TrackerKind::kGrid && tracker != TrackerKind::kPaper)
+    return fail("tracker must be grid or paper");
   if (!descriptor.IsValid(&sub)) return fail("descriptor: " + sub);
   if (!score.IsValid(&sub)) return fail("score: " + sub);
+  if (!score.fits_quantum(descriptor.range_quantum_m))
+    return fail(
+        "range_threshold_m and passed_threshold_m must round to 1..255 units of "
+        "range_quantum_m");
+  if (!canopy.IsValid(&sub)) return fail("canopy: " + sub);
+  if (!dem_ground.IsValid(&sub)) return fail("dem_ground: " + sub);
+  if (!scan_obstacles.IsValid(&sub)) return fail("scan_obstacles: " + sub);
+  if (!(label_halo_px >= 0.0 && label_halo_px <= 1000.0))
+    return fail("label_halo_px must be in [0, 1000]");
+  if (!ransac.IsValid(&sub)) return fail("ransac: " + sub);
+  if (min_frames_for_prior < 2) return fail("min_frames_for_prior must be >= 2");
+  if (min_frames_for_prior > 100000) return fail("min_frames_for_prior must be <= 100000");
   if (!particle_filter.IsValid(&sub)) return fail("particle_filter: " + sub);
   if (!grid.IsValid(&sub)) return fail(sub);
-  if (!canopy.IsValid(&sub)) return fail("canopy: " + sub);
-  if (score.range_quantum_m != descriptor.range_quantum_m)
-    return fail("score and descriptor range quanta differ");
-  if (min_frames_for_prior < 2) return fail("min_frames_for_prior must be >= 2");
-  if (!(relocalize_sigmas > 0.0)) return fail("relocalize_sigmas must be > 0");
-  if (min_frames_for_prior > 100000) return fail("min_frames_for_prior must be <= 100000");
-  if (!(ransac.iterations > 0 && ransac.iterations <= 1000000 && ransac.inlier_threshold_m > 0.0 &&
-        ransac.min_inliers >= 2 && ransac.min_inliers <= 100000))
-    return fail(
-        "ransac: iterations in [1, 1000000], inlier_threshold_m > 0, min_inliers in [2, 100000]");
+  if (!(relocalize_sigmas > 0.0) || !std::isfinite(relocalize_sigmas))
+    return fail("relocalize_sigmas must be > 0");
   return true;
 }
 
@@ -39,59 +49,36 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-// --- Map descriptors, cached next to the map ----------------------------------------------
-std::uint64_t fnv1a(std::uint64_t h, const void* data, std::size_t n) {
-  const auto* p = static_cast<const unsigned char*>(data);
-  for (std::size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 0x100000001B3ull;
-  return h;
-}
-std::uint64_t hash_mat(std::uint64_t h, const cv::Mat& m) {
-  if (m.empty()) return fnv1a(h, "empty", 5);
-  const cv::Mat c = m.isContinuous() ? m : m.clone();
-  const int dims[3] = {c.rows, c.cols, c.type()};
-  h = fnv1a(h, dims, sizeof dims);
-  return fnv1a(h, c.data, c.total() * c.elemSize());
-}
-template <typename T>
-std::uint64_t hash_value(std::uint64_t h, const T& v) {
-  return fnv1a(h, &v, sizeof v);
-}
-
 }  // namespace
 
 MapModel build_map_model(const AerialMap& aerial, const Calibration& calibration,
                          const LocalizerConfig& config, const SemanticSource* semantics) {
-  std::string why;
-  if (!config.IsValid(&why)) throw std::invalid_argument("localizer config: " + why);
-  if (config.method == Method::kRangeSemantic && semantics == nullptr)
-    throw std::invalid_argument("the range-semantic method needs a semantic source");
+  ugvreg::validate(config, "localizer config");
+  UGVREG_EXPECTS(config.method != Method::kRangeSemantic || semantics != nullptr,
+                 "the range-semantic method needs a semantic source");
   const auto t0 = Clock::now();
-  DescriptorConfig dcfg = config.descriptor;
-  dcfg.resolution_m = aerial.grid.resolution_m;
+  const DescriptorConfig& dcfg = config.descriptor;
+  const double resolution_m = aerial.grid.resolution_m;
   MapModel m;
   m.grid = aerial.grid;
   m.ground = dem_ground_region(aerial.dem_m, config.dem_ground);
   cv::Mat visible_from;
   if (config.method == Method::kRangeSemantic) {
-    m.labels = correct_aerial_labels(semantics->aerial_labels(aerial), m.ground);
+    m.labels = correct_aerial_labels(semantics->aerial_labels(aerial, m.ground), m.ground,
+                                     config.label_halo_px);
     visible_from = canopy_visible_from_m(aerial.dem_m, m.ground, m.labels,
                                          calibration.T_base_lidar.translation().z(), config.canopy);
   }
   const cv::Mat obstacles = 255 - m.ground;
 
-  // The key hashes what compute_map_descriptors reads, not the settings that made it: the
-  // ground region (whatever DEM and dem_ground settings produced it), the labels, the
-  // visibility grid and the descriptor settings.
-  std::uint64_t key = fnv1a(0xCBF29CE484222325ull, "UGVDESC2", 8);
-  key = hash_mat(key, m.ground);
-  key = hash_mat(key, m.labels);
-  key = hash_mat(key, visible_from);
-  key = hash_value(key, dcfg.num_lines);
-  key = hash_value(key, dcfg.max_range_m);
-  key = hash_value(key, dcfg.resolution_m);
-  key = hash_value(key, dcfg.range_quantum_m);
+  // The key hashes what compute_map_descriptors reads (its very arguments), not the settings
+  // that made them: whatever DEM, dem_ground, semantic source, halo and canopy settings gave
+  // the ground region, labels and visibility grid, equal inputs give equal descriptors.
+  m.descriptor_key =
+      map_descriptors_key(obstacles, m.labels, m.ground, resolution_m, dcfg, visible_from);
   char name[64];
-  std::snprintf(name, sizeof name, "descriptors-%016llx.bin", static_cast<unsigned long long>(key));
+  std::snprintf(name, sizeof name, "descriptors-%016llx.bin",
+                static_cast<unsigned long long>(m.descriptor_key));
   const bool use_cache = !config.descriptor_cache_dir.empty();
   const fs::path cache = config.descriptor_cache_dir / name;
 
@@ -113,10 +100,11 @@ MapModel build_map_model(const AerialMap& aerial, const Calibration& calibration
   if (cached && (cached->pixels != pixels || cached->num_lines != dcfg.num_lines ||
                  cached->passed.empty() != visible_from.empty()))
     cached.reset();
+  if (cached) cached->range_quantum_m = dcfg.range_quantum_m;  // in the key, not in the file
   m.descriptors_from_cache = cached.has_value();
-  m.descriptors = cached
-                      ? std::move(*cached)
-                      : compute_map_descriptors(obstacles, m.labels, m.ground, dcfg, visible_from);
+  m.descriptors = cached ? std::move(*cached)
+                         : compute_map_descriptors(obstacles, m.labels, m.ground, resolution_m,
+                                                   dcfg, visible_from);
   // Best effort: a read-only cache folder simply caches nothing.
   if (!cached && use_cache) write_map_descriptors(cache, m.descriptors);
 
@@ -155,8 +143,9 @@ struct UgvObservation {
 };
 
 UgvObservation describe_scan(const SensorFrame& frame, const Calibration& calibration,
-                             const LocalizerConfig& config, const DescriptorConfig& dcfg,
+                             const LocalizerConfig& config, double resolution_m,
                              const SemanticSource* semantics, std::optional<Surface>* surface) {
+  const DescriptorConfig& dcfg = config.descriptor;
   const PointCloud& cloud = *frame.scan;
   const std::vector<int> obstacles = scan_obstacles(cloud.points, config.scan_obstacles);
   std::vector<std::uint8_t> obstacle_labels;
@@ -168,12 +157,13 @@ UgvObservation describe_scan(const SensorFrame& frame, const Calibration& calibr
     for (std::uint8_t l : labels.points) obstacle_labels.push_back(correct_label(l, true));
     *surface = labels.surface;
   }
-  const int half = static_cast<int>(std::ceil(dcfg.max_range_m / dcfg.resolution_m)) + 2;
-  ScanGrid grid = rasterize_scan(cloud.points, obstacles, obstacle_labels, dcfg.resolution_m, half);
+  const int half = static_cast<int>(std::ceil(dcfg.max_range_m / resolution_m)) + 2;
+  ScanGrid grid = rasterize_scan(cloud.points, obstacles, obstacle_labels, resolution_m, half);
   if (config.method == Method::kRangeSemantic)
     label_crowns(grid, calibration.T_base_lidar.translation().z(), config.canopy);
   UgvObservation obs;
-  obs.descriptor = compute_descriptor(grid.obstacles, grid.labels, grid.center_px, dcfg);
+  obs.descriptor =
+      compute_descriptor(grid.obstacles, grid.labels, grid.center_px, resolution_m, dcfg);
   obs.obstacle_points = static_cast<int>(obstacles.size());
   for (int i = 0; i < obs.descriptor.num_lines; ++i)
     obs.valid_labels += obs.descriptor.label[static_cast<std::size_t>(i)] != kInvalidLabel;
@@ -202,12 +192,11 @@ FrameObservation observe_frame(const MapModel& map, const Calibration& calibrati
   f.t_s = frame.t_s;
   f.has_scan = frame.scan.has_value();
   if (!f.has_scan) return f;
-  DescriptorConfig dcfg = config.descriptor;
-  dcfg.resolution_m = map.grid.resolution_m;
   ScoreConfig scfg = config.score;
   scfg.use_semantics = config.method == Method::kRangeSemantic;
   std::optional<Surface> surface;
-  const UgvObservation ugv = describe_scan(frame, calibration, config, dcfg, semantics, &surface);
+  const UgvObservation ugv =
+      describe_scan(frame, calibration, config, map.grid.resolution_m, semantics, &surface);
   f.obstacle_points = ugv.obstacle_points;
   f.valid_labels = ugv.valid_labels;
   const auto t_score = Clock::now();
@@ -227,7 +216,7 @@ FrameObservation observe_frame(const MapModel& map, const Calibration& calibrati
   const cv::Point best_px = map.descriptors.pixels[f.best];
   f.prediction_map = map.grid.pixel_to_map({best_px.x + 0.5, best_px.y + 0.5});
   f.best_score = f.scores[f.best];
-  f.heading_rad = scores[f.best].shift * 2.0 * M_PI / dcfg.num_lines;
+  f.heading_rad = scores[f.best].shift * 2.0 * M_PI / config.descriptor.num_lines;
   f.seconds_frame = seconds_since(t_frame);
   return f;
 }
@@ -395,8 +384,7 @@ const char* status_name(TrackStatus s) {
 
 std::unique_ptr<Tracker> make_tracker(const MapModel& map, const LocalizerConfig& config,
                                       std::uint64_t seed) {
-  std::string why;
-  if (!config.IsValid(&why)) throw std::invalid_argument("localizer config: " + why);
+  ugvreg::validate(config, "localizer config");
   if (config.tracker == TrackerKind::kPaper)
     return std::make_unique<PaperTracker>(map, config, seed);
   return make_grid_tracker(map, config);
@@ -405,8 +393,7 @@ std::unique_ptr<Tracker> make_tracker(const MapModel& map, const LocalizerConfig
 LocalizationResult track(const Observations& obs, const std::vector<StampedPose>& slam,
                          const LocalizerConfig& config, std::uint64_t seed) {
   const auto t_start = Clock::now();
-  if (slam.size() != obs.frames.size())
-    throw std::invalid_argument("track: one SLAM pose per frame");
+  UGVREG_EXPECTS(slam.size() == obs.frames.size(), "one SLAM pose per frame");
   LocalizationResult result;
   const std::unique_ptr<Tracker> tracker = make_tracker(obs.map, config, seed);
   for (std::size_t k = 0; k < obs.frames.size(); ++k) {

@@ -21,6 +21,8 @@
 #include <memory>
 #include <stdexcept>
 
+#include "ugvreg/check.hpp"
+
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
 #define UGVREG_HAVE_X86 1
@@ -28,29 +30,39 @@
 
 namespace localizer {
 
+const char* semantic_weighting_name(SemanticWeighting w) {
+  return w == SemanticWeighting::kPaper ? "paper" : "fixed";
+}
+
 bool ScoreConfig::IsValid(std::string* why) const {
   auto fail = [why](const char* msg) {
     if (why != nullptr) *why = msg;
     return false;
   };
-  if (!(range_quantum_m > 0.0) || !std::isfinite(range_quantum_m))
-    return fail("range_quantum_m must be > 0");
   if (!(range_threshold_m > 0.0) || !std::isfinite(range_threshold_m))
     return fail("range_threshold_m must be > 0");
-  const double q = std::round(range_threshold_m / range_quantum_m);
-  if (q < 1.0 || q > 255.0) return fail("range_threshold_m / range_quantum_m must round to 1..255");
-  const double qp = std::round(passed_threshold_m / range_quantum_m);
-  if (!std::isfinite(passed_threshold_m) || qp < 1.0 || qp > 255.0)
-    return fail("passed_threshold_m / range_quantum_m must round to 1..255");
-  if (!(semantic_weight >= 0.0 && semantic_weight <= 60.0))
-    return fail("semantic_weight must be in [0, 60]");
+  if (!(passed_threshold_m > 0.0) || !std::isfinite(passed_threshold_m))
+    return fail("passed_threshold_m must be > 0");
+  if (semantic_weighting != SemanticWeighting::kFixed &&
+      semantic_weighting != SemanticWeighting::kPaper)
+    return fail("semantic_weighting must be fixed or paper");
+  if (semantic_weighting == SemanticWeighting::kFixed &&
+      !(semantic_weight > 0.0 && semantic_weight <= 60.0))
+    return fail(
+        "semantic_weight must be in (0, 60] (the paper's N / v is semantic_weighting: paper)");
   return true;
 }
 
-int ScoreConfig::threshold_q() const {
+bool ScoreConfig::fits_quantum(double range_quantum_m) const {
+  const double q = std::round(range_threshold_m / range_quantum_m);
+  const double qp = std::round(passed_threshold_m / range_quantum_m);
+  return q >= 1.0 && q <= 255.0 && qp >= 1.0 && qp <= 255.0;
+}
+
+int ScoreConfig::threshold_q(double range_quantum_m) const {
   return static_cast<int>(std::round(range_threshold_m / range_quantum_m));
 }
-int ScoreConfig::passed_threshold_q() const {
+int ScoreConfig::passed_threshold_q(double range_quantum_m) const {
   return static_cast<int>(std::round(passed_threshold_m / range_quantum_m));
 }
 
@@ -95,10 +107,9 @@ Weights make_weights(const Descriptor& ugv, const ScoreConfig& config) {
   for (int i = 0; i < w.n; ++i) w.v += ugv.label[i] != kInvalidLabel ? 1 : 0;
   w.sem = config.use_semantics && w.v > 0;
   if (w.sem) {
-    w.a = config.semantic_weight > 0.0 ? 16 : w.v;
-    w.b = config.semantic_weight > 0.0
-              ? static_cast<int>(std::lround(16.0 * config.semantic_weight))
-              : w.n;
+    const bool fixed = config.semantic_weighting == SemanticWeighting::kFixed;
+    w.a = fixed ? 16 : w.v;
+    w.b = fixed ? static_cast<int>(std::lround(16.0 * config.semantic_weight)) : w.n;
     w.gamma = static_cast<double>(w.b) / w.a;
   }
   return w;
@@ -106,12 +117,16 @@ Weights make_weights(const Descriptor& ugv, const ScoreConfig& config) {
 
 void check_inputs(const MapDescriptors& map, const Descriptor& ugv, const ScoreConfig& config,
                   const char* where) {
-  std::string why;
-  if (!config.IsValid(&why))
-    throw std::runtime_error(std::string(where) + ": invalid ScoreConfig: " + why);
   if (ugv.num_lines < 1 || ugv.num_lines > kDescriptorStride || ugv.num_lines != map.num_lines)
-    throw std::runtime_error(std::string(where) +
-                             ": UGV and map descriptors need the same num_lines in 1..64");
+    throw ugvreg::ConfigError(std::string(where) +
+                              ": UGV and map descriptors need the same num_lines in 1..64");
+  if (!(ugv.range_quantum_m == map.range_quantum_m) || !(map.range_quantum_m > 0.0))
+    throw ugvreg::ConfigError(std::string(where) +
+                              ": UGV and map descriptors need the same range quantum (> 0)");
+  if (!config.fits_quantum(map.range_quantum_m))
+    throw ugvreg::ConfigError(std::string(where) +
+                              ": range_threshold_m and passed_threshold_m must round to 1..255 "
+                              "units of the descriptors' range quantum");
   const std::size_t bytes = map.pixels.size() * kDescriptorStride;
   if (map.range.size() != bytes || map.label.size() != bytes ||
       (!map.passed.empty() && map.passed.size() != bytes))
@@ -140,7 +155,7 @@ std::unique_ptr<Frame> make_frame(const Descriptor& ugv, const ScoreConfig& conf
                                   bool with_passed) {
   auto f = std::make_unique<Frame>();
   f->w = make_weights(ugv, config);
-  const int n = f->w.n, th = config.threshold_q();
+  const int n = f->w.n, th = config.threshold_q(ugv.range_quantum_m);
   f->range_table.assign(256 * kRow, 0);
   for (int a = 0; a < 256; ++a) {
     for (int x = 0; x < n + kDescriptorStride - 1; ++x) {
@@ -151,7 +166,7 @@ std::unique_ptr<Frame> make_frame(const Descriptor& ugv, const ScoreConfig& conf
       f->range_any[a] |= range_match(static_cast<std::uint8_t>(a), ugv.range[i], th) ? 1 : 0;
   }
   if (with_passed) {  // a passed range is a valid range (kInvalidRange there means "none")
-    const int pth = config.passed_threshold_q();
+    const int pth = config.passed_threshold_q(ugv.range_quantum_m);
     f->passed_table.assign(256 * kRow, 0);
     for (int a = 0; a < kInvalidRange; ++a) {
       for (int x = 0; x < n + kDescriptorStride - 1; ++x)
@@ -475,7 +490,8 @@ std::vector<PixelScore> score_reference(const MapDescriptors& map, const Descrip
                                         const ScoreConfig& config) {
   check_inputs(map, ugv, config, "score_reference");
   const Weights w = make_weights(ugv, config);
-  const int n = w.n, th = config.threshold_q(), pth = config.passed_threshold_q();
+  const int n = w.n, th = config.threshold_q(ugv.range_quantum_m),
+            pth = config.passed_threshold_q(ugv.range_quantum_m);
   std::vector<PixelScore> out(map.size());
   for (std::size_t p = 0; p < map.size(); ++p) {
     const std::uint8_t* range = map.range_of(p);

@@ -12,6 +12,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "ugvreg/check.hpp"
+
 namespace localizer {
 namespace fs = std::filesystem;
 
@@ -114,8 +116,7 @@ cv::Mat canopy_visible_from_m(const cv::Mat& dem_m, const cv::Mat& ground,
                               const CanopyConfig& config) {
   CV_Assert(dem_m.type() == CV_32F && ground.type() == CV_8U && match_labels.type() == CV_8U &&
             dem_m.size() == ground.size() && dem_m.size() == match_labels.size());
-  std::string why;
-  if (!config.IsValid(&why)) throw std::invalid_argument("CanopyConfig: " + why);
+  ugvreg::validate(config, "canopy_visible_from_m: CanopyConfig");
   cv::Mat visible_from(dem_m.size(), CV_32F, cv::Scalar(0.0f));
   const double reach_m = (config.crown_base_m - lidar_height_m) /
                          std::tan(config.lidar_max_elevation_deg * M_PI / 180.0);
@@ -142,8 +143,6 @@ cv::Mat canopy_visible_from_m(const cv::Mat& dem_m, const cv::Mat& ground,
 }
 
 void label_crowns(ScanGrid& grid, double lidar_height_m, const CanopyConfig& config) {
-  std::string why;
-  if (!config.IsValid(&why)) throw std::invalid_argument("CanopyConfig: " + why);
   if (grid.labels.empty() || config.crown_base_m <= lidar_height_m) return;
   CV_Assert(grid.lowest_z_m.type() == CV_32F && grid.lowest_z_m.size() == grid.labels.size());
   const auto above = static_cast<float>(config.crown_base_m - lidar_height_m);
@@ -194,7 +193,7 @@ cv::Mat to_match_classes(const cv::Mat& dataset_labels) {
 
 }  // namespace
 
-cv::Mat OracleSemantics::aerial_labels(const AerialMap& map) const {
+cv::Mat OracleSemantics::aerial_labels(const AerialMap& map, const cv::Mat& /*ground*/) const {
   const fs::path file = dir_ / "truth" / "aerial" / "labels.png";
   const cv::Mat labels = read_image(file, cv::IMREAD_GRAYSCALE);
   if (labels.cols != map.grid.width_px || labels.rows != map.grid.height_px)
@@ -230,8 +229,7 @@ std::vector<std::uint8_t> kitti_to_dataset_class(const fs::path& file) {
 
 FrameLabels OracleSemantics::frame_labels(const SensorFrame& frame, const Calibration& calibration,
                                           const std::vector<int>& wanted) const {
-  if (!frame.scan)
-    throw std::invalid_argument("OracleSemantics::frame_labels: the frame has no scan");
+  UGVREG_EXPECTS(frame.scan.has_value(), "OracleSemantics: the frame has no scan");
   const PointCloud& cloud = *frame.scan;
   const fs::path file = dir_ / "truth" / "labels" / (frame.name + ".label");
   std::ifstream in(file, std::ios::binary);

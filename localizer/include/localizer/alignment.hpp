@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <optional>
+#include <string>
 #include <vector>
 
 namespace localizer {
@@ -34,6 +35,7 @@ struct RansacConfig {
   double min_sample_separation_m =
       5.0;                        // both points of a sample at least this far apart (src units)
   double residual_floor_m = 1.0;  // added as variance to the residual covariance (dst units)
+  bool IsValid(std::string* why) const;
 };
 
 struct RansacResult {
@@ -44,7 +46,9 @@ struct RansacResult {
       Eigen::Matrix2d::Identity();  // of inlier residuals + floor^2 I
 };
 
-// Deterministic for a seed. Throws std::runtime_error if src and dst differ in size.
+// Deterministic for a seed. Throws std::runtime_error if src and dst differ in size. Called per
+// frame, it does not run config.IsValid() (LocalizerConfig::IsValid does, once); it only refuses
+// a config it cannot run (negative iterations, a threshold or floor that is not positive).
 RansacResult ransac_align(const std::vector<Eigen::Vector2d>& src,
                           const std::vector<Eigen::Vector2d>& dst, const RansacConfig& config,
                           std::uint64_t seed);

@@ -18,11 +18,14 @@
 
 namespace localizer {
 
+// The descriptor settings. The grid's metres per cell are not a setting: they belong to the
+// grid being described (the map's MapGrid::resolution_m, the scan grid rasterised at the same),
+// and are passed with it. A new field must also be hashed by map_descriptors_key (descriptor.cpp
+// counts the fields and fails to compile until it is).
 struct DescriptorConfig {
   int num_lines = 60;            // N, 1..kDescriptorStride
   double max_range_m = 40.0;     // march stops here: no obstacle -> kInvalidRange
-  double resolution_m = 0.34;    // grid metres per cell
-  double range_quantum_m = 0.2;  // one uint8 range unit
+  double range_quantum_m = 0.2;  // one uint8 range unit (the scorer reads it from the descriptors)
   bool IsValid(std::string* why) const;
 };
 
@@ -44,6 +47,7 @@ struct Descriptor {
   std::array<std::uint8_t, kDescriptorStride> label{};
   std::array<std::uint8_t, kDescriptorStride> passed{};
   int num_lines = 0;
+  double range_quantum_m = DescriptorConfig{}.range_quantum_m;  // metres per range unit
 };
 
 // obstacles: CV_8U, non-zero = obstacle. labels: CV_8U class per cell (kInvalidLabel where
@@ -52,10 +56,13 @@ struct Descriptor {
 // obstacle cell only stops a line that enters it at least this far (metres, rounded up to the
 // range quantum) from the centre; closer, the line passes through it. It models what a sensor
 // cannot see from near, such as a tree crown above a LiDAR's field of view.
-// Throws std::runtime_error on an invalid config, wrong types/sizes, a negative or non-finite
-// visibility distance, or a bad centre.
+// resolution_m: the grid's metres per cell, > 0 and at least max_range_m / 10000.
+// Throws ugvreg::ConfigError on an invalid config or resolution (callers that took the config
+// from a user validate it first: LocalizerConfig::IsValid), std::runtime_error on wrong
+// types/sizes, a negative or non-finite visibility distance, or a bad centre.
 Descriptor compute_descriptor(const cv::Mat& obstacles, const cv::Mat& labels,
-                              cv::Point2d center_px, const DescriptorConfig& config,
+                              cv::Point2d center_px, double resolution_m,
+                              const DescriptorConfig& config,
                               const cv::Mat& visible_from_m = cv::Mat());
 
 // Descriptors of all pixels where `traversable` is non-zero, in row-major order; each pixel is
@@ -71,6 +78,7 @@ struct MapDescriptors {
   std::vector<cv::Point> pixels;  // (x = column, y = row)
   std::vector<std::uint8_t> range, label, passed;
   int num_lines = 0;
+  double range_quantum_m = DescriptorConfig{}.range_quantum_m;  // metres per range unit
   std::size_t size() const { return pixels.size(); }
   const std::uint8_t* range_of(std::size_t p) const { return range.data() + p * kDescriptorStride; }
   const std::uint8_t* label_of(std::size_t p) const { return label.data() + p * kDescriptorStride; }
@@ -81,8 +89,17 @@ struct MapDescriptors {
 
 // Parallel over pixels (TBB); the output does not depend on the thread count.
 MapDescriptors compute_map_descriptors(const cv::Mat& obstacles, const cv::Mat& labels,
-                                       const cv::Mat& traversable, const DescriptorConfig& config,
+                                       const cv::Mat& traversable, double resolution_m,
+                                       const DescriptorConfig& config,
                                        const cv::Mat& visible_from_m = cv::Mat());
+
+// The descriptor cache's key: a hash (FNV-1a, 64 bits) of every input of
+// compute_map_descriptors, with the same arguments: the grids' sizes, types and pixels, the
+// resolution and every DescriptorConfig field. Equal keys: the same descriptors.
+std::uint64_t map_descriptors_key(const cv::Mat& obstacles, const cv::Mat& labels,
+                                  const cv::Mat& traversable, double resolution_m,
+                                  const DescriptorConfig& config,
+                                  const cv::Mat& visible_from_m = cv::Mat());
 
 // The map descriptors as a file (the localizer's descriptor cache): a magic, the sizes, the
 // arrays as they are in memory (this machine's byte order) and a checksum. read returns nullopt
@@ -90,6 +107,8 @@ MapDescriptors compute_map_descriptors(const cv::Mat& obstacles, const cv::Mat& 
 // file's size are rejected before anything is allocated; a flipped bit fails the checksum);
 // write is atomic (rename) and returns false when it cannot write, leaving no file behind.
 // The reader does not know the map: the caller checks the pixels against it (pipeline.cpp).
+// The file does not hold range_quantum_m: read sets the default, the caller (who found the file
+// by map_descriptors_key, which covers the quantum) sets the one it was computed with.
 std::optional<MapDescriptors> read_map_descriptors(const std::filesystem::path& file);
 bool write_map_descriptors(const std::filesystem::path& file, const MapDescriptors& descriptors);
 

@@ -19,13 +19,14 @@ class Localizer {
  public:
   // The map side: DEM ground region, aerial labels (semantic methods), map descriptors (from
   // config.descriptor_cache_dir when cached there). `semantics` must outlive the Localizer.
-  // Throws std::invalid_argument for an invalid config, DatasetError for an unusable map.
+  // Throws ugvreg::ConfigError for an invalid config (checked here, before any work; process()
+  // takes it as valid), DatasetError for an unusable map.
   Localizer(const AerialMap& map, const Calibration& calibration, const LocalizerConfig& config,
             const SemanticSource* semantics, std::uint64_t seed = 1);
   Localizer(const Localizer&) = delete;
   Localizer& operator=(const Localizer&) = delete;
 
-  // One frame. Frames must come in time order (std::invalid_argument otherwise). S is computed
+  // One frame. Frames must come in time order (ugvreg::ConfigError otherwise). S is computed
   // where the tracker reads it (Tracker::wanted_pixels), or everywhere with score_everywhere (a
   // heat map of the frame; the estimate is the same either way).
   FrameResult process(const SensorFrame& frame, bool score_everywhere = false);

@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
+#include <string>
 #include <vector>
 
 namespace localizer {
@@ -15,6 +16,7 @@ struct DemGroundConfig {
   double grow_step_m = 0.25;  // region growing joins 4-neighbours closer than this in height
   int min_region_px = 12;     // obstacle specks smaller than this inside the ground become ground
   double edge_band_px = 4.0;  // foot-of-the-step search beyond the grown region; 0 = off
+  bool IsValid(std::string* why) const;
 };
 
 // The ground region of a DEM (CV_32F, metres): seeded at the pixel farthest from any edge and
@@ -26,6 +28,7 @@ struct DemGroundConfig {
 // above, so within edge_band_px of where it stopped the region grows on over pixels of positive
 // Laplacian (of the DEM smoothed with sigma = 1 px): its zero crossing is the edge, as in the
 // Marr-Hildreth detector. (Narrow ridges, concave across, come out a pixel wider.)
+// Throws ugvreg::ConfigError for an invalid config or a DEM that is not a non-empty CV_32F.
 cv::Mat dem_ground_region(const cv::Mat& dem_m, const DemGroundConfig& config = {});
 
 struct ScanObstacleConfig {
@@ -33,13 +36,16 @@ struct ScanObstacleConfig {
   double step_m = 0.2;        // obstacle if higher than a Delaunay neighbour by more than this
   double max_range_m = 40.0;  // points farther away (in xy) are ignored
   double min_range_m = 1.0;   // the robot's own body
+  bool IsValid(std::string* why) const;
 };
 
 // Indices into `points_lidar` of obstacle points, ascending. Points are rounded to cell_m in
 // xy; of the points sharing a cell the highest is kept and stands for the cell (all of them
 // share its verdict). A cell is an obstacle if its height exceeds a neighbour's in the cells'
 // Delaunay graph (delaunay.hpp: unique, unlike a triangulation of lattice points) by > step_m.
-// Throws std::invalid_argument unless cell_m > 0 and max_range_m / cell_m < 2^22.
+// Called per frame, so it does not validate the config (LocalizerConfig::IsValid does, once):
+// its one check, ugvreg::ConfigError unless cell_m > 0 and max_range_m / cell_m < 2^22, keeps
+// the lattice inside the Delaunay graph's range.
 std::vector<int> scan_obstacles(const std::vector<Eigen::Vector3f>& points_lidar,
                                 const ScanObstacleConfig& config = {});
 

@@ -36,19 +36,28 @@ enum class TrackerKind {
   kPaper
 };  // grid_tracker.hpp; the paper's RANSAC prior + particle filter
 
+// Every setting of the localizer, each in one place; every one can be set from a scenario file
+// (docs/SCENARIOS.md) except descriptor_cache_dir, which the tools set. The map's resolution is
+// not a setting: it is the map's (MapGrid::resolution_m). Checked once, where it enters
+// (build_map_model, make_tracker and so the Localizer), by IsValid: every sub-config's own
+// IsValid and the rules between them; the per-frame stages take it as valid.
 struct LocalizerConfig {
   Method method = Method::kRangeSemantic;
-  // Descriptors and scoring (§III-A).
+  // Descriptors and scoring (§III-A). The scorer converts its thresholds with the descriptors'
+  // range quantum (descriptor.range_quantum_m).
   DescriptorConfig descriptor;
-  ScoreConfig score;
+  ScoreConfig score;           // score.use_semantics is set from `method` per frame (observe_frame)
   bool surface_gating = true;  // zero S on the other surface type (road vs grass), semantic only
   // Semantic only: map tree crowns the LiDAR passes under (semantics.hpp); crown_base_m below
   // the LiDAR's height (e.g. 0) turns it off. The LiDAR's height comes from the calibration's
   // T_base_lidar, the base frame's origin being on the ground.
   CanopyConfig canopy;
-  // Obstacles (§IV-B).
+  // Obstacles (§IV-B). dem_ground's region is also the one the semantic source refines its
+  // labels with (SemanticSource::aerial_labels).
   DemGroundConfig dem_ground;
   ScanObstacleConfig scan_obstacles;
+  // Semantic only: correct_aerial_labels' halo (semantics.hpp), in map pixels.
+  double label_halo_px = 4.0;
   // Prior (§III-B) and particle filter (§III-C).
   RansacConfig ransac;
   int min_frames_for_prior = 3;  // RANSAC runs once this many predictions exist
@@ -100,11 +109,12 @@ struct MapModel {
   std::vector<std::uint8_t> kept_on_road, kept_on_grass;
   double seconds = 0.0;
   bool descriptors_from_cache = false;
+  std::uint64_t descriptor_key = 0;  // map_descriptors_key of its inputs: the cache file's name
 };
 
 // The map side for `config.method` (semantics required for kRangeSemantic). Throws
-// DatasetError naming map.dem_file for a DEM with too little ground, std::invalid_argument for
-// an invalid config.
+// DatasetError naming map.dem_file for a DEM with too little ground, ugvreg::ConfigError for
+// an invalid config (or a map resolution it cannot describe at).
 MapModel build_map_model(const AerialMap& map, const Calibration& calibration,
                          const LocalizerConfig& config, const SemanticSource* semantics);
 
@@ -172,7 +182,8 @@ class Tracker {
   virtual std::vector<StampedPose> full(const std::vector<StampedPose>& slam,
                                         int* inliers) const = 0;
 };
-// config.tracker's tracker over `map` (kept by reference: it must outlive the tracker).
+// config.tracker's tracker over `map` (kept by reference: it must outlive the tracker). Throws
+// ugvreg::ConfigError for an invalid config.
 std::unique_ptr<Tracker> make_tracker(const MapModel& map, const LocalizerConfig& config,
                                       std::uint64_t seed);
 std::unique_ptr<Tracker> make_grid_tracker(const MapModel& map,

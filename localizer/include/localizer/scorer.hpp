@@ -23,29 +23,46 @@
 
 namespace localizer {
 
+// How a label match weighs against a range match (gamma of Eq. 3).
+enum class SemanticWeighting {
+  kFixed,  // gamma = ScoreConfig::semantic_weight, in steps of 1/16
+  kPaper,  // the paper's gamma = N / v
+};
+const char* semantic_weighting_name(SemanticWeighting w);  // "fixed", "paper"
+
+// The range quantum is not a setting here: thresholds are converted with the quantum of the
+// descriptors being scored (DescriptorConfig::range_quantum_m, carried by Descriptor and
+// MapDescriptors), which must be the same on both sides.
 struct ScoreConfig {
   double range_threshold_m = 4.0;  // d_th (10 % of the 40 m max range)
   bool use_semantics = true;       // false: RANGE variants (gamma = 0)
-  double range_quantum_m = 0.2;    // must equal DescriptorConfig::range_quantum_m
-  // gamma of Eq. (3): > 0 is a fixed weight (in steps of 1/16); 0 is the paper's gamma = N / v.
-  // Decision (measured in docs/RESULTS.md): 1, a label match counts like a range match. With a
-  // camera that sees a quarter of the lines, N / v weighs each label match like four to six
-  // range matches, and labels are the noisier cue.
-  double semantic_weight = 1.0;
+  // Decision (measured in docs/RESULTS.md): a fixed gamma of 1, a label match counts like a
+  // range match. With a camera that sees a quarter of the lines, the paper's N / v weighs each
+  // label match like four to six range matches, and labels are the noisier cue.
+  SemanticWeighting semantic_weighting = SemanticWeighting::kFixed;
+  double semantic_weight = 1.0;  // kFixed's gamma, in (0, 60]; not read by kPaper
   // Where a map line passed under a crown, a UGV range also matches within this of where it
   // entered the crown: what stands under a crown's rim (a parked car, a hedge) is seen there.
   // Decision (measured in docs/RESULTS.md): 1 m. With d_th (4 m) the crown-lined streets
   // matched short ranges almost everywhere and the predictions lost precision.
   double passed_threshold_m = 1.0;
   bool IsValid(std::string* why) const;
-  int threshold_q() const;         // round(d_th / quantum) in range units
-  int passed_threshold_q() const;  // round(passed_threshold_m / quantum)
+  // Whether both thresholds round to 1..255 units of the quantum (what the scorer requires of
+  // the descriptors it scores; LocalizerConfig::IsValid checks it against its descriptors').
+  bool fits_quantum(double range_quantum_m) const;
+  int threshold_q(double range_quantum_m) const;         // round(d_th / quantum) in range units
+  int passed_threshold_q(double range_quantum_m) const;  // round(passed_threshold_m / quantum)
 };
 
 struct PixelScore {
   float score = 0.0f;
   std::uint8_t shift = 0;  // heading of the UGV in the map = shift * 360/N degrees
 };
+
+// Every scorer takes `config` as valid (ScoreConfig::IsValid; LocalizerConfig::IsValid checks it
+// once, where a config enters) and checks per call only what depends on the descriptors: the
+// same num_lines and range quantum on both sides, consistent sizes and config.fits_quantum
+// (ugvreg::ConfigError, or std::runtime_error for inconsistent descriptor arrays).
 
 // Plain loops, obviously correct: the oracle for the fast paths.
 std::vector<PixelScore> score_reference(const MapDescriptors& map, const Descriptor& ugv,

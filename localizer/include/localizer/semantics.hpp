@@ -42,8 +42,11 @@ struct FrameLabels {
 class SemanticSource {
  public:
   virtual ~SemanticSource() = default;
-  // MatchClass per map pixel (CV_8U, the map grid's size).
-  virtual cv::Mat aerial_labels(const AerialMap& map) const = 0;
+  // MatchClass per map pixel (CV_8U, the map grid's size). `ground` is the localizer's DEM
+  // ground region (dem_ground_region with LocalizerConfig::dem_ground, CV_8U, non-zero =
+  // traversable), for a source that refines its labels with it; the localizer then applies
+  // correct_aerial_labels to whatever the source returns.
+  virtual cv::Mat aerial_labels(const AerialMap& map, const cv::Mat& ground) const = 0;
   // Labels of the points `wanted` (indices into frame.scan->points, in that order; the
   // localizer asks only for the obstacle points its descriptor uses) and the surface, from the
   // frame's image. frame.scan must be present.
@@ -58,7 +61,7 @@ class SemanticSource {
 class OracleSemantics final : public SemanticSource {
  public:
   explicit OracleSemantics(std::filesystem::path dataset_dir) : dir_(std::move(dataset_dir)) {}
-  cv::Mat aerial_labels(const AerialMap& map) const override;
+  cv::Mat aerial_labels(const AerialMap& map, const cv::Mat& ground) const override;
   FrameLabels frame_labels(const SensorFrame& frame, const Calibration& calibration,
                            const std::vector<int>& wanted) const override;
 
@@ -75,9 +78,10 @@ std::uint8_t correct_label(std::uint8_t match_label, bool on_obstacle);
 // steps make obstacles a pixel or two wider than their true footprint, and those halo pixels look
 // like the ground around them; a traversable label on an obstacle therefore first takes the class
 // of the nearest non-traversable-labelled pixel of that obstacle within `halo_px`, and only then
-// the fixed rule above. `ground` is CV_8U, non-zero = not an obstacle.
-cv::Mat correct_aerial_labels(const cv::Mat& match_labels, const cv::Mat& ground,
-                              double halo_px = 4.0);
+// the fixed rule above. `ground` is CV_8U, non-zero = not an obstacle. The localizer's halo is
+// LocalizerConfig::label_halo_px. Applying it twice with the same ground and halo gives what
+// applying it once does: every label left on an obstacle is no longer traversable.
+cv::Mat correct_aerial_labels(const cv::Mat& match_labels, const cv::Mat& ground, double halo_px);
 
 // What a LiDAR on the robot sees of the map's obstacles. Decision (the paper is silent; measured
 // in docs/RESULTS.md): from the air a tree is its crown, but a LiDAR `lidar_height_m` above the
@@ -93,7 +97,8 @@ struct CanopyConfig {
 };
 // CV_32F distances for descriptor.hpp's visible_from_m. dem_m: CV_32F metres; ground: CV_8U,
 // non-zero = traversable (the DEM ground region); match_labels: CV_8U MatchClass per pixel.
-// The height above ground is the DEM minus the height of the nearest ground pixel.
+// The height above ground is the DEM minus the height of the nearest ground pixel. Throws
+// ugvreg::ConfigError for an invalid config.
 cv::Mat canopy_visible_from_m(const cv::Mat& dem_m, const cv::Mat& ground,
                               const cv::Mat& match_labels, double lidar_height_m,
                               const CanopyConfig& config = {});
@@ -103,7 +108,8 @@ cv::Mat canopy_visible_from_m(const cv::Mat& dem_m, const cv::Mat& ground,
 // but air: a crown seen from below or afar. If the camera labelled it, the label becomes
 // vegetation whatever the camera said (through bare winter branches it sees the sky or the
 // façade behind); cells outside the camera's view keep no label. `grid` comes from
-// rasterize_scan with labels.
+// rasterize_scan with labels. Called per frame: `config` must be valid (CanopyConfig::IsValid;
+// LocalizerConfig::IsValid checks it once).
 void label_crowns(ScanGrid& grid, double lidar_height_m, const CanopyConfig& config = {});
 
 // Which points project into the camera image (calibration), as a per-point mask.
