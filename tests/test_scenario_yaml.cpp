@@ -15,6 +15,7 @@
 
 #include "scenario_yaml.hpp"
 #include "temp_dir.hpp"
+#include "ugvreg/field_count.hpp"
 
 namespace fs = std::filesystem;
 
@@ -242,6 +243,23 @@ TEST_CASE("hostile scenario files: the file, the key and the problem are named")
        "must be an integer in [1, 64]"},
       {"descriptor_range", kHead + "localizer: {max_range_m: -1}\n", "localizer: descriptor",
        "max_range_m must be > 0"},
+      // N / v is chosen by name; 0 is no longer a weight that means it.
+      {"weight_zero", kHead + "localizer: {semantic_weight: 0}\n", "localizer: score",
+       "semantic_weighting: paper"},
+      {"weighting_unknown", kHead + "localizer: {semantic_weighting: nv}\n",
+       "'localizer.semantic_weighting'", "must be fixed or paper"},
+      {"quantum_threshold", kHead + "localizer: {range_quantum_m: 0.01}\n",
+       "localizer:", "must round to 1..255 units of range_quantum_m"},
+      {"dem_ground_key", kHead + "localizer: {dem_ground: {edge_band: 2}}\n",
+       "'localizer.dem_ground.edge_band'", "is not a known key"},
+      {"dem_ground_value", kHead + "localizer: {dem_ground: {edge_band_px: -1}}\n",
+       "localizer: dem_ground", "edge_band_px must be in [0, 1000]"},
+      {"scan_obstacles_value", kHead + "localizer: {scan_obstacles: {cell_m: 0}}\n",
+       "localizer: scan_obstacles", "cell_m must be > 0"},
+      {"grid_value", kHead + "localizer: {grid: {window_m: 1}}\n",
+       "localizer:", "grid.window_m must exceed grid.cluster_radius_m"},
+      {"relocalize", kHead + "localizer: {relocalize_sigmas: 0}\n",
+       "localizer:", "relocalize_sigmas must be > 0"},
       // Malformed YAML.
       {"syntax", kHead + "scene: {generate: {seed: [1\n", "malformed YAML",
        "yaml-cpp: error at line"},
@@ -328,6 +346,114 @@ TEST_CASE("values at the limits load, and a name with YAML syntax is kept exactl
   CHECK(s.localizer.particle_filter.num_particles == 1000000);
   CHECK(s.simulation.changes.move_count == 65534);
   CHECK(s.simulation.planned_frames() <= 100000);
+}
+
+TEST_CASE("every localizer setting can be set from a scenario file") {
+  // A new field in one of these configs fails here until parse_localizer reads it (and
+  // docs/SCENARIOS.md lists it); LocalizerConfig's own fields are counted by hand below.
+  static_assert(ugvreg::field_count<localizer::DescriptorConfig>() == 3);
+  static_assert(ugvreg::field_count<localizer::ScoreConfig>() == 5);  // use_semantics: `method`
+  static_assert(ugvreg::field_count<localizer::CanopyConfig>() == 2);
+  static_assert(ugvreg::field_count<localizer::DemGroundConfig>() == 4);
+  static_assert(ugvreg::field_count<localizer::ScanObstacleConfig>() == 4);
+  static_assert(ugvreg::field_count<localizer::RansacConfig>() == 6);
+  static_assert(ugvreg::field_count<localizer::ParticleFilterConfig>() == 3);
+  static_assert(ugvreg::field_count<localizer::GridTrackerConfig>() == 23);
+  const fs::path file = write(
+      "all_settings.yaml",
+      kHead +
+          "localizer:\n"
+          "  method: range\n"
+          "  num_lines: 48\n"
+          "  max_range_m: 30\n"
+          "  range_quantum_m: 0.25\n"
+          "  range_threshold_m: 3\n"
+          "  semantic_weighting: paper\n"
+          "  semantic_weight: 2\n"
+          "  passed_threshold_m: 1.5\n"
+          "  surface_gating: false\n"
+          "  crown_base_m: 3\n"
+          "  lidar_max_elevation_deg: 12\n"
+          "  label_halo_px: 2\n"
+          "  dem_ground: {edge_step_m: 0.6, grow_step_m: 0.3, min_region_px: 20, edge_band_px: 2}\n"
+          "  scan_obstacles: {cell_m: 0.2, step_m: 0.3, max_range_m: 35, min_range_m: 1.5}\n"
+          "  num_particles: 500\n"
+          "  lambda_px: 10\n"
+          "  prior_sigma_scale: 2\n"
+          "  ransac_iterations: 100\n"
+          "  ransac_inlier_threshold_m: 5\n"
+          "  ransac_with_scale: true\n"
+          "  ransac_min_inliers: 4\n"
+          "  ransac_min_sample_separation_m: 4\n"
+          "  ransac_residual_floor_m: 2\n"
+          "  min_frames_for_prior: 5\n"
+          "  relocalize_sigmas: 3\n"
+          "  grid: {cell_px: 2, num_headings: 36, score_beta_range: 0.3, score_beta_semantic: "
+          "0.7,\n"
+          "         score_cap: 9, heading_sigma_deg: 12, heading_floor: 0.2, motion_sigma_m: 0.4,\n"
+          "         motion_sigma_per_m: 0.2, heading_drift_deg_per_sqrt_m: 0.4, uniform_mix: "
+          "0.001,\n"
+          "         widen_mix: 0.6, max_speed_mps: 6, max_yaw_rate_dps: 80, cluster_radius_m: 6,\n"
+          "         tracking_mass: 0.8, max_tracking_sigma_m: 4, lost_score_gap: 0.3,\n"
+          "         confirm_frames: 4, reacquire_mass: 0.9, jump_m: 9, window_m: 31,\n"
+          "         window_mass: 0.98}\n");
+  REQUIRE(error_of(file) == "");
+  const localizer::LocalizerConfig l = ugvreg::load_scenario(file).localizer;
+  CHECK(l.method == localizer::Method::kRange);
+  CHECK(l.descriptor.num_lines == 48);
+  CHECK(l.descriptor.max_range_m == 30);
+  CHECK(l.descriptor.range_quantum_m == 0.25);
+  CHECK(l.score.range_threshold_m == 3);
+  CHECK(l.score.semantic_weighting == localizer::SemanticWeighting::kPaper);
+  CHECK(l.score.semantic_weight == 2);
+  CHECK(l.score.passed_threshold_m == 1.5);
+  CHECK(!l.surface_gating);
+  CHECK(l.canopy.crown_base_m == 3);
+  CHECK(l.canopy.lidar_max_elevation_deg == 12);
+  CHECK(l.label_halo_px == 2);
+  CHECK(l.dem_ground.edge_step_m == 0.6);
+  CHECK(l.dem_ground.grow_step_m == 0.3);
+  CHECK(l.dem_ground.min_region_px == 20);
+  CHECK(l.dem_ground.edge_band_px == 2);
+  CHECK(l.scan_obstacles.cell_m == 0.2);
+  CHECK(l.scan_obstacles.step_m == 0.3);
+  CHECK(l.scan_obstacles.max_range_m == 35);
+  CHECK(l.scan_obstacles.min_range_m == 1.5);
+  CHECK(l.particle_filter.num_particles == 500);
+  CHECK(l.particle_filter.lambda_px == 10);
+  CHECK(l.particle_filter.prior_sigma_scale == 2);
+  CHECK(l.ransac.iterations == 100);
+  CHECK(l.ransac.inlier_threshold_m == 5);
+  CHECK(l.ransac.with_scale);
+  CHECK(l.ransac.min_inliers == 4);
+  CHECK(l.ransac.min_sample_separation_m == 4);
+  CHECK(l.ransac.residual_floor_m == 2);
+  CHECK(l.min_frames_for_prior == 5);
+  CHECK(l.relocalize_sigmas == 3);
+  const localizer::GridTrackerConfig& g = l.grid;
+  CHECK(g.cell_px == 2);
+  CHECK(g.num_headings == 36);
+  CHECK(g.score_beta_range == 0.3);
+  CHECK(g.score_beta_semantic == 0.7);
+  CHECK(g.score_cap == 9);
+  CHECK(g.heading_sigma_deg == 12);
+  CHECK(g.heading_floor == 0.2);
+  CHECK(g.motion_sigma_m == 0.4);
+  CHECK(g.motion_sigma_per_m == 0.2);
+  CHECK(g.heading_drift_deg_per_sqrt_m == 0.4);
+  CHECK(g.uniform_mix == 0.001);
+  CHECK(g.widen_mix == 0.6);
+  CHECK(g.max_speed_mps == 6);
+  CHECK(g.max_yaw_rate_dps == 80);
+  CHECK(g.cluster_radius_m == 6);
+  CHECK(g.tracking_mass == 0.8);
+  CHECK(g.max_tracking_sigma_m == 4);
+  CHECK(g.lost_score_gap == 0.3);
+  CHECK(g.confirm_frames == 4);
+  CHECK(g.reacquire_mass == 0.9);
+  CHECK(g.jump_m == 9);
+  CHECK(g.window_m == 31);
+  CHECK(g.window_mass == 0.98);
 }
 
 // ---- faults (docs/SCENARIOS.md "Faults")

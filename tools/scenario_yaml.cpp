@@ -311,6 +311,7 @@ constexpr int kMaxRansacIterations = 1000000;
 constexpr int kMaxRansacMinInliers = 100000;
 constexpr int kMaxFramesForPrior = 100000;
 constexpr int kMaxDescriptorLines = 64;
+constexpr int kMaxRegionPx = 1000000;
 constexpr int kMaxArcades = 1000;
 constexpr int kMaxChangeCount = static_cast<int>(sim::kMaxSceneObjects);
 
@@ -430,13 +431,42 @@ void parse_localizer(Section s, localizer::LocalizerConfig& l) {
     l.method = localizer::Method::kRangeSemantic;
   else
     s.fail("method", "must be range or range-semantic");
+  // Every LocalizerConfig setting but the tracker (a variant: `run` runs both, `localize
+  // --tracker` picks one) and descriptor_cache_dir (the tools' --cache option);
+  // docs/SCENARIOS.md "The localizer's settings" lists them. The values are checked once the
+  // whole file is read, by LocalizerConfig::IsValid.
   s.get_int("num_lines", l.descriptor.num_lines, 1, kMaxDescriptorLines);
   s.get_double("max_range_m", l.descriptor.max_range_m);
+  s.get_double("range_quantum_m", l.descriptor.range_quantum_m);
   s.get_double("range_threshold_m", l.score.range_threshold_m);
+  std::string weighting;
+  s.get_string("semantic_weighting", weighting);
+  if (weighting == "paper")
+    l.score.semantic_weighting = localizer::SemanticWeighting::kPaper;
+  else if (weighting == "fixed" || weighting.empty())
+    l.score.semantic_weighting = localizer::SemanticWeighting::kFixed;
+  else
+    s.fail("semantic_weighting", "must be fixed or paper (the paper's N / v)");
   s.get_double("semantic_weight", l.score.semantic_weight);
   s.get_double("passed_threshold_m", l.score.passed_threshold_m);
   s.get_bool("surface_gating", l.surface_gating);
   s.get_double("crown_base_m", l.canopy.crown_base_m);
+  s.get_double("lidar_max_elevation_deg", l.canopy.lidar_max_elevation_deg);
+  s.get_double("label_halo_px", l.label_halo_px);
+  {
+    Section d = s.sub("dem_ground");
+    d.get_double("edge_step_m", l.dem_ground.edge_step_m);
+    d.get_double("grow_step_m", l.dem_ground.grow_step_m);
+    d.get_int("min_region_px", l.dem_ground.min_region_px, 0, kMaxRegionPx);
+    d.get_double("edge_band_px", l.dem_ground.edge_band_px);
+  }
+  {
+    Section o = s.sub("scan_obstacles");
+    o.get_double("cell_m", l.scan_obstacles.cell_m);
+    o.get_double("step_m", l.scan_obstacles.step_m);
+    o.get_double("max_range_m", l.scan_obstacles.max_range_m);
+    o.get_double("min_range_m", l.scan_obstacles.min_range_m);
+  }
   s.get_int("num_particles", l.particle_filter.num_particles, 1, kMaxParticles);
   s.get_double("lambda_px", l.particle_filter.lambda_px);
   s.get_double("prior_sigma_scale", l.particle_filter.prior_sigma_scale);
@@ -444,7 +474,37 @@ void parse_localizer(Section s, localizer::LocalizerConfig& l) {
   s.get_double("ransac_inlier_threshold_m", l.ransac.inlier_threshold_m);
   s.get_bool("ransac_with_scale", l.ransac.with_scale);
   s.get_int("ransac_min_inliers", l.ransac.min_inliers, 2, kMaxRansacMinInliers);
+  s.get_double("ransac_min_sample_separation_m", l.ransac.min_sample_separation_m);
+  s.get_double("ransac_residual_floor_m", l.ransac.residual_floor_m);
   s.get_int("min_frames_for_prior", l.min_frames_for_prior, 2, kMaxFramesForPrior);
+  s.get_double("relocalize_sigmas", l.relocalize_sigmas);
+  {
+    Section g = s.sub("grid");
+    localizer::GridTrackerConfig& c = l.grid;
+    g.get_int("cell_px", c.cell_px, 1, 64);
+    g.get_int("num_headings", c.num_headings, 4, 720);
+    g.get_double("score_beta_range", c.score_beta_range);
+    g.get_double("score_beta_semantic", c.score_beta_semantic);
+    g.get_double("score_cap", c.score_cap);
+    g.get_double("heading_sigma_deg", c.heading_sigma_deg);
+    g.get_double("heading_floor", c.heading_floor);
+    g.get_double("motion_sigma_m", c.motion_sigma_m);
+    g.get_double("motion_sigma_per_m", c.motion_sigma_per_m);
+    g.get_double("heading_drift_deg_per_sqrt_m", c.heading_drift_deg_per_sqrt_m);
+    g.get_double("uniform_mix", c.uniform_mix);
+    g.get_double("widen_mix", c.widen_mix);
+    g.get_double("max_speed_mps", c.max_speed_mps);
+    g.get_double("max_yaw_rate_dps", c.max_yaw_rate_dps);
+    g.get_double("cluster_radius_m", c.cluster_radius_m);
+    g.get_double("tracking_mass", c.tracking_mass);
+    g.get_double("max_tracking_sigma_m", c.max_tracking_sigma_m);
+    g.get_double("lost_score_gap", c.lost_score_gap);
+    g.get_int("confirm_frames", c.confirm_frames, 1, 1000);
+    g.get_double("reacquire_mass", c.reacquire_mass);
+    g.get_double("jump_m", c.jump_m);
+    g.get_double("window_m", c.window_m);
+    g.get_double("window_mass", c.window_mass);
+  }
 }
 
 // faults: a list of {type: ..., t_s: ..., ...} (docs/SCENARIOS.md "Faults"). Each entry's keys

@@ -1,6 +1,7 @@
 #pragma once
 // Scenario files (scenarios/*.yaml, documented in docs/SCENARIOS.md) -> library configs.
-// Strict: unknown keys, wrong types and out-of-range values are errors naming the file and key.
+// Strict: unknown keys, wrong types and out-of-range values are errors (ugvreg::ConfigError, the
+// libraries' own type) naming the file and key.
 
 #include <filesystem>
 #include <stdexcept>
@@ -8,12 +9,9 @@
 
 #include "localizer/pipeline.hpp"
 #include "sim/simulate.hpp"
+#include "ugvreg/check.hpp"  // ugvreg::ConfigError, the one exception type for a bad config
 
 namespace ugvreg {
-
-struct ConfigError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
 
 struct Scenario {
   sim::SimulationConfig simulation;
