@@ -10,7 +10,7 @@
 # the same bytes, with these exceptions, each of which is a clock or a path, never a result:
 #   - timing.json and the top-level ugvreg-output.json summaries: timings and absolute paths only;
 #   - in other JSON and YAML files, the lines of keys that hold wall-clock times, the git commit
-#     or the scenario's path (git_commit, scenario, scenario_file, *_s, *_s_*, *seconds*, *_ms*),
+#     or the scenario's path (git_commit, git_modified, scenario, scenario_file, *_s, *_s_*, *seconds*, *_ms*),
 #     and whether the map descriptors came from the cache (descriptors_from_cache);
 #   - in per-frame CSVs, the columns whose header starts with ms_ (per-frame compute times).
 # docs/RESULTS.md ("Byte for byte") lists what a commit printed.
@@ -26,7 +26,7 @@ if [[ $# -eq 0 ]]; then
   exit 2
 fi
 
-volatile_key='"?(git_commit|descriptors_from_cache|scenario|scenario_file|[a-z_]*_s(_[a-z_]*)?|[a-z_]*seconds[a-z_]*|[a-z_]*_ms[a-z_]*)"?[[:space:]]*:'
+volatile_key='"?(git_commit|git_modified|descriptors_from_cache|scenario|scenario_file|[a-z_]*_s(_[a-z_]*)?|[a-z_]*seconds[a-z_]*|[a-z_]*_ms[a-z_]*)"?[[:space:]]*:'
 
 digest_file() {  # the sha256 of a file's comparable content
   local f="$1"
