@@ -29,9 +29,7 @@ using namespace hand_log;
 }  // namespace
 
 TEST_CASE("a hand-assembled log (no simulator) is localized to within half a metre") {
-  const fs::path dir =
-      fs::temp_directory_path() / ("ugvreg_test_real_log_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
+  const fs::path dir = temp_path("test_real_log");
   assemble(dir);
   const localizer::Dataset dataset = localizer::Dataset::open(dir);
   REQUIRE(dataset.frames().size() == 15);

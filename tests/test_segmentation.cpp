@@ -20,6 +20,7 @@
 #include "localizer/pipeline.hpp"
 #include "localizer/segmentation.hpp"
 #include "localizer/semantics.hpp"
+#include "temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace localizer;
@@ -31,17 +32,6 @@ constexpr std::uint8_t kGroundC = static_cast<std::uint8_t>(MatchClass::kGround)
 constexpr std::uint8_t kGrass = static_cast<std::uint8_t>(MatchClass::kGrass);
 constexpr std::uint8_t kBuilding = static_cast<std::uint8_t>(MatchClass::kBuilding);
 constexpr std::uint8_t kVegetation = static_cast<std::uint8_t>(MatchClass::kVegetation);
-
-struct TempDir {
-  fs::path path;
-  explicit TempDir(const std::string& name)
-      : path(fs::temp_directory_path() /
-             ("ugvreg_test_seg_" + name + "_" + std::to_string(::getpid()))) {
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
 
 // Green noisy texture (grass) where `mask` is set, smooth grey (road) elsewhere.
 LabelledImage two_class_image(const cv::Mat& mask, std::uint64_t seed) {
@@ -146,7 +136,7 @@ TEST_CASE("a forest trained on green texture vs smooth grey classifies a held-ou
 }
 
 TEST_CASE("training twice with the same seed gives identical model files and predictions") {
-  TempDir dir("determinism");
+  ScopedTempDir dir("test_seg_determinism");
   const std::vector<LabelledImage> data = two_class_training_set();
   const SegmenterModel a = SegmenterModel::train(data, SegmentationDomain::kGround, small_config());
   const SegmenterModel b = SegmenterModel::train(data, SegmentationDomain::kGround, small_config());
@@ -164,7 +154,7 @@ TEST_CASE("training twice with the same seed gives identical model files and pre
 }
 
 TEST_CASE("malformed or missing model files give errors naming the file") {
-  TempDir dir("malformed");
+  ScopedTempDir dir("test_seg_malformed");
   CHECK_THROWS_WITH(SegmenterModel::load(dir.path / "none.yml"), Catch::Contains("none.yml"));
   std::ofstream(dir.path / "bad.yml") << "%YAML:1.0\n---\nformat: something-else\n";
   CHECK_THROWS_WITH(SegmenterModel::load(dir.path / "bad.yml"), Catch::Contains("bad.yml"));
@@ -301,7 +291,7 @@ TEST_CASE("projected points take the class of their pixel") {
 }
 
 TEST_CASE("LearnedSemantics labels a crafted dataset's map, points and surface") {
-  TempDir dir("dataset");
+  ScopedTempDir dir("test_seg_dataset");
   const fs::path s = dir.path / "sensor";
   fs::create_directories(s / "aerial");
   fs::create_directories(s / "images");
