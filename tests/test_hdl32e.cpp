@@ -11,10 +11,12 @@
 #include <set>
 #include <vector>
 
+#include "flat_scene.hpp"
 #include "sim/hdl32e.hpp"
 #include "sim/raycaster.hpp"
 #include "sim/scene.hpp"
 #include "sim/scene_generator.hpp"
+#include "ugvreg/constants.hpp"
 
 namespace {
 
@@ -25,20 +27,7 @@ using sim::LidarPoint;
 using sim::LidarScan;
 using sim::SemanticClass;
 
-constexpr double kPi = 3.14159265358979323846;
-
-void add_quad(FlatScene& s, const Vector3f& a, const Vector3f& b, const Vector3f& c,
-              const Vector3f& d, SemanticClass cls, std::uint16_t instance) {
-  const int base = static_cast<int>(s.vertices.size());
-  s.vertices.insert(s.vertices.end(), {a, b, c, d});
-  s.triangles.emplace_back(base, base + 1, base + 2);
-  s.triangles.emplace_back(base, base + 2, base + 3);
-  for (int k = 0; k < 2; ++k) {
-    s.triangle_class.push_back(cls);
-    s.triangle_instance.push_back(instance);
-    s.triangle_albedo.emplace_back(0.5f, 0.5f, 0.5f);
-  }
-}
+using ugvreg::kPi;
 
 // A wall x = x_m facing the origin, spanning y in [-half_y, half_y], z in [-half_z, half_z].
 void add_wall_x(FlatScene& s, float x_m, float half_y, float half_z,

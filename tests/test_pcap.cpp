@@ -1,7 +1,6 @@
 // HDL-32E packets: the simulator's pcap writer against the localizer's reader, an independent
 // byte-level parse of the capture, a hand decode following the ROS driver's rawdata.cc, tcpdump's
 // dissection, the same packets in pcapng, and malformed captures.
-#include <unistd.h>
 
 #include <algorithm>
 #include <catch2/catch.hpp>
@@ -14,32 +13,22 @@
 #include <string>
 #include <vector>
 
+#include "command.hpp"
+#include "flat_scene.hpp"
 #include "localizer/velodyne_pcap.hpp"
 #include "sim/dataset_writer.hpp"
 #include "sim/hdl32e.hpp"
 #include "sim/simulate.hpp"
 #include "sim/velodyne_pcap.hpp"
 #include "temp_dir.hpp"
+#include "ugvreg/constants.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using ugvreg::kPi;
 constexpr std::size_t kGlobalHeader = 24, kRecordHeader = 16, kFrame = 1248, kPayloadAt = 42;
-
-void add_quad(sim::FlatScene& s, const Eigen::Vector3f& a, const Eigen::Vector3f& b,
-              const Eigen::Vector3f& c, const Eigen::Vector3f& d) {
-  const int base = static_cast<int>(s.vertices.size());
-  s.vertices.insert(s.vertices.end(), {a, b, c, d});
-  s.triangles.emplace_back(base, base + 1, base + 2);
-  s.triangles.emplace_back(base, base + 2, base + 3);
-  for (int k = 0; k < 2; ++k) {
-    s.triangle_class.push_back(sim::SemanticClass::kBuilding);
-    s.triangle_instance.push_back(0);
-    s.triangle_albedo.emplace_back(0.5f, 0.5f, 0.5f);
-  }
-}
 
 // A closed box room [lo, hi]: every ray returns, except those the drop-out model removes.
 sim::FlatScene box_room(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
@@ -48,12 +37,12 @@ sim::FlatScene box_room(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
     return Eigen::Vector3f(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(),
                            i & 4 ? hi.z() : lo.z());
   };
-  add_quad(s, c(0), c(2), c(6), c(4));
-  add_quad(s, c(1), c(3), c(7), c(5));
-  add_quad(s, c(0), c(1), c(5), c(4));
-  add_quad(s, c(2), c(3), c(7), c(6));
-  add_quad(s, c(0), c(1), c(3), c(2));
-  add_quad(s, c(4), c(5), c(7), c(6));
+  add_quad(s, c(0), c(2), c(6), c(4), sim::SemanticClass::kBuilding);
+  add_quad(s, c(1), c(3), c(7), c(5), sim::SemanticClass::kBuilding);
+  add_quad(s, c(0), c(1), c(5), c(4), sim::SemanticClass::kBuilding);
+  add_quad(s, c(2), c(3), c(7), c(6), sim::SemanticClass::kBuilding);
+  add_quad(s, c(0), c(1), c(3), c(2), sim::SemanticClass::kBuilding);
+  add_quad(s, c(4), c(5), c(7), c(6), sim::SemanticClass::kBuilding);
   return s;
 }
 
@@ -74,12 +63,6 @@ std::vector<sim::LidarScan> simulate_two_revolutions() {
   return scans;
 }
 
-fs::path temp_dir() {
-  const fs::path d = fs::temp_directory_path() / ("ugvreg_test_pcap_" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d;
-}
-
 std::vector<unsigned char> read_bytes(const fs::path& f) {
   std::ifstream in(f, std::ios::binary);
   return std::vector<unsigned char>(std::istreambuf_iterator<char>(in), {});
@@ -87,6 +70,20 @@ std::vector<unsigned char> read_bytes(const fs::path& f) {
 void write_bytes(const fs::path& f, const std::vector<unsigned char>& b) {
   std::ofstream out(f, std::ios::binary | std::ios::trunc);
   out.write(reinterpret_cast<const char*>(b.data()), static_cast<std::streamsize>(b.size()));
+}
+// `bytes` written to `f` do not read: a DatasetError naming `f` and saying `what`.
+void check_read_error(const fs::path& f, const std::vector<unsigned char>& bytes,
+                      const std::string& what) {
+  write_bytes(f, bytes);
+  try {
+    (void)localizer::read_velodyne_pcap(f);
+    FAIL("no error for " << f.filename().string());
+  } catch (const localizer::DatasetError& e) {
+    const std::string m = e.what();
+    INFO(m);
+    CHECK(m.find(f.string()) != std::string::npos);
+    CHECK(m.find(what) != std::string::npos);
+  }
 }
 std::uint32_t le32(const unsigned char* p) {
   return static_cast<std::uint32_t>(p[0] | p[1] << 8 | p[2] << 16) |
@@ -103,7 +100,7 @@ struct Capture {
 const Capture& capture() {
   static const Capture shared = [] {
     Capture c;
-    c.dir = temp_dir();
+    c.dir = empty_temp_dir("test_pcap");
     c.pcap = c.dir / "hdl32e.pcap";
     c.scans = simulate_two_revolutions();
     sim::VelodynePcapWriter writer(c.pcap);
@@ -111,19 +108,11 @@ const Capture& capture() {
     writer.close();
     return c;
   }();
-  static const RemoveAtExit cleanup{shared.dir};
   return shared;
 }
 
-std::string run(const std::string& command) {
-  std::string out;
-  if (FILE* p = ::popen(command.c_str(), "r")) {
-    char buf[512];
-    while (std::fgets(buf, sizeof buf, p) != nullptr) out += buf;
-    ::pclose(p);
-  }
-  return out;
-}
+// stdout of a shell command line.
+std::string run(const std::string& command) { return cli::run_command(command).out; }
 
 }  // namespace
 
@@ -303,19 +292,7 @@ TEST_CASE("malformed captures are rejected with the file, the place and the prob
   const Capture& c = capture();
   const std::vector<unsigned char> good = read_bytes(c.pcap);
   auto expect_error = [&](std::vector<unsigned char> bytes, const std::string& name,
-                          const std::string& what) {
-    const fs::path f = c.dir / name;
-    write_bytes(f, bytes);
-    try {
-      (void)localizer::read_velodyne_pcap(f);
-      FAIL("no error for " << name);
-    } catch (const localizer::DatasetError& e) {
-      const std::string m = e.what();
-      INFO(m);
-      CHECK(m.find(f.string()) != std::string::npos);
-      CHECK(m.find(what) != std::string::npos);
-    }
-  };
+                          const std::string& what) { check_read_error(c.dir / name, bytes, what); };
   {
     auto b = good;
     b[0] = 0x00;
@@ -585,19 +562,7 @@ TEST_CASE("malformed pcapng captures are rejected with the file, the place and t
   const Pcapng good = simple_pcapng(records);
   const std::size_t epb = good.packet_blocks[0], epb1 = good.packet_blocks[1], idb = good.first_idb;
   auto expect_error = [&](const std::vector<unsigned char>& bytes, const std::string& name,
-                          const std::string& what) {
-    const fs::path f = c.dir / name;
-    write_bytes(f, bytes);
-    try {
-      (void)localizer::read_velodyne_pcap(f);
-      FAIL("no error for " << name);
-    } catch (const localizer::DatasetError& e) {
-      const std::string m = e.what();
-      INFO(m);
-      CHECK(m.find(f.string()) != std::string::npos);
-      CHECK(m.find(what) != std::string::npos);
-    }
-  };
+                          const std::string& what) { check_read_error(c.dir / name, bytes, what); };
   auto put32 = [](std::vector<unsigned char>& b, std::size_t at, std::uint32_t v) {
     for (int i = 0; i < 4; ++i)
       b[at + static_cast<std::size_t>(i)] = static_cast<unsigned char>(v >> (8 * i));
@@ -801,20 +766,10 @@ namespace {
 // y <= 0 (its edge at y = 0, where the beams of azimuth 0 point): their footprints straddle it.
 sim::FlatScene panel_before_wall() {
   sim::FlatScene s;
-  auto quad = [&s](const Eigen::Vector3f& a, const Eigen::Vector3f& b, const Eigen::Vector3f& c,
-                   const Eigen::Vector3f& d, sim::SemanticClass cls) {
-    const int base = static_cast<int>(s.vertices.size());
-    s.vertices.insert(s.vertices.end(), {a, b, c, d});
-    s.triangles.emplace_back(base, base + 1, base + 2);
-    s.triangles.emplace_back(base, base + 2, base + 3);
-    for (int k = 0; k < 2; ++k) {
-      s.triangle_class.push_back(cls);
-      s.triangle_instance.push_back(0);
-      s.triangle_albedo.emplace_back(0.5f, 0.5f, 0.5f);
-    }
-  };
-  quad({20, -30, -15}, {20, 30, -15}, {20, 30, 15}, {20, -30, 15}, sim::SemanticClass::kBuilding);
-  quad({10, -10, -8}, {10, 0, -8}, {10, 0, 8}, {10, -10, 8}, sim::SemanticClass::kTreeCanopy);
+  add_quad(s, {20, -30, -15}, {20, 30, -15}, {20, 30, 15}, {20, -30, 15},
+           sim::SemanticClass::kBuilding);
+  add_quad(s, {10, -10, -8}, {10, 0, -8}, {10, 0, 8}, {10, -10, 8},
+           sim::SemanticClass::kTreeCanopy);
   return s;
 }
 
