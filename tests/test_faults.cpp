@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "flat_scene.hpp"
 #include "localizer/dataset.hpp"
 #include "localizer/velodyne_pcap.hpp"
 #include "same_files.hpp"
@@ -349,21 +350,9 @@ namespace {
 // LiDAR (x in [-0.3, 0.3], z in [0.5, 1.5] m, obstacle): nearer than the truck's side.
 sim::FlatScene ground_and_box() {
   sim::FlatScene s;
-  auto quad = [&s](Eigen::Vector3f a, Eigen::Vector3f b, Eigen::Vector3f c, Eigen::Vector3f d,
-                   sim::SemanticClass cls) {
-    const int base = static_cast<int>(s.vertices.size());
-    for (const auto& v : {a, b, c, d}) s.vertices.push_back(v);
-    s.triangles.emplace_back(base, base + 1, base + 2);
-    s.triangles.emplace_back(base, base + 2, base + 3);
-    for (int i = 0; i < 2; ++i) {
-      s.triangle_class.push_back(cls);
-      s.triangle_albedo.emplace_back(0.5f, 0.5f, 0.5f);
-      s.triangle_instance.push_back(0);
-    }
-  };
-  quad({-60, -60, 0}, {60, -60, 0}, {60, 60, 0}, {-60, 60, 0}, sim::SemanticClass::kRoad);
-  quad({-0.3f, 1.5f, 0.5f}, {0.3f, 1.5f, 0.5f}, {0.3f, 1.5f, 1.5f}, {-0.3f, 1.5f, 1.5f},
-       sim::SemanticClass::kObstacle);
+  add_quad(s, {-60, -60, 0}, {60, -60, 0}, {60, 60, 0}, {-60, 60, 0}, sim::SemanticClass::kRoad);
+  add_quad(s, {-0.3f, 1.5f, 0.5f}, {0.3f, 1.5f, 0.5f}, {0.3f, 1.5f, 1.5f}, {-0.3f, 1.5f, 1.5f},
+           sim::SemanticClass::kObstacle);
   s.bounds_m = Eigen::AlignedBox2f(Eigen::Vector2f(-60, -60), Eigen::Vector2f(60, 60));
   return s;
 }
