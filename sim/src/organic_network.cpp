@@ -29,21 +29,20 @@ struct Link {  // a lattice link before it is cut into pieces
   float sagitta = 0.0f;  // signed bend, m
 };
 
-}  // namespace
+// Node (i, j) of the lattice, i and j in [-n, n], is net.nodes[id(i, j)].
+struct Lattice {
+  int n = 0;
+  int id(int i, int j) const { return (j + n) * (2 * n + 1) + (i + n); }
+};
 
-// A rotated, jittered lattice covering the site, with links removed, diagonals and bends.
-Net make_network(const SceneGeneratorConfig& cfg) {
-  const float w = cfg.road_width_m;
-  const float spacing = 0.5f * (cfg.block_min_m + cfg.block_max_m) + w;
+// The lattice's (2n + 1)² nodes: rotated, shifted and jittered, `spacing` apart. Returns n.
+int lattice_nodes(const SceneGeneratorConfig& cfg, float spacing, Net& net) {
   Rng rng(cfg.seed, kOrganicLattice);
   const float angle = (rng.chance(0.5f) ? 1.0f : -1.0f) * rng.uniform(0.15f, 0.6f);
   const Eigen::Rotation2Df rot(angle);
   const Vector2f centre = Vector2f::Constant(0.5f * cfg.size_m) +
                           Vector2f(rng.uniform(-0.5f, 0.5f), rng.uniform(-0.5f, 0.5f)) * spacing;
   const int n = static_cast<int>(std::ceil(0.75f * cfg.size_m / spacing)) + 1;
-  const int side = 2 * n + 1;
-  Net net;
-  auto id = [side, n](int i, int j) { return (j + n) * side + (i + n); };
   for (int j = -n; j <= n; ++j) {
     for (int i = -n; i <= n; ++i) {
       const Vector2f jitter(rng.uniform(-0.2f, 0.2f), rng.uniform(-0.2f, 0.2f));
@@ -52,6 +51,14 @@ Net make_network(const SceneGeneratorConfig& cfg) {
           rot * ((Vector2f(static_cast<float>(i), static_cast<float>(j)) + jitter) * spacing));
     }
   }
+  return n;
+}
+
+// Every link between lattice neighbours, with its line's width.
+std::vector<Link> lattice_links(const SceneGeneratorConfig& cfg, const Lattice& lattice) {
+  const float w = cfg.road_width_m;
+  const int n = lattice.n;
+  auto id = [&lattice](int i, int j) { return lattice.id(i, j); };
   // Street widths per lattice line: avenues, streets, lanes.
   // The middle row is always an avenue.
   auto line_width = [&](std::uint64_t line) {
@@ -71,8 +78,14 @@ Net make_network(const SceneGeneratorConfig& cfg) {
                          line_width(1000u + static_cast<std::uint64_t>(i + n)), 1000 + i + n});
     }
   }
-  // Removals (T-junctions and merged blocks), never leaving a node with fewer than 3 links.
-  std::vector<int> degree(net.nodes.size(), 0);
+  return links;
+}
+
+// Removals (T-junctions and merged blocks), never leaving a node with fewer than 3 links: one
+// flag per link.
+std::vector<char> removals(const SceneGeneratorConfig& cfg, const std::vector<Link>& links,
+                           std::size_t num_nodes) {
+  std::vector<int> degree(num_nodes, 0);
   for (const Link& l : links) {
     ++degree[static_cast<std::size_t>(l.a)];
     ++degree[static_cast<std::size_t>(l.b)];
@@ -87,6 +100,17 @@ Net make_network(const SceneGeneratorConfig& cfg) {
     --degree[static_cast<std::size_t>(links[k].a)];
     --degree[static_cast<std::size_t>(links[k].b)];
   }
+  return removed;
+}
+
+// Diagonals across whole cells (Y-junctions, triangular blocks), appended to `kept`; their
+// cells' sides stay straight: returns a flag per node.
+std::vector<char> add_diagonals(const SceneGeneratorConfig& cfg, const Lattice& lattice,
+                                const std::vector<Link>& links, const std::vector<char>& removed,
+                                std::size_t num_nodes, std::vector<Link>& kept) {
+  const float w = cfg.road_width_m;
+  const int n = lattice.n;
+  auto id = [&lattice](int i, int j) { return lattice.id(i, j); };
   auto has = [&](int a, int b) {
     for (std::size_t k = 0; k < links.size(); ++k) {
       if (!removed[k] &&
@@ -95,13 +119,7 @@ Net make_network(const SceneGeneratorConfig& cfg) {
     }
     return false;
   };
-  // Diagonals across whole cells (Y-junctions, triangular blocks); their cells' sides stay
-  // straight.
-  std::vector<char> straight(net.nodes.size(), 0);
-  std::vector<Link> kept;
-  for (std::size_t k = 0; k < links.size(); ++k) {
-    if (!removed[k]) kept.push_back(links[k]);
-  }
+  std::vector<char> straight(num_nodes, 0);
   for (int j = -n; j < n; ++j) {
     for (int i = -n; i < n; ++i) {
       Rng r(cfg.seed, kOrganicEdges, 200000 + static_cast<std::uint64_t>(id(i, j)));
@@ -114,7 +132,12 @@ Net make_network(const SceneGeneratorConfig& cfg) {
       for (const int q : {a, b, c, d}) straight[static_cast<std::size_t>(q)] = 1;
     }
   }
-  // Bends: a quadratic arc through the link's midpoint offset by the sagitta.
+  return straight;
+}
+
+// Bends: a quadratic arc through the link's midpoint offset by the sagitta.
+void add_bends(const SceneGeneratorConfig& cfg, const Net& net, const std::vector<char>& straight,
+               std::vector<Link>& kept) {
   for (std::size_t k = 0; k < kept.size(); ++k) {
     Link& l = kept[k];
     Rng r(cfg.seed, kOrganicEdges, 300000 + k);
@@ -126,23 +149,28 @@ Net make_network(const SceneGeneratorConfig& cfg) {
             .norm();
     l.sagitta = (r.chance(0.5f) ? 1.0f : -1.0f) * r.uniform(0.05f, 0.1f) * len;
   }
-  // Cut into pieces; a bend that would cross another link is straightened.
-  auto shape = [&](const Link& l) {
-    const Vector2f pa = net.nodes[static_cast<std::size_t>(l.a)],
-                   pb = net.nodes[static_cast<std::size_t>(l.b)];
-    std::vector<Vector2f> pts{pa};
-    if (l.sagitta != 0.0f) {
-      const Vector2f ctrl = 0.5f * (pa + pb) + left_of((pb - pa).normalized()) * (2.0f * l.sagitta);
-      for (int s = 1; s < 6; ++s) {
-        const float t = static_cast<float>(s) / 6.0f;
-        pts.push_back((1 - t) * (1 - t) * pa + 2 * t * (1 - t) * ctrl + t * t * pb);
-      }
+}
+
+// The link's centre line: its ends, and five points of its arc between them if it bends.
+std::vector<Vector2f> link_shape(const Net& net, const Link& l) {
+  const Vector2f pa = net.nodes[static_cast<std::size_t>(l.a)],
+                 pb = net.nodes[static_cast<std::size_t>(l.b)];
+  std::vector<Vector2f> pts{pa};
+  if (l.sagitta != 0.0f) {
+    const Vector2f ctrl = 0.5f * (pa + pb) + left_of((pb - pa).normalized()) * (2.0f * l.sagitta);
+    for (int s = 1; s < 6; ++s) {
+      const float t = static_cast<float>(s) / 6.0f;
+      pts.push_back((1 - t) * (1 - t) * pa + 2 * t * (1 - t) * ctrl + t * t * pb);
     }
-    pts.push_back(pb);
-    return pts;
-  };
+  }
+  pts.push_back(pb);
+  return pts;
+}
+
+// Cut into pieces; a bend that would cross another link is straightened.
+void cut_into_pieces(std::vector<Link>& kept, Net& net) {
   std::vector<std::vector<Vector2f>> shapes;
-  for (const Link& l : kept) shapes.push_back(shape(l));
+  for (const Link& l : kept) shapes.push_back(link_shape(net, l));
   for (std::size_t k = 0; k < kept.size(); ++k) {
     if (kept[k].sagitta == 0.0f) continue;
     bool crosses = false;
@@ -156,7 +184,7 @@ Net make_network(const SceneGeneratorConfig& cfg) {
     }
     if (crosses) {
       kept[k].sagitta = 0.0f;
-      shapes[k] = shape(kept[k]);
+      shapes[k] = link_shape(net, kept[k]);
     }
   }
   for (std::size_t k = 0; k < kept.size(); ++k) {
@@ -168,6 +196,25 @@ Net make_network(const SceneGeneratorConfig& cfg) {
     }
     net.add_piece(prev, kept[k].b, kept[k].width, kept[k].street);
   }
+}
+
+}  // namespace
+
+// A rotated, jittered lattice covering the site, with links removed, diagonals and bends.
+Net make_network(const SceneGeneratorConfig& cfg) {
+  const float spacing = 0.5f * (cfg.block_min_m + cfg.block_max_m) + cfg.road_width_m;
+  Net net;
+  const Lattice lattice{lattice_nodes(cfg, spacing, net)};
+  const std::vector<Link> links = lattice_links(cfg, lattice);
+  const std::vector<char> removed = removals(cfg, links, net.nodes.size());
+  std::vector<Link> kept;
+  for (std::size_t k = 0; k < links.size(); ++k) {
+    if (!removed[k]) kept.push_back(links[k]);
+  }
+  const std::vector<char> straight =
+      add_diagonals(cfg, lattice, links, removed, net.nodes.size(), kept);
+  add_bends(cfg, net, straight, kept);
+  cut_into_pieces(kept, net);
   return net;
 }
 
