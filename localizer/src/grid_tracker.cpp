@@ -1,4 +1,7 @@
-// The grid tracker (grid_tracker.hpp).
+// The grid tracker (grid_tracker.hpp). One file of ~570 lines on purpose: it is one class, the
+// belief over pixels x headings and the operations that move, window and renormalise it, and
+// each of those keeps the same invariant (the window's cells hold the mass, the rest the lattice);
+// split across files they would read as if they were independent.
 #include "localizer/grid_tracker.hpp"
 
 #include <Eigen/Eigenvalues>

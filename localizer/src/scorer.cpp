@@ -7,7 +7,9 @@
 // registers; the portable path does the same in plain C++ (SWAR / auto-vectorised). A map with
 // passed ranges (descriptor.hpp) ORs a second table row per line: the UGV range matches the
 // map's range or its passed range. All paths count exactly, so they agree bit for bit with the
-// reference.
+// reference. One file of ~530 lines on purpose: the weights, the table, the AVX2 and portable
+// kernels and the dispatch that chooses between them are one computation, and keeping them
+// side by side is what lets a reader check that the paths agree.
 #include "localizer/scorer.hpp"
 
 #include <tbb/blocked_range.h>
