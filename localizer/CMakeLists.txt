@@ -7,6 +7,10 @@ add_library(localizer
   src/obstacles.cpp
   src/delaunay.cpp
   src/dataset.cpp
+  src/dataset_aerial.cpp
+  src/dataset_io.cpp
+  src/dataset_pcd.cpp
+  src/dataset_tum.cpp
   src/semantics.cpp
   src/segmentation.cpp
   src/flat_forest.cpp
