@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cmd_segment.hpp"
+#include "command.hpp"
 #include "evaluate.hpp"
 #include "live.hpp"
 #include "localizer/learned_semantics.hpp"
@@ -18,6 +19,7 @@
 #include "pictures.hpp"
 #include "provenance.hpp"
 #include "scenario_yaml.hpp"
+#include "semantics_option.hpp"
 #include "sim/dataset_writer.hpp"
 
 namespace ugvreg {
@@ -40,7 +42,7 @@ using Clock = std::chrono::steady_clock;
 struct LocalizeArgs {
   fs::path dataset, out, scenario;
   std::string method = "range-semantic";
-  std::string semantics = "learned";
+  Semantics semantics = Semantics::kLearned;
   std::string tracker = "grid";
   fs::path models;
   std::uint64_t seed = 1;
@@ -60,7 +62,7 @@ json summary_of(const LocalizeArgs& a, bool semantic, const localizer::Localizer
                 const std::vector<localizer::StampedPose>& full, int full_inliers) {
   return {{"method", localizer::method_name(loc.config().method)},
           {"tracker", a.tracker},
-          {"semantics", semantic ? a.semantics : "none"},
+          {"semantics", semantic ? semantics_name(a.semantics) : "none"},
           {"seed", a.seed},
           {"frames", frames},
           {"frames_tracking", tracking},
@@ -90,7 +92,7 @@ std::unique_ptr<localizer::SemanticSource> semantic_source(
     const LocalizeArgs& a, const localizer::LocalizerConfig& config) {
   std::unique_ptr<localizer::SemanticSource> semantics;
   if (config.method == localizer::Method::kRangeSemantic) {
-    if (a.semantics == "oracle") {
+    if (a.semantics == Semantics::kOracle) {
       semantics = std::make_unique<localizer::OracleSemantics>(a.dataset);
     } else {
       if (a.models.empty())
@@ -123,7 +125,7 @@ int cmd_localize(const LocalizeArgs& a) {
                            a.seed);
   const double seconds_startup = std::chrono::duration<double>(Clock::now() - t_start).count();
 
-  const bool tty = ::isatty(2) != 0;
+  Progress progress;
   const std::size_t n = dataset.frames().size();
   std::vector<localizer::FrameObservation> observations;
   std::vector<localizer::FrameResult> results;
@@ -148,13 +150,8 @@ int cmd_localize(const LocalizeArgs& a) {
     observations.back().shifts = {};
     online.push_back(online_pose(frame.t_s, e));
     estimates += estimates_csv_row(frame.index, frame.t_s, e);
-    if (tty)
-      std::fprintf(stderr, "\rframes %5zu/%zu  %-10s %6.1f ms", k + 1, n,
-                   localizer::status_name(e.status), ms_frame.back());
-    else if ((k + 1) % std::max<std::size_t>(1, n / 10) == 0 || k + 1 == n)
-      std::fprintf(stderr, "frames %zu/%zu\n", k + 1, n);
+    progress("localize: frames", k + 1, n);
   }
-  if (tty) std::fprintf(stderr, "\n");
   int full_inliers = 0;
   const std::vector<localizer::StampedPose> full = loc.full(&full_inliers);
 
@@ -364,8 +361,9 @@ void add_localize_command(CLI::App& app) {
                    "grid (default: fix from the first frames, status, recovery) | paper (§III)")
       ->check(CLI::IsMember({"grid", "paper"}));
   localize
-      ->add_option("--semantics", la->semantics,
-                   "learned (default, needs --models) | oracle (ablation reading truth/ labels)")
+      ->add_option_function<std::string>(
+          "--semantics", [la](const std::string& name) { la->semantics = *parse_semantics(name); },
+          "learned (default, needs --models) | oracle (ablation reading truth/ labels)")
       ->check(CLI::IsMember({"learned", "oracle"}));
   localize->add_option("--models", la->models, "Folder of `ugvreg train-segmenter`")
       ->check(CLI::ExistingDirectory);

@@ -20,8 +20,9 @@ void add_run_command(CLI::App& app) {
       ->check(CLI::ExistingFile);
   run->add_option("--out", ro->out, "Output folder (dataset/ and results/)")->required();
   run->add_option("--runs", ro->runs, "Seeds per variant (the paper: 20)");
-  run->add_option("--semantics", ro->semantics,
-                  "Label source of the semantic variants: learned (default) | oracle")
+  run->add_option_function<std::string>(
+         "--semantics", [ro](const std::string& name) { ro->semantics = *parse_semantics(name); },
+         "Label source of the semantic variants: learned (default) | oracle")
       ->check(CLI::IsMember({"learned", "oracle"}));
   run->add_option("--models", ro->models, "Segmenter models (default: train them into OUT/models)")
       ->check(CLI::ExistingDirectory);

@@ -56,6 +56,9 @@ std::string table_one_cell(const json& v, const std::string& key, bool best) {
   return std::string(best ? "<td class=\"best\">" : "<td>") + cell + "</td>";
 }
 
+// "seeds 1..N": the seeds of a result's N runs (run and sweep use seeds 1 to N).
+std::string seeds_up_to(int runs) { return "seeds 1.." + std::to_string(runs); }
+
 std::string table_one(const json& metrics) {
   const json& variants = metrics["variants"];
   const std::vector<std::string> paper = present(variants, kPaperVariants),
@@ -64,9 +67,8 @@ std::string table_one(const json& metrics) {
   all.insert(all.end(), grid.begin(), grid.end());
   std::string h = "<table><tr><th></th>";
   if (!paper.empty())
-    h += "<th colspan=\"" + std::to_string(paper.size()) +
-         "\">paper tracker (particle filter), seeds 1.." +
-         std::to_string(metrics["runs"].get<int>()) + "</th>";
+    h += "<th colspan=\"" + std::to_string(paper.size()) + "\">paper tracker (particle filter), " +
+         seeds_up_to(metrics["runs"].get<int>()) + "</th>";
   if (!grid.empty())
     h += "<th colspan=\"" + std::to_string(grid.size()) +
          "\">grid tracker (deterministic, one run)</th>";
@@ -256,7 +258,7 @@ std::string report_html(const json& m, const std::vector<PageFigure>& figures,
       "</style></head><body>";
   h += "<h1>ugvreg run: " + html_escape(m["scenario"].get<std::string>()) + "</h1>";
   h += "<p>" + std::to_string(runs) +
-       (runs == 1 ? " run (seed 1), " : " runs (seeds 1.." + std::to_string(runs) + "), ") +
+       (runs == 1 ? " run (seed 1), " : " runs (" + seeds_up_to(runs) + "), ") +
        std::to_string(m["frames"].get<int>()) +
        " frames, semantics of the RANGE-SEMANTIC variants: " +
        html_escape(m["semantics"].get<std::string>()) + ". Files: " + file_links(files) + ".</p>";

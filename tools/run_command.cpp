@@ -39,8 +39,6 @@ ReportInputs report_inputs(const json& metrics, const json& first_shard, const f
 
 int run_scenario(const RunOptions& o) {
   if (o.runs < 1 || o.runs > 1000) throw std::invalid_argument("--runs must be in [1, 1000]");
-  if (o.semantics != "oracle" && o.semantics != "learned")
-    throw std::invalid_argument("--semantics must be learned or oracle");
   // --out holds dataset/, training/, models/ and results/, each written whole by its own step
   // (output.hpp); the folder is marked as run's output before the first of them.
   check_output(o.out, "run", {o.scenario, o.models, o.check, o.baseline}, o.overwrite);
@@ -72,19 +70,25 @@ int run_scenario(const RunOptions& o) {
   if (!(o.reuse_dataset && fs::exists(dataset_dir / "dataset.yaml")))
     simulate_dataset(scenario, scenario_file, dataset_dir);
   fs::path models = o.models;
-  if (o.semantics == "learned" && models.empty()) {
+  if (o.semantics == Semantics::kLearned && models.empty()) {
     models = o.out / "models";
     if (!has_models(models)) train_models(o.out / "training", models);
   }
 
   OutputFolder out(o.out / "results", "run", {}, true);
-  ShardJob job{scenario_file, scenario,    scenario.simulation.name,
-               dataset_dir,   o.semantics, models,
-               o.cache,       {},          true};
+  ShardJob job{scenario_file,
+               scenario,
+               scenario.simulation.name,
+               dataset_dir,
+               semantics_name(o.semantics),
+               models,
+               o.cache,
+               {},
+               true};
   for (int k = 1; k <= o.runs; ++k) job.seeds.push_back(static_cast<std::uint64_t>(k));
   const json shard = run_shard(job, out);
   const json segmentation =
-      o.semantics == "learned"
+      o.semantics == Semantics::kLearned
           ? segmentation_figures(dataset_dir, models, out.path("segmentation.json"))
           : json();
   json metrics = merge_result({shard}, segmentation);

@@ -12,15 +12,15 @@
 #include <vector>
 
 #include "report.hpp"
+#include "semantics_option.hpp"
 
 namespace ugvreg {
 
 struct RunOptions {
   std::filesystem::path scenario;
   std::filesystem::path out;
-  int runs = 20;  // seeds 1..runs (the paper: 20)
-  std::string semantics =
-      "learned";  // the label source of the RANGE-SEMANTIC variants: learned | oracle
+  int runs = 20;                              // seeds 1..runs (the paper: 20)
+  Semantics semantics = Semantics::kLearned;  // the label source of the RANGE-SEMANTIC variants
   std::filesystem::path models;  // segmenter models; empty: export training data of other
                                  // sites and train them into out/models (kept for reuse)
   std::vector<std::string> set;  // --set KEY=VALUE overrides of scenario keys (a grid point)

@@ -1,13 +1,12 @@
 #include "run_prepare.hpp"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <string>
 
 #include "cmd_segment.hpp"
+#include "command.hpp"
 #include "output.hpp"
 #include "provenance.hpp"
 #include "sim/simulate.hpp"
@@ -18,15 +17,11 @@ using json = nlohmann::json;
 
 void simulate_dataset(const Scenario& scenario, const fs::path& scenario_file,
                       const fs::path& dir) {
-  static const bool tty = ::isatty(2) != 0;
   OutputFolder out(dir, "simulate", {scenario_file, scenario.simulation.scene_file.parent_path()},
                    true);
-  sim::simulate(scenario.simulation, out.staging(), [](const sim::SimulationProgress& p) {
-    if (tty)
-      std::fprintf(stderr, "\rsimulate: %-17s %4zu/%zu%s", p.stage.c_str(), p.done, p.total,
-                   p.done == p.total ? "\n" : "");
-    else if (p.done == p.total || p.done % std::max<std::size_t>(1, p.total / 5) == 0)
-      std::fprintf(stderr, "simulate: %s %zu/%zu\n", p.stage.c_str(), p.done, p.total);
+  Progress progress;
+  sim::simulate(scenario.simulation, out.staging(), [&progress](const sim::SimulationProgress& p) {
+    progress("simulate: " + p.stage, p.done, p.total);
   });
   stamp_dataset_yaml(out.staging());
   out.commit();
