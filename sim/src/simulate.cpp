@@ -397,6 +397,120 @@ std::string frame_name(std::size_t k) {
   return text;
 }
 
+// The mission's scene: the flight's after the structural changes, within the object limit.
+ChangedScene mission_scene(const SimulationConfig& config, const SceneAndStreets& base) {
+  ChangedScene mission =
+      apply_structural_changes(base.scene, config.changes, base.streets ? &*base.streets : nullptr);
+  if (mission.scene.objects.size() > kMaxSceneObjects) {
+    throw std::invalid_argument("scene: " + std::to_string(mission.scene.objects.size()) +
+                                " objects after the changes, more than the limit of " +
+                                std::to_string(kMaxSceneObjects));
+  }
+  return mission;
+}
+
+// The UAV flight's products: orthophoto, DEM and map grid (sensor), labels and overview (truth),
+// and their georeference.
+void write_aerial(DatasetWriter& out, const SimulationConfig& config,
+                  const FlatScene& flight_flat) {
+  const AerialProducts aerial =
+      render_aerial(flight_flat, config.flight_appearance, config.aerial_resolution_m, config.dem,
+                    hash_combine(config.seed, 0xAE01));
+  write_image(out.path("sensor/aerial/orthophoto.png"), aerial.orthophoto);
+  write_image(out.path("sensor/aerial/dem.tiff"), aerial.dem_m);
+  write_map_yaml(out.path("sensor/aerial/map.yaml"), aerial.grid);
+  write_image(out.path("truth/aerial/labels.png"), aerial.labels);
+  write_image(out.path("truth/aerial/overview.png"), aerial_overview(aerial));
+  write_georeference(out.path("sensor").parent_path(), aerial.grid, config.georeference);
+}
+
+// The frames' times. The continuous stream: frame k is revolution round(t_k / revolution), its
+// time that revolution's start, so that the frames are a subset of the stream
+// (*frame_revolution: 0 for every frame without the stream).
+std::vector<double> frame_times(const SimulationConfig& config, const MissionMotion& motion,
+                                double revolution_s, std::vector<std::uint64_t>* frame_revolution) {
+  std::vector<double> times =
+      mission_frame_times(motion.duration_s(), config.frame_period_s, kMaxFrames);
+  frame_revolution->assign(times.size(), 0);
+  if (config.lidar_continuous) {
+    for (std::size_t k = 0; k < times.size(); ++k) {
+      (*frame_revolution)[k] = static_cast<std::uint64_t>(std::llround(times[k] / revolution_s));
+      times[k] = static_cast<double>((*frame_revolution)[k]) * revolution_s;
+    }
+  }
+  return times;
+}
+
+// Each fault's frames, and a kidnap's poses before and after (truth/faults.yaml).
+std::vector<FaultRecord> fault_records(const SimulationConfig& config,
+                                       const std::vector<double>& times,
+                                       const MissionMotion& motion) {
+  std::vector<FaultRecord> records(config.faults.size());
+  for (std::size_t i = 0; i < config.faults.size(); ++i) {
+    fault_frames(config.faults[i], times, &records[i].first_frame,
+                 &records[i].last_frame);  // check_faults: there is one
+    if (config.faults[i].type == FaultType::kKidnap) {
+      const std::size_t leg = motion.leg_at(config.faults[i].t_s);
+      records[i].before = motion.leg_pose(leg - 1, config.faults[i].t_s);
+      records[i].after = motion.leg_pose(leg, config.faults[i].t_s);
+    }
+  }
+  return records;
+}
+
+// Frame `name`'s camera image (sensor) with its labels and depth (truth), the actors where they
+// are at t_k; returns the image's name in sensor/.
+std::string write_camera_frame(DatasetWriter& out, const SimulationConfig& config, Renderer& camera,
+                               const Actors* actors, const Eigen::Isometry3d& T_wb,
+                               const std::string& name, double t_k) {
+  if (actors) camera.set_moving(actors->flat_at(t_k));
+  const CameraImage image =
+      camera.render_camera(T_wb * config.robot.T_base_camera, config.robot.camera);
+  const std::string image_name = "images/" + name + ".png";
+  write_image(out.path("sensor/" + image_name), image.rgb);
+  write_image(out.path("truth/images/" + name + "_label.png"), image.labels);
+  write_image(out.path("truth/images/" + name + "_depth.tiff"), image.depth_m);
+  return image_name;
+}
+
+// Frame k's rows of truth/actors.csv: every actor's pose at t_k.
+void append_actor_rows(const Actors& actors, std::size_t k, double t_k,
+                       std::ostringstream& actors_csv) {
+  for (std::size_t a = 0; a < actors.size(); ++a) {
+    const Eigen::Isometry3f T = actors.T_world_actor(a, t_k);
+    char row[200];
+    std::snprintf(row, sizeof row, "%zu,%.6f,%u,%s,%u,%.3f,%.3f,%.3f,%.4f,%.3f\n", k, t_k,
+                  static_cast<unsigned>(actors.instance(a)), actor_kind_name(actors.kind(a)),
+                  static_cast<unsigned>(actor_kitti_id(actors.kind(a))), T.translation().x(),
+                  T.translation().y(), T.translation().z(), actors.pose(a, t_k).yaw_rad,
+                  actors.speed_mps(a));
+    actors_csv << row;
+  }
+}
+
+// The trajectories: GPS-free SLAM (sensor), truth and GPS (truth); *records get each SLAM
+// fault's estimate before and after (simulate_slam).
+void write_trajectories(DatasetWriter& out, const SimulationConfig& config,
+                        const MissionMotion& motion, const std::vector<double>& times,
+                        const std::vector<StampedPose>& truth_poses,
+                        std::vector<FaultRecord>* records) {
+  const std::vector<Pose2> slam = simulate_slam(motion, times, config.faults, config.slam,
+                                                hash_combine(config.seed, 0x51A), records);
+  const std::vector<Eigen::Vector2d> gps =
+      simulate_gps(motion, times, config.gps, hash_combine(config.seed, 0x695));
+  std::vector<StampedPose> slam_poses, gps_fixes;
+  for (std::size_t k = 0; k < times.size(); ++k) {
+    slam_poses.push_back({times[k], to_isometry3(slam[k])});
+    Eigen::Isometry3d G = Eigen::Isometry3d::Identity();
+    G.translation() << gps[k].x(), gps[k].y(), truth_poses[k].T.translation().z();
+    gps_fixes.push_back({times[k], G});
+  }
+  write_tum(out.path("sensor/slam.txt"), slam_poses);
+  write_tum(out.path("truth/poses.txt"), truth_poses);
+  write_tum(out.path("truth/gps.txt"), gps_fixes);
+  write_gps_wgs84(out.path("truth/gps_wgs84.csv"), times, gps, config.georeference);
+}
+
 }  // namespace
 
 SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_dir,
@@ -418,13 +532,7 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
                                            ? ""
                                            : " (bounds_m of " + config.scene_file.string() + ")"));
   }
-  const ChangedScene mission =
-      apply_structural_changes(base.scene, config.changes, base.streets ? &*base.streets : nullptr);
-  if (mission.scene.objects.size() > kMaxSceneObjects) {
-    throw std::invalid_argument("scene: " + std::to_string(mission.scene.objects.size()) +
-                                " objects after the changes, more than the limit of " +
-                                std::to_string(kMaxSceneObjects));
-  }
+  const ChangedScene mission = mission_scene(config, base);
   const FlatScene flight_flat = flatten(base.scene);
   const FlatScene mission_flat = flatten(mission.scene);
   const Raycaster raycaster(mission_flat);
@@ -434,15 +542,7 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
 
   // The UAV flight's products (T0).
   report("aerial", 0, 1);
-  const AerialProducts aerial =
-      render_aerial(flight_flat, config.flight_appearance, config.aerial_resolution_m, config.dem,
-                    hash_combine(config.seed, 0xAE01));
-  write_image(out.path("sensor/aerial/orthophoto.png"), aerial.orthophoto);
-  write_image(out.path("sensor/aerial/dem.tiff"), aerial.dem_m);
-  write_map_yaml(out.path("sensor/aerial/map.yaml"), aerial.grid);
-  write_image(out.path("truth/aerial/labels.png"), aerial.labels);
-  write_image(out.path("truth/aerial/overview.png"), aerial_overview(aerial));
-  write_georeference(out.path("sensor").parent_path(), aerial.grid, config.georeference);
+  write_aerial(out, config, flight_flat);
   report("aerial", 1, 1);
 
   // The mission (T1): the route, and after each kidnap the kidnap's route (faults.hpp).
@@ -456,18 +556,9 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
   }
   const MissionMotion motion(route, config.faults, config.speed_mps, config.corner_radius_m);
   summary.route_length_m = motion.length_m();
-  std::vector<double> times =
-      mission_frame_times(motion.duration_s(), config.frame_period_s, kMaxFrames);
-  // The continuous stream: frame k is revolution round(t_k / revolution), its time that
-  // revolution's start, so that the frames are a subset of the stream.
   const double revolution_s = hdl32e_revolution_duration_s(config.lidar.rotation_hz);
-  std::vector<std::uint64_t> frame_revolution(times.size(), 0);
-  if (config.lidar_continuous) {
-    for (std::size_t k = 0; k < times.size(); ++k) {
-      frame_revolution[k] = static_cast<std::uint64_t>(std::llround(times[k] / revolution_s));
-      times[k] = static_cast<double>(frame_revolution[k]) * revolution_s;
-    }
-  }
+  std::vector<std::uint64_t> frame_revolution;
+  const std::vector<double> times = frame_times(config, motion, revolution_s, &frame_revolution);
   auto T_world_base = [&](double t) {
     const Pose2 pose = motion.at_time(t);
     return to_isometry3(pose, ground_z(raycaster, base.scene.terrain, pose.position_m),
@@ -479,16 +570,7 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
     }
     return nullptr;
   };
-  std::vector<FaultRecord> records(config.faults.size());
-  for (std::size_t i = 0; i < config.faults.size(); ++i) {
-    fault_frames(config.faults[i], times, &records[i].first_frame,
-                 &records[i].last_frame);  // check_faults: there is one
-    if (config.faults[i].type == FaultType::kKidnap) {
-      const std::size_t leg = motion.leg_at(config.faults[i].t_s);
-      records[i].before = motion.leg_pose(leg - 1, config.faults[i].t_s);
-      records[i].after = motion.leg_pose(leg, config.faults[i].t_s);
-    }
-  }
+  std::vector<FaultRecord> records = fault_records(config, times, motion);
   std::optional<Renderer> camera;
   if (config.robot.render_camera) camera.emplace(mission_flat, config.mission_appearance);
 
@@ -586,27 +668,11 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
     }
     const Eigen::Isometry3d T_wb = T_world_base(t_k);
     truth_poses.push_back({t_k, T_wb});
-    if (actors) {
-      for (std::size_t a = 0; a < actors->size(); ++a) {
-        const Eigen::Isometry3f T = actors->T_world_actor(a, t_k);
-        char row[200];
-        std::snprintf(row, sizeof row, "%zu,%.6f,%u,%s,%u,%.3f,%.3f,%.3f,%.4f,%.3f\n", k, t_k,
-                      static_cast<unsigned>(actors->instance(a)), actor_kind_name(actors->kind(a)),
-                      static_cast<unsigned>(actor_kitti_id(actors->kind(a))), T.translation().x(),
-                      T.translation().y(), T.translation().z(), actors->pose(a, t_k).yaw_rad,
-                      actors->speed_mps(a));
-        actors_csv << row;
-      }
-    }
+    if (actors) append_actor_rows(*actors, k, t_k, actors_csv);
     std::string image_name;  // empty without a camera or in a camera_blackout
     if (camera && !active(FaultType::kCameraBlackout, t_k)) {
-      if (actors) camera->set_moving(actors->flat_at(t_k));
-      const CameraImage image =
-          camera->render_camera(T_wb * config.robot.T_base_camera, config.robot.camera);
-      image_name = "images/" + name + ".png";
-      write_image(out.path("sensor/" + image_name), image.rgb);
-      write_image(out.path("truth/images/" + name + "_label.png"), image.labels);
-      write_image(out.path("truth/images/" + name + "_depth.tiff"), image.depth_m);
+      image_name =
+          write_camera_frame(out, config, *camera, actors ? &*actors : nullptr, T_wb, name, t_k);
     }
     char row[160];
     std::snprintf(row, sizeof row, "%zu,%.6f,%s,%s\n", k, t_k, scan_name.c_str(),
@@ -619,21 +685,7 @@ SimulationSummary simulate(const SimulationConfig& config, const fs::path& out_d
 
   // Trajectories: GPS-free SLAM (sensor), truth and GPS (truth).
   report("write", 0, 1);
-  const std::vector<Pose2> slam = simulate_slam(motion, times, config.faults, config.slam,
-                                                hash_combine(config.seed, 0x51A), &records);
-  const std::vector<Eigen::Vector2d> gps =
-      simulate_gps(motion, times, config.gps, hash_combine(config.seed, 0x695));
-  std::vector<StampedPose> slam_poses, gps_fixes;
-  for (std::size_t k = 0; k < times.size(); ++k) {
-    slam_poses.push_back({times[k], to_isometry3(slam[k])});
-    Eigen::Isometry3d G = Eigen::Isometry3d::Identity();
-    G.translation() << gps[k].x(), gps[k].y(), truth_poses[k].T.translation().z();
-    gps_fixes.push_back({times[k], G});
-  }
-  write_tum(out.path("sensor/slam.txt"), slam_poses);
-  write_tum(out.path("truth/poses.txt"), truth_poses);
-  write_tum(out.path("truth/gps.txt"), gps_fixes);
-  write_gps_wgs84(out.path("truth/gps_wgs84.csv"), times, gps, config.georeference);
+  write_trajectories(out, config, motion, times, truth_poses, &records);
   write_text(out.path("sensor/frames.csv"), frames_csv.str());
   write_text(out.path("sensor/calibration.yaml"), calibration_yaml(config));
   write_text(out.path("truth/changes.yaml"), changes_yaml(config, mission.changes));
