@@ -1,3 +1,7 @@
+// Velodyne HDL-32E captures into revolutions: the pcap and pcapng containers, the Ethernet/IPv4/UDP
+// frames, the data packets and their firings, and a revolution written as PCD. Over 500 lines
+// because the two containers' readers, with their error messages, and the decoding they feed are
+// one reader of one kind of file.
 #include "localizer/velodyne_pcap.hpp"
 
 #include <algorithm>

@@ -1,3 +1,6 @@
+// The simulation run: SimulationConfig's rules, the dataset's YAML files (calibration, changes,
+// dataset.yaml) and simulate() in named steps (scene, aerial products, frames, trajectories).
+// Over 500 lines because these are one concept, the writing of one dataset, read top to bottom.
 #include "sim/simulate.hpp"
 
 #include <yaml-cpp/yaml.h>
