@@ -76,15 +76,9 @@ int run_scenario(const RunOptions& o) {
   }
 
   OutputFolder out(o.out / "results", "run", {}, true);
-  ShardJob job{scenario_file,
-               scenario,
-               scenario.simulation.name,
-               dataset_dir,
-               semantics_name(o.semantics),
-               models,
-               o.cache,
-               {},
-               true};
+  ShardJob job{scenario_file, scenario,    scenario.simulation.name,
+               dataset_dir,   o.semantics, models,
+               o.cache,       {},          true};
   for (int k = 1; k <= o.runs; ++k) job.seeds.push_back(static_cast<std::uint64_t>(k));
   const json shard = run_shard(job, out);
   const json segmentation =

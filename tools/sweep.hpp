@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "semantics_option.hpp"
+
 namespace ugvreg {
 
 // A grid point: overrides of scenario keys, as dotted paths into the scenario file
@@ -29,8 +31,8 @@ struct Sweep {
   std::vector<std::filesystem::path> scenarios;  // absolute
   std::vector<GridPoint> points;  // the grid's Cartesian product (keys in file order)
   std::vector<std::uint64_t> seeds;
-  int seeds_per_shard = 0;            // 0: all seeds of a point in one shard
-  std::string semantics = "learned";  // learned | oracle
+  int seeds_per_shard = 0;  // 0: all seeds of a point in one shard
+  Semantics semantics = Semantics::kLearned;
 };
 
 // Reads and checks a sweep file; errors (ConfigError) name the file and the key.
@@ -64,7 +66,7 @@ struct Plan {
   std::filesystem::path models;       // absolute; plan/models when the plan trains them
   bool train_models = false;
   std::filesystem::path cache;  // descriptor cache (empty: none)
-  std::string semantics;
+  Semantics semantics = Semantics::kLearned;
 };
 
 struct PlanOptions {

@@ -87,7 +87,7 @@ int cmd_prepare(const fs::path& dir) {
     simulate_dataset(load_scenario(scenario_file), scenario_file, out);
   }
   if (plan.train_models && !has_models(plan.models)) train_models(dir / "training", plan.models);
-  if (plan.semantics == "learned") {
+  if (plan.semantics == Semantics::kLearned) {
     for (const std::string& id : plan.datasets) {
       const fs::path file = segmentation_file(plan, id);
       if (fs::exists(file)) continue;
@@ -203,8 +203,9 @@ int cmd_aggregate(const AggregateArgs& a) {
     const PlanShard* first = nullptr;
     for (const PlanShard& s : plan.shards)
       if (s.result == key && s.first) first = &s;
-    const json seg =
-        plan.semantics == "learned" ? read_json(segmentation_file(plan, first->dataset)) : json();
+    const json seg = plan.semantics == Semantics::kLearned
+                         ? read_json(segmentation_file(plan, first->dataset))
+                         : json();
     json r = merge_result(records[key], seg);
     const json& point = point_of.at(first->point);
     r["point"] = first->point;
@@ -227,9 +228,10 @@ int cmd_aggregate(const AggregateArgs& a) {
                  out.path(fs::path("reports") / key));
     results[key] = std::move(r);
   }
-  const json metrics{{"format", "ugvreg-sweep-metrics-1"}, {"sweep", plan.json.at("sweep")},
-                     {"seeds", plan.json.at("seeds")},     {"semantics", plan.semantics},
-                     {"provenance", provenance_json()},    {"results", results}};
+  const json metrics{
+      {"format", "ugvreg-sweep-metrics-1"}, {"sweep", plan.json.at("sweep")},
+      {"seeds", plan.json.at("seeds")},     {"semantics", semantics_name(plan.semantics)},
+      {"provenance", provenance_json()},    {"results", results}};
   write_file_atomically(out.path("metrics.json"), metrics.dump(2) + "\n");
   write_file_atomically(out.path("timing.json"), timing.dump(2) + "\n");
   json comparison;

@@ -206,9 +206,9 @@ Sweep load_sweep(const fs::path& file) {
       fail(file, "seeds_per_shard", "must be >= 0 (0: all seeds of a point in one shard)");
   }
   if (const YAML::Node n = root["semantics"]) {
-    s.semantics = n.as<std::string>("");
-    if (s.semantics != "learned" && s.semantics != "oracle")
-      fail(file, "semantics", "must be learned or oracle");
+    const std::optional<Semantics> semantics = parse_semantics(n.as<std::string>(""));
+    if (!semantics) fail(file, "semantics", "must be learned or oracle");
+    s.semantics = *semantics;
   }
   return s;
 }
@@ -220,11 +220,11 @@ Plan write_plan(const Sweep& sweep, const fs::path& sweep_file, const fs::path& 
   json plan{{"format", kPlanFormat},
             {"sweep", sweep.name},
             {"sweep_file", fs::absolute(sweep_file).lexically_normal().string()},
-            {"semantics", sweep.semantics},
+            {"semantics", semantics_name(sweep.semantics)},
             {"seeds", sweep.seeds},
             {"seeds_per_shard", sweep.seeds_per_shard},
             {"models", o.models.empty() ? "" : fs::absolute(o.models).lexically_normal().string()},
-            {"train_models", o.models.empty() && sweep.semantics == "learned"},
+            {"train_models", o.models.empty() && sweep.semantics == Semantics::kLearned},
             {"cache", o.cache.empty() ? "" : fs::absolute(o.cache).lexically_normal().string()}};
   json points = json::array(), shards = json::array(), datasets = json::array();
   for (const GridPoint& p : sweep.points) {
@@ -337,7 +337,10 @@ Plan read_plan(const fs::path& dir) {
       p.shards.push_back(std::move(shard));
     }
     for (const json& d : p.json.at("datasets")) p.datasets.push_back(d.at("id").get<std::string>());
-    p.semantics = p.json.at("semantics").get<std::string>();
+    const std::optional<Semantics> semantics =
+        parse_semantics(p.json.at("semantics").get<std::string>());
+    if (!semantics) throw ConfigError(file.string() + ": 'semantics' must be learned or oracle");
+    p.semantics = *semantics;
     p.train_models = p.json.at("train_models").get<bool>();
     p.models = p.train_models ? fs::absolute(dir / "models")
                               : fs::path(p.json.at("models").get<std::string>());

@@ -160,7 +160,8 @@ struct ShardInputs {
         gps(localizer::read_tum(job.dataset / "truth/gps.txt")),
         faults(read_faults(job.dataset / "truth/faults.yaml")),
         oracle(job.dataset) {
-    if (job.semantics == "learned") learned = localizer::LearnedSemantics::load(job.models);
+    if (job.semantics == Semantics::kLearned)
+      learned = localizer::LearnedSemantics::load(job.models);
   }
   const localizer::SemanticSource* semantics(localizer::Method method) const {
     if (method == localizer::Method::kRange) return nullptr;
@@ -349,7 +350,8 @@ void run_method(const ShardJob& job, const ShardInputs& in, localizer::Method me
                 map_labels_picture(obs.map.labels, job.dataset / "truth/aerial/labels.png"));
     rec.figure("RANGE-SEMANTIC_map_labels.png",
                std::string("Aerial labels RANGE-SEMANTIC matches against: the ") +
-                   (job.semantics == "learned" ? "learned segmentation" : "true labels (oracle)") +
+                   (job.semantics == Semantics::kLearned ? "learned segmentation"
+                                                         : "true labels (oracle)") +
                    " after the DEM refinement (left) beside the true labels (right)");
   }
   const localizer::LocalizationResult first =
@@ -377,7 +379,7 @@ json run_shard(const ShardJob& job, const OutputFolder& out) {
               {"scenario_file", job.scenario_file.string()},
               {"seeds", job.seeds},
               {"first", job.first},
-              {"semantics", job.semantics},
+              {"semantics", semantics_name(job.semantics)},
               {"provenance", provenance_json()},
               {"faults", faults_json(in.faults)}};
   ShardRecord rec;

@@ -13,17 +13,18 @@
 
 #include "output.hpp"
 #include "scenario_yaml.hpp"
+#include "semantics_option.hpp"
 
 namespace ugvreg {
 
 struct ShardJob {
   std::filesystem::path scenario_file;  // for messages and the record
   Scenario scenario;
-  std::string result;                 // "<scenario>@<point>" (sweep) or the scenario's name (run)
-  std::filesystem::path dataset;      // simulated dataset folder
-  std::string semantics = "learned";  // learned | oracle
-  std::filesystem::path models;       // segmenter models (learned)
-  std::filesystem::path cache;        // descriptor cache (empty: none)
+  std::string result;             // "<scenario>@<point>" (sweep) or the scenario's name (run)
+  std::filesystem::path dataset;  // simulated dataset folder
+  Semantics semantics = Semantics::kLearned;
+  std::filesystem::path models;  // segmenter models (learned)
+  std::filesystem::path cache;   // descriptor cache (empty: none)
   std::vector<std::uint64_t> seeds;
   bool first = true;  // holds the point's first seed: grid tracker and pictures
 };
