@@ -17,6 +17,8 @@
 #include <string>
 #include <vector>
 
+#include "ugvreg/stamped_pose.hpp"
+
 namespace localizer {
 
 struct DatasetError : std::runtime_error {
@@ -69,10 +71,8 @@ struct Frame {
   std::size_t csv_line = 0;     // the frames.csv line it was read from (for error messages)
 };
 
-struct StampedPose {
-  double t_s = 0.0;
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-};
+// One line of a TUM trajectory: the same type as the simulator's (ugvreg/stamped_pose.hpp).
+using StampedPose = ugvreg::StampedPose;
 
 // One LiDAR revolution: points in the LiDAR frame. `ring` and `intensity` are empty when the
 // PCD file has no such field.
