@@ -1,3 +1,8 @@
+// Faults between the flight and the mission (faults.hpp, docs/SCENARIOS.md "Faults"): the rules of
+// a fault, the robot's true motion with kidnaps, the time line of what each frame sees, the SLAM
+// and GPS the faults corrupt, the truck that drives alongside and occludes the LiDAR, and
+// truth/faults.yaml. About 600 lines in six sections (the banners below), kept in one file because
+// every section reads the same Fault list in time order; the banners are its seams if it grows.
 #include "sim/faults.hpp"
 
 #include <yaml-cpp/yaml.h>
